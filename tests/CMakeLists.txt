@@ -87,3 +87,4 @@ fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sil)
 # libFuzzer harnesses for every decoder (built with clang++ by the script), 12 s each.
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
 set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
+fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sil)

@@ -173,8 +173,9 @@ TEST(CanTransport, LockStepOverFramesFliesThePaperScenario) {
     EXPECT_EQ(r.actuator.framesApplied, 10000u);
     EXPECT_EQ(r.actuator.ticksWithoutFrame, 0u);
     EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
-    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 2 status at 10 Hz.
-    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 200u);
+    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 3 status at 10 Hz
+    // (FC_STATUS, FC_E2E, FC_HEALTH).
+    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 300u);
     // Against the HAL transport (float sensor, exact internals): the int16 sensor frames
     // (1e-4 rad, 1e-3 rad/s) change the run by little.
     cfg.transport = "hal";

@@ -73,6 +73,15 @@ TEST(ProtocolLayout, FcE2e) {
     expectFrame(can::packFcE2e(r, 1), 0x201, Bytes{0xFF, 0x01, 0x02, 0x03, 0x04, 0x05, 0x01, 0x7C});
 }
 
+TEST(ProtocolLayout, FcHealth) {
+    // 3 non-finite, 2 pitch-at-limit, 1 out-of-range setpoints, 255 non-finite ticks, 300 saturated
+    const can::FcHealthRaw h{3, 2, 1, 255, 300};
+    const hal::CanFrame f = can::packFcHealth(h, 4);
+    expectFrame(f, 0x202, Bytes{0x03, 0x02, 0x01, 0xFF, 0x2C, 0x01, 0x04, 0xD1});
+    EXPECT_EQ(can::unpackFcHealth(f), h);
+    EXPECT_FALSE(can::unpackFcHealth(can::packFcE2e(can::FcE2eRaw{}, 4)).has_value());
+}
+
 TEST(ProtocolLayout, TelemetrySAndEta) {
     // S = 0.001, -0.5, 10 rad/s = 1, -500 (0xFE0C), 10000
     expectFrame(can::encodeTelemS(V3f(0.001f, -0.5f, 10.0f), 7), 0x300,

@@ -102,6 +102,17 @@ bool decodeSignals(const hal::CanFrame& f, Builder& b) {
             b.add("RxWrongLength", static_cast<double>(r->wrongLength), kNone);
             return true;
         }
+        case can::kFcHealthId: {
+            const auto r = can::unpackFcHealth(f);
+            if (!r) return false;
+            b.d.message = "FC_HEALTH";
+            b.add("SetpointsNonFinite", static_cast<double>(r->setpointsNonFinite), kNone);
+            b.add("SetpointsPitchAtLimit", static_cast<double>(r->setpointsPitchAtLimit), kNone);
+            b.add("SetpointsOutOfRange", static_cast<double>(r->setpointsOutOfRange), kNone);
+            b.add("NonFiniteTicks", static_cast<double>(r->nonFiniteTicks), kNone);
+            b.add("SaturatedFrames", static_cast<double>(r->saturatedFrames), kNone);
+            return true;
+        }
         case can::kTelemSId: {
             const auto r = can::unpackTelemS(f);
             if (!r) return false;

@@ -57,24 +57,28 @@ struct MomentCommandRaw {
     return f;
 }
 
-/// Encode moments [N m] in the controller's scalar type, end-to-end protected (counter, CRC);
-/// values beyond the int16 range saturate and set their flag. The conversion uses only the
-/// scalar's own multiply and rounding.
+/// The largest moment magnitudes a frame carries [N m]: +32767 and -32768 LSB.
 template <class T>
-[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment,
-                                                std::uint8_t counter) noexcept {
+inline constexpr T kMomentFrameHi = static_cast<T>(32767.0 / kMomentRawPerNm);
+template <class T>
+inline constexpr T kMomentFrameLo = static_cast<T>(-32768.0 / kMomentRawPerNm);
+
+namespace detail {
+/// Encode with per-axis limits lo(i) <= moment(i) <= hi(i) [N m], lo/hi inside the frame's range;
+/// a moment beyond its limit is clamped and flagged.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentLimited(const math::Vec3<T>& moment, std::uint8_t counter,
+                                                const math::Vec3<T>& lo, const math::Vec3<T>& hi) noexcept {
     using math::roundToInt32;
     MomentCommandRaw raw{};
     raw.counter = static_cast<std::uint8_t>(counter & 0x0Fu);
     // Limit in N m first, so the scaling multiply cannot leave a narrow scalar's range.
     constexpr T scale(kMomentRawPerNm);
-    constexpr T hi = static_cast<T>(32767.0 / kMomentRawPerNm);
-    constexpr T lo = static_cast<T>(-32768.0 / kMomentRawPerNm);
     for (Eigen::Index i = 0; i < 3; ++i) {
         const auto idx = static_cast<std::size_t>(i);
         const T x = moment(i);
-        const bool outOfRange = hi < x || x < lo;
-        const T limited = math::clamp(x, lo, hi);  // NaN passes through and rounds to 0
+        const bool outOfRange = hi(i) < x || x < lo(i);
+        const T limited = math::clamp(x, lo(i), hi(i));  // NaN passes through and rounds to 0
         bool clamped = false;
         raw.moment[idx] = saturateToInt16(roundToInt32(T(limited * scale)), clamped);
         if (outOfRange || clamped) raw.saturated = static_cast<std::uint8_t>(raw.saturated | (1u << idx));
@@ -82,6 +86,37 @@ template <class T>
     hal::CanFrame f = packMomentCommand(raw);
     e2eProtect(f, raw.counter);
     return f;
+}
+}  // namespace detail
+
+/// Encode moments [N m] in the controller's scalar type, end-to-end protected (counter, CRC);
+/// values beyond the int16 range saturate and set their flag. The conversion uses only the
+/// scalar's own multiply and rounding.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment,
+                                                std::uint8_t counter) noexcept {
+    return detail::encodeMomentLimited<T>(moment, counter, math::Vec3<T>::Constant(kMomentFrameLo<T>),
+                                          math::Vec3<T>::Constant(kMomentFrameHi<T>));
+}
+
+/// As above with actuator limits: |moment(i)| <= limit(i) [N m]; a moment beyond its limit is
+/// clamped to it and its saturated flag set. A limit at or above the frame's range (3.2767 N m)
+/// means the frame's range; a limit <= 0 (or NaN) limits the axis to zero.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment, std::uint8_t counter,
+                                                const math::Vec3<T>& limit) noexcept {
+    math::Vec3<T> lo, hi;
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        const T l = limit(i);
+        if (!(l < kMomentFrameHi<T>) && l == l) {  // at or beyond the frame's range
+            hi(i) = kMomentFrameHi<T>;
+            lo(i) = kMomentFrameLo<T>;
+        } else {
+            hi(i) = T(0) < l ? l : T(0);
+            lo(i) = -hi(i);
+        }
+    }
+    return detail::encodeMomentLimited(moment, counter, lo, hi);
 }
 
 /// Decode a moment command frame; nullopt when the ID or DLC is not the moment command's.

@@ -12,6 +12,8 @@
 //   0x200 FC_STATUS   FC -> all         mode u8, faults u8, loop overruns u16, sensor frames rejected u16
 //   0x201 FC_E2E      FC -> all         receive counts u8 (saturating): ok, repeated, ok-some-lost,
 //                                       wrong-sequence, wrong-crc, wrong-length
+//   0x202 FC_HEALTH   FC -> all         setpoints rejected u8 x3 (non-finite, pitch at limit, out of
+//                                       range), non-finite ticks u8, saturated command frames u16
 //   0x300 TELEM_S     FC -> tools       S1, S2, S3 int16 [1e-3 rad/s]
 //   0x301 TELEM_ETA   FC -> tools       eta1, eta2, eta3 int16 [1e-3 rad/s^2]
 //
@@ -45,6 +47,7 @@ inline constexpr std::uint32_t kRatesId = 0x111;
 inline constexpr std::uint32_t kSetpointId = 0x120;
 inline constexpr std::uint32_t kFcStatusId = 0x200;
 inline constexpr std::uint32_t kFcE2eId = 0x201;
+inline constexpr std::uint32_t kFcHealthId = 0x202;
 inline constexpr std::uint32_t kTelemSId = 0x300;
 inline constexpr std::uint32_t kTelemEtaId = 0x301;
 inline constexpr std::uint32_t kTelemSdotId = 0x302;
@@ -56,7 +59,7 @@ struct FrameInfo {
     std::uint32_t id;
     std::string_view name;
 };
-inline constexpr std::array<FrameInfo, 10> kFrames{{
+inline constexpr std::array<FrameInfo, 11> kFrames{{
     {kArmCommandId, "ARM_CMD"},
     {kMomentCommandId, "MOMENT_CMD"},
     {kAttitudeId, "ATTITUDE"},
@@ -64,6 +67,7 @@ inline constexpr std::array<FrameInfo, 10> kFrames{{
     {kSetpointId, "SETPOINT"},
     {kFcStatusId, "FC_STATUS"},
     {kFcE2eId, "FC_E2E"},
+    {kFcHealthId, "FC_HEALTH"},
     {kTelemSId, "TELEM_S"},
     {kTelemEtaId, "TELEM_ETA"},
     {kTelemSdotId, "TELEM_SDOT"},
@@ -152,7 +156,8 @@ inline constexpr std::uint8_t kArithmeticOverflow = 1u << 2;
 inline constexpr std::uint8_t kActuatorSaturated = 1u << 3;
 inline constexpr std::uint8_t kPitchLimited = 1u << 4;
 inline constexpr std::uint8_t kLoopOverrun = 1u << 5;
-inline constexpr std::uint8_t kDefinedMask = 0x3F;  ///< bits 6-7 reserved, sent as 0
+inline constexpr std::uint8_t kNonFinite = 1u << 6;  ///< a NaN/Inf sample or output was replaced by 0
+inline constexpr std::uint8_t kDefinedMask = 0x7F;   ///< bit 7 reserved, sent as 0
 }  // namespace fault
 struct FcStatusRaw {
     std::uint8_t mode = 0;                   ///< FcMode as a byte
@@ -171,6 +176,16 @@ struct FcE2eRaw {
     std::uint8_t wrongCrc = 0;
     std::uint8_t wrongLength = 0;
     friend constexpr bool operator==(const FcE2eRaw&, const FcE2eRaw&) noexcept = default;
+};
+
+/// FC_HEALTH: the fail-safes' counts since start, each saturating.
+struct FcHealthRaw {
+    std::uint8_t setpointsNonFinite = 0;    ///< SETPOINTs (or API targets) refused: NaN/Inf
+    std::uint8_t setpointsPitchAtLimit = 0; ///< refused: |theta0| at or beyond the pitch limit
+    std::uint8_t setpointsOutOfRange = 0;   ///< refused: |phi0| or |psi0| beyond pi
+    std::uint8_t nonFiniteTicks = 0;        ///< ticks whose sample or output had a NaN/Inf
+    std::uint16_t saturatedFrames = 0;      ///< MOMENT_CMD frames with a moment at its limit
+    friend constexpr bool operator==(const FcHealthRaw&, const FcHealthRaw&) noexcept = default;
 };
 
 [[nodiscard]] constexpr std::uint8_t saturateToUint8(std::uint32_t v) noexcept {
@@ -374,6 +389,22 @@ template <class T>
 [[nodiscard]] constexpr std::optional<FcE2eRaw> unpackFcE2e(const hal::CanFrame& f) noexcept {
     if (!detail::isFrame(f, kFcE2eId)) return std::nullopt;
     return FcE2eRaw{f.data[0], f.data[1], f.data[2], f.data[3], f.data[4], f.data[5]};
+}
+
+// ---- FC_HEALTH (0x202) -----------------------------------------------------------------------------
+[[nodiscard]] constexpr hal::CanFrame packFcHealth(const FcHealthRaw& raw, std::uint8_t counter) noexcept {
+    hal::CanFrame f = detail::blankFrame(kFcHealthId);
+    f.data[0] = raw.setpointsNonFinite;
+    f.data[1] = raw.setpointsPitchAtLimit;
+    f.data[2] = raw.setpointsOutOfRange;
+    f.data[3] = raw.nonFiniteTicks;
+    detail::putU16(f, 4, raw.saturatedFrames);
+    e2eProtect(f, counter);
+    return f;
+}
+[[nodiscard]] constexpr std::optional<FcHealthRaw> unpackFcHealth(const hal::CanFrame& f) noexcept {
+    if (!detail::isFrame(f, kFcHealthId)) return std::nullopt;
+    return FcHealthRaw{f.data[0], f.data[1], f.data[2], f.data[3], detail::getU16(f, 4)};
 }
 
 }  // namespace fsmc::can

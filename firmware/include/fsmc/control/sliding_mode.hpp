@@ -105,6 +105,29 @@ template <class T>
     return wrapBankAndHeading<T>(euler - target);
 }
 
+/// The verdict on a target attitude (phi0, theta0, psi0).
+enum class TargetCheck : std::uint8_t {
+    Accepted = 0,
+    NonFinite,     ///< a NaN or an infinity (float only: a Q-format value is always finite)
+    PitchAtLimit,  ///< |theta0| >= the pitch limit: the law's tan/sec terms are not valid there
+    OutOfRange,    ///< |phi0| or |psi0| beyond pi (3.1416 rad)
+};
+
+/// Checks a target: finite, |theta0| < pitchLimit, |phi0| and |psi0| <= pi (3.1416 rad).
+template <class T>
+[[nodiscard]] TargetCheck checkTarget(const Vec3<T>& target, T pitchLimit) noexcept {
+    using std::abs;
+    using std::isfinite;
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        if (!isfinite(target(i))) return TargetCheck::NonFinite;
+    }
+    if (!(abs(target(1)) < pitchLimit)) return TargetCheck::PitchAtLimit;
+    // pi rounded up to 1e-4 rad, the SETPOINT frame's step, so that pi sent as a frame passes.
+    constexpr T piUp = static_cast<T>(3.1416);
+    if (!(abs(target(0)) <= piUp) || !(abs(target(2)) <= piUp)) return TargetCheck::OutOfRange;
+    return TargetCheck::Accepted;
+}
+
 /// The sliding-mode attitude controller, generic in the scalar T and the bound source.
 template <class T, class Bound>
 class SlidingModeController {
@@ -120,10 +143,14 @@ public:
         reset();
     }
 
-    /// Constant target attitude Theta0; refused (false, target kept) when |theta0| >= pitchLimit.
+    /// Why a target is refused (the first failing check, in this order).
+    [[nodiscard]] TargetCheck checkTarget(const Vec3<T>& target) const noexcept {
+        return control::checkTarget(target, p_.pitchLimit);
+    }
+    /// Constant target attitude Theta0; refused (false, the previous target kept) unless
+    /// checkTarget() accepts it.
     bool setTarget(const Vec3<T>& target) noexcept {
-        using std::abs;
-        if (!(abs(target(1)) < p_.pitchLimit)) return false;
+        if (checkTarget(target) != TargetCheck::Accepted) return false;
         target_ = target;
         return true;
     }

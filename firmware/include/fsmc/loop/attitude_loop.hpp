@@ -9,6 +9,9 @@
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/math/scalar.hpp"
 
+#include <array>
+#include <bit>
+#include <cmath>
 #include <cstdint>
 
 namespace fsmc::loop {
@@ -19,7 +22,10 @@ struct LoopStatus {
     std::uint64_t sensorMisses = 0;    ///< ticks without a sensor sample (zero moments were sent)
     std::uint64_t txWouldBlock = 0;    ///< command frames the bus could not take
     std::uint64_t txErrors = 0;        ///< command frames the bus refused with an error
-    std::uint64_t saturatedFrames = 0; ///< command frames with a moment clamped on encode
+    std::uint64_t saturatedFrames = 0; ///< command frames with a moment clamped (limit or frame range)
+    std::array<std::uint64_t, 3> saturatedAxis{};  ///< per axis l, m, n: ticks its moment was clamped
+    std::uint64_t nonFiniteInputs = 0;   ///< sensor samples with a NaN/Inf (not used: zero moments)
+    std::uint64_t nonFiniteOutputs = 0;  ///< updates whose moments came out NaN/Inf (zero sent, law reset)
     std::uint64_t pitchLimitedTicks = 0;  ///< ticks with |theta| beyond the law's pitch limit
     std::uint64_t arithmeticOverflows = 0; ///< ticks in which Q-format arithmetic saturated
     std::uint8_t counter = 0;          ///< alive counter of the last frame sent
@@ -28,6 +34,9 @@ struct LoopStatus {
 /// Loop settings.
 struct LoopConfig {
     std::uint32_t rateHz = 1000;  ///< tick rate; the controller's dt must be 1 / rateHz
+    /// Actuator limits |l|, |m|, |n| [N m]; a larger command is clamped to it and flagged. The
+    /// default is the MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
+    std::array<float, 3> momentLimit{3.2767f, 3.2767f, 3.2767f};
 };
 
 template <class Controller>
@@ -38,7 +47,12 @@ public:
 
     AttitudeLoop(const LoopConfig& cfg, hal::AttitudeSensor& sensor, hal::CanBus& bus,
                  const hal::Clock& clock, Controller& controller) noexcept
-        : cfg_(cfg), sensor_(sensor), bus_(bus), clock_(clock), ctl_(controller) {}
+        : cfg_(cfg), sensor_(sensor), bus_(bus), clock_(clock), ctl_(controller) {
+        using Convert = math::ScalarConvert<T>;
+        for (Eigen::Index i = 0; i < 3; ++i) {
+            limit_(i) = Convert::fromFloat(cfg.momentLimit[static_cast<std::size_t>(i)]);
+        }
+    }
 
     /// One control period: update() then transmit(). Never blocks; safe from a timer interrupt.
     void tick() noexcept {
@@ -52,7 +66,12 @@ public:
         lastTickUs_ = clock_.nowMicros();
         hal::AttitudeSample x{};
         math::Vec3<T> moment = math::Vec3<T>::Zero();
-        if (sensor_.read(x)) {
+        lastValid_ = false;
+        if (!sensor_.read(x)) {
+            ++status_.sensorMisses;  // fail safe: no attitude, no moment
+        } else if (!finite(x)) {
+            ++status_.nonFiniteInputs;  // a broken sample is no sample
+        } else {
             using Convert = math::ScalarConvert<T>;  // the HAL boundary: float SI -> T
             const math::Vec3<T> euler(Convert::fromFloat(x.phi), Convert::fromFloat(x.theta),
                                       Convert::fromFloat(x.psi));
@@ -60,15 +79,23 @@ public:
                                       Convert::fromFloat(x.r));
             const Output& out = ctl_.update(euler, omega);
             if (out.pitchLimited) ++status_.pitchLimitedTicks;
-            moment = out.moment;
-            lastValid_ = true;
-        } else {
-            ++status_.sensorMisses;  // fail safe: no attitude, no moment
-            lastValid_ = false;
+            if (finite(out.moment)) {
+                moment = out.moment;
+                lastValid_ = true;
+            } else {
+                // Cannot happen for a finite sample (the law limits pitch inside tan/sec), but no
+                // NaN/Inf may reach an actuator nor stay in the law's Sdot filter: zero and reset.
+                ++status_.nonFiniteOutputs;
+                ctl_.reset();
+            }
         }
         if (!armed_) moment = math::Vec3<T>::Zero();  // disarmed: the law runs, the actuators get 0
-        frame_ = can::encodeMomentCommand(moment, counter_);
-        if ((frame_.data[6] & 0x70u) != 0) ++status_.saturatedFrames;
+        frame_ = can::encodeMomentCommand(moment, counter_, limit_);
+        const auto sat = static_cast<std::uint8_t>((frame_.data[6] >> 4) & 0x07u);
+        if (sat != 0) ++status_.saturatedFrames;
+        for (std::size_t i = 0; i < 3; ++i) {
+            if ((sat >> i) & 1u) ++status_.saturatedAxis[i];
+        }
         if (math::ScalarStatus<T>::takeOverflow()) ++status_.arithmeticOverflows;
         status_.counter = counter_;
         counter_ = static_cast<std::uint8_t>((counter_ + 1u) & 0x0Fu);
@@ -98,14 +125,29 @@ public:
     [[nodiscard]] const math::Vec3<T>& lastCommand() const noexcept { return lastCommand_; }
     [[nodiscard]] std::uint64_t lastTickMicros() const noexcept { return lastTickUs_; }
     [[nodiscard]] Controller& controller() noexcept { return ctl_; }
+    /// The actuator limits in use [N m].
+    [[nodiscard]] const math::Vec3<T>& momentLimit() const noexcept { return limit_; }
 
 private:
+    /// NaN/Inf test on the IEEE bits (integer operations only: the Q-format build has no float op).
+    static bool finite(float v) noexcept {
+        return (std::bit_cast<std::uint32_t>(v) & 0x7F80'0000u) != 0x7F80'0000u;
+    }
+    static bool finite(const hal::AttitudeSample& x) noexcept {
+        return finite(x.phi) && finite(x.theta) && finite(x.psi) && finite(x.p) && finite(x.q) && finite(x.r);
+    }
+    static bool finite(const math::Vec3<T>& m) noexcept {
+        using std::isfinite;
+        return isfinite(m(0)) && isfinite(m(1)) && isfinite(m(2));
+    }
+
     LoopConfig cfg_;
     hal::AttitudeSensor& sensor_;
     hal::CanBus& bus_;
     const hal::Clock& clock_;
     Controller& ctl_;
     LoopStatus status_{};
+    math::Vec3<T> limit_;
     math::Vec3<T> lastCommand_ = math::Vec3<T>::Zero();
     std::uint64_t lastTickUs_ = 0;
     std::uint8_t counter_ = 0;

@@ -7,6 +7,7 @@
 
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
@@ -27,6 +28,7 @@ struct FcNodeConfig {
     bool armAtStart = false;               ///< a real FC starts disarmed
     std::uint8_t maxDeltaCounter = 2;      ///< E2E: largest counter step accepted on periodic frames
     std::uint32_t sensorTimeoutTicks = 3;  ///< a sample older than this many ticks is not used
+    loop::LoopConfig loop{};               ///< the loop's rate and actuator limits
 };
 
 /// Everything the node counts (besides the loop's own LoopStatus).
@@ -34,7 +36,10 @@ struct FcNodeCounters {
     std::uint64_t samples = 0;            ///< complete sensor samples (ATTITUDE + RATES pairs)
     std::uint64_t unpairedSensorFrames = 0;  ///< sensor frames whose partner never came
     std::uint64_t setpointsAccepted = 0;
-    std::uint64_t setpointsRejected = 0;  ///< NaN-free by construction; pitch at/over the limit
+    std::uint64_t setpointsRejected = 0;  ///< all reasons (the three below)
+    std::uint64_t setpointsNonFinite = 0;     ///< NaN/Inf (possible only through setTarget(), not a frame)
+    std::uint64_t setpointsPitchAtLimit = 0;  ///< |theta0| at or beyond the pitch limit
+    std::uint64_t setpointsOutOfRange = 0;    ///< |phi0| or |psi0| beyond pi
     std::uint64_t armCommands = 0;
     std::uint64_t foreignFrames = 0;      ///< frames of IDs the FC does not take
     std::uint64_t loopOverruns = 0;       ///< reported by the caller (noteOverrun)
@@ -50,7 +55,7 @@ public:
           bus_(bus),
           ctl_(ctl),
           sensor_(cfg.sensorTimeoutTicks),
-          loop_(loop::LoopConfig{}, sensor_, bus, clock, ctl),
+          loop_(cfg.loop, sensor_, bus, clock, ctl),
           attitudeRx_(can::kAttitudeId, cfg.maxDeltaCounter),
           ratesRx_(can::kRatesId, cfg.maxDeltaCounter),
           // On-demand frames come from tools that start their counters anywhere: any step forward
@@ -122,7 +127,10 @@ public:
         if (ls.arithmeticOverflows != lastOverflows_) faults_ |= fault::kArithmeticOverflow;
         if (ls.saturatedFrames != lastSaturated_) faults_ |= fault::kActuatorSaturated;
         if (ls.pitchLimitedTicks != lastPitchLimited_) faults_ |= fault::kPitchLimited;
-        if (!loop_.lastTickHadSample()) faults_ |= fault::kSensorTimeout;
+        if (ls.nonFiniteInputs + ls.nonFiniteOutputs != lastNonFinite_) faults_ |= fault::kNonFinite;
+        if (ls.sensorMisses != lastSensorMisses_) faults_ |= fault::kSensorTimeout;
+        lastNonFinite_ = ls.nonFiniteInputs + ls.nonFiniteOutputs;
+        lastSensorMisses_ = ls.sensorMisses;
         lastOverflows_ = ls.arithmeticOverflows;
         lastSaturated_ = ls.saturatedFrames;
         lastPitchLimited_ = ls.pitchLimitedTicks;
@@ -224,13 +232,29 @@ private:
         const math::Vec3<T> target(ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[0]) * lsb),
                                    ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[1]) * lsb),
                                    ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[2]) * lsb));
-        if (ctl_.setTarget(target)) {
-            ++counters_.setpointsAccepted;
-        } else {
-            ++counters_.setpointsRejected;
-            faults_ |= fault::kSetpointRejected;
-        }
+        (void)setTarget(target);
     }
+
+public:
+    /// A new target attitude through the node (counted per reason like a SETPOINT frame); a
+    /// refused one leaves the last good target in force. No setpoint arriving keeps it too.
+    control::TargetCheck setTarget(const math::Vec3<T>& target) noexcept {
+        const control::TargetCheck verdict = ctl_.checkTarget(target);
+        switch (verdict) {
+            case control::TargetCheck::Accepted:
+                (void)ctl_.setTarget(target);
+                ++counters_.setpointsAccepted;
+                return verdict;
+            case control::TargetCheck::NonFinite: ++counters_.setpointsNonFinite; break;
+            case control::TargetCheck::PitchAtLimit: ++counters_.setpointsPitchAtLimit; break;
+            case control::TargetCheck::OutOfRange: ++counters_.setpointsOutOfRange; break;
+        }
+        ++counters_.setpointsRejected;
+        faults_ |= fault::kSetpointRejected;
+        return verdict;
+    }
+
+private:
 
     static std::uint16_t sat16(std::uint64_t v) noexcept {
         return static_cast<std::uint16_t>(v > 0xFFFFu ? 0xFFFFu : v);
@@ -246,7 +270,18 @@ private:
         const can::E2eCounters all = sum(attitudeRx_.counters(), ratesRx_.counters(), setpointRx_.counters(),
                                          armRx_.counters());
         send(can::packFcE2e(can::fcE2eFromCounters(all), statusCounter_));
+        send(can::packFcHealth(health(), statusCounter_));
         statusCounter_ = static_cast<std::uint8_t>((statusCounter_ + 1u) & 0x0Fu);
+    }
+
+    [[nodiscard]] can::FcHealthRaw health() const noexcept {
+        const auto& ls = loop_.status();
+        return can::FcHealthRaw{sat8(counters_.setpointsNonFinite), sat8(counters_.setpointsPitchAtLimit),
+                                sat8(counters_.setpointsOutOfRange), sat8(ls.nonFiniteInputs + ls.nonFiniteOutputs),
+                                sat16(ls.saturatedFrames)};
+    }
+    static std::uint8_t sat8(std::uint64_t v) noexcept {
+        return static_cast<std::uint8_t>(v > 0xFFu ? 0xFFu : v);
     }
 
     void sendTelemetry() noexcept {
@@ -286,7 +321,8 @@ private:
     FcMode mode_ = FcMode::Init;
     std::uint8_t faults_ = 0;
     std::uint64_t ticks_ = 0;
-    std::uint64_t lastOverflows_ = 0, lastSaturated_ = 0, lastPitchLimited_ = 0;
+    std::uint64_t lastOverflows_ = 0, lastSaturated_ = 0, lastPitchLimited_ = 0, lastNonFinite_ = 0,
+                  lastSensorMisses_ = 0;
     std::uint8_t statusCounter_ = 0, telemCounter_ = 0;
 };
 

@@ -1,0 +1,291 @@
+// The loop's fail-safes, for both numeric types (float and Q16.16), through the flight-controller
+// node on the in-process bus: actuator limits, pitch at and beyond +-90 deg, NaN/Inf samples and
+// outputs, setpoint rejection per reason with the last good target kept, the configurable sensor
+// timeout with recovery, and what FC_STATUS / FC_HEALTH say about each.
+#include "fsmc/can/protocol.hpp"
+#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/hal/host/sim_io.hpp"
+#include "fsmc/hal/host/virtual_can_bus.hpp"
+#include "fsmc/loop/attitude_loop.hpp"
+#include "fsmc/math/q16.hpp"
+#include "fsmc/node/fc_node.hpp"
+#include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/sil_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace {
+
+using namespace fsmc;
+using V3 = Eigen::Vector3d;
+
+template <class T>
+math::Vec3<T> vec(double a, double b, double c) {
+    using C = math::ScalarConvert<T>;
+    return {C::fromFloat(static_cast<float>(a)), C::fromFloat(static_cast<float>(b)),
+            C::fromFloat(static_cast<float>(c))};
+}
+
+template <class T>
+double toDouble(T x) {
+    return static_cast<double>(x);
+}
+
+/// An FC node of scalar T on a virtual bus; the test plays the vehicle and the tools.
+template <class T>
+struct Rig {
+    using Ctl = control::FuzzySmc<T>;
+    sim::SilConfig cfg = sim::defaultConfig();
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    hal::host::VirtualCanPort* fcPort = net.attach();
+    hal::host::VirtualCanPort* tool = net.attach();
+    Ctl ctl{sim::smcParams<T>(cfg), control::FuzzyBound<T>(sim::fuzzyParams<T>(cfg)), sim::smcDerived<T>(cfg)};
+    node::FcNode<Ctl> fc;
+    std::uint8_t sensorCounter = 0, setpointCounter = 0;
+    std::vector<can::FcStatusRaw> status;
+    std::vector<can::FcHealthRaw> health;
+
+    explicit Rig(node::FcNodeConfig nc = {}) : fc(withArm(nc), *fcPort, clock, ctl) {
+        EXPECT_TRUE(ctl.setTarget(vec<T>(0.3, 0.7, 1.2)));
+    }
+    static node::FcNodeConfig withArm(node::FcNodeConfig nc) {
+        nc.armAtStart = true;
+        nc.telemetryDivider = 0;
+        return nc;
+    }
+    void sensors(const V3& euler, const V3& rates) {
+        ASSERT_EQ(tool->send(can::encodeAttitude<double>(euler, sensorCounter)), hal::IoResult::Done);
+        ASSERT_EQ(tool->send(can::encodeRates<double>(rates, sensorCounter)), hal::IoResult::Done);
+        sensorCounter = static_cast<std::uint8_t>((sensorCounter + 1) & 0xF);
+    }
+    void setpoint(const V3& target) {
+        ASSERT_EQ(tool->send(can::encodeSetpoint<double>(target, setpointCounter)), hal::IoResult::Done);
+        setpointCounter = static_cast<std::uint8_t>((setpointCounter + 1) & 0xF);
+    }
+    /// One sample (when given), poll, tick; returns the tick's MOMENT_CMD and collects status.
+    can::MomentCommandRaw step(const V3* euler = nullptr, const V3* rates = nullptr) {
+        if (euler != nullptr) sensors(*euler, *rates);
+        (void)fc.poll();
+        fc.tick();
+        hal::CanFrame f;
+        can::MomentCommandRaw cmd{};
+        int commands = 0;
+        while (tool->receive(f) == hal::IoResult::Done) {
+            EXPECT_TRUE(can::e2eCrcOk(f)) << std::hex << f.id;
+            if (const auto m = can::decodeMomentCommand(f)) {
+                cmd = *m;
+                ++commands;
+            } else if (const auto s = can::unpackFcStatus(f)) {
+                status.push_back(*s);
+            } else if (const auto h = can::unpackFcHealth(f)) {
+                health.push_back(*h);
+            }
+        }
+        EXPECT_EQ(commands, 1);
+        return cmd;
+    }
+    can::MomentCommandRaw step(const V3& euler, const V3& rates) { return step(&euler, &rates); }
+    /// Ticks until the next FC_STATUS (every 100 ticks), feeding the same sample.
+    void runToStatus(const V3& euler, const V3& rates) {
+        const std::size_t n = status.size();
+        for (int k = 0; k < 100 && status.size() == n; ++k) (void)step(euler, rates);
+        ASSERT_EQ(status.size(), n + 1);
+    }
+};
+
+template <class T>
+class FailSafe : public ::testing::Test {};
+using Scalars = ::testing::Types<float, fixed::Q16>;
+TYPED_TEST_SUITE(FailSafe, Scalars);
+
+TYPED_TEST(FailSafe, ActuatorLimitsClampEachAxisAndTheStatusSaysSo) {
+    // Unlimited, the first command at rest towards (0.3, 0.7, 1.2) is about (0.05, 0.11, 0.14) N m.
+    Rig<TypeParam> free;
+    const auto u = free.step(V3::Zero(), V3::Zero());
+    ASSERT_GT(u.moment[0], 400);
+    ASSERT_GT(u.moment[1], 1000);
+    ASSERT_GT(u.moment[2], 1300);
+    EXPECT_EQ(u.saturated, 0);
+
+    node::FcNodeConfig nc;
+    nc.loop.momentLimit = {0.08f, 0.1f, 0.0f};  // l above its command, m and n below; n held at 0
+    Rig<TypeParam> r(nc);
+    const auto c = r.step(V3::Zero(), V3::Zero());
+    EXPECT_EQ(c.moment[0], u.moment[0]);  // within its limit: unchanged
+    EXPECT_EQ(c.moment[1], 1000);         // 0.1 N m
+    EXPECT_EQ(c.moment[2], 0);
+    EXPECT_EQ(c.saturated, 0b110);
+    r.runToStatus(V3::Zero(), V3::Zero());
+    EXPECT_TRUE(r.status.back().faults & can::fault::kActuatorSaturated);
+    const auto& ls = r.fc.loop().status();
+    EXPECT_EQ(ls.saturatedAxis[0], 0u);
+    EXPECT_EQ(ls.saturatedAxis[1], ls.ticks);
+    EXPECT_EQ(ls.saturatedAxis[2], ls.ticks);
+    EXPECT_EQ(ls.saturatedFrames, ls.ticks);
+    ASSERT_FALSE(r.health.empty());
+    EXPECT_EQ(r.health.back().saturatedFrames, 100u);
+    // The limits in force are the configured ones, in the loop's own scalar.
+    EXPECT_NEAR(toDouble(r.fc.loop().momentLimit()(1)), 0.1, 2e-5);
+}
+
+TYPED_TEST(FailSafe, PitchAtAndBeyondNinetyDegreesStaysFiniteAndIsReported) {
+    Rig<TypeParam> r;
+    const double halfPi = M_PI / 2;
+    int limited = 0;
+    for (const double theta : {1.39, 1.45, halfPi - 1e-4, halfPi, halfPi + 1e-4, 2.0, 3.1, -halfPi, -2.5}) {
+        for (const double rate : {0.0, 3.0, -8.0}) {
+            const auto c = r.step(V3(0.2, theta, -0.4), V3(rate, -rate, 0.5 * rate));
+            // The law's own command, before the frame's clamp: finite and bounded (80 deg and
+            // 8 rad/s ask for up to 8.8 N m; the frame then carries its 3.2767 N m limit).
+            const auto& m = r.fc.loop().lastCommand();
+            for (int i = 0; i < 3; ++i) {
+                const double mi = toDouble(m(i));
+                EXPECT_TRUE(std::isfinite(mi)) << theta << " " << rate;
+                EXPECT_LT(std::abs(mi), 20.0) << theta << " " << rate;
+                const double sent = can::momentFromRaw(c.moment[static_cast<std::size_t>(i)]);
+                EXPECT_NEAR(sent, std::clamp(mi, -3.2768, 3.2767), 1e-4) << theta << " " << rate;
+            }
+            limited += std::abs(theta) > 1.3963 ? 1 : 0;  // 80 deg = 1.39626 rad
+        }
+    }
+    const auto& ls = r.fc.loop().status();
+    EXPECT_EQ(ls.pitchLimitedTicks, static_cast<std::uint64_t>(limited));
+    EXPECT_EQ(ls.nonFiniteOutputs, 0u);
+    r.runToStatus(V3(0, halfPi, 0), V3::Zero());
+    EXPECT_TRUE(r.status.back().faults & can::fault::kPitchLimited);
+    EXPECT_FALSE(r.status.back().faults & can::fault::kNonFinite);
+}
+
+TYPED_TEST(FailSafe, SetpointsAreRejectedPerReasonAndTheLastGoodTargetIsHeld) {
+    Rig<TypeParam> r;
+    r.setpoint(V3(0.1, -0.2, 0.5));
+    (void)r.step(V3::Zero(), V3::Zero());
+    EXPECT_EQ(r.fc.counters().setpointsAccepted, 1u);
+    r.setpoint(V3(0.0, 1.3963, 0.0));   // at the 80 deg limit (1.39626 rad, rounded up by the frame)
+    r.setpoint(V3(0.0, -1.50, 0.0));    // beyond it
+    r.setpoint(V3(0.0, 0.0, 3.2));      // psi0 beyond pi
+    r.setpoint(V3(-3.25, 0.0, 0.0));    // phi0 beyond -pi
+    r.setpoint(V3(M_PI, 0.3, -M_PI));   // +-pi exactly (3.1416 after rounding): accepted
+    (void)r.step(V3::Zero(), V3::Zero());
+    if constexpr (std::is_floating_point_v<TypeParam>) {
+        // Only the API can hand the law a NaN or an infinity (a frame carries integers).
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        EXPECT_EQ(r.fc.setTarget(math::Vec3<float>(0.1f, nan, 0.0f)), control::TargetCheck::NonFinite);
+        EXPECT_EQ(r.fc.setTarget(math::Vec3<float>(0.0f, 0.0f, std::numeric_limits<float>::infinity())),
+                  control::TargetCheck::NonFinite);
+    }
+    const std::uint64_t nonFinite = std::is_floating_point_v<TypeParam> ? 2u : 0u;
+    const auto& n = r.fc.counters();
+    EXPECT_EQ(n.setpointsAccepted, 2u);
+    EXPECT_EQ(n.setpointsPitchAtLimit, 2u);
+    EXPECT_EQ(n.setpointsOutOfRange, 2u);
+    EXPECT_EQ(n.setpointsNonFinite, nonFinite);
+    EXPECT_EQ(n.setpointsRejected, 4u + nonFinite);
+    EXPECT_NEAR(toDouble(r.ctl.target()(0)), M_PI, 1e-4);
+    EXPECT_NEAR(toDouble(r.ctl.target()(1)), 0.3, 1e-4);
+    // No setpoint for 2 s: the target is held (not zeroed) and still flown towards.
+    for (int k = 0; k < 2000; ++k) (void)r.step(V3::Zero(), V3::Zero());
+    EXPECT_NEAR(toDouble(r.ctl.target()(1)), 0.3, 1e-4);
+    EXPECT_GT(r.step(V3::Zero(), V3::Zero()).moment[1], 0);  // pitching up towards 0.3 rad
+    ASSERT_FALSE(r.health.empty());
+    const can::FcHealthRaw& h = r.health.back();
+    EXPECT_EQ(h.setpointsPitchAtLimit, 2u);
+    EXPECT_EQ(h.setpointsOutOfRange, 2u);
+    EXPECT_EQ(h.setpointsNonFinite, nonFinite);
+    // The first status frame (after the rejections) carried the flag; later ones do not.
+    EXPECT_TRUE(r.status.front().faults & can::fault::kSetpointRejected);
+    EXPECT_FALSE(r.status.back().faults & can::fault::kSetpointRejected);
+}
+
+TYPED_TEST(FailSafe, SensorTimeoutIsConfigurableZeroesTheMomentsAndRecovers) {
+    node::FcNodeConfig nc;
+    nc.sensorTimeoutTicks = 10;
+    Rig<TypeParam> r(nc);
+    const V3 euler(0.1, 0.1, 0.1);
+    ASSERT_NE(r.step(euler, V3::Zero()).moment[0], 0);
+    for (int k = 0; k < 10; ++k) EXPECT_NE(r.step().moment[0], 0) << k;  // the held sample
+    for (int k = 0; k < 50; ++k) EXPECT_EQ(r.step().moment, (std::array<std::int16_t, 3>{0, 0, 0})) << k;
+    EXPECT_EQ(r.fc.loop().status().sensorMisses, 50u);
+    EXPECT_NE(r.step(euler, V3::Zero()).moment[0], 0);  // fresh data: flying again
+    r.runToStatus(euler, V3::Zero());
+    EXPECT_TRUE(r.status.front().faults & can::fault::kSensorTimeout);
+    r.runToStatus(euler, V3::Zero());
+    EXPECT_FALSE(r.status.back().faults & can::fault::kSensorTimeout);  // recovered: flag clears
+}
+
+/// The loop alone, fed through the HAL sensor, which can carry NaN and huge values.
+template <class T>
+struct LoopRig {
+    using Ctl = control::FuzzySmc<T>;
+    sim::SilConfig cfg = sim::defaultConfig();
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    hal::host::VirtualCanPort* fc = net.attach();
+    hal::host::VirtualCanPort* act = net.attach();
+    hal::host::SimAttitudeSensor sensor;
+    Ctl ctl{sim::smcParams<T>(cfg), control::FuzzyBound<T>(sim::fuzzyParams<T>(cfg)), sim::smcDerived<T>(cfg)};
+    loop::AttitudeLoop<Ctl> loop{loop::LoopConfig{}, sensor, *fc, clock, ctl};
+    can::MomentCommandRaw tick(const hal::AttitudeSample& s) {
+        sensor.publish(s);
+        loop.tick();
+        hal::CanFrame f;
+        EXPECT_EQ(act->receive(f), hal::IoResult::Done);
+        return can::decodeMomentCommand(f).value_or(can::MomentCommandRaw{});
+    }
+};
+
+TYPED_TEST(FailSafe, NaNOrInfinitySamplesNeverReachTheActuators) {
+    LoopRig<TypeParam> r;
+    ASSERT_TRUE(r.ctl.setTarget(vec<TypeParam>(0.3, 0.7, 1.2)));
+    hal::AttitudeSample good{};
+    ASSERT_NE(r.tick(good).moment[2], 0);
+    for (const float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                            -std::numeric_limits<float>::infinity()}) {
+        for (int field = 0; field < 6; ++field) {
+            hal::AttitudeSample s = good;
+            (&s.phi)[field] = bad;
+            EXPECT_EQ(r.tick(s).moment, (std::array<std::int16_t, 3>{0, 0, 0})) << field;
+        }
+    }
+    EXPECT_EQ(r.loop.status().nonFiniteInputs, 18u);
+    EXPECT_NE(r.tick(good).moment[2], 0);  // the next good sample flies again
+}
+
+TYPED_TEST(FailSafe, HugeRatesGiveNoNonFiniteCommand) {
+    // 1e30 rad/s is finite but squares past float's range: the float law's moments come out
+    // Inf/NaN, which the loop replaces by zero (and resets the law); Q16 saturates instead and
+    // counts an arithmetic overflow. Either way the frame carries finite, bounded moments.
+    LoopRig<TypeParam> r;
+    ASSERT_TRUE(r.ctl.setTarget(vec<TypeParam>(0.3, 0.7, 1.2)));
+    hal::AttitudeSample s{};
+    s.theta = 0.5f;
+    s.p = 1e30f;
+    s.q = -1e30f;
+    s.r = 1e30f;
+    const auto c = r.tick(s);
+    const auto& ls = r.loop.status();
+    if constexpr (std::is_floating_point_v<TypeParam>) {
+        EXPECT_EQ(ls.nonFiniteOutputs, 1u);
+        EXPECT_EQ(c.moment, (std::array<std::int16_t, 3>{0, 0, 0}));
+    } else {
+        EXPECT_EQ(ls.nonFiniteOutputs, 0u);
+        EXPECT_EQ(ls.arithmeticOverflows, 1u);
+    }
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(std::isfinite(toDouble(r.loop.lastCommand()(i))));
+    // And after it, a normal sample gives the normal first command (the Sdot filter holds no NaN).
+    LoopRig<TypeParam> fresh;
+    ASSERT_TRUE(fresh.ctl.setTarget(vec<TypeParam>(0.3, 0.7, 1.2)));
+    hal::AttitudeSample rest{};
+    const auto expect = fresh.tick(rest);
+    if constexpr (std::is_floating_point_v<TypeParam>) {
+        EXPECT_EQ(r.tick(rest).moment, expect.moment);
+    }
+}
+
+}  // namespace
