@@ -74,6 +74,10 @@ foreach(pil q16 float instructions)
            ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f4/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(pil.${pil} PROPERTIES LABELS pil TIMEOUT 900)
 endforeach()
+# The image starts the IWDG and reloads it from its superloop (QEMU logs the unmodelled block).
+add_test(NAME pil.watchdog_kicks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/watchdog_kicks.sh
+         ${PROJECT_SOURCE_DIR}/build/stm32f4/bin)
+set_tests_properties(pil.watchdog_kicks PROPERTIES LABELS pil TIMEOUT 60)
 
 # STM32F4 drivers against register fakes: the board's driver sources compiled for the host.
 file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)

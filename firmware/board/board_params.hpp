@@ -26,6 +26,10 @@ struct BoardParams {
     std::array<double, 3> target{0.3, 0.7, 1.2};
     double telemetryHz = 100.0;
     double statusHz = 10.0;
+    /// Independent-watchdog timeout [ms]: a superloop that stops for this long (a hung tick, a
+    /// parser that never returns) resets the board. 50 ms = 50 control periods; the LSI's spread
+    /// makes it 34-94 ms in practice (hal/stm32f4/README.md).
+    unsigned watchdogMs = 50;
 };
 
 inline constexpr BoardParams kBoardParams{};

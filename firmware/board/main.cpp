@@ -7,6 +7,11 @@
 // FSMC_SEMIHOSTING it prints FSMC-READY at start and, when the host closes the SLCAN channel,
 // FSMC-STATS with the SysTick cycles of each tick and of the bare control law, and the stack's
 // high-water mark, then exits through semihosting.
+//
+// The independent watchdog runs from the start of the loop (board_params.hpp: 50 ms) and is
+// reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
+// tick or a receive that hangs stops the reloads and the IWDG resets the board. (QEMU does not
+// model the IWDG: there the writes are only logged, see tests/board/watchdog_kicks.sh.)
 #include "board_params.hpp"
 #include "semihosting.hpp"
 
@@ -14,6 +19,7 @@
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/board.hpp"
+#include "fsmc/hal/stm32f4/iwdg.hpp"
 #include "fsmc/hal/stm32f4/systick.hpp"
 #include "fsmc/hal/stm32f4/usart.hpp"
 #include "fsmc/math/q16.hpp"
@@ -209,7 +215,16 @@ extern "C" int appMain() {
     fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME "\n");
 #endif
     CycleStats tick;
+    static st::Iwdg watchdog(st::iwdg());
+    (void)watchdog.start(bp.watchdogMs);  // false: still running, with the reset values (512 ms)
+    const std::uint32_t kickCycles = clocks.sysclkHz / 1000u;
+    std::uint32_t lastKick = st::sysTickNow(st::sysTick());
     while (!bus.closedAfterOpen()) {
+        const std::uint32_t now = st::sysTickNow(st::sysTick());
+        if (st::elapsedTicks(lastKick, now) >= kickCycles) {
+            watchdog.kick();
+            lastKick = now;
+        }
         if (fc.poll() == 0) continue;
         const std::uint32_t t0 = st::sysTickNow(st::sysTick());
         fc.tick();
