@@ -10,13 +10,16 @@
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/rt_pacer.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -286,6 +289,24 @@ TYPED_TEST(FailSafe, HugeRatesGiveNoNonFiniteCommand) {
     if constexpr (std::is_floating_point_v<TypeParam>) {
         EXPECT_EQ(r.tick(rest).moment, expect.moment);
     }
+}
+
+TEST(LoopOverrun, ATickThatRunsPastItsPeriodAndOneThatStartsLateAreBothSeen) {
+    // Real time, but only lower bounds are asserted: a sleep lasts at least what was asked.
+    sim::RtPacer pacer(1'000'000);  // 1 ms
+    pacer.start();
+    (void)pacer.waitNext();
+    std::this_thread::sleep_for(std::chrono::milliseconds(3));  // the tick's work takes 3 periods
+    EXPECT_TRUE(pacer.behind());       // ran past the next deadline
+    EXPECT_TRUE(pacer.waitNext());     // and so the next tick starts >= 1 period late
+    EXPECT_GE(pacer.stats().deadlineMisses, 1u);
+    // The node counts what the caller's pacing saw, and FC_STATUS reports it.
+    Rig<float> r;
+    r.fc.noteOverrun();
+    r.fc.noteOverrun();
+    r.runToStatus(V3::Zero(), V3::Zero());
+    EXPECT_EQ(r.status.back().loopOverruns, 2u);
+    EXPECT_TRUE(r.status.back().faults & can::fault::kLoopOverrun);
 }
 
 }  // namespace

@@ -37,14 +37,15 @@ void RtPacer::start() {
     latenessUs_.reserve(1 << 16);
 }
 
-void RtPacer::waitNext() {
+bool RtPacer::waitNext() {
     timespec ts{};
     ts.tv_sec = static_cast<time_t>(nextNs_ / 1'000'000'000ull);
     ts.tv_nsec = static_cast<long>(nextNs_ % 1'000'000'000ull);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
     const std::uint64_t now = nowNs();
-    latenessUs_.push_back(static_cast<double>(now - nextNs_) / 1000.0);
+    const std::uint64_t lateNs = now - nextNs_;
+    latenessUs_.push_back(static_cast<double>(lateNs) / 1000.0);
     nextNs_ += periodNs_;
     // Far behind (the process was descheduled): resume from now instead of bursting to catch up.
     if (now > nextNs_ + periodNs_) {
@@ -52,6 +53,7 @@ void RtPacer::waitNext() {
         skipped_ += behind;
         nextNs_ += behind * periodNs_;
     }
+    return lateNs >= periodNs_;
 }
 
 JitterStats RtPacer::stats() const {

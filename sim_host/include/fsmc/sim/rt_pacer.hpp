@@ -23,7 +23,8 @@ public:
     void start();
     /// Sleep until the next absolute deadline; records how late the wake-up was. A deadline that
     /// has already passed by more than a period is counted as a miss and skipped (no catch-up burst).
-    void waitNext();
+    /// Returns true when this wake-up was a whole period or more late (the tick starts late).
+    bool waitNext();
     [[nodiscard]] JitterStats stats() const;
     /// True when the next deadline has already passed (the work of this period overran it).
     [[nodiscard]] bool behind() const noexcept { return nowNs() > nextNs_; }
