@@ -92,3 +92,5 @@ fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sil)
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
 set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sil)
+# fsmc-sil's --fault-* options: the same run as the same faults in config.json; bad values rejected.
+add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fault_options.sh $<TARGET_FILE:fsmc-sil>)

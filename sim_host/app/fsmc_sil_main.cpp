@@ -3,6 +3,7 @@
 //   fsmc-sil --out out/paper/fsmc                     the paper's scenario, fuzzy SMC, 1 dBW noise
 //   fsmc-sil --controller smc --no-noise --out DIR    the constant-bound SMC without noise
 //   fsmc-sil --config DIR/config.json --out DIR2      reproduce a run exactly
+//   fsmc-sil --transport can --fault-bus-off 2,2.05 --out DIR   a 50 ms bus-off burst
 //
 // Options on the command line override the --config file, which overrides the defaults.
 #include "fsmc/sim/cli_common.hpp"
@@ -13,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <exception>
@@ -20,7 +22,71 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
+namespace {
+
+/// A whole-string decimal number, or nullopt ("0.05", "1e-3"; not "", "x", "1,", "nan").
+std::optional<double> parseNumber(const std::string& text) {
+    if (text.empty()) return std::nullopt;
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+        v = std::stod(text, &used);
+    } catch (const std::exception&) {
+        return std::nullopt;
+    }
+    if (used != text.size() || !std::isfinite(v)) return std::nullopt;
+    return v;
+}
+
+/// "NAME=NUMBER" -> (NAME, NUMBER); the name's validity is checked by validate().
+std::optional<std::pair<std::string, double>> parseNamed(const std::string& text) {
+    const auto eq = text.find('=');
+    if (eq == std::string::npos || eq == 0) return std::nullopt;
+    const auto v = parseNumber(text.substr(eq + 1));
+    if (!v) return std::nullopt;
+    return std::make_pair(text.substr(0, eq), *v);
+}
+
+/// "A,B" -> (A, B); the window's validity (0 <= t0 < t1) is checked by validate().
+std::optional<std::pair<double, double>> parsePair(const std::string& text) {
+    const auto comma = text.find(',');
+    if (comma == std::string::npos) return std::nullopt;
+    const auto a = parseNumber(text.substr(0, comma));
+    const auto b = parseNumber(text.substr(comma + 1));
+    if (!a || !b) return std::nullopt;
+    return std::make_pair(*a, *b);
+}
+
+/// CLI11 validators: the syntax of the fault options (exit 2 with one line, like any bad option).
+CLI::Validator namedNumber(const char* what) {
+    return CLI::Validator(
+        [what](std::string& s) -> std::string {
+            return parseNamed(s) ? std::string() : "'" + s + "' is not NAME=" + what + " (e.g. MOMENT_CMD=" +
+                                                       (std::string(what) == "TICKS" ? "1" : "0.05") + ")";
+        },
+        "");
+}
+CLI::Validator numberPair(const char* a, const char* b) {
+    return CLI::Validator(
+        [a, b](std::string& s) -> std::string {
+            return parsePair(s) ? std::string() : "'" + s + "' is not " + a + "," + b + " (two numbers)";
+        },
+        "");
+}
+CLI::Validator wholeTicks() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            const auto p = parseNamed(s);
+            if (p && p->second == std::floor(p->second)) return {};
+            return "'" + s + "' is not NAME=TICKS with a whole number of ticks (e.g. MOMENT_CMD=1)";
+        },
+        "");
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-sil: the fuzzy sliding-mode attitude loop against the simulated mini-UAV"};
@@ -31,6 +97,9 @@ int main(int argc, char** argv) {
     std::optional<std::uint64_t> seed;
     std::vector<double> target;
     bool noNoise = false, printConfig = false, quiet = false;
+    std::vector<std::string> faultLoss, faultDelay, faultDuplicate, faultCorrupt, faultBusOff;
+    std::string faultBlackout, faultStuck, faultNoise, faultNoiseWindow;
+    std::optional<std::uint64_t> faultSeed;
 
     app.add_option("--config", configPath, "JSON file with any parameters (see docs/sil.md)")
         ->check(CLI::ExistingFile);
@@ -52,6 +121,26 @@ int main(int argc, char** argv) {
     app.add_option("--bus", busIf, "Run over this real SocketCAN interface (e.g. vcan0) instead of the "
                                    "in-process bus; implies --transport can");
     app.add_option("--log-interface", logIf, "Interface name written into bus.log (canplayer replays onto it)");
+    // Fault injection (transport can; docs/sil.md): added to / overriding the config's "faults".
+    app.add_option("--fault-loss", faultLoss, "Drop frames of message NAME with probability P (repeatable)")
+        ->check(namedNumber("P"))->type_name("NAME=P");
+    app.add_option("--fault-delay", faultDelay, "Delay every frame of NAME by TICKS control ticks (repeatable)")
+        ->check(wholeTicks())->type_name("NAME=TICKS");
+    app.add_option("--fault-duplicate", faultDuplicate, "Send a frame of NAME twice with probability P (repeatable)")
+        ->check(namedNumber("P"))->type_name("NAME=P");
+    app.add_option("--fault-corrupt", faultCorrupt, "Flip one payload bit of a frame of NAME with probability P (repeatable)")
+        ->check(namedNumber("P"))->type_name("NAME=P");
+    app.add_option("--fault-blackout", faultBlackout, "No ATTITUDE/RATES frames in [T0, T1) s")
+        ->check(numberPair("T0", "T1"))->type_name("T0,T1");
+    app.add_option("--fault-bus-off", faultBusOff, "Bus-off in [T0, T1) s: every send refused (repeatable)")
+        ->check(numberPair("T0", "T1"))->type_name("T0,T1");
+    app.add_option("--fault-stuck", faultStuck, "ATTITUDE/RATES values frozen in [T0, T1) s")
+        ->check(numberPair("T0", "T1"))->type_name("T0,T1");
+    app.add_option("--fault-sensor-noise", faultNoise, "Extra sensor noise: std. dev. on attitude [rad], rates [rad/s]")
+        ->check(numberPair("ATT_RAD", "RATES_RAD_S"))->type_name("ATT_RAD,RATES_RAD_S");
+    app.add_option("--fault-sensor-noise-window", faultNoiseWindow, "The extra sensor noise only in [T0, T1) s")
+        ->check(numberPair("T0", "T1"))->type_name("T0,T1");
+    app.add_option("--fault-seed", faultSeed, "Seed of the fault decisions and the sensor noise");
     app.add_flag("--print-config", printConfig, "Print the configuration that would run, and exit");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
 
@@ -70,6 +159,29 @@ int main(int argc, char** argv) {
         if (!target.empty()) cfg.target = {target[0], target[1], target[2]};
         if (!transport.empty()) cfg.transport = transport;
         if (!busIf.empty()) cfg.transport = "can";
+        // Faults: tables and bus-off windows extend the config's, the rest override it. The
+        // syntax was checked by the validators above; the values are checked by validate().
+        fsmc::sim::FaultConfig& fc = cfg.faults;
+        for (const auto& s : faultLoss) fc.loss.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
+        for (const auto& s : faultDuplicate) fc.duplicate.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
+        for (const auto& s : faultCorrupt) fc.corrupt.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
+        for (const auto& s : faultDelay) {
+            const auto p = *parseNamed(s);
+            if (!(p.second >= -1e6 && p.second <= 1e6)) {
+                throw std::invalid_argument("config: 'faults.delay_ticks." + p.first + "' must be in 0..1000 ticks");
+            }
+            fc.delayTicks.insert_or_assign(p.first, static_cast<int>(p.second));
+        }
+        if (!faultBlackout.empty()) fc.sensorBlackout = parsePair(faultBlackout);
+        for (const auto& s : faultBusOff) fc.busOff.push_back(*parsePair(s));
+        if (!faultStuck.empty()) fc.sensorStuck = parsePair(faultStuck);
+        if (!faultNoise.empty()) {
+            const auto p = *parsePair(faultNoise);
+            fc.sensorNoise.attitudeRad = p.first;
+            fc.sensorNoise.ratesRadS = p.second;
+        }
+        if (!faultNoiseWindow.empty()) fc.sensorNoise.window = parsePair(faultNoiseWindow);
+        if (faultSeed) fc.seed = *faultSeed;
         fsmc::sim::validate(cfg);
 
         if (printConfig) {

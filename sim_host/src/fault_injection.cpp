@@ -2,6 +2,8 @@
 
 #include "fsmc/can/protocol.hpp"
 
+#include <cmath>
+
 namespace fsmc::sim {
 
 namespace {
@@ -13,10 +15,26 @@ std::string messageName(std::uint32_t id) {
     return {};
 }
 
+/// First tick at or after time t [s]: ceil(t / dt), with 1e-9 tick of slack for t/dt's rounding.
+std::int64_t firstTickAtOrAfter(double t, double dt) noexcept {
+    return static_cast<std::int64_t>(std::ceil(t / dt - 1e-9));
+}
+
 }  // namespace
 
+bool tickInWindow(std::int64_t k, double dt, const TimeWindow& w) noexcept {
+    return k >= firstTickAtOrAfter(w.first, dt) && k < firstTickAtOrAfter(w.second, dt);
+}
+
+bool FaultConfig::busOffAt(std::int64_t k, double dt) const noexcept {
+    for (const TimeWindow& w : busOff) {
+        if (tickInWindow(k, dt, w)) return true;
+    }
+    return false;
+}
+
 FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt)
-    : inner_(inner), cfg_(cfg), rng_(cfg.seed * 0x9E3779B97F4A7C15ull + stream), dt_(dt) {}
+    : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt) {}
 
 bool FaultyBus::roll(const std::map<std::string, double>& table, const std::string& name) noexcept {
     const auto it = table.find(name);
@@ -25,8 +43,15 @@ bool FaultyBus::roll(const std::map<std::string, double>& table, const std::stri
 
 void FaultyBus::beginTick(std::int64_t k) {
     tick_ = k;
+    const bool busOff = cfg_.busOffAt(k, dt_);
     while (!delayed_.empty() && delayed_.front().first <= k) {
-        (void)inner_.send(delayed_.front().second);
+        // A frame that comes due while the controller is bus-off is lost with the rest of its
+        // transmit queue (as a CAN controller entering bus-off aborts its pending requests).
+        if (busOff) {
+            ++faults_.busOffLost;
+        } else {
+            (void)inner_.send(delayed_.front().second);
+        }
         delayed_.pop_front();
     }
 }
@@ -34,11 +59,14 @@ void FaultyBus::beginTick(std::int64_t k) {
 hal::IoResult FaultyBus::send(const hal::CanFrame& frame) noexcept {
     ++faults_.sent;
     const std::string name = messageName(frame.id);
-    const double t = static_cast<double>(tick_) * dt_;
     if (cfg_.sensorBlackout && (frame.id == can::kAttitudeId || frame.id == can::kRatesId) &&
-        t >= cfg_.sensorBlackout->first && t < cfg_.sensorBlackout->second) {
+        tickInWindow(tick_, dt_, *cfg_.sensorBlackout)) {
         ++faults_.blackedOut;
         return hal::IoResult::Done;  // the sender cannot tell: the sensor is silent
+    }
+    if (cfg_.busOffAt(tick_, dt_)) {
+        ++faults_.busOffRefused;
+        return hal::IoResult::Error;  // the controller refuses, as bxCAN / SocketCAN in bus-off
     }
     if (roll(cfg_.loss, name)) {
         ++faults_.dropped;

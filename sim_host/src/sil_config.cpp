@@ -5,9 +5,12 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 namespace fsmc::sim {
 
@@ -95,13 +98,21 @@ nlohmann::json toJson(const SilConfig& c) {
     j["seed"] = c.seed;
     j["transport"] = c.transport;
     j["telemetry_hz"] = c.telemetryHz;
+    auto window = [](const std::optional<TimeWindow>& w) {
+        return w ? json::array({w->first, w->second}) : json(nullptr);
+    };
+    json busOff = json::array();
+    for (const TimeWindow& w : c.faults.busOff) busOff.push_back(json::array({w.first, w.second}));
     j["faults"] = {{"loss", c.faults.loss},
                    {"delay_ticks", c.faults.delayTicks},
                    {"duplicate", c.faults.duplicate},
                    {"corrupt", c.faults.corrupt},
-                   {"sensor_blackout", c.faults.sensorBlackout
-                                           ? json::array({c.faults.sensorBlackout->first, c.faults.sensorBlackout->second})
-                                           : json(nullptr)},
+                   {"sensor_blackout", window(c.faults.sensorBlackout)},
+                   {"bus_off", busOff},
+                   {"sensor_stuck", window(c.faults.sensorStuck)},
+                   {"sensor_noise", {{"attitude_rad", c.faults.sensorNoise.attitudeRad},
+                                     {"rates_rad_s", c.faults.sensorNoise.ratesRadS},
+                                     {"window", window(c.faults.sensorNoise.window)}}},
                    {"seed", c.faults.seed}};
     return j;
 }
@@ -164,27 +175,62 @@ SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
     if (has("telemetry_hz")) c.telemetryHz = getNumber(j["telemetry_hz"], "telemetry_hz");
     if (has("faults")) {
         const json& f = j["faults"];
-        checkKeys(f, "'faults'", {"loss", "delay_ticks", "duplicate", "corrupt", "sensor_blackout", "seed"});
+        checkKeys(f, "'faults'", {"loss", "delay_ticks", "duplicate", "corrupt", "sensor_blackout", "bus_off",
+                                  "sensor_stuck", "sensor_noise", "seed"});
         auto table = [&](const char* key, auto& out) {
             if (!f.contains(key)) return;
-            checkKeys(f[key], std::string("'faults.") + key + "'", messageNameSet());
+            if (!f[key].is_object()) fail(std::string("config: 'faults.") + key + "' must be a JSON object");
             out.clear();
             for (const auto& [name, v] : f[key].items()) {
-                const double x = getNumber(v, std::string("faults.") + key + "." + name);
+                const std::string where = std::string("faults.") + key + "." + name;
                 using V = typename std::decay_t<decltype(out)>::mapped_type;
-                out[name] = static_cast<V>(x);
+                if constexpr (std::is_integral_v<V>) {
+                    if (!v.is_number_integer()) fail("config: '" + where + "' must be an integer");
+                    const auto x = v.template get<std::int64_t>();
+                    if (x < -1000000 || x > 1000000) fail("config: '" + where + "' must be in 0..1000");
+                    out[name] = static_cast<V>(x);
+                } else {
+                    out[name] = static_cast<V>(getNumber(v, where));
+                }
             }
         };
         table("loss", c.faults.loss);
         table("delay_ticks", c.faults.delayTicks);
         table("duplicate", c.faults.duplicate);
         table("corrupt", c.faults.corrupt);
-        if (f.contains("sensor_blackout")) {
-            if (f["sensor_blackout"].is_null()) {
-                c.faults.sensorBlackout.reset();
+        // A window [t0, t1] or null.
+        auto optWindow = [&](const json& w, const std::string& key, std::optional<TimeWindow>& out) {
+            if (w.is_null()) {
+                out.reset();
             } else {
-                const auto w = getArray<2>(f["sensor_blackout"], "faults.sensor_blackout");
-                c.faults.sensorBlackout = std::make_pair(w[0], w[1]);
+                const auto a = getArray<2>(w, key);
+                out = std::make_pair(a[0], a[1]);
+            }
+        };
+        if (f.contains("sensor_blackout")) optWindow(f["sensor_blackout"], "faults.sensor_blackout", c.faults.sensorBlackout);
+        if (f.contains("sensor_stuck")) optWindow(f["sensor_stuck"], "faults.sensor_stuck", c.faults.sensorStuck);
+        if (f.contains("bus_off")) {
+            const json& b = f["bus_off"];
+            if (!b.is_array()) fail("config: 'faults.bus_off' must be a list of [t0, t1] windows");
+            c.faults.busOff.clear();
+            for (std::size_t i = 0; i < b.size(); ++i) {
+                const auto a = getArray<2>(b[i], "faults.bus_off[" + std::to_string(i) + "]");
+                c.faults.busOff.emplace_back(a[0], a[1]);
+            }
+        }
+        if (f.contains("sensor_noise")) {
+            const json& n = f["sensor_noise"];
+            if (n.is_null()) {
+                c.faults.sensorNoise = SensorNoiseConfig{};
+            } else {
+                checkKeys(n, "'faults.sensor_noise'", {"attitude_rad", "rates_rad_s", "window"});
+                if (n.contains("attitude_rad")) {
+                    c.faults.sensorNoise.attitudeRad = getNumber(n["attitude_rad"], "faults.sensor_noise.attitude_rad");
+                }
+                if (n.contains("rates_rad_s")) {
+                    c.faults.sensorNoise.ratesRadS = getNumber(n["rates_rad_s"], "faults.sensor_noise.rates_rad_s");
+                }
+                if (n.contains("window")) optWindow(n["window"], "faults.sensor_noise.window", c.faults.sensorNoise.window);
             }
         }
         if (f.contains("seed")) {
@@ -247,20 +293,49 @@ void validate(const SilConfig& c) {
     if (!(c.telemetryHz >= 0.0 && c.telemetryHz <= 1.0 / c.dt + 1e-9)) {
         fail("config: 'telemetry_hz' must be in [0, 1/dt] Hz");
     }
-    for (const auto* t : {&c.faults.loss, &c.faults.duplicate, &c.faults.corrupt}) {
+    // Faults: every check of the JSON and the command-line paths is here.
+    static const std::set<std::string> kNames = messageNameSet();
+    auto knownName = [&](const std::string& key, const std::string& name) {
+        if (kNames.count(name) == 0) {
+            std::string list;
+            for (const auto& n : kNames) list += (list.empty() ? "" : ", ") + n;
+            fail("config: unknown message '" + name + "' in 'faults." + key + "' (messages: " + list + ")");
+        }
+    };
+    const std::pair<const char*, const std::map<std::string, double>*> probTables[] = {
+        {"loss", &c.faults.loss}, {"duplicate", &c.faults.duplicate}, {"corrupt", &c.faults.corrupt}};
+    for (const auto& [key, t] : probTables) {
         for (const auto& [name, p] : *t) {
-            if (!(p >= 0.0 && p <= 1.0)) fail("config: fault probabilities must be in [0, 1] (" + name + ")");
+            knownName(key, name);
+            if (!(p >= 0.0 && p <= 1.0)) {
+                fail(std::string("config: 'faults.") + key + "." + name + "' is a probability: it must be in [0, 1]");
+            }
         }
     }
     for (const auto& [name, d] : c.faults.delayTicks) {
-        if (d < 0 || d > 1000) fail("config: 'faults.delay_ticks." + name + "' must be in 0..1000");
+        knownName("delay_ticks", name);
+        if (d < 0 || d > 1000) fail("config: 'faults.delay_ticks." + name + "' must be in 0..1000 ticks");
     }
-    if (c.faults.sensorBlackout && !(c.faults.sensorBlackout->first >= 0.0 &&
-                                     c.faults.sensorBlackout->second > c.faults.sensorBlackout->first)) {
-        fail("config: 'faults.sensor_blackout' must be [t0, t1] with 0 <= t0 < t1");
+    auto checkWindow = [](const TimeWindow& w, const std::string& key) {
+        if (!(std::isfinite(w.first) && std::isfinite(w.second) && w.first >= 0.0 && w.second > w.first)) {
+            fail("config: '" + key + "' must be a window [t0, t1] s with 0 <= t0 < t1");
+        }
+    };
+    if (c.faults.sensorBlackout) checkWindow(*c.faults.sensorBlackout, "faults.sensor_blackout");
+    for (std::size_t i = 0; i < c.faults.busOff.size(); ++i) {
+        checkWindow(c.faults.busOff[i], "faults.bus_off[" + std::to_string(i) + "]");
     }
+    if (c.faults.sensorStuck) checkWindow(*c.faults.sensorStuck, "faults.sensor_stuck");
+    const SensorNoiseConfig& sn = c.faults.sensorNoise;
+    if (!(sn.attitudeRad >= 0.0 && sn.attitudeRad <= 1.0)) {
+        fail("config: 'faults.sensor_noise.attitude_rad' must be in [0, 1] rad");
+    }
+    if (!(sn.ratesRadS >= 0.0 && sn.ratesRadS <= 10.0)) {
+        fail("config: 'faults.sensor_noise.rates_rad_s' must be in [0, 10] rad/s");
+    }
+    if (sn.window) checkWindow(*sn.window, "faults.sensor_noise.window");
     if (c.faults.any() && c.transport != "can") {
-        fail("config: fault injection needs transport \"can\" (the faults act on CAN frames)");
+        fail("config: fault injection needs transport \"can\" (--transport can: the faults act on CAN frames)");
     }
     if (c.noiseDbw && !(*c.noiseDbw >= -200.0 && *c.noiseDbw <= 60.0)) {
         fail("config: 'noise_dbw' must be in [-200, 60] dBW, or null for no noise");

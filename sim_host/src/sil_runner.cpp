@@ -397,10 +397,22 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
                 {"commands_wrong_crc", r.actuator.commandsWrongCrc},
                 {"ticks_without_frame", r.actuator.ticksWithoutFrame}};
     auto faultJson = [](const FaultCounters& f) {
-        return nlohmann::json{{"sent", f.sent},         {"dropped", f.dropped},     {"delayed", f.delayed},
-                              {"duplicated", f.duplicated}, {"corrupted", f.corrupted}, {"blacked_out", f.blackedOut}};
+        return nlohmann::json{{"sent", f.sent},
+                              {"dropped", f.dropped},
+                              {"delayed", f.delayed},
+                              {"duplicated", f.duplicated},
+                              {"corrupted", f.corrupted},
+                              {"blacked_out", f.blackedOut},
+                              {"bus_off_refused", f.busOffRefused},
+                              {"bus_off_lost", f.busOffLost}};
     };
-    if (cfg.faults.any()) s["faults"] = {{"fc_frames", faultJson(r.fcFaults)}, {"vehicle_frames", faultJson(r.vehicleFaults)}};
+    if (cfg.faults.any()) {
+        s["faults"] = {{"fc_frames", faultJson(r.fcFaults)},
+                       {"vehicle_frames", faultJson(r.vehicleFaults)},
+                       {"sensor", {{"stuck_samples", r.sensorFaults.stuckSamples},
+                                   {"noisy_samples", r.sensorFaults.noisySamples},
+                                   {"send_failures", r.sensorFaults.sendFailures}}}};
+    }
     s["wall_s"] = r.wallSeconds;
     s["realtime_factor"] = r.wallSeconds > 0.0 ? nlohmann::json(cfg.duration / r.wallSeconds) : nlohmann::json(nullptr);
     writeText(dir / "summary.json", s.dump(2) + "\n");

@@ -35,6 +35,7 @@ VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus)
       plant_(plantParams(cfg)),
       noise_(cfg.seed, cfg.noiseDbw),
       cmdRx_(can::kMomentCommandId, 2),
+      sensorNoise_(faultStreamSeed(cfg.faults.seed, kSensorNoiseStream), 1.0),
       digest_(std::make_shared<Digest>()) {
     validate(cfg);
     Vector6d x0;
@@ -45,9 +46,31 @@ VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus)
 
 void VehicleNode::publishSensors() {
     const Vector6d& x = plant_.state();
+    Eigen::Vector3d measured = x.head<3>();
+    Eigen::Vector3d rates = x.tail<3>();
+    const FaultConfig& fc = cfg_.faults;
+    if (fc.sensorNoise.any() && (!fc.sensorNoise.window || tickInWindow(k_, cfg_.dt, *fc.sensorNoise.window))) {
+        // Six draws per sample, always in the order phi, theta, psi, P, Q, R.
+        for (Eigen::Index i = 0; i < 3; ++i) measured(i) += fc.sensorNoise.attitudeRad * sensorNoise_.next();
+        for (Eigen::Index i = 0; i < 3; ++i) rates(i) += fc.sensorNoise.ratesRadS * sensorNoise_.next();
+        ++counters_.sensorNoisySamples;
+    }
     // Bank and heading go on the wire wrapped into [-pi, pi) (int16 at 1e-4 rad spans +-3.2767).
-    const Eigen::Vector3d euler(std::remainder(x(0), 2.0 * M_PI), x(1), std::remainder(x(2), 2.0 * M_PI));
-    const Eigen::Vector3d rates = x.tail<3>();
+    Eigen::Vector3d euler(std::remainder(measured(0), 2.0 * M_PI), measured(1), std::remainder(measured(2), 2.0 * M_PI));
+    if (fc.sensorStuck && tickInWindow(k_, cfg_.dt, *fc.sensorStuck)) {
+        if (!haveLastSample_) {  // stuck from t = 0: frozen at the first sample
+            lastEuler_ = euler;
+            lastRates_ = rates;
+            haveLastSample_ = true;
+        }
+        euler = lastEuler_;
+        rates = lastRates_;
+        ++counters_.sensorStuckSamples;
+    } else {
+        lastEuler_ = euler;
+        lastRates_ = rates;
+        haveLastSample_ = true;
+    }
     if (bus_.send(can::encodeAttitude<double>(euler, sensorCounter_)) != hal::IoResult::Done) ++counters_.sendFailures;
     if (bus_.send(can::encodeRates<double>(rates, sensorCounter_)) != hal::IoResult::Done) ++counters_.sendFailures;
     sensorCounter_ = static_cast<std::uint8_t>((sensorCounter_ + 1) & 0x0F);
@@ -126,6 +149,9 @@ void VehicleNode::exportTo(SilResult& res, bool keepRows) {
     res.actuator.ticksWithoutFrame = counters_.stepsWithoutCommand;
     res.actuator.commandsRejected = counters_.commandsRejected;
     res.actuator.commandsWrongCrc = cmdRx_.counters().wrongCrc;
+    res.sensorFaults.stuckSamples = counters_.sensorStuckSamples;
+    res.sensorFaults.noisySamples = counters_.sensorNoisySamples;
+    res.sensorFaults.sendFailures = counters_.sendFailures;
     if (keepRows) res.rows = std::move(rows_);
 }
 

@@ -1,7 +1,13 @@
 // Fault injection on the (virtual) CAN bus and the sensor: per message type random loss, delay by
 // whole ticks, duplication and corrupted payloads (one flipped bit, which the E2E CRC must catch),
-// and a sensor blackout window. A FaultyBus decorates the send path of one node's bus; every
-// decision comes from a seeded generator, so a faulty run is as reproducible as a clean one.
+// a sensor blackout window and bursts of bus-off (every send refused with IoResult::Error). A
+// FaultyBus decorates the send path of one node's bus. The sensor's own faults (stuck values,
+// extra measurement noise) are applied by the sender, VehicleNode::publishSensors, since the E2E
+// protection is computed there. Every decision comes from a seeded generator, so a faulty run is
+// as reproducible as a clean one.
+//
+// Time windows are [t0, t1) in seconds of simulated time; control tick k (t = k dt) lies in the
+// window when ceil(t0/dt) <= k < ceil(t1/dt) (with 1e-9 tick of slack for the rounding of t/dt).
 #pragma once
 
 #include "fsmc/hal/can.hpp"
@@ -13,23 +19,59 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace fsmc::sim {
+
+/// A time window [t0, t1) [s].
+using TimeWindow = std::pair<double, double>;
+
+/// True when control tick k of period dt [s] lies in the window w (see the top of this file).
+[[nodiscard]] bool tickInWindow(std::int64_t k, double dt, const TimeWindow& w) noexcept;
+
+/// Extra zero-mean Gaussian measurement noise on the sensed attitude and rates.
+struct SensorNoiseConfig {
+    double attitudeRad = 0.0;  ///< standard deviation on phi, theta, psi [rad]
+    double ratesRadS = 0.0;    ///< standard deviation on P, Q, R [rad/s]
+    std::optional<TimeWindow> window;  ///< only in [t0, t1) s; nullopt: the whole run
+    [[nodiscard]] bool any() const noexcept { return attitudeRad > 0.0 || ratesRadS > 0.0; }
+};
 
 struct FaultConfig {
     std::map<std::string, double> loss;       ///< message name (DBC) -> probability a frame is dropped
     std::map<std::string, int> delayTicks;    ///< message name -> whole control ticks of delay
     std::map<std::string, double> duplicate;  ///< message name -> probability a frame is sent twice
     std::map<std::string, double> corrupt;    ///< message name -> probability one payload bit flips
-    std::optional<std::pair<double, double>> sensorBlackout;  ///< [t0, t1) s without ATTITUDE/RATES
+    std::optional<TimeWindow> sensorBlackout;  ///< [t0, t1) s without ATTITUDE/RATES
+    std::vector<TimeWindow> busOff;            ///< [t0, t1) s windows in which every send is refused
+    std::optional<TimeWindow> sensorStuck;     ///< [t0, t1) s of ATTITUDE/RATES frozen at the last sample before t0
+    SensorNoiseConfig sensorNoise{};           ///< extra measurement noise (seeded from `seed`)
     std::uint64_t seed = 1;
     [[nodiscard]] bool any() const noexcept {
-        return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout;
+        return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout ||
+               !busOff.empty() || sensorStuck || sensorNoise.any();
     }
+    /// Faults acting on the bus (a FaultyBus); the others act in the vehicle's sensor path.
+    [[nodiscard]] bool anyOnBus() const noexcept {
+        return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout ||
+               !busOff.empty();
+    }
+    /// True when control tick k lies in one of the bus-off windows.
+    [[nodiscard]] bool busOffAt(std::int64_t k, double dt) const noexcept;
 };
+
+/// Generator stream of the sensor noise (the buses of a run use streams 1 and 2).
+inline constexpr std::uint64_t kSensorNoiseStream = 3;
+
+/// Seed of the generator of stream `stream` of a run with fault seed `seed`.
+[[nodiscard]] constexpr std::uint64_t faultStreamSeed(std::uint64_t seed, std::uint64_t stream) noexcept {
+    return seed * 0x9E3779B97F4A7C15ull + stream;
+}
 
 struct FaultCounters {
     std::uint64_t sent = 0, dropped = 0, delayed = 0, duplicated = 0, corrupted = 0, blackedOut = 0;
+    std::uint64_t busOffRefused = 0;  ///< sends refused with IoResult::Error during bus-off (not delivered)
+    std::uint64_t busOffLost = 0;     ///< delayed frames that came due during bus-off and were lost
 };
 
 class FaultyBus final : public hal::CanBus {
@@ -37,9 +79,10 @@ public:
     /// `stream` separates the generators of the buses of one run.
     FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt);
 
-    /// The start of control tick k: frames delayed until k go out now.
+    /// The start of control tick k: frames delayed until k go out now (lost during bus-off).
     void beginTick(std::int64_t k);
 
+    /// IoResult::Error during bus-off (the frame is not delivered), otherwise Done.
     hal::IoResult send(const hal::CanFrame& frame) noexcept override;
     hal::IoResult receive(hal::CanFrame& frame) noexcept override { return inner_.receive(frame); }
     [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return inner_.counters(); }

@@ -30,6 +30,13 @@ struct ActuatorStats {
     std::uint64_t commandsWrongCrc = 0;  ///< of those, refused for a wrong CRC
 };
 
+/// What the vehicle's sensor path did (transport "can").
+struct SensorFaultCounters {
+    std::uint64_t stuckSamples = 0;  ///< ATTITUDE + RATES pairs sent with frozen values
+    std::uint64_t noisySamples = 0;  ///< pairs sent with extra measurement noise
+    std::uint64_t sendFailures = 0;  ///< sensor frames the bus refused (bus-off)
+};
+
 struct SilResult {
     std::vector<TrajectoryRow> rows;  ///< empty when the run was asked not to keep them
     loop::LoopStatus loopStatus{};
@@ -41,6 +48,7 @@ struct SilResult {
     std::string commandStreamSha256;
     std::uint64_t busLogLines = 0;  ///< lines written to bus.log
     FaultCounters fcFaults{}, vehicleFaults{};  ///< what the fault injection did to each node's frames
+    SensorFaultCounters sensorFaults{};         ///< what the vehicle's sensor faults did
 };
 
 /// Where a run's bus goes, besides the simulation itself.

@@ -15,6 +15,8 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <memory>
+#include <string>
 #include <vector>
 
 namespace fsmc::sim {
@@ -27,13 +29,18 @@ struct VehicleCounters {
     std::uint64_t telemetryFrames = 0;
     std::uint64_t otherFrames = 0;
     std::uint64_t sendFailures = 0;
+    std::uint64_t sensorStuckSamples = 0;  ///< samples sent with the values frozen (faults.sensor_stuck)
+    std::uint64_t sensorNoisySamples = 0;  ///< samples sent with extra measurement noise (faults.sensor_noise)
 };
 
 class VehicleNode {
 public:
     VehicleNode(const SilConfig& cfg, hal::CanBus& bus);
 
-    /// Put the current state on the bus as ATTITUDE + RATES (one alive counter for both).
+    /// Put the current state on the bus as ATTITUDE + RATES (one alive counter for both). The
+    /// sensor's own faults act here, before the E2E protection: extra Gaussian measurement noise
+    /// (faults.sensor_noise) and, in faults.sensor_stuck, the values of the last sample before the
+    /// window repeated with fresh alive counters and valid CRCs.
     void publishSensors();
     /// Drain the bus. True when at least one new MOMENT_CMD was applied since the last step.
     bool poll();
@@ -61,6 +68,9 @@ private:
     can::E2eReceiver cmdRx_;
     std::int64_t k_ = 0;
     std::uint8_t sensorCounter_ = 0;
+    GaussianNoise sensorNoise_;  ///< unit variance, scaled per signal; stream kSensorNoiseStream
+    bool haveLastSample_ = false;
+    Eigen::Vector3d lastEuler_ = Eigen::Vector3d::Zero(), lastRates_ = Eigen::Vector3d::Zero();
     bool gotCommand_ = false;
     Eigen::Vector3d applied_ = Eigen::Vector3d::Zero();
     Eigen::Vector3d telemS_ = Eigen::Vector3d::Zero(), telemSdot_ = Eigen::Vector3d::Zero(),
