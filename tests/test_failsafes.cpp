@@ -10,7 +10,9 @@
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
 #include <gtest/gtest.h>
@@ -144,15 +146,17 @@ TYPED_TEST(FailSafe, PitchAtAndBeyondNinetyDegreesStaysFiniteAndIsReported) {
     for (const double theta : {1.39, 1.45, halfPi - 1e-4, halfPi, halfPi + 1e-4, 2.0, 3.1, -halfPi, -2.5}) {
         for (const double rate : {0.0, 3.0, -8.0}) {
             const auto c = r.step(V3(0.2, theta, -0.4), V3(rate, -rate, 0.5 * rate));
-            // The law's own command, before the frame's clamp: finite and bounded (80 deg and
-            // 8 rad/s ask for up to 8.8 N m; the frame then carries its 3.2767 N m limit).
+            // The law's own output: finite and bounded (80 deg and 8 rad/s ask for up to 8.8 N m);
+            // the command is that, limited to the frame's 3.2767 N m.
+            const auto& out = r.fc.loop().lastOutput().moment;
             const auto& m = r.fc.loop().lastCommand();
             for (int i = 0; i < 3; ++i) {
-                const double mi = toDouble(m(i));
-                EXPECT_TRUE(std::isfinite(mi)) << theta << " " << rate;
-                EXPECT_LT(std::abs(mi), 20.0) << theta << " " << rate;
+                const double oi = toDouble(out(i));
+                EXPECT_TRUE(std::isfinite(oi)) << theta << " " << rate;
+                EXPECT_LT(std::abs(oi), 20.0) << theta << " " << rate;
+                EXPECT_NEAR(toDouble(m(i)), std::clamp(oi, -3.2768, 3.2767), 1e-4) << theta << " " << rate;
                 const double sent = can::momentFromRaw(c.moment[static_cast<std::size_t>(i)]);
-                EXPECT_NEAR(sent, std::clamp(mi, -3.2768, 3.2767), 1e-4) << theta << " " << rate;
+                EXPECT_NEAR(sent, toDouble(m(i)), 0.5e-4 + 1e-6) << theta << " " << rate;
             }
             limited += std::abs(theta) > 1.3963 ? 1 : 0;  // 80 deg = 1.39626 rad
         }
@@ -307,6 +311,33 @@ TEST(LoopOverrun, ATickThatRunsPastItsPeriodAndOneThatStartsLateAreBothSeen) {
     r.runToStatus(V3::Zero(), V3::Zero());
     EXPECT_EQ(r.status.back().loopOverruns, 2u);
     EXPECT_TRUE(r.status.back().faults & can::fault::kLoopOverrun);
+}
+
+TEST(ActuatorLimits, ThePaperScenarioUnderAThirdOfItsPeakMomentStillSettles) {
+    // Unlimited, the paper run peaks at 0.050 / 0.114 / 0.140 N m. At 0.05 N m per axis (config
+    // key moment_limit) the moments are held to it, the frames say so, and every angle is still
+    // inside +-2 % by 2.5 s (2.46 s on psi against 2.40 s unlimited).
+    for (const char* transport : {"hal", "can"}) {
+        sim::SilConfig cfg = sim::defaultConfig();
+        cfg.transport = transport;
+        cfg.momentLimit = {0.05, 0.05, 0.05};
+        const sim::SilResult r = sim::runSil(cfg);
+        const sim::RunMetrics m = sim::computeMetrics(r.rows);
+        double peakApplied = 0;
+        for (const auto& row : r.rows) peakApplied = std::max(peakApplied, row.applied.cwiseAbs().maxCoeff());
+        EXPECT_LE(peakApplied, 0.05 + 1e-12) << transport;
+        EXPECT_GE(peakApplied, 0.05 - 1e-4) << transport;
+        EXPECT_GT(r.loopStatus.saturatedAxis[1], 100u) << transport;
+        EXPECT_GT(r.loopStatus.saturatedAxis[2], 100u) << transport;
+        EXPECT_EQ(r.loopStatus.saturatedFrames, std::max({r.loopStatus.saturatedAxis[0], r.loopStatus.saturatedAxis[1],
+                                                          r.loopStatus.saturatedAxis[2]}))
+            << transport;  // here the axes saturate together (m and n within the same ticks)
+        for (int a = 0; a < 3; ++a) {
+            ASSERT_TRUE(m.axes[static_cast<std::size_t>(a)].settlingTime.has_value()) << transport << a;
+            EXPECT_LT(*m.axes[static_cast<std::size_t>(a)].settlingTime, 2.5) << transport << a;
+        }
+        EXPECT_GT(*m.axes[2].settlingTime, 2.41) << transport;  // slower than unlimited (2.40 s)
+    }
 }
 
 }  // namespace

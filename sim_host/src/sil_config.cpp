@@ -1,5 +1,7 @@
 #include "fsmc/sim/sil_config.hpp"
 
+#include "fsmc/control/sliding_mode.hpp"
+
 #include "fsmc/can/protocol.hpp"
 
 #include <nlohmann/json.hpp>
@@ -98,6 +100,8 @@ nlohmann::json toJson(const SilConfig& c) {
     j["seed"] = c.seed;
     j["transport"] = c.transport;
     j["telemetry_hz"] = c.telemetryHz;
+    j["moment_limit"] = c.momentLimit;
+    j["sensor_timeout_ticks"] = c.sensorTimeoutTicks;
     auto window = [](const std::optional<TimeWindow>& w) {
         return w ? json::array({w->first, w->second}) : json(nullptr);
     };
@@ -122,7 +126,8 @@ SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
               {"dt", "substeps", "duration", "controller", "numeric", "inertia", "lambda", "epsilon",
                "delta", "switching", "eta_const", "fuzzy", "sdot_filter_tau", "pitch_limit",
                "plant_inertia", "plant_jxz", "initial_attitude", "initial_rates", "target",
-               "noise_dbw", "seed", "transport", "telemetry_hz", "faults"});
+               "noise_dbw", "seed", "transport", "telemetry_hz", "moment_limit", "sensor_timeout_ticks",
+               "faults"});
     SilConfig c = base;
     auto has = [&](const char* k) { return j.contains(k); };
     if (has("dt")) c.dt = getNumber(j["dt"], "dt");
@@ -173,6 +178,11 @@ SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
     }
     if (has("transport")) c.transport = getString(j["transport"], "transport");
     if (has("telemetry_hz")) c.telemetryHz = getNumber(j["telemetry_hz"], "telemetry_hz");
+    if (has("moment_limit")) c.momentLimit = getArray<3>(j["moment_limit"], "moment_limit");
+    if (has("sensor_timeout_ticks")) {
+        if (!j["sensor_timeout_ticks"].is_number_integer()) fail("config: 'sensor_timeout_ticks' must be an integer");
+        c.sensorTimeoutTicks = j["sensor_timeout_ticks"].get<int>();
+    }
     if (has("faults")) {
         const json& f = j["faults"];
         checkKeys(f, "'faults'", {"loss", "delay_ticks", "duplicate", "corrupt", "sensor_blackout", "bus_off",
@@ -278,8 +288,17 @@ void validate(const SilConfig& c) {
     if (!(c.pitchLimit > 0.0 && c.pitchLimit < 1.5707963267948966)) {
         fail("config: 'pitch_limit' must be in (0, pi/2) rad");
     }
-    if (!(std::abs(c.target[1]) < c.pitchLimit)) {
-        fail("config: the pitch target must lie strictly inside +-pitch_limit");
+    switch (control::checkTarget<double>(Eigen::Vector3d(c.target[0], c.target[1], c.target[2]), c.pitchLimit)) {
+        case control::TargetCheck::Accepted: break;
+        case control::TargetCheck::NonFinite: fail("config: the target must be finite");
+        case control::TargetCheck::PitchAtLimit: fail("config: the pitch target must lie strictly inside +-pitch_limit");
+        case control::TargetCheck::OutOfRange: fail("config: the bank and heading targets must lie in [-pi, pi] rad");
+    }
+    for (const double l : c.momentLimit) {
+        if (!(l > 0.0 && l <= 3.2767)) fail("config: 'moment_limit' must be in (0, 3.2767] N m per axis");
+    }
+    if (c.sensorTimeoutTicks < 0 || c.sensorTimeoutTicks > 1000) {
+        fail("config: 'sensor_timeout_ticks' must be in 0..1000");
     }
     if (!(std::abs(c.initialAttitude[1]) < 1.5707963267948966)) {
         fail("config: the initial pitch must lie strictly inside +-pi/2");

@@ -106,6 +106,7 @@ SilResult runWith(const SilConfig& cfg, Controller& ctl, bool keepRows, const Ru
 
     loop::LoopConfig lc;
     lc.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
+    lc.momentLimit = fcNodeSettings(cfg).momentLimit;
     loop::AttitudeLoop<Controller> loop(lc, sensor, *fcPort, clock, ctl);
 
     PlantParams pp;
@@ -171,6 +172,9 @@ node::FcNodeConfig fcConfig(const SilConfig& cfg) {
     nc.armAtStart = true;  // the scenario starts flying at t = 0
     nc.telemetryDivider = s.telemetryDivider;
     nc.statusDivider = s.statusDivider;
+    nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
+    nc.loop.momentLimit = s.momentLimit;
+    nc.sensorTimeoutTicks = s.sensorTimeoutTicks;
     return nc;
 }
 
@@ -317,6 +321,8 @@ FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz) {
                              ? static_cast<std::uint32_t>(std::max(1.0, std::round(rate / cfg.telemetryHz)))
                              : 0;
     s.statusDivider = static_cast<std::uint32_t>(std::max(1.0, std::round(rate / statusHz)));
+    for (std::size_t i = 0; i < 3; ++i) s.momentLimit[i] = static_cast<float>(cfg.momentLimit[i]);
+    s.sensorTimeoutTicks = static_cast<std::uint32_t>(cfg.sensorTimeoutTicks);
     return s;
 }
 
@@ -388,6 +394,9 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
                  {"tx_would_block", r.loopStatus.txWouldBlock},
                  {"tx_errors", r.loopStatus.txErrors},
                  {"saturated_frames", r.loopStatus.saturatedFrames},
+                 {"saturated_ticks_per_axis", r.loopStatus.saturatedAxis},
+                 {"non_finite_inputs", r.loopStatus.nonFiniteInputs},
+                 {"non_finite_outputs", r.loopStatus.nonFiniteOutputs},
                  {"pitch_limited_ticks", r.loopStatus.pitchLimitedTicks},
                  {"arithmetic_overflow_ticks", r.loopStatus.arithmeticOverflows}};
     s["command_stream_sha256"] = r.commandStreamSha256;

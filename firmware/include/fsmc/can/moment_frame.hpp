@@ -99,24 +99,42 @@ template <class T>
                                           math::Vec3<T>::Constant(kMomentFrameHi<T>));
 }
 
-/// As above with actuator limits: |moment(i)| <= limit(i) [N m]; a moment beyond its limit is
-/// clamped to it and its saturated flag set. A limit at or above the frame's range (3.2767 N m)
-/// means the frame's range; a limit <= 0 (or NaN) limits the axis to zero.
+/// Per-axis actuator limits as the encoder uses them: lo(i) <= moment(i) <= hi(i) [N m].
 template <class T>
-[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment, std::uint8_t counter,
-                                                const math::Vec3<T>& limit) noexcept {
+struct MomentLimits {
     math::Vec3<T> lo, hi;
+    /// x limited to the limits (per axis).
+    [[nodiscard]] math::Vec3<T> clamp(const math::Vec3<T>& x) const noexcept {
+        math::Vec3<T> y;
+        for (Eigen::Index i = 0; i < 3; ++i) y(i) = math::clamp(x(i), lo(i), hi(i));
+        return y;
+    }
+};
+
+/// Limits from |moment(i)| <= limit(i) [N m]. A limit at or above the frame's range (3.2767 N m)
+/// means the frame's range (-3.2768 ... 3.2767); a limit <= 0 (or NaN) holds the axis at zero.
+template <class T>
+[[nodiscard]] MomentLimits<T> momentLimits(const math::Vec3<T>& limit) noexcept {
+    MomentLimits<T> m;
     for (Eigen::Index i = 0; i < 3; ++i) {
         const T l = limit(i);
         if (!(l < kMomentFrameHi<T>) && l == l) {  // at or beyond the frame's range
-            hi(i) = kMomentFrameHi<T>;
-            lo(i) = kMomentFrameLo<T>;
+            m.hi(i) = kMomentFrameHi<T>;
+            m.lo(i) = kMomentFrameLo<T>;
         } else {
-            hi(i) = T(0) < l ? l : T(0);
-            lo(i) = -hi(i);
+            m.hi(i) = T(0) < l ? l : T(0);
+            m.lo(i) = -m.hi(i);
         }
     }
-    return detail::encodeMomentLimited(moment, counter, lo, hi);
+    return m;
+}
+
+/// As above with actuator limits: a moment beyond its limit is clamped to it and its saturated
+/// flag set.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment, std::uint8_t counter,
+                                                const MomentLimits<T>& limits) noexcept {
+    return detail::encodeMomentLimited(moment, counter, limits.lo, limits.hi);
 }
 
 /// Decode a moment command frame; nullopt when the ID or DLC is not the moment command's.

@@ -49,9 +49,11 @@ public:
                  const hal::Clock& clock, Controller& controller) noexcept
         : cfg_(cfg), sensor_(sensor), bus_(bus), clock_(clock), ctl_(controller) {
         using Convert = math::ScalarConvert<T>;
+        math::Vec3<T> limit;
         for (Eigen::Index i = 0; i < 3; ++i) {
-            limit_(i) = Convert::fromFloat(cfg.momentLimit[static_cast<std::size_t>(i)]);
+            limit(i) = Convert::fromFloat(cfg.momentLimit[static_cast<std::size_t>(i)]);
         }
+        limits_ = can::momentLimits(limit);
     }
 
     /// One control period: update() then transmit(). Never blocks; safe from a timer interrupt.
@@ -90,7 +92,7 @@ public:
             }
         }
         if (!armed_) moment = math::Vec3<T>::Zero();  // disarmed: the law runs, the actuators get 0
-        frame_ = can::encodeMomentCommand(moment, counter_, limit_);
+        frame_ = can::encodeMomentCommand(moment, counter_, limits_);
         const auto sat = static_cast<std::uint8_t>((frame_.data[6] >> 4) & 0x07u);
         if (sat != 0) ++status_.saturatedFrames;
         for (std::size_t i = 0; i < 3; ++i) {
@@ -99,7 +101,7 @@ public:
         if (math::ScalarStatus<T>::takeOverflow()) ++status_.arithmeticOverflows;
         status_.counter = counter_;
         counter_ = static_cast<std::uint8_t>((counter_ + 1u) & 0x0Fu);
-        lastCommand_ = moment;
+        lastCommand_ = limits_.clamp(moment);
     }
 
     /// The sending half: put the command frame of the last update() on the bus.
@@ -121,12 +123,12 @@ public:
     /// The controller's internals of the last tick (valid when lastTickHadSample()).
     [[nodiscard]] const Output& lastOutput() const noexcept { return ctl_.lastOutput(); }
     [[nodiscard]] bool lastTickHadSample() const noexcept { return lastValid_; }
-    /// The moments the last tick commanded, before encoding [N m].
+    /// The moments the last tick commanded, after the actuator limits, before encoding [N m].
     [[nodiscard]] const math::Vec3<T>& lastCommand() const noexcept { return lastCommand_; }
     [[nodiscard]] std::uint64_t lastTickMicros() const noexcept { return lastTickUs_; }
     [[nodiscard]] Controller& controller() noexcept { return ctl_; }
-    /// The actuator limits in use [N m].
-    [[nodiscard]] const math::Vec3<T>& momentLimit() const noexcept { return limit_; }
+    /// The actuator limits in use [N m] (upper; the lower ones are their negatives, or -3.2768).
+    [[nodiscard]] const math::Vec3<T>& momentLimit() const noexcept { return limits_.hi; }
 
 private:
     /// NaN/Inf test on the IEEE bits (integer operations only: the Q-format build has no float op).
@@ -147,7 +149,7 @@ private:
     const hal::Clock& clock_;
     Controller& ctl_;
     LoopStatus status_{};
-    math::Vec3<T> limit_;
+    can::MomentLimits<T> limits_;
     math::Vec3<T> lastCommand_ = math::Vec3<T>::Zero();
     std::uint64_t lastTickUs_ = 0;
     std::uint8_t counter_ = 0;

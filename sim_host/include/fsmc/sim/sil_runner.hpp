@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -66,6 +67,8 @@ struct RunIo {
 struct FcNodeSettings {
     std::uint32_t telemetryDivider = 0;
     std::uint32_t statusDivider = 0;
+    std::array<float, 3> momentLimit{};   ///< actuator limits [N m]
+    std::uint32_t sensorTimeoutTicks = 3;
 };
 [[nodiscard]] FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz = 10.0);
 
