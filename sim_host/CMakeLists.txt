@@ -20,6 +20,8 @@ add_library(fsmc_sil STATIC
     src/cli_common.cpp
     src/batch.cpp
     src/fault_injection.cpp)
+# fsmc-send's setpoint schedule parser (fuzzed by tests/fuzz/fuzz_schedule).
+target_sources(fsmc_sil PRIVATE src/schedule.cpp)
 target_include_directories(fsmc_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(OpenSSL REQUIRED)  # SHA-256 of the command stream
 target_link_libraries(fsmc_sil PUBLIC fsmc_plant fsmc_firmware fsmc_hal_host nlohmann_json::nlohmann_json

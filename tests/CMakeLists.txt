@@ -87,10 +87,13 @@ add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sil)
 fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sil)
+fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sil)
 
 # libFuzzer harnesses for every decoder (built with clang++ by the script), 12 s each.
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
 set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sil)
+# fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
+add_test(NAME cli.log_write_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/log_write_errors.sh $<TARGET_FILE:fsmc-log>)
 # fsmc-sil's --fault-* options: the same run as the same faults in config.json; bad values rejected.
 add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fault_options.sh $<TARGET_FILE:fsmc-sil>)

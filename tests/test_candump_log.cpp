@@ -355,6 +355,39 @@ TEST(CandumpWriter, WritesLinesAndBuffersUntilFlush) {
     EXPECT_TRUE(w.close()) << "closing twice is harmless";
 }
 
+// What a killed logger (SIGKILL, power loss) leaves: the buffer goes to the file only whole lines
+// at a time, so the file on disk always ends with a complete line and every line parses.
+TEST(CandumpWriter, FileHoldsOnlyWholeLinesBetweenFlushes) {
+    TempPath p("fsmc-candump-whole-lines");
+    CandumpLogWriter w;
+    std::string error;
+    ASSERT_TRUE(w.open(p.str(), error)) << error;
+    const std::size_t lineBytes = formatCandumpLine(makeFrame(0x7A5, false, {0, 0, 0, 0, 0, 0, 0, 0}), "vcan0", 0).size() + 1;
+    const std::uint64_t lines = 3 * CandumpLogWriter::kBufferBytes / lineBytes;  // the buffer is written out twice
+    for (std::uint64_t i = 0; i < lines; ++i) {
+        std::vector<std::uint8_t> b(8);
+        for (std::size_t k = 0; k < 8; ++k) b[k] = static_cast<std::uint8_t>(i >> (8 * k));
+        ASSERT_TRUE(w.write(makeFrame(0x7A5, false, b), "vcan0", i));
+    }
+    const std::string onDisk = slurp(p.str());
+    ASSERT_FALSE(onDisk.empty()) << "the full buffer was written out";
+    EXPECT_LT(onDisk.size(), lines * lineBytes) << "the rest is still buffered";
+    EXPECT_EQ(onDisk.back(), '\n');
+    EXPECT_EQ(onDisk.size() % lineBytes, 0u);
+    std::istringstream in(onDisk);
+    std::string line;
+    std::uint64_t n = 0;
+    while (std::getline(in, line)) {
+        const auto rec = parseCandumpLine(line, error);
+        ASSERT_TRUE(rec) << "line " << n + 1 << ": " << error;
+        EXPECT_EQ(rec->frame.data[0], static_cast<std::uint8_t>(n));
+        ++n;
+    }
+    EXPECT_EQ(n, onDisk.size() / lineBytes);
+    ASSERT_TRUE(w.close());
+    EXPECT_EQ(slurp(p.str()).size(), lines * lineBytes) << "close() writes the rest";
+}
+
 TEST(CandumpWriter, InvalidFrameIsRejectedAndCountedWithoutFailingTheFile) {
     TempPath p("fsmc-candump-reject");
     CandumpLogWriter w;

@@ -55,9 +55,9 @@ int main(int argc, char** argv) {
     app.add_option("--noise-dbw", noise, "Disturbance power [dBW] (repeat for a grid)");
     app.add_flag("--no-noise", noNoise, "Add a noise-free cell to the grid");
     app.add_option("--mismatch", mismatch, "Plant inertia mismatch, e.g. 0.3 = each axis +-30 % (repeat)")
-        ->check(CLI::Range(0.0, 0.9));
-    app.add_option("--jxz", jxz, "Plant product of inertia [kg m^2] (repeat)")->check(CLI::Range(-0.01, 0.01));
-    app.add_option("--seeds", seeds, "Seeds per grid cell")->check(CLI::Range(1, 100000));
+        ->check(fsmc::sim::numberIn(0.0, 0.9));
+    app.add_option("--jxz", jxz, "Plant product of inertia [kg m^2] (repeat)")->check(fsmc::sim::numberIn(-0.01, 0.01));
+    app.add_option("--seeds", seeds, "Seeds per grid cell")->check(fsmc::sim::integerIn(1, 100000));
     app.add_option("--first-seed", firstSeed, "First seed");
     app.add_option("--threads", threads, "Worker threads (0: all cores; results do not depend on it)");
     app.add_option("--success-by", successBy, "A run succeeds when every angle is inside +-2 % from this time on [s]");
@@ -72,11 +72,11 @@ int main(int argc, char** argv) {
         std::vector<std::optional<double>> noiseGrid(noise.begin(), noise.end());
         if (noNoise) noiseGrid.emplace_back(std::nullopt);
         const auto cases = fsmc::sim::batchGrid(controllers, noiseGrid, mismatch, jxz, firstSeed, seeds);
+        fsmc::sim::createOutputDir(outDir);  // before the campaign, not after it
         const auto t0 = std::chrono::steady_clock::now();
         const auto runs = fsmc::sim::runBatch(base, cases, threads, successBy);
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-        std::filesystem::create_directories(outDir);
         std::ofstream rc(std::filesystem::path(outDir) / "runs.csv");
         rc << "controller,noise_dbw,mismatch,jxz,seed,jx,jy,jz,settle_phi,settle_theta,settle_psi,worst_settle,"
               "success,final_err_phi,final_err_theta,final_err_psi,tv_l,tv_m,tv_n,peak_l,peak_m,peak_n\n";
@@ -123,7 +123,11 @@ int main(int argc, char** argv) {
                << " |\n";
         }
         sc.close();
-        std::ofstream(std::filesystem::path(outDir) / "summary.md") << md.str();
+        if (!sc) return fail("cannot write summary.csv in " + outDir);
+        std::ofstream mf(std::filesystem::path(outDir) / "summary.md");
+        mf << md.str();
+        mf.close();
+        if (!mf) return fail("cannot write summary.md in " + outDir);
         if (!quiet) {
             std::printf("fsmc-batch: %zu runs in %.2f s wall -> %s\n%s", runs.size(), wall, outDir.c_str(), md.str().c_str());
         }

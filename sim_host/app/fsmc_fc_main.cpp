@@ -15,7 +15,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -153,12 +156,12 @@ int main(int argc, char** argv) {
     app.add_option("--mode", ro.mode, "lockstep: one tick per sensor sample; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
     app.add_option("--duration", ro.durationS, "Stop after this many seconds (0: until SIGINT/SIGTERM or idle)")
-        ->check(CLI::Range(0.0, 86400.0));
+        ->check(fsmc::sim::numberIn(0.0, 86400.0));
     app.add_option("--idle-exit-ms", ro.idleExitMs, "Lock-step: stop when no sample came for this long")
-        ->check(CLI::Range(1, 3600000));
+        ->check(fsmc::sim::integerIn(1, 3600000));
     app.add_flag("--arm", arm, "Start armed (a flight controller starts disarmed)");
-    app.add_option("--telemetry-hz", telemetryHz, "TELEM_S/TELEM_SDOT/TELEM_ETA rate (0: off)")->check(CLI::Range(0.0, 100000.0));
-    app.add_option("--status-hz", statusHz, "FC_STATUS and FC_E2E rate")->check(CLI::Range(0.1, 100000.0));
+    app.add_option("--telemetry-hz", telemetryHz, "TELEM_S/TELEM_SDOT/TELEM_ETA rate (0: off)")->check(fsmc::sim::numberIn(0.0, 100000.0));
+    app.add_option("--status-hz", statusHz, "FC_STATUS and FC_E2E rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
     app.add_option("--stats", ro.statsPath, "Write the run's counters and timing as JSON here");
     app.add_flag("-q,--quiet", ro.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
@@ -168,6 +171,15 @@ int main(int argc, char** argv) {
         if (!controller.empty()) cfg.controller = controller;
         if (!numeric.empty()) cfg.numeric = numeric;
         fsmc::sim::validate(cfg);
+        if (!ro.statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
+            std::error_code ec;
+            const bool existed = std::filesystem::exists(ro.statsPath, ec);
+            if (std::filesystem::is_directory(ro.statsPath, ec)) return fail("--stats " + ro.statsPath + " is a directory");
+            std::ofstream probe(ro.statsPath, std::ios::app);
+            if (!probe) return fail("cannot write " + ro.statsPath + ": " + std::strerror(errno));
+            probe.close();
+            if (!existed) std::filesystem::remove(ro.statsPath, ec);
+        }
         const double rate = 1.0 / cfg.dt;
         fsmc::node::FcNodeConfig nc;
         nc.armAtStart = arm;

@@ -1,7 +1,13 @@
 // fsmc-log: record every frame on a CAN bus to a candump-format log (replayable by canplayer,
 // readable by python-can's CanutilsLogReader) and decode each message to CSV; detect lost frames
-// from the alive counters and from the socket's drop count. On SIGINT/SIGTERM it flushes and
-// closes. With --decode it decodes an existing candump log offline.
+// from the alive counters and from the socket's drop count. On SIGINT/SIGTERM it takes the frames
+// the kernel already holds, flushes and closes: the log ends with a complete line and holds every
+// frame delivered before the signal. With --decode it decodes an existing candump log offline.
+//
+// Exit status: 0 (also after SIGINT/SIGTERM); 1 an error, e.g. a failed write of the log or the
+// CSV ("fsmc-log: error: cannot write candump log 'PATH': No space left on device"; the files are
+// closed properly up to the failure); 2 bad options; 3 the kernel dropped frames because the
+// socket's receive queue was full (SO_RXQ_OVFL): the log is complete as a file but misses frames.
 //
 //   fsmc-log --can vcan0 --out bus.log --csv bus.csv
 //   fsmc-log --decode bus.log --csv bus.csv
@@ -13,8 +19,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <map>
 #include <string>
@@ -41,47 +49,69 @@ class Decoder {
 public:
     bool openCsv(const std::string& path, std::string& error) {
         if (path.empty()) return true;
+        csvPath_ = path;
         csv_ = std::fopen(path.c_str(), "w");
         if (csv_ == nullptr) {
-            error = "cannot open " + path + " for writing";
+            error = "cannot open CSV '" + path + "' for writing: " + std::strerror(errno);
             return false;
         }
-        std::setvbuf(csv_, nullptr, _IOFBF, 1 << 20);
-        std::fputs("t,interface,id,message,alive,e2e,signal,value,unit\n", csv_);
+        (void)std::setvbuf(csv_, nullptr, _IOFBF, 1 << 20);
+        if (std::fputs("t,interface,id,message,alive,e2e,signal,value,unit\n", csv_) < 0) noteCsvError();
         return true;
     }
-    void take(const fsmc::hal::CanFrame& f, const std::string& iface, std::uint64_t tUs) {
+    /// Decode one frame (and write its CSV rows). False once writing the CSV has failed: the
+    /// first failure is kept (closeCsv() reports it) and no further rows are written.
+    bool take(const fsmc::hal::CanFrame& f, const std::string& iface, std::uint64_t tUs) {
         ++frames_;
         const auto d = fsmc::sim::decodeFrame(f);
         if (!d) {
             ++unknown_;
-            if (csv_ != nullptr) {
+            if (csv_ != nullptr && csvError_.empty() &&
                 std::fprintf(csv_, "%llu.%06llu,%s,0x%03X,,,,,,\n", static_cast<unsigned long long>(tUs / 1000000),
-                             static_cast<unsigned long long>(tUs % 1000000), iface.c_str(), f.id);
+                             static_cast<unsigned long long>(tUs % 1000000), iface.c_str(), f.id) < 0) {
+                noteCsvError();
             }
-            return;
+            return csvError_.empty();
         }
         auto it = rx_.find(f.id);
         if (it == rx_.end()) it = rx_.emplace(f.id, fsmc::can::E2eReceiver(f.id, 15)).first;
         const fsmc::can::E2eStatus st = it->second.check(f);
-        if (csv_ != nullptr) {
+        if (csv_ != nullptr && csvError_.empty()) {
             for (std::size_t i = 0; i < d->count; ++i) {
-                std::fprintf(csv_, "%llu.%06llu,%s,0x%03X,%.*s,%u,%s,%.*s,%.17g,%.*s\n",
+                const int n = std::fprintf(csv_, "%llu.%06llu,%s,0x%03X,%.*s,%u,%s,%.*s,%.17g,%.*s\n",
                              static_cast<unsigned long long>(tUs / 1000000), static_cast<unsigned long long>(tUs % 1000000),
                              iface.c_str(), f.id, static_cast<int>(d->message.size()), d->message.data(),
                              unsigned{d->counter}, statusName(st), static_cast<int>(d->signals[i].name.size()),
                              d->signals[i].name.data(), d->signals[i].value,
                              static_cast<int>(d->signals[i].unit.size()), d->signals[i].unit.data());
+                if (n < 0) {
+                    noteCsvError();
+                    break;
+                }
             }
         }
+        return csvError_.empty();
     }
+    /// Hand the buffered rows to the file; false once writing the CSV has failed.
+    bool flushCsv() {
+        if (csv_ != nullptr && csvError_.empty() && std::fflush(csv_) != 0) noteCsvError();
+        return csvError_.empty();
+    }
+    /// Flush and close the CSV; false with one sentence in `error` if any write, the flush or the
+    /// close failed (e.g. "cannot write CSV 'x.csv': No space left on device").
     bool closeCsv(std::string& error) {
-        if (csv_ == nullptr) return true;
-        const bool ok = std::fflush(csv_) == 0 && std::ferror(csv_) == 0;
-        const bool closed = std::fclose(csv_) == 0;
+        if (csv_ == nullptr) {
+            if (!csvError_.empty()) error = csvError_;
+            return csvError_.empty();
+        }
+        if (csvError_.empty() && (std::fflush(csv_) != 0 || std::ferror(csv_) != 0)) noteCsvError();
+        errno = 0;
+        if (std::fclose(csv_) != 0 && csvError_.empty()) {
+            csvError_ = "cannot close CSV '" + csvPath_ + "': " + std::strerror(errno != 0 ? errno : EIO);
+        }
         csv_ = nullptr;
-        if (!ok || !closed) error = "writing the CSV failed";
-        return ok && closed;
+        if (!csvError_.empty()) error = csvError_;
+        return csvError_.empty();
     }
     /// Lost frames over all IDs, from the alive counters.
     [[nodiscard]] std::uint64_t lost() const {
@@ -105,7 +135,13 @@ public:
     }
 
 private:
+    void noteCsvError() {
+        const int e = errno != 0 ? errno : EIO;
+        if (csvError_.empty()) csvError_ = "cannot write CSV '" + csvPath_ + "': " + std::strerror(e);
+    }
+
     std::FILE* csv_ = nullptr;
+    std::string csvPath_, csvError_;
     std::map<std::uint32_t, fsmc::can::E2eReceiver> rx_;
     std::uint64_t frames_ = 0, unknown_ = 0;
 };
@@ -123,7 +159,7 @@ int main(int argc, char** argv) {
     auto* decOpt = app.add_option("--decode", decodePath, "Decode this existing candump log instead of recording")
                        ->check(CLI::ExistingFile);
     app.add_option("--duration", duration, "Stop recording after this many seconds (0: until SIGINT/SIGTERM)")
-        ->check(CLI::Range(0.0, 1e7));
+        ->check(fsmc::sim::numberIn(0.0, 1e7));
     app.add_flag("-q,--quiet", quiet, "No summary");
     canOpt->excludes(decOpt);
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-log")) return *rc;
@@ -139,59 +175,86 @@ int main(int argc, char** argv) {
         if (!reader.open(decodePath, err)) return fail(err);
         fsmc::sim::CandumpRecord rec;
         std::uint64_t n = 0;
-        while (reader.next(rec, err)) {
-            dec.take(rec.frame, rec.interface, rec.timestampUs);
+        bool csvOk = true;
+        while (csvOk && reader.next(rec, err)) {
+            csvOk = dec.take(rec.frame, rec.interface, rec.timestampUs);
             ++n;
         }
         if (!err.empty()) return fail(err);  // the reader names the file and line
-        if (!dec.closeCsv(err)) return fail(err);
+        if (!dec.closeCsv(err)) return fail(err);  // "cannot write CSV 'PATH': <strerror>"
         if (!quiet) dec.report(stdout);
         return 0;
     }
 
+    if (!fsmc::sim::isValidCandumpInterface(iface)) {
+        return fail("interface name '" + iface + "' cannot be written to a candump log (1 to 15 characters without "
+                    "spaces or '#()')", 2);
+    }
     fsmc::hal::linux_can::SocketCanOptions o;
     o.interface = iface;
-    o.rcvbufBytes = 8 << 20;  // absorb bursts: a full-rate 1 Mbit/s bus is ~7,400 frames/s
+    // Absorb bursts: a saturated 1 Mbit/s bus carries up to ~9,000 8-byte frames/s (111 bits
+    // each without stuffing); 8 MiB (the kernel doubles it; ~1 KiB per queued frame) holds
+    // about 2 s of that while the file is written.
+    o.rcvbufBytes = 8 << 20;
     auto bus = fsmc::hal::linux_can::SocketCanBus::open(o, err);
     if (!bus) return fail(err);
     fsmc::sim::CandumpLogWriter log;
     if (!outLog.empty() && !log.open(outLog, err)) return fail(err);
     fsmc::sim::installStopHandlers();
 
-    const auto t0 = std::chrono::steady_clock::now();
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    auto lastFlush = t0;
     fsmc::hal::CanFrame f;
+    // Log and decode one frame; false once writing the log or the CSV has failed.
+    // (A frame from SocketCAN is always a valid classic frame and the name was checked above, so
+    // write() refuses only when the file has failed.)
+    const auto take = [&]() {
+        if (log.isOpen() && !log.write(f, iface, f.timestampUs) && log.failed()) return false;
+        return dec.take(f, iface, f.timestampUs);
+    };
     bool writeFailed = false;
-    while (!fsmc::sim::gStopRequested) {
-        if (duration > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >= duration) break;
+    std::string rxError;
+    while (!fsmc::sim::gStopRequested && !writeFailed) {
+        const auto now = Clock::now();
+        if (duration > 0 && std::chrono::duration<double>(now - t0).count() >= duration) break;
         const auto r = bus->receive(f);
         if (r == fsmc::hal::IoResult::Done) {
-            if (log.isOpen() && !log.write(f, iface, f.timestampUs)) {
-                writeFailed = true;
-                break;
-            }
-            dec.take(f, iface, f.timestampUs);
+            writeFailed = !take();
             continue;
+        }
+        if (r == fsmc::hal::IoResult::Error) {
+            rxError = "receiving on " + iface + " failed: " + std::strerror(bus->lastErrno());
+            break;
+        }
+        // The queue is empty: the moment to hand a second's worth of buffered lines to the file,
+        // so that a crash (SIGKILL, power) loses at most about a second of a quiet bus.
+        if (now - lastFlush >= std::chrono::seconds(1)) {
+            writeFailed = (log.isOpen() && !log.flush()) || !dec.flushCsv();
+            lastFlush = now;
         }
         (void)bus->waitReadable(100);
     }
-    // Drain what the kernel already holds, then close everything properly.
-    while (bus->receive(f) == fsmc::hal::IoResult::Done) {
-        if (log.isOpen() && !log.write(f, iface, f.timestampUs)) {
-            writeFailed = true;
-            break;
-        }
-        dec.take(f, iface, f.timestampUs);
-    }
+    // Stopped (signal, --duration): take what the kernel already holds, so that every frame it
+    // delivered before the stop is in the file, then close everything properly.
+    while (!writeFailed && rxError.empty() && bus->receive(f) == fsmc::hal::IoResult::Done) writeFailed = !take();
     (void)bus->syncOverflowCount();
     const bool logOk = !log.isOpen() || log.close();
     const bool csvOk = dec.closeCsv(err);
+    const auto drops = bus->counters().rxOverflows;
     if (!quiet) {
         dec.report(stdout);
         std::printf("  socket drops (SO_RXQ_OVFL) %llu, lost by alive counter %llu\n",
-                    static_cast<unsigned long long>(bus->counters().rxOverflows),
-                    static_cast<unsigned long long>(dec.lost()));
+                    static_cast<unsigned long long>(drops), static_cast<unsigned long long>(dec.lost()));
     }
-    if (writeFailed || !logOk) return fail("writing " + outLog + " failed: " + log.error());
+    (void)std::fflush(stdout);
+    if (!logOk) return fail(log.error());  // "cannot write candump log 'PATH': <strerror>"
     if (!csvOk) return fail(err);
+    if (!rxError.empty()) return fail(rxError);
+    if (drops != 0) {
+        return fail("the kernel dropped " + std::to_string(drops) + " frames on " + iface +
+                        " (socket receive queue full, SO_RXQ_OVFL): the log is incomplete",
+                    3);
+    }
     return 0;
 }

@@ -370,6 +370,7 @@ int run(const Options& o) {
 
     std::error_code ec;
     const fs::path image = fs::absolute(o.image, ec);
+    if (fs::is_directory(image, ec)) throw PilError("firmware image '" + o.image + "' is a directory, not an ELF file");
     if (!fs::is_regular_file(image, ec)) {
         throw PilError("firmware image '" + o.image +
                        "' not found (build it: cmake --preset stm32f4 && cmake --build --preset stm32f4)");
@@ -615,16 +616,16 @@ int main(int argc, char** argv) {
     auto* nOpt = app.add_option("--noise-dbw", o.noiseDbw, "Disturbance power [dBW]");
     app.add_flag("--no-noise", o.noNoise, "No disturbance")->excludes(nOpt);
     app.add_option("--icount", o.icount, "QEMU -icount shift=K: each instruction advances virtual time by 2^K ns")
-        ->check(CLI::Range(0, 10));
+        ->check(fsmc::sim::integerIn(0, 10));
     app.add_option("--qemu", o.qemu, "QEMU program")->capture_default_str();
     app.add_option("--timeout", o.timeoutS, "Longest wall time of the whole run [s]; QEMU is killed after it")
-        ->check(CLI::Range(1.0, 86400.0))
+        ->check(fsmc::sim::numberIn(1.0, 86400.0))
         ->capture_default_str();
     app.add_option("--ready-timeout", o.readyTimeoutS, "Longest wait for the firmware's first answer [s]")
-        ->check(CLI::Range(0.1, 3600.0))
+        ->check(fsmc::sim::numberIn(0.1, 3600.0))
         ->capture_default_str();
     app.add_option("--reply-timeout-ms", o.replyTimeoutMs, "Lock-step: longest wait for a step's command [ms]")
-        ->check(CLI::Range(1, 600000))
+        ->check(fsmc::sim::integerIn(1, 600000))
         ->capture_default_str();
     app.add_flag("-q,--quiet", o.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, kProg)) return *rc;

@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
     auto* nOpt = app.add_option("--noise-dbw", noiseDbw, "Disturbance power [dBW]");
     app.add_flag("--no-noise", noNoise, "No disturbance")->excludes(nOpt);
     app.add_option("--reply-timeout-ms", replyTimeoutMs, "Lock-step: longest wait for a command [ms]")
-        ->check(CLI::Range(1, 600000));
+        ->check(fsmc::sim::integerIn(1, 600000));
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-plant")) return *rc;
 
@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
         if (noiseDbw) cfg.noiseDbw = *noiseDbw;
         if (noNoise) cfg.noiseDbw.reset();
         fsmc::sim::validate(cfg);
+        fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
 
         std::string err;
         fsmc::hal::linux_can::SocketCanOptions o;

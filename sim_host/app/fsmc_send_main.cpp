@@ -8,12 +8,14 @@
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/linux/socketcan_bus.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/schedule.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -25,55 +27,15 @@ namespace {
 
 int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("fsmc-send", msg, code); }
 
-struct Setpoint {
-    double t;
-    Eigen::Vector3d target;
-};
+using fsmc::sim::Setpoint;
 
-/// The representable range of a SETPOINT angle: int16 at 1e-4 rad.
-constexpr double kMaxAngle = 32767 * fsmc::can::kSetpointLsb;
-
-std::string checkTarget(const Eigen::Vector3d& v) {
-    for (int i = 0; i < 3; ++i) {
-        if (!std::isfinite(v(i))) return "target angles must be finite numbers";
-        if (std::abs(v(i)) > kMaxAngle) return "target angles must lie within +-3.2767 rad (the frame's range)";
-    }
-    if (std::abs(v(1)) >= M_PI / 2) return "the pitch target must lie strictly inside +-pi/2";
-    return {};
-}
-
+/// The schedule file at `path`; throws std::invalid_argument with one line naming the file.
 std::vector<Setpoint> readSchedule(const std::string& path) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) throw std::invalid_argument("schedule '" + path + "' is a directory");
     std::ifstream f(path);
     if (!f) throw std::invalid_argument("cannot open schedule '" + path + "'");
-    std::vector<Setpoint> out;
-    std::string line;
-    int n = 0;
-    while (std::getline(f, line)) {
-        ++n;
-        for (char& c : line) {
-            if (c == ',' || c == ';' || c == '\t') c = ' ';
-        }
-        const auto hash = line.find('#');
-        if (hash != std::string::npos) line.resize(hash);
-        std::istringstream in(line);
-        Setpoint s{};
-        std::string extra;
-        if (!(in >> std::ws).good() || in.peek() == EOF) continue;  // blank or comment
-        if (!(in >> s.t >> s.target(0) >> s.target(1) >> s.target(2)) || (in >> extra)) {
-            throw std::invalid_argument(path + ":" + std::to_string(n) +
-                                        ": expected 't phi theta psi' (seconds, radians)");
-        }
-        if (!std::isfinite(s.t) || s.t < 0) throw std::invalid_argument(path + ":" + std::to_string(n) + ": time must be >= 0");
-        if (!out.empty() && s.t < out.back().t) {
-            throw std::invalid_argument(path + ":" + std::to_string(n) + ": times must not decrease");
-        }
-        if (const std::string e = checkTarget(s.target); !e.empty()) {
-            throw std::invalid_argument(path + ":" + std::to_string(n) + ": " + e);
-        }
-        out.push_back(s);
-    }
-    if (out.empty()) throw std::invalid_argument("schedule '" + path + "' has no setpoints");
-    return out;
+    return fsmc::sim::parseSchedule(f, path);
 }
 
 /// Alive counters survive between invocations (one file per interface), so consecutive commands
@@ -125,7 +87,7 @@ int main(int argc, char** argv) {
     auto* dOpt = app.add_flag("--disarm", disarm, "Disarm the flight controller");
     app.add_flag("--print", print, "Print the frame in cansend syntax (ID#DATA) instead of sending it");
     app.add_option("--counter", counter, "Alive counter to use (0..15); default: the next one for this interface")
-        ->check(CLI::Range(0, 15));
+        ->check(fsmc::sim::integerIn(0, 15));
     tOpt->excludes(sOpt)->excludes(aOpt)->excludes(dOpt);
     sOpt->excludes(aOpt)->excludes(dOpt);
     aOpt->excludes(dOpt);
@@ -138,7 +100,7 @@ int main(int argc, char** argv) {
         std::vector<Setpoint> points;
         if (!target.empty()) {
             points.push_back({0.0, Eigen::Vector3d(target[0], target[1], target[2])});
-            if (const std::string e = checkTarget(points.back().target); !e.empty()) return fail(e, 2);
+            if (const std::string e = fsmc::sim::checkSetpointTarget(points.back().target); !e.empty()) return fail(e, 2);
         }
         if (!schedule.empty()) points = readSchedule(schedule);
         if (print && points.size() > 1) return fail("--print takes one frame: use --target, --arm or --disarm", 2);

@@ -117,8 +117,8 @@ std::size_t formatCandumpLineTo(char* out, std::size_t capacity, const hal::CanF
 std::string formatCandumpLine(const hal::CanFrame& frame, std::string_view interface, std::uint64_t timestampUs,
                               bool remote) {
     if (!hal::isValid(frame)) {
-        char text[96];
-        std::snprintf(text, sizeof text, "cannot log an invalid CAN frame (%s ID 0x%X, DLC %u)",
+        char text[96];  // the longest message is 66 characters: snprintf cannot truncate it
+        (void)std::snprintf(text, sizeof text, "cannot log an invalid CAN frame (%s ID 0x%X, DLC %u)",
                       frame.extended ? "extended" : "standard", static_cast<unsigned>(frame.id),
                       static_cast<unsigned>(frame.dlc));
         throw std::invalid_argument(text);
@@ -307,7 +307,8 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
 CandumpLogWriter::~CandumpLogWriter() {
     if (fd_ >= 0 || (!closedByUser_ && failed())) {
         const bool ok = close();
-        if (!ok) std::fprintf(stderr, "fsmc: %s (the log writer was destroyed without close())\n", error_.c_str());
+        // Last resort of a destructor: nothing more can be done if stderr fails too.
+        if (!ok) (void)std::fprintf(stderr, "fsmc: %s (the log writer was destroyed without close())\n", error_.c_str());
     }
 }
 
@@ -415,13 +416,15 @@ bool CandumpLogWriter::close() {
 // ------------------------------------------------------------------------------------------------
 // Reader
 
+// The reader's stream is read-only: fclose has no buffered output to lose, so its result carries
+// nothing (read errors are reported by next()).
 CandumpReader::~CandumpReader() {
-    if (file_ != nullptr) std::fclose(static_cast<std::FILE*>(file_));
+    if (file_ != nullptr) (void)std::fclose(static_cast<std::FILE*>(file_));
     std::free(buf_);
 }
 
 bool CandumpReader::open(const std::string& path, std::string& error) {
-    if (file_ != nullptr) std::fclose(static_cast<std::FILE*>(file_));
+    if (file_ != nullptr) (void)std::fclose(static_cast<std::FILE*>(file_));  // read-only: see the destructor
     path_ = path;
     line_ = 0;
     file_ = std::fopen(path.c_str(), "re");

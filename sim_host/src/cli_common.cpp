@@ -3,6 +3,8 @@
 #include <nlohmann/json.hpp>
 
 #include <csignal>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <stdexcept>
@@ -25,8 +27,56 @@ void installStopHandlers() {
 }
 
 int reportError(std::string_view prog, const std::string& msg, int code) {
-    std::cerr << prog << ": error: " << msg << "\n";
+    std::string line;
+    line.reserve(msg.size());
+    for (std::size_t i = 0; i < msg.size(); ++i) {
+        const char c = msg[i];
+        if (c == '\n' || c == '\r') {
+            while (i + 1 < msg.size() && (msg[i + 1] == '\n' || msg[i + 1] == '\r' || msg[i + 1] == ' ')) ++i;
+            if (i + 1 < msg.size() && !line.empty()) line += "; ";
+        } else {
+            line += c;
+        }
+    }
+    std::cerr << prog << ": error: " << line << "\n";
     return code;
+}
+
+namespace {
+std::string shortNumber(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    return b;
+}
+}  // namespace
+
+CLI::Validator numberIn(double lo, double hi) {
+    return CLI::Validator(
+        [lo, hi](std::string& s) -> std::string {
+            double v = 0;
+            if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a number";
+            if (!(v >= lo && v <= hi)) return s + " is outside [" + shortNumber(lo) + ", " + shortNumber(hi) + "]";
+            return {};
+        },
+        "in [" + shortNumber(lo) + ", " + shortNumber(hi) + "]");
+}
+
+CLI::Validator integerIn(long long lo, long long hi) {
+    return CLI::Validator(
+        [lo, hi](std::string& s) -> std::string {
+            long long v = 0;
+            if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a whole number";
+            if (v < lo || v > hi) return s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+            return {};
+        },
+        "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+void createOutputDir(const std::string& dir) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw std::invalid_argument("cannot create " + dir + ": " + ec.message());
+    if (!std::filesystem::is_directory(dir, ec)) throw std::invalid_argument("cannot create " + dir + ": not a folder");
 }
 
 std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::string_view prog) {
@@ -36,6 +86,14 @@ std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::s
         return app.exit(e);
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
+    } catch (const CLI::ConversionError& e) {
+        // CLI11 says "Could not convert: --duration = fast"; say what was expected.
+        std::string m = e.what();
+        const std::string head = "Could not convert: ";
+        if (const auto eq = m.find(" = "); m.rfind(head, 0) == 0 && eq != std::string::npos) {
+            m = m.substr(head.size(), eq - head.size()) + ": '" + m.substr(eq + 3) + "' is not a valid number";
+        }
+        return reportError(prog, m + " (see --help)", 2);
     } catch (const CLI::ParseError& e) {
         return reportError(prog, std::string(e.what()) + " (see --help)", 2);
     }

@@ -20,10 +20,8 @@ add_library(fsmc_fuzz_deps STATIC
     ${FSMC_FUZZ_ROOT}/sim_host/src/frame_decoder.cpp
     ${FSMC_FUZZ_ROOT}/sim_host/src/candump_log.cpp
     ${FSMC_FUZZ_ROOT}/sim_host/src/sil_config.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/src/schedule.cpp
     ${FSMC_FUZZ_ROOT}/hal/host/src/virtual_can_bus.cpp)
-if(EXISTS ${FSMC_FUZZ_ROOT}/sim_host/src/schedule.cpp)
-  target_sources(fsmc_fuzz_deps PRIVATE ${FSMC_FUZZ_ROOT}/sim_host/src/schedule.cpp)
-endif()
 target_include_directories(fsmc_fuzz_deps PUBLIC
     ${FSMC_FUZZ_ROOT}/firmware/include ${FSMC_FUZZ_ROOT}/hal/include
     ${FSMC_FUZZ_ROOT}/hal/host/include ${FSMC_FUZZ_ROOT}/sim_host/include)

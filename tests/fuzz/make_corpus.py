@@ -128,6 +128,11 @@ def schedule():
     write(s, "bad_pitch.txt", "0 0 1.5708 0\n")
     write(s, "bad_fields.txt", "0 0 0\n0 0 0 0 0\nnan 0 0 0\ninf 0 0 0\n-1 0 0 0\n")
     write(s, "empty.txt", "# nothing\n")
+    write(s, "limits.txt", "0 3.2767 1.5707963267948963 -3.2767\n0 -0 -1.5707 +3.2767\n"
+                           "1e7 1e-400 4.9e-324 -2.2250738585072014e-308\n")
+    write(s, "crlf_equal_times.txt", "0;0;0;0\r\n0.5,0.1,0.2,0.3\r\n0.5\t-0.1\t-0.2\t-0.3\r\n\r\n")
+    write(s, "bad_numbers.txt", "0 0x10 0 0\n0 1e400 0 0\n0 0.1.2 0 0\n+-1 0 0 0\n0 0 infinity 0\n"
+                                "0 0 0 -nan\n1e7.1 0 0 0\n0 3.27671 0 0\n0 \x01\x1b[2J 0 0\n")
 
 
 if __name__ == "__main__":

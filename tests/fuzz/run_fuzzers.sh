@@ -45,10 +45,8 @@ declare -A DEPS=(
     [fuzz_slcan]=""
     [fuzz_candump]="sim_host/src/candump_log.cpp"
     [fuzz_config]="sim_host/src/sil_config.cpp"
-    [fuzz_schedule]=""
+    [fuzz_schedule]="sim_host/src/schedule.cpp"
 )
-# A schedule.cpp, once the parser is moved there (see README.md), is linked automatically.
-[ -f "$SRC/sim_host/src/schedule.cpp" ] && DEPS[fuzz_schedule]="sim_host/src/schedule.cpp"
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up
 # because every object is rebuilt when any project header is newer than it).
@@ -94,8 +92,26 @@ fi
 [ $build_failed -ne 0 ] && echo "run_fuzzers: build failed" >&2
 [ $build_failed -ne 0 ] && exit 2
 
+# One summary line per harness: executions (libFuzzer's stat::number_of_executed_units), the
+# corpus at the end (inputs and bytes, from libFuzzer's last status line, and the seeds it started
+# from), peak RSS.
+lfstat() {  # lfstat NAME LOG: the value of libFuzzer's final "stat::NAME: V", or "?"
+    local v
+    v=$(grep -o "stat::$1: *[0-9.]*" "$2" | grep -o '[0-9.]*$' | tail -1)
+    echo "${v:-?}"
+}
+human_bytes() {  # human_bytes N|Nb|Nkb|Nmb (libFuzzer's corp: size) -> "N B" / "N.N kB" / "N.N MB"
+    case "$1" in
+        *Mb) echo "${1%Mb} MB" ;;
+        *Kb) echo "${1%Kb} kB" ;;
+        *b) echo "${1%b} B" ;;
+        *) echo "$1" ;;
+    esac
+}
 passed=0
 failed=0
+total_execs=0
+t_start=$(date +%s)
 for h in "${HARNESSES[@]}"; do
     work=$OUT/work/$h
     art=$OUT/artifacts/$h
@@ -103,22 +119,34 @@ for h in "${HARNESSES[@]}"; do
     mkdir -p "$work" "$art"
     # A COPY of the seed corpus: the committed corpus is never written by a run.
     if [ -d "$SRC/tests/fuzz/corpus/$h" ]; then cp -r "$SRC/tests/fuzz/corpus/$h/." "$work/"; fi
+    seeds=$(ls -A "$work" | wc -l)
     log=$OUT/$h.log
+    t0=$(date +%s)
     "$OUT/$h" -max_total_time="$SECS" -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
         -artifact_prefix="$art/" "$work" >"$log" 2>&1
     rc=$?
-    execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
-    execs=${execs:-?}
+    wall=$(( $(date +%s) - t0 ))
+    execs=$(lfstat number_of_executed_units "$log")
+    rate=$(lfstat average_exec_per_sec "$log")
+    rss=$(lfstat peak_rss_mb "$log")
+    [ "$execs" != "?" ] && total_execs=$((total_execs + execs))
+    # The last status line ("#N DONE cov: C ft: F corp: INPUTS/SIZE ...") has the corpus.
+    corp=$(grep -o 'corp: [0-9]*/[0-9]*[A-Za-z]*' "$log" | tail -1 | sed 's/corp: //')
+    inputs=${corp%%/*}
+    inputs=${inputs:-$(ls -A "$work" | wc -l)}
+    bytes=$(human_bytes "${corp#*/}")
     crash=$(ls -A "$art" 2>/dev/null | head -1)
     if [ $rc -eq 0 ] && [ -z "$crash" ]; then
-        printf '%-16s PASS  %10s executions in %ss, corpus %s inputs\n' "$h" "$execs" "$SECS" "$(ls -A "$work" | wc -l)"
+        printf '%-16s PASS  %10s executions in %3ss (%s/s), corpus %s inputs (%s; %s seeds), peak RSS %s MB\n' \
+            "$h" "$execs" "$wall" "$rate" "$inputs" "$bytes" "$seeds" "$rss"
         passed=$((passed + 1))
     else
-        printf '%-16s FAIL  %10s executions, exit %d, input: %s\n' "$h" "$execs" "$rc" "${crash:+$art/$crash}"
+        printf '%-16s FAIL  %10s executions in %3ss, exit %d, corpus %s inputs, input: %s\n' \
+            "$h" "$execs" "$wall" "$rc" "$inputs" "${crash:+$art/$crash}"
         grep -m1 -E 'ERROR: |runtime error|fuzz_[a-z_]+: ' "$log" | sed 's/^/    /'
         echo "    full log: $log"
         failed=$((failed + 1))
     fi
 done
-echo "$passed passed, $failed failed"
+echo "$passed passed, $failed failed; $total_execs executions in $(( $(date +%s) - t_start )) s wall"
 [ $failed -eq 0 ]

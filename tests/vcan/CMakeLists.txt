@@ -25,3 +25,10 @@ fsmc_add_vcan_case(lockstep_determinism cases/lockstep_determinism.sh)
 fsmc_add_vcan_case(cansend_target cases/cansend_target.sh)
 fsmc_add_vcan_case(candump_canplayer cases/candump_canplayer.sh)
 fsmc_add_vcan_case(realtime cases/realtime.sh)
+
+# "Nothing lost": fsmc-log under a 10 s full-rate burst (9,000 frames/s) with sequence counters,
+# and SIGTERM/SIGINT mid-burst. vcan_burst is the paced sender and the log checker.
+add_executable(vcan_burst vcan_burst.cpp)
+target_link_libraries(vcan_burst PRIVATE fsmc_sil)
+target_compile_options(vcan_burst PRIVATE -Wall -Wextra -Werror)
+fsmc_add_vcan_case(log_burst cases/log_burst.sh)

@@ -16,9 +16,19 @@ namespace fsmc::sim {
 /// The JSON file at `path` on top of `base`; throws std::invalid_argument with one clear sentence.
 [[nodiscard]] SilConfig loadConfigFile(const std::string& path, const SilConfig& base);
 
-/// One line "PROG: error: MSG" on stderr; returns `code` (1: bad values or a failed run, 2: bad
-/// command line).
+/// One line "PROG: error: MSG" on stderr (line breaks in MSG become "; "); returns `code` (1: bad
+/// values or a failed run, 2: bad command line).
 int reportError(std::string_view prog, const std::string& msg, int code = 1);
+
+/// A CLI11 check for a number in [lo, hi] (NaN is outside) whose messages say which it is:
+/// "'fast' is not a number" or "16 is outside [0, 15]". Use instead of CLI::Range.
+[[nodiscard]] CLI::Validator numberIn(double lo, double hi);
+/// The same for integers.
+[[nodiscard]] CLI::Validator integerIn(long long lo, long long hi);
+
+/// Make the folder `dir` (and its parents) now, before a run, so an unwritable output fails at
+/// once; throws std::invalid_argument("cannot create DIR: REASON").
+void createOutputDir(const std::string& dir);
 
 /// Parse the command line. nullopt: go on; otherwise the exit status to return (0 after --help or
 /// --version, 2 after one error line for a bad option).
