@@ -10,6 +10,7 @@
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/sim/sil_runner.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -84,11 +85,11 @@ int runNode(const fsmc::sim::SilConfig& cfg, const RunOptions& ro, fsmc::node::F
     } else {
         pacer.start();
         while (!fsmc::sim::gStopRequested && fsmc::sim::RtPacer::nowNs() < endNs) {
-            pacer.waitNext();
+            const bool startedLate = pacer.waitNext();  // woke a whole period or more late
             const bool fresh = node.poll() > 0;
             node.tick();
             if (fresh) measureLatency();
-            if (pacer.behind()) node.noteOverrun();  // the tick ran past the next deadline
+            if (startedLate || pacer.behind()) node.noteOverrun();  // late start, or ran past the next deadline
         }
     }
     (void)bus.syncOverflowCount();
@@ -104,6 +105,13 @@ int runNode(const fsmc::sim::SilConfig& cfg, const RunOptions& ro, fsmc::node::F
     j["sensor_misses"] = ls.sensorMisses;
     j["setpoints_accepted"] = nc2.setpointsAccepted;
     j["setpoints_rejected"] = nc2.setpointsRejected;
+    j["setpoints_rejected_by_reason"] = {{"non_finite", nc2.setpointsNonFinite},
+                                         {"pitch_at_limit", nc2.setpointsPitchAtLimit},
+                                         {"out_of_range", nc2.setpointsOutOfRange}};
+    j["loop_overruns"] = nc2.loopOverruns;
+    j["saturated_frames"] = ls.saturatedFrames;
+    j["saturated_ticks_per_axis"] = ls.saturatedAxis;
+    j["non_finite_ticks"] = ls.nonFiniteInputs + ls.nonFiniteOutputs;
     j["arm_commands"] = nc2.armCommands;
     j["armed"] = node.mode() == fsmc::node::FcMode::Armed;
     j["e2e"] = {{"attitude", e2eJson(node.attitudeE2e())}, {"rates", e2eJson(node.ratesE2e())},
@@ -161,7 +169,7 @@ int main(int argc, char** argv) {
         ->check(fsmc::sim::integerIn(1, 3600000));
     app.add_flag("--arm", arm, "Start armed (a flight controller starts disarmed)");
     app.add_option("--telemetry-hz", telemetryHz, "TELEM_S/TELEM_SDOT/TELEM_ETA rate (0: off)")->check(fsmc::sim::numberIn(0.0, 100000.0));
-    app.add_option("--status-hz", statusHz, "FC_STATUS and FC_E2E rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
+    app.add_option("--status-hz", statusHz, "FC_STATUS, FC_E2E and FC_HEALTH rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
     app.add_option("--stats", ro.statsPath, "Write the run's counters and timing as JSON here");
     app.add_flag("-q,--quiet", ro.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
@@ -185,6 +193,11 @@ int main(int argc, char** argv) {
         nc.armAtStart = arm;
         nc.telemetryDivider = telemetryHz > 0 ? static_cast<std::uint32_t>(std::max(1.0, std::round(rate / telemetryHz))) : 0;
         nc.statusDivider = static_cast<std::uint32_t>(std::max(1.0, std::round(rate / statusHz)));
+        // Fail-safes from the configuration (moment_limit, sensor_timeout_ticks), as fsmc-sil's.
+        const fsmc::sim::FcNodeSettings fs = fsmc::sim::fcNodeSettings(cfg);
+        nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(rate));
+        nc.loop.momentLimit = fs.momentLimit;
+        nc.sensorTimeoutTicks = fs.sensorTimeoutTicks;
 
         std::string err;
         fsmc::hal::linux_can::SocketCanOptions o;

@@ -33,10 +33,10 @@ namespace {
 
 using namespace fsmc;
 
-constexpr std::array<std::uint32_t, 11> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
+constexpr std::array<std::uint32_t, 12> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
                                              can::kRatesId,      can::kSetpointId,      can::kFcStatusId,
-                                             can::kFcE2eId,      can::kTelemSId,        can::kTelemEtaId,
-                                             can::kTelemSdotId,  0x7FF};
+                                             can::kFcE2eId,      can::kFcHealthId,      can::kTelemSId,
+                                             can::kTelemEtaId,   can::kTelemSdotId,     0x7FF};
 
 [[noreturn]] void die(const char* what) {
     std::fprintf(stderr, "fuzz_can_frames: %s\n", what);
@@ -67,6 +67,7 @@ void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
     touch(can::armRequestOf(f));
     touch(can::unpackFcStatus(f));
     touch(can::unpackFcE2e(f));
+    touch(can::unpackFcHealth(f));
     touch(rx.check(f));
     if (const auto d = sim::decodeFrame(f)) {
         if (d->count > d->signals.size()) die("decodeFrame: count > signals");
@@ -125,7 +126,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::array<can::E2eReceiver, kIds.size()> receivers{
         can::E2eReceiver{kIds[0]}, can::E2eReceiver{kIds[1]}, can::E2eReceiver{kIds[2]}, can::E2eReceiver{kIds[3]},
         can::E2eReceiver{kIds[4]}, can::E2eReceiver{kIds[5]}, can::E2eReceiver{kIds[6]}, can::E2eReceiver{kIds[7]},
-        can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10], 0}};
+        can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10]},
+        can::E2eReceiver{kIds[11], 0}};
 
     std::uint64_t now = 0;
     constexpr std::size_t kRecord = 11;
