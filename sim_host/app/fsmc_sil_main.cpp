@@ -192,13 +192,21 @@ int main(int argc, char** argv) {
             return fsmc::sim::reportError("fsmc-sil", "--out DIR is required (where the run is written)", 2);
         }
         std::error_code ec;
+        const bool outExisted = std::filesystem::exists(outDir, ec);
         std::filesystem::create_directories(outDir, ec);
         if (ec) throw std::runtime_error("cannot create " + outDir + ": " + ec.message());
         fsmc::sim::RunIo io;
         io.busLogPath = (std::filesystem::path(outDir) / "bus.log").string();
         io.logInterface = logIf;
         io.canInterface = busIf;
-        const fsmc::sim::SilResult r = fsmc::sim::runSil(cfg, true, io);
+        fsmc::sim::SilResult r;
+        try {
+            r = fsmc::sim::runSil(cfg, true, io);
+        } catch (...) {
+            // A run that could not start (e.g. no such interface) leaves no folder it created.
+            if (!outExisted) std::filesystem::remove_all(outDir, ec);
+            throw;
+        }
         fsmc::sim::writeRunOutputs(outDir, cfg, r);
         if (!quiet) {
             const fsmc::sim::RunMetrics m = fsmc::sim::computeMetrics(r.rows);

@@ -18,7 +18,6 @@ fails=0; passes=0; xfails=0
 # Known failures in files this test's owner may not change: "TOOL/CASE" -> why. Reported as XFAIL,
 # not counted as failures; a case that starts passing is reported as XPASS.
 declare -A known=(
-  ["fsmc-sil/no CAN interface leaves no folder"]="fsmc_sil_main.cpp creates --out before the run fails"
 )
 
 run() {  # run TOOL ARGS...: into $tmp/out, $tmp/err, $rc; never longer than 10 s
