@@ -7,6 +7,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)            # -std=c++20, so GCC does not contract 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(FSMC_BUILD_HOST "Build the host side: SIL simulator, tools, tests, benchmarks" ON)
+option(FSMC_BUILD_BENCHMARKS "Build the Google Benchmark suite (bench_fsmc; host only)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -30,7 +31,9 @@ if(FSMC_BUILD_HOST)
   find_package(CLI11 2.1 REQUIRED)
   find_package(nlohmann_json 3.10 REQUIRED)
   find_package(GTest REQUIRED)
-  find_package(benchmark REQUIRED)
+  if(FSMC_BUILD_BENCHMARKS)
+    find_package(benchmark REQUIRED)
+  endif()
   enable_testing()
   add_subdirectory(sim_host)
   add_subdirectory(tests)

@@ -15,7 +15,7 @@ if(FSMC_BUILD_HOST)
   add_library(fsmc_hal_linux STATIC linux/src/socketcan_bus.cpp linux/src/slcan_bus.cpp)
   target_include_directories(fsmc_hal_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/linux/include)
   target_link_libraries(fsmc_hal_linux PUBLIC fsmc_hal fsmc_firmware)  # SLCAN codec
-  target_compile_options(fsmc_hal_linux PRIVATE -Wall -Wextra -Wconversion -Wshadow -Werror)
+  target_compile_options(fsmc_hal_linux PRIVATE ${FSMC_FIRMWARE_WARNINGS})  # hal/: the firmware list
 endif()
 
 # STM32F4 backend (register-level drivers), built for the board. Their host tests compile the same

@@ -18,9 +18,11 @@ fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host
 fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sil)
 
-# Benchmarks (not tests: run them with tools/bench).
-add_executable(bench_fsmc bench/bench_fsmc.cpp)
-target_link_libraries(bench_fsmc PRIVATE fsmc_sil benchmark::benchmark)
+# Benchmarks (not tests: run them with tools/bench; FSMC_BUILD_BENCHMARKS=OFF leaves them out).
+if(FSMC_BUILD_BENCHMARKS)
+  add_executable(bench_fsmc bench/bench_fsmc.cpp)
+  target_link_libraries(bench_fsmc PRIVATE fsmc_sil benchmark::benchmark)
+endif()
 
 # Command-line behaviour of fsmc-sil on bad and good input.
 add_test(NAME cli.fsmc_sil_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_errors.sh $<TARGET_FILE:fsmc-sil>)
@@ -83,6 +85,8 @@ set_tests_properties(pil.watchdog_kicks PROPERTIES LABELS pil TIMEOUT 60)
 file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
 fsmc_add_test(test_board_drivers stm32f4/test_board_drivers.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal)
 target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include)
+# The driver sources themselves are held to the firmware warnings here too (the test file is not).
+set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sil)
