@@ -189,11 +189,7 @@ std::vector<Eigen::Vector3d> runWatchingFc(const SilConfig& cfg, SilResult& res)
         auto* vehPort = net.attach();
         FaultyBus fcBus(*fcPort, cfg.faults, 1, cfg.dt);
         FaultyBus vehBus(*vehPort, cfg.faults, 2, cfg.dt);
-        fsmc::node::FcNodeConfig nc;
-        nc.armAtStart = true;
-        nc.telemetryDivider = fcNodeSettings(cfg).telemetryDivider;
-        nc.statusDivider = fcNodeSettings(cfg).statusDivider;
-        fsmc::node::FcNode<Controller> fc(nc, fcBus, clock, ctl);
+        fsmc::node::FcNode<Controller> fc(fcNodeConfig(cfg), fcBus, clock, ctl);
         VehicleNode vehicle(cfg, vehBus);
         std::vector<Eigen::Vector3d> commands;
         for (std::int64_t k = 0; k < tickCount(cfg); ++k) {

@@ -166,17 +166,6 @@ SilResult runWith(const SilConfig& cfg, Controller& ctl, bool keepRows, const Ru
     return res;
 }
 
-node::FcNodeConfig fcConfig(const SilConfig& cfg) {
-    const FcNodeSettings s = fcNodeSettings(cfg);
-    node::FcNodeConfig nc;
-    nc.armAtStart = true;  // the scenario starts flying at t = 0
-    nc.telemetryDivider = s.telemetryDivider;
-    nc.statusDivider = s.statusDivider;
-    nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
-    nc.loop.momentLimit = s.momentLimit;
-    nc.sensorTimeoutTicks = s.sensorTimeoutTicks;
-    return nc;
-}
 
 /// Transport "can" on the in-process bus: the same FcNode and VehicleNode as fsmc-fc and
 /// fsmc-plant, stepped in lock-step: sensors k out, the FC's tick, command k in, the plant's step.
@@ -192,7 +181,7 @@ SilResult runCanInProcess(const SilConfig& cfg, Controller& ctl, bool keepRows, 
     // Fault injection sits on each node's send path (a no-op without faults).
     FaultyBus fcBus(*fcPort, cfg.faults, 1, cfg.dt);
     FaultyBus vehBus(*vehPort, cfg.faults, 2, cfg.dt);
-    node::FcNode<Controller> fc(fcConfig(cfg), fcBus, clock, ctl);
+    node::FcNode<Controller> fc(fcNodeConfig(cfg), fcBus, clock, ctl);
     VehicleNode vehicle(cfg, vehBus);
     const std::int64_t n = tickCount(cfg);
     const auto wall0 = std::chrono::steady_clock::now();
@@ -246,7 +235,7 @@ SilResult runCanOnInterface(const SilConfig& cfg, Controller& ctl, bool keepRows
     if (!logBus) throw std::runtime_error(err);
 
     hal::host::SimClock clock;
-    node::FcNode<Controller> fc(fcConfig(cfg), *fcBus, clock, ctl);
+    node::FcNode<Controller> fc(fcNodeConfig(cfg), *fcBus, clock, ctl);
     VehicleNode vehicle(cfg, *vehBus);
     const std::int64_t n = tickCount(cfg);
     constexpr int kTimeoutMs = 2000;
@@ -312,6 +301,18 @@ nlohmann::json optionalJson(const std::optional<double>& v) {
 const char* trajectoryCsvHeader() noexcept {
     return "t,phi,theta,psi,p,q,r,phi_ref,theta_ref,psi_ref,s1,s2,s3,sdot1,sdot2,sdot3,eta1,eta2,"
            "eta3,l_cmd,m_cmd,n_cmd,l,m,n,d1,d2,d3";
+}
+
+node::FcNodeConfig fcNodeConfig(const SilConfig& cfg) {
+    const FcNodeSettings s = fcNodeSettings(cfg);
+    node::FcNodeConfig nc;
+    nc.armAtStart = true;  // the scenario starts flying at t = 0
+    nc.telemetryDivider = s.telemetryDivider;
+    nc.statusDivider = s.statusDivider;
+    nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
+    nc.loop.momentLimit = s.momentLimit;
+    nc.sensorTimeoutTicks = s.sensorTimeoutTicks;
+    return nc;
 }
 
 FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz) {

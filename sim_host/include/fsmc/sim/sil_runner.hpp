@@ -3,6 +3,7 @@
 #pragma once
 
 #include "fsmc/loop/attitude_loop.hpp"
+#include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/fault_injection.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
@@ -71,6 +72,9 @@ struct FcNodeSettings {
     std::uint32_t sensorTimeoutTicks = 3;
 };
 [[nodiscard]] FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz = 10.0);
+/// The flight-controller node's configuration for a SIL run: armed at start, the dividers above,
+/// the actuator limits and the sensor timeout of the configuration.
+[[nodiscard]] node::FcNodeConfig fcNodeConfig(const SilConfig& cfg);
 
 /// Write config.json, trajectory.csv and summary.json of a run into `dir` (created if needed).
 /// Throws std::runtime_error when a file cannot be written.
