@@ -188,10 +188,10 @@ struct FcHealthRaw {
     friend constexpr bool operator==(const FcHealthRaw&, const FcHealthRaw&) noexcept = default;
 };
 
-[[nodiscard]] constexpr std::uint8_t saturateToUint8(std::uint32_t v) noexcept {
+[[nodiscard]] constexpr std::uint8_t saturateToUint8(std::uint64_t v) noexcept {
     return v > 0xFFu ? std::uint8_t{0xFF} : static_cast<std::uint8_t>(v);
 }
-[[nodiscard]] constexpr std::uint16_t saturateToUint16(std::uint32_t v) noexcept {
+[[nodiscard]] constexpr std::uint16_t saturateToUint16(std::uint64_t v) noexcept {
     return v > 0xFFFFu ? std::uint16_t{0xFFFF} : static_cast<std::uint16_t>(v);
 }
 

@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 
 namespace fsmc::node {
 
@@ -255,20 +256,16 @@ public:
     }
 
 private:
-
-    static std::uint16_t sat16(std::uint64_t v) noexcept {
-        return static_cast<std::uint16_t>(v > 0xFFFFu ? 0xFFFFu : v);
-    }
-
     void sendStatus() noexcept {
         can::FcStatusRaw st{};
         st.mode = static_cast<std::uint8_t>(mode_);
         st.faults = faults_;
-        st.loopOverruns = sat16(counters_.loopOverruns);
-        st.sensorFramesRejected = sat16(rejected(attitudeRx_.counters()) + rejected(ratesRx_.counters()));
+        st.loopOverruns = can::saturateToUint16(counters_.loopOverruns);
+        st.sensorFramesRejected =
+            can::saturateToUint16(rejected(attitudeRx_.counters()) + rejected(ratesRx_.counters()));
         send(can::packFcStatus(st, statusCounter_));
-        const can::E2eCounters all = sum(attitudeRx_.counters(), ratesRx_.counters(), setpointRx_.counters(),
-                                         armRx_.counters());
+        can::E2eCounters all = attitudeRx_.counters();
+        for (const auto* rx : {&ratesRx_, &setpointRx_, &armRx_}) can::accumulate(all, rx->counters());
         send(can::packFcE2e(can::fcE2eFromCounters(all), statusCounter_));
         send(can::packFcHealth(health(), statusCounter_));
         statusCounter_ = static_cast<std::uint8_t>((statusCounter_ + 1u) & 0x0Fu);
@@ -276,12 +273,12 @@ private:
 
     [[nodiscard]] can::FcHealthRaw health() const noexcept {
         const auto& ls = loop_.status();
-        return can::FcHealthRaw{sat8(counters_.setpointsNonFinite), sat8(counters_.setpointsPitchAtLimit),
-                                sat8(counters_.setpointsOutOfRange), sat8(ls.nonFiniteInputs + ls.nonFiniteOutputs),
-                                sat16(ls.saturatedFrames)};
-    }
-    static std::uint8_t sat8(std::uint64_t v) noexcept {
-        return static_cast<std::uint8_t>(v > 0xFFu ? 0xFFu : v);
+        using can::saturateToUint8;
+        return can::FcHealthRaw{saturateToUint8(counters_.setpointsNonFinite),
+                                saturateToUint8(counters_.setpointsPitchAtLimit),
+                                saturateToUint8(counters_.setpointsOutOfRange),
+                                saturateToUint8(ls.nonFiniteInputs + ls.nonFiniteOutputs),
+                                can::saturateToUint16(ls.saturatedFrames)};
     }
 
     void sendTelemetry() noexcept {
@@ -295,20 +292,7 @@ private:
     void send(const hal::CanFrame& f) noexcept { (void)bus_.send(f); }  // counted by the bus
 
     static std::uint64_t rejected(const can::E2eCounters& c) noexcept {
-        return c.repeated + c.wrongSequence + c.wrongCrc + c.wrongLength;
-    }
-    static can::E2eCounters sum(const can::E2eCounters& a, const can::E2eCounters& b,
-                                const can::E2eCounters& c, const can::E2eCounters& d) noexcept {
-        can::E2eCounters s{};
-        s.ok = a.ok + b.ok + c.ok + d.ok;
-        s.initial = a.initial + b.initial + c.initial + d.initial;
-        s.repeated = a.repeated + b.repeated + c.repeated + d.repeated;
-        s.okSomeLost = a.okSomeLost + b.okSomeLost + c.okSomeLost + d.okSomeLost;
-        s.framesLost = a.framesLost + b.framesLost + c.framesLost + d.framesLost;
-        s.wrongSequence = a.wrongSequence + b.wrongSequence + c.wrongSequence + d.wrongSequence;
-        s.wrongCrc = a.wrongCrc + b.wrongCrc + c.wrongCrc + d.wrongCrc;
-        s.wrongLength = a.wrongLength + b.wrongLength + c.wrongLength + d.wrongLength;
-        return s;
+        return std::uint64_t{c.repeated} + c.wrongSequence + c.wrongCrc + c.wrongLength;
     }
 
     FcNodeConfig cfg_;
