@@ -223,7 +223,7 @@ TEST(Faults, FiftyMillisecondBusOffRefusesEveryFrameInTheWindowAndTheVehicleReco
     EXPECT_EQ(r.sensorFaults.sendFailures, 2 * n);   // ... and the vehicle counts them
     // The FC's other frames in the window: three TELEM_* every telemetry tick (FcNode::tick counts
     // ticks from 1); the window is chosen so that no FC_STATUS tick falls in it.
-    const FcNodeSettings fs = fcNodeSettings(c);
+    const fsmc::node::FcNodeConfig fs = fcNodeConfig(c);
     std::uint64_t telemetryTicks = 0, statusTicks = 0;
     for (std::int64_t k = k0; k < k0 + static_cast<std::int64_t>(n); ++k) {
         telemetryTicks += (static_cast<std::uint64_t>(k + 1) % fs.telemetryDivider == 0) ? 1 : 0;

@@ -188,16 +188,11 @@ int main(int argc, char** argv) {
             probe.close();
             if (!existed) std::filesystem::remove(ro.statsPath, ec);
         }
-        const double rate = 1.0 / cfg.dt;
-        fsmc::node::FcNodeConfig nc;
+        // The node as fsmc-sil's (fail-safes from the configuration), with this program's rates
+        // and arming.
+        cfg.telemetryHz = telemetryHz;
+        fsmc::node::FcNodeConfig nc = fsmc::sim::fcNodeConfig(cfg, statusHz);
         nc.armAtStart = arm;
-        nc.telemetryDivider = telemetryHz > 0 ? static_cast<std::uint32_t>(std::max(1.0, std::round(rate / telemetryHz))) : 0;
-        nc.statusDivider = static_cast<std::uint32_t>(std::max(1.0, std::round(rate / statusHz)));
-        // Fail-safes from the configuration (moment_limit, sensor_timeout_ticks), as fsmc-sil's.
-        const fsmc::sim::FcNodeSettings fs = fsmc::sim::fcNodeSettings(cfg);
-        nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(rate));
-        nc.loop.momentLimit = fs.momentLimit;
-        nc.sensorTimeoutTicks = fs.sensorTimeoutTicks;
 
         std::string err;
         fsmc::hal::linux_can::SocketCanOptions o;

@@ -104,10 +104,7 @@ SilResult runWith(const SilConfig& cfg, Controller& ctl, bool keepRows, const Ru
     hal::host::SimAttitudeSensor sensor;
     ActuatorNode actuator(*actPort);
 
-    loop::LoopConfig lc;
-    lc.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
-    lc.momentLimit = fcNodeSettings(cfg).momentLimit;
-    loop::AttitudeLoop<Controller> loop(lc, sensor, *fcPort, clock, ctl);
+    loop::AttitudeLoop<Controller> loop(fcNodeConfig(cfg).loop, sensor, *fcPort, clock, ctl);
 
     PlantParams pp;
     pp.inertia = toVector(cfg.plantInertia);
@@ -303,28 +300,18 @@ const char* trajectoryCsvHeader() noexcept {
            "eta3,l_cmd,m_cmd,n_cmd,l,m,n,d1,d2,d3";
 }
 
-node::FcNodeConfig fcNodeConfig(const SilConfig& cfg) {
-    const FcNodeSettings s = fcNodeSettings(cfg);
+node::FcNodeConfig fcNodeConfig(const SilConfig& cfg, double statusHz) {
+    const double rate = 1.0 / cfg.dt;
     node::FcNodeConfig nc;
     nc.armAtStart = true;  // the scenario starts flying at t = 0
-    nc.telemetryDivider = s.telemetryDivider;
-    nc.statusDivider = s.statusDivider;
-    nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(1.0 / cfg.dt));
-    nc.loop.momentLimit = s.momentLimit;
-    nc.sensorTimeoutTicks = s.sensorTimeoutTicks;
+    nc.telemetryDivider = cfg.telemetryHz > 0
+                              ? static_cast<std::uint32_t>(std::max(1.0, std::round(rate / cfg.telemetryHz)))
+                              : 0;
+    nc.statusDivider = static_cast<std::uint32_t>(std::max(1.0, std::round(rate / statusHz)));
+    nc.loop.rateHz = static_cast<std::uint32_t>(std::lround(rate));
+    for (std::size_t i = 0; i < 3; ++i) nc.loop.momentLimit[i] = static_cast<float>(cfg.momentLimit[i]);
+    nc.sensorTimeoutTicks = static_cast<std::uint32_t>(cfg.sensorTimeoutTicks);
     return nc;
-}
-
-FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz) {
-    const double rate = 1.0 / cfg.dt;
-    FcNodeSettings s;
-    s.telemetryDivider = cfg.telemetryHz > 0
-                             ? static_cast<std::uint32_t>(std::max(1.0, std::round(rate / cfg.telemetryHz)))
-                             : 0;
-    s.statusDivider = static_cast<std::uint32_t>(std::max(1.0, std::round(rate / statusHz)));
-    for (std::size_t i = 0; i < 3; ++i) s.momentLimit[i] = static_cast<float>(cfg.momentLimit[i]);
-    s.sensorTimeoutTicks = static_cast<std::uint32_t>(cfg.sensorTimeoutTicks);
-    return s;
 }
 
 SilResult runSil(const SilConfig& cfg, bool keepRows, const RunIo& io) {

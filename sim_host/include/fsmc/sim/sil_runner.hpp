@@ -64,17 +64,10 @@ struct RunIo {
 /// std::runtime_error when the bus or its log fails).
 [[nodiscard]] SilResult runSil(const SilConfig& cfg, bool keepRows = true, const RunIo& io = {});
 
-/// The flight-controller node settings a configuration implies (telemetry and status dividers).
-struct FcNodeSettings {
-    std::uint32_t telemetryDivider = 0;
-    std::uint32_t statusDivider = 0;
-    std::array<float, 3> momentLimit{};   ///< actuator limits [N m]
-    std::uint32_t sensorTimeoutTicks = 3;
-};
-[[nodiscard]] FcNodeSettings fcNodeSettings(const SilConfig& cfg, double statusHz = 10.0);
-/// The flight-controller node's configuration for a SIL run: armed at start, the dividers above,
-/// the actuator limits and the sensor timeout of the configuration.
-[[nodiscard]] node::FcNodeConfig fcNodeConfig(const SilConfig& cfg);
+/// The flight-controller node's configuration a configuration implies: armed at start, the
+/// telemetry divider (telemetry_hz) and the status divider (statusHz) at the loop rate 1/dt, the
+/// actuator limits (moment_limit) and the sensor timeout (sensor_timeout_ticks).
+[[nodiscard]] node::FcNodeConfig fcNodeConfig(const SilConfig& cfg, double statusHz = 10.0);
 
 /// Write config.json, trajectory.csv and summary.json of a run into `dir` (created if needed).
 /// Throws std::runtime_error when a file cannot be written.
