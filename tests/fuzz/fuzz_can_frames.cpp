@@ -129,6 +129,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10]},
         can::E2eReceiver{kIds[11], 0}};
 
+    // One FC tick on what has arrived; its command must be finite, its frames well formed.
+    auto tickAndCheck = [&] {
+        (void)fc.poll();
+        fc.tick();
+        const auto& cmd = fc.loop().lastCommand();
+        for (int i = 0; i < 3; ++i) {
+            if (!std::isfinite(cmd(i))) die("FcNode commanded a non-finite moment");
+        }
+        hal::CanFrame out{};
+        while (tool->receive(out) == hal::IoResult::Done) checkNodeOutput(out);
+    };
+
     std::uint64_t now = 0;
     constexpr std::size_t kRecord = 11;
     for (std::size_t at = 0; at < size; at += kRecord) {
@@ -160,24 +172,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         // The bus only carries what a real bus can: DLC 0..8.
         if (f.dlc <= 8) (void)tool->send(f);
 
-        if ((r[2] & 0x20u) != 0) {
-            (void)fc.poll();
-            fc.tick();
-            const auto& cmd = fc.loop().lastCommand();
-            for (int i = 0; i < 3; ++i) {
-                if (!std::isfinite(cmd(i))) die("FcNode commanded a non-finite moment");
-            }
-            hal::CanFrame out{};
-            while (tool->receive(out) == hal::IoResult::Done) checkNodeOutput(out);
-        }
+        if ((r[2] & 0x20u) != 0) tickAndCheck();
     }
-    (void)fc.poll();
-    fc.tick();
-    const auto& cmd = fc.loop().lastCommand();
-    for (int i = 0; i < 3; ++i) {
-        if (!std::isfinite(cmd(i))) die("FcNode commanded a non-finite moment");
-    }
-    hal::CanFrame out{};
-    while (tool->receive(out) == hal::IoResult::Done) checkNodeOutput(out);
+    tickAndCheck();
     return 0;
 }
