@@ -340,4 +340,14 @@ TEST(ActuatorLimits, ThePaperScenarioUnderAThirdOfItsPeakMomentStillSettles) {
     }
 }
 
+TEST(ActuatorLimits, TheDefaultsAreTheFramesRangeEverywhere) {
+    const sim::SilConfig cfg = sim::defaultConfig();
+    const loop::LoopConfig lc{};
+    for (std::size_t i = 0; i < 3; ++i) {
+        EXPECT_EQ(cfg.momentLimit[i], can::kMomentFrameHi<double>);
+        EXPECT_EQ(lc.momentLimit[i], can::kMomentFrameHi<float>);
+        EXPECT_EQ(sim::fcNodeConfig(cfg).loop.momentLimit[i], lc.momentLimit[i]);
+    }
+}
+
 }  // namespace

@@ -295,7 +295,7 @@ void validate(const SilConfig& c) {
         case control::TargetCheck::OutOfRange: fail("config: the bank and heading targets must lie in [-pi, pi] rad");
     }
     for (const double l : c.momentLimit) {
-        if (!(l > 0.0 && l <= 3.2767)) fail("config: 'moment_limit' must be in (0, 3.2767] N m per axis");
+        if (!(l > 0.0 && l <= can::kMomentFrameHi<double>)) fail("config: 'moment_limit' must be in (0, 3.2767] N m per axis");
     }
     if (c.sensorTimeoutTicks < 0 || c.sensorTimeoutTicks > 1000) {
         fail("config: 'sensor_timeout_ticks' must be in 0..1000");

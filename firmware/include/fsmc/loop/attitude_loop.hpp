@@ -36,7 +36,8 @@ struct LoopConfig {
     std::uint32_t rateHz = 1000;  ///< tick rate; the controller's dt must be 1 / rateHz
     /// Actuator limits |l|, |m|, |n| [N m]; a larger command is clamped to it and flagged. The
     /// default is the MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
-    std::array<float, 3> momentLimit{3.2767f, 3.2767f, 3.2767f};
+    std::array<float, 3> momentLimit{can::kMomentFrameHi<float>, can::kMomentFrameHi<float>,
+                                     can::kMomentFrameHi<float>};
 };
 
 template <class Controller>

@@ -53,7 +53,9 @@ struct SilConfig {
                                     ///< "can": sensors, commands and telemetry all as CAN frames
     double telemetryHz = 100.0;     ///< TELEM_* rate of the flight controller [Hz]; 0 = off
     // Fail-safes of the flight controller
-    Triple momentLimit{3.2767, 3.2767, 3.2767};  ///< actuator limits |l|, |m|, |n| [N m], (0, 3.2767]
+    /// Actuator limits |l|, |m|, |n| [N m], (0, 3.2767]; the default is the MOMENT_CMD frame's range
+    /// (can::kMomentFrameHi, not included here to keep this header free of Eigen).
+    Triple momentLimit{3.2767, 3.2767, 3.2767};
     int sensorTimeoutTicks = 3;     ///< a sample older than this many ticks is not used (zero moments)
     FaultConfig faults{};           ///< fault injection (transport "can" only)
 };
