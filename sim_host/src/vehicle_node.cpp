@@ -57,19 +57,16 @@ void VehicleNode::publishSensors() {
     }
     // Bank and heading go on the wire wrapped into [-pi, pi) (int16 at 1e-4 rad spans +-3.2767).
     Eigen::Vector3d euler(std::remainder(measured(0), 2.0 * M_PI), measured(1), std::remainder(measured(2), 2.0 * M_PI));
-    if (fc.sensorStuck && tickInWindow(k_, cfg_.dt, *fc.sensorStuck)) {
-        if (!haveLastSample_) {  // stuck from t = 0: frozen at the first sample
-            lastEuler_ = euler;
-            lastRates_ = rates;
-            haveLastSample_ = true;
-        }
-        euler = lastEuler_;
-        rates = lastRates_;
-        ++counters_.sensorStuckSamples;
-    } else {
+    const bool stuck = fc.sensorStuck && tickInWindow(k_, cfg_.dt, *fc.sensorStuck);
+    if (!stuck || !haveLastSample_) {  // stuck from t = 0: frozen at the first sample
         lastEuler_ = euler;
         lastRates_ = rates;
         haveLastSample_ = true;
+    }
+    if (stuck) {
+        euler = lastEuler_;
+        rates = lastRates_;
+        ++counters_.sensorStuckSamples;
     }
     if (bus_.send(can::encodeAttitude<double>(euler, sensorCounter_)) != hal::IoResult::Done) ++counters_.sendFailures;
     if (bus_.send(can::encodeRates<double>(rates, sensorCounter_)) != hal::IoResult::Done) ++counters_.sendFailures;
