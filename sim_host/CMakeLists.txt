@@ -19,7 +19,8 @@ add_library(fsmc_sil STATIC
     src/rt_pacer.cpp
     src/cli_common.cpp
     src/batch.cpp
-    src/fault_injection.cpp)
+    src/fault_injection.cpp
+    src/number_parse.cpp)
 # fsmc-send's setpoint schedule parser (fuzzed by tests/fuzz/fuzz_schedule).
 target_sources(fsmc_sil PRIVATE src/schedule.cpp)
 target_include_directories(fsmc_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
