@@ -10,6 +10,10 @@ target_compile_options(fsmc_plant PRIVATE -Wall -Wextra -Wconversion -Wshadow -W
 # Software-in-the-loop: the firmware loop against the plant, over the host HAL.
 add_library(fsmc_sil STATIC
     src/sil_config.cpp
+    src/config_json.cpp
+    src/run_outputs.cpp
+    src/run_record.cpp
+    src/bus_runner.cpp
     src/sil_runner.cpp
     src/metrics.cpp
     src/sha256.cpp

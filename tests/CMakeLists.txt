@@ -17,6 +17,7 @@ fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_plan
 fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sil)
+fsmc_add_test(test_config test_config.cpp LIBS fsmc_sil)
 
 # Benchmarks (not tests: run them with tools/bench; FSMC_BUILD_BENCHMARKS=OFF leaves them out).
 if(FSMC_BUILD_BENCHMARKS)
@@ -68,7 +69,6 @@ fsmc_add_test(test_nodes test_nodes.cpp LIBS fsmc_sil)
 
 # SocketCAN integration over vcan0 (label vcan): on the host when it has vcan, else in a QEMU VM.
 add_subdirectory(vcan)
-fsmc_add_test(test_board_params test_board_params.cpp LIBS fsmc_sil)
 
 # Processor-in-the-loop: the STM32F405 images (build/stm32f4) in QEMU against the simulated vehicle.
 foreach(pil q16 float instructions)
@@ -83,7 +83,7 @@ set_tests_properties(pil.watchdog_kicks PROPERTIES LABELS pil TIMEOUT 60)
 
 # STM32F4 drivers against register fakes: the board's driver sources compiled for the host.
 file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
-fsmc_add_test(test_board_drivers stm32f4/test_board_drivers.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal)
+fsmc_add_test(test_board_drivers stm32f4/test_board_drivers.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal fsmc_firmware)
 target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include)
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")

@@ -115,9 +115,9 @@ TEST(AttitudeLoop, SendsTheControllersCommandAsAFrameEveryTick) {
         r.loop.tick();
         hal::CanFrame f{};
         ASSERT_EQ(r.act->receive(f), hal::IoResult::Done);
-        const auto raw = can::decodeMomentCommand(f);
+        const auto raw = can::unpackMomentCommand(f);
         ASSERT_TRUE(raw.has_value());
-        EXPECT_EQ(raw->counter, k % 16);
+        EXPECT_EQ(can::e2eCounterOf(f), k % 16);
         const V3f& cmd = r.loop.lastCommand();
         for (std::size_t i = 0; i < 3; ++i) {
             EXPECT_NEAR(can::momentFromRaw(raw->moment[i]), cmd(static_cast<Eigen::Index>(i)), 0.5e-4 + 1e-7);
@@ -134,7 +134,7 @@ TEST(AttitudeLoop, NoSampleMeansZeroMomentsAndACount) {
     r.loop.tick();  // nothing published yet
     hal::CanFrame f{};
     ASSERT_EQ(r.act->receive(f), hal::IoResult::Done);
-    const auto raw = can::decodeMomentCommand(f);
+    const auto raw = can::unpackMomentCommand(f);
     ASSERT_TRUE(raw.has_value());
     EXPECT_EQ(raw->moment, (std::array<std::int16_t, 3>{0, 0, 0}));
     EXPECT_EQ(r.loop.status().sensorMisses, 1u);

@@ -11,7 +11,7 @@ namespace {
 using namespace fsmc::sim;
 
 TEST(Batch, FuzzySmcHoldsTwoPercentByEightSecondsWithThirtyPercentInertiaMismatch) {
-    const auto cases = batchGrid({"fsmc", "smc"}, {1.0}, {0.3}, {0.0, 0.002}, 1, 100);
+    const auto cases = batchGrid({fsmc::control::ControllerKind::Fsmc, fsmc::control::ControllerKind::Smc}, {1.0}, {0.3}, {0.0, 0.002}, 1, 100);
     const auto runs = runBatch(defaultConfig(), cases, 0);
     ASSERT_EQ(runs.size(), 400u);
     int fsmcOk = 0, smcOk = 0;
@@ -19,9 +19,9 @@ TEST(Batch, FuzzySmcHoldsTwoPercentByEightSecondsWithThirtyPercentInertiaMismatc
     for (const auto& r : runs) {
         // The mismatch really is +-30 % on every axis.
         for (std::size_t i = 0; i < 3; ++i) {
-            EXPECT_NEAR(std::abs(r.plantInertia[i] / defaultConfig().inertia[i] - 1.0), 0.3, 1e-12);
+            EXPECT_NEAR(std::abs(r.plantInertia[i] / defaultConfig().controller().inertia[i] - 1.0), 0.3, 1e-12);
         }
-        if (r.c.controller == "fsmc") {
+        if (r.c.controller == fsmc::control::ControllerKind::Fsmc) {
             fsmcOk += r.success ? 1 : 0;
             fsmcWorst = std::max(fsmcWorst, r.worstSettling);
         } else {
@@ -37,7 +37,7 @@ TEST(Batch, FuzzySmcHoldsTwoPercentByEightSecondsWithThirtyPercentInertiaMismatc
 }
 
 TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
-    const auto cases = batchGrid({"fsmc"}, {1.0, std::nullopt}, {0.3}, {0.001}, 7, 6);
+    const auto cases = batchGrid({fsmc::control::ControllerKind::Fsmc}, {1.0, std::nullopt}, {0.3}, {0.001}, 7, 6);
     const auto a = runBatch(defaultConfig(), cases, 1);
     const auto b = runBatch(defaultConfig(), cases, 3);
     ASSERT_EQ(a.size(), b.size());

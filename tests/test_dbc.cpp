@@ -395,7 +395,7 @@ TEST(Dbc, RandomPayloadsDecodeToTheSamePhysicalValues) {
             }
         }
     }
-    EXPECT_EQ(compared, 5000u * 62u);  // 62 signals in the 11 messages
+    EXPECT_EQ(compared, 5000u * 67u);  // 67 signals in the 12 messages
 }
 
 TEST(Dbc, ScalesMatchTheCodecConstants) {
@@ -430,7 +430,7 @@ TEST(FrameDecoder, DecodesAProtectedFrameInSiUnits) {
     EXPECT_FALSE(sim::decodeFrame(f)->crcOk);
 
     EXPECT_EQ(sim::messageNames().front(), "ARM_CMD");
-    EXPECT_EQ(sim::messageNames().size(), 11u);
+    EXPECT_EQ(sim::messageNames().size(), 12u);
     EXPECT_EQ(sim::qualifiedSignalNames(can::kAttitudeId),
               (std::vector<std::string>{"ATTITUDE.phi", "ATTITUDE.theta", "ATTITUDE.psi",
                                         "ATTITUDE.AliveCounter", "ATTITUDE.CRC"}));

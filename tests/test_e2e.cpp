@@ -291,10 +291,10 @@ TEST(E2eReceiver, CounterWrapsFifteenToZero) {
 }
 
 TEST(E2eReceiver, LongRunWithSenderCountsEveryFrameExactly) {
-    // 20,000 frames from an E2eSender, 5 % lost at random (runs of losses included); the expected
+    // 20,000 frames from an AliveCounter, 5 % lost at random (runs of losses included); the expected
     // class of each received frame follows from the number of frames lost before it.
     can::E2eReceiver rx(kId, 3);
-    can::E2eSender tx;
+    can::AliveCounter tx;
     std::mt19937 rng(5);
     std::uniform_int_distribution<int> event(0, 99);
     can::E2eCounters expected{};

@@ -3,12 +3,13 @@
 // outputs, setpoint rejection per reason with the last good target kept, the configurable sensor
 // timeout with recovery, and what FC_STATUS / FC_HEALTH say about each.
 #include "fsmc/can/protocol.hpp"
-#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/control/controller_config.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/fc_node.hpp"
+#include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/rt_pacer.hpp"
@@ -50,9 +51,9 @@ struct Rig {
     hal::host::VirtualCanNetwork net{&clock};
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();
-    Ctl ctl{sim::smcParams<T>(cfg), control::FuzzyBound<T>(sim::fuzzyParams<T>(cfg)), sim::smcDerived<T>(cfg)};
+    Ctl ctl = control::makeController<Ctl>(cfg.controller());
     node::FcNode<Ctl> fc;
-    std::uint8_t sensorCounter = 0, setpointCounter = 0;
+    can::AliveCounter sensorCounter, setpointCounter;
     std::vector<can::FcStatusRaw> status;
     std::vector<can::FcHealthRaw> health;
 
@@ -65,13 +66,12 @@ struct Rig {
         return nc;
     }
     void sensors(const V3& euler, const V3& rates) {
-        ASSERT_EQ(tool->send(can::encodeAttitude<double>(euler, sensorCounter)), hal::IoResult::Done);
-        ASSERT_EQ(tool->send(can::encodeRates<double>(rates, sensorCounter)), hal::IoResult::Done);
-        sensorCounter = static_cast<std::uint8_t>((sensorCounter + 1) & 0xF);
+        const std::uint8_t c = sensorCounter.take();
+        ASSERT_EQ(tool->send(can::encodeAttitude<double>(euler, c)), hal::IoResult::Done);
+        ASSERT_EQ(tool->send(can::encodeRates<double>(rates, c)), hal::IoResult::Done);
     }
     void setpoint(const V3& target) {
-        ASSERT_EQ(tool->send(can::encodeSetpoint<double>(target, setpointCounter)), hal::IoResult::Done);
-        setpointCounter = static_cast<std::uint8_t>((setpointCounter + 1) & 0xF);
+        ASSERT_EQ(tool->send(can::encodeSetpoint<double>(target, setpointCounter.take())), hal::IoResult::Done);
     }
     /// One sample (when given), poll, tick; returns the tick's MOMENT_CMD and collects status.
     can::MomentCommandRaw step(const V3* euler = nullptr, const V3* rates = nullptr) {
@@ -83,7 +83,7 @@ struct Rig {
         int commands = 0;
         while (tool->receive(f) == hal::IoResult::Done) {
             EXPECT_TRUE(can::e2eCrcOk(f)) << std::hex << f.id;
-            if (const auto m = can::decodeMomentCommand(f)) {
+            if (const auto m = can::unpackMomentCommand(f)) {
                 cmd = *m;
                 ++commands;
             } else if (const auto s = can::unpackFcStatus(f)) {
@@ -236,14 +236,14 @@ struct LoopRig {
     hal::host::VirtualCanPort* fc = net.attach();
     hal::host::VirtualCanPort* act = net.attach();
     hal::host::SimAttitudeSensor sensor;
-    Ctl ctl{sim::smcParams<T>(cfg), control::FuzzyBound<T>(sim::fuzzyParams<T>(cfg)), sim::smcDerived<T>(cfg)};
+    Ctl ctl = control::makeController<Ctl>(cfg.controller());
     loop::AttitudeLoop<Ctl> loop{loop::LoopConfig{}, sensor, *fc, clock, ctl};
     can::MomentCommandRaw tick(const hal::AttitudeSample& s) {
         sensor.publish(s);
         loop.tick();
         hal::CanFrame f;
         EXPECT_EQ(act->receive(f), hal::IoResult::Done);
-        return can::decodeMomentCommand(f).value_or(can::MomentCommandRaw{});
+        return can::unpackMomentCommand(f).value_or(can::MomentCommandRaw{});
     }
 };
 
@@ -317,26 +317,26 @@ TEST(ActuatorLimits, ThePaperScenarioUnderAThirdOfItsPeakMomentStillSettles) {
     // Unlimited, the paper run peaks at 0.050 / 0.114 / 0.140 N m. At 0.05 N m per axis (config
     // key moment_limit) the moments are held to it, the frames say so, and every angle is still
     // inside +-2 % by 2.5 s (2.46 s on psi against 2.40 s unlimited).
-    for (const char* transport : {"hal", "can"}) {
+    for (const sim::Transport transport : {sim::Transport::Hal, sim::Transport::Can}) {
         sim::SilConfig cfg = sim::defaultConfig();
         cfg.transport = transport;
-        cfg.momentLimit = {0.05, 0.05, 0.05};
+        cfg.fc.momentLimit = {0.05, 0.05, 0.05};
         const sim::SilResult r = sim::runSil(cfg);
         const sim::RunMetrics m = sim::computeMetrics(r.rows);
         double peakApplied = 0;
         for (const auto& row : r.rows) peakApplied = std::max(peakApplied, row.applied.cwiseAbs().maxCoeff());
-        EXPECT_LE(peakApplied, 0.05 + 1e-12) << transport;
-        EXPECT_GE(peakApplied, 0.05 - 1e-4) << transport;
-        EXPECT_GT(r.loopStatus.saturatedAxis[1], 100u) << transport;
-        EXPECT_GT(r.loopStatus.saturatedAxis[2], 100u) << transport;
+        EXPECT_LE(peakApplied, 0.05 + 1e-12) << sim::nameOf(transport);
+        EXPECT_GE(peakApplied, 0.05 - 1e-4) << sim::nameOf(transport);
+        EXPECT_GT(r.loopStatus.saturatedAxis[1], 100u) << sim::nameOf(transport);
+        EXPECT_GT(r.loopStatus.saturatedAxis[2], 100u) << sim::nameOf(transport);
         EXPECT_EQ(r.loopStatus.saturatedFrames, std::max({r.loopStatus.saturatedAxis[0], r.loopStatus.saturatedAxis[1],
                                                           r.loopStatus.saturatedAxis[2]}))
-            << transport;  // here the axes saturate together (m and n within the same ticks)
+            << sim::nameOf(transport);  // here the axes saturate together (m and n within the same ticks)
         for (int a = 0; a < 3; ++a) {
-            ASSERT_TRUE(m.axes[static_cast<std::size_t>(a)].settlingTime.has_value()) << transport << a;
-            EXPECT_LT(*m.axes[static_cast<std::size_t>(a)].settlingTime, 2.5) << transport << a;
+            ASSERT_TRUE(m.axes[static_cast<std::size_t>(a)].settlingTime.has_value()) << sim::nameOf(transport) << a;
+            EXPECT_LT(*m.axes[static_cast<std::size_t>(a)].settlingTime, 2.5) << sim::nameOf(transport) << a;
         }
-        EXPECT_GT(*m.axes[2].settlingTime, 2.41) << transport;  // slower than unlimited (2.40 s)
+        EXPECT_GT(*m.axes[2].settlingTime, 2.41) << sim::nameOf(transport);  // slower than unlimited (2.40 s)
     }
 }
 
@@ -344,7 +344,7 @@ TEST(ActuatorLimits, TheDefaultsAreTheFramesRangeEverywhere) {
     const sim::SilConfig cfg = sim::defaultConfig();
     const loop::LoopConfig lc{};
     for (std::size_t i = 0; i < 3; ++i) {
-        EXPECT_EQ(cfg.momentLimit[i], can::kMomentFrameHi<double>);
+        EXPECT_EQ(cfg.fc.momentLimit[i], can::kMomentFrameHi<double>);
         EXPECT_EQ(lc.momentLimit[i], can::kMomentFrameHi<float>);
         EXPECT_EQ(sim::fcNodeConfig(cfg).loop.momentLimit[i], lc.momentLimit[i]);
     }

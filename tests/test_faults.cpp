@@ -5,9 +5,12 @@
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/node/fc_node.hpp"
+#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/fault_injection.hpp"
+#include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
@@ -31,7 +34,7 @@ using namespace fsmc::sim;
 
 SilConfig canConfig() {
     SilConfig c = defaultConfig();
-    c.transport = "can";
+    c.transport = fsmc::sim::Transport::Can;
     return c;
 }
 
@@ -74,8 +77,8 @@ TEST(Faults, EveryCorruptedFrameIsRejectedAndNoneApplied) {
     EXPECT_GT(r.fcFaults.corrupted, 800u);
     // Each corrupted command is refused for its CRC, exactly; the rest of the rejections are good
     // frames after two corrupted ones in a row (counter jump > 2: wrong sequence).
-    EXPECT_EQ(r.actuator.commandsWrongCrc, r.fcFaults.corrupted);
-    EXPECT_EQ(r.actuator.framesApplied + r.actuator.commandsRejected, 10000u);
+    EXPECT_EQ(r.commandE2e.wrongCrc, r.fcFaults.corrupted);
+    EXPECT_EQ(r.vehicle.commandsApplied + r.vehicle.commandsRejected, 10000u);
     // An applied moment is always a well-formed command: never beyond the controller's range.
     for (const TrajectoryRow& row : r.rows) ASSERT_LT(row.applied.cwiseAbs().maxCoeff(), 0.2);
     expectSettledBy(r, 8.0);
@@ -150,7 +153,7 @@ double backInBandFrom(const SilResult& r, double t0) {
     }
     if (last < 0.0) return t0;
     if (!r.rows.empty() && last >= r.rows.back().t) return -1.0;
-    return last + defaultConfig().dt;
+    return last + defaultConfig().dt();
 }
 
 /// Largest |euler_a - euler_b| of each axis over the rows with t in [t0, t1) [rad].
@@ -177,7 +180,7 @@ std::string trajectoryCsv(const SilConfig& c, const SilResult& r, const std::str
     return text;
 }
 
-/// The lock-step of fsmc-sil --transport can, rebuilt here to watch the flight controller's own
+/// The lock-step of fsmc-sil --transport can, set up here to watch the flight controller's own
 /// commands (which the trajectory cannot show while the bus carries nothing). Returns the FC's
 /// commanded moments per tick; `res` gets the vehicle's rows.
 std::vector<Eigen::Vector3d> runWatchingFc(const SilConfig& cfg, SilResult& res) {
@@ -187,24 +190,26 @@ std::vector<Eigen::Vector3d> runWatchingFc(const SilConfig& cfg, SilResult& res)
         fsmc::hal::host::VirtualCanNetwork net(&clock);
         auto* fcPort = net.attach();
         auto* vehPort = net.attach();
-        FaultyBus fcBus(*fcPort, cfg.faults, 1, cfg.dt);
-        FaultyBus vehBus(*vehPort, cfg.faults, 2, cfg.dt);
+        FaultyBus fcBus(*fcPort, cfg.faults, 1, cfg.dt());
+        FaultyBus vehBus(*vehPort, cfg.faults, 2, cfg.dt());
         fsmc::node::FcNode<Controller> fc(fcNodeConfig(cfg), fcBus, clock, ctl);
         VehicleNode vehicle(cfg, vehBus);
         std::vector<Eigen::Vector3d> commands;
-        for (std::int64_t k = 0; k < tickCount(cfg); ++k) {
-            clock.set(static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * cfg.dt * 1e6)));
-            fcBus.beginTick(k);
-            vehBus.beginTick(k);
-            vehicle.publishSensors();
-            (void)fc.poll();
-            fc.tick();
-            const auto& u = fc.loop().lastCommand();
-            commands.emplace_back(static_cast<double>(u(0)), static_cast<double>(u(1)), static_cast<double>(u(2)));
-            (void)vehicle.poll();
-            vehicle.step();
-        }
-        vehicle.exportTo(res);
+        (void)runSteps(
+            vehicle, tickCount(cfg),
+            [&](std::int64_t k) {
+                clock.set(stepMicros(cfg, k));
+                fcBus.beginTick(k);
+                vehBus.beginTick(k);
+            },
+            [&](std::int64_t) {
+                (void)fc.poll();
+                fc.tick();
+                const auto& u = fc.loop().lastCommand();
+                commands.emplace_back(static_cast<double>(u(0)), static_cast<double>(u(1)), static_cast<double>(u(2)));
+            },
+            kNoWait);
+        takeVehicleResults(vehicle, res);
         return commands;
     });
 }
@@ -216,11 +221,11 @@ TEST(Faults, FiftyMillisecondBusOffRefusesEveryFrameInTheWindowAndTheVehicleReco
     c.faults.busOff = {{2.0, 2.05}};
     const SilResult r = runSil(c);
     // 50 ms at 1 kHz: 50 ticks k = 2000 ... 2049, each with one MOMENT_CMD and one ATTITUDE + RATES.
-    const auto n = static_cast<std::uint64_t>(std::llround(0.05 / c.dt));
-    const std::int64_t k0 = std::llround(2.0 / c.dt);
+    const auto n = static_cast<std::uint64_t>(std::llround(0.05 / c.dt()));
+    const std::int64_t k0 = std::llround(2.0 / c.dt());
     EXPECT_EQ(r.loopStatus.txErrors, n);             // the FC counts its refused commands
     EXPECT_EQ(r.vehicleFaults.busOffRefused, 2 * n); // ATTITUDE + RATES
-    EXPECT_EQ(r.sensorFaults.sendFailures, 2 * n);   // ... and the vehicle counts them
+    EXPECT_EQ(r.vehicle.sendFailures, 2 * n);   // ... and the vehicle counts them
     // The FC's other frames in the window: three TELEM_* every telemetry tick (FcNode::tick counts
     // ticks from 1); the window is chosen so that no FC_STATUS tick falls in it.
     const fsmc::node::FcNodeConfig fs = fcNodeConfig(c);
@@ -238,15 +243,15 @@ TEST(Faults, FiftyMillisecondBusOffRefusesEveryFrameInTheWindowAndTheVehicleReco
     // more than the receivers' largest accepted step (2), and is refused as a wrong sequence.
     const std::uint64_t jumpRefused = ((n + 1) % 16 > 2) ? 1 : 0;
     EXPECT_EQ(jumpRefused, 1u);
-    EXPECT_EQ(r.actuator.framesApplied, 10000u - n - jumpRefused);
-    EXPECT_EQ(r.actuator.commandsRejected, jumpRefused);
+    EXPECT_EQ(r.vehicle.commandsApplied, 10000u - n - jumpRefused);
+    EXPECT_EQ(r.vehicle.commandsRejected, jumpRefused);
     // Sensor timeout: the FC flies the last sample for 3 more ticks (2000-2002), then misses
     // 2003-2049, and 2050 (the refused sample above).
     const std::uint64_t timeout = fsmc::node::FcNodeConfig{}.sensorTimeoutTicks;
     EXPECT_EQ(r.loopStatus.sensorMisses, n - timeout + jumpRefused);
     // The vehicle holds the last command it received (k = 1999) through the burst and the refused one.
     for (const TrajectoryRow& row : r.rows) {
-        const auto k = std::llround(row.t / c.dt);
+        const auto k = std::llround(row.t / c.dt());
         if (k >= k0 && k < k0 + static_cast<std::int64_t>(n + jumpRefused)) {
             ASSERT_EQ(row.applied, r.rows[static_cast<std::size_t>(k0 - 1)].applied) << "t = " << row.t;
         }
@@ -274,7 +279,7 @@ TEST(Faults, FiftyMillisecondBusOffRefusesEveryFrameInTheWindowAndTheVehicleReco
                 static_cast<unsigned long long>(r.loopStatus.txErrors),
                 static_cast<unsigned long long>(r.vehicleFaults.busOffRefused),
                 static_cast<unsigned long long>(r.loopStatus.sensorMisses),
-                static_cast<unsigned long long>(r.actuator.commandsRejected), dev(0), dev(1), dev(2), back, backClean);
+                static_cast<unsigned long long>(r.vehicle.commandsRejected), dev(0), dev(1), dev(2), back, backClean);
     EXPECT_GT(dev.maxCoeff(), 0.0);  // the burst did change the flight
     EXPECT_GE(back, 0.0);
     EXPECT_LE(back, 8.0);
@@ -293,8 +298,8 @@ TEST(Faults, FramesDelayedIntoABusOffWindowAreLost) {
     // The last 5 delayed ones (sent at k >= 9995) are still queued at the end of the run; the
     // first one after the burst (sent at 2050) comes 56 counts after the last delivered one (1994),
     // 56 mod 16 = 8 > 2: refused by the vehicle's E2E check.
-    EXPECT_EQ(r.actuator.commandsRejected, 1u);
-    EXPECT_EQ(r.actuator.framesApplied, 10000u - 50u - 5u - 5u - 1u);
+    EXPECT_EQ(r.vehicle.commandsRejected, 1u);
+    EXPECT_EQ(r.vehicle.commandsApplied, 10000u - 50u - 5u - 5u - 1u);
     expectSettledBy(r, 8.0);
 }
 
@@ -310,7 +315,7 @@ TEST(Faults, SeveralBusOffWindowsAllCount) {
 TEST(Faults, StuckSensorSendsFreshFramesWithFrozenValues) {
     // The vehicle alone, its frames read back on a second port of the bus.
     SilConfig c = canConfig();
-    c.initialRates = {0.5, -0.4, 0.3};  // so every true sample differs from the one before
+    c.plant.initialRates = {0.5, -0.4, 0.3};  // so every true sample differs from the one before
     c.faults.sensorStuck = std::make_pair(0.1, 0.12);
     fsmc::hal::host::SimClock clock;
     fsmc::hal::host::VirtualCanNetwork net(&clock);
@@ -350,7 +355,7 @@ TEST(Faults, StuckSensorFor200msAt3sIsNotDetectedAndTheVehicleRecovers) {
     SilConfig c = canConfig();
     c.faults.sensorStuck = std::make_pair(3.0, 3.2);
     const SilResult r = runSil(c);
-    EXPECT_EQ(r.sensorFaults.stuckSamples, 200u);
+    EXPECT_EQ(r.vehicle.sensorStuckSamples, 200u);
     // The frames are good: the FC never misses a sample; nothing tells it the values are old.
     EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     // The FC sees a constant attitude: its commands over the window come from a frozen state.
@@ -369,8 +374,8 @@ TEST(Faults, StuckSensorFor200msAt3sIsNotDetectedAndTheVehicleRecovers) {
     std::printf("[figures] stuck 200 ms at 3 s: max |error| in [3, 4) s = %.3e %.3e %.3e rad (clean %.3e %.3e "
                 "%.3e; bands %.3e %.3e %.3e); max deviation from clean %.3e %.3e %.3e rad (at 3.199 s %.3e %.3e "
                 "%.3e); all axes in band from %.3f s; command step stuck/live %.2e/%.2e N m\n",
-                ex(0), ex(1), ex(2), exClean(0), exClean(1), exClean(2), bandHalfWidth(c.target[0]),
-                bandHalfWidth(c.target[1]), bandHalfWidth(c.target[2]), dev(0), dev(1), dev(2), devAtEnd(0),
+                ex(0), ex(1), ex(2), exClean(0), exClean(1), exClean(2), bandHalfWidth(c.controller().target[0]),
+                bandHalfWidth(c.controller().target[1]), bandHalfWidth(c.controller().target[2]), dev(0), dev(1), dev(2), devAtEnd(0),
                 devAtEnd(1), devAtEnd(2), back, cmdSpreadStuck, cmdSpreadLive);
     // Blind for 200 ms against the 1 dBW disturbance, the vehicle drifts off the clean run's path
     // by an open-loop random walk (order sigma dt sqrt(N) T / sqrt(3) = 1.8e-3 rad at 200 ticks),
@@ -378,7 +383,7 @@ TEST(Faults, StuckSensorFor200msAt3sIsNotDetectedAndTheVehicleRecovers) {
     EXPECT_GT(dev.maxCoeff(), 5e-4);
     EXPECT_LT(maxDeviation(r, clean, 9.0, 10.0).maxCoeff(), 0.2 * dev.maxCoeff());
     // The excursion stays inside the bands: the vehicle never leaves +-2 % of its targets.
-    for (Eigen::Index a = 0; a < 3; ++a) EXPECT_LT(ex(a), bandHalfWidth(c.target[static_cast<std::size_t>(a)]));
+    for (Eigen::Index a = 0; a < 3; ++a) EXPECT_LT(ex(a), bandHalfWidth(c.controller().target[static_cast<std::size_t>(a)]));
     EXPECT_EQ(back, 3.0);
     expectSettledBy(r, 8.0);
     // A stuck sensor of 1 s at the same point, for the record (not pinned).
@@ -395,7 +400,7 @@ TEST(Faults, NoisySensorAtTheGivenSigmaStillSettlesBy8s) {
     c.faults.sensorNoise.attitudeRad = 0.001;
     c.faults.sensorNoise.ratesRadS = 0.01;
     const SilResult r = runSil(c);
-    EXPECT_EQ(r.sensorFaults.noisySamples, 10000u);
+    EXPECT_EQ(r.vehicle.sensorNoisySamples, 10000u);
     expectSettledBy(r, 8.0);
     const RunMetrics m = computeMetrics(r.rows);
     std::printf("[figures] sensor noise 0.001 rad / 0.01 rad/s: settled %.3f %.3f %.3f s, rms after 6 s %.2e %.2e %.2e rad\n",
@@ -410,7 +415,7 @@ TEST(Faults, NoisySensorWindowOnlyActsInsideIt) {
     c.faults.sensorNoise.window = std::make_pair(4.0, 5.0);
     const SilResult r = runSil(c);
     const SilResult clean = runSil(canConfig());
-    EXPECT_EQ(r.sensorFaults.noisySamples, 1000u);
+    EXPECT_EQ(r.vehicle.sensorNoisySamples, 1000u);
     for (std::size_t k = 0; k <= 4000; ++k) ASSERT_EQ(r.rows[k].euler, clean.rows[k].euler) << k;
     EXPECT_NE(r.rows[4001].euler, clean.rows[4001].euler);
 }
@@ -495,7 +500,7 @@ TEST(Faults, NewFaultKeysRoundTripAndAreValidated) {
     v.faults.busOff = {{3.0, 2.0}};
     EXPECT_THROW(validate(v), std::invalid_argument);
     v = canConfig();
-    v.transport = "hal";
+    v.transport = Transport::Hal;
     v.faults.sensorStuck = std::make_pair(1.0, 2.0);
     EXPECT_THROW(validate(v), std::invalid_argument);  // sensor faults act on the CAN sensor frames
 }

@@ -2,11 +2,12 @@
 // counts the rest, setpoints and arming arrive as frames, the vehicle node rejects bad commands,
 // and lock-step over frames tracks the paper's scenario.
 #include "fsmc/can/protocol.hpp"
-#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/control/controller_config.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
@@ -25,16 +26,15 @@ struct Bench {
     hal::host::VirtualCanNetwork net{&clock};
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();  // the test plays vehicle and tools here
-    control::FuzzySmc<float> ctl{sim::smcParams<float>(cfg), control::FuzzyBound<float>(sim::fuzzyParams<float>(cfg)),
-                                 sim::smcDerived<float>(cfg)};
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
     node::FcNode<control::FuzzySmc<float>> fc{node::FcNodeConfig{}, *fcPort, clock, ctl};
-    std::uint8_t sensorCounter = 0;
+    can::AliveCounter sensorCounter;
 
     Bench() { ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)); }
     void sensors(const V3& euler, const V3& rates) {
-        ASSERT_EQ(tool->send(can::encodeAttitude<double>(euler, sensorCounter)), hal::IoResult::Done);
-        ASSERT_EQ(tool->send(can::encodeRates<double>(rates, sensorCounter)), hal::IoResult::Done);
-        sensorCounter = static_cast<std::uint8_t>((sensorCounter + 1) & 0xF);
+        const std::uint8_t c = sensorCounter.take();
+        ASSERT_EQ(tool->send(can::encodeAttitude<double>(euler, c)), hal::IoResult::Done);
+        ASSERT_EQ(tool->send(can::encodeRates<double>(rates, c)), hal::IoResult::Done);
     }
     /// The MOMENT_CMD of the last tick, as the tool port received it (other frames skipped).
     std::optional<can::MomentCommandRaw> lastCommand() {
@@ -43,7 +43,7 @@ struct Bench {
         while (tool->receive(f) == hal::IoResult::Done) {
             if (f.id == can::kMomentCommandId) {
                 EXPECT_TRUE(can::e2eCrcOk(f));
-                out = can::decodeMomentCommand(f);
+                out = can::unpackMomentCommand(f);
             }
         }
         return out;
@@ -80,21 +80,21 @@ TEST(FcNode, ActsOnlyOnGoodFramesAndCountsEachClass) {
     EXPECT_EQ(b.fc.poll(), 0u);
     EXPECT_EQ(b.fc.attitudeE2e().wrongCrc, 1u);
     // A repeated pair (same counters) is classified and ignored.
-    b.sensorCounter = 1;
+    b.sensorCounter = can::AliveCounter(1);
     b.sensors(V3::Zero(), V3::Zero());
     EXPECT_EQ(b.fc.poll(), 1u);
-    b.sensorCounter = 1;
+    b.sensorCounter = can::AliveCounter(1);
     b.sensors(V3::Zero(), V3::Zero());
     EXPECT_EQ(b.fc.poll(), 0u);
     EXPECT_EQ(b.fc.attitudeE2e().repeated, 1u);
     // One pair lost in between: accepted as OkSomeLost, one frame counted lost per ID.
-    b.sensorCounter = 3;
+    b.sensorCounter = can::AliveCounter(3);
     b.sensors(V3::Zero(), V3::Zero());
     EXPECT_EQ(b.fc.poll(), 1u);
     EXPECT_EQ(b.fc.attitudeE2e().okSomeLost, 1u);
     EXPECT_EQ(b.fc.attitudeE2e().framesLost, 1u);
     // A jump beyond MaxDeltaCounter (2): wrong sequence, not acted on; the next one resyncs.
-    b.sensorCounter = 9;
+    b.sensorCounter = can::AliveCounter(9);
     b.sensors(V3::Zero(), V3::Zero());
     EXPECT_EQ(b.fc.poll(), 0u);
     EXPECT_EQ(b.fc.attitudeE2e().wrongSequence, 1u);
@@ -144,6 +144,136 @@ TEST(FcNode, StaleSensorMeansZeroMoments) {
     EXPECT_GT(b.fc.loop().status().sensorMisses, 0u);
 }
 
+/// The IDs of the frames the tool port received since the last call, in order.
+std::vector<std::uint32_t> framesSeen(hal::host::VirtualCanPort& port, std::vector<hal::CanFrame>* out = nullptr) {
+    std::vector<std::uint32_t> ids;
+    hal::CanFrame f;
+    while (port.receive(f) == hal::IoResult::Done) {
+        ids.push_back(f.id);
+        if (out != nullptr) out->push_back(f);
+    }
+    return ids;
+}
+
+TEST(FcNode, AnnouncesTheTargetItFliesAtStartOnEveryChangeAndWithStatus) {
+    Bench b;
+    b.fc.setArmed(true);
+    b.sensors(V3::Zero(), V3::Zero());
+    (void)b.fc.poll();
+    b.fc.tick();
+    std::vector<hal::CanFrame> frames;
+    // The first tick: FC_TARGET before the MOMENT_CMD it belongs to.
+    EXPECT_EQ(framesSeen(*b.tool, &frames), (std::vector<std::uint32_t>{can::kFcTargetId, can::kMomentCommandId}));
+    const auto first = can::unpackFcTarget(frames.at(0));
+    ASSERT_TRUE(first);
+    EXPECT_EQ(first->value, (std::array<std::int16_t, 3>{3000, 7000, 12000}));
+    EXPECT_TRUE(can::e2eCrcOk(frames[0]));
+    // An accepted SETPOINT: the next tick announces the new target before its command.
+    ASSERT_EQ(b.tool->send(can::encodeSetpoint<double>(V3(0.1, -0.2, 0.5), 4)), hal::IoResult::Done);
+    b.sensors(V3::Zero(), V3::Zero());
+    (void)b.fc.poll();
+    b.fc.tick();
+    frames.clear();
+    EXPECT_EQ(framesSeen(*b.tool, &frames), (std::vector<std::uint32_t>{can::kFcTargetId, can::kMomentCommandId}));
+    EXPECT_EQ(can::unpackFcTarget(frames.at(0))->value, (std::array<std::int16_t, 3>{1000, -2000, 5000}));
+    EXPECT_EQ(can::e2eCounterOf(frames[0]), 1);  // FC_TARGET's own alive counter, one step on
+    // A refused one (pitch beyond the limit) announces nothing.
+    ASSERT_EQ(b.tool->send(can::encodeSetpoint<double>(V3(0.0, 1.45, 0.0), 5)), hal::IoResult::Done);
+    b.sensors(V3::Zero(), V3::Zero());
+    (void)b.fc.poll();
+    b.fc.tick();
+    EXPECT_EQ(framesSeen(*b.tool), (std::vector<std::uint32_t>{can::kMomentCommandId}));
+    // The status period (100 ticks from the start): FC_STATUS, FC_E2E, FC_HEALTH, FC_TARGET.
+    for (int k = 3; k < 99; ++k) b.fc.tick();
+    (void)framesSeen(*b.tool);
+    b.fc.tick();
+    EXPECT_EQ(framesSeen(*b.tool), (std::vector<std::uint32_t>{can::kTelemSId, can::kTelemSdotId, can::kTelemEtaId,
+                                                               can::kMomentCommandId, can::kFcStatusId, can::kFcE2eId,
+                                                               can::kFcHealthId, can::kFcTargetId}));
+}
+
+TEST(FcNode, ModeIsFailsafeWhileArmedWithoutAUsableSample) {
+    Bench b;
+    b.fc.setArmed(true);
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Armed);
+    b.sensors(V3::Zero(), V3::Zero());
+    (void)b.fc.poll();
+    for (int k = 0; k < 4; ++k) b.fc.tick();  // the sample, then 3 ticks within the timeout
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Armed);
+    b.fc.tick();  // older than 3 ticks: zero moments, failsafe
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Failsafe);
+    // FC_STATUS says so.
+    std::vector<hal::CanFrame> frames;
+    for (int k = 5; k < 100; ++k) {
+        b.fc.tick();
+        (void)framesSeen(*b.tool, &frames);
+    }
+    std::optional<can::FcStatusRaw> st;
+    for (const auto& f : frames) {
+        if (const auto s = can::unpackFcStatus(f)) st = s;
+    }
+    ASSERT_TRUE(st);
+    EXPECT_EQ(st->mode, static_cast<std::uint8_t>(node::FcMode::Failsafe));
+    EXPECT_TRUE(st->faults & can::fault::kSensorTimeout);
+    // A fresh sample: armed again at once.
+    b.sensors(V3::Zero(), V3::Zero());
+    (void)b.fc.poll();
+    b.fc.tick();
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Armed);
+    // Disarmed, a missing sample is not a failsafe: nothing is flying.
+    b.fc.setArmed(false);
+    for (int k = 0; k < 10; ++k) b.fc.tick();
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Disarmed);
+}
+
+TEST(VehicleNode, TheReferenceColumnsAreTheTargetTheFcFlies) {
+    // The issue a user found with cansend and fsmc-plant: retargeted in flight, the trajectory must
+    // show the FC's target, switching the step the FC's commands did. Here in lock-step: a tool
+    // sends a SETPOINT during step 2000.
+    sim::SilConfig cfg = sim::defaultConfig();
+    cfg.transport = sim::Transport::Can;
+    cfg.duration = 8.0;
+    cfg.noiseDbw.reset();
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    auto* fcPort = net.attach();
+    auto* vehPort = net.attach();
+    auto* tool = net.attach();
+    fcPort->setFilters(can::kFcNodeFilters);
+    vehPort->setFilters(can::kVehicleNodeFilters);
+    auto ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
+    node::FcNode<control::FuzzySmc<float>> fc(sim::fcNodeConfig(cfg), *fcPort, clock, ctl);
+    sim::VehicleNode vehicle(cfg, *vehPort);
+    const V3 newTarget(-0.2, 0.1, 0.7);
+    (void)sim::runSteps(
+        vehicle, sim::tickCount(cfg),
+        [&](std::int64_t k) {
+            clock.set(sim::stepMicros(cfg, k));
+            if (k == 2000) {
+                ASSERT_EQ(tool->send(can::encodeSetpoint<double>(newTarget, 1)), hal::IoResult::Done);
+            }
+        },
+        [&](std::int64_t) {
+            (void)fc.poll();
+            fc.tick();
+        },
+        sim::kNoWait);
+    const auto& rows = vehicle.rows();
+    ASSERT_EQ(rows.size(), 8000u);
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+        // Exactly the decimal values (FC_TARGET decodes by division: 0.7, not 0.7000000000000001).
+        ASSERT_EQ(rows[k].ref, k < 2000 ? V3(0.3, 0.7, 1.2) : newTarget) << k;
+    }
+    EXPECT_EQ(vehicle.counters().targetFrames, 1u + 80u + 1u);  // start, 10 Hz, the change
+    const sim::RunMetrics m = sim::computeMetrics(rows);
+    for (std::size_t a = 0; a < 3; ++a) {
+        EXPECT_EQ(m.axes[a].target, newTarget(static_cast<Eigen::Index>(a)));
+        ASSERT_TRUE(m.axes[a].settlingTime.has_value()) << a;
+        EXPECT_GT(*m.axes[a].settlingTime, 2.0) << a;  // settled on the new target after the change
+        EXPECT_LT(*m.axes[a].settlingTime, 6.0) << a;
+    }
+}
+
 TEST(VehicleNode, RejectsCorruptedCommandsAndNeverAppliesThem) {
     sim::SilConfig cfg = sim::defaultConfig();
     cfg.duration = 0.01;
@@ -166,19 +296,20 @@ TEST(VehicleNode, RejectsCorruptedCommandsAndNeverAppliesThem) {
 
 TEST(CanTransport, LockStepOverFramesFliesThePaperScenario) {
     sim::SilConfig cfg = sim::defaultConfig();
-    cfg.transport = "can";
+    cfg.transport = fsmc::sim::Transport::Can;
     const sim::SilResult r = sim::runSil(cfg);
     const sim::RunMetrics m = sim::computeMetrics(r.rows);
     EXPECT_TRUE(m.allSettledBy6s);
-    EXPECT_EQ(r.actuator.framesApplied, 10000u);
-    EXPECT_EQ(r.actuator.ticksWithoutFrame, 0u);
+    EXPECT_EQ(r.vehicle.commandsApplied, 10000u);
+    EXPECT_EQ(r.vehicle.stepsWithoutCommand, 0u);
     EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
-    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 3 status at 10 Hz
-    // (FC_STATUS, FC_E2E, FC_HEALTH).
-    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 300u);
+    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 4 status at 10 Hz
+    // (FC_STATUS, FC_E2E, FC_HEALTH, FC_TARGET) and the FC_TARGET of the first tick.
+    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 400u + 1u);
+    EXPECT_EQ(r.vehicle.targetFrames, 101u);
     // Against the HAL transport (float sensor, exact internals): the int16 sensor frames
     // (1e-4 rad, 1e-3 rad/s) change the run by little.
-    cfg.transport = "hal";
+    cfg.transport = fsmc::sim::Transport::Hal;
     const sim::SilResult h = sim::runSil(cfg);
     double worst = 0;
     for (std::size_t k = 0; k < r.rows.size(); ++k) worst = std::max(worst, (r.rows[k].euler - h.rows[k].euler).cwiseAbs().maxCoeff());

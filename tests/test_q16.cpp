@@ -5,6 +5,7 @@
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/plant.hpp"
 #include "fsmc/sim/sil_config.hpp"
+#include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
 #include <gtest/gtest.h>
@@ -29,14 +30,14 @@ template <class T>
 control::SmcParams<T> params() {
     const sim::SilConfig c = sim::defaultConfig();
     control::SmcParams<T> p{};
-    p.inertia = math::Vec3<T>(T(c.inertia[0]), T(c.inertia[1]), T(c.inertia[2]));
+    p.inertia = math::Vec3<T>(T(c.controller().inertia[0]), T(c.controller().inertia[1]), T(c.controller().inertia[2]));
     p.lambda = math::Vec3<T>(T(5), T(5), T(5));
-    p.epsilon = math::Vec3<T>(T(c.epsilon[0]), T(c.epsilon[1]), T(c.epsilon[2]));
-    p.delta = T(c.delta);
+    p.epsilon = math::Vec3<T>(T(c.controller().epsilon[0]), T(c.controller().epsilon[1]), T(c.controller().epsilon[2]));
+    p.delta = T(c.controller().delta);
     p.switching = control::Switching::Tanh;
-    p.dt = T(c.dt);
-    p.sdotFilterTau = T(c.sdotFilterTau);
-    p.pitchLimit = T(c.pitchLimit);
+    p.dt = T(c.dt());
+    p.sdotFilterTau = T(c.controller().sdotFilterTau);
+    p.pitchLimit = T(c.controller().pitchLimit);
     return p;
 }
 
@@ -46,7 +47,7 @@ control::FuzzyParams<T> fuzzy() {
     control::FuzzyParams<T> f{};
     f.sGain = math::Vec3<T>(T(4), T(4), T(4));
     f.sdotGain = math::Vec3<T>(T(1), T(1), T(1));
-    for (std::size_t i = 0; i < 9; ++i) f.centres[i] = T(c.fuzzy.centres[i]);
+    for (std::size_t i = 0; i < 9; ++i) f.centres[i] = T(c.controller().fuzzy.centres[i]);
     return f;
 }
 
@@ -175,9 +176,9 @@ struct Pair {
     sim::SilResult f, q;
 };
 Pair flyBoth(sim::SilConfig c) {
-    c.numeric = "float";
+    c.numeric = fsmc::sim::Numeric::Float;
     Pair p{sim::runSil(c), {}};
-    c.numeric = "q16";
+    c.numeric = fsmc::sim::Numeric::Q16;
     p.q = sim::runSil(c);
     return p;
 }
@@ -210,7 +211,7 @@ TEST(Q16Paper, TracksTheFloatRunWithDefaultNoise) { expectCloseToFloat(flyBoth(s
 
 TEST(Q16Paper, ConstantBoundSmcTracksItsFloatRun) {
     sim::SilConfig c = sim::defaultConfig();
-    c.controller = "smc";
+    c.controller().kind = fsmc::control::ControllerKind::Smc;
     const Pair p = flyBoth(c);
     double worstAngle = 0;
     for (std::size_t k = 0; k < p.f.rows.size(); ++k) {
@@ -229,14 +230,14 @@ std::string recordedHash() {
 TEST(Q16Paper, CommandStreamHashIsTheRecordedOne) {
     sim::SilConfig c = sim::defaultConfig();
     c.noiseDbw.reset();
-    c.numeric = "q16";
+    c.numeric = fsmc::sim::Numeric::Q16;
     const std::string expected = recordedHash();
     ASSERT_EQ(expected.size(), 64u) << "tests/golden/q16_paper_nonoise.sha256 is missing";
-    const sim::SilResult r = sim::runSil(c, false);
+    const sim::SilResult r = sim::runSilRecorded(c, {}, false);
     EXPECT_EQ(r.commandStreamSha256, expected);
     // The hash sees the stream: another seed of a noisy run, or float, gives another one.
-    c.numeric = "float";
-    EXPECT_NE(sim::runSil(c, false).commandStreamSha256, expected);
+    c.numeric = fsmc::sim::Numeric::Float;
+    EXPECT_NE(sim::runSilRecorded(c, {}, false).commandStreamSha256, expected);
 }
 
 TEST(Q16Paper, CommandStreamOverCanFramesIsTheRecordedOne) {
@@ -248,15 +249,15 @@ TEST(Q16Paper, CommandStreamOverCanFramesIsTheRecordedOne) {
     ASSERT_EQ(expected.size(), 64u);
     sim::SilConfig c = sim::defaultConfig();
     c.noiseDbw.reset();
-    c.numeric = "q16";
-    c.transport = "can";
-    EXPECT_EQ(sim::runSil(c, false).commandStreamSha256, expected);
+    c.numeric = fsmc::sim::Numeric::Q16;
+    c.transport = fsmc::sim::Transport::Can;
+    EXPECT_EQ(sim::runSilRecorded(c, {}, false).commandStreamSha256, expected);
 }
 
 TEST(Q16Edges, ThirtyRadPerSecondSaturatesTheActuatorsAndTheLoopRecovers) {
     sim::SilConfig c = sim::defaultConfig();
-    c.initialRates = {30.0, -30.0, 30.0};
-    c.numeric = "q16";
+    c.plant.initialRates = {30.0, -30.0, 30.0};
+    c.numeric = fsmc::sim::Numeric::Q16;
     const sim::SilResult r = sim::runSil(c);
     EXPECT_EQ(r.loopStatus.arithmeticOverflows, 0u);  // the law itself stays inside Q16's range
     EXPECT_GT(r.loopStatus.saturatedFrames, 100u);  // the moments clamp at +-3.2767 N m
@@ -271,8 +272,8 @@ TEST(Q16Edges, ThirtyRadPerSecondSaturatesTheActuatorsAndTheLoopRecovers) {
 
 TEST(Q16Edges, PitchBeyondTheConstraintIsLimitedAndRecovers) {
     sim::SilConfig c = sim::defaultConfig();
-    c.numeric = "q16";
-    c.initialAttitude = {0.0, 1.5, 0.0};  // 86 deg, beyond the 80 deg limit of the law
+    c.numeric = fsmc::sim::Numeric::Q16;
+    c.plant.initialAttitude = {0.0, 1.5, 0.0};  // 86 deg, beyond the 80 deg limit of the law
     const sim::SilResult r = sim::runSil(c);
     EXPECT_GT(r.loopStatus.pitchLimitedTicks, 0u);
     EXPECT_EQ(r.loopStatus.arithmeticOverflows, 0u);
@@ -310,10 +311,10 @@ TEST(Q16Edges, TheLoopReportsSaturatedTicks) {
     // Beyond the envelope (omega = 200 rad/s at 79 deg pitch) the law's intermediate terms clamp:
     // every such tick is counted in the loop status, never silently wrapped.
     sim::SilConfig c = sim::defaultConfig();
-    c.numeric = "q16";
+    c.numeric = fsmc::sim::Numeric::Q16;
     c.duration = 0.05;
-    c.initialAttitude = {0.0, 1.38, 0.0};
-    c.initialRates = {200.0, 200.0, -200.0};
+    c.plant.initialAttitude = {0.0, 1.38, 0.0};
+    c.plant.initialRates = {200.0, 200.0, -200.0};
     const sim::SilResult r = sim::runSil(c);
     EXPECT_GT(r.loopStatus.arithmeticOverflows, 0u);
     for (const auto& row : r.rows) ASSERT_TRUE(row.cmd.allFinite());

@@ -1,5 +1,7 @@
 // The paper's scenario end to end in SIL, reproducibility, and the configuration's JSON form.
+#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
@@ -40,9 +42,9 @@ TEST(PaperScenario, FuzzySmcHoldsTwoPercentBySixSecondsOnTwentyOneSeeds) {
     int smcSettledPsi = 0;
     for (std::uint64_t seed = 1; seed <= 21; ++seed) {
         c.seed = seed;
-        c.controller = "fsmc";
+        c.controller().kind = fsmc::control::ControllerKind::Fsmc;
         const RunMetrics f = computeMetrics(runSil(c).rows);
-        c.controller = "smc";
+        c.controller().kind = fsmc::control::ControllerKind::Smc;
         const RunMetrics s = computeMetrics(runSil(c).rows);
         auto str = [](const std::optional<double>& t) { return t ? std::to_string(*t) : std::string("never"); };
         std::printf("%4llu | %s %s %s | %s %s %s\n", static_cast<unsigned long long>(seed),
@@ -83,8 +85,8 @@ TEST(PaperScenario, RowsAreWhatTheyClaim) {
     EXPECT_EQ(r.rows.front().t, 0.0);
     EXPECT_EQ(r.rows.front().euler, Eigen::Vector3d::Zero());
     EXPECT_EQ(r.loopStatus.ticks, 2000u);
-    EXPECT_EQ(r.actuator.framesApplied, 2000u);
-    EXPECT_EQ(r.actuator.ticksWithoutFrame, 0u);
+    EXPECT_EQ(r.vehicle.commandsApplied, 2000u);
+    EXPECT_EQ(r.vehicle.stepsWithoutCommand, 0u);
     double sumSq = 0;
     for (const TrajectoryRow& row : r.rows) {
         for (int i = 0; i < 3; ++i) {
@@ -118,13 +120,13 @@ TEST(Reproducibility, SameSeedSameConfigGivesByteIdenticalTrajectory) {
 
 TEST(Reproducibility, ConfigJsonFedBackReproducesTheRun) {
     SilConfig c = defaultConfig();
-    c.controller = "smc";
+    c.controller().kind = fsmc::control::ControllerKind::Smc;
     c.seed = 77;
     c.noiseDbw = -3.5;
-    c.switching = "sign";
+    c.controller().switching = fsmc::control::Switching::Sign;
     c.duration = 3.0;
-    c.plantInertia = {0.017, 0.021, 0.035};
-    c.plantJxz = 0.001;
+    c.plant.inertia = {0.017, 0.021, 0.035};
+    c.plant.jxz = 0.001;
     const fs::path a = tempDir("cfg_a"), b = tempDir("cfg_b");
     writeRunOutputs(a, c, runSil(c));
     const SilConfig blank;  // every value comes from the file
@@ -179,9 +181,9 @@ TEST(Config, RejectsBadInputWithTheKeyNamed) {
 TEST(Config, PartialFilesOverrideOnlyWhatTheyName) {
     const SilConfig c = fromJson(nlohmann::json::parse(R"({"seed": 9, "fuzzy": {"conjunction": "min"}})"));
     EXPECT_EQ(c.seed, 9u);
-    EXPECT_EQ(c.fuzzy.conjunction, "min");
-    EXPECT_EQ(c.fuzzy.centres, defaultConfig().fuzzy.centres);
-    EXPECT_EQ(c.target, defaultConfig().target);
+    EXPECT_EQ(c.controller().fuzzy.conjunction, fsmc::control::Conjunction::Min);
+    EXPECT_EQ(c.controller().fuzzy.centres, defaultConfig().controller().fuzzy.centres);
+    EXPECT_EQ(c.controller().target, defaultConfig().controller().target);
 }
 
 TEST(Metrics, SettlingIsTheLastExitFromTheBand) {

@@ -8,22 +8,22 @@
 // FSMC-STATS with the SysTick cycles of each tick and of the bare control law, and the stack's
 // high-water mark, then exits through semihosting.
 //
-// The independent watchdog runs from the start of the loop (board_params.hpp: 50 ms) and is
+// The independent watchdog runs from the start of the loop (board_config.hpp: 50 ms) and is
 // reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
 // tick or a receive that hangs stops the reloads and the IWDG resets the board. (QEMU does not
 // model the IWDG: there the writes are only logged, see tests/board/watchdog_kicks.sh.)
-#include "board_params.hpp"
+#include "board_config.hpp"
 #include "semihosting.hpp"
 
 #include "fsmc/can/slcan.hpp"
-#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/control/controller_config.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/board.hpp"
 #include "fsmc/hal/stm32f4/iwdg.hpp"
 #include "fsmc/hal/stm32f4/systick.hpp"
 #include "fsmc/hal/stm32f4/usart.hpp"
 #include "fsmc/math/q16.hpp"
-#include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/fc_config.hpp"
 
 #include <cstdint>
 
@@ -180,22 +180,16 @@ extern "C" int appMain() {
     usart.init();
     static SlcanUsartBus bus(usart);
 
-    static const board::BoardParams& bp = board::kBoardParams;
-    static Controller ctl(board::smcParams<Scalar>(bp),
-                          control::FuzzyBound<Scalar>(board::fuzzyParams<Scalar>(bp)),
-                          board::smcDerived<Scalar>(bp));
-    ctl.setTarget(board::vec3<Scalar>(bp.target));
+    const node::FcConfig& fcConfig = board::kFcConfig;
+    static Controller ctl = control::makeController<Controller>(fcConfig.controller);
 
     // The bare control law, timed on a fixed state before the run (the same for both images).
     CycleStats law;
     {
-        static Controller probe(board::smcParams<Scalar>(bp),
-                                control::FuzzyBound<Scalar>(board::fuzzyParams<Scalar>(bp)),
-                                board::smcDerived<Scalar>(bp));
-        probe.setTarget(board::vec3<Scalar>(bp.target));
+        static Controller probe = control::makeController<Controller>(fcConfig.controller);
         for (int k = 0; k < 200; ++k) {
-            const math::Vec3<Scalar> euler = board::vec3<Scalar>({0.001 * k, 0.002 * k, 0.003 * k});
-            const math::Vec3<Scalar> omega = board::vec3<Scalar>({0.1, -0.2, 0.3});
+            const math::Vec3<Scalar> euler = control::toVec3<Scalar>({0.001 * k, 0.002 * k, 0.003 * k});
+            const math::Vec3<Scalar> omega = control::toVec3<Scalar>({0.1, -0.2, 0.3});
             const std::uint32_t t0 = st::sysTickNow(st::sysTick());
             const auto& o = probe.update(euler, omega);
             const std::uint32_t t1 = st::sysTickNow(st::sysTick());
@@ -205,18 +199,15 @@ extern "C" int appMain() {
     }
 
     static TickClock clock;
-    node::FcNodeConfig cfg;
-    cfg.armAtStart = true;
-    cfg.telemetryDivider = static_cast<std::uint32_t>(1.0 / (bp.dt * bp.telemetryHz) + 0.5);
-    cfg.statusDivider = static_cast<std::uint32_t>(1.0 / (bp.dt * bp.statusHz) + 0.5);
-    static node::FcNode<Controller> fc(cfg, bus, clock, ctl);
+    const node::FcNodeConfig nodeConfig = node::fcNodeConfig(fcConfig);
+    static node::FcNode<Controller> fc(nodeConfig, bus, clock, ctl);
 
 #if FSMC_SEMIHOSTING
     fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME "\n");
 #endif
     CycleStats tick;
     static st::Iwdg watchdog(st::iwdg());
-    (void)watchdog.start(bp.watchdogMs);  // false: still running, with the reset values (512 ms)
+    (void)watchdog.start(board::kWatchdogMs);  // false: still running, with the reset values (512 ms)
     const std::uint32_t kickCycles = clocks.sysclkHz / 1000u;
     std::uint32_t lastKick = st::sysTickNow(st::sysTick());
     while (!bus.closedAfterOpen()) {
@@ -230,7 +221,7 @@ extern "C" int appMain() {
         fc.tick();
         const std::uint32_t t1 = st::sysTickNow(st::sysTick());
         tick.add(st::elapsedTicks(t0, t1));
-        clock.advance(1000);
+        clock.advance(nodeConfig.periodNs / 1000u);  // one control period per tick
     }
 
 #if FSMC_SEMIHOSTING

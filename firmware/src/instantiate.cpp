@@ -1,9 +1,11 @@
 // Compiles the firmware templates exactly as the board does (no exceptions, no RTTI,
 // EIGEN_NO_MALLOC, all warnings as errors), so a template that breaks a firmware rule fails the
 // host build too.
+#include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
+#include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 
 namespace fsmc::control {
@@ -37,4 +39,12 @@ namespace fsmc::can {
 template hal::CanFrame encodeAttitude<float>(const math::Vec3<float>&, std::uint8_t) noexcept;
 template hal::CanFrame encodeAttitude<fixed::Q16>(const math::Vec3<fixed::Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame encodeTelemS<fixed::Q16>(const math::Vec3<fixed::Q16>&, std::uint8_t) noexcept;
+template hal::CanFrame encodeFcTarget<fixed::Q16>(const math::Vec3<fixed::Q16>&, std::uint8_t) noexcept;
 }  // namespace fsmc::can
+
+namespace fsmc::control {
+// The factory under firmware rules, as the board calls it.
+template FuzzySmc<float> makeController<FuzzySmc<float>>(const ControllerConfig&) noexcept;
+template FuzzySmc<fixed::Q16> makeController<FuzzySmc<fixed::Q16>>(const ControllerConfig&) noexcept;
+template Smc<fixed::Q16> makeController<Smc<fixed::Q16>>(const ControllerConfig&) noexcept;
+}  // namespace fsmc::control

@@ -6,6 +6,8 @@
 //   fsmc-batch --seeds 20 --noise-dbw 1 --noise-dbw 6 --mismatch 0.3 --jxz 0 --jxz 0.002 --out DIR
 #include "fsmc/sim/batch.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -44,6 +46,7 @@ int main(int argc, char** argv) {
     CLI::App app{"fsmc-batch: Monte Carlo campaign of the paper's scenario (seeds x noise x inertia mismatch x Jxz)"};
     std::string configPath, outDir;
     std::vector<std::string> controllers{"fsmc", "smc"};
+    const auto controllerNames = fsmc::sim::choiceNames("controller");
     std::vector<double> noise{1.0}, mismatch{0.0, 0.3}, jxz{0.0};
     std::uint64_t seeds = 100, firstSeed = 1;
     unsigned threads = 0;
@@ -51,7 +54,7 @@ int main(int argc, char** argv) {
     bool noNoise = false, quiet = false;
     app.add_option("--config", configPath, "Base JSON configuration (as fsmc-sil's)")->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: runs.csv, summary.csv, summary.md")->required();
-    app.add_option("--controller", controllers, "fsmc and/or smc (repeat)")->check(CLI::IsMember({"fsmc", "smc"}));
+    app.add_option("--controller", controllers, "fsmc and/or smc (repeat)")->check(CLI::IsMember(std::vector<std::string>(controllerNames.begin(), controllerNames.end())));
     app.add_option("--noise-dbw", noise, "Disturbance power [dBW] (repeat for a grid)");
     app.add_flag("--no-noise", noNoise, "Add a noise-free cell to the grid");
     app.add_option("--mismatch", mismatch, "Plant inertia mismatch, e.g. 0.3 = each axis +-30 % (repeat)")
@@ -68,10 +71,12 @@ int main(int argc, char** argv) {
         fsmc::sim::SilConfig base = fsmc::sim::defaultConfig();
         if (!configPath.empty()) base = fsmc::sim::loadConfigFile(configPath, base);
         fsmc::sim::validate(base);
-        if (base.numeric == "q16") threads = 1;  // Q16's overflow flag is one global: one thread
+        if (base.numeric == fsmc::sim::Numeric::Q16) threads = 1;  // Q16's overflow flag is one global: one thread
         std::vector<std::optional<double>> noiseGrid(noise.begin(), noise.end());
         if (noNoise) noiseGrid.emplace_back(std::nullopt);
-        const auto cases = fsmc::sim::batchGrid(controllers, noiseGrid, mismatch, jxz, firstSeed, seeds);
+        std::vector<fsmc::control::ControllerKind> kinds;
+        for (const auto& c : controllers) kinds.push_back(fsmc::sim::parseControllerKind(c));
+        const auto cases = fsmc::sim::batchGrid(kinds, noiseGrid, mismatch, jxz, firstSeed, seeds);
         fsmc::sim::createOutputDir(outDir);  // before the campaign, not after it
         const auto t0 = std::chrono::steady_clock::now();
         const auto runs = fsmc::sim::runBatch(base, cases, threads, successBy);
@@ -81,7 +86,7 @@ int main(int argc, char** argv) {
         rc << "controller,noise_dbw,mismatch,jxz,seed,jx,jy,jz,settle_phi,settle_theta,settle_psi,worst_settle,"
               "success,final_err_phi,final_err_theta,final_err_psi,tv_l,tv_m,tv_n,peak_l,peak_m,peak_n\n";
         for (const auto& r : runs) {
-            rc << r.c.controller << ',' << (r.c.noiseDbw ? num(*r.c.noiseDbw) : "off") << ',' << r.c.mismatch << ','
+            rc << fsmc::sim::nameOf(r.c.controller) << ',' << (r.c.noiseDbw ? num(*r.c.noiseDbw) : "off") << ',' << r.c.mismatch << ','
                << r.c.jxz << ',' << r.c.seed;
             for (double j : r.plantInertia) rc << ',' << j;
             for (const auto& a : r.metrics.axes) rc << ',' << (a.settlingTime ? num(*a.settlingTime) : "never");
@@ -94,10 +99,10 @@ int main(int argc, char** argv) {
         rc.close();
         if (!rc) return fail("cannot write runs.csv in " + outDir);
 
-        using Key = std::tuple<std::string, std::string, double, double>;
+        using Key = std::tuple<std::string_view, std::string, double, double>;
         std::map<Key, std::vector<const fsmc::sim::BatchRun*>> cells;
         for (const auto& r : runs) {
-            cells[{r.c.controller, r.c.noiseDbw ? num(*r.c.noiseDbw) : "off", r.c.mismatch, r.c.jxz}].push_back(&r);
+            cells[{fsmc::sim::nameOf(r.c.controller), r.c.noiseDbw ? num(*r.c.noiseDbw) : "off", r.c.mismatch, r.c.jxz}].push_back(&r);
         }
         std::ofstream sc(std::filesystem::path(outDir) / "summary.csv");
         std::ostringstream md;

@@ -4,13 +4,17 @@
 //
 //   fsmc-fc --can vcan0 --arm                         lock-step: one tick per sensor sample
 //   fsmc-fc --can vcan0 --arm --mode realtime --duration 10     paced at 1 kHz
+#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/linux/monotonic_clock.hpp"
 #include "fsmc/hal/linux/socketcan_bus.hpp"
+#include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
+#include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/rt_pacer.hpp"
-#include "fsmc/sim/sil_runner.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -51,13 +55,13 @@ nlohmann::json statsJson(const fsmc::sim::JitterStats& s) {
 }
 
 template <class Controller>
-int runNode(const fsmc::sim::SilConfig& cfg, const RunOptions& ro, fsmc::node::FcNodeConfig nc,
+int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
             fsmc::hal::linux_can::SocketCanBus& bus, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     fsmc::node::FcNode<Controller> node(nc, bus, clock, ctl);
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
-    const std::uint64_t periodNs = static_cast<std::uint64_t>(std::llround(cfg.dt * 1e9));
+    const std::uint64_t periodNs = nc.periodNs;
     const std::uint64_t t0 = fsmc::sim::RtPacer::nowNs();
     const std::uint64_t endNs = ro.durationS > 0 ? t0 + static_cast<std::uint64_t>(ro.durationS * 1e9) : UINT64_MAX;
     std::uint64_t lastSampleNs = 0;
@@ -159,8 +163,12 @@ int main(int argc, char** argv) {
     app.add_option("--can", iface, "CAN interface, e.g. vcan0 or can0")->required();
     app.add_option("--config", configPath, "JSON configuration (as fsmc-sil's): gains, dt, target")
         ->check(CLI::ExistingFile);
-    app.add_option("--controller", controller, "fsmc or smc")->check(CLI::IsMember({"fsmc", "smc"}));
-    app.add_option("--numeric", numeric, "float or q16")->check(CLI::IsMember({"float", "q16"}));
+    const auto names = [](std::string_view key) {
+        const auto n = fsmc::sim::choiceNames(key);
+        return std::vector<std::string>(n.begin(), n.end());
+    };
+    app.add_option("--controller", controller, "fsmc or smc")->check(CLI::IsMember(names("controller")));
+    app.add_option("--numeric", numeric, "float or q16")->check(CLI::IsMember(names("numeric")));
     app.add_option("--mode", ro.mode, "lockstep: one tick per sensor sample; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
     app.add_option("--duration", ro.durationS, "Stop after this many seconds (0: until SIGINT/SIGTERM or idle)")
@@ -176,9 +184,11 @@ int main(int argc, char** argv) {
     try {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        if (!controller.empty()) cfg.controller = controller;
-        if (!numeric.empty()) cfg.numeric = numeric;
-        fsmc::sim::validate(cfg);
+        nlohmann::json patch = nlohmann::json::object();
+        if (!controller.empty()) patch["controller"] = controller;
+        if (!numeric.empty()) patch["numeric"] = numeric;
+        patch["telemetry_hz"] = telemetryHz;
+        cfg = fsmc::sim::fromJson(patch, cfg);
         if (!ro.statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
             std::error_code ec;
             const bool existed = std::filesystem::exists(ro.statsPath, ec);
@@ -188,23 +198,14 @@ int main(int argc, char** argv) {
             probe.close();
             if (!existed) std::filesystem::remove(ro.statsPath, ec);
         }
-        // The node as fsmc-sil's (fail-safes from the configuration), with this program's rates
-        // and arming.
-        cfg.telemetryHz = telemetryHz;
-        fsmc::node::FcNodeConfig nc = fsmc::sim::fcNodeConfig(cfg, statusHz);
-        nc.armAtStart = arm;
-
-        std::string err;
-        fsmc::hal::linux_can::SocketCanOptions o;
-        o.interface = iface;
-        o.filters = {fsmc::hal::linux_can::CanFilter::standard(fsmc::can::kArmCommandId),
-                     fsmc::hal::linux_can::CanFilter::standardMasked(0x110, 0x7FE),  // ATTITUDE, RATES
-                     fsmc::hal::linux_can::CanFilter::standard(fsmc::can::kSetpointId)};
-        o.rcvbufBytes = 1 << 20;
-        auto bus = fsmc::hal::linux_can::SocketCanBus::open(o, err);
-        if (!bus) return fail(err);
+        // The node as fsmc-sil's (fail-safes from the configuration), with this program's status
+        // rate and arming.
+        cfg.fc.statusHz = statusHz;
+        cfg.fc.armAtStart = arm;
+        const fsmc::node::FcNodeConfig nc = fsmc::node::fcNodeConfig(cfg.fc);
+        auto bus = fsmc::sim::openNodeBus(iface, fsmc::can::kFcNodeFilters);
         fsmc::sim::installStopHandlers();
-        return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode(cfg, ro, nc, *bus, ctl); });
+        return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode(ro, nc, *bus, ctl); });
     } catch (const std::exception& e) {
         return fail(e.what());
     }

@@ -17,6 +17,11 @@
 //         semihosting with status 0.
 #include "fsmc/hal/linux/slcan_bus.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
+#include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/run_outputs.hpp"
+#include "fsmc/sim/sha256.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
 
@@ -361,12 +366,13 @@ int run(const Options& o) {
     // ---- configuration
     fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
     if (!o.configPath.empty()) cfg = fsmc::sim::loadConfigFile(o.configPath, cfg);
-    if (o.duration) cfg.duration = *o.duration;
-    if (o.seed) cfg.seed = *o.seed;
-    if (o.noiseDbw) cfg.noiseDbw = *o.noiseDbw;
-    if (o.noNoise) cfg.noiseDbw.reset();
-    cfg.transport = "can";  // in the loop everything crosses the (serial) CAN link
-    fsmc::sim::validate(cfg);
+    nlohmann::json patch = nlohmann::json::object();
+    if (o.duration) patch["duration"] = *o.duration;
+    if (o.seed) patch["seed"] = *o.seed;
+    if (o.noiseDbw) patch["noise_dbw"] = *o.noiseDbw;
+    if (o.noNoise) patch["noise_dbw"] = nullptr;
+    patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
+    cfg = fsmc::sim::fromJson(patch, cfg);
 
     std::error_code ec;
     const fs::path image = fs::absolute(o.image, ec);
@@ -460,20 +466,28 @@ int run(const Options& o) {
 
     // ---- lock-step, as fsmc-plant
     fsmc::sim::VehicleNode vehicle(cfg, *bus);
+    fsmc::sim::Sha256 digest;
+    vehicle.setCommandTap([&](const fsmc::hal::CanFrame& f) { digest.update(f.data.data(), 6); });
     const std::int64_t n = fsmc::sim::tickCount(cfg);
     const auto loop0 = Clock::now();
-    for (std::int64_t k = 0; k < n; ++k) {
-        checkStop();
-        checkBudget("at step " + std::to_string(k) + " of " + std::to_string(n));
-        const auto failures = vehicle.counters().sendFailures;
-        vehicle.publishSensors();
-        if (vehicle.counters().sendFailures != failures) {
-            if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
-            throw PilError("cannot send the sensor frames of step " + std::to_string(k) + " to the firmware: " +
-                           std::strerror(bus->lastErrno()));
-        }
-        const auto deadline = Clock::now() + std::chrono::milliseconds(o.replyTimeoutMs);
-        while (!vehicle.poll() && !vehicle.commandPending()) {
+    std::uint64_t failuresBefore = 0;
+    Clock::time_point deadline;
+    (void)fsmc::sim::runSteps(
+        vehicle, n,
+        [&](std::int64_t k) {
+            checkStop();
+            checkBudget("at step " + std::to_string(k) + " of " + std::to_string(n));
+            failuresBefore = vehicle.counters().sendFailures;
+        },
+        [&](std::int64_t k) {
+            if (vehicle.counters().sendFailures != failuresBefore) {
+                if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
+                throw PilError("cannot send the sensor frames of step " + std::to_string(k) + " to the firmware: " +
+                               std::strerror(bus->lastErrno()));
+            }
+            deadline = Clock::now() + std::chrono::milliseconds(o.replyTimeoutMs);
+        },
+        [&](std::int64_t k) {
             if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
             if (!qemu.running()) {
                 throw PilError("QEMU " + qemu.describeExit() + " at step " + std::to_string(k) + consoleHint(log));
@@ -485,11 +499,9 @@ int run(const Options& o) {
                                " ms at step " + std::to_string(k) + consoleHint(log));
             }
             (void)bus->waitReadable(static_cast<int>(std::min<long long>(left, 100)));
-        }
-        vehicle.step();
-    }
+            return true;
+        });
     const double loopWall = secondsSince(loop0);
-    vehicle.finish();
 
     // ---- close: the firmware answers, prints FSMC-STATS and exits through semihosting
     const auto acksBefore = bus->slcanCounters().acks;
@@ -520,17 +532,16 @@ int run(const Options& o) {
     const std::string console = readFile(log);
     const auto stats = findMarker(console, "FSMC-STATS");
     const auto ready = findMarker(console, "FSMC-READY");
-    if (const std::string num = reportedNumeric(ready, stats); !num.empty()) cfg.numeric = num;  // the image decides
+    // The image decides the arithmetic it ran.
+    if (const std::string num = reportedNumeric(ready, stats); !num.empty()) cfg.numeric = fsmc::sim::parseNumeric(num);
 
     fsmc::sim::SilResult r;
-    vehicle.exportTo(r);
+    fsmc::sim::takeVehicleResults(vehicle, r);
+    r.commandStreamSha256 = digest.hex();
     r.wallSeconds = loopWall;
     r.framesOnWire = busCounters.txFrames + busCounters.rxFrames;
-    fsmc::sim::writeRunOutputs(outDir, cfg, r);
 
     // summary.json += "pil": the firmware's FSMC-STATS pairs and how the run went.
-    const fs::path summaryPath = outDir / "summary.json";
-    nlohmann::json summary = nlohmann::json::parse(readFile(summaryPath));
     nlohmann::json pil = stats ? stats->pairs : nlohmann::json::object();
     if (stats && !stats->words.empty()) pil["words"] = stats->words;
     nlohmann::json readyJson = nullptr;
@@ -555,6 +566,7 @@ int run(const Options& o) {
           {"commands_rejected", sc.commandsRejected},
           {"steps_without_command", sc.stepsWithoutCommand},
           {"telemetry_frames", sc.telemetryFrames},
+          {"target_frames", sc.targetFrames},
           {"other_frames", sc.otherFrames}}},
         {"slcan",
          {{"bytes_read", slc.bytesRead},
@@ -570,8 +582,7 @@ int run(const Options& o) {
           {"remote_frames", slc.remoteFrames},
           {"malformed_lines", slc.malformedLines},
           {"overlong_lines", slc.overlongLines}}}};
-    summary["pil"] = pil;
-    std::ofstream(summaryPath, std::ios::binary | std::ios::trunc) << summary.dump(2) << "\n";
+    fsmc::sim::writeRunOutputs(outDir, cfg, r, {{"pil", pil}});
 
     if (!exitedByItself) {
         throw PilError("QEMU did not exit within " + std::to_string(exitWaitMs / 1000) +
@@ -592,7 +603,7 @@ int run(const Options& o) {
                     "commands applied %llu, rejected %llu; firmware%s -> %s\n",
                     image.filename().c_str(), o.icount ? (" -icount shift=" + std::to_string(*o.icount)).c_str() : "",
                     static_cast<long long>(sc.steps), loopWall,
-                    loopWall > 0 ? static_cast<double>(sc.steps) * cfg.dt / loopWall : 0.0,
+                    loopWall > 0 ? static_cast<double>(sc.steps) * cfg.dt() / loopWall : 0.0,
                     static_cast<unsigned long long>(sc.commandsApplied),
                     static_cast<unsigned long long>(sc.commandsRejected), statsText.c_str(), outDir.c_str());
     }

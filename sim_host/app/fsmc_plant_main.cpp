@@ -4,12 +4,19 @@
 //
 //   fsmc-plant --can vcan0 --out out/vcan/plant                  lock-step (default)
 //   fsmc-plant --can vcan0 --mode realtime --out DIR             paced at the loop rate
+#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/linux/socketcan_bus.hpp"
+#include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
-#include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/config_json.hpp"
+#include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/sim/sha256.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <CLI/CLI.hpp>
 
@@ -51,58 +58,58 @@ int main(int argc, char** argv) {
     try {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        if (duration) cfg.duration = *duration;
-        if (seed) cfg.seed = *seed;
-        if (noiseDbw) cfg.noiseDbw = *noiseDbw;
-        if (noNoise) cfg.noiseDbw.reset();
-        fsmc::sim::validate(cfg);
+        nlohmann::json patch = nlohmann::json::object();
+        if (duration) patch["duration"] = *duration;
+        if (seed) patch["seed"] = *seed;
+        if (noiseDbw) patch["noise_dbw"] = *noiseDbw;
+        if (noNoise) patch["noise_dbw"] = nullptr;
+        cfg = fsmc::sim::fromJson(patch, cfg);
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
 
-        std::string err;
-        fsmc::hal::linux_can::SocketCanOptions o;
-        o.interface = iface;
-        o.filters = {fsmc::hal::linux_can::CanFilter::standardMasked(0x100, 0x7F0),   // MOMENT_CMD
-                     fsmc::hal::linux_can::CanFilter::standardMasked(0x300, 0x7F0)};  // telemetry
-        o.rcvbufBytes = 1 << 20;
-        auto bus = fsmc::hal::linux_can::SocketCanBus::open(o, err);
-        if (!bus) return fail(err);
+        auto bus = fsmc::sim::openNodeBus(iface, fsmc::can::kVehicleNodeFilters);
         fsmc::sim::installStopHandlers();
 
         fsmc::sim::VehicleNode vehicle(cfg, *bus);
+        fsmc::sim::Sha256 digest;
+        vehicle.setCommandTap([&](const fsmc::hal::CanFrame& f) { digest.update(f.data.data(), 6); });
         const std::int64_t n = fsmc::sim::tickCount(cfg);
         const auto wall0 = std::chrono::steady_clock::now();
         if (mode == "lockstep") {
-            for (std::int64_t k = 0; k < n && !fsmc::sim::gStopRequested; ++k) {
-                vehicle.publishSensors();
-                const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(replyTimeoutMs);
-                while (!vehicle.poll() && !vehicle.commandPending()) {
+            // Wait for each step's command, at most --reply-timeout-ms.
+            std::chrono::steady_clock::time_point deadline;
+            (void)fsmc::sim::runSteps(
+                vehicle, n, fsmc::sim::kNothing,
+                [&](std::int64_t) {
+                    deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(replyTimeoutMs);
+                },
+                [&](std::int64_t k) {
                     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                        deadline - std::chrono::steady_clock::now()).count();
+                                          deadline - std::chrono::steady_clock::now())
+                                          .count();
                     if (left <= 0) {
-                        return fail("no MOMENT_CMD from a flight controller on " + iface + " within " +
-                                    std::to_string(replyTimeoutMs) + " ms at step " + std::to_string(k) +
-                                    " (is fsmc-fc --can " + iface + " running?)");
+                        throw std::runtime_error("no MOMENT_CMD from a flight controller on " + iface + " within " +
+                                                 std::to_string(replyTimeoutMs) + " ms at step " + std::to_string(k) +
+                                                 " (is fsmc-fc --can " + iface + " running?)");
                     }
-                    if (fsmc::sim::gStopRequested) break;
+                    if (fsmc::sim::gStopRequested) return false;
                     (void)bus->waitReadable(static_cast<int>(std::min<long long>(left, 100)));
-                }
-                vehicle.step();
-            }
+                    return true;
+                },
+                &fsmc::sim::gStopRequested);
         } else {
-            RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt * 1e9)));
+            // Paced: the step's sensors out, the rest of the period for the FC, then its command.
+            RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)));
             pacer.start();
-            for (std::int64_t k = 0; k < n && !fsmc::sim::gStopRequested; ++k) {
-                vehicle.publishSensors();
-                pacer.waitNext();
-                (void)vehicle.poll();
-                vehicle.step();
-            }
+            (void)fsmc::sim::runSteps(
+                vehicle, n, fsmc::sim::kNothing, [&](std::int64_t) { (void)pacer.waitNext(); }, fsmc::sim::kNoWait,
+                &fsmc::sim::gStopRequested);
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
         (void)bus->syncOverflowCount();
 
         fsmc::sim::SilResult r;
-        vehicle.exportTo(r);
+        fsmc::sim::takeVehicleResults(vehicle, r);
+        r.commandStreamSha256 = digest.hex();
         r.wallSeconds = wall;
         r.framesOnWire = bus->counters().txFrames + bus->counters().rxFrames;
         fsmc::sim::writeRunOutputs(outDir, cfg, r);
@@ -110,7 +117,7 @@ int main(int argc, char** argv) {
             const auto& c = vehicle.counters();
             std::printf("fsmc-plant: %s on %s, %lld steps in %.3f s wall (%.2f simulated s per wall s) -> %s\n",
                         mode.c_str(), iface.c_str(), static_cast<long long>(c.steps), wall,
-                        wall > 0 ? static_cast<double>(c.steps) * cfg.dt / wall : 0.0, outDir.c_str());
+                        wall > 0 ? static_cast<double>(c.steps) * cfg.dt() / wall : 0.0, outDir.c_str());
             std::printf("  commands applied %llu, rejected by E2E %llu, steps without a new command %llu, "
                         "socket drops %llu\n",
                         static_cast<unsigned long long>(c.commandsApplied),

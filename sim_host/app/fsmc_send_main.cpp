@@ -39,29 +39,32 @@ std::vector<Setpoint> readSchedule(const std::string& path) {
 }
 
 /// Alive counters survive between invocations (one file per interface), so consecutive commands
-/// are never taken for repeats by the FC's end-to-end check.
+/// are never taken for repeats by the FC's end-to-end check. The file holds the last counter sent
+/// of each frame (SETPOINT, ARM_CMD).
 class CounterStore {
 public:
     explicit CounterStore(const std::string& iface) {
         const char* dir = std::getenv("XDG_RUNTIME_DIR");
         path_ = std::string(dir != nullptr ? dir : "/tmp") + "/fsmc-send-" + iface + ".counters";
         std::ifstream f(path_);
-        unsigned a = 0, b = 0;
-        if (f >> a >> b) {
-            setpoint_ = static_cast<std::uint8_t>(a & 0xF);
-            arm_ = static_cast<std::uint8_t>(b & 0xF);
-        }
+        unsigned a = 0, b = 0;  // no file: as if 0 had been sent last
+        if (!(f >> a >> b)) a = b = 0;
+        setpoint_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(a + 1));
+        arm_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(b + 1));
     }
-    std::uint8_t nextSetpoint() { return setpoint_ = static_cast<std::uint8_t>((setpoint_ + 1) & 0xF); }
-    std::uint8_t nextArm() { return arm_ = static_cast<std::uint8_t>((arm_ + 1) & 0xF); }
+    std::uint8_t nextSetpoint() { return setpoint_.take(); }
+    std::uint8_t nextArm() { return arm_.take(); }
     void save() const {
         std::ofstream f(path_);
-        f << unsigned{setpoint_} << " " << unsigned{arm_} << "\n";
+        f << unsigned{last(setpoint_)} << " " << unsigned{last(arm_)} << "\n";
     }
 
 private:
+    static std::uint8_t last(const fsmc::can::AliveCounter& c) {
+        return static_cast<std::uint8_t>((c.next() + fsmc::can::kE2eCounterModulo - 1) & fsmc::can::kE2eCounterMask);
+    }
     std::string path_;
-    std::uint8_t setpoint_ = 0, arm_ = 0;
+    fsmc::can::AliveCounter setpoint_, arm_;
 };
 
 std::string cansendSyntax(const fsmc::hal::CanFrame& f) {

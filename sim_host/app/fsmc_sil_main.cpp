@@ -6,8 +6,14 @@
 //   fsmc-sil --transport can --fault-bus-off 2,2.05 --out DIR   a 50 ms bus-off burst
 //
 // Options on the command line override the --config file, which overrides the defaults.
+#include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/run_outputs.hpp"
+#include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
@@ -18,7 +24,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <exception>
-#include <fstream>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -27,35 +32,23 @@
 
 namespace {
 
-/// A whole-string decimal number, or nullopt ("0.05", "1e-3"; not "", "x", "1,", "nan").
-std::optional<double> parseNumber(const std::string& text) {
-    if (text.empty()) return std::nullopt;
-    std::size_t used = 0;
-    double v = 0.0;
-    try {
-        v = std::stod(text, &used);
-    } catch (const std::exception&) {
-        return std::nullopt;
-    }
-    if (used != text.size() || !std::isfinite(v)) return std::nullopt;
-    return v;
-}
+using nlohmann::json;
 
-/// "NAME=NUMBER" -> (NAME, NUMBER); the name's validity is checked by validate().
+/// "NAME=NUMBER" -> (NAME, NUMBER); the name's validity is checked with the configuration.
 std::optional<std::pair<std::string, double>> parseNamed(const std::string& text) {
     const auto eq = text.find('=');
     if (eq == std::string::npos || eq == 0) return std::nullopt;
-    const auto v = parseNumber(text.substr(eq + 1));
+    const auto v = fsmc::sim::parseFiniteNumber(std::string_view(text).substr(eq + 1));
     if (!v) return std::nullopt;
     return std::make_pair(text.substr(0, eq), *v);
 }
 
-/// "A,B" -> (A, B); the window's validity (0 <= t0 < t1) is checked by validate().
+/// "A,B" -> [A, B]; the window's validity (0 <= t0 < t1) is checked with the configuration.
 std::optional<std::pair<double, double>> parsePair(const std::string& text) {
     const auto comma = text.find(',');
     if (comma == std::string::npos) return std::nullopt;
-    const auto a = parseNumber(text.substr(0, comma));
-    const auto b = parseNumber(text.substr(comma + 1));
+    const auto a = fsmc::sim::parseFiniteNumber(std::string_view(text).substr(0, comma));
+    const auto b = fsmc::sim::parseFiniteNumber(std::string_view(text).substr(comma + 1));
     if (!a || !b) return std::nullopt;
     return std::make_pair(*a, *b);
 }
@@ -80,10 +73,16 @@ CLI::Validator wholeTicks() {
     return CLI::Validator(
         [](std::string& s) -> std::string {
             const auto p = parseNamed(s);
-            if (p && p->second == std::floor(p->second)) return {};
+            if (p && p->second == std::floor(p->second) && std::abs(p->second) < 1e15) return {};
             return "'" + s + "' is not NAME=TICKS with a whole number of ticks (e.g. MOMENT_CMD=1)";
         },
         "");
+}
+
+/// The choices of a configuration key, for CLI::IsMember.
+std::vector<std::string> choices(std::string_view key) {
+    const auto names = fsmc::sim::choiceNames(key);
+    return {names.begin(), names.end()};
 }
 
 }  // namespace
@@ -105,11 +104,11 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: config.json, trajectory.csv, summary.json");
     app.add_option("--controller", controller, "fsmc (fuzzy bound) or smc (constant bound)")
-        ->check(CLI::IsMember({"fsmc", "smc"}));
+        ->check(CLI::IsMember(choices("controller")));
     app.add_option("--switching", switching, "tanh (boundary layer) or sign")
-        ->check(CLI::IsMember({"tanh", "sign"}));
+        ->check(CLI::IsMember(choices("switching")));
     app.add_option("--numeric", numeric, "Control arithmetic: float or q16 (Q16.16 fixed point)")
-        ->check(CLI::IsMember({"float", "q16"}));
+        ->check(CLI::IsMember(choices("numeric")));
     app.add_option("--duration", duration, "Simulated time [s]");
     app.add_option("--seed", seed, "Seed of the disturbance generator");
     auto* noiseOpt = app.add_option("--noise-dbw", noiseDbw, "Disturbance power per axis [dBW]");
@@ -117,7 +116,7 @@ int main(int argc, char** argv) {
     app.add_option("--target", target, "Target attitude PHI THETA PSI [rad]")->expected(3);
     app.add_option("--transport", transport,
                    "hal: sensor through the host HAL, commands as frames; can: everything as CAN frames")
-        ->check(CLI::IsMember({"hal", "can"}));
+        ->check(CLI::IsMember(choices("transport")));
     app.add_option("--bus", busIf, "Run over this real SocketCAN interface (e.g. vcan0) instead of the "
                                    "in-process bus; implies --transport can");
     app.add_option("--log-interface", logIf, "Interface name written into bus.log (canplayer replays onto it)");
@@ -142,47 +141,70 @@ int main(int argc, char** argv) {
         ->check(numberPair("T0", "T1"))->type_name("T0,T1");
     app.add_option("--fault-seed", faultSeed, "Seed of the fault decisions and the sensor noise");
     app.add_flag("--print-config", printConfig, "Print the configuration that would run, and exit");
+    bool printKeys = false;
+    app.add_flag("--print-keys", printKeys, "Print the table of configuration keys (docs/sil.md), and exit");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
 
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-sil")) return *rc;
 
+    if (printKeys) {
+        std::cout << fsmc::sim::configKeyTableMarkdown();
+        return 0;
+    }
     try {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        if (!controller.empty()) cfg.controller = controller;
-        if (!switching.empty()) cfg.switching = switching;
-        if (!numeric.empty()) cfg.numeric = numeric;
-        if (duration) cfg.duration = *duration;
-        if (seed) cfg.seed = *seed;
-        if (noiseDbw) cfg.noiseDbw = *noiseDbw;
-        if (noNoise) cfg.noiseDbw.reset();
-        if (!target.empty()) cfg.target = {target[0], target[1], target[2]};
-        if (!transport.empty()) cfg.transport = transport;
-        if (!busIf.empty()) cfg.transport = "can";
-        // Faults: tables and bus-off windows extend the config's, the rest override it. The
-        // syntax was checked by the validators above; the values are checked by validate().
-        fsmc::sim::FaultConfig& fc = cfg.faults;
-        for (const auto& s : faultLoss) fc.loss.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
-        for (const auto& s : faultDuplicate) fc.duplicate.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
-        for (const auto& s : faultCorrupt) fc.corrupt.insert_or_assign(parseNamed(s)->first, parseNamed(s)->second);
-        for (const auto& s : faultDelay) {
-            const auto p = *parseNamed(s);
-            if (!(p.second >= -1e6 && p.second <= 1e6)) {
-                throw std::invalid_argument("config: 'faults.delay_ticks." + p.first + "' must be in 0..1000 ticks");
+        // The command line as a patch on top of it, read and checked by the same code as the file.
+        // Fault tables and bus-off windows extend the file's (an entry of the same message replaces
+        // the file's); the rest replace its values.
+        const json current = fsmc::sim::toJson(cfg);
+        json patch = json::object();
+        if (!controller.empty()) patch["controller"] = controller;
+        if (!switching.empty()) patch["switching"] = switching;
+        if (!numeric.empty()) patch["numeric"] = numeric;
+        if (duration) patch["duration"] = *duration;
+        if (seed) patch["seed"] = *seed;
+        if (noiseDbw) patch["noise_dbw"] = *noiseDbw;
+        if (noNoise) patch["noise_dbw"] = nullptr;
+        if (!target.empty()) patch["target"] = target;
+        if (!transport.empty()) patch["transport"] = transport;
+        if (!busIf.empty()) patch["transport"] = "can";
+        auto table = [&](const char* key, const std::vector<std::string>& entries, bool ticks) {
+            if (entries.empty()) return;
+            json t = current["faults"][key];
+            for (const auto& e : entries) {
+                const auto p = *parseNamed(e);  // the syntax was checked by the option's validator
+                if (ticks) {
+                    t[p.first] = static_cast<std::int64_t>(p.second);
+                } else {
+                    t[p.first] = p.second;
+                }
             }
-            fc.delayTicks.insert_or_assign(p.first, static_cast<int>(p.second));
+            patch["faults"][key] = t;
+        };
+        table("loss", faultLoss, false);
+        table("delay_ticks", faultDelay, true);
+        table("duplicate", faultDuplicate, false);
+        table("corrupt", faultCorrupt, false);
+        auto window = [](const std::string& s) {
+            const auto p = *parsePair(s);
+            return json::array({p.first, p.second});
+        };
+        if (!faultBlackout.empty()) patch["faults"]["sensor_blackout"] = window(faultBlackout);
+        if (!faultBusOff.empty()) {
+            json list = current["faults"]["bus_off"];
+            for (const auto& w : faultBusOff) list.push_back(window(w));
+            patch["faults"]["bus_off"] = list;
         }
-        if (!faultBlackout.empty()) fc.sensorBlackout = parsePair(faultBlackout);
-        for (const auto& s : faultBusOff) fc.busOff.push_back(*parsePair(s));
-        if (!faultStuck.empty()) fc.sensorStuck = parsePair(faultStuck);
+        if (!faultStuck.empty()) patch["faults"]["sensor_stuck"] = window(faultStuck);
         if (!faultNoise.empty()) {
             const auto p = *parsePair(faultNoise);
-            fc.sensorNoise.attitudeRad = p.first;
-            fc.sensorNoise.ratesRadS = p.second;
+            patch["faults"]["sensor_noise"]["attitude_rad"] = p.first;
+            patch["faults"]["sensor_noise"]["rates_rad_s"] = p.second;
         }
-        if (!faultNoiseWindow.empty()) fc.sensorNoise.window = parsePair(faultNoiseWindow);
-        if (faultSeed) fc.seed = *faultSeed;
-        fsmc::sim::validate(cfg);
+        if (!faultNoiseWindow.empty()) patch["faults"]["sensor_noise"]["window"] = window(faultNoiseWindow);
+        if (faultSeed) patch["faults"]["seed"] = *faultSeed;
+        cfg = fsmc::sim::fromJson(patch, cfg);
 
         if (printConfig) {
             std::cout << fsmc::sim::toJson(cfg).dump(2) << "\n";
@@ -195,13 +217,15 @@ int main(int argc, char** argv) {
         const bool outExisted = std::filesystem::exists(outDir, ec);
         std::filesystem::create_directories(outDir, ec);
         if (ec) throw std::runtime_error("cannot create " + outDir + ": " + ec.message());
-        fsmc::sim::RunIo io;
-        io.busLogPath = (std::filesystem::path(outDir) / "bus.log").string();
-        io.logInterface = logIf;
-        io.canInterface = busIf;
+        fsmc::sim::RecordOptions rec;
+        rec.busLogPath = (std::filesystem::path(outDir) / "bus.log").string();
+        rec.logInterface = logIf;
         fsmc::sim::SilResult r;
         try {
-            r = fsmc::sim::runSil(cfg, true, io);
+            fsmc::sim::RunRecorder recorder(rec);
+            r = busIf.empty() ? fsmc::sim::runSil(cfg, true, recorder.taps())
+                              : fsmc::sim::runSilOnInterface(cfg, busIf, true, recorder.taps());
+            recorder.finish(r);
         } catch (...) {
             // A run that could not start (e.g. no such interface) leaves no folder it created.
             if (!outExisted) std::filesystem::remove_all(outDir, ec);
@@ -212,7 +236,8 @@ int main(int argc, char** argv) {
             const fsmc::sim::RunMetrics m = fsmc::sim::computeMetrics(r.rows);
             static constexpr const char* kAxis[3] = {"phi", "theta", "psi"};
             std::printf("fsmc-sil: %s, %lld ticks of %g s, noise %s, seed %llu -> %s\n",
-                        cfg.controller.c_str(), static_cast<long long>(r.rows.size()), cfg.dt,
+                        std::string(fsmc::sim::nameOf(cfg.controller().kind)).c_str(),
+                        static_cast<long long>(r.rows.size()), cfg.dt(),
                         cfg.noiseDbw ? (std::to_string(*cfg.noiseDbw) + " dBW").c_str() : "off",
                         static_cast<unsigned long long>(cfg.seed), outDir.c_str());
             for (std::size_t a = 0; a < 3; ++a) {

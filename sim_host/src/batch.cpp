@@ -17,7 +17,7 @@ std::array<int, 3> mismatchSigns(std::uint64_t seed) noexcept {
     return {(z & 1u) ? 1 : -1, (z & 2u) ? 1 : -1, (z & 4u) ? 1 : -1};
 }
 
-std::vector<BatchCase> batchGrid(const std::vector<std::string>& controllers,
+std::vector<BatchCase> batchGrid(const std::vector<control::ControllerKind>& controllers,
                                  const std::vector<std::optional<double>>& noise,
                                  const std::vector<double>& mismatches, const std::vector<double>& jxz,
                                  std::uint64_t firstSeed, std::uint64_t seeds) {
@@ -34,15 +34,17 @@ namespace {
 
 BatchRun runOne(const SilConfig& base, const BatchCase& bc, double successBy) {
     SilConfig cfg = base;
-    cfg.controller = bc.controller;
+    cfg.controller().kind = bc.controller;
     cfg.noiseDbw = bc.noiseDbw;
     cfg.seed = bc.seed;
-    cfg.plantJxz = bc.jxz;
+    cfg.plant.jxz = bc.jxz;
     const auto signs = mismatchSigns(bc.seed);
-    for (std::size_t i = 0; i < 3; ++i) cfg.plantInertia[i] = base.inertia[i] * (1.0 + signs[i] * bc.mismatch);
+    for (std::size_t i = 0; i < 3; ++i) {
+        cfg.plant.inertia[i] = base.controller().inertia[i] * (1.0 + signs[i] * bc.mismatch);
+    }
     BatchRun r;
     r.c = bc;
-    r.plantInertia = cfg.plantInertia;
+    r.plantInertia = cfg.plant.inertia;
     r.metrics = computeMetrics(runSil(cfg).rows);
     r.success = true;
     for (const AxisMetrics& a : r.metrics.axes) {

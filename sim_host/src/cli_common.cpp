@@ -1,8 +1,9 @@
 #include "fsmc/sim/cli_common.hpp"
 
-#include <nlohmann/json.hpp>
+#include "fsmc/sim/number_parse.hpp"
 
 #include <csignal>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -53,8 +54,10 @@ std::string shortNumber(double v) {
 CLI::Validator numberIn(double lo, double hi) {
     return CLI::Validator(
         [lo, hi](std::string& s) -> std::string {
-            double v = 0;
-            if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a number";
+            double v = 0.0;
+            const NumberStatus st = parseNumber(s, v);
+            if (st == NumberStatus::NotANumber) return "'" + s + "' is not a number";
+            if (st == NumberStatus::OutOfRange) v = std::numeric_limits<double>::infinity();
             if (!(v >= lo && v <= hi)) return s + " is outside [" + shortNumber(lo) + ", " + shortNumber(hi) + "]";
             return {};
         },
@@ -64,8 +67,9 @@ CLI::Validator numberIn(double lo, double hi) {
 CLI::Validator integerIn(long long lo, long long hi) {
     return CLI::Validator(
         [lo, hi](std::string& s) -> std::string {
-            long long v = 0;
-            if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a whole number";
+            const auto parsed = parseInteger(s);
+            if (!parsed) return "'" + s + "' is not a whole number";
+            const long long v = *parsed;
             if (v < lo || v > hi) return s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
             return {};
         },
@@ -98,18 +102,6 @@ std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::s
         return reportError(prog, std::string(e.what()) + " (see --help)", 2);
     }
     return std::nullopt;
-}
-
-SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
-    std::ifstream f(path);
-    if (!f) throw std::invalid_argument("cannot open config file '" + path + "'");
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(f);
-    } catch (const nlohmann::json::parse_error& e) {
-        throw std::invalid_argument("config file '" + path + "' is not valid JSON (" + std::string(e.what()) + ")");
-    }
-    return fromJson(j, base);
 }
 
 }  // namespace fsmc::sim

@@ -1,7 +1,6 @@
 #include "fsmc/sim/frame_decoder.hpp"
 
 #include "fsmc/can/e2e.hpp"
-#include "fsmc/can/moment_frame.hpp"
 #include "fsmc/can/protocol.hpp"
 
 #include <algorithm>
@@ -29,12 +28,10 @@ struct Builder {
     }
 };
 
-double scaled(std::int16_t raw, double lsb) { return static_cast<double>(raw) * lsb; }
-
 template <std::uint32_t Id>
 void addTriple(Builder& b, const can::Int16x3Raw<Id>& raw, const std::array<std::string_view, 3>& names,
                double lsb, std::string_view unit) {
-    for (std::size_t i = 0; i < 3; ++i) b.add(names[i], scaled(raw.value[i], lsb), unit);
+    for (std::size_t i = 0; i < 3; ++i) b.add(names[i], can::physicalOf<double>(raw.value[i], lsb), unit);
 }
 
 /// The signals of one message, decoded; false when the frame is not one of ours.
@@ -48,7 +45,7 @@ bool decodeSignals(const hal::CanFrame& f, Builder& b) {
             return true;
         }
         case can::kMomentCommandId: {
-            const auto r = can::decodeMomentCommand(f);
+            const auto r = can::unpackMomentCommand(f);
             if (!r) return false;
             b.d.message = "MOMENT_CMD";
             b.add("l", can::momentFromRaw(r->moment[0]), kNm);
@@ -111,6 +108,13 @@ bool decodeSignals(const hal::CanFrame& f, Builder& b) {
             b.add("SetpointsOutOfRange", static_cast<double>(r->setpointsOutOfRange), kNone);
             b.add("NonFiniteTicks", static_cast<double>(r->nonFiniteTicks), kNone);
             b.add("SaturatedFrames", static_cast<double>(r->saturatedFrames), kNone);
+            return true;
+        }
+        case can::kFcTargetId: {
+            const auto r = can::unpackFcTarget(f);
+            if (!r) return false;
+            b.d.message = "FC_TARGET";
+            addTriple(b, *r, {"phi0", "theta0", "psi0"}, can::kTargetLsb, kRad);
             return true;
         }
         case can::kTelemSId: {

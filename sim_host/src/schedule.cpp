@@ -1,10 +1,9 @@
 #include "fsmc/sim/schedule.hpp"
 
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/sim/number_parse.hpp"
 
-#include <charconv>
 #include <cmath>
-#include <cstdlib>
 #include <stdexcept>
 #include <system_error>
 
@@ -33,30 +32,6 @@ std::string shown(std::string_view s) {
     for (char c : s.substr(0, 24)) out += (c >= 0x20 && c < 0x7F) ? c : '?';
     if (s.size() > 24) out += "...";
     return out;
-}
-
-enum class NumberParse { Ok, NotANumber, OutOfRange };
-
-/// A decimal floating-point number filling the whole field (an optional leading '+' is allowed,
-/// as the stream extraction this replaced allowed it). "nan" and "inf" parse (and are refused
-/// later as non-finite, with their own message).
-NumberParse parseNumber(std::string_view s, double& v) {
-    if (!s.empty() && s.front() == '+') {
-        s.remove_prefix(1);
-        if (s.empty() || s.front() == '+' || s.front() == '-') return NumberParse::NotANumber;
-    }
-    const char* end = s.data() + s.size();
-    const auto r = std::from_chars(s.data(), end, v, std::chars_format::general);
-    if (r.ec == std::errc::result_out_of_range && r.ptr == end) {
-        // Underflow is a zero (or subnormal), as strtod reads it; overflow is refused.
-        const std::string copy(s);
-        const double d = std::strtod(copy.c_str(), nullptr);
-        if (!std::isfinite(d)) return NumberParse::OutOfRange;
-        v = d;
-        return NumberParse::Ok;
-    }
-    if (r.ec != std::errc() || r.ptr != end) return NumberParse::NotANumber;
-    return NumberParse::Ok;
 }
 
 }  // namespace
@@ -90,11 +65,11 @@ std::vector<Setpoint> parseSchedule(std::istream& in, std::string_view source) {
         double v[4];
         for (int k = 0; k < 4; ++k) {
             switch (parseNumber(fields[static_cast<std::size_t>(k)], v[k])) {
-                case NumberParse::Ok: break;
-                case NumberParse::NotANumber:
+                case NumberStatus::Ok: break;
+                case NumberStatus::NotANumber:
                     throw bad(std::string(kNames[k]) + " '" + shown(fields[static_cast<std::size_t>(k)]) +
                               "' is not a number");
-                case NumberParse::OutOfRange:
+                case NumberStatus::OutOfRange:
                     throw bad(std::string(kNames[k]) + " '" + shown(fields[static_cast<std::size_t>(k)]) +
                               "' is out of range");
             }

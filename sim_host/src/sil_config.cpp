@@ -1,366 +1,387 @@
+// SilConfig's field table and its validation: the one place where a parameter's key, range and
+// meaning are written, and where every check of config.json and the command line is made.
 #include "fsmc/sim/sil_config.hpp"
 
-#include "fsmc/control/sliding_mode.hpp"
-
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/sim/config_fields.hpp"
 
-#include <nlohmann/json.hpp>
-
+#include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <map>
-#include <set>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
-#include <utility>
 
 namespace fsmc::sim {
 
 namespace {
 
-using nlohmann::json;
+using control::Conjunction;
+using control::ControllerKind;
+using control::Switching;
+using Nine = std::array<double, 9>;
+using ProbTable = std::map<std::string, double>;
+using TickTable = std::map<std::string, int>;
+using OptWindow = std::optional<TimeWindow>;
+using Windows = std::vector<TimeWindow>;
 
-[[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument(msg); }
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double getNumber(const json& j, const std::string& key) {
-    if (!j.is_number()) fail("config: '" + key + "' must be a number");
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail("config: '" + key + "' must be finite");
-    return v;
-}
+// Names of the enumerations, indexed by their values.
+constexpr std::array<std::string_view, 2> kControllerNames{"fsmc", "smc"};
+constexpr std::array<std::string_view, 2> kNumericNames{"float", "q16"};
+constexpr std::array<std::string_view, 2> kTransportNames{"hal", "can"};
+constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
+constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
+static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(Numeric::Q16) == 1 &&
+              static_cast<int>(Transport::Can) == 1 && static_cast<int>(Switching::Sign) == 1 &&
+              static_cast<int>(Conjunction::Min) == 1);
 
-template <std::size_t N>
-std::array<double, N> getArray(const json& j, const std::string& key) {
-    if (!j.is_array() || j.size() != N) {
-        fail("config: '" + key + "' must be an array of " + std::to_string(N) + " numbers");
+[[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("config: " + msg); }
+
+constexpr Interval positive() { return {0.0, kInf, true, false}; }
+constexpr Interval nonNegative() { return {0.0, kInf, false, false}; }
+constexpr Interval closed(double lo, double hi) { return {lo, hi, false, false}; }
+constexpr Interval integers(double lo, double hi) { return {lo, hi, false, false, true}; }
+constexpr Interval any() { return {}; }
+
+// A member of SilConfig as the table's accessor type.
+#define FSMC_AT(T, expr) static_cast<Member<T>>([](SilConfig& c) -> T& { return c.expr; })
+// An enumeration member as a choice among `names`.
+#define FSMC_CHOICE(expr, Enum, names)                                              \
+    field::Choice {                                                                 \
+        [](const SilConfig& c) { return static_cast<int>(c.expr); },               \
+            [](SilConfig& c, int v) { c.expr = static_cast<Enum>(v); }, names      \
     }
-    std::array<double, N> a{};
-    for (std::size_t i = 0; i < N; ++i) a[i] = getNumber(j[i], key + "[" + std::to_string(i) + "]");
-    return a;
+// An integer member (any integral type) through int64.
+#define FSMC_INTEGER(expr, Int)                                                         \
+    field::Integer {                                                                    \
+        [](const SilConfig& c) { return static_cast<std::int64_t>(c.expr); },          \
+            [](SilConfig& c, std::int64_t v) { c.expr = static_cast<Int>(v); }       \
+    }
+
+// clang-format off
+const std::array kFields{
+    ConfigField{"dt", field::Number{FSMC_AT(double, fc.controller.dt)}, closed(1e-5, 0.1), "s",
+                "control period; noise sample period"},
+    ConfigField{"substeps", FSMC_INTEGER(substeps, int), integers(1, 1000), "", "RK4 steps per period"},
+    ConfigField{"duration", field::Number{FSMC_AT(double, duration)}, {0.0, 3600.0, true, false}, "s",
+                "simulated time"},
+    ConfigField{"controller", FSMC_CHOICE(fc.controller.kind, ControllerKind, kControllerNames), any(), "",
+                "bound source: the fuzzy bound (15) or the constant `eta_const`"},
+    ConfigField{"numeric", FSMC_CHOICE(numeric, Numeric, kNumericNames), any(), "",
+                "scalar type of the control law ([q-format.md](q-format.md))"},
+    ConfigField{"inertia", field::Array3{FSMC_AT(Triple, fc.controller.inertia)}, positive(), "kg·m²",
+                "nominal Jx, Jy, Jz of the law"},
+    ConfigField{"lambda", field::Array3{FSMC_AT(Triple, fc.controller.lambda)}, positive(), "1/s",
+                "sliding-surface slopes"},
+    ConfigField{"epsilon", field::Array3{FSMC_AT(Triple, fc.controller.epsilon)}, positive(), "rad/s²",
+                "reaching margins"},
+    ConfigField{"delta", field::Number{FSMC_AT(double, fc.controller.delta)}, positive(), "rad/s",
+                "tanh boundary layer"},
+    ConfigField{"switching", FSMC_CHOICE(fc.controller.switching, Switching, kSwitchingNames), any(), "",
+                "switching function"},
+    ConfigField{"eta_const", field::Array3{FSMC_AT(Triple, fc.controller.etaConst)}, nonNegative(), "rad/s²",
+                "the SMC's constant bound"},
+    ConfigField{"fuzzy.s_gain", field::Array3{FSMC_AT(Triple, fc.controller.fuzzy.sGain)}, positive(),
+                "1/(rad/s)", "S → universe [−8, 8]"},
+    ConfigField{"fuzzy.sdot_gain", field::Array3{FSMC_AT(Triple, fc.controller.fuzzy.sdotGain)}, positive(),
+                "1/(rad/s²)", "Ṡ → universe [−8, 8]"},
+    ConfigField{"fuzzy.centres", field::Array9{FSMC_AT(Nine, fc.controller.fuzzy.centres)}, any(), "rad/s²",
+                "output centres PH, PB, PM, PS, ZE, NS, NM, NB, NH"},
+    ConfigField{"fuzzy.conjunction", FSMC_CHOICE(fc.controller.fuzzy.conjunction, Conjunction, kConjunctionNames),
+                any(), "", "rule conjunction"},
+    ConfigField{"sdot_filter_tau", field::Number{FSMC_AT(double, fc.controller.sdotFilterTau)}, closed(0.0, 1.0),
+                "s", "Ṡ low-pass time constant (0: none)"},
+    ConfigField{"pitch_limit", field::Number{FSMC_AT(double, fc.controller.pitchLimit)},
+                {0.0, 1.5707963267948966, true, true}, "rad", "θ limit inside the law", "(0, π/2)"},
+    ConfigField{"plant_inertia", field::Array3{FSMC_AT(Triple, plant.inertia)}, positive(), "kg·m²",
+                "the simulated vehicle's Jx, Jy, Jz"},
+    ConfigField{"plant_jxz", field::Number{FSMC_AT(double, plant.jxz)}, any(), "kg·m²",
+                "product of inertia (0: the paper's model)", "Jxz² < Jx·Jz"},
+    ConfigField{"initial_attitude", field::Array3{FSMC_AT(Triple, plant.initialAttitude)}, any(), "rad",
+                "φ, θ, ψ at t = 0", "\\|θ\\| < π/2"},
+    ConfigField{"initial_rates", field::Array3{FSMC_AT(Triple, plant.initialRates)}, any(), "rad/s",
+                "P, Q, R at t = 0"},
+    ConfigField{"target", field::Array3{FSMC_AT(Triple, fc.controller.target)}, any(), "rad",
+                "the target attitude φ0, θ0, ψ0 at start (a `SETPOINT` frame changes it in flight)",
+                "\\|θ0\\| < `pitch_limit`; \\|φ0\\|, \\|ψ0\\| ≤ 3.1416"},
+    ConfigField{"noise_dbw", field::OptionalNumber{FSMC_AT(std::optional<double>, noiseDbw)}, closed(-200.0, 60.0),
+                "dBW", "disturbance power; null = off"},
+    ConfigField{"seed", field::Unsigned64{FSMC_AT(std::uint64_t, seed)}, any(), "", "disturbance seed",
+                "0 … 2⁶⁴−1"},
+    ConfigField{"transport", FSMC_CHOICE(transport, Transport, kTransportNames), any(), "",
+                "see `--transport`"},
+    ConfigField{"telemetry_hz", field::Number{FSMC_AT(double, fc.telemetryHz)}, nonNegative(), "Hz",
+                "rate of the FC's TELEM_* frames (transport `can`, `fsmc-fc`); 0 = off", "[0, 1/dt]"},
+    ConfigField{"moment_limit", field::Array3{FSMC_AT(Triple, fc.momentLimit)},
+                {0.0, can::kMomentFrameHi<double>, true, false}, "N·m",
+                "actuator limits \\|l\\|, \\|m\\|, \\|n\\|: a larger command is clamped to it, its `Sat` flag set in "
+                "`MOMENT_CMD`, counted (`summary.json` `loop.saturated_ticks_per_axis`, "
+                "`FC_HEALTH.SaturatedFrames`) and flagged in `FC_STATUS`; default 3.2767, the frame's range"},
+    ConfigField{"sensor_timeout_ticks", FSMC_INTEGER(fc.sensorTimeoutTicks, std::uint32_t), integers(0, 1000),
+                "ticks",
+                "the FC uses a sample for this many ticks after it arrived, then commands zero moments until "
+                "a fresh one comes (`FC_STATUS` bit 0, mode failsafe); default 3"},
+    ConfigField{"faults.loss", field::MessageTable{FSMC_AT(ProbTable, faults.loss)}, closed(0.0, 1.0), "",
+                "probability that a frame of that message (DBC name, e.g. `MOMENT_CMD`) is dropped"},
+    ConfigField{"faults.delay_ticks", field::MessageTicks{FSMC_AT(TickTable, faults.delayTicks)},
+                integers(0, 1000), "ticks", "delay of every frame of that message"},
+    ConfigField{"faults.duplicate", field::MessageTable{FSMC_AT(ProbTable, faults.duplicate)}, closed(0.0, 1.0),
+                "", "probability that a frame is sent twice"},
+    ConfigField{"faults.corrupt", field::MessageTable{FSMC_AT(ProbTable, faults.corrupt)}, closed(0.0, 1.0), "",
+                "probability that one payload bit of a frame flips"},
+    ConfigField{"faults.sensor_blackout", field::Window{FSMC_AT(OptWindow, faults.sensorBlackout)}, any(), "s",
+                "no ATTITUDE/RATES frames in [t0, t1)"},
+    ConfigField{"faults.bus_off", field::WindowList{FSMC_AT(Windows, faults.busOff)}, any(), "s",
+                "bursts of bus-off: in each window every send on every node returns `IoResult::Error` and the "
+                "frame is not delivered"},
+    ConfigField{"faults.sensor_stuck", field::Window{FSMC_AT(OptWindow, faults.sensorStuck)}, any(), "s",
+                "ATTITUDE/RATES keep coming (fresh alive counters, valid CRCs) with the values of the last "
+                "sample before t0"},
+    ConfigField{"faults.sensor_noise.attitude_rad", field::Number{FSMC_AT(double, faults.sensorNoise.attitudeRad)},
+                closed(0.0, 1.0), "rad", "σ of extra zero-mean Gaussian noise on the sensed φ, θ, ψ"},
+    ConfigField{"faults.sensor_noise.rates_rad_s", field::Number{FSMC_AT(double, faults.sensorNoise.ratesRadS)},
+                closed(0.0, 10.0), "rad/s", "σ of extra noise on the sensed P, Q, R"},
+    ConfigField{"faults.sensor_noise.window", field::Window{FSMC_AT(OptWindow, faults.sensorNoise.window)}, any(),
+                "s", "the extra noise only in [t0, t1); null: the whole run"},
+    ConfigField{"faults.seed", field::Unsigned64{FSMC_AT(std::uint64_t, faults.seed)}, any(), "",
+                "seed of the fault decisions and of the sensor noise", "0 … 2⁶⁴−1"},
+};
+// clang-format on
+#undef FSMC_AT
+#undef FSMC_CHOICE
+#undef FSMC_INTEGER
+
+/// Shortest round-trip text of v, exponents without padding: 1e-5, 0.1, 3600, 3.2767.
+std::string shortNumber(double v) {
+    if (std::isinf(v)) return v > 0 ? "∞" : "−∞";
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    std::string s(buf, r.ptr);
+    if (const auto e = s.find('e'); e != std::string::npos) {
+        std::size_t d = e + 1;
+        if (d < s.size() && (s[d] == '+' || s[d] == '-')) {
+            if (s[d] == '+') s.erase(d, 1); else ++d;
+        }
+        while (d + 1 < s.size() && s[d] == '0') s.erase(d, 1);
+    }
+    return s;
 }
 
-std::string getString(const json& j, const std::string& key) {
-    if (!j.is_string()) fail("config: '" + key + "' must be a string");
-    return j.get<std::string>();
+template <class V>
+const V& read(Member<V> at, const SilConfig& c) {
+    return at(const_cast<SilConfig&>(c));  // the accessors only locate the member
 }
 
-void checkKeys(const json& j, const std::string& where, const std::set<std::string>& allowed) {
-    if (!j.is_object()) fail("config: " + where + " must be a JSON object");
-    for (const auto& [k, v] : j.items()) {
-        (void)v;
-        if (allowed.count(k) == 0) fail("config: unknown key '" + k + "' in " + where);
+std::string withUnit(const std::string& s, std::string_view unit) {
+    return unit.empty() ? s : s + " " + std::string(unit);
+}
+
+void checkInterval(const ConfigField& f, double v, const std::string& what) {
+    if (!f.range.contains(v)) fail(what + " must be " + withUnit(f.range.requirement(), f.unit));
+}
+
+std::string messageList() {
+    std::string list;
+    for (const auto& m : can::kFrames) list += (list.empty() ? "" : ", ") + std::string(m.name);
+    return list;
+}
+
+void checkMessageName(std::string_view key, const std::string& name) {
+    for (const auto& m : can::kFrames) {
+        if (m.name == name) return;
+    }
+    fail("unknown message '" + name + "' in '" + std::string(key) + "' (messages: " + messageList() + ")");
+}
+
+void checkWindow(const TimeWindow& w, const std::string& what) {
+    if (!(std::isfinite(w.first) && std::isfinite(w.second) && w.first >= 0.0 && w.second > w.first)) {
+        fail("'" + what + "' must be a window [t0, t1] s with 0 <= t0 < t1");
     }
 }
 
-std::set<std::string> messageNameSet() {
-    std::set<std::string> names;
-    for (const auto& f : can::kFrames) names.insert(std::string(f.name));
-    return names;
+/// The field's own checks: its range (of each element or entry), window shapes, message names.
+void checkField(const ConfigField& f, const SilConfig& c) {
+    const std::string key(f.key);
+    const std::string quoted = "'" + key + "'";
+    std::visit(
+        [&](const auto& ref) {
+            using R = std::decay_t<decltype(ref)>;
+            if constexpr (std::is_same_v<R, field::Number>) {
+                checkInterval(f, read(ref.at, c), quoted);
+            } else if constexpr (std::is_same_v<R, field::OptionalNumber>) {
+                const auto& v = read(ref.at, c);
+                if (v && !f.range.contains(*v)) {
+                    fail(quoted + " must be " + withUnit(f.range.requirement(), f.unit) + ", or null for none");
+                }
+            } else if constexpr (std::is_same_v<R, field::Integer>) {
+                checkInterval(f, static_cast<double>(ref.get(c)), quoted);
+            } else if constexpr (std::is_same_v<R, field::Array3> || std::is_same_v<R, field::Array9>) {
+                for (const double v : read(ref.at, c)) checkInterval(f, v, "every element of " + quoted);
+            } else if constexpr (std::is_same_v<R, field::Choice>) {
+                const int v = ref.get(c);
+                if (v < 0 || static_cast<std::size_t>(v) >= ref.names.size()) fail(quoted + " has no valid value");
+            } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
+                for (const auto& [name, v] : read(ref.at, c)) {
+                    checkMessageName(f.key, name);
+                    checkInterval(f, static_cast<double>(v), "'" + key + "." + name + "'");
+                }
+            } else if constexpr (std::is_same_v<R, field::Window>) {
+                if (const auto& w = read(ref.at, c)) checkWindow(*w, key);
+            } else if constexpr (std::is_same_v<R, field::WindowList>) {
+                const auto& ws = read(ref.at, c);
+                for (std::size_t i = 0; i < ws.size(); ++i) checkWindow(ws[i], key + "[" + std::to_string(i) + "]");
+            } else {
+                static_assert(std::is_same_v<R, field::Unsigned64>, "every field type is checked");
+            }
+        },
+        f.ref);
 }
 
-void requirePositive(const Triple& a, const std::string& key) {
-    for (double v : a) {
-        if (!(v > 0.0)) fail("config: every element of '" + key + "' must be > 0");
+std::string typeText(const FieldRef& ref) {
+    return std::visit(
+        [](const auto& r) -> std::string {
+            using R = std::decay_t<decltype(r)>;
+            if constexpr (std::is_same_v<R, field::Number>) return "number";
+            if constexpr (std::is_same_v<R, field::OptionalNumber>) return "number or null";
+            if constexpr (std::is_same_v<R, field::Integer> || std::is_same_v<R, field::Unsigned64>) return "integer";
+            if constexpr (std::is_same_v<R, field::Array3>) return "[3]";
+            if constexpr (std::is_same_v<R, field::Array9>) return "[9]";
+            if constexpr (std::is_same_v<R, field::Choice>) return "string";
+            if constexpr (std::is_same_v<R, field::MessageTable>) return "{message: number}";
+            if constexpr (std::is_same_v<R, field::MessageTicks>) return "{message: integer}";
+            if constexpr (std::is_same_v<R, field::Window>) return "[t0, t1] or null";
+            if constexpr (std::is_same_v<R, field::WindowList>) return "[[t0, t1], …]";
+        },
+        ref);
+}
+
+std::string rangeText(const ConfigField& f) {
+    if (!f.rangeNote.empty()) return std::string(f.rangeNote);
+    if (const auto* ch = std::get_if<field::Choice>(&f.ref)) {
+        std::string s;
+        for (const auto n : ch->names) s.append(s.empty() ? "`" : ", `").append(n).append("`");
+        return s;
     }
+    if (std::holds_alternative<field::Window>(f.ref)) return "0 ≤ t0 < t1";
+    if (std::holds_alternative<field::WindowList>(f.ref)) return "0 ≤ t0 < t1 each";
+    const bool each = std::holds_alternative<field::Array3>(f.ref) && f.range.lo > -kInf;
+    return f.range.text() + (each ? " each" : "");
+}
+
+template <class E, std::size_t N>
+std::string_view nameIn(E v, const std::array<std::string_view, N>& names) noexcept {
+    const auto i = static_cast<std::size_t>(v);
+    return i < N ? names[i] : std::string_view("?");
 }
 
 }  // namespace
 
-SilConfig defaultConfig() {
-    SilConfig c;
-    c.fuzzy.centres = {6.0, 4.0, 2.0, 1.0, 0.0, -1.0, -2.0, -4.0, -6.0};
-    return c;
+// ---- Interval ----------------------------------------------------------------------------------
+bool Interval::contains(double v) const noexcept {
+    if (!std::isfinite(v)) return false;
+    if (loOpen ? !(v > lo) : !(v >= lo)) return false;
+    if (hiOpen ? !(v < hi) : !(v <= hi)) return false;
+    return !integer || v == std::floor(v);
 }
 
-nlohmann::json toJson(const SilConfig& c) {
-    json j;
-    j["dt"] = c.dt;
-    j["substeps"] = c.substeps;
-    j["duration"] = c.duration;
-    j["controller"] = c.controller;
-    j["numeric"] = c.numeric;
-    j["inertia"] = c.inertia;
-    j["lambda"] = c.lambda;
-    j["epsilon"] = c.epsilon;
-    j["delta"] = c.delta;
-    j["switching"] = c.switching;
-    j["eta_const"] = c.etaConst;
-    j["fuzzy"] = {{"s_gain", c.fuzzy.sGain},
-                  {"sdot_gain", c.fuzzy.sdotGain},
-                  {"centres", c.fuzzy.centres},
-                  {"conjunction", c.fuzzy.conjunction}};
-    j["sdot_filter_tau"] = c.sdotFilterTau;
-    j["pitch_limit"] = c.pitchLimit;
-    j["plant_inertia"] = c.plantInertia;
-    j["plant_jxz"] = c.plantJxz;
-    j["initial_attitude"] = c.initialAttitude;
-    j["initial_rates"] = c.initialRates;
-    j["target"] = c.target;
-    j["noise_dbw"] = c.noiseDbw ? json(*c.noiseDbw) : json(nullptr);
-    j["seed"] = c.seed;
-    j["transport"] = c.transport;
-    j["telemetry_hz"] = c.telemetryHz;
-    j["moment_limit"] = c.momentLimit;
-    j["sensor_timeout_ticks"] = c.sensorTimeoutTicks;
-    auto window = [](const std::optional<TimeWindow>& w) {
-        return w ? json::array({w->first, w->second}) : json(nullptr);
-    };
-    json busOff = json::array();
-    for (const TimeWindow& w : c.faults.busOff) busOff.push_back(json::array({w.first, w.second}));
-    j["faults"] = {{"loss", c.faults.loss},
-                   {"delay_ticks", c.faults.delayTicks},
-                   {"duplicate", c.faults.duplicate},
-                   {"corrupt", c.faults.corrupt},
-                   {"sensor_blackout", window(c.faults.sensorBlackout)},
-                   {"bus_off", busOff},
-                   {"sensor_stuck", window(c.faults.sensorStuck)},
-                   {"sensor_noise", {{"attitude_rad", c.faults.sensorNoise.attitudeRad},
-                                     {"rates_rad_s", c.faults.sensorNoise.ratesRadS},
-                                     {"window", window(c.faults.sensorNoise.window)}}},
-                   {"seed", c.faults.seed}};
-    return j;
+std::string Interval::text() const {
+    const bool lower = std::isfinite(lo), upper = std::isfinite(hi);
+    if (!lower && !upper) return "any";
+    std::string s;
+    if (integer && lower && upper) return s.append(shortNumber(lo)).append(" … ").append(shortNumber(hi));
+    if (!upper) return s.append(loOpen ? "> " : "≥ ").append(shortNumber(lo));
+    if (!lower) return s.append(hiOpen ? "< " : "≤ ").append(shortNumber(hi));
+    return s.append(loOpen ? "(" : "[").append(shortNumber(lo)).append(", ").append(shortNumber(hi)).append(hiOpen ? ")" : "]");
 }
 
-SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
-    checkKeys(j, "the configuration",
-              {"dt", "substeps", "duration", "controller", "numeric", "inertia", "lambda", "epsilon",
-               "delta", "switching", "eta_const", "fuzzy", "sdot_filter_tau", "pitch_limit",
-               "plant_inertia", "plant_jxz", "initial_attitude", "initial_rates", "target",
-               "noise_dbw", "seed", "transport", "telemetry_hz", "moment_limit", "sensor_timeout_ticks",
-               "faults"});
-    SilConfig c = base;
-    auto has = [&](const char* k) { return j.contains(k); };
-    if (has("dt")) c.dt = getNumber(j["dt"], "dt");
-    if (has("substeps")) {
-        if (!j["substeps"].is_number_integer()) fail("config: 'substeps' must be an integer");
-        const auto v = j["substeps"].get<std::int64_t>();
-        if (v < 1 || v > 1000) fail("config: 'substeps' must be in 1..1000");
-        c.substeps = static_cast<int>(v);
-    }
-    if (has("duration")) c.duration = getNumber(j["duration"], "duration");
-    if (has("controller")) c.controller = getString(j["controller"], "controller");
-    if (has("numeric")) c.numeric = getString(j["numeric"], "numeric");
-    if (has("inertia")) c.inertia = getArray<3>(j["inertia"], "inertia");
-    if (has("lambda")) c.lambda = getArray<3>(j["lambda"], "lambda");
-    if (has("epsilon")) c.epsilon = getArray<3>(j["epsilon"], "epsilon");
-    if (has("delta")) c.delta = getNumber(j["delta"], "delta");
-    if (has("switching")) c.switching = getString(j["switching"], "switching");
-    if (has("eta_const")) c.etaConst = getArray<3>(j["eta_const"], "eta_const");
-    if (has("fuzzy")) {
-        const json& f = j["fuzzy"];
-        checkKeys(f, "'fuzzy'", {"s_gain", "sdot_gain", "centres", "conjunction"});
-        if (f.contains("s_gain")) c.fuzzy.sGain = getArray<3>(f["s_gain"], "fuzzy.s_gain");
-        if (f.contains("sdot_gain")) c.fuzzy.sdotGain = getArray<3>(f["sdot_gain"], "fuzzy.sdot_gain");
-        if (f.contains("centres")) c.fuzzy.centres = getArray<9>(f["centres"], "fuzzy.centres");
-        if (f.contains("conjunction")) {
-            c.fuzzy.conjunction = getString(f["conjunction"], "fuzzy.conjunction");
-        }
-    }
-    if (has("sdot_filter_tau")) c.sdotFilterTau = getNumber(j["sdot_filter_tau"], "sdot_filter_tau");
-    if (has("pitch_limit")) c.pitchLimit = getNumber(j["pitch_limit"], "pitch_limit");
-    if (has("plant_inertia")) c.plantInertia = getArray<3>(j["plant_inertia"], "plant_inertia");
-    if (has("plant_jxz")) c.plantJxz = getNumber(j["plant_jxz"], "plant_jxz");
-    if (has("initial_attitude")) {
-        c.initialAttitude = getArray<3>(j["initial_attitude"], "initial_attitude");
-    }
-    if (has("initial_rates")) c.initialRates = getArray<3>(j["initial_rates"], "initial_rates");
-    if (has("target")) c.target = getArray<3>(j["target"], "target");
-    if (has("noise_dbw")) {
-        if (j["noise_dbw"].is_null()) {
-            c.noiseDbw.reset();
-        } else {
-            c.noiseDbw = getNumber(j["noise_dbw"], "noise_dbw");
-        }
-    }
-    if (has("seed")) {
-        if (!j["seed"].is_number_unsigned()) fail("config: 'seed' must be a non-negative integer");
-        c.seed = j["seed"].get<std::uint64_t>();
-    }
-    if (has("transport")) c.transport = getString(j["transport"], "transport");
-    if (has("telemetry_hz")) c.telemetryHz = getNumber(j["telemetry_hz"], "telemetry_hz");
-    if (has("moment_limit")) c.momentLimit = getArray<3>(j["moment_limit"], "moment_limit");
-    if (has("sensor_timeout_ticks")) {
-        if (!j["sensor_timeout_ticks"].is_number_integer()) fail("config: 'sensor_timeout_ticks' must be an integer");
-        c.sensorTimeoutTicks = j["sensor_timeout_ticks"].get<int>();
-    }
-    if (has("faults")) {
-        const json& f = j["faults"];
-        checkKeys(f, "'faults'", {"loss", "delay_ticks", "duplicate", "corrupt", "sensor_blackout", "bus_off",
-                                  "sensor_stuck", "sensor_noise", "seed"});
-        auto table = [&](const char* key, auto& out) {
-            if (!f.contains(key)) return;
-            if (!f[key].is_object()) fail(std::string("config: 'faults.") + key + "' must be a JSON object");
-            out.clear();
-            for (const auto& [name, v] : f[key].items()) {
-                const std::string where = std::string("faults.") + key + "." + name;
-                using V = typename std::decay_t<decltype(out)>::mapped_type;
-                if constexpr (std::is_integral_v<V>) {
-                    if (!v.is_number_integer()) fail("config: '" + where + "' must be an integer");
-                    const auto x = v.template get<std::int64_t>();
-                    if (x < -1000000 || x > 1000000) fail("config: '" + where + "' must be in 0..1000");
-                    out[name] = static_cast<V>(x);
-                } else {
-                    out[name] = static_cast<V>(getNumber(v, where));
-                }
-            }
-        };
-        table("loss", c.faults.loss);
-        table("delay_ticks", c.faults.delayTicks);
-        table("duplicate", c.faults.duplicate);
-        table("corrupt", c.faults.corrupt);
-        // A window [t0, t1] or null.
-        auto optWindow = [&](const json& w, const std::string& key, std::optional<TimeWindow>& out) {
-            if (w.is_null()) {
-                out.reset();
-            } else {
-                const auto a = getArray<2>(w, key);
-                out = std::make_pair(a[0], a[1]);
-            }
-        };
-        if (f.contains("sensor_blackout")) optWindow(f["sensor_blackout"], "faults.sensor_blackout", c.faults.sensorBlackout);
-        if (f.contains("sensor_stuck")) optWindow(f["sensor_stuck"], "faults.sensor_stuck", c.faults.sensorStuck);
-        if (f.contains("bus_off")) {
-            const json& b = f["bus_off"];
-            if (!b.is_array()) fail("config: 'faults.bus_off' must be a list of [t0, t1] windows");
-            c.faults.busOff.clear();
-            for (std::size_t i = 0; i < b.size(); ++i) {
-                const auto a = getArray<2>(b[i], "faults.bus_off[" + std::to_string(i) + "]");
-                c.faults.busOff.emplace_back(a[0], a[1]);
-            }
-        }
-        if (f.contains("sensor_noise")) {
-            const json& n = f["sensor_noise"];
-            if (n.is_null()) {
-                c.faults.sensorNoise = SensorNoiseConfig{};
-            } else {
-                checkKeys(n, "'faults.sensor_noise'", {"attitude_rad", "rates_rad_s", "window"});
-                if (n.contains("attitude_rad")) {
-                    c.faults.sensorNoise.attitudeRad = getNumber(n["attitude_rad"], "faults.sensor_noise.attitude_rad");
-                }
-                if (n.contains("rates_rad_s")) {
-                    c.faults.sensorNoise.ratesRadS = getNumber(n["rates_rad_s"], "faults.sensor_noise.rates_rad_s");
-                }
-                if (n.contains("window")) optWindow(n["window"], "faults.sensor_noise.window", c.faults.sensorNoise.window);
-            }
-        }
-        if (f.contains("seed")) {
-            if (!f["seed"].is_number_unsigned()) fail("config: 'faults.seed' must be a non-negative integer");
-            c.faults.seed = f["seed"].get<std::uint64_t>();
-        }
-    }
-    validate(c);
-    return c;
+std::string Interval::requirement() const {
+    const std::string t = text();
+    const bool interval = std::isfinite(lo) && std::isfinite(hi);
+    return interval ? "in " + t : t;
 }
+
+// ---- the table ---------------------------------------------------------------------------------
+std::span<const ConfigField> configFields() noexcept { return kFields; }
+
+const ConfigField* findConfigField(std::string_view key) noexcept {
+    for (const ConfigField& f : kFields) {
+        if (f.key == key) return &f;
+    }
+    return nullptr;
+}
+
+std::span<const std::string_view> choiceNames(std::string_view key) {
+    const ConfigField* f = findConfigField(key);
+    const auto* ch = f != nullptr ? std::get_if<field::Choice>(&f->ref) : nullptr;
+    if (ch == nullptr) throw std::logic_error("config: '" + std::string(key) + "' is not a choice");
+    return ch->names;
+}
+
+std::string_view nameOf(ControllerKind v) noexcept { return nameIn(v, kControllerNames); }
+std::string_view nameOf(Numeric v) noexcept { return nameIn(v, kNumericNames); }
+std::string_view nameOf(Transport v) noexcept { return nameIn(v, kTransportNames); }
+std::string_view nameOf(Switching v) noexcept { return nameIn(v, kSwitchingNames); }
+std::string_view nameOf(Conjunction v) noexcept { return nameIn(v, kConjunctionNames); }
+int choiceIndex(const ConfigField& f, std::string_view text) {
+    const auto* ch = std::get_if<field::Choice>(&f.ref);
+    if (ch == nullptr) throw std::logic_error("config: '" + std::string(f.key) + "' is not a choice");
+    for (std::size_t i = 0; i < ch->names.size(); ++i) {
+        if (ch->names[i] == text) return static_cast<int>(i);
+    }
+    std::string msg = "'";
+    msg.append(f.key).append("' must be ");
+    for (std::size_t i = 0; i < ch->names.size(); ++i) {
+        msg.append(i == 0 ? "\"" : (i + 1 == ch->names.size() ? " or \"" : ", \"")).append(ch->names[i]).append("\"");
+    }
+    fail(msg.append(", not \"").append(text).append("\""));
+}
+
+ControllerKind parseControllerKind(std::string_view text) {
+    return static_cast<ControllerKind>(choiceIndex(*findConfigField("controller"), text));
+}
+Numeric parseNumeric(std::string_view text) {
+    return static_cast<Numeric>(choiceIndex(*findConfigField("numeric"), text));
+}
+
+std::string configKeyTableMarkdown() {
+    std::string s = "| key | type | unit | range | meaning |\n|---|---|---|---|---|\n";
+    for (const ConfigField& f : kFields) {
+        s.append("| `").append(f.key).append("` | ").append(typeText(f.ref)).append(" | ");
+        s.append(f.unit.empty() ? std::string_view("–") : f.unit).append(" | ").append(rangeText(f)).append(" | ");
+        s.append(f.meaning).append(" |\n");
+    }
+    return s;
+}
+
+// ---- SilConfig ---------------------------------------------------------------------------------
+SilConfig defaultConfig() { return SilConfig{}; }
+
+std::int64_t tickCount(const SilConfig& c) { return std::llround(c.duration / c.dt()); }
 
 void validate(const SilConfig& c) {
-    if (!(c.dt >= 1e-5 && c.dt <= 0.1)) fail("config: 'dt' must be in [1e-5, 0.1] s");
-    if (c.substeps < 1 || c.substeps > 1000) fail("config: 'substeps' must be in 1..1000");
-    if (!(c.duration > 0.0 && c.duration <= 3600.0)) {
-        fail("config: 'duration' must be in (0, 3600] s");
-    }
-    if (tickCount(c) < 1) fail("config: 'duration' must cover at least one tick of 'dt'");
-    if (c.controller != "fsmc" && c.controller != "smc") {
-        fail("config: 'controller' must be \"fsmc\" or \"smc\", not \"" + c.controller + "\"");
-    }
-    if (c.numeric != "float" && c.numeric != "q16") {
-        fail("config: 'numeric' must be \"float\" or \"q16\", not \"" + c.numeric + "\"");
-    }
-    requirePositive(c.inertia, "inertia");
-    requirePositive(c.plantInertia, "plant_inertia");
-    requirePositive(c.lambda, "lambda");
-    requirePositive(c.epsilon, "epsilon");
-    if (!(c.delta > 0.0)) fail("config: 'delta' must be > 0");
-    if (c.switching != "tanh" && c.switching != "sign") {
-        fail("config: 'switching' must be \"tanh\" or \"sign\", not \"" + c.switching + "\"");
-    }
-    for (double v : c.etaConst) {
-        if (!(v >= 0.0)) fail("config: every element of 'eta_const' must be >= 0");
-    }
-    requirePositive(c.fuzzy.sGain, "fuzzy.s_gain");
-    requirePositive(c.fuzzy.sdotGain, "fuzzy.sdot_gain");
-    if (c.fuzzy.conjunction != "product" && c.fuzzy.conjunction != "min") {
-        fail("config: 'fuzzy.conjunction' must be \"product\" or \"min\", not \"" +
-             c.fuzzy.conjunction + "\"");
-    }
-    if (!(c.sdotFilterTau >= 0.0 && c.sdotFilterTau <= 1.0)) {
-        fail("config: 'sdot_filter_tau' must be in [0, 1] s");
-    }
-    if (!(c.pitchLimit > 0.0 && c.pitchLimit < 1.5707963267948966)) {
-        fail("config: 'pitch_limit' must be in (0, pi/2) rad");
-    }
-    switch (control::checkTarget<double>(Eigen::Vector3d(c.target[0], c.target[1], c.target[2]), c.pitchLimit)) {
+    for (const ConfigField& f : kFields) checkField(f, c);
+    // What one key cannot say alone.
+    const control::ControllerConfig& ctl = c.controller();
+    if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
+    switch (control::checkTarget<double>(Eigen::Vector3d(ctl.target[0], ctl.target[1], ctl.target[2]), ctl.pitchLimit)) {
         case control::TargetCheck::Accepted: break;
-        case control::TargetCheck::NonFinite: fail("config: the target must be finite");
-        case control::TargetCheck::PitchAtLimit: fail("config: the pitch target must lie strictly inside +-pitch_limit");
-        case control::TargetCheck::OutOfRange: fail("config: the bank and heading targets must lie in [-pi, pi] rad");
+        case control::TargetCheck::NonFinite: fail("the target must be finite");
+        case control::TargetCheck::PitchAtLimit: fail("the pitch target must lie strictly inside +-pitch_limit");
+        case control::TargetCheck::OutOfRange: fail("the bank and heading targets must lie in [-pi, pi] rad");
     }
-    for (const double l : c.momentLimit) {
-        if (!(l > 0.0 && l <= can::kMomentFrameHi<double>)) fail("config: 'moment_limit' must be in (0, 3.2767] N m per axis");
+    if (!(std::abs(c.plant.initialAttitude[1]) < 1.5707963267948966)) {
+        fail("the initial pitch must lie strictly inside +-pi/2");
     }
-    if (c.sensorTimeoutTicks < 0 || c.sensorTimeoutTicks > 1000) {
-        fail("config: 'sensor_timeout_ticks' must be in 0..1000");
+    if (!(c.plant.jxz * c.plant.jxz < c.plant.inertia[0] * c.plant.inertia[2])) {
+        fail("'plant_jxz' must satisfy plant_jxz^2 < Jx * Jz");
     }
-    if (!(std::abs(c.initialAttitude[1]) < 1.5707963267948966)) {
-        fail("config: the initial pitch must lie strictly inside +-pi/2");
-    }
-    if (!(c.plantJxz * c.plantJxz < c.plantInertia[0] * c.plantInertia[2])) {
-        fail("config: 'plant_jxz' must satisfy plant_jxz^2 < Jx * Jz");
-    }
-    if (c.transport != "hal" && c.transport != "can") {
-        fail("config: 'transport' must be \"hal\" or \"can\", not \"" + c.transport + "\"");
-    }
-    if (!(c.telemetryHz >= 0.0 && c.telemetryHz <= 1.0 / c.dt + 1e-9)) {
-        fail("config: 'telemetry_hz' must be in [0, 1/dt] Hz");
-    }
-    // Faults: every check of the JSON and the command-line paths is here.
-    static const std::set<std::string> kNames = messageNameSet();
-    auto knownName = [&](const std::string& key, const std::string& name) {
-        if (kNames.count(name) == 0) {
-            std::string list;
-            for (const auto& n : kNames) list += (list.empty() ? "" : ", ") + n;
-            fail("config: unknown message '" + name + "' in 'faults." + key + "' (messages: " + list + ")");
-        }
-    };
-    const std::pair<const char*, const std::map<std::string, double>*> probTables[] = {
-        {"loss", &c.faults.loss}, {"duplicate", &c.faults.duplicate}, {"corrupt", &c.faults.corrupt}};
-    for (const auto& [key, t] : probTables) {
-        for (const auto& [name, p] : *t) {
-            knownName(key, name);
-            if (!(p >= 0.0 && p <= 1.0)) {
-                fail(std::string("config: 'faults.") + key + "." + name + "' is a probability: it must be in [0, 1]");
-            }
-        }
-    }
-    for (const auto& [name, d] : c.faults.delayTicks) {
-        knownName("delay_ticks", name);
-        if (d < 0 || d > 1000) fail("config: 'faults.delay_ticks." + name + "' must be in 0..1000 ticks");
-    }
-    auto checkWindow = [](const TimeWindow& w, const std::string& key) {
-        if (!(std::isfinite(w.first) && std::isfinite(w.second) && w.first >= 0.0 && w.second > w.first)) {
-            fail("config: '" + key + "' must be a window [t0, t1] s with 0 <= t0 < t1");
-        }
-    };
-    if (c.faults.sensorBlackout) checkWindow(*c.faults.sensorBlackout, "faults.sensor_blackout");
-    for (std::size_t i = 0; i < c.faults.busOff.size(); ++i) {
-        checkWindow(c.faults.busOff[i], "faults.bus_off[" + std::to_string(i) + "]");
-    }
-    if (c.faults.sensorStuck) checkWindow(*c.faults.sensorStuck, "faults.sensor_stuck");
-    const SensorNoiseConfig& sn = c.faults.sensorNoise;
-    if (!(sn.attitudeRad >= 0.0 && sn.attitudeRad <= 1.0)) {
-        fail("config: 'faults.sensor_noise.attitude_rad' must be in [0, 1] rad");
-    }
-    if (!(sn.ratesRadS >= 0.0 && sn.ratesRadS <= 10.0)) {
-        fail("config: 'faults.sensor_noise.rates_rad_s' must be in [0, 10] rad/s");
-    }
-    if (sn.window) checkWindow(*sn.window, "faults.sensor_noise.window");
-    if (c.faults.any() && c.transport != "can") {
-        fail("config: fault injection needs transport \"can\" (--transport can: the faults act on CAN frames)");
-    }
-    if (c.noiseDbw && !(*c.noiseDbw >= -200.0 && *c.noiseDbw <= 60.0)) {
-        fail("config: 'noise_dbw' must be in [-200, 60] dBW, or null for no noise");
+    if (!(c.fc.telemetryHz <= 1.0 / c.dt() + 1e-9)) fail("'telemetry_hz' must be in [0, 1/dt] Hz");
+    if (c.faults.any() && c.transport != Transport::Can) {
+        fail("fault injection needs transport \"can\" (--transport can: the faults act on CAN frames)");
     }
 }
-
-std::int64_t tickCount(const SilConfig& c) { return std::llround(c.duration / c.dt); }
 
 }  // namespace fsmc::sim

@@ -132,9 +132,9 @@ BENCHMARK(BM_Disturbance);
 // The whole paper scenario: 10 s at 1 kHz, FSMC or SMC, 1 dBW noise, rows not kept (no file output).
 void BM_PaperRun(benchmark::State& st) {
     sim::SilConfig c = sim::defaultConfig();
-    c.controller = st.range(0) == 0 ? "fsmc" : "smc";
+    c.controller().kind = st.range(0) == 0 ? control::ControllerKind::Fsmc : control::ControllerKind::Smc;
     c.substeps = static_cast<int>(st.range(1));
-    c.numeric = st.range(2) == 0 ? "float" : "q16";
+    c.numeric = st.range(2) == 0 ? sim::Numeric::Float : sim::Numeric::Q16;
     for (auto _ : st) {
         const sim::SilResult r = sim::runSil(c, false);
         benchmark::DoNotOptimize(r.loopStatus.ticks);

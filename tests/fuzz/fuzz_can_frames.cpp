@@ -12,13 +12,11 @@
 // Checks: no crash / sanitizer report; the node never commands a non-finite moment; every frame
 // the node sends is well-formed (standard ID, DLC 8, valid CRC) and decodes with finite signals.
 #include "fsmc/can/e2e.hpp"
-#include "fsmc/can/moment_frame.hpp"
 #include "fsmc/can/protocol.hpp"
-#include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/control/controller_config.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/node/fc_node.hpp"
-#include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/frame_decoder.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
@@ -33,10 +31,11 @@ namespace {
 
 using namespace fsmc;
 
-constexpr std::array<std::uint32_t, 12> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
+constexpr std::array<std::uint32_t, 13> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
                                              can::kRatesId,      can::kSetpointId,      can::kFcStatusId,
                                              can::kFcE2eId,      can::kFcHealthId,      can::kTelemSId,
-                                             can::kTelemEtaId,   can::kTelemSdotId,     0x7FF};
+                                             can::kTelemEtaId,   can::kTelemSdotId,     can::kFcTargetId,
+                                             0x7FF};
 
 [[noreturn]] void die(const char* what) {
     std::fprintf(stderr, "fuzz_can_frames: %s\n", what);
@@ -52,7 +51,7 @@ void touch(const T& v) {
 }
 
 void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
-    if (const auto m = can::decodeMomentCommand(f)) {
+    if (const auto m = can::unpackMomentCommand(f)) {
         for (const auto r : m->moment) {
             if (!std::isfinite(can::momentFromRaw(r))) die("momentFromRaw not finite");
         }
@@ -68,6 +67,7 @@ void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
     touch(can::unpackFcStatus(f));
     touch(can::unpackFcE2e(f));
     touch(can::unpackFcHealth(f));
+    touch(can::unpackFcTarget(f));
     touch(rx.check(f));
     if (const auto d = sim::decodeFrame(f)) {
         if (d->count > d->signals.size()) die("decodeFrame: count > signals");
@@ -86,7 +86,7 @@ void checkNodeOutput(const hal::CanFrame& f) {
         if (!std::isfinite(d->signals[i].value)) die("node frame decodes to a non-finite signal");
     }
     if (f.id == can::kMomentCommandId) {
-        const auto m = can::decodeMomentCommand(f);
+        const auto m = can::unpackMomentCommand(f);
         if (!m) die("node MOMENT_CMD does not decode");
         for (const auto r : m->moment) {
             if (!std::isfinite(can::momentFromRaw(r))) die("NaN moment on the wire");
@@ -115,8 +115,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     hal::host::VirtualCanNetwork net{&clock};
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();
-    control::FuzzySmc<float> ctl{sim::smcParams<float>(cfg), control::FuzzyBound<float>(sim::fuzzyParams<float>(cfg)),
-                                 sim::smcDerived<float>(cfg)};
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
     node::FcNodeConfig ncfg{};
     ncfg.armAtStart = (opts & 1u) != 0;
     ncfg.telemetryDivider = (opts & 2u) != 0 ? 1u : 10u;
@@ -127,7 +126,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         can::E2eReceiver{kIds[0]}, can::E2eReceiver{kIds[1]}, can::E2eReceiver{kIds[2]}, can::E2eReceiver{kIds[3]},
         can::E2eReceiver{kIds[4]}, can::E2eReceiver{kIds[5]}, can::E2eReceiver{kIds[6]}, can::E2eReceiver{kIds[7]},
         can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10]},
-        can::E2eReceiver{kIds[11], 0}};
+        can::E2eReceiver{kIds[11]}, can::E2eReceiver{kIds[12], 0}};
 
     // One FC tick on what has arrived; its command must be finite, its frames well formed.
     auto tickAndCheck = [&] {

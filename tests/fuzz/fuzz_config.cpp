@@ -1,6 +1,7 @@
 // libFuzzer harness: arbitrary bytes -> nlohmann::json::parse -> sim::fromJson. No exception
 // other than std::invalid_argument may escape fromJson; an accepted configuration must pass
 // validate() and round-trip: fromJson(toJson(c)) gives the same toJson (every parameter).
+#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
 #include <nlohmann/json.hpp>

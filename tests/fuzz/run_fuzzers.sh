@@ -44,8 +44,8 @@ declare -A DEPS=(
     [fuzz_can_frames]="sim_host/src/frame_decoder.cpp sim_host/src/sil_config.cpp hal/host/src/virtual_can_bus.cpp"
     [fuzz_slcan]=""
     [fuzz_candump]="sim_host/src/candump_log.cpp"
-    [fuzz_config]="sim_host/src/sil_config.cpp"
-    [fuzz_schedule]="sim_host/src/schedule.cpp"
+    [fuzz_config]="sim_host/src/sil_config.cpp sim_host/src/config_json.cpp"
+    [fuzz_schedule]="sim_host/src/schedule.cpp sim_host/src/number_parse.cpp"
 )
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up

@@ -18,4 +18,5 @@ template hal::CanFrame can::encodeMomentCommand<Q16>(const math::Vec3<Q16>&, std
 template hal::CanFrame can::encodeTelemS<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeTelemEta<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeTelemSdot<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
+template hal::CanFrame can::encodeFcTarget<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 }  // namespace fsmc

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/stm32f4/bxcan.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/gpio.hpp"
@@ -483,10 +484,10 @@ TEST(BxCan, OddListIsPaddedAndMasksFollow) {
     regs.MSR = CanRegs::MSR_INAK;
     BxCan can(regs);
     const std::array<std::uint32_t, 5> ids{0x080, 0x110, 0x111, 0x120, 0x7FF};
-    const std::array<StdIdMask, 1> masks{StdIdMask{0x300, 0x7F0}};  // 0x300..0x30F
+    const std::array<fsmc::hal::IdFilter, 1> masks{{{0x300, 0x7F0, false}}};  // 0x300..0x30F
     BxCanConfig cfg;
     cfg.acceptIds = ids;
-    cfg.acceptMasks = masks;
+    cfg.acceptFilters = masks;
     ASSERT_EQ(can.init(cfg), CanInitResult::Ok);
     EXPECT_EQ(regs.filter[1].FR1, 0xFFE0'FFE0u);  // 0x7FF << 5 in all four slots
     EXPECT_EQ(regs.filter[1].FR2, 0xFFE0'FFE0u);
@@ -496,6 +497,89 @@ TEST(BxCan, OddListIsPaddedAndMasksFollow) {
     EXPECT_EQ(regs.FM1R, 0x3u);  // banks 0, 1 list; bank 2 mask
     EXPECT_EQ(regs.FS1R, 0x0u);
     EXPECT_EQ(regs.FA1R, 0x7u);
+}
+
+CanFrame frame(std::uint32_t id, std::uint8_t dlc, std::initializer_list<std::uint8_t> bytes, bool extended = false);
+
+/// What the filter banks the driver programmed accept, as the hardware evaluates them (RM0090
+/// §32.7.4): for each active bank of CAN1, its two 16-bit or one 32-bit identifier/mask or list
+/// entries against the frame's identifier register image (STID/EXID, IDE, RTR = 0: data frames).
+bool banksAccept(const CanRegs& regs, const CanFrame& f) {
+    const std::uint32_t img32 = f.extended ? ((f.id << 3) | 0x4u) : (f.id << 21);
+    const std::uint32_t img16 = f.extended ? (((f.id >> 18) << 5) | 0x8u | ((f.id >> 15) & 0x7u)) : (f.id << 5);
+    for (std::uint32_t bank = 0; bank < 14; ++bank) {
+        const std::uint32_t bit = 1u << bank;
+        if ((regs.FA1R & bit) == 0) continue;
+        const bool list = (regs.FM1R & bit) != 0, wide = (regs.FS1R & bit) != 0;
+        const std::uint32_t r1 = regs.filter[bank].FR1, r2 = regs.filter[bank].FR2;
+        if (wide) {
+            if (list ? (img32 == r1 || img32 == r2) : ((img32 & r2) == (r1 & r2))) return true;
+        } else if (list) {
+            for (const std::uint32_t w : {r1 & 0xFFFFu, r1 >> 16, r2 & 0xFFFFu, r2 >> 16}) {
+                if (img16 == w) return true;
+            }
+        } else {
+            for (const std::uint32_t r : {r1, r2}) {
+                const std::uint32_t id = r & 0xFFFFu, mask = r >> 16;
+                if ((img16 & mask) == (id & mask)) return true;
+            }
+        }
+    }
+    return false;
+}
+
+TEST(BxCan, EachNodesFiltersFromTheProtocolTakeExactlyItsFrames) {
+    // The receive lists every backend installs (fsmc/can/protocol.hpp), in the driver's banks:
+    // every standard ID and a sample of extended ones are accepted exactly when the list says.
+    for (const auto filters : {std::span<const fsmc::hal::IdFilter>(fsmc::can::kFcNodeFilters),
+                               std::span<const fsmc::hal::IdFilter>(fsmc::can::kVehicleNodeFilters)}) {
+        CanRegs regs = canAtReset();
+        regs.MSR = CanRegs::MSR_INAK;
+        BxCan can(regs);
+        BxCanConfig cfg;
+        cfg.acceptFilters = filters;
+        ASSERT_EQ(can.init(cfg), CanInitResult::Ok);
+        EXPECT_EQ(regs.FA1R & 0x3FFFu, 0x3u);  // three standard filters: two banks of two
+        int accepted = 0;
+        for (std::uint32_t id = 0; id <= 0x7FF; ++id) {
+            const CanFrame f = frame(id, 8, {});
+            ASSERT_EQ(banksAccept(regs, f), fsmc::hal::accepted(filters, f)) << std::hex << id;
+            accepted += banksAccept(regs, f) ? 1 : 0;
+        }
+        EXPECT_EQ(accepted, filters.data() == fsmc::can::kFcNodeFilters.data() ? 4 : 16 + 1 + 16);
+        for (const std::uint32_t id : {0x110u, 0x100u, 0x1ABCDEu, 0x1FFFFFFFu}) {
+            EXPECT_FALSE(banksAccept(regs, frame(id, 8, {}, true))) << std::hex << id;  // no extended frame
+        }
+    }
+    // The FC's list: exactly ARM_CMD, ATTITUDE, RATES, SETPOINT.
+    for (const std::uint32_t id : kFcRxIds) {
+        EXPECT_TRUE(fsmc::hal::accepted(fsmc::can::kFcNodeFilters, frame(id, 8, {}))) << std::hex << id;
+    }
+}
+
+TEST(BxCan, ExtendedFiltersTakeA32BitMaskBankEach) {
+    CanRegs regs = canAtReset();
+    regs.MSR = CanRegs::MSR_INAK;
+    BxCan can(regs);
+    const std::array<fsmc::hal::IdFilter, 3> filters{{{0x155, 0x7FF, false}, {0x1234500, 0x1FFFFF00, true},
+                                                      {0x0FFFFFFF, 0x1FFFFFFF, true}}};
+    BxCanConfig cfg;
+    cfg.acceptFilters = filters;
+    ASSERT_EQ(can.init(cfg), CanInitResult::Ok);
+    // Bank 0: the standard filter twice (16-bit mask mode); banks 1, 2: 32-bit mask, EXID << 3 | IDE.
+    EXPECT_EQ(regs.filter[1].FR1, (0x1234500u << 3) | 0x4u);
+    EXPECT_EQ(regs.filter[1].FR2, (0x1FFFFF00u << 3) | 0x6u);
+    EXPECT_EQ(regs.FS1R & 0x7u, 0x6u);
+    EXPECT_EQ(regs.FM1R & 0x7u, 0x0u);
+    EXPECT_EQ(regs.FA1R & 0x3FFFu, 0x7u);
+    EXPECT_TRUE(banksAccept(regs, frame(0x12345AB, 8, {}, true)));
+    EXPECT_FALSE(banksAccept(regs, frame(0x12346AB, 8, {}, true)));
+    EXPECT_TRUE(banksAccept(regs, frame(0x0FFFFFFF, 8, {}, true)));
+    EXPECT_FALSE(banksAccept(regs, frame(0x155, 8, {}, true)));  // an extended 0x155 is not the standard one
+    EXPECT_TRUE(banksAccept(regs, frame(0x155, 8, {})));
+    const std::array<fsmc::hal::IdFilter, 1> tooBig{{{0x20000000, 0x1FFFFFFF, true}}};
+    cfg.acceptFilters = tooBig;
+    EXPECT_EQ(can.init(cfg), CanInitResult::InvalidFilterId);
 }
 
 TEST(BxCan, EmptyListAcceptsEverything) {
@@ -512,7 +596,7 @@ TEST(BxCan, EmptyListAcceptsEverything) {
     EXPECT_EQ(regs.FA1R, 0x1u);
 }
 
-CanFrame frame(std::uint32_t id, std::uint8_t dlc, std::initializer_list<std::uint8_t> bytes, bool extended = false) {
+CanFrame frame(std::uint32_t id, std::uint8_t dlc, std::initializer_list<std::uint8_t> bytes, bool extended) {
     CanFrame f;
     f.id = id;
     f.extended = extended;

@@ -21,7 +21,15 @@ IoResult VirtualCanPort::receive(CanFrame& frame) noexcept {
     return IoResult::Done;
 }
 
+bool VirtualCanPort::setFilters(std::span<const IdFilter> filters) noexcept {
+    if (filters.size() > kMaxFilters) return false;
+    for (std::size_t i = 0; i < filters.size(); ++i) filters_[i] = filters[i];
+    filterCount_ = filters.size();
+    return true;
+}
+
 void VirtualCanPort::deliver(const CanFrame& frame) noexcept {
+    if (!accepted(std::span<const IdFilter>(filters_.data(), filterCount_), frame)) return;
     if (count_ == kQueueDepth) {
         ++counters_.rxOverflows;
         return;

@@ -33,6 +33,11 @@ constexpr std::uint32_t filter16(std::uint32_t stdId) noexcept { return (stdId &
 constexpr std::uint32_t mask16(std::uint32_t mask) noexcept { return ((mask & kMaxStdId) << 5) | 0x10u | 0x08u; }
 /// 32-bit filter word for a standard data frame: STID in 31:21, IDE = RTR = 0.
 constexpr std::uint32_t filter32(std::uint32_t stdId) noexcept { return (stdId & kMaxStdId) << C::IR_STID_Pos; }
+constexpr std::uint32_t kMaxExtId = 0x1FFF'FFFFu;
+/// 32-bit filter word for an extended data frame: EXID[28:0] in 31:3, IDE (2) = 1, RTR (1) = 0.
+constexpr std::uint32_t filter32Ext(std::uint32_t extId) noexcept { return ((extId & kMaxExtId) << 3) | 0x4u; }
+/// 32-bit mask word for an extended data frame: the identifier bits of `mask`, IDE and RTR must match.
+constexpr std::uint32_t mask32Ext(std::uint32_t mask) noexcept { return ((mask & kMaxExtId) << 3) | 0x4u | 0x2u; }
 
 constexpr std::uint32_t packLow(const CanFrame& f) noexcept {
     return static_cast<std::uint32_t>(f.data[0]) | (static_cast<std::uint32_t>(f.data[1]) << 8) |
@@ -54,11 +59,13 @@ CanInitResult BxCan::init(const BxCanConfig& config) noexcept {
     for (const std::uint32_t id : config.acceptIds) {
         if (id > kMaxStdId) return CanInitResult::InvalidFilterId;
     }
-    for (const StdIdMask& m : config.acceptMasks) {
-        if (m.id > kMaxStdId) return CanInitResult::InvalidFilterId;
+    std::size_t standard = 0, extended = 0;
+    for (const fsmc::hal::IdFilter& f : config.acceptFilters) {
+        if (f.id > (f.extended ? kMaxExtId : kMaxStdId)) return CanInitResult::InvalidFilterId;
+        ++(f.extended ? extended : standard);
     }
     const std::size_t perBank = config.scale == FilterScale::List16 ? 4 : 2;
-    if (divCeil(config.acceptIds.size(), perBank) + divCeil(config.acceptMasks.size(), 2) > kFilterBanks) {
+    if (divCeil(config.acceptIds.size(), perBank) + divCeil(standard, 2) + extended > kFilterBanks) {
         return CanInitResult::TooManyFilters;
     }
 
@@ -78,7 +85,7 @@ CanInitResult BxCan::init(const BxCanConfig& config) noexcept {
 
 CanInitResult BxCan::programFilters(const BxCanConfig& config) noexcept {
     const std::span<const std::uint32_t> ids = config.acceptIds;
-    const std::span<const StdIdMask> masks = config.acceptMasks;
+    const std::span<const fsmc::hal::IdFilter> filters = config.acceptFilters;
 
     setBits(regs_.FMR, C::FMR_FINIT);  // filter initialisation mode (CAN2SB kept)
     clearBits(regs_.FA1R, kCan1BankMask);  // a bank is writable only while inactive
@@ -106,12 +113,31 @@ CanInitResult BxCan::programFilters(const BxCanConfig& config) noexcept {
             regs_.filter[bank].FR2 = filter32(ids[std::min(i + 1, ids.size() - 1)]);
         }
     }
-    for (std::size_t j = 0; j < masks.size(); j += 2, ++bank) {
-        const StdIdMask& a = masks[j];
-        const StdIdMask& b = masks[std::min(j + 1, masks.size() - 1)];
+    // Standard filters in pairs (an odd one repeats in its bank's second slot), then one bank per
+    // extended filter.
+    const fsmc::hal::IdFilter* pending = nullptr;
+    const auto putPair = [&](const fsmc::hal::IdFilter& a, const fsmc::hal::IdFilter& b) noexcept {
         select(false, false);  // two 16-bit identifier/mask filters
         regs_.filter[bank].FR1 = (mask16(a.mask) << 16) | filter16(a.id);
         regs_.filter[bank].FR2 = (mask16(b.mask) << 16) | filter16(b.id);
+        ++bank;
+    };
+    for (const fsmc::hal::IdFilter& f : filters) {
+        if (f.extended) continue;
+        if (pending == nullptr) {
+            pending = &f;
+        } else {
+            putPair(*pending, f);
+            pending = nullptr;
+        }
+    }
+    if (pending != nullptr) putPair(*pending, *pending);
+    for (const fsmc::hal::IdFilter& f : filters) {
+        if (!f.extended) continue;
+        select(true, false);  // one 32-bit identifier/mask filter
+        regs_.filter[bank].FR1 = filter32Ext(f.id);
+        regs_.filter[bank].FR2 = mask32Ext(f.mask);
+        ++bank;
     }
     if (bank == 0) {  // nothing listed: one 32-bit mask filter with mask 0 accepts everything
         select(true, false);

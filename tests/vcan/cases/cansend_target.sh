@@ -35,5 +35,17 @@ last=$(tail -n 1 "$work/plant/trajectory.csv")
 phi=$(echo "$last" | cut -d, -f2); theta=$(echo "$last" | cut -d, -f3); psi=$(echo "$last" | cut -d, -f4)
 awk -v a="$phi" -v b="$theta" -v c="$psi" 'BEGIN { e = (a-0.1)*(a-0.1) + (b+0.2)*(b+0.2) + (c-0.5)*(c-0.5); exit !(e < 1e-4) }' \
   && ok "the vehicle ended at the new target ($phi $theta $psi)" || bad "the vehicle is not at the new target ($phi $theta $psi)"
+# The trajectory's reference columns are the target the FC flies (FC_TARGET), not the vehicle's
+# configured one: the first row has the configured 0.3 0.7 1.2, the last the cansend target, and
+# the switch is one step, taken the step the FC's commands changed.
+awk -F, 'NR == 2 { first = $8 "," $9 "," $10 } END { last = $8 "," $9 "," $10; print first; print last }' \
+  "$work/plant/trajectory.csv" >"$work/refs.txt"
+[ "$(sed -n 1p "$work/refs.txt")" = "0.3,0.7,1.2" ] && ok "the first row's reference is the configured target" \
+  || bad "first reference $(sed -n 1p "$work/refs.txt")"
+[ "$(sed -n 2p "$work/refs.txt")" = "0.1,-0.2,0.5" ] && ok "the last row's reference is the target the FC flies" \
+  || bad "last reference $(sed -n 2p "$work/refs.txt") (the FC flies 0.1 -0.2 0.5)"
+changes=$(awk -F, 'NR > 2 && ($8 "," $9 "," $10) != prev { n++ } { prev = $8 "," $9 "," $10 } END { print n + 0 }' \
+  "$work/plant/trajectory.csv")
+[ "$changes" = 1 ] && ok "the reference changed once" || bad "the reference changed $changes times"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

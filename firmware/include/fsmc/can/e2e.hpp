@@ -242,15 +242,24 @@ private:
     E2eCounters counters_{};
 };
 
-/// Sender side: one alive counter per transmitted ID, +1 per frame, modulo 16.
-class E2eSender {
+/// The sending side: the alive counter of one sender, +1 per frame (or per group of frames sent
+/// together, each of a different ID, such as ATTITUDE + RATES of one sample), modulo 16. Every
+/// sender of the project steps its counters through this type.
+class AliveCounter {
 public:
-    /// Protects `f` with the current counter and advances it.
-    constexpr void protect(hal::CanFrame& f) noexcept {
-        e2eProtect(f, counter_);
+    constexpr AliveCounter() noexcept = default;
+    /// Starts at `first` (modulo 16), e.g. a counter restored from a file.
+    explicit constexpr AliveCounter(std::uint8_t first) noexcept
+        : counter_{static_cast<std::uint8_t>(first & kE2eCounterMask)} {}
+    /// The value for this frame or group, and the counter advanced for the next one.
+    constexpr std::uint8_t take() noexcept {
+        const std::uint8_t v = counter_;
         counter_ = static_cast<std::uint8_t>((counter_ + 1u) & kE2eCounterMask);
+        return v;
     }
-    /// The counter the next frame will carry.
+    /// Protects `f` with the current value (e2eProtect) and advances.
+    constexpr void protect(hal::CanFrame& f) noexcept { e2eProtect(f, take()); }
+    /// The value the next frame or group will carry.
     [[nodiscard]] constexpr std::uint8_t next() const noexcept { return counter_; }
 
 private:

@@ -5,7 +5,7 @@
 //   byte 6 bits 0-3 alive counter, bits 4-7 frame flags; byte 7 E2E CRC (fsmc/can/e2e.hpp)
 //
 //   0x080 ARM_CMD     tool -> FC        byte 0 request (1 arm, 0 disarm), bytes 1-5 zero
-//   0x100 MOMENT_CMD  FC -> actuators   l, m, n int16 [1e-4 N m]; flags sat_l/m/n  (moment_frame.hpp)
+//   0x100 MOMENT_CMD  FC -> actuators   l, m, n int16 [1e-4 N m]; flags bits 4-6: sat_l/m/n
 //   0x110 ATTITUDE    vehicle -> FC     phi, theta, psi int16 [1e-4 rad], psi in [-pi, pi)
 //   0x111 RATES       vehicle -> FC     P, Q, R int16 [1e-3 rad/s]
 //   0x120 SETPOINT    tool -> FC        phi0, theta0, psi0 int16 [1e-4 rad]
@@ -14,18 +14,27 @@
 //                                       wrong-sequence, wrong-crc, wrong-length
 //   0x202 FC_HEALTH   FC -> all         setpoints rejected u8 x3 (non-finite, pitch at limit, out of
 //                                       range), non-finite ticks u8, saturated command frames u16
+//   0x203 FC_TARGET   FC -> all         phi0, theta0, psi0 int16 [1e-4 rad]: the target the FC flies
+//                                       (at start, on every accepted change, with each FC_STATUS)
 //   0x300 TELEM_S     FC -> tools       S1, S2, S3 int16 [1e-3 rad/s]
 //   0x301 TELEM_ETA   FC -> tools       eta1, eta2, eta3 int16 [1e-3 rad/s^2]
 //
-// pack*(raw, counter) builds the whole frame and protects it (e2eProtect with the caller's counter).
-// unpack*(frame) checks only the frame's shape (ID, standard format, DLC 8) and returns the raw
-// signals; it does NOT check the CRC or the counter: that is E2eReceiver's job, before unpacking.
-// Physical values enter through toScaledInt16 (saturating, never wrapping, NaN -> 0) and leave
-// through fromScaledInt16 / the *Lsb constants.
+// One convention for every frame:
+//  - XRaw is the frame's content in raw signal units;
+//  - packX(raw, counter) lays out the bytes and protects the frame (e2eProtect with the counter a
+//    sender takes from its AliveCounter); unpackX(frame) checks only the shape (ID, standard
+//    format, DLC 8) and returns the raw signals; it does NOT check the CRC or the counter: that is
+//    E2eReceiver's job, before unpacking;
+//  - physical values enter through toScaledInt16 / scaleInt16x3 / scaleMomentCommand (saturating,
+//    never wrapping, NaN -> 0; the saturation flags are returned) and leave through
+//    physicalOf (raw * LSB, as every decoder has always computed it) or fromScaledInt16 (raw /
+//    scale, correctly rounded: the target frames, whose decimal values must read back exactly);
+//  - encodeX(physical, counter) = packX(scaleX(physical), counter), for the frames a node sends;
+//  - each node's receive IDs are one list of hal::IdFilter here (kFcNodeFilters,
+//    kVehicleNodeFilters), installed by every backend.
 #pragma once
 
 #include "fsmc/can/e2e.hpp"
-#include "fsmc/can/moment_frame.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/math/scalar.hpp"
 
@@ -41,13 +50,14 @@ namespace fsmc::can {
 
 // ---- identifiers (lower = higher priority on the bus) ---------------------------------------------
 inline constexpr std::uint32_t kArmCommandId = 0x080;
-// kMomentCommandId = 0x100 is in moment_frame.hpp.
+inline constexpr std::uint32_t kMomentCommandId = 0x100;
 inline constexpr std::uint32_t kAttitudeId = 0x110;
 inline constexpr std::uint32_t kRatesId = 0x111;
 inline constexpr std::uint32_t kSetpointId = 0x120;
 inline constexpr std::uint32_t kFcStatusId = 0x200;
 inline constexpr std::uint32_t kFcE2eId = 0x201;
 inline constexpr std::uint32_t kFcHealthId = 0x202;
+inline constexpr std::uint32_t kFcTargetId = 0x203;
 inline constexpr std::uint32_t kTelemSId = 0x300;
 inline constexpr std::uint32_t kTelemEtaId = 0x301;
 inline constexpr std::uint32_t kTelemSdotId = 0x302;
@@ -59,7 +69,7 @@ struct FrameInfo {
     std::uint32_t id;
     std::string_view name;
 };
-inline constexpr std::array<FrameInfo, 11> kFrames{{
+inline constexpr std::array<FrameInfo, 12> kFrames{{
     {kArmCommandId, "ARM_CMD"},
     {kMomentCommandId, "MOMENT_CMD"},
     {kAttitudeId, "ATTITUDE"},
@@ -68,6 +78,7 @@ inline constexpr std::array<FrameInfo, 11> kFrames{{
     {kFcStatusId, "FC_STATUS"},
     {kFcE2eId, "FC_E2E"},
     {kFcHealthId, "FC_HEALTH"},
+    {kFcTargetId, "FC_TARGET"},
     {kTelemSId, "TELEM_S"},
     {kTelemEtaId, "TELEM_ETA"},
     {kTelemSdotId, "TELEM_SDOT"},
@@ -76,7 +87,8 @@ inline constexpr std::array<FrameInfo, 11> kFrames{{
 // ---- scaling: physical = raw * Lsb; raw = round(physical * RawPer) ---------------------------------
 // The Lsb constants are for decoding in double; the integer RawPer constants are the exact scale
 // for encoding in any scalar (a Q16 cannot hold 1e-4 exactly, but holds 10000 exactly).
-// kMomentLsb = 1e-4 N m and kMomentRawPerNm = 10000 are in moment_frame.hpp.
+inline constexpr double kMomentLsb = 1e-4;  ///< [N m] l, m, n
+inline constexpr std::int32_t kMomentRawPerNm = 10000;
 inline constexpr double kAttitudeLsb = 1e-4;  ///< [rad] phi, theta, psi
 inline constexpr std::int32_t kAttitudeRawPerRad = 10000;
 inline constexpr double kRateLsb = 1e-3;  ///< [rad/s] P, Q, R
@@ -89,6 +101,50 @@ inline constexpr double kEtaLsb = 1e-3;  ///< [rad/s^2] eta1, eta2, eta3
 inline constexpr std::int32_t kEtaRawPerRadPerS2 = 1000;
 inline constexpr double kSdotLsb = 1e-3;  ///< [rad/s^2] Sdot1, Sdot2, Sdot3 (as fed to the fuzzy bound)
 inline constexpr std::int32_t kSdotRawPerRadPerS2 = 1000;
+inline constexpr double kTargetLsb = 1e-4;  ///< [rad] FC_TARGET phi0, theta0, psi0 (as SETPOINT)
+inline constexpr std::int32_t kTargetRawPerRad = 10000;
+
+/// The largest moment magnitudes a MOMENT_CMD carries [N m]: +32767 and -32768 LSB.
+template <class T>
+inline constexpr T kMomentFrameHi = static_cast<T>(32767.0 / kMomentRawPerNm);
+template <class T>
+inline constexpr T kMomentFrameLo = static_cast<T>(-32768.0 / kMomentRawPerNm);
+
+// ---- receive filters: the frames each node takes ---------------------------------------------------
+/// The flight controller: ARM_CMD, ATTITUDE and RATES (0x110-0x111), SETPOINT.
+inline constexpr std::array<hal::IdFilter, 3> kFcNodeFilters{{
+    {kArmCommandId, 0x7FF, false},
+    {kAttitudeId, 0x7FE, false},
+    {kSetpointId, 0x7FF, false},
+}};
+/// The vehicle (actuators and recorder): MOMENT_CMD (0x100-0x10F), FC_TARGET, telemetry (0x300-0x30F).
+inline constexpr std::array<hal::IdFilter, 3> kVehicleNodeFilters{{
+    {kMomentCommandId, 0x7F0, false},
+    {kFcTargetId, 0x7FF, false},
+    {kTelemSId, 0x7F0, false},
+}};
+
+/// Saturate (never wrap) an int32 into int16; sets `clamped`.
+[[nodiscard]] constexpr std::int16_t saturateToInt16(std::int32_t v, bool& clamped) noexcept {
+    constexpr std::int32_t lo = std::numeric_limits<std::int16_t>::min();
+    constexpr std::int32_t hi = std::numeric_limits<std::int16_t>::max();
+    clamped = v < lo || v > hi;
+    return static_cast<std::int16_t>(v < lo ? lo : (v > hi ? hi : v));
+}
+
+/// `value` limited to [lo, hi] (physical units) and then scaled: round(value * scale) half away
+/// from zero, saturating at the int16 limits; `clamped` tells whether either limit acted. NaN
+/// gives 0 (not clamped). Limiting first keeps the multiply inside a narrow scalar's range.
+template <class T>
+[[nodiscard]] constexpr std::int16_t toScaledInt16(T value, T scale, T lo, T hi, bool& clamped) noexcept {
+    using math::roundToInt32;
+    const bool outOfRange = hi < value || value < lo;
+    const T limited = math::clamp(value, lo, hi);  // NaN passes through and rounds to 0
+    bool saturated = false;
+    const std::int16_t raw = saturateToInt16(roundToInt32(T(limited * scale)), saturated);
+    clamped = outOfRange || saturated;
+    return raw;
+}
 
 /// `value * scale` rounded half away from zero to int16, SATURATING at [-32768, 32767] (never
 /// wrapping); `clamped` tells whether it had to. NaN gives 0 (not clamped); +-inf the limits.
@@ -97,15 +153,16 @@ inline constexpr std::int32_t kSdotRawPerRadPerS2 = 1000;
 /// flag for any input). Works for float, double and fixed::Q16 (integer-only for Q16).
 template <class T>
 [[nodiscard]] constexpr std::int16_t toScaledInt16(T value, T scale, bool& clamped) noexcept {
-    using math::roundToInt32;
     const T hi = T(std::numeric_limits<std::int16_t>::max()) / scale;
     const T lo = T(std::numeric_limits<std::int16_t>::min()) / scale;
-    const bool outOfRange = hi < value || value < lo;
-    const T limited = math::clamp(value, lo, hi);  // NaN passes through and rounds to 0
-    bool saturated = false;
-    const std::int16_t raw = saturateToInt16(roundToInt32(T(limited * scale)), saturated);
-    clamped = outOfRange || saturated;
-    return raw;
+    return toScaledInt16(value, scale, lo, hi, clamped);
+}
+
+/// raw * lsb in T: how every receiver turns a signal into physical units (the FC's sensor and
+/// setpoint in float, the host's decoders in double).
+template <class T>
+[[nodiscard]] constexpr T physicalOf(std::int16_t raw, double lsb) noexcept {
+    return static_cast<T>(raw) * static_cast<T>(lsb);
 }
 
 /// raw / scale in T (a correctly rounded division, exact for integers in double).
@@ -138,6 +195,14 @@ using SetpointRaw = Int16x3Raw<kSetpointId>;  ///< phi0, theta0, psi0 [1e-4 rad]
 using TelemSRaw = Int16x3Raw<kTelemSId>;      ///< S1, S2, S3 [1e-3 rad/s]
 using TelemEtaRaw = Int16x3Raw<kTelemEtaId>;  ///< eta1, eta2, eta3 [1e-3 rad/s^2]
 using TelemSdotRaw = Int16x3Raw<kTelemSdotId>;  ///< Sdot1, Sdot2, Sdot3 [1e-3 rad/s^2]
+using FcTargetRaw = Int16x3Raw<kFcTargetId>;    ///< phi0, theta0, psi0 [1e-4 rad]
+
+/// MOMENT_CMD: l, m, n [1e-4 N m] and the saturation flags (byte 6 bits 4-6).
+struct MomentCommandRaw {
+    std::array<std::int16_t, 3> moment{};  ///< l, m, n [0.1 mN m]
+    std::uint8_t saturated = 0;            ///< bit i set: axis i was clamped (actuator limit or frame range)
+    friend constexpr bool operator==(const MomentCommandRaw&, const MomentCommandRaw&) noexcept = default;
+};
 
 /// ARM_CMD byte 0. Only 0 and 1 are commands; any other value (or non-zero bytes 1-5) is invalid.
 enum class ArmRequest : std::uint8_t { Disarm = 0, Arm = 1 };
@@ -146,7 +211,8 @@ struct ArmCommandRaw {
     friend constexpr bool operator==(const ArmCommandRaw&, const ArmCommandRaw&) noexcept = default;
 };
 
-/// FC_STATUS byte 0.
+/// FC_STATUS byte 0. Failsafe: armed, but the last tick had no usable sample (the sensor timed out,
+/// or a sample or output was NaN/Inf), so it commanded zero moments; the next good tick is Armed.
 enum class FcMode : std::uint8_t { Init = 0, Disarmed = 1, Armed = 2, Failsafe = 3 };
 /// FC_STATUS byte 1 bits.
 namespace fault {
@@ -269,8 +335,86 @@ template <std::uint32_t Id>
     return static_cast<ArmRequest>(f.data[0]);
 }
 
-// ---- MOMENT_CMD (0x100): packMomentCommand / encodeMomentCommand / decodeMomentCommand live in
-// moment_frame.hpp; momentFromRaw() converts to N m.
+// ---- MOMENT_CMD (0x100) ----------------------------------------------------------------------------
+[[nodiscard]] constexpr hal::CanFrame packMomentCommand(const MomentCommandRaw& raw, std::uint8_t counter) noexcept {
+    hal::CanFrame f = detail::blankFrame(kMomentCommandId);
+    for (std::size_t i = 0; i < 3; ++i) detail::putI16(f, 2 * i, raw.moment[i]);
+    f.data[kE2eCounterByte] = static_cast<std::uint8_t>((raw.saturated & 0x07u) << 4);
+    e2eProtect(f, counter);
+    return f;
+}
+[[nodiscard]] constexpr std::optional<MomentCommandRaw> unpackMomentCommand(const hal::CanFrame& f) noexcept {
+    if (!detail::isFrame(f, kMomentCommandId)) return std::nullopt;
+    MomentCommandRaw raw{};
+    for (std::size_t i = 0; i < 3; ++i) raw.moment[i] = detail::getI16(f, 2 * i);
+    raw.saturated = static_cast<std::uint8_t>(e2eFlagsOf(f) & 0x07u);
+    return raw;
+}
+
+/// Per-axis actuator limits as the encoder uses them: lo(i) <= moment(i) <= hi(i) [N m].
+template <class T>
+struct MomentLimits {
+    math::Vec3<T> lo, hi;
+    /// x limited to the limits (per axis).
+    [[nodiscard]] math::Vec3<T> clamp(const math::Vec3<T>& x) const noexcept {
+        math::Vec3<T> y;
+        for (Eigen::Index i = 0; i < 3; ++i) y(i) = math::clamp(x(i), lo(i), hi(i));
+        return y;
+    }
+};
+
+/// Limits from |moment(i)| <= limit(i) [N m]. A limit at or above the frame's range (3.2767 N m)
+/// means the frame's range (-3.2768 ... 3.2767); a limit <= 0 (or NaN) holds the axis at zero.
+template <class T>
+[[nodiscard]] MomentLimits<T> momentLimits(const math::Vec3<T>& limit) noexcept {
+    MomentLimits<T> m;
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        const T l = limit(i);
+        if (!(l < kMomentFrameHi<T>) && l == l) {  // at or beyond the frame's range
+            m.hi(i) = kMomentFrameHi<T>;
+            m.lo(i) = kMomentFrameLo<T>;
+        } else {
+            m.hi(i) = T(0) < l ? l : T(0);
+            m.lo(i) = -m.hi(i);
+        }
+    }
+    return m;
+}
+
+/// The frame's whole range as limits.
+template <class T>
+[[nodiscard]] MomentLimits<T> momentFrameRange() noexcept {
+    return {math::Vec3<T>::Constant(kMomentFrameLo<T>), math::Vec3<T>::Constant(kMomentFrameHi<T>)};
+}
+
+/// Moments [N m] in the controller's scalar to raw, each limited to its actuator limit: a moment
+/// beyond it is clamped and its saturated flag set. Uses only the scalar's own multiply and rounding.
+template <class T>
+[[nodiscard]] MomentCommandRaw scaleMomentCommand(const math::Vec3<T>& moment, const MomentLimits<T>& limits) noexcept {
+    MomentCommandRaw raw{};
+    constexpr T scale(kMomentRawPerNm);
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        bool clamped = false;
+        raw.moment[static_cast<std::size_t>(i)] = toScaledInt16(T(moment(i)), scale, limits.lo(i), limits.hi(i), clamped);
+        if (clamped) raw.saturated = static_cast<std::uint8_t>(raw.saturated | (1u << static_cast<unsigned>(i)));
+    }
+    return raw;
+}
+
+/// MOMENT_CMD from moments [N m] within the frame's range (values beyond saturate and set their flag).
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment, std::uint8_t counter) noexcept {
+    return packMomentCommand(scaleMomentCommand(moment, momentFrameRange<T>()), counter);
+}
+/// The same with actuator limits.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMomentCommand(const math::Vec3<T>& moment, std::uint8_t counter,
+                                                const MomentLimits<T>& limits) noexcept {
+    return packMomentCommand(scaleMomentCommand(moment, limits), counter);
+}
+
+/// Raw moment signal to N m.
+[[nodiscard]] constexpr double momentFromRaw(std::int16_t raw) noexcept { return physicalOf<double>(raw, kMomentLsb); }
 
 // ---- ATTITUDE (0x110), RATES (0x111), SETPOINT (0x120), TELEM_S/_ETA/_SDOT (0x300-0x302) ---------
 [[nodiscard]] constexpr hal::CanFrame packAttitude(const AttitudeRaw& raw, std::uint8_t counter) noexcept {
@@ -308,6 +452,12 @@ template <std::uint32_t Id>
 }
 [[nodiscard]] constexpr std::optional<TelemSdotRaw> unpackTelemSdot(const hal::CanFrame& f) noexcept {
     return detail::unpackInt16x3<kTelemSdotId>(f);
+}
+[[nodiscard]] constexpr hal::CanFrame packFcTarget(const FcTargetRaw& raw, std::uint8_t counter) noexcept {
+    return detail::packInt16x3(raw, counter);
+}
+[[nodiscard]] constexpr std::optional<FcTargetRaw> unpackFcTarget(const hal::CanFrame& f) noexcept {
+    return detail::unpackInt16x3<kFcTargetId>(f);
 }
 
 /// Physical three-signal frame content in T (SI units) to raw, saturating each axis; bit i of the
@@ -357,6 +507,17 @@ template <class T>
 template <class T>
 [[nodiscard]] hal::CanFrame encodeTelemSdot(const math::Vec3<T>& sdot, std::uint8_t counter) noexcept {
     return packTelemSdot(scaleInt16x3<kTelemSdotId>(sdot, T(kSdotRawPerRadPerS2)), counter);
+}
+/// FC_TARGET from the controller's target (phi0, theta0, psi0) [rad].
+template <class T>
+[[nodiscard]] hal::CanFrame encodeFcTarget(const math::Vec3<T>& target, std::uint8_t counter) noexcept {
+    return packFcTarget(scaleInt16x3<kFcTargetId>(target, T(kTargetRawPerRad)), counter);
+}
+/// The three signals of a frame in physical units, raw * lsb (see physicalOf).
+template <class T, std::uint32_t Id>
+[[nodiscard]] math::Vec3<T> physicalOf(const Int16x3Raw<Id>& raw, double lsb) noexcept {
+    return math::Vec3<T>(physicalOf<T>(raw.value[0], lsb), physicalOf<T>(raw.value[1], lsb),
+                         physicalOf<T>(raw.value[2], lsb));
 }
 
 // ---- FC_STATUS (0x200) -----------------------------------------------------------------------------

@@ -133,6 +133,7 @@ template <class T, class Bound>
 class SlidingModeController {
 public:
     using Scalar = T;
+    using BoundType = Bound;
     using Output = SmcOutput<T>;
 
     SlidingModeController(const SmcParams<T>& p, const Bound& bound) noexcept

@@ -3,7 +3,8 @@
 // rate (a timer interrupt on the board, the lock-step simulator on the host).
 #pragma once
 
-#include "fsmc/can/moment_frame.hpp"
+#include "fsmc/can/e2e.hpp"
+#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
@@ -33,7 +34,6 @@ struct LoopStatus {
 
 /// Loop settings.
 struct LoopConfig {
-    std::uint32_t rateHz = 1000;  ///< tick rate; the controller's dt must be 1 / rateHz
     /// Actuator limits |l|, |m|, |n| [N m]; a larger command is clamped to it and flagged. The
     /// default is the MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
     std::array<float, 3> momentLimit{can::kMomentFrameHi<float>, can::kMomentFrameHi<float>,
@@ -93,15 +93,14 @@ public:
             }
         }
         if (!armed_) moment = math::Vec3<T>::Zero();  // disarmed: the law runs, the actuators get 0
-        frame_ = can::encodeMomentCommand(moment, counter_, limits_);
-        const auto sat = static_cast<std::uint8_t>((frame_.data[6] >> 4) & 0x07u);
-        if (sat != 0) ++status_.saturatedFrames;
+        const can::MomentCommandRaw raw = can::scaleMomentCommand(moment, limits_);
+        if (raw.saturated != 0) ++status_.saturatedFrames;
         for (std::size_t i = 0; i < 3; ++i) {
-            if ((sat >> i) & 1u) ++status_.saturatedAxis[i];
+            if ((raw.saturated >> i) & 1u) ++status_.saturatedAxis[i];
         }
         if (math::ScalarStatus<T>::takeOverflow()) ++status_.arithmeticOverflows;
-        status_.counter = counter_;
-        counter_ = static_cast<std::uint8_t>((counter_ + 1u) & 0x0Fu);
+        status_.counter = counter_.next();
+        frame_ = can::packMomentCommand(raw, counter_.take());
         lastCommand_ = limits_.clamp(moment);
     }
 
@@ -153,7 +152,7 @@ private:
     can::MomentLimits<T> limits_;
     math::Vec3<T> lastCommand_ = math::Vec3<T>::Zero();
     std::uint64_t lastTickUs_ = 0;
-    std::uint8_t counter_ = 0;
+    can::AliveCounter counter_{};
     bool lastValid_ = false;
     bool armed_ = true;
     hal::CanFrame frame_{};

@@ -1,8 +1,11 @@
 // The flight controller as a CAN node: the attitude loop plus everything that arrives and leaves
-// on the bus. It takes ATTITUDE + RATES (the sensor), SETPOINT and ARM_CMD frames, checks each with
-// its end-to-end receiver, acts only on good ones, and sends MOMENT_CMD every tick, FC_STATUS and
-// FC_E2E at a lower rate and the controller telemetry at a configurable rate. Firmware code: no
-// heap, no exceptions; the same class runs on the host over SocketCAN and on the board over bxCAN.
+// on the bus. It takes ATTITUDE + RATES (the sensor), SETPOINT and ARM_CMD frames (the IDs of
+// can::kFcNodeFilters, which its bus should install), checks each with its end-to-end receiver,
+// acts only on good ones, and sends MOMENT_CMD every tick, FC_STATUS, FC_E2E, FC_HEALTH and
+// FC_TARGET at a lower rate (FC_TARGET also at start and whenever the target changes) and the
+// controller telemetry at a configurable rate. Firmware code: no heap, no exceptions; the same
+// class runs on the host (virtual bus, SocketCAN) and on the board (SLCAN over USART, bxCAN).
+// fcNodeConfig() (fc_config.hpp) makes its settings from an FcConfig.
 #pragma once
 
 #include "fsmc/can/e2e.hpp"
@@ -23,13 +26,15 @@ namespace fsmc::node {
 using can::FcMode;
 namespace fault = can::fault;
 
+/// The node's settings in ticks; fcNodeConfig() (fc_config.hpp) derives them from an FcConfig.
 struct FcNodeConfig {
+    std::uint64_t periodNs = 1'000'000;    ///< the control period the caller ticks at [ns]
     std::uint32_t statusDivider = 100;     ///< FC_STATUS and FC_E2E every N ticks (10 Hz at 1 kHz)
     std::uint32_t telemetryDivider = 10;   ///< TELEM_* every N ticks (100 Hz at 1 kHz); 0 = never
     bool armAtStart = false;               ///< a real FC starts disarmed
     std::uint8_t maxDeltaCounter = 2;      ///< E2E: largest counter step accepted on periodic frames
     std::uint32_t sensorTimeoutTicks = 3;  ///< a sample older than this many ticks is not used
-    loop::LoopConfig loop{};               ///< the loop's rate and actuator limits
+    loop::LoopConfig loop{};               ///< the loop's actuator limits
 };
 
 /// Everything the node counts (besides the loop's own LoopStatus).
@@ -75,7 +80,7 @@ public:
                 case can::kAttitudeId:
                     if (can::E2eReceiver::accept(attitudeRx_.check(f))) {
                         if (const auto a = can::unpackAttitude(f)) {
-                            if (sensor_.takeAttitude(*a, counterOf(f))) {
+                            if (sensor_.takeAttitude(*a, can::e2eCounterOf(f))) {
                                 sensor_.setStamp(f.timestampUs);
                                 ++samples;
                             }
@@ -85,7 +90,7 @@ public:
                 case can::kRatesId:
                     if (can::E2eReceiver::accept(ratesRx_.check(f))) {
                         if (const auto r = can::unpackRates(f)) {
-                            if (sensor_.takeRates(*r, counterOf(f))) {
+                            if (sensor_.takeRates(*r, can::e2eCounterOf(f))) {
                                 sensor_.setStamp(f.timestampUs);
                                 ++samples;
                             }
@@ -115,12 +120,14 @@ public:
         return samples;
     }
 
-    /// One control period. Telemetry (when due) goes out before MOMENT_CMD, so a receiver that
-    /// has the command of a tick also has that tick's telemetry (frames of one sender keep their
-    /// order); status frames follow.
+    /// One control period. A changed target (FC_TARGET) and telemetry (when due) go out before
+    /// MOMENT_CMD, so a receiver that has the command of a tick also has the target it was computed
+    /// for and that tick's telemetry (frames of one sender keep their order); status frames follow.
     void tick() noexcept {
         loop_.update();
         ++ticks_;
+        if (armed_) mode_ = loop_.lastTickHadSample() ? FcMode::Armed : FcMode::Failsafe;
+        if (targetChanged_) sendTarget();
         if (cfg_.telemetryDivider != 0 && ticks_ % cfg_.telemetryDivider == 0) sendTelemetry();
         loop_.transmit();
         sensor_.ageOneTick();
@@ -147,8 +154,10 @@ public:
         faults_ |= fault::kLoopOverrun;
     }
 
+    /// Armed (Armed until a tick without a usable sample makes it Failsafe) or Disarmed.
     void setArmed(bool armed) noexcept {
         loop_.setArmed(armed);
+        armed_ = armed;
         mode_ = armed ? FcMode::Armed : FcMode::Disarmed;
     }
 
@@ -223,17 +232,11 @@ private:
         hal::AttitudeSample sample_{};
     };
 
-    static std::uint8_t counterOf(const hal::CanFrame& f) noexcept {
-        return static_cast<std::uint8_t>(f.data[6] & 0x0Fu);
-    }
-
     void applySetpoint(const can::SetpointRaw& sp) noexcept {
         using math::ScalarConvert;
-        const float lsb = static_cast<float>(can::kSetpointLsb);
-        const math::Vec3<T> target(ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[0]) * lsb),
-                                   ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[1]) * lsb),
-                                   ScalarConvert<T>::fromFloat(static_cast<float>(sp.value[2]) * lsb));
-        (void)setTarget(target);
+        const math::Vec3<float> t = can::physicalOf<float>(sp, can::kSetpointLsb);
+        (void)setTarget(math::Vec3<T>(ScalarConvert<T>::fromFloat(t(0)), ScalarConvert<T>::fromFloat(t(1)),
+                                      ScalarConvert<T>::fromFloat(t(2))));
     }
 
 public:
@@ -245,6 +248,7 @@ public:
             case control::TargetCheck::Accepted:
                 (void)ctl_.setTarget(target);
                 ++counters_.setpointsAccepted;
+                targetChanged_ = true;
                 return verdict;
             case control::TargetCheck::NonFinite: ++counters_.setpointsNonFinite; break;
             case control::TargetCheck::PitchAtLimit: ++counters_.setpointsPitchAtLimit; break;
@@ -263,12 +267,19 @@ private:
         st.loopOverruns = can::saturateToUint16(counters_.loopOverruns);
         st.sensorFramesRejected =
             can::saturateToUint16(rejected(attitudeRx_.counters()) + rejected(ratesRx_.counters()));
-        send(can::packFcStatus(st, statusCounter_));
         can::E2eCounters all = attitudeRx_.counters();
         for (const auto* rx : {&ratesRx_, &setpointRx_, &armRx_}) can::accumulate(all, rx->counters());
-        send(can::packFcE2e(can::fcE2eFromCounters(all), statusCounter_));
-        send(can::packFcHealth(health(), statusCounter_));
-        statusCounter_ = static_cast<std::uint8_t>((statusCounter_ + 1u) & 0x0Fu);
+        const std::uint8_t c = statusCounter_.take();  // one value for the group
+        send(can::packFcStatus(st, c));
+        send(can::packFcE2e(can::fcE2eFromCounters(all), c));
+        send(can::packFcHealth(health(), c));
+        sendTarget();
+    }
+
+    /// FC_TARGET: the target the controller flies.
+    void sendTarget() noexcept {
+        send(can::encodeFcTarget(ctl_.target(), targetCounter_.take()));
+        targetChanged_ = false;
     }
 
     [[nodiscard]] can::FcHealthRaw health() const noexcept {
@@ -283,10 +294,10 @@ private:
 
     void sendTelemetry() noexcept {
         const auto& o = loop_.lastOutput();
-        send(can::encodeTelemS(o.s, telemCounter_));
-        send(can::encodeTelemSdot(o.sdot, telemCounter_));
-        send(can::encodeTelemEta(o.eta, telemCounter_));
-        telemCounter_ = static_cast<std::uint8_t>((telemCounter_ + 1u) & 0x0Fu);
+        const std::uint8_t c = telemCounter_.take();  // one value for the group
+        send(can::encodeTelemS(o.s, c));
+        send(can::encodeTelemSdot(o.sdot, c));
+        send(can::encodeTelemEta(o.eta, c));
     }
 
     void send(const hal::CanFrame& f) noexcept { (void)bus_.send(f); }  // counted by the bus
@@ -303,11 +314,13 @@ private:
     can::E2eReceiver attitudeRx_, ratesRx_, setpointRx_, armRx_;
     FcNodeCounters counters_{};
     FcMode mode_ = FcMode::Init;
+    bool armed_ = false;
+    bool targetChanged_ = true;  ///< announce the target with the first tick
     std::uint8_t faults_ = 0;
     std::uint64_t ticks_ = 0;
     std::uint64_t lastOverflows_ = 0, lastSaturated_ = 0, lastPitchLimited_ = 0, lastNonFinite_ = 0,
                   lastSensorMisses_ = 0;
-    std::uint8_t statusCounter_ = 0, telemCounter_ = 0;
+    can::AliveCounter statusCounter_{}, telemCounter_{}, targetCounter_{};
 };
 
 }  // namespace fsmc::node

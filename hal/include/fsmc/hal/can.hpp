@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 
 namespace fsmc::hal {
 
@@ -51,6 +52,29 @@ protected:
     CanBus(const CanBus&) = default;
     CanBus& operator=(const CanBus&) = default;
 };
+
+/// An acceptance filter: a frame passes when it has the filter's format (standard or extended)
+/// and (frame.id & mask) == (id & mask). A node declares the frames it takes as a list of these
+/// once (firmware/include/fsmc/can/protocol.hpp) and every backend installs the same list: the
+/// kernel's CAN_RAW_FILTER (SocketCAN), the bxCAN filter banks, the virtual bus's ports.
+struct IdFilter {
+    std::uint32_t id = 0;
+    std::uint32_t mask = 0x7FF;  ///< 1 bits must match; 0x7FF (standard) / 0x1FFFFFFF (extended): exact
+    bool extended = false;
+    [[nodiscard]] constexpr bool accepts(const CanFrame& f) const noexcept {
+        return f.extended == extended && (f.id & mask) == (id & mask);
+    }
+    friend constexpr bool operator==(const IdFilter&, const IdFilter&) noexcept = default;
+};
+
+/// True when some filter of `filters` accepts `f`; an empty list accepts every frame.
+[[nodiscard]] constexpr bool accepted(std::span<const IdFilter> filters, const CanFrame& f) noexcept {
+    if (filters.empty()) return true;
+    for (const IdFilter& x : filters) {
+        if (x.accepts(f)) return true;
+    }
+    return false;
+}
 
 /// A frame is valid on a classic CAN bus when its DLC and identifier fit.
 [[nodiscard]] constexpr bool isValid(const CanFrame& f) noexcept {

@@ -14,7 +14,7 @@
 namespace fsmc::sim {
 
 struct BatchCase {
-    std::string controller;           ///< "fsmc" | "smc"
+    control::ControllerKind controller = control::ControllerKind::Fsmc;
     std::optional<double> noiseDbw;   ///< nullopt: no noise
     double mismatch = 0.0;            ///< plant inertia = nominal * (1 +- mismatch) per axis
     double jxz = 0.0;                 ///< plant product of inertia [kg m^2]
@@ -34,7 +34,7 @@ struct BatchRun {
 [[nodiscard]] std::array<int, 3> mismatchSigns(std::uint64_t seed) noexcept;
 
 /// Cartesian grid: controllers x noise levels x mismatches x jxz values x seeds [firstSeed, firstSeed + seeds).
-[[nodiscard]] std::vector<BatchCase> batchGrid(const std::vector<std::string>& controllers,
+[[nodiscard]] std::vector<BatchCase> batchGrid(const std::vector<control::ControllerKind>& controllers,
                                                const std::vector<std::optional<double>>& noise,
                                                const std::vector<double>& mismatches,
                                                const std::vector<double>& jxz, std::uint64_t firstSeed,

@@ -1,8 +1,7 @@
-// What the command-line programs share: configuration files, opening a CAN interface with one
-// clear error line, and stopping cleanly on SIGINT/SIGTERM.
+// What the command-line programs share: the one error line, number checks for options, output
+// folders, and stopping cleanly on SIGINT/SIGTERM. (Configuration files: config_json.hpp; a
+// node's CAN interface: bus_runner.hpp.)
 #pragma once
-
-#include "fsmc/sim/sil_config.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -12,9 +11,6 @@
 #include <string_view>
 
 namespace fsmc::sim {
-
-/// The JSON file at `path` on top of `base`; throws std::invalid_argument with one clear sentence.
-[[nodiscard]] SilConfig loadConfigFile(const std::string& path, const SilConfig& base);
 
 /// One line "PROG: error: MSG" on stderr (line breaks in MSG become "; "); returns `code` (1: bad
 /// values or a failed run, 2: bad command line).

@@ -1,7 +1,7 @@
 // Host-side decoder of every fsmc CAN frame into named physical signals (SI units), for logs, CSV
 // files and tools. Signal names, units and scaling are those of tools/fsmc.dbc (tests/test_dbc.cpp
 // proves the two agree bit for bit); the decoding goes through the firmware's codec
-// (fsmc/can/protocol.hpp, fsmc/can/moment_frame.hpp), so a codec change shows up here.
+// (fsmc/can/protocol.hpp), so a codec change shows up here.
 #pragma once
 
 #include "fsmc/hal/can.hpp"

@@ -2,7 +2,7 @@
 #pragma once
 
 #include "fsmc/sim/sil_config.hpp"
-#include "fsmc/sim/sil_runner.hpp"
+#include "fsmc/sim/trajectory.hpp"
 
 #include <array>
 #include <optional>

@@ -1,77 +1,67 @@
-// Every parameter of a software-in-the-loop run, its defaults (the paper's scenario and the
-// project's documented choices, docs/design-choices.md), and its JSON form.
+// Every parameter of a software-in-the-loop run: the flight controller's (node::FcConfig, owned
+// by the firmware and compiled into the board with the same defaults), the simulated vehicle's,
+// the scenario's and the fault injection's. The defaults are the paper's Section 4 scenario and
+// the choices of docs/design-choices.md. Each parameter is one entry of the field table
+// (config_fields.hpp), which gives it its config.json key, its JSON form, its range check and
+// its line in docs/sil.md.
 #pragma once
 
+#include "fsmc/node/fc_config.hpp"
 #include "fsmc/sim/fault_injection.hpp"
-
-#include <nlohmann/json_fwd.hpp>
 
 #include <array>
 #include <cstdint>
 #include <optional>
-#include <string>
 
 namespace fsmc::sim {
 
 using Triple = std::array<double, 3>;
 
-struct FuzzyConfig {
-    Triple sGain{4.0, 4.0, 4.0};        ///< S scaling into [-8, 8] [1/(rad/s)]
-    Triple sdotGain{1.0, 1.0, 1.0};     ///< Sdot scaling into [-8, 8] [1/(rad/s^2)]
-    std::array<double, 9> centres{};    ///< PH, PB, PM, PS, ZE, NS, NM, NB, NH [rad/s^2]
-    std::string conjunction = "product";  ///< "product" | "min"
+/// The scalar of the control arithmetic (the board builds one image per choice).
+enum class Numeric : std::uint8_t { Float, Q16 };
+
+/// How the flight controller and the vehicle talk in fsmc-sil.
+enum class Transport : std::uint8_t {
+    Hal,  ///< the sensor sample through the host HAL, the moment commands as CAN frames
+    Can,  ///< sensors, commands and telemetry all as CAN frames, between the FC and vehicle nodes
+};
+
+/// The simulated vehicle: the "real" airframe, which may differ from the controller's nominal model.
+struct PlantConfig {
+    Triple inertia{0.0144, 0.0254, 0.0312};  ///< Jx, Jy, Jz [kg m^2]
+    double jxz = 0.0;                        ///< product of inertia [kg m^2]
+    Triple initialAttitude{0.0, 0.0, 0.0};   ///< phi, theta, psi at t = 0 [rad]
+    Triple initialRates{0.0, 0.0, 0.0};      ///< P, Q, R at t = 0 [rad/s]
 };
 
 struct SilConfig {
-    // Timing
-    double dt = 0.001;        ///< control period [s] (1 kHz)
-    int substeps = 1;         ///< RK4 steps per control period (1 is converged: docs/design-choices.md)
-    double duration = 10.0;   ///< simulated time [s]
-    // Controller (nominal model and gains)
-    std::string controller = "fsmc";  ///< "fsmc" | "smc"
-    std::string numeric = "float";    ///< scalar of the control arithmetic: "float" | "q16"
-    Triple inertia{0.0144, 0.0254, 0.0312};  ///< nominal Jx, Jy, Jz the law cancels [kg m^2]
-    Triple lambda{5.0, 5.0, 5.0};            ///< sliding-surface slopes [1/s]
-    Triple epsilon{0.5, 0.5, 0.5};           ///< reaching margins [rad/s^2]
-    double delta = 0.1;                      ///< tanh boundary layer [rad/s]
-    std::string switching = "tanh";          ///< "tanh" | "sign"
-    Triple etaConst{0.05, 0.05, 0.05};       ///< constant bound of the comparison SMC [rad/s^2]
-    FuzzyConfig fuzzy{};
-    double sdotFilterTau = 0.02;             ///< low-pass time constant on Sdot [s]
-    double pitchLimit = 1.3962634015954636;  ///< |theta| limit in the law, 80 deg [rad]
-    // Plant (the "real" vehicle; may differ from the nominal model)
-    Triple plantInertia{0.0144, 0.0254, 0.0312};  ///< [kg m^2]
-    double plantJxz = 0.0;                        ///< [kg m^2]
-    Triple initialAttitude{0.0, 0.0, 0.0};        ///< [rad]
-    Triple initialRates{0.0, 0.0, 0.0};           ///< [rad/s]
-    // Scenario
-    Triple target{0.3, 0.7, 1.2};           ///< constant target attitude [rad]
-    std::optional<double> noiseDbw = 1.0;   ///< disturbance power [dBW]; nullopt = off
-    std::uint64_t seed = 1;                 ///< disturbance seed
-    // Transport
-    std::string transport = "hal";  ///< "hal": sensor through the host HAL, commands as frames;
-                                    ///< "can": sensors, commands and telemetry all as CAN frames
-    double telemetryHz = 100.0;     ///< TELEM_* rate of the flight controller [Hz]; 0 = off
-    // Fail-safes of the flight controller
-    /// Actuator limits |l|, |m|, |n| [N m], (0, 3.2767]; the default is the MOMENT_CMD frame's range
-    /// (can::kMomentFrameHi, not included here to keep this header free of Eigen).
-    Triple momentLimit{3.2767, 3.2767, 3.2767};
-    int sensorTimeoutTicks = 3;     ///< a sample older than this many ticks is not used (zero moments)
-    FaultConfig faults{};           ///< fault injection (transport "can" only)
+    /// The flight controller: controller, telemetry rate, actuator limits, sensor timeout. A run
+    /// flies from t = 0, so it starts armed.
+    node::FcConfig fc = [] {
+        node::FcConfig c;
+        c.armAtStart = true;
+        return c;
+    }();
+    Numeric numeric = Numeric::Float;
+    int substeps = 1;          ///< RK4 steps per control period (1 is converged: docs/design-choices.md)
+    double duration = 10.0;    ///< simulated time [s]
+    PlantConfig plant{};
+    std::optional<double> noiseDbw = 1.0;  ///< disturbance power [dBW]; nullopt = off
+    std::uint64_t seed = 1;                ///< disturbance seed
+    Transport transport = Transport::Hal;
+    FaultConfig faults{};                  ///< fault injection (transport can only)
+
+    [[nodiscard]] const control::ControllerConfig& controller() const noexcept { return fc.controller; }
+    [[nodiscard]] control::ControllerConfig& controller() noexcept { return fc.controller; }
+    /// The control period, which is also the plant's step and the noise's sample period [s].
+    [[nodiscard]] double dt() const noexcept { return fc.controller.dt; }
 };
 
-/// The project's default configuration: the paper's Section 4 scenario.
+/// The project's default configuration: the paper's Section 4 scenario (SilConfig{}).
 [[nodiscard]] SilConfig defaultConfig();
 
-/// Every parameter, with the key names of docs/sil.md.
-[[nodiscard]] nlohmann::json toJson(const SilConfig& c);
-
-/// Parameters from JSON, on top of `base`: keys present override, keys absent keep base's value.
-/// Throws std::invalid_argument with one clear sentence on an unknown key, a wrong type or an
-/// out-of-range value.
-[[nodiscard]] SilConfig fromJson(const nlohmann::json& j, const SilConfig& base = defaultConfig());
-
-/// Throws std::invalid_argument when a parameter is outside its documented range.
+/// Throws std::invalid_argument with one sentence naming the key when a parameter is outside its
+/// documented range or the parameters contradict each other (config_fields.cpp).
 void validate(const SilConfig& c);
 
 /// Number of control ticks of a run: round(duration / dt).

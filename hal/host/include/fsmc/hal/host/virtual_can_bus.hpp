@@ -1,6 +1,8 @@
 // In-process virtual CAN bus: a broadcast medium with up to kMaxPorts nodes. A frame sent on one
-// port is delivered, in order, to every other port's receive queue (fixed ring buffers, no
-// allocation after construction). A full queue drops the frame and counts it at the receiver.
+// port is delivered, in order, to every other port whose acceptance filters take it (as a CAN
+// controller's filters: a frame they refuse never reaches the node), into its receive queue
+// (fixed ring buffers, no allocation after construction). A full queue drops the frame and counts
+// it at the receiver.
 #pragma once
 
 #include "fsmc/hal/can.hpp"
@@ -10,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 
 namespace fsmc::hal::host {
 
@@ -25,12 +28,18 @@ public:
     [[nodiscard]] const BusCounters& counters() const noexcept override { return counters_; }
     /// Frames waiting in this port's receive queue.
     [[nodiscard]] std::size_t pending() const noexcept { return count_; }
+    /// Take only the frames some filter accepts (empty: every frame, the default). At most
+    /// kMaxFilters; false (the filters unchanged) for more.
+    bool setFilters(std::span<const IdFilter> filters) noexcept;
+    static constexpr std::size_t kMaxFilters = 16;
 
 private:
     friend class VirtualCanNetwork;
     void deliver(const CanFrame& frame) noexcept;
 
     VirtualCanNetwork* net_ = nullptr;
+    std::array<IdFilter, kMaxFilters> filters_{};
+    std::size_t filterCount_ = 0;
     std::array<CanFrame, kQueueDepth> queue_{};
     std::size_t head_ = 0;
     std::size_t count_ = 0;

@@ -49,6 +49,14 @@ struct CanFilter {
     [[nodiscard]] static constexpr CanFilter standardMasked(std::uint32_t sid, std::uint32_t idMask) noexcept {
         return {sid & kSffMask, kEffFlag | kRtrFlag | (idMask & kSffMask)};
     }
+    /// Extended data frames whose ID matches `eid` in the bits set in `idMask`.
+    [[nodiscard]] static constexpr CanFilter extendedMasked(std::uint32_t eid, std::uint32_t idMask) noexcept {
+        return {(eid & kEffMask) | kEffFlag, kEffFlag | kRtrFlag | (idMask & kEffMask)};
+    }
+    /// The kernel's form of a node's acceptance filter (data frames only).
+    [[nodiscard]] static constexpr CanFilter from(const IdFilter& f) noexcept {
+        return f.extended ? extendedMasked(f.id, f.mask) : standardMasked(f.id, f.mask);
+    }
 };
 
 struct SocketCanOptions {

@@ -57,19 +57,15 @@ enum class FilterScale : std::uint8_t {
     List32,  ///< two 32-bit identifier-list filters per bank
 };
 
-/// One 16-bit identifier/mask filter: accepts standard data frames whose (id & mask) == (this.id & mask).
-struct StdIdMask {
-    std::uint16_t id;
-    std::uint16_t mask;  ///< 1 bits must match; 0x7FF = exact
-};
-
 struct BxCanConfig {
     BxCanBitTiming timing = kBitTiming1Mbit42MHz;
-    /// Standard identifiers to accept. Empty together with acceptMasks: accept every frame.
+    /// Standard identifiers to accept. Empty together with acceptFilters: accept every frame.
     std::span<const std::uint32_t> acceptIds{};
     FilterScale scale = FilterScale::List16;
-    /// Further identifier/mask pairs (two per bank, 16-bit mask mode), after the list banks.
-    std::span<const StdIdMask> acceptMasks{};
+    /// Acceptance filters (a node's list from fsmc/can/protocol.hpp, e.g. can::kFcNodeFilters),
+    /// after the list banks: standard ones as 16-bit identifier/mask pairs (two per bank),
+    /// extended ones in a 32-bit identifier/mask bank each. Data frames only (RTR must be 0).
+    std::span<const fsmc::hal::IdFilter> acceptFilters{};
     /// false: the mailbox with the lowest identifier goes first (CAN priority; MCR.TXFP = 0).
     /// true: mailboxes go in request order (MCR.TXFP = 1).
     bool transmitInRequestOrder = false;
@@ -82,7 +78,7 @@ enum class CanInitResult : std::uint8_t {
     Ok,
     InvalidTiming,     ///< timing.valid() is false
     TooManyFilters,    ///< the identifiers need more than the 14 filter banks of CAN1
-    InvalidFilterId,   ///< an identifier above 0x7FF
+    InvalidFilterId,   ///< a standard identifier above 0x7FF or an extended one above 0x1FFFFFFF
     EnterInitTimeout,  ///< MSR.INAK not set (or SLAK not cleared) within spinLimit polls
     LeaveInitTimeout,  ///< MSR.INAK not cleared within spinLimit polls (no 11 recessive bits seen)
 };

@@ -1,0 +1,23 @@
+// The board's compiled-in configuration: the firmware's own defaults (node::FcConfig, the paper's
+// scenario and the choices of docs/design-choices.md, the same struct the host programs read from
+// config.json), armed at start (the processor-in-the-loop run flies from t = 0), and what only
+// the board has: its watchdog. Change a parameter here, or in FcConfig's defaults for every
+// program at once.
+#pragma once
+
+#include "fsmc/node/fc_config.hpp"
+
+namespace fsmc::board {
+
+inline constexpr node::FcConfig kFcConfig = [] {
+    node::FcConfig c;
+    c.armAtStart = true;
+    return c;
+}();
+
+/// Independent-watchdog timeout [ms]: a superloop that stops for this long (a hung tick, a parser
+/// that never returns) resets the board. 50 ms = 50 control periods; the LSI's spread makes it
+/// 34-94 ms in practice (hal/stm32f4/README.md).
+inline constexpr unsigned kWatchdogMs = 50;
+
+}  // namespace fsmc::board

@@ -1,0 +1,26 @@
+// config.json: a SilConfig as JSON and back, key by key through the field table
+// (config_fields.hpp). Keys nest at each '.' of a field's key ("fuzzy.s_gain" is
+// {"fuzzy": {"s_gain": ...}}); an object given as null resets every key under it to its default.
+#pragma once
+
+#include "fsmc/sim/sil_config.hpp"
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <string>
+
+namespace fsmc::sim {
+
+/// Every parameter, with the key names of docs/sil.md.
+[[nodiscard]] nlohmann::json toJson(const SilConfig& c);
+
+/// Parameters from JSON, on top of `base`: keys present override, keys absent keep base's value;
+/// then validate(). Throws std::invalid_argument with one sentence naming the key on an unknown
+/// key, a wrong type or an out-of-range value.
+[[nodiscard]] SilConfig fromJson(const nlohmann::json& j, const SilConfig& base = defaultConfig());
+
+/// The JSON file at `path` on top of `base`; throws std::invalid_argument with one sentence when
+/// it cannot be read, is not JSON, or is not a valid configuration.
+[[nodiscard]] SilConfig loadConfigFile(const std::string& path, const SilConfig& base);
+
+}  // namespace fsmc::sim

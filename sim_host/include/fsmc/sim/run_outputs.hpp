@@ -1,0 +1,27 @@
+// A run's files: config.json (every parameter, config_json.hpp), trajectory.csv (one row per
+// control tick) and summary.json (metrics and counters); their formats are docs/sil.md's.
+#pragma once
+
+#include "fsmc/sim/sil_config.hpp"
+#include "fsmc/sim/sil_runner.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+
+namespace fsmc::sim {
+
+/// summary.json's content for a run.
+[[nodiscard]] nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r);
+
+/// Write config.json, trajectory.csv and summary.json of a run into `dir` (created if needed);
+/// `extra` (an object) is merged into summary.json's top level (e.g. fsmc-pil's "pil"). Throws
+/// std::runtime_error naming the file when one cannot be written.
+void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, const SilResult& r,
+                     const nlohmann::json& extra = nlohmann::json::object());
+
+/// The CSV header of trajectory.csv.
+[[nodiscard]] const char* trajectoryCsvHeader() noexcept;
+
+}  // namespace fsmc::sim

@@ -1,0 +1,16 @@
+// One row of trajectory.csv: what a run records at each control tick.
+#pragma once
+
+#include <Eigen/Core>
+
+namespace fsmc::sim {
+
+/// One control tick, SI units. The state is the one at t, before the tick's command acts;
+/// `applied` and `d` act over [t, t + dt). `ref`, `s`, `sdot`, `eta` and `cmd` are the flight
+/// controller's side as the vehicle knows it (VehicleNode's FcView).
+struct TrajectoryRow {
+    double t = 0.0;
+    Eigen::Vector3d euler, rates, ref, s, sdot, eta, cmd, applied, d;
+};
+
+}  // namespace fsmc::sim

@@ -1,0 +1,212 @@
+#include "fsmc/sim/config_json.hpp"
+
+#include "fsmc/sim/config_fields.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+namespace fsmc::sim {
+
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("config: " + msg); }
+
+/// "fuzzy.s_gain" -> "/fuzzy/s_gain"
+json::json_pointer pointerOf(std::string_view key) {
+    std::string p = "/";
+    for (const char ch : key) p += ch == '.' ? '/' : ch;
+    return json::json_pointer(p);
+}
+
+double number(const json& j, const std::string& what) {
+    if (!j.is_number()) fail("'" + what + "' must be a number");
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail("'" + what + "' must be finite");
+    return v;
+}
+
+template <std::size_t N>
+std::array<double, N> numbers(const json& j, const std::string& what) {
+    if (!j.is_array() || j.size() != N) fail("'" + what + "' must be an array of " + std::to_string(N) + " numbers");
+    std::array<double, N> a{};
+    for (std::size_t i = 0; i < N; ++i) a[i] = number(j[i], what + "[" + std::to_string(i) + "]");
+    return a;
+}
+
+std::int64_t integer(const json& j, const std::string& what) {
+    if (!j.is_number_integer()) fail("'" + what + "' must be an integer");
+    if (j.is_number_unsigned() && j.get<std::uint64_t>() > static_cast<std::uint64_t>(INT64_MAX)) {
+        fail("'" + what + "' is too large");
+    }
+    return j.get<std::int64_t>();
+}
+
+std::optional<TimeWindow> window(const json& j, const std::string& what) {
+    if (j.is_null()) return std::nullopt;
+    const auto a = numbers<2>(j, what);
+    return TimeWindow{a[0], a[1]};
+}
+
+template <class V>
+V& at(Member<V> m, SilConfig& c) {
+    return m(c);
+}
+template <class V>
+const V& at(Member<V> m, const SilConfig& c) {
+    return m(const_cast<SilConfig&>(c));  // the accessors only locate the member
+}
+
+/// The field's value from JSON into c (type and, for integers, range checked here; the rest by validate()).
+void readField(const ConfigField& f, const json& v, SilConfig& c) {
+    const std::string key(f.key);
+    std::visit(
+        [&](const auto& ref) {
+            using R = std::decay_t<decltype(ref)>;
+            if constexpr (std::is_same_v<R, field::Number>) {
+                at(ref.at, c) = number(v, key);
+            } else if constexpr (std::is_same_v<R, field::OptionalNumber>) {
+                at(ref.at, c) = v.is_null() ? std::nullopt : std::optional<double>(number(v, key));
+            } else if constexpr (std::is_same_v<R, field::Integer>) {
+                const std::int64_t x = integer(v, key);
+                if (!f.range.contains(static_cast<double>(x))) fail("'" + key + "' must be " + f.range.requirement());
+                ref.set(c, x);
+            } else if constexpr (std::is_same_v<R, field::Unsigned64>) {
+                if (!v.is_number_unsigned()) fail("'" + key + "' must be a non-negative integer");
+                at(ref.at, c) = v.template get<std::uint64_t>();
+            } else if constexpr (std::is_same_v<R, field::Array3>) {
+                at(ref.at, c) = numbers<3>(v, key);
+            } else if constexpr (std::is_same_v<R, field::Array9>) {
+                at(ref.at, c) = numbers<9>(v, key);
+            } else if constexpr (std::is_same_v<R, field::Choice>) {
+                if (!v.is_string()) fail("'" + key + "' must be a string");
+                ref.set(c, choiceIndex(f, v.template get<std::string>()));
+            } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
+                if (!v.is_object()) fail("'" + key + "' must be a JSON object");
+                auto& table = at(ref.at, c);
+                table.clear();
+                for (const auto& [name, x] : v.items()) {
+                    const std::string what = key + "." + name;
+                    if constexpr (std::is_same_v<R, field::MessageTicks>) {
+                        const std::int64_t t = integer(x, what);
+                        if (!f.range.contains(static_cast<double>(t))) {
+                            fail("'" + what + "' must be " + f.range.requirement() + " " + std::string(f.unit));
+                        }
+                        table[name] = static_cast<int>(t);
+                    } else {
+                        table[name] = number(x, what);
+                    }
+                }
+            } else if constexpr (std::is_same_v<R, field::Window>) {
+                at(ref.at, c) = window(v, key);
+            } else if constexpr (std::is_same_v<R, field::WindowList>) {
+                if (!v.is_array()) fail("'" + key + "' must be a list of [t0, t1] windows");
+                auto& list = at(ref.at, c);
+                list.clear();
+                for (std::size_t i = 0; i < v.size(); ++i) {
+                    const auto w = numbers<2>(v[i], key + "[" + std::to_string(i) + "]");
+                    list.emplace_back(w[0], w[1]);
+                }
+            }
+        },
+        f.ref);
+}
+
+json fieldJson(const ConfigField& f, const SilConfig& c) {
+    return std::visit(
+        [&](const auto& ref) -> json {
+            using R = std::decay_t<decltype(ref)>;
+            if constexpr (std::is_same_v<R, field::OptionalNumber>) {
+                const auto& v = at(ref.at, c);
+                return v ? json(*v) : json(nullptr);
+            } else if constexpr (std::is_same_v<R, field::Integer>) {
+                return ref.get(c);
+            } else if constexpr (std::is_same_v<R, field::Choice>) {
+                return std::string(ref.names[static_cast<std::size_t>(ref.get(c))]);
+            } else if constexpr (std::is_same_v<R, field::Window>) {
+                const auto& w = at(ref.at, c);
+                return w ? json::array({w->first, w->second}) : json(nullptr);
+            } else if constexpr (std::is_same_v<R, field::WindowList>) {
+                json list = json::array();
+                for (const TimeWindow& w : at(ref.at, c)) list.push_back(json::array({w.first, w.second}));
+                return list;
+            } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
+                json t = json::object();
+                for (const auto& [name, v] : at(ref.at, c)) t[name] = v;
+                return t;
+            } else {
+                return at(ref.at, c);
+            }
+        },
+        f.ref);
+}
+
+/// The keys allowed directly under `prefix` ("" or "fuzzy." ...): the next segment of every
+/// field's key below it.
+std::set<std::string, std::less<>> childKeys(std::string_view prefix) {
+    std::set<std::string, std::less<>> keys;
+    for (const ConfigField& f : configFields()) {
+        if (f.key.substr(0, prefix.size()) != prefix) continue;
+        const std::string_view rest = f.key.substr(prefix.size());
+        keys.emplace(rest.substr(0, rest.find('.')));
+    }
+    return keys;
+}
+
+void readObject(const json& j, const std::string& prefix, SilConfig& c) {
+    std::string where = "the configuration";
+    if (!prefix.empty()) where = std::string("'").append(prefix, 0, prefix.size() - 1).append("'");
+    if (!j.is_object()) fail(where + " must be a JSON object");
+    const auto allowed = childKeys(prefix);
+    for (const auto& [k, v] : j.items()) {
+        if (allowed.count(k) == 0) fail("unknown key '" + k + "' in " + where);
+        const std::string key = prefix + k;
+        if (const ConfigField* f = findConfigField(key)) {
+            readField(*f, v, c);
+        } else if (v.is_null()) {
+            // A whole object given as null: every key under it takes its default.
+            const SilConfig defaults = defaultConfig();
+            for (const ConfigField& g : configFields()) {
+                if (g.key.substr(0, key.size() + 1) == key + ".") readField(g, fieldJson(g, defaults), c);
+            }
+        } else {
+            readObject(v, key + ".", c);
+        }
+    }
+}
+
+}  // namespace
+
+nlohmann::json toJson(const SilConfig& c) {
+    json j = json::object();
+    for (const ConfigField& f : configFields()) j[pointerOf(f.key)] = fieldJson(f, c);
+    return j;
+}
+
+SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
+    SilConfig c = base;
+    readObject(j, "", c);
+    validate(c);
+    return c;
+}
+
+SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
+    std::ifstream f(path);
+    if (!f) throw std::invalid_argument("cannot open config file '" + path + "'");
+    json j;
+    try {
+        j = json::parse(f);
+    } catch (const json::parse_error& e) {
+        throw std::invalid_argument("config file '" + path + "' is not valid JSON (" + std::string(e.what()) + ")");
+    }
+    return fromJson(j, base);
+}
+
+}  // namespace fsmc::sim

@@ -1,0 +1,146 @@
+#include "fsmc/sim/run_outputs.hpp"
+
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
+#include "fsmc/sim/metrics.hpp"
+
+#include <charconv>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+namespace fsmc::sim {
+
+namespace {
+
+using nlohmann::json;
+
+/// Shortest text that reads back to the same double.
+void appendDouble(std::string& out, double v) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    out.append(buf, r.ptr);
+}
+
+void appendVec(std::string& out, const Eigen::Vector3d& v) {
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        out.push_back(',');
+        appendDouble(out, v(i));
+    }
+}
+
+void writeText(const std::filesystem::path& p, const std::string& text) {
+    std::ofstream f(p, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot open " + p.string() + " for writing");
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.close();
+    if (!f) throw std::runtime_error("cannot write " + p.string());
+}
+
+json optionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+json faultJson(const FaultCounters& f) {
+    return json{{"sent", f.sent},
+                {"dropped", f.dropped},
+                {"delayed", f.delayed},
+                {"duplicated", f.duplicated},
+                {"corrupted", f.corrupted},
+                {"blacked_out", f.blackedOut},
+                {"bus_off_refused", f.busOffRefused},
+                {"bus_off_lost", f.busOffLost}};
+}
+
+}  // namespace
+
+const char* trajectoryCsvHeader() noexcept {
+    return "t,phi,theta,psi,p,q,r,phi_ref,theta_ref,psi_ref,s1,s2,s3,sdot1,sdot2,sdot3,eta1,eta2,"
+           "eta3,l_cmd,m_cmd,n_cmd,l,m,n,d1,d2,d3";
+}
+
+nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
+    const RunMetrics m = computeMetrics(r.rows);
+    json s;
+    s["controller"] = nameOf(cfg.controller().kind);
+    s["numeric"] = nameOf(cfg.numeric);
+    s["seed"] = cfg.seed;
+    s["noise_dbw"] = optionalJson(cfg.noiseDbw);
+    s["noise_sample_rate_hz"] = 1.0 / cfg.dt();
+    s["dt"] = cfg.dt();
+    s["duration_s"] = cfg.duration;
+    s["ticks"] = r.rows.size();
+    static constexpr const char* kAxis[3] = {"phi", "theta", "psi"};
+    for (std::size_t a = 0; a < 3; ++a) {
+        const AxisMetrics& ax = m.axes[a];
+        s["axes"][kAxis[a]] = {{"target", ax.target},
+                               {"band_half_width", bandHalfWidth(ax.target)},
+                               {"final_error", ax.finalError},
+                               {"settling_time_s", optionalJson(ax.settlingTime)},
+                               {"settled", ax.settlingTime.has_value()},
+                               {"rms_error_after_6s", ax.rmsErrorAfter6s},
+                               {"peak_moment", ax.peakMoment},
+                               {"moment_total_variation", ax.momentTotalVariation}};
+    }
+    s["all_settled_by_6s"] = m.allSettledBy6s;
+    const loop::LoopStatus& ls = r.loopStatus;
+    s["loop"] = {{"ticks", ls.ticks},
+                 {"sensor_misses", ls.sensorMisses},
+                 {"tx_would_block", ls.txWouldBlock},
+                 {"tx_errors", ls.txErrors},
+                 {"saturated_frames", ls.saturatedFrames},
+                 {"saturated_ticks_per_axis", ls.saturatedAxis},
+                 {"non_finite_inputs", ls.nonFiniteInputs},
+                 {"non_finite_outputs", ls.nonFiniteOutputs},
+                 {"pitch_limited_ticks", ls.pitchLimitedTicks},
+                 {"arithmetic_overflow_ticks", ls.arithmeticOverflows}};
+    s["command_stream_sha256"] = r.commandStreamSha256;
+    s["bus"] = {{"frames_on_wire", r.framesOnWire},
+                {"frames_applied", r.vehicle.commandsApplied},
+                {"commands_rejected", r.vehicle.commandsRejected},
+                {"commands_wrong_crc", r.commandE2e.wrongCrc},
+                {"ticks_without_frame", r.vehicle.stepsWithoutCommand}};
+    if (cfg.faults.any()) {
+        s["faults"] = {{"fc_frames", faultJson(r.fcFaults)},
+                       {"vehicle_frames", faultJson(r.vehicleFaults)},
+                       {"sensor", {{"stuck_samples", r.vehicle.sensorStuckSamples},
+                                   {"noisy_samples", r.vehicle.sensorNoisySamples},
+                                   {"send_failures", r.vehicle.sendFailures}}}};
+    }
+    s["wall_s"] = r.wallSeconds;
+    s["realtime_factor"] = r.wallSeconds > 0.0 ? json(cfg.duration / r.wallSeconds) : json(nullptr);
+    return s;
+}
+
+void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, const SilResult& r,
+                     const nlohmann::json& extra) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
+
+    writeText(dir / "config.json", toJson(cfg).dump(2) + "\n");
+
+    std::string csv;
+    csv.reserve(r.rows.size() * 28 * 24 + 256);
+    csv += trajectoryCsvHeader();
+    csv += '\n';
+    for (const TrajectoryRow& row : r.rows) {
+        appendDouble(csv, row.t);
+        appendVec(csv, row.euler);
+        appendVec(csv, row.rates);
+        appendVec(csv, row.ref);
+        appendVec(csv, row.s);
+        appendVec(csv, row.sdot);
+        appendVec(csv, row.eta);
+        appendVec(csv, row.cmd);
+        appendVec(csv, row.applied);
+        appendVec(csv, row.d);
+        csv += '\n';
+    }
+    writeText(dir / "trajectory.csv", csv);
+
+    json s = summaryJson(cfg, r);
+    if (!extra.is_object()) throw std::logic_error("writeRunOutputs: the extra summary must be a JSON object");
+    for (const auto& [k, v] : extra.items()) s[k] = v;
+    writeText(dir / "summary.json", s.dump(2) + "\n");
+}
+
+}  // namespace fsmc::sim
