@@ -3,25 +3,12 @@
 # the same run byte for byte; command-line faults extend/override the file's; the written
 # config.json reproduces the run; bad values give one clear error line and a non-zero exit.
 set -u
-sil="$1"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0; passes=0
-ok()   { passes=$((passes + 1)); }
-fail() { fails=$((fails + 1)); echo "FAIL: $*"; }
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+cli_setup "$(dirname "$1")"
+sil="$CLI_BIN/fsmc-sil"
 
-expect_error() {  # expect_error DESCRIPTION NEEDLE ARGS...
-  local what="$1" needle="$2"; shift 2
-  "$sil" "$@" >"$tmp/out" 2>"$tmp/err" </dev/null
-  local rc=$?
-  local lines; lines=$(wc -l <"$tmp/err")
-  if [ "$rc" -ne 0 ] && [ "$lines" -eq 1 ] && grep -q "^fsmc-sil: error: " "$tmp/err" \
-     && grep -qF -- "$needle" "$tmp/err" && [ ! -s "$tmp/out" ] && [ ! -e "$tmp/x" ]; then
-    ok
-  else
-    fail "$what (rc=$rc, $lines stderr lines, needle '$needle'):"; cat "$tmp/err"; cat "$tmp/out"
-  fi
-}
+# sil_error CASE NEEDLE ARGS...: lib.sh's checker for fsmc-sil, which also wants no $tmp/x written.
+sil_error() { expect_error --absent "$tmp/x" fsmc-sil "$@"; }
 
 # Field $2 (dotted path) of JSON file $1.
 json_get() { python3 -c "import json,sys; v=json.load(open(sys.argv[1]))
@@ -74,31 +61,30 @@ if [ "$(json_get "$tmp/printed.json" faults.loss)" = '{"ATTITUDE": 0.01, "MOMENT
 if [ "$(json_get "$tmp/clean.json" faults.bus_off)" = '[]' ] && [ "$(json_get "$tmp/clean.json" faults.sensor_stuck)" = null ] \
    && [ "$(json_get "$tmp/clean.json" faults.sensor_noise.attitude_rad)" = 0.0 ]; then ok; else fail "clean config"; fi
 
-# 3. Bad values: one line, non-zero exit, nothing written.
+# 3. Bad values: one line, non-zero exit, nothing on stdout, nothing written.
 c=(--transport can --out "$tmp/x")
-expect_error "unknown message name"       "unknown message 'MOMENT'"  "${c[@]}" --fault-loss MOMENT=0.05
-expect_error "probability above 1"        "'faults.loss.MOMENT_CMD'"  "${c[@]}" --fault-loss MOMENT_CMD=1.5
-expect_error "negative probability"       "'faults.duplicate.RATES'"  "${c[@]}" --fault-duplicate RATES=-0.1
-expect_error "corrupt probability"        "'faults.corrupt.ATTITUDE'" "${c[@]}" --fault-corrupt ATTITUDE=2
-expect_error "not NAME=P"                 "--fault-loss"              "${c[@]}" --fault-loss MOMENT_CMD
-expect_error "non-numeric probability"    "--fault-loss"              "${c[@]}" --fault-loss MOMENT_CMD=lots
-expect_error "fractional delay"           "--fault-delay"             "${c[@]}" --fault-delay MOMENT_CMD=1.5
-expect_error "delay beyond 1000 ticks"    "'faults.delay_ticks.MOMENT_CMD'" "${c[@]}" --fault-delay MOMENT_CMD=5000
-expect_error "bus-off t1 <= t0"           "'faults.bus_off[0]'"       "${c[@]}" --fault-bus-off 2.05,2.0
-expect_error "bus-off t1 == t0"           "'faults.bus_off[0]'"       "${c[@]}" --fault-bus-off 2,2
-expect_error "bus-off one number"         "--fault-bus-off"           "${c[@]}" --fault-bus-off 2
-expect_error "bus-off non-numbers"        "--fault-bus-off"           "${c[@]}" --fault-bus-off a,b
-expect_error "blackout before t = 0"      "'faults.sensor_blackout'"  "${c[@]}" --fault-blackout -1,1
-expect_error "stuck t1 <= t0"             "'faults.sensor_stuck'"     "${c[@]}" --fault-stuck 3.2,3
-expect_error "negative sensor noise"      "'faults.sensor_noise.attitude_rad'" "${c[@]}" --fault-sensor-noise -0.001,0.01
-expect_error "sensor noise not numbers"   "--fault-sensor-noise"      "${c[@]}" --fault-sensor-noise 0.001,x
-expect_error "noise window t1 <= t0"      "'faults.sensor_noise.window'" "${c[@]}" --fault-sensor-noise 0.001,0.01 --fault-sensor-noise-window 5,4
-expect_error "non-numeric fault seed"     "--fault-seed"              "${c[@]}" --fault-seed many
-expect_error "faults need transport can"  "transport"                 --out "$tmp/x" --fault-bus-off 2,2.05
+sil_error    "unknown message name"       "unknown message 'MOMENT'"  "${c[@]}" --fault-loss MOMENT=0.05
+sil_error    "probability above 1"        "'faults.loss.MOMENT_CMD'"  "${c[@]}" --fault-loss MOMENT_CMD=1.5
+sil_error    "negative probability"       "'faults.duplicate.RATES'"  "${c[@]}" --fault-duplicate RATES=-0.1
+sil_error    "corrupt probability"        "'faults.corrupt.ATTITUDE'" "${c[@]}" --fault-corrupt ATTITUDE=2
+sil_error    "not NAME=P"                 "--fault-loss"              "${c[@]}" --fault-loss MOMENT_CMD
+sil_error    "non-numeric probability"    "--fault-loss"              "${c[@]}" --fault-loss MOMENT_CMD=lots
+sil_error    "fractional delay"           "--fault-delay"             "${c[@]}" --fault-delay MOMENT_CMD=1.5
+sil_error    "delay beyond 1000 ticks"    "'faults.delay_ticks.MOMENT_CMD'" "${c[@]}" --fault-delay MOMENT_CMD=5000
+sil_error    "bus-off t1 <= t0"           "'faults.bus_off[0]'"       "${c[@]}" --fault-bus-off 2.05,2.0
+sil_error    "bus-off t1 == t0"           "'faults.bus_off[0]'"       "${c[@]}" --fault-bus-off 2,2
+sil_error    "bus-off one number"         "--fault-bus-off"           "${c[@]}" --fault-bus-off 2
+sil_error    "bus-off non-numbers"        "--fault-bus-off"           "${c[@]}" --fault-bus-off a,b
+sil_error    "blackout before t = 0"      "'faults.sensor_blackout'"  "${c[@]}" --fault-blackout -1,1
+sil_error    "stuck t1 <= t0"             "'faults.sensor_stuck'"     "${c[@]}" --fault-stuck 3.2,3
+sil_error    "negative sensor noise"      "'faults.sensor_noise.attitude_rad'" "${c[@]}" --fault-sensor-noise -0.001,0.01
+sil_error    "sensor noise not numbers"   "--fault-sensor-noise"      "${c[@]}" --fault-sensor-noise 0.001,x
+sil_error    "noise window t1 <= t0"      "'faults.sensor_noise.window'" "${c[@]}" --fault-sensor-noise 0.001,0.01 --fault-sensor-noise-window 5,4
+sil_error    "non-numeric fault seed"     "--fault-seed"              "${c[@]}" --fault-seed many
+sil_error    "faults need transport can"  "transport"                 --out "$tmp/x" --fault-bus-off 2,2.05
 printf '{"transport":"can","faults":{"bus_off":[[3, 2]]}}' >"$tmp/badwin.json"
-expect_error "bad window in config.json"  "'faults.bus_off[0]'"       --config "$tmp/badwin.json" --out "$tmp/x"
+sil_error    "bad window in config.json"  "'faults.bus_off[0]'"       --config "$tmp/badwin.json" --out "$tmp/x"
 printf '{"transport":"can","faults":{"sensor_noise":{"attitude":0.1}}}' >"$tmp/badkey.json"
-expect_error "unknown sensor_noise key"   "'attitude'"                --config "$tmp/badkey.json" --out "$tmp/x"
+sil_error    "unknown sensor_noise key"   "'attitude'"                --config "$tmp/badkey.json" --out "$tmp/x"
 
-echo "$passes passed, $fails failed"
-[ "$fails" -eq 0 ]
+cli_summary

@@ -5,21 +5,14 @@
 # the final flush) and one whose CSV outgrows the 1 MiB buffer (the error shows mid-run) are tried.
 # The recording side (--can IF --out /dev/full) needs SocketCAN: tests/vcan/cases/log_burst.sh.
 set -u
-log_tool="$1"
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-pass=0; fail=0
-ok() { pass=$((pass + 1)); echo "ok: $1"; }
-bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+cli_setup "$(dirname "$1")"
+log_tool="$CLI_BIN/fsmc-log"
+CLI_VERBOSE=${CLI_VERBOSE-1}  # print every pass (set CLI_VERBOSE= to silence)
 
-# one_error_line NEEDLE ARGS...: fsmc-log ARGS exits 1 with exactly one line "fsmc-log: error: ...NEEDLE...".
-one_error_line() {
-  local needle="$1"; shift
-  "$log_tool" "$@" >"$tmp/out" 2>"$tmp/err" </dev/null
-  local rc=$?
-  if [ "$rc" -eq 1 ] && [ "$(wc -l <"$tmp/err")" -eq 1 ] && grep -q "^fsmc-log: error: " "$tmp/err" \
-     && grep -qF -- "$needle" "$tmp/err"; then ok "fsmc-log $*: $(cat "$tmp/err")"; else
-    bad "fsmc-log $* (rc=$rc, want 1 and one line with '$needle'): $(cat "$tmp/err")"; fi
-}
+# log_error CASE NEEDLE ARGS...: fsmc-log ARGS exits 1 with exactly one line
+# "fsmc-log: error: ...NEEDLE..." (and the rest of lib.sh's expect_error).
+log_error() { expect_error --status 1 fsmc-log "$@"; }
 
 # A small log (3 frames: a few hundred bytes of CSV) and a large one (40,000 frames of an unknown
 # ID: ~1.3 MB of CSV, more than the 1 MiB stdio buffer).
@@ -27,10 +20,10 @@ printf '(0000000001.000000) vcan0 7A5#0000000000000000\n(0000000001.000111) vcan
 awk 'BEGIN { for (i = 0; i < 40000; ++i) printf "(0000000001.%06d) vcan0 7A5#%02X00000000000000\n", i, i % 256 }' >"$tmp/large.log"
 
 for log in small large; do
-  one_error_line "cannot write CSV '/dev/full': No space left on device" --decode "$tmp/$log.log" --csv /dev/full
-  one_error_line "cannot write CSV '/dev/full': No space left on device" --decode "$tmp/$log.log" --csv /dev/full -q
+  log_error "$log log, disk full"      "cannot write CSV '/dev/full': No space left on device" --decode "$tmp/$log.log" --csv /dev/full
+  log_error "$log log, disk full, -q"  "cannot write CSV '/dev/full': No space left on device" --decode "$tmp/$log.log" --csv /dev/full -q
 done
-one_error_line "cannot open CSV '$tmp/no/such/dir/x.csv' for writing: No such file or directory" \
+log_error "CSV in a missing folder" "cannot open CSV '$tmp/no/such/dir/x.csv' for writing: No such file or directory" \
   --decode "$tmp/small.log" --csv "$tmp/no/such/dir/x.csv"
 
 # The same logs to a writable CSV: exit 0, every frame decoded, the CSV complete.
@@ -39,8 +32,7 @@ if "$log_tool" --decode "$tmp/large.log" --csv "$tmp/large.csv" >"$tmp/out" 2>"$
    && [ "$(wc -l <"$tmp/large.csv")" -eq 40001 ] && [ "$(tail -c 1 "$tmp/large.csv" | od -An -c | tr -d ' ')" = '\n' ]; then
   ok "fsmc-log --decode large.log --csv large.csv: 40,000 rows, complete"
 else
-  bad "fsmc-log --decode to a writable CSV: $(cat "$tmp/out" "$tmp/err")"
+  fail "fsmc-log --decode to a writable CSV: $(cat "$tmp/out" "$tmp/err")"
 fi
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+cli_summary
