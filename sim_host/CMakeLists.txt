@@ -38,3 +38,6 @@ foreach(tool fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch)
   target_link_libraries(${tool} PRIVATE fsmc_sil CLI11::CLI11)
   target_compile_options(${tool} PRIVATE -Wall -Wextra -Werror)
 endforeach()
+
+# Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
+add_subdirectory(pil)

@@ -80,6 +80,9 @@ endforeach()
 add_test(NAME pil.watchdog_kicks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/watchdog_kicks.sh
          ${PROJECT_SOURCE_DIR}/build/stm32f4/bin)
 set_tests_properties(pil.watchdog_kicks PROPERTIES LABELS pil TIMEOUT 60)
+# The PIL parts (sim_host/pil): child process, QEMU's argv, console markers, the SLCAN handshake
+# against a fake firmware on a socketpair (no QEMU needed).
+fsmc_add_test(test_pil_parts test_pil_parts.cpp LIBS fsmc_pil)
 
 # STM32F4 drivers against register fakes: the board's driver sources compiled for the host.
 file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)

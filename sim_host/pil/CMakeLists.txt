@@ -1,0 +1,12 @@
+# Processor-in-the-loop parts of fsmc-pil: a child process and a private temporary folder, QEMU's
+# command line, the firmware's console markers, and the SLCAN link's set-up and tear-down.
+add_library(fsmc_pil STATIC
+    src/error.cpp
+    src/process.cpp
+    src/qemu.cpp
+    src/console.cpp
+    src/slcan_link.cpp)
+target_include_directories(fsmc_pil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# fsmc_sil only for the number parser and gStopRequested (not in the public headers).
+target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux nlohmann_json::nlohmann_json PRIVATE fsmc_sil)
+target_compile_options(fsmc_pil PRIVATE -Wall -Wextra -Wshadow -Werror)

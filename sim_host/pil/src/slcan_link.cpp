@@ -1,0 +1,118 @@
+// The SLCAN link's set-up and tear-down (fsmc/pil/slcan_link.hpp).
+#include "fsmc/pil/slcan_link.hpp"
+
+#include "fsmc/pil/console.hpp"
+
+#include <cstring>
+#include <thread>
+
+namespace fsmc::pil {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Receive and drop the data frames that are waiting (the replies and acks are counted meanwhile).
+void dropFrames(SlcanBus& bus) {
+    fsmc::hal::CanFrame f{};
+    while (bus.receive(f) == fsmc::hal::IoResult::Done) {
+    }
+}
+
+}  // namespace
+
+std::string closedLine(ChildProcess& qemu, const fs::path& log, const std::string& when) {
+    const bool ended = qemu.waitExit(500);
+    return "QEMU closed the serial line " + when + (ended ? " and " + qemu.describeExit() : std::string()) +
+           consoleHint(log);
+}
+
+std::unique_ptr<SlcanBus> connectSlcan(const std::string& socketPath, ChildProcess& qemu, const fs::path& log,
+                                       Clock::time_point deadline) {
+    std::string err;
+    for (;;) {
+        checkStop();
+        if (!qemu.running()) throw PilError("QEMU " + qemu.describeExit() + " at start-up" + consoleHint(log));
+        if (auto bus = SlcanBus::open(socketPath, err)) return bus;
+        if (Clock::now() >= deadline) {
+            throw PilError("cannot connect to QEMU's serial socket " + socketPath + ": " + err);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+}
+
+std::string probeVersion(SlcanBus& bus, ChildProcess& qemu, const fs::path& log, Clock::time_point deadline,
+                         double timeoutS) {
+    std::string version;
+    std::uint64_t vSent = 0;
+    auto lastV = Clock::now() - std::chrono::seconds(1);
+    while (version.empty()) {
+        checkStop();
+        if (Clock::now() - lastV >= std::chrono::milliseconds(50)) {
+            (void)bus.sendCommand("V\r", 50);
+            ++vSent;
+            lastV = Clock::now();
+        }
+        (void)bus.waitReadable(10);
+        dropFrames(bus);
+        fsmc::hal::linux_can::SlcanReplyLine r{};
+        while (version.empty() && bus.takeReply(r)) {
+            if (r.command == 'V') version = r.args.data()[0] != '\0' ? r.args.data() : "?";
+        }
+        if (!version.empty()) break;
+        if (bus.peerClosed()) throw PilError(closedLine(qemu, log, "before the firmware answered 'V'"));
+        if (!qemu.running()) {
+            throw PilError("QEMU " + qemu.describeExit() + " before the firmware answered 'V'" + consoleHint(log));
+        }
+        if (Clock::now() >= deadline) {
+            throw PilError("the firmware did not answer 'V' on USART1 within " +
+                           std::to_string(static_cast<long long>(timeoutS)) + " s (" + std::to_string(vSent) +
+                           " sent)" + consoleHint(log));
+        }
+    }
+    return version;
+}
+
+void commandWithAck(SlcanBus& bus, ChildProcess& qemu, const char* cmd, int timeoutMs, const fs::path& log) {
+    const auto acks = bus.slcanCounters().acks;
+    const auto nacks = bus.slcanCounters().nacks;
+    const std::string shown = std::string(cmd).substr(0, std::strlen(cmd) - 1);
+    if (!bus.sendCommand(cmd, timeoutMs)) {
+        throw PilError("cannot send '" + shown + "' to the firmware: " +
+                       (bus.peerClosed() ? std::string("QEMU closed the serial line") : std::strerror(bus.lastErrno())));
+    }
+    const auto deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
+    for (;;) {
+        dropFrames(bus);
+        if (bus.slcanCounters().nacks != nacks) throw PilError("the firmware refused '" + shown + "' (answered BEL)");
+        if (bus.slcanCounters().acks != acks) return;
+        if (bus.peerClosed()) throw PilError(closedLine(qemu, log, "after '" + shown + "'"));
+        if (!qemu.running()) throw PilError("QEMU " + qemu.describeExit() + " after '" + shown + "'" + consoleHint(log));
+        checkStop();
+        if (Clock::now() >= deadline) {
+            throw PilError("the firmware did not answer '" + shown + "' within " + std::to_string(timeoutMs) +
+                           " ms (an SLCAN device answers '\\r')");
+        }
+        (void)bus.waitReadable(10);
+    }
+}
+
+void openChannel(SlcanBus& bus, ChildProcess& qemu, const fs::path& log, int timeoutMs) {
+    commandWithAck(bus, qemu, "S8\r", timeoutMs, log);
+    commandWithAck(bus, qemu, "O\r", timeoutMs, log);
+}
+
+bool closeChannel(SlcanBus& bus, ChildProcess& qemu, int timeoutMs) {
+    const auto acksBefore = bus.slcanCounters().acks;
+    if (!bus.sendCommand("C\r", 1000)) return false;
+    const auto deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
+    while (Clock::now() < deadline && !bus.peerClosed()) {
+        dropFrames(bus);
+        if (bus.slcanCounters().acks != acksBefore) return true;
+        if (!qemu.running()) break;
+        (void)bus.waitReadable(10);
+    }
+    return false;
+}
+
+}  // namespace fsmc::pil
