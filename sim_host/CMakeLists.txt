@@ -41,3 +41,4 @@ endforeach()
 
 # Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
 add_subdirectory(pil)
+target_link_libraries(fsmc-pil PRIVATE fsmc_pil)
