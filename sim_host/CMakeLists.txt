@@ -1,48 +1,69 @@
-# The simulated mini-UAV: rigid-body plant, RK4, reproducible disturbance.
-add_library(fsmc_plant STATIC
-    src/plant.cpp
-    src/noise.cpp)
-target_include_directories(fsmc_plant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(fsmc_plant PUBLIC Eigen3::Eigen)
+# The host side, in libraries by role. Each depends only on the ones above it:
+#
+#   fsmc_sim_plant    core/    the simulated mini-UAV's physics: rigid-body plant (RK4), the
+#                              reproducible disturbance                              (Eigen)
+#   fsmc_sim_core     core/    the simulation: configuration and its field table, the vehicle
+#                              node, fault injection, the lock-step routine, the in-process
+#                              runners, metrics, the Monte Carlo batch     (+ firmware, host HAL)
+#   fsmc_sim_formats  formats/ file and text formats: config.json, trajectory.csv/summary.json,
+#                              candump logs, the frame decoder, setpoint schedules, the number
+#                              parser, the command-stream digest           (+ nlohmann_json, OpenSSL)
+#   fsmc_sim_cli      cli/     the command-line layer: the one error line, option checks, stop
+#                              signals, a node's SocketCAN interface, --bus runs (+ CLI11, Linux HAL)
+#   fsmc_pil          pil/     processor-in-the-loop: child process, QEMU, console, SLCAN link
+#   app/                       the seven programs, thin mains over the above
+#
+# No library above the command-line layer links CLI11, OpenSSL's SSL parts or the Linux HAL.
+
+set(FSMC_HOST_WARNINGS -Wall -Wextra -Wshadow -Werror)
+
+add_library(fsmc_sim_plant STATIC core/src/plant.cpp core/src/noise.cpp)
+target_include_directories(fsmc_sim_plant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+target_link_libraries(fsmc_sim_plant PUBLIC Eigen3::Eigen)
 # The noise must be bit-identical on every compiler and CPU: no FMA contraction, no fast-math.
-target_compile_options(fsmc_plant PRIVATE -Wall -Wextra -Wconversion -Wshadow -Werror -ffp-contract=off)
+target_compile_options(fsmc_sim_plant PRIVATE ${FSMC_HOST_WARNINGS} -Wconversion -ffp-contract=off)
 
-# Software-in-the-loop: the firmware loop against the plant, over the host HAL.
-add_library(fsmc_sil STATIC
-    src/sil_config.cpp
-    src/config_json.cpp
-    src/run_outputs.cpp
-    src/run_record.cpp
-    src/bus_runner.cpp
-    src/sil_runner.cpp
-    src/metrics.cpp
-    src/sha256.cpp
-    src/vehicle_node.cpp
-    src/frame_decoder.cpp
-    src/candump_log.cpp
-    src/rt_pacer.cpp
-    src/cli_common.cpp
-    src/batch.cpp
-    src/fault_injection.cpp
-    src/number_parse.cpp)
-# fsmc-send's setpoint schedule parser (fuzzed by tests/fuzz/fuzz_schedule).
-target_sources(fsmc_sil PRIVATE src/schedule.cpp)
-target_include_directories(fsmc_sil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-find_package(OpenSSL REQUIRED)  # SHA-256 of the command stream
-target_link_libraries(fsmc_sil PUBLIC fsmc_plant fsmc_firmware fsmc_hal_host nlohmann_json::nlohmann_json
-                      PRIVATE OpenSSL::Crypto)
-target_compile_options(fsmc_sil PRIVATE -Wall -Wextra -Wshadow -Werror)
+add_library(fsmc_sim_core STATIC
+    core/src/sil_config.cpp
+    core/src/fault_injection.cpp
+    core/src/vehicle_node.cpp
+    core/src/sil_runner.cpp
+    core/src/metrics.cpp
+    core/src/batch.cpp)
+target_include_directories(fsmc_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+target_link_libraries(fsmc_sim_core PUBLIC fsmc_sim_plant fsmc_firmware fsmc_hal_host)
+target_compile_options(fsmc_sim_core PRIVATE ${FSMC_HOST_WARNINGS})
 
-target_link_libraries(fsmc_sil PUBLIC fsmc_hal_linux CLI11::CLI11)
+find_package(OpenSSL REQUIRED)  # SHA-256 of the command stream (libcrypto's EVP)
+add_library(fsmc_sim_formats STATIC
+    formats/src/number_parse.cpp
+    formats/src/config_json.cpp
+    formats/src/run_outputs.cpp
+    formats/src/run_record.cpp
+    formats/src/sha256.cpp
+    formats/src/candump_log.cpp
+    formats/src/frame_decoder.cpp
+    formats/src/schedule.cpp)
+target_include_directories(fsmc_sim_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/formats/include)
+target_link_libraries(fsmc_sim_formats PUBLIC fsmc_sim_core nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
+target_compile_options(fsmc_sim_formats PRIVATE ${FSMC_HOST_WARNINGS})
 
-# The programs: the single-process simulator and the CAN nodes and tools.
-foreach(tool fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch)
-  string(REPLACE "-" "_" src ${tool})
-  add_executable(${tool} app/${src}_main.cpp)
-  target_link_libraries(${tool} PRIVATE fsmc_sil CLI11::CLI11)
-  target_compile_options(${tool} PRIVATE -Wall -Wextra -Werror)
-endforeach()
+add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp)
+target_include_directories(fsmc_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/include)
+target_link_libraries(fsmc_sim_cli PUBLIC fsmc_sim_formats fsmc_hal_linux CLI11::CLI11)
+target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
 
 # Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
 add_subdirectory(pil)
+
+# The programs: the single-process simulator and the CAN nodes and tools.
+set(FSMC_PROGRAMS fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch)
+foreach(tool ${FSMC_PROGRAMS})
+  string(REPLACE "-" "_" src ${tool})
+  add_executable(${tool} app/${src}_main.cpp)
+  target_link_libraries(${tool} PRIVATE fsmc_sim_cli)
+  target_compile_options(${tool} PRIVATE -Wall -Wextra -Werror)
+endforeach()
 target_link_libraries(fsmc-pil PRIVATE fsmc_pil)
+# `cmake --build --preset host --target fsmc-programs` builds the seven programs and nothing else.
+add_custom_target(fsmc-programs DEPENDS ${FSMC_PROGRAMS})

@@ -10,19 +10,19 @@ function(fsmc_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-fsmc_add_test(test_plant test_plant.cpp LIBS fsmc_plant)
-fsmc_add_test(test_noise test_noise.cpp LIBS fsmc_plant)
+fsmc_add_test(test_plant test_plant.cpp LIBS fsmc_sim_plant)
+fsmc_add_test(test_noise test_noise.cpp LIBS fsmc_sim_plant)
 fsmc_add_test(test_fuzzy test_fuzzy.cpp LIBS fsmc_firmware)
-fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_plant)
+fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_sim_plant)
 fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_hal_host)
-fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sil)
-fsmc_add_test(test_config test_config.cpp LIBS fsmc_sil)
+fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_config test_config.cpp LIBS fsmc_sim_formats)
 
 # Benchmarks (not tests: run them with tools/bench; FSMC_BUILD_BENCHMARKS=OFF leaves them out).
 if(FSMC_BUILD_BENCHMARKS)
   add_executable(bench_fsmc bench/bench_fsmc.cpp)
-  target_link_libraries(bench_fsmc PRIVATE fsmc_sil benchmark::benchmark)
+  target_link_libraries(bench_fsmc PRIVATE fsmc_sim_core benchmark::benchmark)
 endif()
 
 # Command-line behaviour of fsmc-sil on bad and good input.
@@ -43,13 +43,13 @@ find_program(FSMC_ARM_NM arm-none-eabi-nm)
 add_test(NAME q16.no_float_in_q16_path
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/nofloat/check_no_float.sh
                  "${FSMC_ARM_CXX}" "${FSMC_ARM_NM}" ${PROJECT_SOURCE_DIR} ${EIGEN3_INCLUDE_DIR})
-fsmc_add_test(test_q16 test_q16.cpp LIBS fsmc_sil)
+fsmc_add_test(test_q16 test_q16.cpp LIBS fsmc_sim_formats)
 
 # The CAN protocol: end-to-end protection, the frame codecs, the DBC, the candump log format.
 fsmc_add_test(test_e2e test_e2e.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_protocol test_protocol.cpp LIBS fsmc_firmware)
-fsmc_add_test(test_dbc test_dbc.cpp LIBS fsmc_sil)
-fsmc_add_test(test_candump_log test_candump_log.cpp LIBS fsmc_sil)
+fsmc_add_test(test_dbc test_dbc.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_candump_log test_candump_log.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.python_can_reads_sample_log
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_can_reads_log.sh --sample)
 
@@ -65,7 +65,7 @@ if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
   target_compile_definitions(test_socketcan PRIVATE FSMC_NO_ALLOC_HOOKS)
 endif()
 add_test(NAME cli.can_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/can_tools.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
-fsmc_add_test(test_nodes test_nodes.cpp LIBS fsmc_sil)
+fsmc_add_test(test_nodes test_nodes.cpp LIBS fsmc_sim_core)
 
 # SocketCAN integration over vcan0 (label vcan): on the host when it has vcan, else in a QEMU VM.
 add_subdirectory(vcan)
@@ -92,14 +92,14 @@ target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
-fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sil)
-fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sil)
-fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sil)
+fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sim_core)
+fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sim_formats)
 
 # libFuzzer harnesses for every decoder (built with clang++ by the script), 12 s each.
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
 set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
-fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sil)
+fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.log_write_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/log_write_errors.sh $<TARGET_FILE:fsmc-log>)
 # fsmc-sil's --fault-* options: the same run as the same faults in config.json; bad values rejected.

@@ -12,7 +12,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/metrics.hpp"
-#include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/hal/linux/rt_pacer.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
@@ -297,7 +297,7 @@ TYPED_TEST(FailSafe, HugeRatesGiveNoNonFiniteCommand) {
 
 TEST(LoopOverrun, ATickThatRunsPastItsPeriodAndOneThatStartsLateAreBothSeen) {
     // Real time, but only lower bounds are asserted: a sleep lasts at least what was asked.
-    sim::RtPacer pacer(1'000'000);  // 1 ms
+    hal::linux_can::RtPacer pacer(1'000'000);  // 1 ms
     pacer.start();
     (void)pacer.waitNext();
     std::this_thread::sleep_for(std::chrono::milliseconds(3));  // the tick's work takes 3 periods

@@ -92,7 +92,7 @@ TEST(ProtocolLayout, TelemetrySAndEta) {
 }
 
 TEST(ProtocolLayout, MomentCommandProtectedByE2e) {
-    // moment_frame.hpp's example (l 0.1234, m -0.0001, n 1.0 N m, counter 5) once protected.
+    // The MOMENT_CMD example of docs/can-protocol.md (l 0.1234, m -0.0001, n 1.0 N m, counter 5) once protected.
     hal::CanFrame f = can::encodeMomentCommand(V3f(0.1234f, -0.0001f, 1.0f), 5);
     can::e2eProtect(f, 5);
     expectFrame(f, 0x100, Bytes{0xD2, 0x04, 0xFF, 0xFF, 0x10, 0x27, 0x05, 0x92});

@@ -14,7 +14,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
-#include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/hal/linux/rt_pacer.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -49,7 +49,7 @@ nlohmann::json e2eJson(const fsmc::can::E2eCounters& c) {
             {"wrong_crc", c.wrongCrc},   {"wrong_length", c.wrongLength}};
 }
 
-nlohmann::json statsJson(const fsmc::sim::JitterStats& s) {
+nlohmann::json statsJson(const fsmc::hal::linux_can::JitterStats& s) {
     return {{"periods", s.periods}, {"p50_us", s.p50Us}, {"p99_us", s.p99Us}, {"max_us", s.maxUs},
             {"deadline_misses", s.deadlineMisses}};
 }
@@ -62,11 +62,11 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
     const std::uint64_t periodNs = nc.periodNs;
-    const std::uint64_t t0 = fsmc::sim::RtPacer::nowNs();
+    const std::uint64_t t0 = fsmc::hal::linux_can::RtPacer::nowNs();
     const std::uint64_t endNs = ro.durationS > 0 ? t0 + static_cast<std::uint64_t>(ro.durationS * 1e9) : UINT64_MAX;
     std::uint64_t lastSampleNs = 0;
     bool sawSample = false;
-    fsmc::sim::RtPacer pacer(periodNs);
+    fsmc::hal::linux_can::RtPacer pacer(periodNs);
 
     auto measureLatency = [&] {
         const std::uint64_t stamp = node.lastSampleStampUs();
@@ -74,21 +74,21 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
     };
 
     if (ro.mode == "lockstep") {
-        while (!fsmc::sim::gStopRequested && fsmc::sim::RtPacer::nowNs() < endNs) {
+        while (!fsmc::sim::gStopRequested && fsmc::hal::linux_can::RtPacer::nowNs() < endNs) {
             if (node.poll() > 0) {
                 node.tick();
                 measureLatency();
                 sawSample = true;
-                lastSampleNs = fsmc::sim::RtPacer::nowNs();
+                lastSampleNs = fsmc::hal::linux_can::RtPacer::nowNs();
                 continue;
             }
-            const std::uint64_t now = fsmc::sim::RtPacer::nowNs();
+            const std::uint64_t now = fsmc::hal::linux_can::RtPacer::nowNs();
             if (sawSample && now - lastSampleNs > static_cast<std::uint64_t>(ro.idleExitMs) * 1'000'000u) break;
             (void)bus.waitReadable(50);
         }
     } else {
         pacer.start();
-        while (!fsmc::sim::gStopRequested && fsmc::sim::RtPacer::nowNs() < endNs) {
+        while (!fsmc::sim::gStopRequested && fsmc::hal::linux_can::RtPacer::nowNs() < endNs) {
             const bool startedLate = pacer.waitNext();  // woke a whole period or more late
             const bool fresh = node.poll() > 0;
             node.tick();
@@ -98,8 +98,8 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
     }
     (void)bus.syncOverflowCount();
 
-    const fsmc::sim::JitterStats lat = fsmc::sim::summariseLateness(latencyUs, 1e9);
-    const fsmc::sim::JitterStats jit = pacer.stats();
+    const fsmc::hal::linux_can::JitterStats lat = fsmc::hal::linux_can::summariseLateness(latencyUs, 1e9);
+    const fsmc::hal::linux_can::JitterStats jit = pacer.stats();
     const auto& ls = node.loop().status();
     const auto& nc2 = node.counters();
     nlohmann::json j;

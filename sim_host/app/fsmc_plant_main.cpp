@@ -11,7 +11,7 @@
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/run_outputs.hpp"
-#include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/hal/linux/rt_pacer.hpp"
 #include "fsmc/sim/sha256.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
@@ -28,7 +28,7 @@
 
 namespace {
 
-using fsmc::sim::RtPacer;
+using fsmc::hal::linux_can::RtPacer;
 
 int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("fsmc-plant", msg, code); }
 

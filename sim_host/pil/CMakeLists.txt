@@ -7,6 +7,6 @@ add_library(fsmc_pil STATIC
     src/console.cpp
     src/slcan_link.cpp)
 target_include_directories(fsmc_pil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# fsmc_sil only for the number parser and gStopRequested (not in the public headers).
-target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux nlohmann_json::nlohmann_json PRIVATE fsmc_sil)
-target_compile_options(fsmc_pil PRIVATE -Wall -Wextra -Wshadow -Werror)
+# The command-line layer for gStopRequested, the formats for the number parser.
+target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux nlohmann_json::nlohmann_json PRIVATE fsmc_sim_cli)
+target_compile_options(fsmc_pil PRIVATE ${FSMC_HOST_WARNINGS})

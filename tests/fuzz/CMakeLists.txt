@@ -17,14 +17,16 @@ set(FSMC_FUZZ_SECONDS 12 CACHE STRING "Seconds each fuzz harness runs in CTest")
 # The project sources the harnesses link, compiled instrumented (not the normal libraries, which
 # are built without sanitizer coverage).
 add_library(fsmc_fuzz_deps STATIC
-    ${FSMC_FUZZ_ROOT}/sim_host/src/frame_decoder.cpp
-    ${FSMC_FUZZ_ROOT}/sim_host/src/candump_log.cpp
-    ${FSMC_FUZZ_ROOT}/sim_host/src/sil_config.cpp
-    ${FSMC_FUZZ_ROOT}/sim_host/src/schedule.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/formats/src/frame_decoder.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/formats/src/candump_log.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/core/src/sil_config.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/formats/src/config_json.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/formats/src/schedule.cpp
+    ${FSMC_FUZZ_ROOT}/sim_host/formats/src/number_parse.cpp
     ${FSMC_FUZZ_ROOT}/hal/host/src/virtual_can_bus.cpp)
 target_include_directories(fsmc_fuzz_deps PUBLIC
     ${FSMC_FUZZ_ROOT}/firmware/include ${FSMC_FUZZ_ROOT}/hal/include
-    ${FSMC_FUZZ_ROOT}/hal/host/include ${FSMC_FUZZ_ROOT}/sim_host/include)
+    ${FSMC_FUZZ_ROOT}/hal/host/include ${FSMC_FUZZ_ROOT}/sim_host/core/include ${FSMC_FUZZ_ROOT}/sim_host/formats/include)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json QUIET)
 target_link_libraries(fsmc_fuzz_deps PUBLIC Eigen3::Eigen)

@@ -1,5 +1,5 @@
 // libFuzzer harness for fsmc-send's setpoint schedule parser ("t phi theta psi" lines),
-// fsmc::sim::parseSchedule (sim_host/src/schedule.cpp).
+// fsmc::sim::parseSchedule (sim_host/formats/src/schedule.cpp).
 //
 // The documented error path is std::invalid_argument with one line that names the source; any
 // other exception, a multi-line message, a crash or a sanitizer report is a failure. An accepted

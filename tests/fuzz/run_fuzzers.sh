@@ -36,21 +36,22 @@ OUT=$BUILD_DIR/fuzz
 mkdir -p "$OUT/obj"
 FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
-       -I"$SRC/firmware/include" -I"$SRC/hal/include" -I"$SRC/hal/host/include" -I"$SRC/sim_host/include"
+       -I"$SRC/firmware/include" -I"$SRC/hal/include" -I"$SRC/hal/host/include"
+       -I"$SRC/sim_host/core/include" -I"$SRC/sim_host/formats/include"
        -isystem /usr/include/eigen3)
 
 # Project sources each harness links (compiled once, shared; fuzzer-instrumented).
 declare -A DEPS=(
-    [fuzz_can_frames]="sim_host/src/frame_decoder.cpp sim_host/src/sil_config.cpp hal/host/src/virtual_can_bus.cpp"
+    [fuzz_can_frames]="sim_host/formats/src/frame_decoder.cpp sim_host/core/src/sil_config.cpp hal/host/src/virtual_can_bus.cpp"
     [fuzz_slcan]=""
-    [fuzz_candump]="sim_host/src/candump_log.cpp"
-    [fuzz_config]="sim_host/src/sil_config.cpp sim_host/src/config_json.cpp"
-    [fuzz_schedule]="sim_host/src/schedule.cpp sim_host/src/number_parse.cpp"
+    [fuzz_candump]="sim_host/formats/src/candump_log.cpp"
+    [fuzz_config]="sim_host/core/src/sil_config.cpp sim_host/formats/src/config_json.cpp"
+    [fuzz_schedule]="sim_host/formats/src/schedule.cpp sim_host/formats/src/number_parse.cpp"
 )
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up
 # because every object is rebuilt when any project header is newer than it).
-newest_header=$(find "$SRC/firmware/include" "$SRC/hal/include" "$SRC/hal/host/include" "$SRC/sim_host/include" \
+newest_header=$(find "$SRC/firmware/include" "$SRC/hal/include" "$SRC/hal/host/include" "$SRC/sim_host/core/include" "$SRC/sim_host/formats/include" \
                 -name '*.hpp' -printf '%T@\n' 2>/dev/null | sort -n | tail -1)
 compile() {  # compile SRC_REL OBJ
     local src=$SRC/$1 obj=$2

@@ -29,6 +29,6 @@ fsmc_add_vcan_case(realtime cases/realtime.sh)
 # "Nothing lost": fsmc-log under a 10 s full-rate burst (9,000 frames/s) with sequence counters,
 # and SIGTERM/SIGINT mid-burst. vcan_burst is the paced sender and the log checker.
 add_executable(vcan_burst vcan_burst.cpp)
-target_link_libraries(vcan_burst PRIVATE fsmc_sil)
+target_link_libraries(vcan_burst PRIVATE fsmc_sim_formats fsmc_hal_linux)
 target_compile_options(vcan_burst PRIVATE -Wall -Wextra -Werror)
 fsmc_add_vcan_case(log_burst cases/log_burst.sh)

@@ -1,11 +1,11 @@
-// Real-time pacing on absolute deadlines (clock_nanosleep, CLOCK_MONOTONIC) and the statistics of
-// how late each wake-up was: period jitter p50/p99/max and deadline misses.
+// Real-time pacing of a host loop on absolute deadlines (clock_nanosleep, CLOCK_MONOTONIC) and the
+// statistics of how late each wake-up was: period jitter p50/p99/max and deadline misses.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
-namespace fsmc::sim {
+namespace fsmc::hal::linux_can {
 
 struct JitterStats {
     std::uint64_t periods = 0;
@@ -39,4 +39,4 @@ private:
     std::vector<double> latenessUs_;
 };
 
-}  // namespace fsmc::sim
+}  // namespace fsmc::hal::linux_can

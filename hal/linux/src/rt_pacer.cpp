@@ -1,11 +1,11 @@
-#include "fsmc/sim/rt_pacer.hpp"
+#include "fsmc/hal/linux/rt_pacer.hpp"
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <ctime>
 
-namespace fsmc::sim {
+namespace fsmc::hal::linux_can {
 
 JitterStats summariseLateness(std::vector<double> v, double periodUs) {
     JitterStats s;
@@ -62,4 +62,4 @@ JitterStats RtPacer::stats() const {
     return s;
 }
 
-}  // namespace fsmc::sim
+}  // namespace fsmc::hal::linux_can
