@@ -46,8 +46,9 @@ constexpr Interval closed(double lo, double hi) { return {lo, hi, false, false};
 constexpr Interval integers(double lo, double hi) { return {lo, hi, false, false, true}; }
 constexpr Interval any() { return {}; }
 
-// A member of SilConfig as the table's accessor type.
-#define FSMC_AT(T, expr) static_cast<Member<T>>([](SilConfig& c) -> T& { return c.expr; })
+// A member of SilConfig as the table's accessor type (T a type, expr a member path: neither can be
+// parenthesised).
+#define FSMC_AT(T, expr) static_cast<Member<T>>([](SilConfig& c) -> T& { return c.expr; })  // NOLINT(bugprone-macro-parentheses)
 // An enumeration member as a choice among `names`.
 #define FSMC_CHOICE(expr, Enum, names)                                              \
     field::Choice {                                                                 \
@@ -62,7 +63,7 @@ constexpr Interval any() { return {}; }
     }
 
 // clang-format off
-const std::array kFields{
+constexpr std::array kFields{
     ConfigField{"dt", field::Number{FSMC_AT(double, fc.controller.dt)}, closed(1e-5, 0.1), "s",
                 "control period; noise sample period"},
     ConfigField{"substeps", FSMC_INTEGER(substeps, int), integers(1, 1000), "", "RK4 steps per period"},

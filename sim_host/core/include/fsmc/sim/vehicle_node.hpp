@@ -128,18 +128,18 @@ private:
     Plant plant_;
     DisturbanceGenerator noise_;
     can::E2eReceiver cmdRx_;
-    std::int64_t k_ = 0;
     GaussianNoise sensorNoise_;  ///< unit variance, scaled per signal; stream kSensorNoiseStream
-    bool haveLastSample_ = false;
+    std::int64_t k_ = 0;
     Eigen::Vector3d lastEuler_ = Eigen::Vector3d::Zero(), lastRates_ = Eigen::Vector3d::Zero();
-    bool gotCommand_ = false;
     Eigen::Vector3d applied_ = Eigen::Vector3d::Zero();
     FcView busView_{};                 ///< the FC as the bus shows it
     std::optional<FcView> directView_;  ///< this step's view handed over by setFcView()
     std::vector<TrajectoryRow> rows_;
-    bool keepRows_ = true;
     VehicleCounters counters_{};
     std::function<void(const hal::CanFrame&)> commandTap_;
+    bool haveLastSample_ = false;
+    bool gotCommand_ = false;
+    bool keepRows_ = true;
 };
 
 }  // namespace fsmc::sim
