@@ -148,11 +148,24 @@ TEST(CandumpFormat, FormatIntoBufferRespectsCapacity) {
 // ---------------------------------------------------------------------------------------------
 // Parsing hand-written lines
 
+/// The error a line is rejected with ("" when it parses or is blank).
+std::string errorOf(std::string_view line) {
+    try {
+        (void)parseCandumpLine(line);
+    } catch (const std::invalid_argument& e) {
+        return e.what();
+    }
+    return "";
+}
+
 CandumpRecord mustParse(std::string_view line) {
-    std::string error;
-    auto r = parseCandumpLine(line, error);
-    EXPECT_TRUE(r.has_value()) << "line: " << line << "\nerror: " << error;
-    EXPECT_TRUE(error.empty());
+    std::optional<CandumpRecord> r;
+    try {
+        r = parseCandumpLine(line);
+    } catch (const std::invalid_argument& e) {
+        ADD_FAILURE() << "line: " << line << "\nerror: " << e.what();
+    }
+    EXPECT_TRUE(r.has_value()) << "line: " << line;
     return r.value_or(CandumpRecord{});
 }
 
@@ -204,9 +217,8 @@ TEST(CandumpParse, LenientWhereTheToolsAre) {
 
 TEST(CandumpParse, BlankAndCommentLinesAreSkippedWithoutError) {
     for (std::string_view line : {"", "\n", "   \t \r\n", "# Setting locale failed", "#(1.000000) vcan0 123#00"}) {
-        std::string error = "stale";
-        EXPECT_FALSE(parseCandumpLine(line, error).has_value()) << line;
-        EXPECT_TRUE(error.empty()) << line << ": " << error;
+        EXPECT_FALSE(parseCandumpLine(line).has_value()) << line;
+        EXPECT_EQ(errorOf(line), "") << line;
     }
 }
 
@@ -214,9 +226,8 @@ TEST(CandumpParse, BlankAndCommentLinesAreSkippedWithoutError) {
 // Malformed lines: one sentence naming the problem
 
 void expectError(std::string_view line, std::string_view needle) {
-    std::string error;
-    const auto r = parseCandumpLine(line, error);
-    EXPECT_FALSE(r.has_value()) << "accepted: " << line;
+    const std::string error = errorOf(line);
+    EXPECT_FALSE(error.empty()) << "accepted: " << line;
     EXPECT_NE(error.find(needle), std::string::npos) << "line: " << line << "\nerror: " << error
                                                       << "\nexpected to contain: " << needle;
     EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
@@ -293,8 +304,7 @@ TEST(CandumpParseErrors, TrailingGarbageAndSeparators) {
 }
 
 TEST(CandumpParseErrors, ControlCharactersAreShownEscaped) {
-    std::string error;
-    EXPECT_FALSE(parseCandumpLine(std::string_view("(1.000000) vcan0 123#0\x01", 23), error).has_value());
+    const std::string error = errorOf(std::string_view("(1.000000) vcan0 123#0\x01", 23));
     EXPECT_NE(error.find("\\x01"), std::string::npos) << error;
 }
 
@@ -315,9 +325,8 @@ TEST(CandumpRoundTrip, RandomFrames) {
         const std::string iface = (i % 2 == 0) ? "vcan0" : "can" + std::to_string(i % 7);
 
         const std::string line = formatCandumpLine(f, iface, ts, remote);
-        std::string error;
-        const auto r = parseCandumpLine(line, error);
-        ASSERT_TRUE(r.has_value()) << line << ": " << error;
+        const auto r = parseCandumpLine(line);
+        ASSERT_TRUE(r.has_value()) << line;
         EXPECT_EQ(r->frame, f) << line;
         EXPECT_EQ(r->timestampUs, ts) << line;
         EXPECT_EQ(r->interface, iface);
@@ -333,7 +342,7 @@ TEST(CandumpWriter, WritesLinesAndBuffersUntilFlush) {
     TempPath p("fsmc-candump-writer");
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open(p.str(), error)) << error;
+    ASSERT_NO_THROW(w.open(p.str()));
     EXPECT_TRUE(w.isOpen());
     ASSERT_TRUE(w.write(makeFrame(0x123, false, {0xDE, 0xAD, 0xBE, 0xEF}), "vcan0", 1469439874299654u));
     ASSERT_TRUE(w.write(makeFrame(0x1ABCDE0F, true, {}), "vcan0", 1469439874299655u));
@@ -361,7 +370,7 @@ TEST(CandumpWriter, FileHoldsOnlyWholeLinesBetweenFlushes) {
     TempPath p("fsmc-candump-whole-lines");
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open(p.str(), error)) << error;
+    ASSERT_NO_THROW(w.open(p.str()));
     const std::size_t lineBytes = formatCandumpLine(makeFrame(0x7A5, false, {0, 0, 0, 0, 0, 0, 0, 0}), "vcan0", 0).size() + 1;
     const std::uint64_t lines = 3 * CandumpLogWriter::kBufferBytes / lineBytes;  // the buffer is written out twice
     for (std::uint64_t i = 0; i < lines; ++i) {
@@ -378,8 +387,8 @@ TEST(CandumpWriter, FileHoldsOnlyWholeLinesBetweenFlushes) {
     std::string line;
     std::uint64_t n = 0;
     while (std::getline(in, line)) {
-        const auto rec = parseCandumpLine(line, error);
-        ASSERT_TRUE(rec) << "line " << n + 1 << ": " << error;
+        const auto rec = parseCandumpLine(line);
+        ASSERT_TRUE(rec) << "line " << n + 1;
         EXPECT_EQ(rec->frame.data[0], static_cast<std::uint8_t>(n));
         ++n;
     }
@@ -392,7 +401,7 @@ TEST(CandumpWriter, InvalidFrameIsRejectedAndCountedWithoutFailingTheFile) {
     TempPath p("fsmc-candump-reject");
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open(p.str(), error)) << error;
+    ASSERT_NO_THROW(w.open(p.str()));
     EXPECT_FALSE(w.write(makeFrame(0x800, false, {}), "vcan0", 0));
     EXPECT_FALSE(w.write(makeFrame(0x1, false, {}), "bad name", 0));
     EXPECT_EQ(w.rejected(), 2u);
@@ -405,7 +414,7 @@ TEST(CandumpWriter, InvalidFrameIsRejectedAndCountedWithoutFailingTheFile) {
 TEST(CandumpWriter, WriteToDevFullReportsTheErrorOnFlushAndClose) {
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open("/dev/full", error)) << error;
+    ASSERT_NO_THROW(w.open("/dev/full"));
     EXPECT_TRUE(w.write(makeFrame(0x123, false, {1}), "vcan0", 1)) << "buffered, not yet written";
     EXPECT_FALSE(w.flush());
     EXPECT_TRUE(w.failed());
@@ -419,7 +428,7 @@ TEST(CandumpWriter, WriteToDevFullReportsTheErrorOnFlushAndClose) {
 TEST(CandumpWriter, DevFullErrorOnCloseWithoutFlush) {
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open("/dev/full", error)) << error;
+    ASSERT_NO_THROW(w.open("/dev/full"));
     ASSERT_TRUE(w.write(makeFrame(0x1, false, {}), "vcan0", 1));
     EXPECT_FALSE(w.close());
     EXPECT_NE(w.error().find("No space left on device"), std::string::npos) << w.error();
@@ -428,7 +437,7 @@ TEST(CandumpWriter, DevFullErrorOnCloseWithoutFlush) {
 TEST(CandumpWriter, DevFullErrorWhenTheBufferFills) {
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open("/dev/full", error)) << error;
+    ASSERT_NO_THROW(w.open("/dev/full"));
     const CanFrame f = makeFrame(0x1FFFFFFF, true, {1, 2, 3, 4, 5, 6, 7, 8});
     bool refused = false;
     for (int i = 0; i < 100000 && !refused; ++i) refused = !w.write(f, "vcan0", static_cast<std::uint64_t>(i));
@@ -442,7 +451,7 @@ TEST(CandumpWriter, DestructorPrintsAnUnreportedError) {
     {
         CandumpLogWriter w;
         std::string error;
-        ASSERT_TRUE(w.open("/dev/full", error)) << error;
+        ASSERT_NO_THROW(w.open("/dev/full"));
         ASSERT_TRUE(w.write(makeFrame(0x1, false, {}), "vcan0", 1));
     }
     const std::string err = testing::internal::GetCapturedStderr();
@@ -455,7 +464,7 @@ TEST(CandumpWriter, DestructorIsQuietAfterClose) {
     {
         CandumpLogWriter w;
         std::string error;
-        ASSERT_TRUE(w.open("/dev/full", error)) << error;
+        ASSERT_NO_THROW(w.open("/dev/full"));
         ASSERT_TRUE(w.write(makeFrame(0x1, false, {}), "vcan0", 1));
         EXPECT_FALSE(w.close());
     }
@@ -465,7 +474,13 @@ TEST(CandumpWriter, DestructorIsQuietAfterClose) {
 TEST(CandumpWriter, OpenFailureNamesTheFile) {
     CandumpLogWriter w;
     std::string error;
-    EXPECT_FALSE(w.open("/nonexistent-dir-fsmc/x.log", error));
+    try {
+        w.open("/nonexistent-dir-fsmc/x.log");
+        ADD_FAILURE() << "opened";
+    } catch (const std::runtime_error& e) {
+        error = e.what();
+    }
+    EXPECT_EQ(w.error(), error);
     EXPECT_NE(error.find("cannot create candump log '/nonexistent-dir-fsmc/x.log'"), std::string::npos) << error;
     EXPECT_NE(error.find("No such file or directory"), std::string::npos) << error;
     EXPECT_FALSE(w.write(makeFrame(0x1, false, {}), "vcan0", 1));
@@ -489,7 +504,6 @@ TEST(CandumpReader, ReadsFramesSkipsBlankAndCommentLines) {
         lines.push_back(line);
         return true;
     });
-    EXPECT_TRUE(res.ok) << res.error;
     EXPECT_EQ(res.records, 3u);
     EXPECT_EQ(res.lines, 5u);
     ASSERT_EQ(got.size(), 3u);
@@ -505,40 +519,51 @@ TEST(CandumpReader, ErrorCarriesPathAndLineNumber) {
     TempPath p("fsmc-candump-bad");
     spit(p.str(), "(1.000000) vcan0 123#00\n# comment\n(2.000000) vcan0 123#ABC\n(3.000000) vcan0 123#00\n");
     std::size_t seen = 0;
-    const auto res = fsmc::sim::readCandumpFile(p.str(), [&](const CandumpRecord&, std::size_t) {
-        ++seen;
-        return true;
-    });
-    EXPECT_FALSE(res.ok);
+    std::string error;
+    try {
+        (void)fsmc::sim::readCandumpFile(p.str(), [&](const CandumpRecord&, std::size_t) {
+            ++seen;
+            return true;
+        });
+        ADD_FAILURE() << "read to the end";
+    } catch (const std::invalid_argument& e) {
+        error = e.what();
+    }
     EXPECT_EQ(seen, 1u);
-    EXPECT_EQ(res.error.rfind(p.str() + ":3: odd number of hex digits", 0), 0u) << res.error;
+    EXPECT_EQ(error.rfind(p.str() + ":3: odd number of hex digits", 0), 0u) << error;
 }
 
 TEST(CandumpReader, IteratorInterface) {
     TempPath p("fsmc-candump-iter");
     spit(p.str(), "(1.000000) vcan0 123#00\n(2.000000) vcan0 123#0\n");
     fsmc::sim::CandumpReader reader;
-    std::string error;
-    ASSERT_TRUE(reader.open(p.str(), error)) << error;
+    ASSERT_NO_THROW(reader.open(p.str()));
     CandumpRecord r;
-    ASSERT_TRUE(reader.next(r, error)) << error;
+    ASSERT_TRUE(reader.next(r));
     EXPECT_EQ(reader.lineNumber(), 1u);
-    EXPECT_FALSE(reader.next(r, error));
-    EXPECT_EQ(error, p.str() + ":2: odd number of hex digits (1) in the data '0': each byte is two digits");
+    try {
+        (void)reader.next(r);
+        ADD_FAILURE() << "the bad line was accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_STREQ(e.what(), (p.str() + ":2: odd number of hex digits (1) in the data '0': each byte is two digits").c_str());
+    }
 }
 
 TEST(CandumpReader, CallbackCanStop) {
     TempPath p("fsmc-candump-stop");
     spit(p.str(), "(1.000000) vcan0 123#00\n(2.000000) vcan0 123#01\n(3.000000) vcan0 bad\n");
     const auto res = fsmc::sim::readCandumpFile(p.str(), [](const CandumpRecord&, std::size_t) { return false; });
-    EXPECT_TRUE(res.ok);
-    EXPECT_EQ(res.records, 1u);
+    EXPECT_EQ(res.records, 1u);  // stopped before the bad third line
+    EXPECT_EQ(res.lines, 1u);
 }
 
 TEST(CandumpReader, MissingFile) {
-    const auto res = fsmc::sim::readCandumpFile("/nonexistent-fsmc.log", [](const CandumpRecord&, std::size_t) { return true; });
-    EXPECT_FALSE(res.ok);
-    EXPECT_EQ(res.error, "cannot open candump log '/nonexistent-fsmc.log': No such file or directory");
+    try {
+        (void)fsmc::sim::readCandumpFile("/nonexistent-fsmc.log", [](const CandumpRecord&, std::size_t) { return true; });
+        ADD_FAILURE() << "opened";
+    } catch (const std::runtime_error& e) {
+        EXPECT_STREQ(e.what(), "cannot open candump log '/nonexistent-fsmc.log': No such file or directory");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -554,7 +579,7 @@ TEST(CandumpInterop, PythonCanReadsOurLog) {
     TempPath p("fsmc-candump-pycan");
     CandumpLogWriter w;
     std::string error;
-    ASSERT_TRUE(w.open(p.str(), error)) << error;
+    ASSERT_NO_THROW(w.open(p.str()));
     std::mt19937 rng(7);
     for (int i = 0; i < 500; ++i) {
         CanFrame f;

@@ -171,16 +171,15 @@ int main(int argc, char** argv) {
     if (!dec.openCsv(csvPath, err)) return fail(err);
 
     if (!decodePath.empty()) {
-        fsmc::sim::CandumpReader reader;
-        if (!reader.open(decodePath, err)) return fail(err);
-        fsmc::sim::CandumpRecord rec;
-        std::uint64_t n = 0;
-        bool csvOk = true;
-        while (csvOk && reader.next(rec, err)) {
-            csvOk = dec.take(rec.frame, rec.interface, rec.timestampUs);
-            ++n;
+        try {
+            fsmc::sim::CandumpReader reader;
+            reader.open(decodePath);
+            fsmc::sim::CandumpRecord rec;
+            bool csvOk = true;
+            while (csvOk && reader.next(rec)) csvOk = dec.take(rec.frame, rec.interface, rec.timestampUs);
+        } catch (const std::exception& e) {
+            return fail(e.what());  // the reader names the file and line
         }
-        if (!err.empty()) return fail(err);  // the reader names the file and line
         if (!dec.closeCsv(err)) return fail(err);  // "cannot write CSV 'PATH': <strerror>"
         if (!quiet) dec.report(stdout);
         return 0;
@@ -199,7 +198,13 @@ int main(int argc, char** argv) {
     auto bus = fsmc::hal::linux_can::SocketCanBus::open(o, err);
     if (!bus) return fail(err);
     fsmc::sim::CandumpLogWriter log;
-    if (!outLog.empty() && !log.open(outLog, err)) return fail(err);
+    if (!outLog.empty()) {
+        try {
+            log.open(outLog);
+        } catch (const std::exception& e) {
+            return fail(e.what());
+        }
+    }
     fsmc::sim::installStopHandlers();
 
     using Clock = std::chrono::steady_clock;

@@ -1,12 +1,14 @@
-# Processor-in-the-loop parts of fsmc-pil: a child process and a private temporary folder, QEMU's
-# command line, the firmware's console markers, and the SLCAN link's set-up and tear-down.
+# Processor-in-the-loop: a child process and a private temporary folder, QEMU's command line, the
+# firmware's console markers, the SLCAN link's set-up and tear-down, and the run itself (runPil).
 add_library(fsmc_pil STATIC
     src/error.cpp
     src/process.cpp
     src/qemu.cpp
     src/console.cpp
-    src/slcan_link.cpp)
+    src/slcan_link.cpp
+    src/pil_run.cpp)
 target_include_directories(fsmc_pil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# The command-line layer for gStopRequested, the formats for the number parser.
+# The command-line layer for gStopRequested, the formats for the number parser and the run's files,
+# the core for the vehicle and the lock-step routine.
 target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux nlohmann_json::nlohmann_json PRIVATE fsmc_sim_cli)
 target_compile_options(fsmc_pil PRIVATE ${FSMC_HOST_WARNINGS})

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -27,10 +28,15 @@ bool sameRecord(const CandumpRecord& a, const CandumpRecord& b) {
 }
 
 void oneLine(std::string_view line) {
-    std::string error;
-    const auto rec = fsmc::sim::parseCandumpLine(line, error);
-    if (!rec) return;  // blank/comment (empty error) or rejected (error set): both fine
-    if (!error.empty()) die("parsed a record but also set an error", line);
+    std::optional<fsmc::sim::CandumpRecord> rec;
+    try {
+        rec = fsmc::sim::parseCandumpLine(line);
+    } catch (const std::invalid_argument& e) {
+        // Rejected: one sentence, no line break.
+        if (std::string_view(e.what()).find('\n') != std::string_view::npos) die("a rejection with a line break", line);
+        return;
+    }
+    if (!rec) return;  // blank or comment line
     if (rec->frame.dlc > 8) die("parsed a frame with DLC > 8", line);
     if (rec->frame.timestampUs != rec->timestampUs) die("frame.timestampUs != timestampUs", line);
     if (rec->interface.empty() || !fsmc::sim::isValidCandumpInterface(rec->interface)) {
@@ -48,12 +54,14 @@ void oneLine(std::string_view line) {
         fsmc::sim::formatCandumpLineTo(buf, sizeof buf, rec->frame, rec->interface, rec->timestampUs, rec->remote);
     if (n == 0 || std::string_view(buf, n) != out) die("formatCandumpLineTo disagrees with formatCandumpLine", line);
     if (out.size() > fsmc::sim::kCandumpMaxLine) die("formatted line longer than kCandumpMaxLine", line);
-    std::string error2;
-    const auto back = fsmc::sim::parseCandumpLine(out, error2);
-    if (!back) {
-        std::fprintf(stderr, "re-parse error: %s\n  formatted: '%s'\n", error2.c_str(), out.c_str());
+    std::optional<fsmc::sim::CandumpRecord> back;
+    try {
+        back = fsmc::sim::parseCandumpLine(out);
+    } catch (const std::invalid_argument& e) {
+        std::fprintf(stderr, "re-parse error: %s\n  formatted: '%s'\n", e.what(), out.c_str());
         die("re-formatted line does not parse", line);
     }
+    if (!back) die("re-formatted line is blank", line);
     if (!sameRecord(*rec, *back)) {
         std::fprintf(stderr, "  formatted: '%s'\n", out.c_str());
         die("re-formatted line parses to a different record", line);

@@ -144,9 +144,10 @@ int check(const std::string& path, std::uint32_t id, bool prefix, std::uint64_t 
     }
 
     fsmc::sim::CandumpReader reader;
-    std::string err;
-    if (!reader.open(path, err)) {
-        std::printf("vcan_burst: %s\n", err.c_str());
+    try {
+        reader.open(path);
+    } catch (const std::exception& e) {
+        std::printf("vcan_burst: %s\n", e.what());
         return 1;
     }
     // Every counter seen, so that a failure says what happened: frames missing, duplicated, or
@@ -155,7 +156,15 @@ int check(const std::string& path, std::uint32_t id, bool prefix, std::uint64_t 
     std::vector<bool> seen;
     std::uint64_t n = 0, dups = 0, outOfOrder = 0, maxSeq = 0, firstUs = 0, lastUs = 0;
     std::size_t firstBad = 0;
-    while (reader.next(rec, err)) {
+    auto next = [&] {
+        try {
+            return reader.next(rec);
+        } catch (const std::exception& e) {
+            std::printf("vcan_burst: %s\n", e.what());
+            std::exit(1);
+        }
+    };
+    while (next()) {
         if (rec.frame.id != id || rec.frame.extended || rec.frame.dlc != 8 || rec.remote) {
             std::printf("vcan_burst: %s:%zu: not an 8-byte frame of ID %03X\n", path.c_str(), reader.lineNumber(), id);
             return 1;
@@ -176,10 +185,6 @@ int check(const std::string& path, std::uint32_t id, bool prefix, std::uint64_t 
         if (n == 0) firstUs = rec.timestampUs;
         lastUs = rec.timestampUs;
         ++n;
-    }
-    if (!err.empty()) {
-        std::printf("vcan_burst: %s\n", err.c_str());
-        return 1;
     }
     std::uint64_t missing = 0;
     for (const bool b : seen) missing += b ? 0 : 1;

@@ -53,10 +53,7 @@ std::string_view nextField(std::string_view line, std::size_t& pos) noexcept {
     return line.substr(start, pos - start);
 }
 
-std::optional<CandumpRecord> fail(std::string& error, std::string message) {
-    error = std::move(message);
-    return std::nullopt;
-}
+[[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
 
 }  // namespace
 
@@ -136,8 +133,7 @@ std::string formatCandumpLine(const CandumpRecord& record) {
     return formatCandumpLine(record.frame, record.interface, record.timestampUs, record.remote);
 }
 
-std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string& error) {
-    error.clear();
+std::optional<CandumpRecord> parseCandumpLine(std::string_view line) {
     while (!line.empty() && (isBlank(line.back()) || line.back() == '\r' || line.back() == '\n')) {
         line.remove_suffix(1);
     }
@@ -147,14 +143,14 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
     // --- (seconds.microseconds)
     if (line.front() != '(') {
         if (isBlank(line.front())) {
-            return fail(error, "line starts with white space: a candump line starts with '(' in the first column");
+            fail("line starts with white space: a candump line starts with '(' in the first column");
         }
-        return fail(error, "missing '(' at the start: a candump line starts with the time stamp "
+        fail("missing '(' at the start: a candump line starts with the time stamp "
                            "'(seconds.microseconds)', e.g. '(1469439874.299654) vcan0 123#DEADBEEF'");
     }
     const std::size_t close = line.find(')');
     if (close == std::string_view::npos) {
-        return fail(error, "missing ')' after the time stamp " + quoted(line.substr(0, line.find_first_of(" \t"))));
+        fail("missing ')' after the time stamp " + quoted(line.substr(0, line.find_first_of(" \t"))));
     }
     const std::string_view stamp = line.substr(1, close - 1);
     const std::size_t dot = stamp.find('.');
@@ -169,14 +165,14 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
     };
     if (dot == std::string_view::npos || !allDigits(secText) || !allDigits(fracText) || fracText.size() != 6 ||
         secText.size() > 20) {
-        return fail(error, "bad time stamp " + quoted(line.substr(0, close + 1)) +
+        fail("bad time stamp " + quoted(line.substr(0, close + 1)) +
                            ": expected (seconds.microseconds) with exactly 6 digits after the '.'");
     }
     std::uint64_t seconds = 0;
     for (char c : secText) {
         const auto d = static_cast<std::uint64_t>(c - '0');
         if (seconds > (kMaxSeconds - d) / 10) {
-            return fail(error, "time stamp " + quoted(line.substr(0, close + 1)) + " is too large for microseconds in 64 bits");
+            fail("time stamp " + quoted(line.substr(0, close + 1)) + " is too large for microseconds in 64 bits");
         }
         seconds = seconds * 10 + d;
     }
@@ -189,71 +185,71 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
 
     std::size_t pos = close + 1;
     if (pos < line.size() && !isBlank(line[pos])) {
-        return fail(error, "missing space after the time stamp " + quoted(line.substr(0, close + 1)));
+        fail("missing space after the time stamp " + quoted(line.substr(0, close + 1)));
     }
 
     // --- interface
     const std::string_view iface = nextField(line, pos);
-    if (iface.empty()) return fail(error, "missing the interface name after the time stamp");
+    if (iface.empty()) fail("missing the interface name after the time stamp");
     if (iface.find('#') != std::string_view::npos) {
-        return fail(error, "missing the interface name between the time stamp and the frame " + quoted(iface));
+        fail("missing the interface name between the time stamp and the frame " + quoted(iface));
     }
     if (!isValidCandumpInterface(iface)) {
-        return fail(error, "bad interface name " + quoted(iface) + ": a name is 1 to 15 characters without '#()'");
+        fail("bad interface name " + quoted(iface) + ": a name is 1 to 15 characters without '#()'");
     }
     rec.interface.assign(iface);
 
     // --- frame: <id>#<data> | <id>#R[dlc] | <id>##<flags><data> (FD, rejected)
     const std::string_view frameText = nextField(line, pos);
-    if (frameText.empty()) return fail(error, "missing the frame after the interface name " + quoted(iface));
+    if (frameText.empty()) fail("missing the frame after the interface name " + quoted(iface));
     const std::size_t hash = frameText.find('#');
     if (hash == std::string_view::npos) {
-        return fail(error, "missing '#' between the CAN ID and the data in " + quoted(frameText));
+        fail("missing '#' between the CAN ID and the data in " + quoted(frameText));
     }
     const std::string_view idText = frameText.substr(0, hash);
     std::string_view dataText = frameText.substr(hash + 1);
 
     if (idText.size() != 3 && idText.size() != 8) {
         if (idText.size() == 5) {
-            return fail(error, "CAN XL frame " + quoted(frameText) + " (5-digit priority ID): only classic CAN frames are supported");
+            fail("CAN XL frame " + quoted(frameText) + " (5-digit priority ID): only classic CAN frames are supported");
         }
-        return fail(error, "bad CAN ID " + quoted(idText) + ": it must be 3 (standard) or 8 (extended) hex digits, not " +
+        fail("bad CAN ID " + quoted(idText) + ": it must be 3 (standard) or 8 (extended) hex digits, not " +
                            std::to_string(idText.size()));
     }
     std::uint32_t id = 0;
     for (char c : idText) {
         const int v = hexValue(c);
-        if (v < 0) return fail(error, "bad CAN ID " + quoted(idText) + ": " + quoted(std::string_view(&c, 1)) + " is not a hex digit");
+        if (v < 0) fail("bad CAN ID " + quoted(idText) + ": " + quoted(std::string_view(&c, 1)) + " is not a hex digit");
         id = (id << 4) | static_cast<std::uint32_t>(v);
     }
     const bool extended = idText.size() == 8;
     if (!extended && id > 0x7FFu) {
-        return fail(error, "bad CAN ID " + quoted(idText) + ": a standard (3-digit) ID is at most 7FF");
+        fail("bad CAN ID " + quoted(idText) + ": a standard (3-digit) ID is at most 7FF");
     }
     if (extended && (id & kErrFlag) != 0) {
-        return fail(error, "error frame " + quoted(frameText) + " (CAN_ERR_FLAG set in the ID): only data and remote frames are supported");
+        fail("error frame " + quoted(frameText) + " (CAN_ERR_FLAG set in the ID): only data and remote frames are supported");
     }
     if (extended && id > 0x1FFFFFFFu) {
-        return fail(error, "bad CAN ID " + quoted(idText) + ": an extended (8-digit) ID is at most 1FFFFFFF");
+        fail("bad CAN ID " + quoted(idText) + ": an extended (8-digit) ID is at most 1FFFFFFF");
     }
     rec.frame.id = id;
     rec.frame.extended = extended;
 
     if (!dataText.empty() && dataText.front() == '#') {
-        return fail(error, "CAN FD frame " + quoted(frameText) + " ('##'): only classic CAN frames are supported");
+        fail("CAN FD frame " + quoted(frameText) + " ('##'): only classic CAN frames are supported");
     }
     if (dataText.find(':') != std::string_view::npos) {
-        return fail(error, "CAN XL frame " + quoted(frameText) + " (':' header fields): only classic CAN frames are supported");
+        fail("CAN XL frame " + quoted(frameText) + " (':' header fields): only classic CAN frames are supported");
     }
     if (dataText.find('#') != std::string_view::npos) {
-        return fail(error, "stray '#' after the data in " + quoted(frameText) + ": a frame is <id>#<data>");
+        fail("stray '#' after the data in " + quoted(frameText) + ": a frame is <id>#<data>");
     }
     if (dataText.find('.') != std::string_view::npos) {
-        return fail(error, "'.' between data bytes in " + quoted(frameText) +
+        fail("'.' between data bytes in " + quoted(frameText) +
                            " is cansend syntax, not log syntax: write the data as one hex string");
     }
     if (const std::size_t us = dataText.find('_'); us != std::string_view::npos) {
-        return fail(error, "raw DLC suffix " + quoted(dataText.substr(us)) + " (len8_dlc, DLC > 8) in " + quoted(frameText) +
+        fail("raw DLC suffix " + quoted(dataText.substr(us)) + " (len8_dlc, DLC > 8) in " + quoted(frameText) +
                            " is not supported: a classic frame here has DLC 0..8");
     }
 
@@ -261,22 +257,22 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
         rec.remote = true;
         const std::string_view dlcText = dataText.substr(1);
         if (dlcText.size() > 1 || (dlcText.size() == 1 && (dlcText[0] < '0' || dlcText[0] > '8'))) {
-            return fail(error, "bad remote-request length " + quoted(dataText) + " in " + quoted(frameText) +
+            fail("bad remote-request length " + quoted(dataText) + " in " + quoted(frameText) +
                                ": 'R' may be followed by one DLC digit 0..8 (DLC > 8 is not classic CAN)");
         }
         rec.frame.dlc = dlcText.empty() ? std::uint8_t{0} : static_cast<std::uint8_t>(dlcText[0] - '0');
     } else {
         for (char c : dataText) {
             if (hexValue(c) < 0) {
-                return fail(error, "bad hex digit " + quoted(std::string_view(&c, 1)) + " in the data " + quoted(dataText));
+                fail("bad hex digit " + quoted(std::string_view(&c, 1)) + " in the data " + quoted(dataText));
             }
         }
         if (dataText.size() % 2 != 0) {
-            return fail(error, "odd number of hex digits (" + std::to_string(dataText.size()) + ") in the data " +
+            fail("odd number of hex digits (" + std::to_string(dataText.size()) + ") in the data " +
                                quoted(dataText) + ": each byte is two digits");
         }
         if (dataText.size() > 2u * hal::CanFrame::kMaxData) {
-            return fail(error, std::to_string(dataText.size() / 2) + " data bytes in " + quoted(frameText) +
+            fail(std::to_string(dataText.size() / 2) + " data bytes in " + quoted(frameText) +
                                ": a classic CAN frame carries at most 8 (DLC > 8)");
         }
         rec.frame.dlc = static_cast<std::uint8_t>(dataText.size() / 2);
@@ -291,11 +287,11 @@ std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string
         if (dir == "R" || dir == "T") {
             rec.direction = dir[0];
         } else {
-            return fail(error, "unexpected " + quoted(dir) + " after the frame: only a direction 'R' or 'T' may follow it");
+            fail("unexpected " + quoted(dir) + " after the frame: only a direction 'R' or 'T' may follow it");
         }
         const std::string_view extra = nextField(line, pos);
         if (!extra.empty()) {
-            return fail(error, "unexpected " + quoted(extra) + " after the direction '" + std::string(1, rec.direction) + "'");
+            fail("unexpected " + quoted(extra) + " after the direction '" + std::string(1, rec.direction) + "'");
         }
     }
     return rec;
@@ -316,11 +312,8 @@ void CandumpLogWriter::fail(const std::string& what, int err) {
     if (error_.empty()) error_ = what + " candump log '" + path_ + "': " + std::strerror(err);
 }
 
-bool CandumpLogWriter::open(const std::string& path, std::string& error) {
-    if (fd_ >= 0) {
-        error = "candump log writer is already open on '" + path_ + "'";
-        return false;
-    }
+void CandumpLogWriter::open(const std::string& path) {
+    if (fd_ >= 0) throw std::logic_error("candump log writer is already open on '" + path_ + "'");
     path_ = path;
     error_.clear();
     used_ = 0;
@@ -328,16 +321,13 @@ bool CandumpLogWriter::open(const std::string& path, std::string& error) {
     rejected_ = 0;
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
     if (fd < 0) {
-        error = "cannot create candump log '" + path + "': " + std::strerror(errno);
-        error_ = error;
-        closedByUser_ = true;  // nothing was written; open() already reported
-        return false;
+        error_ = "cannot create candump log '" + path + "': " + std::strerror(errno);
+        closedByUser_ = true;  // nothing was written; open() reports it
+        throw std::runtime_error(error_);
     }
     if (!buffer_) buffer_ = std::make_unique<char[]>(kBufferBytes);
     fd_ = fd;
     closedByUser_ = false;
-    error.clear();
-    return true;
 }
 
 bool CandumpLogWriter::writeOut(const char* data, std::size_t size) {
@@ -423,46 +413,37 @@ CandumpReader::~CandumpReader() {
     std::free(buf_);
 }
 
-bool CandumpReader::open(const std::string& path, std::string& error) {
+void CandumpReader::open(const std::string& path) {
     if (file_ != nullptr) (void)std::fclose(static_cast<std::FILE*>(file_));  // read-only: see the destructor
     path_ = path;
     line_ = 0;
     file_ = std::fopen(path.c_str(), "re");
-    if (file_ == nullptr) {
-        error = "cannot open candump log '" + path + "': " + std::strerror(errno);
-        return false;
-    }
-    error.clear();
-    return true;
+    if (file_ == nullptr) throw std::runtime_error("cannot open candump log '" + path + "': " + std::strerror(errno));
 }
 
-bool CandumpReader::next(CandumpRecord& record, std::string& error) {
-    error.clear();
-    if (file_ == nullptr) {
-        error = "candump reader is not open";
-        return false;
-    }
+bool CandumpReader::next(CandumpRecord& record) {
+    if (file_ == nullptr) throw std::logic_error("candump reader is not open");
     auto* f = static_cast<std::FILE*>(file_);
     for (;;) {
         errno = 0;
         const ssize_t n = ::getline(&buf_, &cap_, f);
         if (n < 0) {
             if (std::ferror(f) != 0) {
-                error = path_ + ":" + std::to_string(line_ + 1) + ": cannot read: " +
-                        std::strerror(errno != 0 ? errno : EIO);
+                throw std::runtime_error(path_ + ":" + std::to_string(line_ + 1) + ": cannot read: " +
+                                         std::strerror(errno != 0 ? errno : EIO));
             }
             return false;
         }
         ++line_;
-        std::string lineError;
-        auto rec = parseCandumpLine(std::string_view(buf_, static_cast<std::size_t>(n)), lineError);
+        std::optional<CandumpRecord> rec;
+        try {
+            rec = parseCandumpLine(std::string_view(buf_, static_cast<std::size_t>(n)));
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(path_ + ":" + std::to_string(line_) + ": " + e.what());
+        }
         if (rec) {
             record = std::move(*rec);
             return true;
-        }
-        if (!lineError.empty()) {
-            error = path_ + ":" + std::to_string(line_) + ": " + lineError;
-            return false;
         }
         // blank or comment line: next
     }
@@ -472,20 +453,13 @@ CandumpReadResult readCandumpFile(const std::string& path,
                                   const std::function<bool(const CandumpRecord&, std::size_t)>& onRecord) {
     CandumpReadResult result;
     CandumpReader reader;
-    if (!reader.open(path, result.error)) return result;
+    reader.open(path);
     CandumpRecord rec;
-    std::string error;
-    while (reader.next(rec, error)) {
+    while (reader.next(rec)) {
         ++result.records;
-        if (!onRecord(rec, reader.lineNumber())) {
-            result.lines = reader.lineNumber();
-            result.ok = true;
-            return result;
-        }
+        if (!onRecord(rec, reader.lineNumber())) break;
     }
     result.lines = reader.lineNumber();
-    result.error = error;
-    result.ok = error.empty();
     return result;
 }
 

@@ -8,8 +8,7 @@ namespace fsmc::sim {
 
 RunRecorder::RunRecorder(const RecordOptions& o) : o_(o) {
     if (o_.busLogPath.empty()) return;
-    std::string err;
-    if (!log_.open(o_.busLogPath, err)) throw std::runtime_error(err);
+    log_.open(o_.busLogPath);
     logging_ = true;
 }
 

@@ -73,16 +73,16 @@ std::size_t formatCandumpLineTo(char* out, std::size_t capacity, const hal::CanF
                                             std::uint64_t timestampUs, bool remote = false);
 [[nodiscard]] std::string formatCandumpLine(const CandumpRecord& record);
 
-/// Parse one line (with or without its '\n'). A frame line gives a record. A blank or comment line
-/// gives nullopt and leaves `error` empty; a malformed line gives nullopt and one sentence in
-/// `error`.
-[[nodiscard]] std::optional<CandumpRecord> parseCandumpLine(std::string_view line, std::string& error);
+/// Parse one line (with or without its '\n'). A frame line gives a record, a blank or comment line
+/// nullopt; a malformed line throws std::invalid_argument with one sentence naming the problem.
+[[nodiscard]] std::optional<CandumpRecord> parseCandumpLine(std::string_view line);
 
 /// Writes a candump log through a large buffer (kBufferBytes), so a write is a memcpy and the
-/// file sees few large writes. Errors are sticky: the first failure is kept in error(), later
-/// writes return false, and close() returns false. The destructor closes; if closing there fails,
-/// or an error was never followed by close(), it prints the error on stderr, so no write error is
-/// lost silently.
+/// file sees few large writes. open() throws; after that, errors are sticky (the host's one
+/// exception to "throw on failure", docs/architecture.md: a sink keeps what it was given and says
+/// so at close): the first failure is kept in error(), later writes return false, and close()
+/// returns false. The destructor closes; if closing there fails, or an error was never followed by
+/// close(), it prints the error on stderr, so no write error is lost silently.
 class CandumpLogWriter {
 public:
     static constexpr std::size_t kBufferBytes = std::size_t{1} << 20;
@@ -92,8 +92,8 @@ public:
     CandumpLogWriter(const CandumpLogWriter&) = delete;
     CandumpLogWriter& operator=(const CandumpLogWriter&) = delete;
 
-    /// Create or truncate `path`. False with a sentence in `error` (and error()).
-    [[nodiscard]] bool open(const std::string& path, std::string& error);
+    /// Create or truncate `path`; throws std::runtime_error with a sentence naming it (also in error()).
+    void open(const std::string& path);
     /// Append one line. False if the writer is not open or has failed before (see error()), if
     /// the buffer had to be written out and that failed (error() set, sticky), or if the frame or
     /// interface name is invalid: such a frame is not logged, counted in rejected(), and does not
@@ -139,11 +139,11 @@ public:
     CandumpReader(const CandumpReader&) = delete;
     CandumpReader& operator=(const CandumpReader&) = delete;
 
-    /// False with a sentence in `error` if the file cannot be opened.
-    [[nodiscard]] bool open(const std::string& path, std::string& error);
-    /// The next frame line: true with `record` filled. False at the end of the file (`error`
-    /// empty) or on a malformed line or read failure: `error` is "PATH:LINE: sentence".
-    [[nodiscard]] bool next(CandumpRecord& record, std::string& error);
+    /// Throws std::runtime_error with a sentence naming the file when it cannot be opened.
+    void open(const std::string& path);
+    /// The next frame line: true with `record` filled, false at the end of the file. A malformed
+    /// line throws std::invalid_argument, a read failure std::runtime_error: "PATH:LINE: sentence".
+    [[nodiscard]] bool next(CandumpRecord& record);
     /// 1-based number of the line last read (0 before the first).
     [[nodiscard]] std::size_t lineNumber() const noexcept { return line_; }
 
@@ -156,14 +156,13 @@ private:
 };
 
 struct CandumpReadResult {
-    bool ok = false;             ///< true: read to the end (or the callback stopped); false: see error
     std::size_t records = 0;     ///< frame lines handed to the callback
     std::size_t lines = 0;       ///< lines read, including blank and comment lines
-    std::string error;           ///< "PATH:LINE: sentence" or "cannot open ..."
 };
 
-/// Call `onRecord(record, lineNumber)` for every frame line of `path`, in order. Stops at the
-/// first malformed line (reported with its line number) or when the callback returns false.
+/// Call `onRecord(record, lineNumber)` for every frame line of `path`, in order, until the end or
+/// until the callback returns false. Throws as CandumpReader does (a malformed line:
+/// std::invalid_argument "PATH:LINE: sentence"; the file: std::runtime_error).
 CandumpReadResult readCandumpFile(const std::string& path,
                                   const std::function<bool(const CandumpRecord&, std::size_t)>& onRecord);
 

@@ -1,0 +1,49 @@
+// One processor-in-the-loop run: the firmware image in QEMU, its USART1 an SLCAN line to the
+// simulated vehicle (the same VehicleNode and lock-step routine as fsmc-plant), the run's files
+// written once (config.json, trajectory.csv, summary.json with the firmware's FSMC-STATS under
+// "pil", qemu.log). fsmc-pil is the command line over runPil().
+//
+// The handshake on the serial line (SLCAN, Lawicel command set; slcan_link.hpp):
+//   host: "V\r" every 50 ms until the firmware answers "Vhhss\r" (QEMU drops bytes that arrive
+//         before the firmware enables its USART, so the first ones are lost);
+//   host: "S8\r" (1 Mbit/s), firmware: "\r";  host: "O\r" (open), firmware: "\r";
+//   frames both ways ("tIIILDD..\r"; the firmware may answer each with "z\r");
+//   host: "C\r" (close), firmware: "\r", prints "FSMC-STATS key=value ..." and exits through
+//         semihosting with status 0.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace fsmc::pil {
+
+struct PilOptions {
+    std::string image;                    ///< firmware ELF
+    std::string configPath;               ///< JSON configuration of the vehicle and scenario ("" none)
+    std::string outDir = "out/pil";
+    std::string qemu = "qemu-system-arm";
+    std::optional<double> duration, noiseDbw;
+    std::optional<std::uint64_t> seed;
+    std::optional<int> icount;            ///< QEMU -icount shift=K
+    bool noNoise = false;
+    double timeoutS = 600.0;              ///< the whole run [s]
+    double readyTimeoutS = 30.0;          ///< the firmware's first answer [s]
+    int replyTimeoutMs = 5000;            ///< a step's command [ms]
+};
+
+/// What the run did, for the program's one line.
+struct PilReport {
+    std::string imageName;
+    std::int64_t steps = 0;
+    double loopWallS = 0.0;
+    double dt = 0.0;
+    std::uint64_t commandsApplied = 0, commandsRejected = 0;
+    std::string statsText;                ///< the firmware's FSMC-STATS pairs, " key=value ..."
+};
+
+/// Run it. Throws PilError (one sentence, with the exit status) when the run fails; the outputs
+/// are written before a failure of the firmware's own ending is reported.
+[[nodiscard]] PilReport runPil(const PilOptions& o);
+
+}  // namespace fsmc::pil

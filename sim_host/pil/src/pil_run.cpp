@@ -1,0 +1,223 @@
+#include "fsmc/pil/pil_run.hpp"
+
+#include "fsmc/hal/linux/slcan_bus.hpp"
+#include "fsmc/pil/console.hpp"
+#include "fsmc/pil/error.hpp"
+#include "fsmc/pil/process.hpp"
+#include "fsmc/pil/qemu.hpp"
+#include "fsmc/pil/slcan_link.hpp"
+#include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/config_json.hpp"
+#include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/run_outputs.hpp"
+#include "fsmc/sim/sha256.hpp"
+#include "fsmc/sim/sil_runner.hpp"
+#include "fsmc/sim/vehicle_node.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+namespace fsmc::pil {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using hal::linux_can::SlcanBus;
+
+/// What ChildProcess adds to "cannot run 'PROG': No such file or directory".
+constexpr const char* kQemuMissingHint = "install it: apt-get install qemu-system-arm, or pass --qemu PATH";
+
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+}  // namespace
+
+PilReport runPil(const PilOptions& o) {
+    // ---- configuration
+    fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
+    if (!o.configPath.empty()) cfg = fsmc::sim::loadConfigFile(o.configPath, cfg);
+    nlohmann::json patch = nlohmann::json::object();
+    if (o.duration) patch["duration"] = *o.duration;
+    if (o.seed) patch["seed"] = *o.seed;
+    if (o.noiseDbw) patch["noise_dbw"] = *o.noiseDbw;
+    if (o.noNoise) patch["noise_dbw"] = nullptr;
+    patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
+    cfg = fsmc::sim::fromJson(patch, cfg);
+
+    std::error_code ec;
+    const fs::path image = fs::absolute(o.image, ec);
+    if (fs::is_directory(image, ec)) throw PilError("firmware image '" + o.image + "' is a directory, not an ELF file");
+    if (!fs::is_regular_file(image, ec)) {
+        throw PilError("firmware image '" + o.image +
+                       "' not found (build it: cmake --preset stm32f4 && cmake --build --preset stm32f4)");
+    }
+    const fs::path outDir = o.outDir;
+    fs::create_directories(outDir, ec);
+    if (ec) throw PilError("cannot create " + outDir.string() + ": " + ec.message());
+    const fs::path log = outDir / "qemu.log";
+
+    // ---- QEMU
+    TempDir tmp;
+    const fs::path sock = tmp.path() / "slcan.sock";
+    QemuOptions qo;
+    qo.program = o.qemu;
+    qo.image = image;
+    qo.socketPath = sock;
+    qo.icountShift = o.icount;
+    fsmc::sim::installStopHandlers();
+    const auto wallStart = Clock::now();
+    const auto runDeadline = wallStart + std::chrono::milliseconds(static_cast<long long>(o.timeoutS * 1000.0));
+    auto checkBudget = [&](const std::string& where) {
+        if (Clock::now() >= runDeadline) {
+            throw PilError("the run took longer than --timeout " + std::to_string(static_cast<long long>(o.timeoutS)) +
+                           " s (" + where + ")");
+        }
+    };
+    ChildProcess qemu;
+    qemu.start(qemuArgv(qo), log, kQemuMissingHint);
+
+    // ---- the serial line: connect to QEMU's socket, wait for the firmware's 'V' answer, S8, O
+    const auto readyDeadline =
+        std::min(runDeadline, wallStart + std::chrono::milliseconds(static_cast<long long>(o.readyTimeoutS * 1000.0)));
+    std::unique_ptr<SlcanBus> bus = connectSlcan(sock.string(), qemu, log, readyDeadline);
+    const std::string version = probeVersion(*bus, qemu, log, readyDeadline, o.readyTimeoutS);
+    const double handshakeS = secondsSince(wallStart);
+    openChannel(*bus, qemu, log, 2000);
+
+    // ---- lock-step, as fsmc-plant
+    fsmc::sim::VehicleNode vehicle(cfg, *bus);
+    fsmc::sim::Sha256 digest;
+    vehicle.setCommandTap([&](const fsmc::hal::CanFrame& f) { digest.update(f.data.data(), 6); });
+    const std::int64_t n = fsmc::sim::tickCount(cfg);
+    const auto loop0 = Clock::now();
+    std::uint64_t failuresBefore = 0;
+    Clock::time_point deadline;
+    (void)fsmc::sim::runSteps(
+        vehicle, n,
+        [&](std::int64_t k) {
+            checkStop();
+            checkBudget("at step " + std::to_string(k) + " of " + std::to_string(n));
+            failuresBefore = vehicle.counters().sendFailures;
+        },
+        [&](std::int64_t k) {
+            if (vehicle.counters().sendFailures != failuresBefore) {
+                if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
+                throw PilError("cannot send the sensor frames of step " + std::to_string(k) + " to the firmware: " +
+                               std::strerror(bus->lastErrno()));
+            }
+            deadline = Clock::now() + std::chrono::milliseconds(o.replyTimeoutMs);
+        },
+        [&](std::int64_t k) {
+            if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
+            if (!qemu.running()) {
+                throw PilError("QEMU " + qemu.describeExit() + " at step " + std::to_string(k) + consoleHint(log));
+            }
+            checkStop();
+            const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+            if (left <= 0) {
+                throw PilError("no MOMENT_CMD from the firmware within " + std::to_string(o.replyTimeoutMs) +
+                               " ms at step " + std::to_string(k) + consoleHint(log));
+            }
+            (void)bus->waitReadable(static_cast<int>(std::min<long long>(left, 100)));
+            return true;
+        });
+    const double loopWall = secondsSince(loop0);
+
+    // ---- close: the firmware answers, prints FSMC-STATS and exits through semihosting
+    const bool closeAcked = closeChannel(*bus, qemu, 5000);
+    const int exitWaitMs = static_cast<int>(std::clamp<long long>(
+        std::chrono::duration_cast<std::chrono::milliseconds>(runDeadline - Clock::now()).count(), 1000, 10000));
+    const bool exitedByItself = qemu.waitExit(exitWaitMs);
+    if (!exitedByItself) qemu.kill();
+    const auto slc = bus->slcanCounters();
+    const auto busCounters = bus->counters();
+    bus.reset();
+
+    // ---- outputs
+    const std::string console = readFile(log);
+    const auto stats = findMarker(console, "FSMC-STATS");
+    const auto ready = findMarker(console, "FSMC-READY");
+    // The image decides the arithmetic it ran.
+    if (const std::string num = reportedNumeric(ready, stats); !num.empty()) cfg.numeric = fsmc::sim::parseNumeric(num);
+
+    fsmc::sim::SilResult r;
+    fsmc::sim::takeVehicleResults(vehicle, r);
+    r.commandStreamSha256 = digest.hex();
+    r.wallSeconds = loopWall;
+    r.framesOnWire = busCounters.txFrames + busCounters.rxFrames;
+
+    // summary.json += "pil": the firmware's FSMC-STATS pairs and how the run went.
+    nlohmann::json pil = stats ? stats->pairs : nlohmann::json::object();
+    if (stats && !stats->words.empty()) pil["words"] = stats->words;
+    nlohmann::json readyJson = nullptr;
+    if (ready) {
+        readyJson = ready->pairs;
+        if (!ready->words.empty()) readyJson["words"] = ready->words;
+    }
+    const auto& sc = vehicle.counters();
+    pil["runner"] = {
+        {"image", image.string()},
+        {"qemu", o.qemu},
+        {"icount_shift", o.icount ? nlohmann::json(*o.icount) : nlohmann::json(nullptr)},
+        {"slcan_version", version},
+        {"ready", readyJson},
+        {"stats_line", stats.has_value()},
+        {"qemu_exit_status", exitedByItself ? nlohmann::json(qemu.exitStatus()) : nlohmann::json(nullptr)},
+        {"close_acknowledged", closeAcked},
+        {"handshake_wall_s", handshakeS},
+        {"total_wall_s", secondsSince(wallStart)},
+        {"vehicle",
+         {{"commands_applied", sc.commandsApplied},
+          {"commands_rejected", sc.commandsRejected},
+          {"steps_without_command", sc.stepsWithoutCommand},
+          {"telemetry_frames", sc.telemetryFrames},
+          {"target_frames", sc.targetFrames},
+          {"other_frames", sc.otherFrames}}},
+        {"slcan",
+         {{"bytes_read", slc.bytesRead},
+          {"bytes_written", slc.bytesWritten},
+          {"tx_frames", busCounters.txFrames},
+          {"rx_frames", busCounters.rxFrames},
+          {"tx_would_block", busCounters.txWouldBlock},
+          {"rx_errors", busCounters.rxErrors},
+          {"acks", slc.acks},
+          {"nacks", slc.nacks},
+          {"frame_acks", slc.frameAcks},
+          {"replies", slc.replies},
+          {"remote_frames", slc.remoteFrames},
+          {"malformed_lines", slc.malformedLines},
+          {"overlong_lines", slc.overlongLines}}}};
+    fsmc::sim::writeRunOutputs(outDir, cfg, r, {{"pil", pil}});
+
+    if (!exitedByItself) {
+        throw PilError("QEMU did not exit within " + std::to_string(exitWaitMs / 1000) +
+                       " s after 'C' and was killed (the firmware must print FSMC-STATS and exit through semihosting)" +
+                       consoleHint(log));
+    }
+    if (qemu.exitStatus() != 0) {
+        throw PilError("the firmware ended with QEMU " + qemu.describeExit() + consoleHint(log));
+    }
+    if (!stats) throw PilError("the firmware printed no FSMC-STATS line (see " + log.string() + ")");
+
+    PilReport rep;
+    for (const auto& [key, value] : stats->pairs.items()) {
+        rep.statsText += " " + key + "=" + (value.is_string() ? value.get<std::string>() : value.dump());
+    }
+    rep.imageName = image.filename().string();
+    rep.steps = static_cast<std::int64_t>(sc.steps);
+    rep.loopWallS = loopWall;
+    rep.dt = cfg.dt();
+    rep.commandsApplied = sc.commandsApplied;
+    rep.commandsRejected = sc.commandsRejected;
+    return rep;
+}
+
+
+}  // namespace fsmc::pil
