@@ -11,19 +11,26 @@ target_link_libraries(fsmc_firmware_check PUBLIC fsmc_firmware)
 target_compile_definitions(fsmc_firmware_check PRIVATE EIGEN_NO_MALLOC)
 target_compile_options(fsmc_firmware_check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})
 
-# The board images: the float loop and the Q16 loop, .elf + .bin + .hex, with a size report.
+# The board images: the float loop and the Q16 loop, .elf + .bin + .hex, with a size report. The
+# preset chooses the board (FSMC_BOARD): its linker script linker/<board>.ld and its HAL library.
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  set(FSMC_BOARD "stm32f405" CACHE STRING "The board the images are for: linker/<FSMC_BOARD>.ld")
+  set(FSMC_BOARD_HAL "fsmc_hal_stm32f4" CACHE STRING "The HAL library of the board's drivers")
+  set(FSMC_LINKER_SCRIPT ${PROJECT_SOURCE_DIR}/linker/${FSMC_BOARD}.ld)
+  if(NOT EXISTS ${FSMC_LINKER_SCRIPT})
+    message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no linker script ${FSMC_LINKER_SCRIPT}")
+  endif()
   option(FSMC_SEMIHOSTING "Print FSMC-READY/FSMC-STATS through semihosting (QEMU, a debugger); OFF for flight" ON)
   foreach(numeric float q16)
     set(image fsmc-fw-${numeric})
     add_executable(${image} board/startup.cpp board/main.cpp)
     set_target_properties(${image} PROPERTIES SUFFIX ".elf")
-    target_link_libraries(${image} PRIVATE fsmc_firmware fsmc_hal_stm32f4)
+    target_link_libraries(${image} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
     target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<BOOL:${FSMC_SEMIHOSTING}>
                                FSMC_FW_Q16=$<STREQUAL:${numeric},q16>)
     target_compile_options(${image} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS}
                            -Wno-psabi -fstack-usage -O2)
-    target_link_options(${image} PRIVATE -T${PROJECT_SOURCE_DIR}/linker/stm32f405.ld
+    target_link_options(${image} PRIVATE -T${FSMC_LINKER_SCRIPT}
                         -Wl,-Map=${CMAKE_BINARY_DIR}/${image}.map -Wl,--print-memory-usage)
     add_custom_command(TARGET ${image} POST_BUILD
       COMMAND ${CMAKE_OBJCOPY} -O binary $<TARGET_FILE:${image}> $<TARGET_FILE_DIR:${image}>/${image}.bin

@@ -304,10 +304,10 @@ TEST(ToScaledInt16, Q16SaturatesWithoutRaisingTheOverflowFlag) {
 
 TEST(ToScaledInt16, ClampedMaskPerAxis) {
     std::uint8_t mask = 0xFF;
-    const auto raw = can::scaleInt16x3<can::kRatesId>(V3f(40.0f, 1.0f, -1e9f), 1000.0f, &mask);
+    const auto raw = can::scaleInt16x3<can::kRatesId, can::kRateRawPerRadPerS>(V3f(40.0f, 1.0f, -1e9f), &mask);
     EXPECT_EQ(raw.value, (std::array<std::int16_t, 3>{32767, 1000, -32768}));
     EXPECT_EQ(mask, 0b101);
-    const auto nan = can::scaleInt16x3<can::kRatesId>(V3f(std::nanf(""), 0.0f, 0.0f), 1000.0f, &mask);
+    const auto nan = can::scaleInt16x3<can::kRatesId, can::kRateRawPerRadPerS>(V3f(std::nanf(""), 0.0f, 0.0f), &mask);
     EXPECT_EQ(nan.value[0], 0);
     EXPECT_EQ(mask, 0);
 }

@@ -295,12 +295,18 @@ constexpr void putI16(hal::CanFrame& f, std::size_t at, std::int16_t v) noexcept
     return static_cast<std::int16_t>(getU16(f, at));
 }
 
-template <std::uint32_t Id>
-[[nodiscard]] constexpr hal::CanFrame packInt16x3(const Int16x3Raw<Id>& raw, std::uint8_t counter) noexcept {
-    hal::CanFrame f = blankFrame(Id);
-    for (std::size_t i = 0; i < 3; ++i) putI16(f, 2 * i, raw.value[i]);
+/// A three-signal frame of `id` with `value` in bytes 0-5, protected with `counter`. One function
+/// for every three-signal frame (not one per ID), so a node that sends several shares its code.
+[[nodiscard]] constexpr hal::CanFrame packTriple(std::uint32_t id, const std::array<std::int16_t, 3>& value,
+                                                 std::uint8_t counter) noexcept {
+    hal::CanFrame f = blankFrame(id);
+    for (std::size_t i = 0; i < 3; ++i) putI16(f, 2 * i, value[i]);
     e2eProtect(f, counter);
     return f;
+}
+template <std::uint32_t Id>
+[[nodiscard]] constexpr hal::CanFrame packInt16x3(const Int16x3Raw<Id>& raw, std::uint8_t counter) noexcept {
+    return packTriple(Id, raw.value, counter);
 }
 template <std::uint32_t Id>
 [[nodiscard]] constexpr std::optional<Int16x3Raw<Id>> unpackInt16x3(const hal::CanFrame& f) noexcept {
@@ -460,18 +466,33 @@ template <class T>
     return detail::unpackInt16x3<kFcTargetId>(f);
 }
 
-/// Physical three-signal frame content in T (SI units) to raw, saturating each axis; bit i of the
-/// returned mask is set when axis i was clamped.
-template <std::uint32_t Id, class T>
-[[nodiscard]] Int16x3Raw<Id> scaleInt16x3(const math::Vec3<T>& v, T rawPerUnit,
-                                          std::uint8_t* clampedMask = nullptr) noexcept {
-    Int16x3Raw<Id> raw{};
-    std::uint8_t mask = 0;
+namespace detail {
+/// Three physical values in T scaled by RawPer raw units per unit (toScaledInt16 each, the limits
+/// folded at compile time); bit i of `mask` is set when value i was clamped. One function per
+/// scalar and scale, not per frame: the encoders of frames with the same scale share it.
+template <std::int32_t RawPer, class T>
+[[nodiscard]] std::array<std::int16_t, 3> scaleTriple(const math::Vec3<T>& v, std::uint8_t& mask) noexcept {
+    constexpr T scale = T(RawPer);
+    constexpr T hi = T(std::numeric_limits<std::int16_t>::max()) / scale;
+    constexpr T lo = T(std::numeric_limits<std::int16_t>::min()) / scale;
+    std::array<std::int16_t, 3> raw{};
+    mask = 0;
     for (Eigen::Index i = 0; i < 3; ++i) {
         bool clamped = false;
-        raw.value[static_cast<std::size_t>(i)] = toScaledInt16(T(v(i)), rawPerUnit, clamped);
+        raw[static_cast<std::size_t>(i)] = toScaledInt16(T(v(i)), scale, lo, hi, clamped);
         if (clamped) mask = static_cast<std::uint8_t>(mask | (1u << static_cast<unsigned>(i)));
     }
+    return raw;
+}
+}  // namespace detail
+
+/// Physical three-signal frame content in T (SI units) to raw at RawPer raw units per unit (e.g.
+/// kRateRawPerRadPerS), saturating each axis (as toScaledInt16); bit i of the returned mask is set
+/// when axis i was clamped.
+template <std::uint32_t Id, std::int32_t RawPer, class T>
+[[nodiscard]] Int16x3Raw<Id> scaleInt16x3(const math::Vec3<T>& v, std::uint8_t* clampedMask = nullptr) noexcept {
+    std::uint8_t mask = 0;
+    const Int16x3Raw<Id> raw{detail::scaleTriple<RawPer>(v, mask)};
     if (clampedMask != nullptr) *clampedMask = mask;
     return raw;
 }
@@ -481,37 +502,37 @@ template <class T>
 [[nodiscard]] hal::CanFrame encodeAttitude(const math::Vec3<T>& euler, std::uint8_t counter) noexcept {
     math::Vec3<T> e = euler;
     e(2) = wrapPi(T(e(2)));
-    return packAttitude(scaleInt16x3<kAttitudeId>(e, T(kAttitudeRawPerRad)), counter);
+    return packAttitude(scaleInt16x3<kAttitudeId, kAttitudeRawPerRad>(e), counter);
 }
 /// RATES from (P, Q, R) [rad/s].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeRates(const math::Vec3<T>& pqr, std::uint8_t counter) noexcept {
-    return packRates(scaleInt16x3<kRatesId>(pqr, T(kRateRawPerRadPerS)), counter);
+    return packRates(scaleInt16x3<kRatesId, kRateRawPerRadPerS>(pqr), counter);
 }
 /// SETPOINT from (phi0, theta0, psi0) [rad].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeSetpoint(const math::Vec3<T>& target, std::uint8_t counter) noexcept {
-    return packSetpoint(scaleInt16x3<kSetpointId>(target, T(kSetpointRawPerRad)), counter);
+    return packSetpoint(scaleInt16x3<kSetpointId, kSetpointRawPerRad>(target), counter);
 }
 /// TELEM_S from the sliding variables S [rad/s].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeTelemS(const math::Vec3<T>& s, std::uint8_t counter) noexcept {
-    return packTelemS(scaleInt16x3<kTelemSId>(s, T(kSlidingRawPerRadPerS)), counter);
+    return packTelemS(scaleInt16x3<kTelemSId, kSlidingRawPerRadPerS>(s), counter);
 }
 /// TELEM_ETA from the fuzzy bounds eta [rad/s^2].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeTelemEta(const math::Vec3<T>& eta, std::uint8_t counter) noexcept {
-    return packTelemEta(scaleInt16x3<kTelemEtaId>(eta, T(kEtaRawPerRadPerS2)), counter);
+    return packTelemEta(scaleInt16x3<kTelemEtaId, kEtaRawPerRadPerS2>(eta), counter);
 }
 /// TELEM_SDOT from the Sdot estimate the fuzzy bound received [rad/s^2].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeTelemSdot(const math::Vec3<T>& sdot, std::uint8_t counter) noexcept {
-    return packTelemSdot(scaleInt16x3<kTelemSdotId>(sdot, T(kSdotRawPerRadPerS2)), counter);
+    return packTelemSdot(scaleInt16x3<kTelemSdotId, kSdotRawPerRadPerS2>(sdot), counter);
 }
 /// FC_TARGET from the controller's target (phi0, theta0, psi0) [rad].
 template <class T>
 [[nodiscard]] hal::CanFrame encodeFcTarget(const math::Vec3<T>& target, std::uint8_t counter) noexcept {
-    return packFcTarget(scaleInt16x3<kFcTargetId>(target, T(kTargetRawPerRad)), counter);
+    return packFcTarget(scaleInt16x3<kFcTargetId, kTargetRawPerRad>(target), counter);
 }
 /// The three signals of a frame in physical units, raw * lsb (see physicalOf).
 template <class T, std::uint32_t Id>

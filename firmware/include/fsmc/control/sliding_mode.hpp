@@ -32,13 +32,14 @@ struct SmcParams {
 };
 
 /// Everything one update computed: the command and the internals the loop logs.
+/// Zero before the first update (a controller is copied by value from its factory).
 template <class T>
 struct SmcOutput {
-    Vec3<T> moment;      ///< commanded (l, m, n) [N m]
-    Vec3<T> s;           ///< sliding surface S [rad/s]
-    Vec3<T> sdot;        ///< Sdot estimate fed to the bound [rad/s^2]
-    Vec3<T> eta;         ///< bound of the lumped uncertainty [rad/s^2]
-    bool pitchLimited;   ///< theta was beyond the pitch limit this update
+    Vec3<T> moment = Vec3<T>::Zero();  ///< commanded (l, m, n) [N m]
+    Vec3<T> s = Vec3<T>::Zero();       ///< sliding surface S [rad/s]
+    Vec3<T> sdot = Vec3<T>::Zero();    ///< Sdot estimate fed to the bound [rad/s^2]
+    Vec3<T> eta = Vec3<T>::Zero();     ///< bound of the lumped uncertainty [rad/s^2]
+    bool pitchLimited = false;         ///< theta was beyond the pitch limit this update
 };
 
 /// Constants an update uses, derived once from SmcParams. A narrow scalar should get them
