@@ -1,8 +1,11 @@
 // The console's marker lines and last line (fsmc/pil/console.hpp).
 #include "fsmc/pil/console.hpp"
 
+#include "fsmc/sim/config_fields.hpp"
+
 #include "fsmc/sim/number_parse.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -46,7 +49,11 @@ std::optional<MarkerLine> findMarker(const std::string& console, const std::stri
 }
 
 std::string reportedNumeric(const std::optional<MarkerLine>& ready, const std::optional<MarkerLine>& stats) {
-    auto known = [](const std::string& v) { return v == "float" || v == "q16"; };
+    // The names of config.json's "numeric" choice.
+    auto known = [](const std::string& v) {
+        const auto names = sim::choiceNames("numeric");
+        return std::find(names.begin(), names.end(), v) != names.end();
+    };
     auto fromPairs = [&](const nlohmann::json& p) -> std::string {
         for (const char* key : {"numeric", "image"}) {
             if (p.contains(key) && p[key].is_string() && known(p[key].get<std::string>())) return p[key];
