@@ -2,7 +2,6 @@
 #include "fsmc/pil/console.hpp"
 
 #include "fsmc/sim/config_fields.hpp"
-
 #include "fsmc/sim/number_parse.hpp"
 
 #include <algorithm>
