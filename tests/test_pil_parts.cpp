@@ -35,7 +35,7 @@
 #include <thread>
 #include <vector>
 
-// Set by SIGINT/SIGTERM (fsmc/sim/cli_common.hpp, in fsmc_sil, which fsmc_pil links privately).
+// Set by SIGINT/SIGTERM (fsmc/sim/cli_common.hpp, in fsmc_sim_cli, which fsmc_pil links privately).
 namespace fsmc::sim {
 extern std::atomic<bool> gStopRequested;
 }
