@@ -91,10 +91,10 @@ constexpr void addSaturating(std::uint32_t& c, std::uint32_t n = 1) noexcept {
 /// as E2E_P01Protect: Data ID low byte, high byte, the data; start 0xFF not-first-call; final ^0xFF.
 [[nodiscard]] constexpr std::uint8_t e2eP01Crc(std::uint16_t dataId, const std::uint8_t* data,
                                                std::size_t n) noexcept {
-    const std::uint8_t lo = static_cast<std::uint8_t>(dataId & 0xFFu);
-    const std::uint8_t hi = static_cast<std::uint8_t>(dataId >> 8);
-    std::uint8_t crc = crc8SaeJ1850(&lo, 1, kCrc8XorValue, false);
-    crc = crc8SaeJ1850(&hi, 1, crc, false);
+    const std::array<std::uint8_t, 2> id{static_cast<std::uint8_t>(dataId & 0xFFu),  // low byte
+                                         static_cast<std::uint8_t>(dataId >> 8)};   // high byte
+    std::uint8_t crc = crc8SaeJ1850(id.data(), 1, kCrc8XorValue, false);
+    crc = crc8SaeJ1850(id.data() + 1, 1, crc, false);
     crc = crc8SaeJ1850(data, n, crc, false);
     return static_cast<std::uint8_t>(crc ^ kCrc8XorValue);
 }
