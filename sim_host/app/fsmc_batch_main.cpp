@@ -46,7 +46,6 @@ int main(int argc, char** argv) {
     CLI::App app{"fsmc-batch: Monte Carlo campaign of the paper's scenario (seeds x noise x inertia mismatch x Jxz)"};
     std::string configPath, outDir;
     std::vector<std::string> controllers{"fsmc", "smc"};
-    const auto controllerNames = fsmc::sim::choiceNames("controller");
     std::vector<double> noise{1.0}, mismatch{0.0, 0.3}, jxz{0.0};
     std::uint64_t seeds = 100, firstSeed = 1;
     unsigned threads = 0;
@@ -54,7 +53,7 @@ int main(int argc, char** argv) {
     bool noNoise = false, quiet = false;
     app.add_option("--config", configPath, "Base JSON configuration (as fsmc-sil's)")->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: runs.csv, summary.csv, summary.md")->required();
-    app.add_option("--controller", controllers, "fsmc and/or smc (repeat)")->check(CLI::IsMember(std::vector<std::string>(controllerNames.begin(), controllerNames.end())));
+    app.add_option("--controller", controllers, "fsmc and/or smc (repeat)")->check(fsmc::sim::isChoice("controller"));
     app.add_option("--noise-dbw", noise, "Disturbance power [dBW] (repeat for a grid)");
     app.add_flag("--no-noise", noNoise, "Add a noise-free cell to the grid");
     app.add_option("--mismatch", mismatch, "Plant inertia mismatch, e.g. 0.3 = each axis +-30 % (repeat)")

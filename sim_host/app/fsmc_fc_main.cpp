@@ -163,12 +163,8 @@ int main(int argc, char** argv) {
     app.add_option("--can", iface, "CAN interface, e.g. vcan0 or can0")->required();
     app.add_option("--config", configPath, "JSON configuration (as fsmc-sil's): gains, dt, target")
         ->check(CLI::ExistingFile);
-    const auto names = [](std::string_view key) {
-        const auto n = fsmc::sim::choiceNames(key);
-        return std::vector<std::string>(n.begin(), n.end());
-    };
-    app.add_option("--controller", controller, "fsmc or smc")->check(CLI::IsMember(names("controller")));
-    app.add_option("--numeric", numeric, "float or q16")->check(CLI::IsMember(names("numeric")));
+    app.add_option("--controller", controller, "fsmc or smc")->check(fsmc::sim::isChoice("controller"));
+    app.add_option("--numeric", numeric, "float or q16")->check(fsmc::sim::isChoice("numeric"));
     app.add_option("--mode", ro.mode, "lockstep: one tick per sensor sample; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
     app.add_option("--duration", ro.durationS, "Stop after this many seconds (0: until SIGINT/SIGTERM or idle)")

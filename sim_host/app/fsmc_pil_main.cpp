@@ -36,10 +36,7 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     app.add_option("--out", o.outDir, "Output folder: config.json, trajectory.csv, summary.json, qemu.log")
         ->capture_default_str();
-    app.add_option("--duration", o.duration, "Simulated time [s]");
-    app.add_option("--seed", o.seed, "Seed of the disturbance");
-    auto* nOpt = app.add_option("--noise-dbw", o.noiseDbw, "Disturbance power [dBW]");
-    app.add_flag("--no-noise", o.noNoise, "No disturbance")->excludes(nOpt);
+    fsmc::sim::addScenarioOptions(app, o.scenario);
     app.add_option("--icount", o.icount, "QEMU -icount shift=K: each instruction advances virtual time by 2^K ns")
         ->check(fsmc::sim::integerIn(0, 10));
     app.add_option("--qemu", o.qemu, "QEMU program")->capture_default_str();

@@ -12,7 +12,7 @@
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
-#include "fsmc/sim/sha256.hpp"
+#include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
 
@@ -37,19 +37,15 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-plant: the simulated mini-UAV as a CAN node (sensors out, moment commands in)"};
     std::string iface, configPath, outDir, mode = "lockstep";
-    std::optional<double> duration, noiseDbw;
-    std::optional<std::uint64_t> seed;
-    bool noNoise = false, quiet = false;
+    bool quiet = false;
     int replyTimeoutMs = 2000;
     app.add_option("--can", iface, "CAN interface, e.g. vcan0 or can0")->required();
     app.add_option("--config", configPath, "JSON configuration (as fsmc-sil's)")->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: config.json, trajectory.csv, summary.json")->required();
     app.add_option("--mode", mode, "lockstep: advance when the step's command arrives; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
-    app.add_option("--duration", duration, "Simulated time [s]");
-    app.add_option("--seed", seed, "Seed of the disturbance");
-    auto* nOpt = app.add_option("--noise-dbw", noiseDbw, "Disturbance power [dBW]");
-    app.add_flag("--no-noise", noNoise, "No disturbance")->excludes(nOpt);
+    fsmc::sim::ScenarioOverrides scenario;
+    fsmc::sim::addScenarioOptions(app, scenario);
     app.add_option("--reply-timeout-ms", replyTimeoutMs, "Lock-step: longest wait for a command [ms]")
         ->check(fsmc::sim::integerIn(1, 600000));
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
@@ -58,20 +54,15 @@ int main(int argc, char** argv) {
     try {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        nlohmann::json patch = nlohmann::json::object();
-        if (duration) patch["duration"] = *duration;
-        if (seed) patch["seed"] = *seed;
-        if (noiseDbw) patch["noise_dbw"] = *noiseDbw;
-        if (noNoise) patch["noise_dbw"] = nullptr;
-        cfg = fsmc::sim::fromJson(patch, cfg);
+        cfg = fsmc::sim::fromJson(scenario.patch(), cfg);
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
 
         auto bus = fsmc::sim::openNodeBus(iface, fsmc::can::kVehicleNodeFilters);
         fsmc::sim::installStopHandlers();
 
         fsmc::sim::VehicleNode vehicle(cfg, *bus);
-        fsmc::sim::Sha256 digest;
-        vehicle.setCommandTap([&](const fsmc::hal::CanFrame& f) { digest.update(f.data.data(), 6); });
+        fsmc::sim::RunRecorder recorder({});  // the command-stream digest
+        vehicle.setCommandTap(recorder.taps().command);
         const std::int64_t n = fsmc::sim::tickCount(cfg);
         const auto wall0 = std::chrono::steady_clock::now();
         if (mode == "lockstep") {
@@ -109,7 +100,7 @@ int main(int argc, char** argv) {
 
         fsmc::sim::SilResult r;
         fsmc::sim::takeVehicleResults(vehicle, r);
-        r.commandStreamSha256 = digest.hex();
+        recorder.finish(r);
         r.wallSeconds = wall;
         r.framesOnWire = bus->counters().txFrames + bus->counters().rxFrames;
         fsmc::sim::writeRunOutputs(outDir, cfg, r);

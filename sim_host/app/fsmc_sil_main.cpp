@@ -79,12 +79,6 @@ CLI::Validator wholeTicks() {
         "");
 }
 
-/// The choices of a configuration key, for CLI::IsMember.
-std::vector<std::string> choices(std::string_view key) {
-    const auto names = fsmc::sim::choiceNames(key);
-    return {names.begin(), names.end()};
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -92,10 +86,8 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "fsmc-sil 0.1.0");
 
     std::string configPath, outDir, controller, switching, numeric, transport, busIf, logIf = "vcan0";
-    std::optional<double> duration, noiseDbw;
-    std::optional<std::uint64_t> seed;
     std::vector<double> target;
-    bool noNoise = false, printConfig = false, quiet = false;
+    bool printConfig = false, quiet = false;
     std::vector<std::string> faultLoss, faultDelay, faultDuplicate, faultCorrupt, faultBusOff;
     std::string faultBlackout, faultStuck, faultNoise, faultNoiseWindow;
     std::optional<std::uint64_t> faultSeed;
@@ -104,19 +96,17 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: config.json, trajectory.csv, summary.json");
     app.add_option("--controller", controller, "fsmc (fuzzy bound) or smc (constant bound)")
-        ->check(CLI::IsMember(choices("controller")));
+        ->check(fsmc::sim::isChoice("controller"));
     app.add_option("--switching", switching, "tanh (boundary layer) or sign")
-        ->check(CLI::IsMember(choices("switching")));
+        ->check(fsmc::sim::isChoice("switching"));
     app.add_option("--numeric", numeric, "Control arithmetic: float or q16 (Q16.16 fixed point)")
-        ->check(CLI::IsMember(choices("numeric")));
-    app.add_option("--duration", duration, "Simulated time [s]");
-    app.add_option("--seed", seed, "Seed of the disturbance generator");
-    auto* noiseOpt = app.add_option("--noise-dbw", noiseDbw, "Disturbance power per axis [dBW]");
-    app.add_flag("--no-noise", noNoise, "No disturbance")->excludes(noiseOpt);
+        ->check(fsmc::sim::isChoice("numeric"));
+    fsmc::sim::ScenarioOverrides scenario;
+    fsmc::sim::addScenarioOptions(app, scenario);
     app.add_option("--target", target, "Target attitude PHI THETA PSI [rad]")->expected(3);
     app.add_option("--transport", transport,
                    "hal: sensor through the host HAL, commands as frames; can: everything as CAN frames")
-        ->check(CLI::IsMember(choices("transport")));
+        ->check(fsmc::sim::isChoice("transport"));
     app.add_option("--bus", busIf, "Run over this real SocketCAN interface (e.g. vcan0) instead of the "
                                    "in-process bus; implies --transport can");
     app.add_option("--log-interface", logIf, "Interface name written into bus.log (canplayer replays onto it)");
@@ -158,14 +148,10 @@ int main(int argc, char** argv) {
         // Fault tables and bus-off windows extend the file's (an entry of the same message replaces
         // the file's); the rest replace its values.
         const json current = fsmc::sim::toJson(cfg);
-        json patch = json::object();
+        json patch = scenario.patch();
         if (!controller.empty()) patch["controller"] = controller;
         if (!switching.empty()) patch["switching"] = switching;
         if (!numeric.empty()) patch["numeric"] = numeric;
-        if (duration) patch["duration"] = *duration;
-        if (seed) patch["seed"] = *seed;
-        if (noiseDbw) patch["noise_dbw"] = *noiseDbw;
-        if (noNoise) patch["noise_dbw"] = nullptr;
         if (!target.empty()) patch["target"] = target;
         if (!transport.empty()) patch["transport"] = transport;
         if (!busIf.empty()) patch["transport"] = "can";

@@ -10,5 +10,5 @@ add_library(fsmc_pil STATIC
 target_include_directories(fsmc_pil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # The command-line layer for gStopRequested, the formats for the number parser and the run's files,
 # the core for the vehicle and the lock-step routine.
-target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux nlohmann_json::nlohmann_json PRIVATE fsmc_sim_cli)
+target_link_libraries(fsmc_pil PUBLIC fsmc_hal_linux fsmc_sim_formats PRIVATE fsmc_sim_cli)
 target_compile_options(fsmc_pil PRIVATE ${FSMC_HOST_WARNINGS})

@@ -1,5 +1,6 @@
 #include "fsmc/sim/cli_common.hpp"
 
+#include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/number_parse.hpp"
 
 #include <csignal>
@@ -74,6 +75,18 @@ CLI::Validator integerIn(long long lo, long long hi) {
             return {};
         },
         "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+CLI::Validator isChoice(std::string_view key) {
+    const auto names = choiceNames(key);
+    return CLI::IsMember(std::vector<std::string>(names.begin(), names.end()));
+}
+
+void addScenarioOptions(CLI::App& app, ScenarioOverrides& s) {
+    app.add_option("--duration", s.duration, "Simulated time [s]");
+    app.add_option("--seed", s.seed, "Seed of the disturbance generator");
+    auto* noise = app.add_option("--noise-dbw", s.noiseDbw, "Disturbance power per axis [dBW]");
+    app.add_flag("--no-noise", s.noNoise, "No disturbance")->excludes(noise);
 }
 
 void createOutputDir(const std::string& dir) {

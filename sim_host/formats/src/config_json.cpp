@@ -197,6 +197,15 @@ SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
     return c;
 }
 
+nlohmann::json ScenarioOverrides::patch() const {
+    json j = json::object();
+    if (duration) j["duration"] = *duration;
+    if (seed) j["seed"] = *seed;
+    if (noiseDbw) j["noise_dbw"] = *noiseDbw;
+    if (noNoise) j["noise_dbw"] = nullptr;
+    return j;
+}
+
 SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
     std::ifstream f(path);
     if (!f) throw std::invalid_argument("cannot open config file '" + path + "'");

@@ -11,7 +11,7 @@
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/run_outputs.hpp"
-#include "fsmc/sim/sha256.hpp"
+#include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/sim/vehicle_node.hpp"
 
@@ -43,11 +43,7 @@ PilReport runPil(const PilOptions& o) {
     // ---- configuration
     fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
     if (!o.configPath.empty()) cfg = fsmc::sim::loadConfigFile(o.configPath, cfg);
-    nlohmann::json patch = nlohmann::json::object();
-    if (o.duration) patch["duration"] = *o.duration;
-    if (o.seed) patch["seed"] = *o.seed;
-    if (o.noiseDbw) patch["noise_dbw"] = *o.noiseDbw;
-    if (o.noNoise) patch["noise_dbw"] = nullptr;
+    nlohmann::json patch = o.scenario.patch();
     patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
     cfg = fsmc::sim::fromJson(patch, cfg);
 
@@ -93,8 +89,8 @@ PilReport runPil(const PilOptions& o) {
 
     // ---- lock-step, as fsmc-plant
     fsmc::sim::VehicleNode vehicle(cfg, *bus);
-    fsmc::sim::Sha256 digest;
-    vehicle.setCommandTap([&](const fsmc::hal::CanFrame& f) { digest.update(f.data.data(), 6); });
+    fsmc::sim::RunRecorder recorder({});  // the command-stream digest
+    vehicle.setCommandTap(recorder.taps().command);
     const std::int64_t n = fsmc::sim::tickCount(cfg);
     const auto loop0 = Clock::now();
     std::uint64_t failuresBefore = 0;
@@ -149,7 +145,7 @@ PilReport runPil(const PilOptions& o) {
 
     fsmc::sim::SilResult r;
     fsmc::sim::takeVehicleResults(vehicle, r);
-    r.commandStreamSha256 = digest.hex();
+    recorder.finish(r);
     r.wallSeconds = loopWall;
     r.framesOnWire = busCounters.txFrames + busCounters.rxFrames;
 

@@ -3,6 +3,8 @@
 // node's CAN interface: bus_runner.hpp.)
 #pragma once
 
+#include "fsmc/sim/config_json.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <atomic>
@@ -21,6 +23,13 @@ int reportError(std::string_view prog, const std::string& msg, int code = 1);
 [[nodiscard]] CLI::Validator numberIn(double lo, double hi);
 /// The same for integers.
 [[nodiscard]] CLI::Validator integerIn(long long lo, long long hi);
+
+/// A CLI11 check that the value is one of the names of the configuration's choice `key`
+/// ("controller", "numeric", ...: config_fields.hpp).
+[[nodiscard]] CLI::Validator isChoice(std::string_view key);
+
+/// --duration, --seed, --noise-dbw and --no-noise (which excludes --noise-dbw), into `s`.
+void addScenarioOptions(CLI::App& app, ScenarioOverrides& s);
 
 /// Make the folder `dir` (and its parents) now, before a run, so an unwritable output fails at
 /// once; throws std::invalid_argument("cannot create DIR: REASON").

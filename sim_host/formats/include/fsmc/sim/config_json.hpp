@@ -7,6 +7,8 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 namespace fsmc::sim {
@@ -18,6 +20,16 @@ namespace fsmc::sim {
 /// then validate(). Throws std::invalid_argument with one sentence naming the key on an unknown
 /// key, a wrong type or an out-of-range value.
 [[nodiscard]] SilConfig fromJson(const nlohmann::json& j, const SilConfig& base = defaultConfig());
+
+/// The scenario values fsmc-sil, fsmc-plant and fsmc-pil take on their command lines.
+struct ScenarioOverrides {
+    std::optional<double> duration;     ///< simulated time [s]
+    std::optional<std::uint64_t> seed;  ///< disturbance seed
+    std::optional<double> noiseDbw;     ///< disturbance power [dBW]
+    bool noNoise = false;               ///< no disturbance
+    /// What was given, as a config.json patch (for fromJson).
+    [[nodiscard]] nlohmann::json patch() const;
+};
 
 /// The JSON file at `path` on top of `base`; throws std::invalid_argument with one sentence when
 /// it cannot be read, is not JSON, or is not a valid configuration.

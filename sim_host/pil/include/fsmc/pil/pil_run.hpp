@@ -12,6 +12,8 @@
 //         semihosting with status 0.
 #pragma once
 
+#include "fsmc/sim/config_json.hpp"
+
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -23,10 +25,8 @@ struct PilOptions {
     std::string configPath;               ///< JSON configuration of the vehicle and scenario ("" none)
     std::string outDir = "out/pil";
     std::string qemu = "qemu-system-arm";
-    std::optional<double> duration, noiseDbw;
-    std::optional<std::uint64_t> seed;
+    sim::ScenarioOverrides scenario;      ///< duration, seed, noise
     std::optional<int> icount;            ///< QEMU -icount shift=K
-    bool noNoise = false;
     double timeoutS = 600.0;              ///< the whole run [s]
     double readyTimeoutS = 30.0;          ///< the firmware's first answer [s]
     int replyTimeoutMs = 5000;            ///< a step's command [ms]
