@@ -171,11 +171,6 @@ std::string shortNumber(double v) {
     return s;
 }
 
-template <class V>
-const V& read(Member<V> at, const SilConfig& c) {
-    return at(const_cast<SilConfig&>(c));  // the accessors only locate the member
-}
-
 std::string withUnit(const std::string& s, std::string_view unit) {
     return unit.empty() ? s : s + " " + std::string(unit);
 }
@@ -211,28 +206,28 @@ void checkField(const ConfigField& f, const SilConfig& c) {
         [&](const auto& ref) {
             using R = std::decay_t<decltype(ref)>;
             if constexpr (std::is_same_v<R, field::Number>) {
-                checkInterval(f, read(ref.at, c), quoted);
+                checkInterval(f, valueAt(ref.at, c), quoted);
             } else if constexpr (std::is_same_v<R, field::OptionalNumber>) {
-                const auto& v = read(ref.at, c);
+                const auto& v = valueAt(ref.at, c);
                 if (v && !f.range.contains(*v)) {
                     fail(quoted + " must be " + withUnit(f.range.requirement(), f.unit) + ", or null for none");
                 }
             } else if constexpr (std::is_same_v<R, field::Integer>) {
                 checkInterval(f, static_cast<double>(ref.get(c)), quoted);
             } else if constexpr (std::is_same_v<R, field::Array3> || std::is_same_v<R, field::Array9>) {
-                for (const double v : read(ref.at, c)) checkInterval(f, v, "every element of " + quoted);
+                for (const double v : valueAt(ref.at, c)) checkInterval(f, v, "every element of " + quoted);
             } else if constexpr (std::is_same_v<R, field::Choice>) {
                 const int v = ref.get(c);
                 if (v < 0 || static_cast<std::size_t>(v) >= ref.names.size()) fail(quoted + " has no valid value");
             } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
-                for (const auto& [name, v] : read(ref.at, c)) {
+                for (const auto& [name, v] : valueAt(ref.at, c)) {
                     checkMessageName(f.key, name);
                     checkInterval(f, static_cast<double>(v), "'" + key + "." + name + "'");
                 }
             } else if constexpr (std::is_same_v<R, field::Window>) {
-                if (const auto& w = read(ref.at, c)) checkWindow(*w, key);
+                if (const auto& w = valueAt(ref.at, c)) checkWindow(*w, key);
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
-                const auto& ws = read(ref.at, c);
+                const auto& ws = valueAt(ref.at, c);
                 for (std::size_t i = 0; i < ws.size(); ++i) checkWindow(ws[i], key + "[" + std::to_string(i) + "]");
             } else {
                 static_assert(std::is_same_v<R, field::Unsigned64>, "every field type is checked");

@@ -55,15 +55,6 @@ std::optional<TimeWindow> window(const json& j, const std::string& what) {
     return TimeWindow{a[0], a[1]};
 }
 
-template <class V>
-V& at(Member<V> m, SilConfig& c) {
-    return m(c);
-}
-template <class V>
-const V& at(Member<V> m, const SilConfig& c) {
-    return m(const_cast<SilConfig&>(c));  // the accessors only locate the member
-}
-
 /// The field's value from JSON into c (type and, for integers, range checked here; the rest by validate()).
 void readField(const ConfigField& f, const json& v, SilConfig& c) {
     const std::string key(f.key);
@@ -71,26 +62,26 @@ void readField(const ConfigField& f, const json& v, SilConfig& c) {
         [&](const auto& ref) {
             using R = std::decay_t<decltype(ref)>;
             if constexpr (std::is_same_v<R, field::Number>) {
-                at(ref.at, c) = number(v, key);
+                ref.at(c) = number(v, key);
             } else if constexpr (std::is_same_v<R, field::OptionalNumber>) {
-                at(ref.at, c) = v.is_null() ? std::nullopt : std::optional<double>(number(v, key));
+                ref.at(c) = v.is_null() ? std::nullopt : std::optional<double>(number(v, key));
             } else if constexpr (std::is_same_v<R, field::Integer>) {
                 const std::int64_t x = integer(v, key);
                 if (!f.range.contains(static_cast<double>(x))) fail("'" + key + "' must be " + f.range.requirement());
                 ref.set(c, x);
             } else if constexpr (std::is_same_v<R, field::Unsigned64>) {
                 if (!v.is_number_unsigned()) fail("'" + key + "' must be a non-negative integer");
-                at(ref.at, c) = v.template get<std::uint64_t>();
+                ref.at(c) = v.template get<std::uint64_t>();
             } else if constexpr (std::is_same_v<R, field::Array3>) {
-                at(ref.at, c) = numbers<3>(v, key);
+                ref.at(c) = numbers<3>(v, key);
             } else if constexpr (std::is_same_v<R, field::Array9>) {
-                at(ref.at, c) = numbers<9>(v, key);
+                ref.at(c) = numbers<9>(v, key);
             } else if constexpr (std::is_same_v<R, field::Choice>) {
                 if (!v.is_string()) fail("'" + key + "' must be a string");
                 ref.set(c, choiceIndex(f, v.template get<std::string>()));
             } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
                 if (!v.is_object()) fail("'" + key + "' must be a JSON object");
-                auto& table = at(ref.at, c);
+                auto& table = ref.at(c);
                 table.clear();
                 for (const auto& [name, x] : v.items()) {
                     const std::string what = key + "." + name;
@@ -105,10 +96,10 @@ void readField(const ConfigField& f, const json& v, SilConfig& c) {
                     }
                 }
             } else if constexpr (std::is_same_v<R, field::Window>) {
-                at(ref.at, c) = window(v, key);
+                ref.at(c) = window(v, key);
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
                 if (!v.is_array()) fail("'" + key + "' must be a list of [t0, t1] windows");
-                auto& list = at(ref.at, c);
+                auto& list = ref.at(c);
                 list.clear();
                 for (std::size_t i = 0; i < v.size(); ++i) {
                     const auto w = numbers<2>(v[i], key + "[" + std::to_string(i) + "]");
@@ -124,25 +115,25 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
         [&](const auto& ref) -> json {
             using R = std::decay_t<decltype(ref)>;
             if constexpr (std::is_same_v<R, field::OptionalNumber>) {
-                const auto& v = at(ref.at, c);
+                const auto& v = valueAt(ref.at, c);
                 return v ? json(*v) : json(nullptr);
             } else if constexpr (std::is_same_v<R, field::Integer>) {
                 return ref.get(c);
             } else if constexpr (std::is_same_v<R, field::Choice>) {
                 return std::string(ref.names[static_cast<std::size_t>(ref.get(c))]);
             } else if constexpr (std::is_same_v<R, field::Window>) {
-                const auto& w = at(ref.at, c);
+                const auto& w = valueAt(ref.at, c);
                 return w ? json::array({w->first, w->second}) : json(nullptr);
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
                 json list = json::array();
-                for (const TimeWindow& w : at(ref.at, c)) list.push_back(json::array({w.first, w.second}));
+                for (const TimeWindow& w : valueAt(ref.at, c)) list.push_back(json::array({w.first, w.second}));
                 return list;
             } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
                 json t = json::object();
-                for (const auto& [name, v] : at(ref.at, c)) t[name] = v;
+                for (const auto& [name, v] : valueAt(ref.at, c)) t[name] = v;
                 return t;
             } else {
-                return at(ref.at, c);
+                return valueAt(ref.at, c);
             }
         },
         f.ref);

@@ -41,6 +41,12 @@ struct Interval {
 template <class V>
 using Member = V& (*)(SilConfig&);
 
+/// The member `m` of `c`, to read (the accessors only locate a member, they never change it).
+template <class V>
+[[nodiscard]] const V& valueAt(Member<V> m, const SilConfig& c) {
+    return m(const_cast<SilConfig&>(c));
+}
+
 /// What a field holds (its C++ and JSON type).
 namespace field {
 struct Number { Member<double> at; };                        ///< number
