@@ -62,4 +62,16 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
       COMMAND bash ${PROJECT_SOURCE_DIR}/tools/size-report --su ${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/${image}.dir/board $<TARGET_FILE:${image}>
       VERBATIM)
   endforeach()
+  # The flight builds compile too: main.cpp with the other FSMC_SEMIHOSTING (no console, no
+  # FSMC-STATS, no node probe), for the fsmc and the DroneCAN node, compiled but not linked.
+  add_library(fsmc-fw-other-console-check OBJECT board/main.cpp)
+  target_link_libraries(fsmc-fw-other-console-check PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
+  target_compile_definitions(fsmc-fw-other-console-check PRIVATE EIGEN_NO_MALLOC
+                             FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>> FSMC_FW_Q16=1 FSMC_FW_DRONECAN=1)
+  target_compile_options(fsmc-fw-other-console-check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
+  add_library(fsmc-fw-other-console-check-fsmc OBJECT board/main.cpp)
+  target_link_libraries(fsmc-fw-other-console-check-fsmc PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
+  target_compile_definitions(fsmc-fw-other-console-check-fsmc PRIVATE EIGEN_NO_MALLOC
+                             FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>> FSMC_FW_Q16=0 FSMC_FW_DRONECAN=0)
+  target_compile_options(fsmc-fw-other-console-check-fsmc PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
 endif()

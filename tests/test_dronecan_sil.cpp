@@ -2,6 +2,7 @@
 // AHRS and ESC node, every frame on the in-process bus; the bus-load rule; the motors.
 #include "fsmc/sim/dronecan_load.hpp"
 #include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
 #include "fsmc/node/fc_params.hpp"
@@ -74,6 +75,23 @@ TEST(DronecanSil, Deterministic) {
         EXPECT_EQ(a.rows[k].euler, b.rows[k].euler) << k;
         EXPECT_EQ(a.rows[k].cmd, b.rows[k].cmd) << k;
     }
+}
+
+TEST(DronecanSil, Q16CommandStreamIsTheRecordedOne) {
+    // The Q16 node converts the quaternion with integers only (math::eulerFromQuaternionFixed), so
+    // its command stream has the same bits everywhere: pil.dronecan_q16 flies the image for the
+    // same 2 s in QEMU and must give this hash too.
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/golden/dronecan_q16_nonoise_2s.sha256");
+    std::string expected;
+    f >> expected;
+    ASSERT_EQ(expected.size(), 64u) << "tests/golden/dronecan_q16_nonoise_2s.sha256 is missing";
+    SilConfig c = dronecan();
+    c.noiseDbw.reset();
+    c.numeric = Numeric::Q16;
+    c.duration = 2.0;
+    EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, expected);
+    c.numeric = Numeric::Float;  // the hash sees the stream
+    EXPECT_NE(runSilRecorded(c, {}, false).commandStreamSha256, expected);
 }
 
 TEST(DronecanSil, MotorsThroughTheFcsMixer) {

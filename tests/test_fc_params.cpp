@@ -8,7 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <cstring>
 #include <set>
 #include <stdexcept>
@@ -164,6 +167,98 @@ TEST(Quaternion, PitchLimit) {
     EXPECT_NEAR(ef->theta, t80, 2e-5);
     EXPECT_NEAR(ef->phi, 0.3, 2e-5);
     EXPECT_NEAR(ef->psi, -0.7, 2e-5);
+}
+
+// The integer conversion for the Q-format law (eulerFromQuaternionFixed): against the double
+// conversion of the same float quaternion, 0.5 LSB + 1e-8 away from the lock band.
+math::Quaternion<float> toFloat(const math::Quaternion<double>& q) {
+    return {static_cast<float>(q.x), static_cast<float>(q.y), static_cast<float>(q.z), static_cast<float>(q.w)};
+}
+math::Quaternion<double> toDouble(const math::Quaternion<float>& q) { return {q.x, q.y, q.z, q.w}; }
+double d(Q16 x) { return static_cast<double>(x); }
+
+TEST(QuaternionFixed, MatchesDoubleWithinHalfAnLsb) {
+    const double bound = 0.5 / 65536 + 1e-8;
+    double worst = 0;
+    int n = 0;
+    for (double phi = -3.1; phi <= 3.1; phi += 0.31) {
+        for (double theta = -1.5; theta <= 1.5; theta += 0.1) {
+            for (double psi = -3.1; psi <= 3.1; psi += 0.62) {
+                for (double scale : {1.0, 0.9985, 1e-3, 300.0}) {  // float16's |q| error, tiny, large
+                    auto qd = math::quaternionFromEuler(euler(phi, theta, psi));
+                    qd = {qd.x * scale, qd.y * scale, qd.z * scale, qd.w * scale};
+                    const auto qf = toFloat(qd);
+                    const auto ref = math::eulerFromQuaternion(toDouble(qf));
+                    const auto got = math::eulerFromQuaternionFixed<Q16>(qf);
+                    ASSERT_TRUE(ref && got);
+                    for (const auto& [g, r] : {std::pair{d(got->phi), ref->phi}, std::pair{d(got->theta), ref->theta},
+                                               std::pair{d(got->psi), ref->psi}}) {
+                        const double e = std::abs(std::remainder(g - r, 2 * M_PI));
+                        worst = std::max(worst, e);
+                        ASSERT_LE(e, bound) << phi << " " << theta << " " << psi << " x" << scale;
+                    }
+                    ++n;
+                }
+            }
+        }
+    }
+    std::printf("  Q16 Euler from %d float quaternions: max |err| %.3e (%.3f LSB)\n", n, worst, worst * 65536);
+    EXPECT_GT(n, 10000);
+}
+
+TEST(QuaternionFixed, KnownValuesAndRefusals) {
+    const auto e = math::eulerFromQuaternionFixed<Q16>({0.1f, 0.2f, 0.3f, 0.927f});
+    ASSERT_TRUE(e);
+    EXPECT_NEAR(d(e->phi), 0.32736782002118, 0.5 / 65536 + 1e-7);  // float's 0.927f vs 0.927
+    EXPECT_NEAR(d(e->theta), 0.31625416924351, 0.5 / 65536 + 1e-7);
+    EXPECT_NEAR(d(e->psi), 0.67863539169462, 0.5 / 65536 + 1e-7);
+    // Scaling by a power of two changes no bit (the components are read as bits and rescaled).
+    for (float k : {0.25f, 2.0f, 1024.0f, 1.0f / 4096}) {
+        const auto s = math::eulerFromQuaternionFixed<Q16>({0.1f * k, 0.2f * k, 0.3f * k, 0.927f * k});
+        ASSERT_TRUE(s);
+        EXPECT_EQ(s->phi.raw(), e->phi.raw());
+        EXPECT_EQ(s->theta.raw(), e->theta.raw());
+        EXPECT_EQ(s->psi.raw(), e->psi.raw());
+    }
+    EXPECT_FALSE(math::eulerFromQuaternionFixed<Q16>({0, 0, 0, 0}));
+    EXPECT_FALSE(math::eulerFromQuaternionFixed<Q16>({0, 0, 0, -0.0f}));
+    EXPECT_FALSE(math::eulerFromQuaternionFixed<Q16>({NAN, 0, 0, 1}));
+    EXPECT_FALSE(math::eulerFromQuaternionFixed<Q16>({0, INFINITY, 0, 1}));
+    // float16's largest value and a subnormal float: still an attitude.
+    const auto big = math::eulerFromQuaternionFixed<Q16>({0, 0, 65504.0f, 65504.0f});  // 90 deg yaw
+    ASSERT_TRUE(big);
+    EXPECT_EQ(big->psi.raw(), 102944);
+    EXPECT_EQ(big->phi.raw(), 0);
+    const auto tiny = math::eulerFromQuaternionFixed<Q16>({1e-40f, 0, 0, 1e-40f});  // 90 deg roll
+    ASSERT_TRUE(tiny);
+    EXPECT_EQ(tiny->phi.raw(), 102944);
+    // Identity and a half turn in yaw.
+    EXPECT_EQ(math::eulerFromQuaternionFixed<Q16>({0, 0, 0, 1})->psi.raw(), 0);
+    EXPECT_EQ(math::eulerFromQuaternionFixed<Q16>({0, 0, 1, 0})->psi.raw(), 205887);
+}
+
+TEST(QuaternionFixed, PitchLimit) {
+    for (double sgn : {1.0, -1.0}) {
+        for (double phi : {0.0, 0.3, -1.0}) {
+            for (double psi : {0.0, 0.5, -2.0, 3.0}) {
+                const auto qf = toFloat(math::quaternionFromEuler(euler(phi, sgn * M_PI / 2, psi)));
+                const auto e = math::eulerFromQuaternionFixed<Q16>(qf);
+                const auto ref = math::eulerFromQuaternion(toDouble(qf));
+                ASSERT_TRUE(e && ref);
+                EXPECT_EQ(e->theta.raw(), sgn > 0 ? 102944 : -102944);
+                EXPECT_EQ(e->phi.raw(), 0);
+                EXPECT_NEAR(std::remainder(d(e->psi) - ref->psi, 2 * M_PI), 0.0, 0.5 / 65536 + 1e-8) << phi << " " << psi;
+            }
+        }
+    }
+    // The law's limit, 80 deg, and 0.1 deg short of 90 (outside the lock band): theta to 0.5 LSB.
+    for (double theta : {1.3962634, M_PI / 2 - 2e-3, -(M_PI / 2 - 2e-3)}) {
+        const auto qf = toFloat(math::quaternionFromEuler(euler(0.3, theta, -0.7)));
+        const auto e = math::eulerFromQuaternionFixed<Q16>(qf);
+        const auto ref = math::eulerFromQuaternion(toDouble(qf));
+        EXPECT_NEAR(d(e->theta), ref->theta, 0.5 / 65536 + 1e-8) << theta;
+        EXPECT_NEAR(d(e->theta), theta, 2e-5) << theta;  // the float quaternion's own rounding
+    }
 }
 
 template <class C>

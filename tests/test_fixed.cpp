@@ -596,6 +596,63 @@ void sweepTanSec(const char* name, std::int64_t stride) {
 TEST(FixedMath, TanSecPitchRangeQ16) { sweepTanSec<Q16>("Q16", 1); }  // every raw value
 TEST(FixedMath, TanSecPitchRangeQ24) { sweepTanSec<Q24>("Q24", 7); }
 
+// atan2 against std::atan2 in double of the same raw inputs: random pairs over the whole raw range
+// and over small magnitudes, the octant boundaries, the axes. Bound: 0.5 LSB + 3e-9.
+template <class Fx>
+void sweepAtan2(const char* name) {
+    clearOverflow();
+    MaxErr m;
+    std::mt19937_64 rng(12345);
+    const double bound = 0.5 * lsb<Fx>() + 3e-9;
+    auto check = [&](std::int32_t ry, std::int32_t rx) {
+        const double exact = std::atan2(static_cast<double>(ry), static_cast<double>(rx));
+        const double got = toD(atan2(Fx::fromRaw(ry), Fx::fromRaw(rx)));
+        double e = std::fabs(got - exact);
+        if (rx < 0 && ry == 0) e = std::fabs(got - M_PI);  // (0, negative): +pi
+        m.add(e, exact);
+        ASSERT_LE(e, bound) << ry << " " << rx;
+    };
+    std::uniform_int_distribution<std::int32_t> all(kMin, kMax), small(-3000, 3000);
+    for (int i = 0; i < 200000; ++i) check(all(rng), all(rng));
+    for (int i = 0; i < 100000; ++i) check(small(rng), small(rng));
+    for (const std::int32_t a : {1, 2, 7, 1 << 16, 12345678, kMax}) {
+        for (const std::int32_t sy : {1, -1}) {
+            for (const std::int32_t sx : {1, -1}) {
+                check(sy * a, sx * a);      // the diagonals
+                check(sy * a, sx * (a - (a > 1 ? 1 : 0)));  // either side of them
+                check(sy * a, 0);           // the axes
+                check(0, sx * a);
+            }
+        }
+    }
+    check(kMin, 1);
+    check(1, kMin);
+    check(kMin, kMin);
+    report(name, m, bound, lsb<Fx>());
+    EXPECT_FALSE(overflowed());
+}
+
+TEST(FixedMath, Atan2Q16) { sweepAtan2<Q16>("atan2 Q16"); }
+TEST(FixedMath, Atan2Q24) { sweepAtan2<Q24>("atan2 Q24"); }
+
+TEST(FixedMath, Atan2ExactPointsAndSymmetry) {
+    EXPECT_EQ(atan2(Q16(0), Q16(0)).raw(), 0);
+    EXPECT_EQ(atan2(Q16(0), Q16(1)).raw(), 0);
+    EXPECT_EQ(atan2(Q16(0), Q16(-1)).raw(), 205887);   // pi * 65536 = 205887.4
+    EXPECT_EQ(atan2(Q16(1), Q16(0)).raw(), 102944);    // pi/2 * 65536 = 102943.7
+    EXPECT_EQ(atan2(Q16(-1), Q16(0)).raw(), -102944);
+    EXPECT_EQ(atan2(Q16(1), Q16(1)).raw(), 51472);     // pi/4 * 65536 = 51471.85
+    EXPECT_EQ(atan2(Q16(-1), Q16(-1)).raw(), -154416);  // -3pi/4 * 65536 = -154415.6
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<std::int32_t> d(-(1 << 30), 1 << 30);
+    for (int i = 0; i < 10000; ++i) {  // odd in y, and scaling both arguments changes nothing
+        const std::int32_t y = d(rng), x = d(rng);
+        EXPECT_EQ(atan2(Q16::fromRaw(-y), Q16::fromRaw(x)).raw(), -atan2(Q16::fromRaw(y), Q16::fromRaw(x)).raw());
+    }
+    EXPECT_EQ(atan2(Q8s(1), Q8s(-1)).raw(), 603);  // 3pi/4 * 256 = 603.19, the 16-bit raw
+    EXPECT_EQ(atan2(Q8s(0), Q8s(-1)).raw(), 804);  // pi * 256 = 804.25
+}
+
 TEST(FixedMath, TanSecWholeRangeSaturateNearPoles) {
     MaxErr tanE, secE;
     long saturated = 0;

@@ -28,11 +28,15 @@
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/fc_config.hpp"
 #if FSMC_FW_DRONECAN
+#include "fsmc/control/mixer.hpp"
+#include "fsmc/dronecan/transport.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
 #else
 #include "fsmc/node/fc_node.hpp"
 #endif
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 
 #if FSMC_FW_Q16
@@ -159,6 +163,38 @@ node::NodeIdentity boardIdentity() noexcept {
 }
 #endif
 
+#if FSMC_FW_DRONECAN && FSMC_SEMIHOSTING
+/// The node probe's bus: frames push()ed are received in order; what the node sends is counted
+/// and dropped (the link's cost is not the node's).
+class RamBus final : public hal::CanBus {
+public:
+    bool push(const hal::CanFrame& f) noexcept {
+        if (n_ == q_.size()) return false;
+        q_[(head_ + n_++) % q_.size()] = f;
+        return true;
+    }
+    hal::IoResult send(const hal::CanFrame&) noexcept override {
+        ++counters_.txFrames;
+        return hal::IoResult::Done;
+    }
+    hal::IoResult receive(hal::CanFrame& f) noexcept override {
+        if (n_ == 0) return hal::IoResult::WouldBlock;
+        f = q_[head_];
+        head_ = (head_ + 1) % q_.size();
+        --n_;
+        ++counters_.rxFrames;
+        return hal::IoResult::Done;
+    }
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return counters_; }
+
+private:
+    std::array<hal::CanFrame, 8> q_{};
+    std::size_t head_ = 0, n_ = 0;
+    hal::BusCounters counters_{};
+};
+#endif
+
+#if FSMC_SEMIHOSTING  // the FSMC-STATS line's helpers (a flight build has no console)
 /// Decimal text of an unsigned value into `out` (no printf on the board).
 char* appendUint(char* out, std::uint64_t v) noexcept {
     char tmp[24];
@@ -174,6 +210,7 @@ char* appendText(char* out, const char* s) noexcept {
     while (*s != '\0') *out++ = *s++;
     return out;
 }
+#endif
 
 struct CycleStats {
     std::uint64_t n = 0, sum = 0;
@@ -196,11 +233,89 @@ constexpr std::uint32_t kStackPaint = 0xA5A5A5A5u;
     while (p < limit) *p++ = kStackPaint;
 }
 
+#if FSMC_SEMIHOSTING
 std::uint32_t stackHighWater() noexcept {
     const std::uint32_t* p = &_sstack;
     while (p < &_estack && *p == kStackPaint) ++p;
     return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(&_estack) - reinterpret_cast<std::uintptr_t>(p));
 }
+#endif
+
+#if FSMC_FW_DRONECAN && FSMC_SEMIHOSTING
+struct NodeProbe {
+    CycleStats rx, tick, mix;
+    std::uint64_t samples = 0, framesSent = 0;
+};
+
+/// The DroneCAN node's own cost, without the SLCAN link (the in-flight tick figure includes the
+/// link's text and UART writes, and the receive is spread over the polls that read the UART): a
+/// second DronecanFcNode with motors configured (the mixer and esc.RawCommand every tick,
+/// ArrayCommand at 100 Hz, NodeStatus once a second) on a RAM bus, 600 ticks (1.2 s) of
+/// ahrs.Solution transfers (kProbeSolution, five frames, a new transfer ID each).
+///   rx:   poll() for one ahrs.Solution: reassembly with the transfer CRC, the DSDL decode
+///         (float16), the quaternion to Euler angles, the sample handed to the loop;
+///   tick: tick(): the law, the mixer, the commands encoded and framed, NodeStatus when due;
+///   mix:  Mixer::mix() alone, on 200 moment vectors.
+/// It runs before the flight; the stack is painted again after it. gnu::cold keeps
+/// its own body small; poll(), tick() and mix() stay the out-of-line functions the flight calls.
+/// The probe's ahrs.Solution from node 20 (the vehicle's AHRS), framed at compile time (the
+/// encoder is the vehicle's, not the FC's: it stays out of the image). 20 deg roll, -10 deg pitch,
+/// 5 deg yaw, rates (0.1, -0.2, 0.3) rad/s; five frames.
+constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
+    dronecan::AhrsSolution s{};
+    s.orientation_xyzw = {0.1736f, -0.0749f, 0.0580f, 0.9801f};
+    s.angular_velocity = {0.1f, -0.2f, 0.3f};
+    dronecan::Payload<dronecan::AhrsSolution> p;
+    (void)dronecan::encode(s, p);
+    dronecan::TxTransfer t{};
+    t.dataTypeId = dronecan::AhrsSolution::kDataTypeId;
+    t.signature = dronecan::AhrsSolution::kSignature;
+    t.source = 20;
+    t.payload = p.view();
+    std::array<hal::CanFrame, 5> frames{};
+    (void)dronecan::encodeTransfer(t, frames);
+    return frames;
+}();
+
+[[gnu::noinline, gnu::cold]] NodeProbe probeDronecanNode() noexcept {
+    NodeProbe r;
+    node::FcConfig cfg = board::kDronecanFcConfig;
+    cfg.motors = true;
+    // Static, not on the stack: the node is 3.5 KB, and with appMain's frame and the receive path
+    // below it the stack would come within 0.5 KB of its 8 KB.
+    static RamBus bus;
+    static TickClock clock;
+    static Controller ctl = control::makeController<Controller>(cfg.controller);
+    static node::RangeCheckHooks hooks;
+    static node::DronecanFcNode<Controller> fc(cfg, bus, clock, ctl, hooks);
+    const auto periodUs = static_cast<std::uint32_t>(node::fcNodeConfig(cfg).periodNs / 1000u);
+    for (std::uint32_t k = 0; k < 600; ++k) {
+        for (hal::CanFrame f : kProbeSolution) {  // the transfer ID in the tail byte, as the vehicle counts
+            f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (k & 0x1Fu));
+            (void)bus.push(f);
+        }
+        const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+        r.samples += fc.poll();
+        const std::uint32_t t1 = st::sysTickNow(st::sysTick());
+        fc.tick();
+        const std::uint32_t t2 = st::sysTickNow(st::sysTick());
+        r.rx.add(st::elapsedTicks(t0, t1));
+        r.tick.add(st::elapsedTicks(t1, t2));
+        clock.advance(periodUs);
+    }
+    r.framesSent = bus.counters().txFrames;
+    control::Mixer<Scalar> mixer = control::makeMixer<Scalar>(cfg.mixer);
+    for (int k = 0; k < 200; ++k) {
+        const math::Vec3<Scalar> m = control::toVec3<Scalar>({0.001 * k, -0.002 * k, 0.0005 * k});
+        const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+        const auto& o = mixer.mix(m);
+        const std::uint32_t t1 = st::sysTickNow(st::sysTick());
+        asm volatile("" ::"r"(&o) : "memory");
+        r.mix.add(st::elapsedTicks(t0, t1));
+    }
+    return r;
+}
+#endif
 
 }  // namespace
 
@@ -234,6 +349,12 @@ extern "C" int appMain() {
             law.add(st::elapsedTicks(t0, t1));
         }
     }
+
+#if FSMC_FW_DRONECAN && FSMC_SEMIHOSTING
+    const NodeProbe probe = probeDronecanNode();
+    const std::uint32_t probeStack = stackHighWater();
+    paintStack();  // the flight's high-water mark is its own
+#endif
 
     static TickClock clock;
     const node::FcNodeConfig nodeConfig = node::fcNodeConfig(fcConfig);
@@ -273,7 +394,11 @@ extern "C" int appMain() {
     }
 
 #if FSMC_SEMIHOSTING
+#if FSMC_FW_DRONECAN
+    char line[640];
+#else
     char line[320];
+#endif
     char* p = appendText(line, "FSMC-STATS image=" FSMC_FW_NAME " ticks=");
     p = appendUint(p, tick.n);
     p = appendText(p, " tick_cycles_min=");
@@ -299,6 +424,27 @@ extern "C" int appMain() {
     p = appendUint(p, fc.counters().samples);
     p = appendText(p, " crc_mismatches=");
     p = appendUint(p, fc.rxCounters().crcMismatch);
+    const auto stat = [&](const char* name, const CycleStats& c) noexcept {
+        p = appendText(p, name);
+        p = appendText(p, "_cycles_mean=");
+        p = appendUint(p, c.n ? c.sum / c.n : 0);
+        p = appendText(p, " ");
+        p = appendText(p, name);
+        p = appendText(p, "_cycles_max=");
+        p = appendUint(p, c.max);
+    };
+    p = appendText(p, " probe_samples=");
+    p = appendUint(p, probe.samples);
+    p = appendText(p, " probe_frames_sent=");
+    p = appendUint(p, probe.framesSent);
+    p = appendText(p, " ");
+    stat("probe_rx", probe.rx);
+    p = appendText(p, " ");
+    stat("probe_tick", probe.tick);
+    p = appendText(p, " ");
+    stat("mixer", probe.mix);
+    p = appendText(p, " probe_stack_bytes=");
+    p = appendUint(p, probeStack);
 #endif
     p = appendText(p, "\n");
     *p = '\0';

@@ -1,5 +1,5 @@
 // The whole Q16 path of the loop — sensor sample in, controller, CAN frames out (command,
-// telemetry; the CAN node's sensor frames carry int16 and become a float sample in the node, the
+// telemetry, the quaternion conversion of the DroneCAN node; the CAN node's sensor frames carry int16 and become a float sample in the node, the
 // HAL boundary of docs/q-format.md) — compiled for a
 // Cortex-M0 (no FPU, soft-float ABI) with FSMC_FIXED_NO_RUNTIME_FLOAT, so that a float constant
 // converted at run time is a compile error. check_no_float.sh then proves the object references
@@ -8,6 +8,7 @@
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
+#include "fsmc/math/quaternion.hpp"
 #include "fsmc/can/protocol.hpp"
 
 namespace fsmc {
@@ -15,7 +16,9 @@ template class control::SlidingModeController<Q16, control::FuzzyBound<Q16>>;
 template class control::SlidingModeController<Q16, control::ConstantBound<Q16>>;
 template class loop::AttitudeLoop<control::FuzzySmc<Q16>>;
 template class loop::AttitudeLoop<control::Smc<Q16>>;
-template class control::Mixer<Q16>;  // the mix itself (its factory runs in double, at start)
+template class control::Mixer<Q16>;
+// DroneCAN's ahrs.Solution quaternion (floats read as bits) to the Q16 Euler angles.
+template std::optional<math::EulerAngles<Q16>> math::eulerFromQuaternionFixed<Q16>(const math::Quaternion<float>&) noexcept;  // the mix itself (its factory runs in double, at start)
 template hal::CanFrame can::encodeMomentCommand<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeTelemS<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeTelemEta<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;

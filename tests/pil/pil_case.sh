@@ -4,10 +4,9 @@
 #   pil_case.sh q16 BIN_DIR FW_DIR SRC     the Q16 image's command stream has the recorded SHA-256
 #   pil_case.sh float BIN_DIR FW_DIR SRC   the float image's moments equal the host float run's
 #                                          within 1e-4 of each axis' peak
-#   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, both images
-#   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image (fsmc-fw-dronecan-q16), 2 s without
-#                                          noise, against the host's in-process fsmc-sil --protocol
-#                                          dronecan --numeric q16 run (see the case for the bound)
+#   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the four images
+#   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image's (fsmc-fw-dronecan-q16) command
+#                                          stream over 2 s without noise has the recorded SHA-256
 # Prints "N passed, M failed".
 set -u
 # --reply-timeout-ms 60000 everywhere: QEMU starved of CPU (a loaded CI machine, -icount) answers a
@@ -24,31 +23,14 @@ field() { sed -n "s/.*\"$2\": \"*\([^\",]*\)\"*,*$/\1/p" "$1" | head -n 1; }
 
 case "$what" in
   dronecan_q16)
-    # Not the digest alone: the FC converts the float16 quaternion to Euler angles in float
-    # (math/quaternion.hpp: sqrtf, atan2f, asinf; newlib-nano on the M4, glibc on the host, and GCC
-    # contracts to FMA on the M4), so an input can differ by a float ULP, which now and then rounds
-    # to another Q16 LSB. Measured over 2 s: the first 837 ticks are bit-identical, 8 of 1,000
-    # commands differ, by at most 9.2e-5 N m. The check: the first 1.5 s bit-identical, at least
-    # 98 % of the commands identical, none more than 5e-4 N m apart; both digests printed.
+    # The Q16 node converts the float16 quaternion to Euler angles with integers only
+    # (math::eulerFromQuaternionFixed), so the image's command stream is the host's bit for bit:
+    # the recorded hash (test_dronecan_sil checks the host run against the same file).
     [ -f "$fw/fsmc-fw-dronecan-q16.elf" ] || { echo "pil: error: no $fw/fsmc-fw-dronecan-q16.elf (build it: cmake --build --preset stm32f4)"; exit 1; }
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-dronecan-q16.elf" --protocol dronecan --no-noise --duration 2 --out "$tmp/pil" || bad "fsmc-pil dronecan q16"
-    "$bin/fsmc-sil" -q --protocol dronecan --numeric q16 --no-noise --duration 2 --out "$tmp/host" || bad "host dronecan q16 run"
     got=$(field "$tmp/pil/summary.json" command_stream_sha256)
-    want=$(field "$tmp/host/summary.json" command_stream_sha256)
-    echo "  command_stream_sha256: Cortex-M4 $got, host $want"
-    if /usr/bin/python3 - "$tmp/pil/trajectory.csv" "$tmp/host/trajectory.csv" <<'PY'
-import csv, sys
-a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
-assert len(a) == len(b) == 1000, (len(a), len(b))
-cols = ("l", "m", "n")
-differ = [i for i, (x, y) in enumerate(zip(a, b)) if any(x[c] != y[c] for c in cols)]
-worst = max((abs(float(x[c]) - float(y[c])) for x, y in zip(a, b) for c in cols), default=0.0)
-first = differ[0] if differ else None
-print(f"  commands differing: {len(differ)} of {len(a)}, first at tick {first}, max |pil - host| = {worst:.3g} N m")
-sys.exit(0 if (first is None or first >= 750) and len(differ) <= 20 and worst <= 5e-4 else 1)
-PY
-    then ok "DroneCAN Q16 image's ArrayCommands = the host's in-process run's (bit-identical for 1.5 s, float-libm ULPs after)"
-    else bad "DroneCAN Q16 commands differ from the host's beyond the float-libm bound"; fi
+    want=$(cat "$src/tests/golden/dronecan_q16_nonoise_2s.sha256")
+    if [ "$got" = "$want" ]; then ok "Cortex-M4 DroneCAN Q16 command stream = the host's recorded hash $want"; else bad "DroneCAN Q16 hash $got != $want"; fi
     ;;
   q16)
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-q16.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil q16"
@@ -74,17 +56,38 @@ PY
     then ok "float image's moments within 1e-4 of the host float run's peak"; else bad "float moments differ by more than 1e-4 of the peak"; fi
     ;;
   instructions)
-    for img in float q16; do
-      "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
-      for k in law_cycles_mean tick_cycles_mean tick_cycles_max; do
-        v=$(grep -o "$k=[0-9]*" "$tmp/$img.txt" | head -n 1 | cut -d= -f2)
+    # -icount shift=3: 8 ns of virtual time per instruction; SysTick at 168 MHz: 1.344 counts each.
+    count() { grep -oE "(^| )$1=[0-9]+" "$2" | head -n 1 | cut -d= -f2; }  # the whole key, not a suffix
+    show() {  # show IMAGE FILE KEY...: each SysTick figure and its instructions
+      local img="$1" file="$2"; shift 2
+      for k in "$@"; do
+        v=$(count "$k" "$file")
         [ -n "$v" ] || { bad "no $k for $img"; continue; }
-        # -icount shift=3: 8 ns of virtual time per instruction; SysTick at 168 MHz: 1.344 counts each.
         awk -v n="$img" -v k="$k" -v v="$v" 'BEGIN { printf "  %s %s: %d SysTick counts = %.0f instructions\n", n, k, v, v / 1.344 }'
       done
-      law=$(grep -o "law_cycles_mean=[0-9]*" "$tmp/$img.txt" | cut -d= -f2)
+    }
+    for img in float q16; do
+      "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
+      show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max
+      law=$(count law_cycles_mean "$tmp/$img.txt")
       if [ "$img" = float ] && [ -n "$law" ]; then
         awk -v v="$law" 'BEGIN { exit !(v / 1.344 < 2000) }' && ok "float law under 2,000 instructions per tick" || bad "float law over 2,000 instructions"
+      fi
+    done
+    # The DroneCAN images: the flight's tick, and the node probe (firmware/board/main.cpp): the
+    # receive of one ahrs.Solution (reassembly, decode, quaternion to Euler), the tick with motors
+    # (law, mixer, esc.RawCommand, ArrayCommand at 100 Hz), the mixer alone.
+    for img in dronecan-float dronecan-q16; do
+      [ -f "$fw/fsmc-fw-$img.elf" ] || { bad "no $fw/fsmc-fw-$img.elf"; continue; }
+      "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --protocol dronecan --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
+      show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max probe_rx_cycles_mean probe_tick_cycles_mean probe_tick_cycles_max mixer_cycles_mean
+      rx=$(count probe_rx_cycles_mean "$tmp/$img.txt"); tk=$(count probe_tick_cycles_mean "$tmp/$img.txt")
+      [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / 1.344 }'
+      # 600 samples taken; 600 RawCommands (1 frame) + 120 ArrayCommands (2 frames) + 1 NodeStatus.
+      if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ "$(count probe_frames_sent "$tmp/$img.txt")" = 841 ]; then
+        ok "$img node probe: 600 samples in, 841 frames out"
+      else
+        bad "$img node probe: samples $(count probe_samples "$tmp/$img.txt"), frames $(count probe_frames_sent "$tmp/$img.txt") (want 600, 841)"
       fi
     done
     ;;

@@ -17,6 +17,7 @@
 //   tanh       <= 0.5 LSB + 2^-29       Q16: <= 7.65e-6 (0.500 LSB)  Q24: (0.504 LSB)
 //              exactly +-1 for |x| >= 12, exactly 0 at 0, tanh(x) == x for tiny x; odd.
 //   sqrt       <= 0.5 LSB (correctly rounded); x < 0 gives 0 and raises the flag.
+//   atan2      <= 0.5 LSB + 3e-9 (octant fold, then an odd series in Q.31); 0 at (0, 0); odd in y.
 //   tan, sec   <= 0.5 LSB + 2^-29 * sec^2(x), for every x whose result is in range; closer to a
 //              pole (pi/2 + k pi) the result saturates (max or lowest, flag raised).
 //     pitch range |x| <= 1.4 rad (sec^2 <= 34.8): |err| <= 0.5 LSB + 6.5e-8, so
@@ -158,6 +159,60 @@ constexpr U64 sqrtRounded(U64 n) noexcept {
     }
     return rem > root ? root + 1 : root;  // n - root^2 > root  <=>  sqrt(n) > root + 1/2
 }
+
+/// round(n / d) for d > 0, ties away from zero.
+constexpr I64 divRound(I64 n, I64 d) noexcept {
+    return n >= 0 ? (n + d / 2) / d : -((-n + d / 2) / d);
+}
+
+/// atan(u) for |u| <= tan(pi/12) (Q.31 in and out): the odd Taylor series to u^15, whose
+/// truncation error there is below 1.2e-11 rad. Coefficients (-1)^k / (2k + 1), Q.31.
+inline constexpr std::array<I64, 8> kAtanQ31 = {2147483648, -715827883, 429496730, -306783378,
+                                                238609294,  -195225786, 165191050, -143165577};
+inline constexpr I64 kPiQ31 = 6746518852;        // pi * 2^31
+inline constexpr I64 kHalfPiQ31 = 3373259426;    // pi/2 * 2^31
+inline constexpr I64 kSixthPiQ31 = 1124419809;   // pi/6 * 2^31
+inline constexpr I64 kSqrt3Q31 = 3719550787;     // sqrt(3) * 2^31
+inline constexpr I64 kTanTwelfthPiQ31 = 575416509;  // tan(pi/12) * 2^31
+
+constexpr I64 atanSmallQ31(I64 u) noexcept {
+    const I64 w = mulShift(u, u, 31);
+    I64 p = kAtanQ31[kAtanQ31.size() - 1];
+    for (std::size_t i = kAtanQ31.size() - 1; i-- > 0;) p = kAtanQ31[i] + mulShift(p, w, 31);
+    return mulShift(p, u, 31);
+}
+
+/// atan2(y, x) in radians, Q.31 (|result| <= pi), for any integers |x|, |y| <= 2^31 in the same
+/// scale (only their ratio matters); atan2(0, 0) = 0. The ratio min/max (Q.31, rounded) is folded
+/// to |u| <= tan(pi/12) by atan(t) = pi/6 + atan((sqrt(3) t - 1) / (sqrt(3) + t)), then the
+/// series: |error| < 3e-9 rad. Odd in y exactly (the sign is applied to the magnitude's angle).
+constexpr I64 atan2Q31(I64 y, I64 x) noexcept {
+    if (x == 0 && y == 0) return 0;
+    const U64 ax = magnitude(x), ay = magnitude(y);
+    const bool swap = ay > ax;
+    const U64 n = swap ? ax : ay, d = swap ? ay : ax;  // n <= d, d > 0
+    const I64 t = static_cast<I64>(((n << 31) + d / 2) / d);  // tan of the octant angle, Q.31 in [0, 2^31]
+    I64 a;
+    if (t > kTanTwelfthPiQ31) {
+        const I64 num = mulShift(kSqrt3Q31, t, 31) - (I64{1} << 31);  // |num| < 2^31
+        a = kSixthPiQ31 + atanSmallQ31(divRound(num * (I64{1} << 31), kSqrt3Q31 + t));
+    } else {
+        a = atanSmallQ31(t);
+    }
+    if (swap) a = kHalfPiQ31 - a;
+    if (x < 0) a = kPiQ31 - a;
+    return y < 0 ? -a : a;
+}
+
+/// A Q.31 value rounded (half away from zero) into Fx, saturating.
+template <class Fx>
+constexpr Fx fromQ31(I64 v) noexcept {
+    constexpr int s = 31 - Fx::fracBits;
+    const I64 m = v < 0 ? -v : v;
+    I64 r = s > 0 ? (m + (I64{1} << (s > 0 ? s - 1 : 0))) >> s : m;
+    if (r > I64{Fx::rawMax}) r = I64{Fx::rawMax} + 1;  // pre-clamp: a 16-bit Raw's Wide cannot wrap
+    return Fx::saturate(static_cast<typename Fx::WideType>(v < 0 ? -r : r));
+}
 }  // namespace detail
 
 /// sin(x), any x: |error| <= 0.5 LSB + 2^-29.
@@ -233,6 +288,13 @@ requires detail::mathRaw<R>
     }
     const detail::U64 root = detail::sqrtRounded(static_cast<detail::U64>(x.raw()) << F);
     return Fixed<F, R, W>::fromRaw(static_cast<R>(root));
+}
+
+/// atan2(y, x) in [-pi, pi], any y and x: |error| <= 0.5 LSB + 3e-9; atan2(0, 0) = 0; odd in y.
+template <int F, class R, class W>
+requires detail::mathRaw<R>
+[[nodiscard]] constexpr Fixed<F, R, W> atan2(Fixed<F, R, W> y, Fixed<F, R, W> x) noexcept {
+    return detail::fromQ31<Fixed<F, R, W>>(detail::atan2Q31(y.raw(), x.raw()));
 }
 
 /// |x|, exact; abs(lowest) saturates to max (flag).

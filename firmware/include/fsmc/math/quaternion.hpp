@@ -1,8 +1,12 @@
 // Attitude quaternion <-> the paper's Euler angles (phi, theta, psi: roll, pitch, yaw, the
 // aerospace Z-Y-X sequence, body relative to the local level frame). DroneCAN's ahrs.Solution
 // carries the attitude as a quaternion (x, y, z, w), the law flies Euler angles; the conversion
-// happens at the sensor boundary in floating point (F = float on the board, double on the host),
-// before the sample enters the law's scalar.
+// happens at the sensor boundary, before the sample enters the law's scalar:
+//   - eulerFromQuaternion<F>: in floating point (the float law; double in tests);
+//   - eulerFromQuaternionFixed<Fx>: with integers only (Q.30 inside, no libm, no float operation),
+//     for the Q-format law: the same bits on every processor, so that the Q16 DroneCAN node flies
+//     bit-identically on the Cortex-M4 and on the host (a float atan2f differs by an ULP between
+//     newlib and glibc, and GCC contracts to FMA on the M4).
 //
 // For a unit quaternion q = (x, y, z, w) = qz(psi) * qy(theta) * qx(phi):
 //   phi   = atan2(2 (w x + y z), 1 - 2 (x^2 + y^2))
@@ -16,7 +20,14 @@
 // their precision. The law itself never flies there: it limits theta to its pitch_limit (80 deg).
 #pragma once
 
+#include "fsmc/math/fixed.hpp"
+#include "fsmc/math/fixed_math.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 
 namespace fsmc::math {
@@ -51,6 +62,75 @@ template <class F>
     return EulerAngles<F>{std::atan2(F(2) * (q.w * q.x + q.y * q.z), F(1) - F(2) * (q.x * q.x + q.y * q.y)),
                           std::asin(sinTheta),
                           std::atan2(F(2) * (q.w * q.z + q.x * q.y), F(1) - F(2) * (q.y * q.y + q.z * q.z))};
+}
+
+namespace detail {
+/// A finite float as m * 2^e (|m| < 2^24), read from its bits; false for inf and NaN.
+struct FloatParts {
+    std::int64_t m;
+    int e;
+};
+[[nodiscard]] constexpr bool floatParts(float v, FloatParts& out) noexcept {
+    const auto bits = std::bit_cast<std::uint32_t>(v);
+    const int exponent = static_cast<int>((bits >> 23) & 0xFFu);
+    const std::uint32_t fraction = bits & 0x7FFFFFu;
+    if (exponent == 0xFF) return false;
+    const std::int64_t m = exponent == 0 ? std::int64_t{fraction} : std::int64_t{fraction | 0x800000u};
+    out = {(bits >> 31) != 0 ? -m : m, exponent == 0 ? -149 : exponent - 150};
+    return true;
+}
+}  // namespace detail
+
+/// phi, theta, psi of the attitude `q` (any non-zero norm) in the fixed-point type Fx, computed
+/// with integers only: the components are read from their bits and scaled by one power of two so
+/// that the largest lies in [2^28, 2^29), normalised by the integer square root into Q.30, and
+/// the three angles come from atan2 in Q.31 (fixed_math.hpp), theta as
+/// atan2(s, sqrt(1 - s^2)) with s = 2 (w y - x z) (better conditioned than asin near the limit).
+/// The same formulas, the same gimbal-lock rule (|s| > 1 - 1e-6, in Q.30) and the same wrap as
+/// eulerFromQuaternion. |error| <= 0.5 LSB + 1e-8 rad against the exact angles of the float
+/// quaternion away from the lock; nullopt for a zero or non-finite q.
+template <class Fx>
+requires fixed::isFixed<Fx>
+[[nodiscard]] constexpr std::optional<EulerAngles<Fx>> eulerFromQuaternionFixed(const Quaternion<float>& qf) noexcept {
+    using I64 = std::int64_t;
+    using U64 = std::uint64_t;
+    namespace fd = fixed::detail;
+    const float in[4] = {qf.x, qf.y, qf.z, qf.w};
+    detail::FloatParts parts[4]{};
+    int top = INT_MIN;  // the weight of the bit above the largest component's highest bit
+    for (int i = 0; i < 4; ++i) {
+        if (!detail::floatParts(in[i], parts[i])) return std::nullopt;
+        const U64 mag = fd::magnitude(parts[i].m);
+        if (mag != 0) top = std::max(top, parts[i].e + static_cast<int>(std::bit_width(mag)));
+    }
+    if (top == INT_MIN) return std::nullopt;  // all four zero
+    I64 c[4];
+    for (int i = 0; i < 4; ++i) {
+        const int s = parts[i].e - top + 29;  // c = m 2^s: |c| < 2^29, the largest >= 2^28
+        const U64 mag = fd::magnitude(parts[i].m);
+        const U64 v = s >= 0 ? mag << s : (s > -64 ? mag >> -s : 0);
+        c[i] = parts[i].m < 0 ? -static_cast<I64>(v) : static_cast<I64>(v);
+    }
+    const U64 n2 = static_cast<U64>(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);  // < 2^60
+    const I64 norm = static_cast<I64>(fd::sqrtRounded(n2));                                   // >= 2^28
+    constexpr I64 one = I64{1} << 30;
+    const I64 x = fd::divRound(c[0] * one, norm), y = fd::divRound(c[1] * one, norm);
+    const I64 z = fd::divRound(c[2] * one, norm), w = fd::divRound(c[3] * one, norm);
+    // 2 * (a Q.60 product sum), rounded to Q.30.
+    const auto twice = [](I64 v) noexcept { return (v + (I64{1} << 28)) >> 29; };
+    I64 s = twice(w * y - x * z);
+    s = s > one ? one : (s < -one ? -one : s);
+    constexpr I64 kLock = one - 1074;  // (1 - 1e-6) * 2^30
+    if (s > kLock || s < -kLock) {
+        I64 psi = (s > 0 ? -2 : 2) * fd::atan2Q31(x, w);
+        if (psi > fd::kPiQ31) psi -= 2 * fd::kPiQ31;
+        if (psi < -fd::kPiQ31) psi += 2 * fd::kPiQ31;
+        return EulerAngles<Fx>{Fx{}, fd::fromQ31<Fx>(s > 0 ? fd::kHalfPiQ31 : -fd::kHalfPiQ31), fd::fromQ31<Fx>(psi)};
+    }
+    const I64 cosTheta = static_cast<I64>(fd::sqrtRounded(static_cast<U64>((I64{1} << 60) - s * s)));
+    return EulerAngles<Fx>{fd::fromQ31<Fx>(fd::atan2Q31(twice(w * x + y * z), one - twice(x * x + y * y))),
+                           fd::fromQ31<Fx>(fd::atan2Q31(s, cosTheta)),
+                           fd::fromQ31<Fx>(fd::atan2Q31(twice(w * z + x * y), one - twice(y * y + z * z)))};
 }
 
 /// The unit quaternion qz(psi) * qy(theta) * qx(phi) of the Euler angles `e`.

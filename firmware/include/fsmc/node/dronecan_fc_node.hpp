@@ -272,8 +272,9 @@ private:
     std::uint32_t takeSolution(const dronecan::RxTransfer& t) noexcept {
         dronecan::AhrsSolution s{};
         if (!decoded(t, s)) return 0;
-        const auto e = math::eulerFromQuaternion<float>(
-            {s.orientation_xyzw[0], s.orientation_xyzw[1], s.orientation_xyzw[2], s.orientation_xyzw[3]});
+        const math::Quaternion<float> q{s.orientation_xyzw[0], s.orientation_xyzw[1], s.orientation_xyzw[2],
+                                        s.orientation_xyzw[3]};
+        const auto e = sampleEuler(q);
         const auto& w = s.angular_velocity;
         if (!e || !std::isfinite(w[0]) || !std::isfinite(w[1]) || !std::isfinite(w[2])) {
             ++counters_.badSolutions;
@@ -290,6 +291,25 @@ private:
         sensor_.take(x);
         haveSample_ = true;
         return 1;
+    }
+
+    /// The sample's Euler angles as the law's scalar computes them: the float law in float; the
+    /// Q-format law with integers only (math::eulerFromQuaternionFixed), so that its input, and
+    /// with it the whole Q16 node, has the same bits on every processor. The fixed-point angles
+    /// travel in the float sample exactly (|angle| <= pi needs 18 bits in Q16) and the loop's
+    /// ScalarConvert gives back the same raw values.
+    static std::optional<math::EulerAngles<float>> sampleEuler(const math::Quaternion<float>& q) noexcept {
+        if constexpr (fixed::isFixed<T>) {
+            static_assert(T::fracBits <= 21, "pi * 2^F must fit float's 24-bit significand");
+            const auto e = math::eulerFromQuaternionFixed<T>(q);
+            if (!e) return std::nullopt;
+            constexpr float lsb = 1.0f / static_cast<float>(1u << T::fracBits);
+            return math::EulerAngles<float>{static_cast<float>(e->phi.raw()) * lsb,
+                                            static_cast<float>(e->theta.raw()) * lsb,
+                                            static_cast<float>(e->psi.raw()) * lsb};
+        } else {
+            return math::eulerFromQuaternion<float>(q);
+        }
     }
 
     [[nodiscard]] dronecan::GetNodeInfo::Response nodeInfo() const noexcept {
