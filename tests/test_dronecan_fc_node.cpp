@@ -36,20 +36,11 @@ hal::CanFrame frameOf(const std::string& line) {  // "IIIIIIII#DDDD"
 
 /// A tool on the bus (node 127) that sends raw frames and reassembles what the FC sends.
 struct Tool {
-    static constexpr std::array kTypes{
-        dc::messageType<dc::NodeStatus>(),
-        dc::messageType<dc::ActuatorArrayCommand>(),
-        dc::messageType<dc::EscRawCommand>(),
-        dc::responseType<dc::GetNodeInfo>(),
-        dc::responseType<dc::ParamGetSet>(),
-        dc::responseType<dc::ParamExecuteOpcode>(),
-        dc::responseType<dc::RestartNode>(),
-    };
     hal::CanBus& bus;
     dc::NodeIo<4, 400> io;
     std::vector<dc::RxTransfer> got;
     std::vector<std::vector<std::uint8_t>> payloads;
-    explicit Tool(hal::CanBus& b) : bus(b), io(b, 127, kTypes) {}
+    explicit Tool(hal::CanBus& b) : bus(b), io(b, 127, node::kFcNodeSentTypes) {}
     void raw(const std::string& line) { ASSERT_EQ(bus.send(frameOf(line)), hal::IoResult::Done); }
     void drain(std::uint64_t now) {
         io.poll(now, [&](const dc::RxTransfer& t) {

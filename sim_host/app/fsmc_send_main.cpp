@@ -49,27 +49,20 @@ std::vector<Setpoint> readSchedule(const std::string& path) {
 /// of each frame (SETPOINT, ARM_CMD).
 class CounterStore {
 public:
-    explicit CounterStore(const std::string& iface) {
-        const char* dir = std::getenv("XDG_RUNTIME_DIR");
-        path_ = std::string(dir != nullptr ? dir : "/tmp") + "/fsmc-send-" + iface + ".counters";
-        std::ifstream f(path_);
-        unsigned a = 0, b = 0;  // no file: as if 0 had been sent last
-        if (!(f >> a >> b)) a = b = 0;
-        setpoint_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(a + 1));
-        arm_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(b + 1));
+    explicit CounterStore(const std::string& iface) : file_(iface, "counters") {
+        const auto v = file_.read(2).value_or(std::vector<unsigned>{0, 0});  // no file: as if 0 had been sent last
+        setpoint_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(v[0] + 1));
+        arm_ = fsmc::can::AliveCounter(static_cast<std::uint8_t>(v[1] + 1));
     }
     std::uint8_t nextSetpoint() { return setpoint_.take(); }
     std::uint8_t nextArm() { return arm_.take(); }
-    void save() const {
-        std::ofstream f(path_);
-        f << unsigned{last(setpoint_)} << " " << unsigned{last(arm_)} << "\n";
-    }
+    void save() const { file_.write({last(setpoint_), last(arm_)}); }
 
 private:
-    static std::uint8_t last(const fsmc::can::AliveCounter& c) {
-        return static_cast<std::uint8_t>((c.next() + fsmc::can::kE2eCounterModulo - 1) & fsmc::can::kE2eCounterMask);
+    static unsigned last(const fsmc::can::AliveCounter& c) {
+        return (c.next() + fsmc::can::kE2eCounterModulo - 1) & fsmc::can::kE2eCounterMask;
     }
-    std::string path_;
+    fsmc::sim::SendStateFile file_;
     fsmc::can::AliveCounter setpoint_, arm_;
 };
 
@@ -142,6 +135,7 @@ int main(int argc, char** argv) {
         if (print && points.size() > 1) return fail("--print takes one frame: use --target, --arm or --disarm", 2);
 
         CounterStore store(iface.empty() ? "print" : iface);
+        if (counter < 0) store.save();  // unchanged: an unwritable state file fails before anything is sent
         auto nextCounter = [&](bool isArm) {
             if (counter >= 0) return static_cast<std::uint8_t>(counter);
             return isArm ? store.nextArm() : store.nextSetpoint();

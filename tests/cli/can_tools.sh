@@ -20,6 +20,8 @@ expect_error fsmc-plant "no output file"      "--out" --can vcan0
 expect_error fsmc-send  "nothing to send"     "nothing to send" --can vcan0
 expect_error fsmc-send  "pitch beyond limit"  "pitch" --print --target 0 1.6 0
 expect_error fsmc-send  "NaN target"          "finite" --print --target 0 nan 0
+# The alive counters' state file cannot be written: one line before anything is sent or printed.
+XDG_RUNTIME_DIR="$tmp/no-such-dir" expect_error fsmc-send "unwritable counter file" "cannot write" --print --target 0 0 0
 printf '0 0.1 0.2 0.3\n1.0 0.1 0.2\n' >"$tmp/sched.txt"
 expect_error fsmc-send  "schedule short line" "sched.txt:2" --can vcan0 --schedule "$tmp/sched.txt"
 printf '1 0 0 0\n0.5 0 0 0\n' >"$tmp/sched2.txt"

@@ -115,16 +115,6 @@ public:
     node::FcConfig start{};  ///< what the next start reads: the last SAVE, boot after ERASE
 };
 
-/// The tool's receive table: everything the FC sends.
-constexpr std::array kToolTypes{
-    dc::messageType<dc::NodeStatus>(),
-    dc::messageType<dc::ActuatorArrayCommand>(),
-    dc::messageType<dc::EscRawCommand>(),
-    dc::responseType<dc::GetNodeInfo>(),
-    dc::responseType<dc::ParamGetSet>(),
-    dc::responseType<dc::ParamExecuteOpcode>(),
-    dc::responseType<dc::RestartNode>(),
-};
 
 constexpr std::array<float, 20> kReals{0.0f,    -0.0f,   1.0f,      -1.0f,  0.5f,   4.5f,   40.0f,
                                        40.5f,   1000.0f, 1000.5f,   1e-30f, 1e30f,  3.2767f, 3.2768f,
@@ -472,7 +462,7 @@ private:
     C ctl_;
     Hooks hooks_;
     std::optional<node::DronecanFcNode<C>> fc_;
-    dc::NodeIo<4, 400> toolIo_{*toolPort_, kToolNode, kToolTypes};
+    dc::NodeIo<4, 400> toolIo_{*toolPort_, kToolNode, node::kFcNodeSentTypes};
     dc::NodeIo<4, 400> peer_{*toolPort_, kPeerNode, {}};  // sends only
     node::FcConfig checked_{};  ///< the last configuration checked
     std::uint64_t restarts_ = 0;

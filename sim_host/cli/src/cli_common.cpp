@@ -4,6 +4,7 @@
 #include "fsmc/sim/number_parse.hpp"
 
 #include <csignal>
+#include <cstdlib>
 #include <limits>
 #include <cstdio>
 #include <filesystem>
@@ -124,6 +125,30 @@ std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::s
         return reportError(prog, std::string(e.what()) + " (see --help)", 2);
     }
     return std::nullopt;
+}
+
+SendStateFile::SendStateFile(const std::string& iface, const std::string& kind) {
+    const char* dir = std::getenv("XDG_RUNTIME_DIR");
+    path_ = std::string(dir != nullptr ? dir : "/tmp") + "/fsmc-send-" + iface + "." + kind;
+}
+
+std::optional<std::vector<unsigned>> SendStateFile::read(std::size_t n) const {
+    std::ifstream f(path_);
+    std::vector<unsigned> v(n);
+    for (unsigned& x : v) {
+        if (!(f >> x)) return std::nullopt;
+    }
+    return v;
+}
+
+void SendStateFile::write(const std::vector<unsigned>& values) const {
+    std::ofstream f(path_);
+    for (std::size_t i = 0; i < values.size(); ++i) f << (i == 0 ? "" : " ") << values[i];
+    f << "\n";
+    f.flush();
+    if (!f) {
+        throw std::runtime_error("cannot write " + path_ + ": the next fsmc-send would repeat this one's counters");
+    }
 }
 
 }  // namespace fsmc::sim

@@ -3,6 +3,7 @@
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/hal/linux/socketcan_bus.hpp"
 #include "fsmc/sim/candump_log.hpp"
+#include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/number_parse.hpp"
 
 #include <chrono>
@@ -57,12 +58,9 @@ private:
 /// a new invocation must not repeat it, or the FC takes the transfer for a duplicate.
 class TransferIdStore {
 public:
-    explicit TransferIdStore(const std::string& iface) {
-        const char* dir = std::getenv("XDG_RUNTIME_DIR");
-        path_ = std::string(dir != nullptr ? dir : "/tmp") + "/fsmc-send-" + iface + ".dronecan";
-        std::ifstream f(path_);
-        unsigned last = 31;
-        if (!(f >> last) || last > 31) last = 31;
+    explicit TransferIdStore(const std::string& iface) : file_(iface, "dronecan") {
+        const auto v = file_.read(1);
+        const unsigned last = v && (*v)[0] <= 31 ? (*v)[0] : 31;
         next_ = static_cast<std::uint8_t>((last + 1) % 32);
     }
     std::uint8_t take() {
@@ -70,13 +68,10 @@ public:
         next_ = static_cast<std::uint8_t>((next_ + 1) % 32);
         return t;
     }
-    void save() const {
-        std::ofstream f(path_);
-        f << (next_ + 31) % 32 << "\n";
-    }
+    void save() const { file_.write({(next_ + 31u) % 32u}); }
 
 private:
-    std::string path_;
+    SendStateFile file_;
     std::uint8_t next_ = 0;
 };
 
@@ -131,6 +126,7 @@ void runDronecanTool(const DronecanToolRequest& r) {
     static constexpr std::array kTypes{dc::responseType<dc::ParamGetSet>()};
     dc::NodeIo<2, 400> io(bus, r.source, kTypes);
     TransferIdStore store(r.print ? "print" : r.iface);
+    if (!r.transferId && !r.print) store.save();  // unchanged: an unwritable state file fails before anything is sent
     auto tid = [&] { return r.transferId ? *r.transferId : store.take(); };
     auto sent = [&](bool ok) {
         if (!ok) throw std::runtime_error("cannot send on " + (r.print ? std::string("stdout") : r.iface));

@@ -93,6 +93,18 @@ struct DronecanFcCounters {
     std::uint64_t otherTransfers = 0;      ///< transfers of types the node takes but not from this role
 };
 
+/// What the FC node sends, as a receive table: a tool's or a test's node that talks to the FC
+/// takes these (the messages it publishes and the responses of its services).
+inline constexpr std::array kFcNodeSentTypes{
+    dronecan::messageType<dronecan::NodeStatus>(),
+    dronecan::messageType<dronecan::ActuatorArrayCommand>(),
+    dronecan::messageType<dronecan::EscRawCommand>(),
+    dronecan::responseType<dronecan::GetNodeInfo>(),
+    dronecan::responseType<dronecan::ParamGetSet>(),
+    dronecan::responseType<dronecan::ParamExecuteOpcode>(),
+    dronecan::responseType<dronecan::RestartNode>(),
+};
+
 template <class Controller>
 class DronecanFcNode {
 public:

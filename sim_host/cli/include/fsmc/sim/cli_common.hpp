@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace fsmc::sim {
 
@@ -38,6 +39,23 @@ void createOutputDir(const std::string& dir);
 /// Parse the command line. nullopt: go on; otherwise the exit status to return (0 after --help or
 /// --version, 2 after one error line for a bad option).
 [[nodiscard]] std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::string_view prog);
+
+/// fsmc-send's state between invocations, one file per interface and kind
+/// ($XDG_RUNTIME_DIR, else /tmp: fsmc-send-IFACE.KIND): a line of unsigned numbers (the alive
+/// counters last sent, the DroneCAN transfer ID last used), so that the next invocation does not
+/// repeat them and the FC does not take its frames for duplicates.
+class SendStateFile {
+public:
+    SendStateFile(const std::string& iface, const std::string& kind);
+    /// The `n` numbers stored; nullopt when there is no file or it does not hold n numbers.
+    [[nodiscard]] std::optional<std::vector<unsigned>> read(std::size_t n) const;
+    /// Store `values`; throws std::runtime_error naming the file when it cannot be written.
+    void write(const std::vector<unsigned>& values) const;
+    [[nodiscard]] const std::string& path() const { return path_; }
+
+private:
+    std::string path_;
+};
 
 /// Set by SIGINT/SIGTERM once installStopHandlers() ran.
 extern std::atomic<bool> gStopRequested;
