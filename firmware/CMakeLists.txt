@@ -42,7 +42,13 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   option(FSMC_SEMIHOSTING "Print FSMC-READY/FSMC-STATS through semihosting (QEMU, a debugger); OFF for flight" ON)
   # fsmc-fw-<numeric>: the fsmc protocol; fsmc-fw-dronecan-<numeric>: the DroneCAN node (FSMC_FW_DRONECAN=1).
   option(FSMC_BOARD_UID "DroneCAN images: read the STM32's 96-bit UID for GetNodeInfo (a real board; QEMU faults on it)" OFF)
-  foreach(variant float q16 dronecan-float dronecan-q16)
+  set(FSMC_BOARD_TRAITS ${CMAKE_CURRENT_SOURCE_DIR}/board/boards/${FSMC_BOARD}.hpp)
+  if(NOT EXISTS ${FSMC_BOARD_TRAITS})
+    message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no ${FSMC_BOARD_TRAITS}")
+  endif()
+  # The images the preset asks for (the STM32F205 builds the two fsmc-protocol ones).
+  set(FSMC_FW_VARIANTS "float;q16;dronecan-float;dronecan-q16" CACHE STRING "Firmware images to build")
+  foreach(variant ${FSMC_FW_VARIANTS})
     string(REGEX REPLACE "^dronecan-" "" numeric ${variant})
     set(image fsmc-fw-${variant})
     add_executable(${image} board/startup.cpp board/main.cpp)
@@ -51,7 +57,7 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<BOOL:${FSMC_SEMIHOSTING}>
                                FSMC_FW_Q16=$<STREQUAL:${numeric},q16>
                                FSMC_FW_DRONECAN=$<STREQUAL:${variant},dronecan-${numeric}>
-                               FSMC_BOARD_UID=$<BOOL:${FSMC_BOARD_UID}>)
+                               FSMC_BOARD_UID=$<BOOL:${FSMC_BOARD_UID}> FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
     target_compile_options(${image} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS}
                            -Wno-psabi -fstack-usage -O2)
     target_link_options(${image} PRIVATE -T${FSMC_LINKER_SCRIPT}
@@ -64,6 +70,7 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   endforeach()
   # The flight builds compile too: main.cpp with the other FSMC_SEMIHOSTING (no console, no
   # FSMC-STATS, no node probe), for the fsmc and the DroneCAN node, compiled but not linked.
+  if("dronecan-q16" IN_LIST FSMC_FW_VARIANTS)
   add_library(fsmc-fw-other-console-check OBJECT board/main.cpp)
   target_link_libraries(fsmc-fw-other-console-check PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
   target_compile_definitions(fsmc-fw-other-console-check PRIVATE EIGEN_NO_MALLOC
@@ -74,4 +81,8 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   target_compile_definitions(fsmc-fw-other-console-check-fsmc PRIVATE EIGEN_NO_MALLOC
                              FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>> FSMC_FW_Q16=0 FSMC_FW_DRONECAN=0)
   target_compile_options(fsmc-fw-other-console-check-fsmc PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
+  foreach(check fsmc-fw-other-console-check fsmc-fw-other-console-check-fsmc)
+    target_compile_definitions(${check} PRIVATE FSMC_BOARD_UID=0 FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
+  endforeach()
+  endif()
 endif()

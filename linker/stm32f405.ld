@@ -24,6 +24,7 @@ SECTIONS
 
   .text : ALIGN(4)
   {
+    KEEP(*(.fsmc_board))  /* "FSMC-QEMU-MACHINE=...": fsmc-pil reads the machine from the image */
     *(.text .text.*)
     *(.rodata .rodata.*)
     . = ALIGN(4);

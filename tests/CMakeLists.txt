@@ -93,6 +93,13 @@ foreach(pil q16 float instructions dronecan_q16)
            ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f4/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(pil.${pil} PROPERTIES LABELS pil TIMEOUT 900)
 endforeach()
+# The same on the Cortex-M3 (build/stm32f2, QEMU netduino2): the Q16 hash, the soft-float moments,
+# the instructions.
+foreach(pil q16 float instructions)
+  add_test(NAME pil.m3_${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
+           ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f2/bin ${PROJECT_SOURCE_DIR} stm32f205)
+  set_tests_properties(pil.m3_${pil} PROPERTIES LABELS pil TIMEOUT 900)
+endforeach()
 # The image starts the IWDG and reloads it from its superloop (QEMU logs the unmodelled block).
 add_test(NAME pil.watchdog_kicks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/watchdog_kicks.sh
          ${PROJECT_SOURCE_DIR}/build/stm32f4/bin)

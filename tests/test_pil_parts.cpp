@@ -202,6 +202,25 @@ TEST(PilQemu, ArgvForAnotherBoardWithIcount) {
     EXPECT_EQ(a.back(), "shift=0");
 }
 
+TEST(PilQemu, MachineReadFromTheImage) {
+    const auto dir = std::filesystem::temp_directory_path() / ("fsmc-pil-machine-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    auto write = [&](const std::string& name, const std::string& bytes) {
+        std::ofstream(dir / name, std::ios::binary) << bytes;
+        return dir / name;
+    };
+    using namespace std::string_literals;
+    EXPECT_EQ(fsmc::pil::machineOfImage(write("m3.elf", "\x7f" "ELF\0\0junk FSMC-QEMU-MACHINE=netduino2\0more"s)),
+              std::optional<std::string>("netduino2"));
+    EXPECT_EQ(fsmc::pil::machineOfImage(write("m4.elf", "FSMC-QEMU-MACHINE=netduinoplus2\0"s)),
+              std::optional<std::string>("netduinoplus2"));
+    EXPECT_FALSE(fsmc::pil::machineOfImage(write("none.elf", "\x7f" "ELF no tag here\0"s)));
+    EXPECT_FALSE(fsmc::pil::machineOfImage(write("empty-name.elf", "FSMC-QEMU-MACHINE=\0"s)));
+    EXPECT_FALSE(fsmc::pil::machineOfImage(write("unterminated.elf", "FSMC-QEMU-MACHINE=netduino2"s)));
+    EXPECT_FALSE(fsmc::pil::machineOfImage(dir / "missing.elf"));
+    std::filesystem::remove_all(dir);
+}
+
 // ---- TempDir and ChildProcess ----------------------------------------------------------------
 
 TEST(PilProcess, TempDirIsPrivateShortAndRemoved) {

@@ -1,8 +1,11 @@
-// The flight-controller firmware of the STM32F405 board: the fuzzy sliding-mode attitude loop as
-// a CAN node (fsmc::node::FcNode), its frames carried over USART1 in SLCAN (Lawicel) framing — the
-// link of the processor-in-the-loop run in QEMU and of a USB-serial SLCAN adapter on the bench.
+// The flight-controller firmware of the STM32 boards: the fuzzy sliding-mode attitude loop as a CAN
+// node (fsmc::node::FcNode), its frames carried over USART1 in SLCAN (Lawicel) framing — the link
+// of the processor-in-the-loop run in QEMU and of a USB-serial SLCAN adapter on the bench. The
+// preset chooses the board (FSMC_BOARD: firmware/board/boards/<board>.hpp, its clock plan and
+// QEMU machine; STM32F405 Cortex-M4F, STM32F205 Cortex-M3); this file is the same for all.
 //
-// The image is built twice: FSMC_FW_Q16=0 (float, on the FPU) and FSMC_FW_Q16=1 (Q16.16). It
+// The image is built twice: FSMC_FW_Q16=0 (float: on the FPU, or soft-float on the M3) and
+// FSMC_FW_Q16=1 (Q16.16). It
 // runs lock-step: one control tick per complete sensor sample (ATTITUDE + RATES). With
 // FSMC_FW_DRONECAN=1 (fsmc-fw-dronecan-float, fsmc-fw-dronecan-q16) it is the DroneCAN node
 // instead (node::DronecanFcNode, extended frames on the same SLCAN line, 500 Hz), one tick per
@@ -17,6 +20,7 @@
 // model the IWDG: there the writes are only logged, see tests/board/watchdog_kicks.sh.)
 #include "board_config.hpp"
 #include "semihosting.hpp"
+#include FSMC_BOARD_TRAITS  // boards/<FSMC_BOARD>.hpp
 
 #include "fsmc/can/slcan.hpp"
 #include "fsmc/control/controller_config.hpp"
@@ -58,6 +62,11 @@ using Scalar = float;
 #endif
 
 extern "C" std::uint32_t _sstack, _estack;
+
+/// The QEMU machine of this board, as text in the image (linker: KEEP(.fsmc_board)): fsmc-pil
+/// reads it to start the right machine.
+[[gnu::used, gnu::section(".fsmc_board")]] extern const char kFsmcBoardTag[] =
+    "FSMC-QEMU-MACHINE=" FSMC_BOARD_QEMU_MACHINE;
 
 namespace {
 
@@ -322,7 +331,8 @@ constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
 /// The firmware's entry, called by Reset_Handler (firmware/board/startup.cpp).
 extern "C" int appMain() {
     paintStack();
-    const st::ClockResult clocks = st::configureClocks(st::rcc(), st::flash(), 8'000'000u);
+    const st::ClockResult clocks = st::configureClocks(st::rcc(), st::flash(), 8'000'000u, 100000u,
+                                                       board::target::kClockPlan);
     st::startSysTickFreeRunning(st::sysTick());
     static st::Usart usart(st::usart1(), clocks.pclk2Hz, 115200u);
     usart.init();

@@ -1,5 +1,6 @@
-// Start-up code of the STM32F405: the vector table, Reset_Handler (FPU on, .data copied, .bss
-// zeroed, constructors run, main) and fault handlers that record what faulted.
+// Start-up code of the STM32 boards: the vector table, Reset_Handler (the FPU on where the core
+// has one: __ARM_FP, the Cortex-M4F; the Cortex-M3 has none; .data copied, .bss zeroed,
+// constructors run, main) and fault handlers that record what faulted.
 #include <cstddef>
 #include <cstdint>
 
@@ -24,6 +25,7 @@ struct FaultRecord {
 [[gnu::section(".noinit")]] volatile FaultRecord gFault;
 constexpr std::uint32_t kFaultMagic = 0xFA017u;
 
+#if defined(__ARM_FP)
 /// CPACR: full access to CP10/CP11. In a function of its own that uses no float, so that no FP
 /// register is touched (for instance saved in a prologue) before the FPU is on.
 [[gnu::noinline]] void enableFpu() {
@@ -31,11 +33,14 @@ constexpr std::uint32_t kFaultMagic = 0xFA017u;
     cpacr = cpacr | (0xFu << 20);
     asm volatile("dsb\n isb" ::: "memory");
 }
+#endif
 
 }  // namespace
 
 extern "C" [[noreturn]] void Reset_Handler() {
+#if defined(__ARM_FP)
     enableFpu();
+#endif
     for (std::uint32_t *src = &_sidata, *dst = &_sdata; dst < &_edata;) *dst++ = *src++;
     for (std::uint32_t* dst = &_sbss; dst < &_ebss;) *dst++ = 0;
     for (auto f = __preinit_array_start; f < __preinit_array_end; ++f) (*f)();

@@ -1,5 +1,6 @@
-// fsmc-pil: processor-in-the-loop. The flight-controller firmware image runs on an emulated
-// Cortex-M4 (QEMU's netduinoplus2, an STM32F405); its USART1 carries the protocol's CAN frames as
+// fsmc-pil: processor-in-the-loop. The flight-controller firmware image runs on an emulated board
+// (QEMU's netduinoplus2, an STM32F405 Cortex-M4F, or netduino2, an STM32F205 Cortex-M3: the one
+// the image names, or --machine); its USART1 carries the protocol's CAN frames as
 // SLCAN lines to this process, which is the vehicle: the same VehicleNode as fsmc-plant and
 // fsmc-sil --transport can, in lock-step. Writes config.json, trajectory.csv, summary.json (with
 // the firmware's FSMC-STATS under "pil") and qemu.log. The run itself is fsmc::pil::runPil
@@ -7,15 +8,19 @@
 //
 //   fsmc-pil --image build/stm32f4/fsmc-fw-q16.elf --no-noise --out out/pil/q16
 //   fsmc-pil --image build/stm32f4/fsmc-fw-float.elf --icount 3 --out out/pil/float
+//   fsmc-pil --image build/stm32f2/bin/fsmc-fw-q16.elf --no-noise --out out/pil/m3-q16
 #include "fsmc/pil/error.hpp"
 #include "fsmc/pil/pil_run.hpp"
+#include "fsmc/pil/qemu.hpp"
 #include "fsmc/sim/cli_common.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <exception>
+#include <iterator>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -26,7 +31,8 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError(k
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"fsmc-pil: processor-in-the-loop: the firmware image in QEMU (netduinoplus2, Cortex-M4) "
+    CLI::App app{"fsmc-pil: processor-in-the-loop: the firmware image in QEMU (netduinoplus2: Cortex-M4F, "
+                 "netduino2: Cortex-M3) "
                  "against the simulated mini-UAV, CAN frames over USART1 as SLCAN"};
     fsmc::pil::PilOptions o;
     bool quiet = false;
@@ -40,6 +46,8 @@ int main(int argc, char** argv) {
     app.add_option("--icount", o.icount, "QEMU -icount shift=K: each instruction advances virtual time by 2^K ns")
         ->check(fsmc::sim::integerIn(0, 10));
     app.add_option("--qemu", o.qemu, "QEMU program")->capture_default_str();
+    app.add_option("--machine", o.machine, "QEMU machine (default: the one the image names)")
+        ->check(CLI::IsMember(std::vector<std::string>(std::begin(fsmc::pil::kMachines), std::end(fsmc::pil::kMachines))));
     app.add_option("--timeout", o.timeoutS, "Longest wall time of the whole run [s]; QEMU is killed after it")
         ->check(fsmc::sim::numberIn(1.0, 86400.0))
         ->capture_default_str();

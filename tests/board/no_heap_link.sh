@@ -6,19 +6,26 @@ src="$1"
 cxx=arm-none-eabi-g++
 command -v "$cxx" >/dev/null || { echo "no arm-none-eabi-g++ (run tools/setup)"; echo "0 passed, 1 failed"; exit 1; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-flags=(-std=c++20 -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -fno-exceptions -fno-rtti
-       -ffunction-sections -fdata-sections --specs=nano.specs -nostartfiles -Wl,--gc-sections
-       -T"$src/linker/stm32f405.ld")
+common=(-std=c++20 -mthumb -O2 -fno-exceptions -fno-rtti
+        -ffunction-sections -fdata-sections --specs=nano.specs -nostartfiles -Wl,--gc-sections)
 pass=0; fail=0
-try() {  # try NAME EXPECT(link|fail) BODY
+try() {  # try NAME EXPECT(link|fail) BODY   (with $flags of the board)
   printf '#include <cstdlib>\nextern "C" int appMain() { %s return 0; }\n' "$3" >"$tmp/$1.cpp"
   if "$cxx" "${flags[@]}" "$src/firmware/board/startup.cpp" "$tmp/$1.cpp" -o "$tmp/$1.elf" >"$tmp/$1.log" 2>&1; then
     got=link; else got=fail; fi
   if [ "$got" = "$2" ]; then pass=$((pass + 1)); echo "ok: $1 -> $got"; else
     fail=$((fail + 1)); echo "FAIL: $1 -> $got, expected $2"; tail -3 "$tmp/$1.log"; fi
 }
-try plain link 'volatile int x = 1; (void)x;'
-try malloc fail 'void* volatile p = std::malloc(16); (void)p;'
-try operator_new fail 'int* volatile p = new int(3); (void)p;'
+# Each board: its core's flags and its linker script.
+for board in stm32f405 stm32f205; do
+  case "$board" in
+    stm32f405) flags=("${common[@]}" -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard) ;;
+    stm32f205) flags=("${common[@]}" -mcpu=cortex-m3 -mfloat-abi=soft) ;;
+  esac
+  flags+=(-T"$src/linker/$board.ld")
+  try "$board-plain" link 'volatile int x = 1; (void)x;'
+  try "$board-malloc" fail 'void* volatile p = std::malloc(16); (void)p;'
+  try "$board-operator_new" fail 'int* volatile p = new int(3); (void)p;'
+done
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -7,17 +7,26 @@
 #   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the four images
 #   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image's (fsmc-fw-dronecan-q16) command
 #                                          stream over 2 s without noise has the recorded SHA-256
+#   ... [BOARD]                            stm32f405 (default: build/stm32f4, QEMU netduinoplus2) or
+#                                          stm32f205 (build/stm32f2, netduino2, Cortex-M3): the images
+#                                          name their machine; BOARD sets the SysTick clock (168 or
+#                                          120 MHz) and which images must be there
 # Prints "N passed, M failed".
 set -u
 # --reply-timeout-ms 60000 everywhere: QEMU starved of CPU (a loaded CI machine, -icount) answers a
 # step in far more than the default 5 s; a firmware that really stops still fails the run.
-what="$1"; bin="$2"; fw="$3"; src="$4"
+what="$1"; bin="$2"; fw="$3"; src="$4"; board="${5:-stm32f405}"
+case "$board" in
+  stm32f405) sysclk_mhz=168; images="float q16 dronecan-float dronecan-q16"; preset=stm32f4 ;;
+  stm32f205) sysclk_mhz=120; images="float q16"; preset=stm32f2 ;;
+  *) echo "pil: error: unknown board $board (stm32f405 or stm32f205)"; exit 2 ;;
+esac
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok: $1"; }
 bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
-for img in float q16; do
-  [ -f "$fw/fsmc-fw-$img.elf" ] || { echo "pil: error: no $fw/fsmc-fw-$img.elf (build it: cmake --preset stm32f4 && cmake --build --preset stm32f4)"; exit 1; }
+for img in $images; do
+  [ -f "$fw/fsmc-fw-$img.elf" ] || { echo "pil: error: no $fw/fsmc-fw-$img.elf (build it: cmake --preset $preset && cmake --build --preset $preset)"; exit 1; }
 done
 field() { sed -n "s/.*\"$2\": \"*\([^\",]*\)\"*,*$/\1/p" "$1" | head -n 1; }
 
@@ -36,7 +45,7 @@ case "$what" in
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-q16.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil q16"
     got=$(field "$tmp/pil/summary.json" command_stream_sha256)
     want=$(cat "$src/tests/golden/q16_paper_nonoise_can.sha256")
-    if [ "$got" = "$want" ]; then ok "Cortex-M4 Q16 command stream = the host's recorded hash $want"; else bad "hash $got != $want"; fi
+    if [ "$got" = "$want" ]; then ok "$board Q16 command stream = the host's recorded hash $want"; else bad "hash $got != $want"; fi
     ;;
   float)
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-float.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil float"
@@ -53,36 +62,50 @@ for c in ("l", "m", "n"):
     print(f"  {c}: max |pil - host| = {d:.3g} N m, {d / peak:.3g} of the peak {peak:.4g}")
 sys.exit(0 if worst <= 1e-4 else 1)
 PY
-    then ok "float image's moments within 1e-4 of the host float run's peak"; else bad "float moments differ by more than 1e-4 of the peak"; fi
+    then ok "$board float image's moments within 1e-4 of the host float run's peak"; else bad "float moments differ by more than 1e-4 of the peak"; fi
     ;;
   instructions)
-    # -icount shift=3: 8 ns of virtual time per instruction; SysTick at 168 MHz: 1.344 counts each.
+    # -icount shift=3: 8 ns of virtual time per instruction; QEMU's SysTick runs at the machine's
+    # clock (netduinoplus2 168 MHz: 1.344 counts per instruction; netduino2 120 MHz: 0.96).
+    per=$(awk -v m="$sysclk_mhz" 'BEGIN { printf "%.3f", m * 0.008 }')
     count() { grep -oE "(^| )$1=[0-9]+" "$2" | head -n 1 | cut -d= -f2; }  # the whole key, not a suffix
     show() {  # show IMAGE FILE KEY...: each SysTick figure and its instructions
       local img="$1" file="$2"; shift 2
       for k in "$@"; do
         v=$(count "$k" "$file")
         [ -n "$v" ] || { bad "no $k for $img"; continue; }
-        awk -v n="$img" -v k="$k" -v v="$v" 'BEGIN { printf "  %s %s: %d SysTick counts = %.0f instructions\n", n, k, v, v / 1.344 }'
+        awk -v n="$img" -v k="$k" -v v="$v" -v p="$per" 'BEGIN { printf "  %s %s: %d SysTick counts = %.0f instructions\n", n, k, v, v / p }'
       done
     }
     for img in float q16; do
       "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
       show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max
       law=$(count law_cycles_mean "$tmp/$img.txt")
-      if [ "$img" = float ] && [ -n "$law" ]; then
-        awk -v v="$law" 'BEGIN { exit !(v / 1.344 < 2000) }' && ok "float law under 2,000 instructions per tick" || bad "float law over 2,000 instructions"
+      if [ "$img" = float ] && [ "$board" = stm32f405 ] && [ -n "$law" ]; then
+        awk -v v="$law" -v p="$per" 'BEGIN { exit !(v / p < 2000) }' && ok "float law under 2,000 instructions per tick" || bad "float law over 2,000 instructions"
+      fi
+      if [ "$img" = q16 ] && [ "$board" = stm32f205 ] && [ -n "$law" ]; then
+        # The Q16 law is integer Thumb-2 code that both cores run alike: the M3's count must be the
+        # M4's (which also checks the two SysTick clocks this case assumes).
+        m4="$src/build/stm32f4/bin/fsmc-fw-q16.elf"
+        if [ -f "$m4" ] && "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$m4" --no-noise --duration 0.2 --icount 3 --out "$tmp/m4" >"$tmp/m4.txt"; then
+          l4=$(count law_cycles_mean "$tmp/m4.txt")
+          awk -v a="$law" -v b="$l4" 'BEGIN { ia = a / 0.96; ib = b / 1.344; printf "  Q16 law: Cortex-M3 %.0f, Cortex-M4 %.0f instructions\n", ia, ib; d = ia - ib; exit !(d < 0.01 * ib && -d < 0.01 * ib) }' \
+            && ok "Q16 law: the same instruction count on the M3 and the M4" || bad "Q16 law instruction counts differ between the M3 and the M4"
+        else
+          bad "no M4 Q16 run to compare with ($m4)"
+        fi
       fi
     done
     # The DroneCAN images: the flight's tick, and the node probe (firmware/board/main.cpp): the
     # receive of one ahrs.Solution (reassembly, decode, quaternion to Euler), the tick with motors
     # (law, mixer, esc.RawCommand, ArrayCommand at 100 Hz), the mixer alone.
     for img in dronecan-float dronecan-q16; do
-      [ -f "$fw/fsmc-fw-$img.elf" ] || { bad "no $fw/fsmc-fw-$img.elf"; continue; }
+      case " $images " in *" $img "*) ;; *) continue ;; esac  # the board's build has no DroneCAN images
       "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --protocol dronecan --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
       show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max probe_rx_cycles_mean probe_tick_cycles_mean probe_tick_cycles_max mixer_cycles_mean
       rx=$(count probe_rx_cycles_mean "$tmp/$img.txt"); tk=$(count probe_tick_cycles_mean "$tmp/$img.txt")
-      [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / 1.344 }'
+      [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" -v p="$per" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / p }'
       # 600 samples taken; 600 RawCommands (1 frame) + 120 ArrayCommands (2 frames) + 1 NodeStatus.
       if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ "$(count probe_frames_sent "$tmp/$img.txt")" = 841 ]; then
         ok "$img node probe: 600 samples in, 841 frames out"

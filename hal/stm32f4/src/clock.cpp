@@ -39,21 +39,22 @@ ClockResult fallBackToHsi(RccRegs& rcc, FlashRegs& flash, ClockFault fault, std:
 
 }  // namespace
 
-std::uint32_t pllcfgrFor(std::uint32_t hseHz, std::uint32_t current) noexcept {
+std::uint32_t pllcfgrFor(std::uint32_t hseHz, std::uint32_t current, const ClockPlan& plan) noexcept {
     // HSE crystals are 4..26 MHz (datasheet); M = hse / 1 MHz gives the recommended 1 MHz VCO input
     // (less PLL jitter than 2 MHz) and fits PLLM's 2..63.
     if (hseHz % kOneMHz != 0) return 0;
     const std::uint32_t m = hseHz / kOneMHz;
     if (m < 4 || m > 26) return 0;
-    const std::uint32_t pCode = kPllP / 2 - 1;  // 00: /2
-    return (current & ~kPllFieldsMask) | (m << R::PLLCFGR_PLLM_Pos) | (kPllN << R::PLLCFGR_PLLN_Pos) |
-           (pCode << R::PLLCFGR_PLLP_Pos) | R::PLLCFGR_PLLSRC_HSE | (kPllQ << R::PLLCFGR_PLLQ_Pos);
+    const std::uint32_t pCode = plan.pllP / 2 - 1;  // 00: /2
+    return (current & ~kPllFieldsMask) | (m << R::PLLCFGR_PLLM_Pos) | (plan.pllN << R::PLLCFGR_PLLN_Pos) |
+           (pCode << R::PLLCFGR_PLLP_Pos) | R::PLLCFGR_PLLSRC_HSE | (plan.pllQ << R::PLLCFGR_PLLQ_Pos);
 }
 
-ClockResult configureClocks(RccRegs& rcc, FlashRegs& flash, std::uint32_t hseHz, std::uint32_t spinLimit) noexcept {
+ClockResult configureClocks(RccRegs& rcc, FlashRegs& flash, std::uint32_t hseHz, std::uint32_t spinLimit,
+                            const ClockPlan& plan) noexcept {
     std::uint32_t spins = 0;
 
-    const std::uint32_t pllcfgr = pllcfgrFor(hseHz, rcc.PLLCFGR);
+    const std::uint32_t pllcfgr = pllcfgrFor(hseHz, rcc.PLLCFGR, plan);
     if (pllcfgr == 0) return fallBackToHsi(rcc, flash, ClockFault::BadHse, spinLimit, spins);
 
     // 1. Crystal oscillator.
@@ -72,21 +73,21 @@ ClockResult configureClocks(RccRegs& rcc, FlashRegs& flash, std::uint32_t hseHz,
     }
 
     // 3. Flash: wait states BEFORE raising the frequency, checked by reading back (RM0090 §3.5.1).
-    flash.ACR = kFlashWaitStates | kCaches;
-    if ((flash.ACR & F::ACR_LATENCY_Msk) != kFlashWaitStates) {
+    flash.ACR = plan.flashWaitStates | kCaches;
+    if ((flash.ACR & F::ACR_LATENCY_Msk) != plan.flashWaitStates) {
         clearBits(rcc.CR, R::CR_PLLON | R::CR_HSEON);
         return fallBackToHsi(rcc, flash, ClockFault::FlashLatency, spinLimit, spins);
     }
 
-    // 4. Bus prescalers before the switch, so APB1 never exceeds 42 MHz nor APB2 84 MHz.
-    modifyBits(rcc.CFGR, kPrescalerMask, R::CFGR_HPRE_DIV1 | R::CFGR_PPRE1_DIV4 | R::CFGR_PPRE2_DIV2);
+    // 4. Bus prescalers before the switch, so neither APB ever exceeds its maximum.
+    modifyBits(rcc.CFGR, kPrescalerMask, R::CFGR_HPRE_DIV1 | plan.ppre1 | plan.ppre2);
 
     // 5. Switch SYSCLK to the PLL and wait until the switch is reported.
     modifyBits(rcc.CFGR, R::CFGR_SW_Msk, R::CFGR_SW_PLL);
     if (!waitFor(rcc.CFGR, R::CFGR_SWS_Msk, R::CFGR_SWS_PLL, spinLimit, spins)) {
         return fallBackToHsi(rcc, flash, ClockFault::SwitchTimeout, spinLimit, spins);
     }
-    return ClockResult{kSysclkHz, kSysclkHz, kPclk1Hz, kPclk2Hz, true, ClockFault::None, spins};
+    return ClockResult{plan.sysclkHz, plan.sysclkHz, plan.pclk1Hz, plan.pclk2Hz, true, ClockFault::None, spins};
 }
 
 void enableClock(RccRegs& rcc, Peripheral p) noexcept {

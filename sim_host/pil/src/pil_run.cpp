@@ -64,6 +64,13 @@ PilReport runPil(const PilOptions& o) {
     const fs::path sock = tmp.path() / "slcan.sock";
     QemuOptions qo;
     qo.program = o.qemu;
+    if (!o.machine.empty()) {
+        qo.machine = o.machine;
+    } else if (const auto m = machineOfImage(image)) {
+        qo.machine = *m;
+    } else {
+        throw PilError("firmware image '" + o.image + "' names no QEMU machine (no FSMC-QEMU-MACHINE text): give --machine");
+    }
     qo.image = image;
     qo.socketPath = sock;
     qo.icountShift = o.icount;
@@ -166,6 +173,7 @@ PilReport runPil(const PilOptions& o) {
     pil["runner"] = {
         {"image", image.string()},
         {"qemu", o.qemu},
+        {"machine", qo.machine},
         {"icount_shift", o.icount ? nlohmann::json(*o.icount) : nlohmann::json(nullptr)},
         {"slcan_version", version},
         {"ready", readyJson},

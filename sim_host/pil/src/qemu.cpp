@@ -1,6 +1,10 @@
 // qemuArgv (fsmc/pil/qemu.hpp).
 #include "fsmc/pil/qemu.hpp"
 
+#include <fstream>
+#include <iterator>
+#include <string_view>
+
 namespace fsmc::pil {
 
 std::vector<std::string> qemuArgv(const QemuOptions& o) {
@@ -18,6 +22,19 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
         argv.emplace_back("shift=" + std::to_string(*o.icountShift));
     }
     return argv;
+}
+
+std::optional<std::string> machineOfImage(const std::filesystem::path& image) {
+    std::ifstream f(image, std::ios::binary);
+    if (!f) return std::nullopt;
+    const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    static constexpr std::string_view kTag = "FSMC-QEMU-MACHINE=";
+    const auto at = bytes.find(kTag);
+    if (at == std::string::npos) return std::nullopt;
+    const auto begin = at + kTag.size();
+    const auto end = bytes.find('\0', begin);
+    if (end == std::string::npos || end == begin || end - begin > 64) return std::nullopt;
+    return bytes.substr(begin, end - begin);
 }
 
 }  // namespace fsmc::pil

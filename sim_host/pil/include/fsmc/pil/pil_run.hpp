@@ -25,6 +25,7 @@ struct PilOptions {
     std::string configPath;               ///< JSON configuration of the vehicle and scenario ("" none)
     std::string outDir = "out/pil";
     std::string qemu = "qemu-system-arm";
+    std::string machine;                  ///< QEMU -M; "" = the one the image names (machineOfImage)
     sim::ScenarioOverrides scenario;      ///< duration, seed, noise
     std::optional<int> icount;            ///< QEMU -icount shift=K
     double timeoutS = 600.0;              ///< the whole run [s]
