@@ -179,7 +179,7 @@ TEST(PilQemu, ArgvForTheDefaultBoard) {
                                "qemu-system-arm", "-M", "netduinoplus2", "-nographic", "-monitor", "none",
                                "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
                                "enable=on,target=native", "-chardev",
-                               "socket,id=slcan,path=/tmp/fsmc-pil-abc/slcan.sock,server=on,wait=off", "-serial",
+                               "socket,id=slcan,path=/tmp/fsmc-pil-abc/slcan.sock,server=on,wait=off,mux=on", "-serial",
                                "chardev:slcan"}));
 }
 
@@ -193,7 +193,7 @@ TEST(PilQemu, ArgvForAnotherBoardWithIcount) {
     EXPECT_EQ(qemuArgv(o), (std::vector<std::string>{
                                "/opt/qemu/bin/qemu-system-arm", "-M", "netduino2", "-nographic", "-monitor", "none",
                                "-no-reboot", "-kernel", "/fw/f2.elf", "-semihosting-config", "enable=on,target=native",
-                               "-chardev", "socket,id=slcan,path=/s/l.sock,server=on,wait=off", "-serial",
+                               "-chardev", "socket,id=slcan,path=/s/l.sock,server=on,wait=off,mux=on", "-serial",
                                "chardev:slcan", "-icount", "shift=3"}));
     o.icountShift = 0;  // present, not "unset"
     const auto a = qemuArgv(o);

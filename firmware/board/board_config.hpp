@@ -29,4 +29,16 @@ inline constexpr node::FcConfig kDronecanFcConfig = [] {
 /// 34-94 ms in practice (hal/stm32f4/README.md).
 inline constexpr unsigned kWatchdogMs = 50;
 
+/// SysTick's reload in the superloop: a period of 2^18 cycles, 1.56 ms at 168 MHz and 16.4 ms on
+/// the HSI's 16 MHz. The idle loop sleeps in WFI and wakes at least this often to reload the
+/// watchdog; a measured tick must be shorter than one period.
+inline constexpr std::uint32_t kSysTickReload = (1u << 18) - 1u;
+static_assert((kSysTickReload + 1u) / 16'000u * 2u < 34u,
+              "the idle wake-up must come well within the watchdog's shortest timeout (34 ms) on the HSI");
+
+/// The idle superloop's wake-up rate [Hz] (SysTick's periodic interrupt): with no byte arriving
+/// the core sleeps in WFI and wakes this often to reload the watchdog, well within kWatchdogMs.
+inline constexpr unsigned kWakeHz = 100;
+static_assert(1000u / kWakeHz * 2u < kWatchdogMs, "the idle wake-up must come well within the watchdog timeout");
+
 }  // namespace fsmc::board

@@ -22,7 +22,9 @@
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/board.hpp"
+#include "fsmc/hal/stm32f4/cortex_m.hpp"
 #include "fsmc/hal/stm32f4/iwdg.hpp"
+#include "fsmc/hal/stm32f4/nvic.hpp"
 #include "fsmc/hal/stm32f4/systick.hpp"
 #include "fsmc/hal/stm32f4/usart.hpp"
 #include "fsmc/math/q16.hpp"
@@ -202,7 +204,25 @@ std::uint32_t stackHighWater() noexcept {
     return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(&_estack) - reinterpret_cast<std::uintptr_t>(p));
 }
 
+/// SysTick from the superloop on: the same down counter as before, wrapping every
+/// board::kSysTickReload + 1 cycles with an interrupt (the idle loop's wake-up).
+using LoopCycles = st::SysTickCycles<board::kSysTickReload>;
+
+/// What the two interrupt handlers act on, set in appMain before their interrupts are enabled.
+st::Usart* gUsart = nullptr;
+LoopCycles* gLoopCycles = nullptr;
+
 }  // namespace
+
+/// USART1 (RXNE): every waiting byte into the driver's ring; the superloop reads the ring.
+extern "C" void USART1_IRQHandler() noexcept {
+    if (gUsart != nullptr) (void)gUsart->onRxInterrupt();
+}
+
+/// SysTick: one period has passed (and a WFI ends).
+extern "C" void SysTick_Handler() noexcept {
+    if (gLoopCycles != nullptr) gLoopCycles->onWrap();
+}
 
 /// The firmware's entry, called by Reset_Handler (firmware/board/startup.cpp).
 extern "C" int appMain() {
@@ -210,7 +230,8 @@ extern "C" int appMain() {
     const st::ClockResult clocks = st::configureClocks(st::rcc(), st::flash(), 8'000'000u);
     st::startSysTickFreeRunning(st::sysTick());
     static st::Usart usart(st::usart1(), clocks.pclk2Hz, 115200u);
-    usart.init();
+    usart.init(true);  // RXNEIE; its NVIC line is enabled after the law's timing below
+    gUsart = &usart;
     static SlcanUsartBus bus(usart);
 
 #if FSMC_FW_DRONECAN
@@ -254,23 +275,49 @@ extern "C" int appMain() {
 #endif
 #endif
     CycleStats tick;
+    // The superloop sleeps in WFI when there is nothing to do. Two interrupts end the sleep: a
+    // byte on USART1 (the handler moves it into the ring) and SysTick's wrap every
+    // kSysTickReload + 1 cycles (so the watchdog is still reloaded while the host is silent).
+    // PRIMASK is set except around the kick and poll(): the interrupts are taken there, never
+    // inside the measured tick, whose counts stay its instructions alone.
+    static LoopCycles loopCycles(st::sysTick());
+    gLoopCycles = &loopCycles;
+    loopCycles.start();
+    st::enableIrq(st::nvic(), st::irqn::kUsart1, 15u);
     static st::Iwdg watchdog(st::iwdg());
     (void)watchdog.start(board::kWatchdogMs);  // false: still running, with the reset values (512 ms)
     const std::uint32_t kickCycles = clocks.sysclkHz / 1000u;
-    std::uint32_t lastKick = st::sysTickNow(st::sysTick());
+    std::uint32_t lastKick = loopCycles.now();
+    st::maskInterrupts();
     while (!bus.closedAfterOpen()) {
-        const std::uint32_t now = st::sysTickNow(st::sysTick());
-        if (st::elapsedTicks(lastKick, now) >= kickCycles) {
+        st::unmaskInterrupts();
+        const std::uint32_t now = loopCycles.now();
+        if (now - lastKick >= kickCycles) {
             watchdog.kick();
             lastKick = now;
         }
-        if (fc.poll() == 0) continue;  // FcNode: a sensor pair; DronecanFcNode: an ahrs.Solution
+        const std::uint32_t samples = fc.poll();  // FcNode: a sensor pair; DronecanFcNode: an ahrs.Solution
+        st::maskInterrupts();
+        if (samples == 0) {
+            // Nothing to do: sleep. With PRIMASK set the check and the WFI are one step: a byte
+            // that comes in between ends the WFI at once; its interrupt is taken at the unmask.
+            if (usart.rxPending() == 0) st::waitForInterrupt();
+            continue;
+        }
         const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+#if !FSMC_FW_DRONECAN
+        // No instruction: a scheduling barrier. It keeps the call's set-up (this into r0) after
+        // the first read, inside the measured window, where GCC put it before the loop slept in
+        // WFI: the counts stay comparable with the recorded ones (pil.instructions,
+        // docs/dronecan.md). The DroneCAN images' GCC schedule needs none.
+        asm volatile("");
+#endif
         fc.tick();
         const std::uint32_t t1 = st::sysTickNow(st::sysTick());
-        tick.add(st::elapsedTicks(t0, t1));
+        tick.add(st::elapsedTicks(t0, t1, LoopCycles::kReload));
         clock.advance(nodeConfig.periodNs / 1000u);  // one control period per tick
     }
+    st::unmaskInterrupts();
 
 #if FSMC_SEMIHOSTING
     char line[320];

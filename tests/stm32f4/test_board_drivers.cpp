@@ -208,6 +208,31 @@ TEST(SysTick, ClockCountsTicksPlusTheCurrentPeriod) {
     EXPECT_EQ(odd.nowMicros(), 1'000'000u);
 }
 
+TEST(SysTick, CyclesCountPeriodsOfAPowerOfTwo) {
+    SysTickRegs st{};
+    st.CTRL = SysTickRegs::CTRL_ENABLE;
+    SysTickCycles<(1u << 18) - 1u> cycles(st);
+    cycles.start();
+    EXPECT_EQ(st.LOAD, 262'143u);
+    EXPECT_EQ(st.CTRL, SysTickRegs::CTRL_CLKSOURCE | SysTickRegs::CTRL_TICKINT | SysTickRegs::CTRL_ENABLE);
+    st.VAL = 262'143;  // start of a period
+    EXPECT_EQ(cycles.now(), 0u);
+    st.VAL = 262'143 - 1000;
+    EXPECT_EQ(cycles.now(), 1000u);
+    cycles.onWrap();
+    cycles.onWrap();
+    st.VAL = 5;  // near the end of the third period
+    EXPECT_EQ(cycles.wraps(), 2u);
+    EXPECT_EQ(cycles.now(), 2u * 262'144u + 262'138u);
+    // The tick's count: elapsedTicks with the same reload, across one wrap.
+    EXPECT_EQ(elapsedTicks(10, 262'140, decltype(cycles)::kReload), 14u);
+    // Modulo 2^32: a difference across the wrap of the count is still right.
+    for (std::uint32_t i = 2; i < 16'384; ++i) cycles.onWrap();  // 2^14 periods of 2^18 = 2^32
+    st.VAL = 262'143;
+    EXPECT_EQ(cycles.now(), 0u);
+    EXPECT_EQ(cycles.now() - (0xFFFF'FFFFu - 99u), 100u);
+}
+
 // ============================================================================ USART
 TEST(Usart, BrrRoundsPclkOverBaud) {
     EXPECT_EQ(Usart::brrFor(84'000'000, 115'200), 0x2D9u);  // 729.17 -> 729: mantissa 45, fraction 9
@@ -275,19 +300,21 @@ TEST(Usart, WriteBlockingIsBoundedPerByte) {
     EXPECT_TRUE(uart.waitTransmitComplete(10));
 }
 
+// The fakes are plain memory: reading DR does not clear SR.RXNE, so the tests that hand the
+// driver one byte per interrupt entry pass maxBytes = 1.
 TEST(Usart, RxInterruptFillsRingAndCountsOverrun) {
     UsartRegs regs{};
     Usart uart(regs, 84'000'000, 115'200);
     ASSERT_TRUE(uart.init(true));
     regs.SR = UsartRegs::SR_RXNE;
     regs.DR = 'A';
-    uart.onRxInterrupt();
+    uart.onRxInterrupt(1);
     regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_ORE;  // 'B' arrived, the byte after it was lost
     regs.DR = 'B';
-    uart.onRxInterrupt();
+    uart.onRxInterrupt(1);
     regs.SR = 0;  // spurious entry: nothing read
     regs.DR = 'X';
-    uart.onRxInterrupt();
+    uart.onRxInterrupt(1);
     EXPECT_EQ(uart.rxPending(), 2u);
 
     std::uint8_t b = 0;
@@ -308,10 +335,10 @@ TEST(Usart, FramingErrorDropsTheByteNoiseKeepsIt) {
     ASSERT_TRUE(uart.init(true));
     regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_FE;
     regs.DR = 0xFF;
-    uart.onRxInterrupt();
+    uart.onRxInterrupt(1);
     regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_NF;
     regs.DR = 0x42;
-    uart.onRxInterrupt();
+    uart.onRxInterrupt(1);
     std::uint8_t b = 0;
     ASSERT_TRUE(uart.readByte(b));
     EXPECT_EQ(b, 0x42);
@@ -327,13 +354,46 @@ TEST(Usart, FullRingCountsOverflowAndKeepsTheOldest) {
     regs.SR = UsartRegs::SR_RXNE;
     for (std::uint32_t i = 0; i < Usart::kRxRingSize + 3; ++i) {
         regs.DR = i & 0xFFu;
-        uart.onRxInterrupt();
+        uart.onRxInterrupt(1);
     }
     EXPECT_EQ(uart.rxPending(), Usart::kRxRingSize);
     EXPECT_EQ(uart.counters().rxRingOverflows, 3u);
     std::uint8_t b = 0xEE;
     ASSERT_TRUE(uart.readByte(b));
     EXPECT_EQ(b, 0u);
+}
+
+TEST(Usart, RxInterruptTakesEveryWaitingByteUpToItsBound) {
+    UsartRegs regs{};
+    Usart uart(regs, 84'000'000, 115'200);
+    ASSERT_TRUE(uart.init(true));
+    regs.SR = 0;  // nothing waiting: SR read once, DR not touched
+    regs.DR = 'X';
+    EXPECT_EQ(uart.onRxInterrupt(), 0u);
+    EXPECT_EQ(uart.rxPending(), 0u);
+
+    // RXNE still set after each DR read (the next byte was already there): SR, DR again, until
+    // the bound. On the board RXNE clears once DR is read and nothing new has come.
+    regs.SR = UsartRegs::SR_RXNE;
+    regs.DR = 'a';
+    EXPECT_EQ(uart.onRxInterrupt(5), 5u);
+    EXPECT_EQ(uart.rxPending(), 5u);
+
+    // A byte with a framing error is taken from DR (and counted) but not kept; the loop goes on.
+    regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_FE;
+    EXPECT_EQ(uart.onRxInterrupt(3), 3u);
+    EXPECT_EQ(uart.rxPending(), 5u);
+    EXPECT_EQ(uart.counters().framingErrors, 3u);
+
+    // The default bound is one ring: a stuck RXNE fills it, then counts what does not fit.
+    regs.SR = UsartRegs::SR_RXNE;
+    EXPECT_EQ(uart.onRxInterrupt(), static_cast<std::uint32_t>(Usart::kRxRingSize));
+    EXPECT_EQ(uart.rxPending(), Usart::kRxRingSize);
+    EXPECT_EQ(uart.counters().rxRingOverflows, 5u);
+    std::uint8_t b = 0;
+    ASSERT_TRUE(uart.readByte(b));
+    EXPECT_EQ(b, 'a');
+    EXPECT_EQ(uart.counters().rxBytes, 1u);
 }
 
 TEST(Usart, PolledReadTakesDrOnlyWithRxne) {

@@ -59,32 +59,39 @@ bool Usart::waitTransmitComplete(std::uint32_t spinLimit) noexcept {
     return false;
 }
 
-bool Usart::takeFromDataRegister(std::uint8_t& byte) noexcept {
+Usart::RxTake Usart::take(std::uint8_t& byte) noexcept {
     const std::uint32_t sr = regs_.SR;
-    if ((sr & (U::SR_RXNE | U::SR_ORE)) == 0) return false;
+    if ((sr & (U::SR_RXNE | U::SR_ORE)) == 0) return RxTake::None;
     // Reading DR after SR clears RXNE and the error flags ORE, NF, FE, PE (RM0090 §30.6.1).
     byte = static_cast<std::uint8_t>(regs_.DR & 0xFFu);
     if ((sr & U::SR_ORE) != 0) bump(rxOverruns_);  // DR holds the byte before the lost one(s): kept
     if ((sr & U::SR_NF) != 0) bump(noiseErrors_);  // sampled with noise, but a whole byte: kept
     if ((sr & U::SR_FE) != 0) {
         bump(framingErrors_);
-        return false;
+        return RxTake::Dropped;
     }
     if ((sr & U::SR_PE) != 0) {
         bump(parityErrors_);
-        return false;
+        return RxTake::Dropped;
     }
-    return (sr & U::SR_RXNE) != 0;  // ORE without RXNE: DR was already read, nothing new
+    // ORE without RXNE: DR was already read, nothing new (and ORE is now cleared).
+    return (sr & U::SR_RXNE) != 0 ? RxTake::Byte : RxTake::None;
 }
 
-void Usart::onRxInterrupt() noexcept {
-    std::uint8_t byte = 0;
-    if (!takeFromDataRegister(byte)) return;
-    if (!ring_.push(byte)) bump(rxRingOverflows_);
+std::uint32_t Usart::onRxInterrupt(std::uint32_t maxBytes) noexcept {
+    std::uint32_t taken = 0;
+    while (taken < maxBytes) {
+        std::uint8_t byte = 0;
+        const RxTake t = take(byte);
+        if (t == RxTake::None) break;
+        ++taken;
+        if (t == RxTake::Byte && !ring_.push(byte)) bump(rxRingOverflows_);
+    }
+    return taken;
 }
 
 bool Usart::readByte(std::uint8_t& byte) noexcept {
-    const bool got = rxInterrupt_ ? ring_.pop(byte) : takeFromDataRegister(byte);
+    const bool got = rxInterrupt_ ? ring_.pop(byte) : take(byte) == RxTake::Byte;
     if (got) ++rxBytes_;
     return got;
 }

@@ -11,7 +11,7 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
                                      "-no-reboot",
                                      "-kernel", o.image.string(),
                                      "-semihosting-config", "enable=on,target=native",
-                                     "-chardev", "socket,id=slcan,path=" + o.socketPath.string() + ",server=on,wait=off",
+                                     "-chardev", "socket,id=slcan,path=" + o.socketPath.string() + ",server=on,wait=off,mux=on",
                                      "-serial", "chardev:slcan"};
     if (o.icountShift) {
         argv.emplace_back("-icount");

@@ -52,6 +52,55 @@ inline bool startSysTickPeriodic(SysTickRegs& st, std::uint32_t coreHz, std::uin
     return start >= end ? start - end : start + (reload + 1u) - end;
 }
 
+/// A SysTick that counts like the free-running one (the same elapsedTicks() arithmetic, with
+/// `Reload` as the reload) but interrupts once per period of 2^k cycles: a wake-up for a core
+/// that sleeps in WFI, and a 32-bit cycle count across periods. Call onWrap() from
+/// SysTick_Handler. now() may be called from thread mode with interrupts enabled (a wrap whose
+/// interrupt is pending while they are masked is not counted until it is taken).
+template <std::uint32_t Reload>
+class SysTickCycles {
+    static_assert(Reload >= 1 && Reload <= SysTickRegs::kMaxReload, "SysTick's reload is 24 bits");
+    static_assert(((Reload + 1u) & Reload) == 0, "the period must be a power of two");
+
+public:
+    static constexpr std::uint32_t kReload = Reload;
+    static constexpr std::uint32_t kPeriod = Reload + 1u;
+
+    explicit SysTickCycles(SysTickRegs& regs) noexcept : regs_(regs) {}
+
+    /// Periodic with its interrupt: LOAD = Reload, counter cleared, processor clock.
+    void start() noexcept {
+        regs_.CTRL = 0;
+        regs_.LOAD = Reload;
+        regs_.VAL = 0;
+        regs_.CTRL = SysTickRegs::CTRL_CLKSOURCE | SysTickRegs::CTRL_TICKINT | SysTickRegs::CTRL_ENABLE;
+    }
+
+    /// SysTick_Handler: one period has passed.
+    void onWrap() noexcept { wraps_.store(wraps_.load(std::memory_order_relaxed) + 1u, std::memory_order_release); }
+
+    [[nodiscard]] std::uint32_t wraps() const noexcept { return wraps_.load(std::memory_order_acquire); }
+
+    /// Cycles since start(), modulo 2^32 (a difference of two is right for up to 2^32 cycles:
+    /// 25 s at 168 MHz).
+    [[nodiscard]] std::uint32_t now() const noexcept {
+        std::uint32_t before = 0;
+        std::uint32_t value = 0;
+        std::uint32_t after = 0;
+        do {  // a wrap between the reads: VAL may belong to either period, read again
+            before = wraps_.load(std::memory_order_acquire);
+            value = regs_.VAL & SysTickRegs::kMaxReload;
+            after = wraps_.load(std::memory_order_acquire);
+        } while (before != after);
+        const std::uint32_t intoPeriod = value > Reload ? 0u : Reload - value;
+        return before * kPeriod + intoPeriod;
+    }
+
+private:
+    SysTickRegs& regs_;
+    std::atomic<std::uint32_t> wraps_{0};
+};
+
 /// Monotonic microseconds from a periodic SysTick: call onTick() from SysTick_Handler.
 /// nowMicros() may be called from thread mode or any interrupt of lower priority than SysTick.
 /// The tick count is 32-bit: it wraps after 2^32 ticks (49.7 days at 1 kHz).

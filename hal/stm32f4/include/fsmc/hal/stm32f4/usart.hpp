@@ -59,16 +59,22 @@ public:
     /// False when nothing is waiting.
     bool readByte(std::uint8_t& byte) noexcept;
 
-    /// USARTx_IRQHandler body (RXNE / ORE): DR into the ring; overrun, framing, noise counted.
-    void onRxInterrupt() noexcept;
+    /// USARTx_IRQHandler body (RXNE / ORE): every byte that is waiting into the ring, SR then DR
+    /// again until RXNE stays clear, at most `maxBytes` (an emulator's serial backend may hand
+    /// the next byte over as DR is read; QEMU does not re-pend an interrupt whose line stayed
+    /// high through the handler). Overrun, framing, noise counted; a byte that finds the ring
+    /// full is counted and dropped. Returns the bytes taken from DR (dropped ones included).
+    std::uint32_t onRxInterrupt(std::uint32_t maxBytes = kRxRingSize) noexcept;
 
     [[nodiscard]] UsartCounters counters() const noexcept;
     [[nodiscard]] std::uint32_t brr() const noexcept { return brr_; }
     [[nodiscard]] std::size_t rxPending() const noexcept { return ring_.size(); }
 
 private:
-    /// Reads SR then DR (the sequence that clears ORE/FE/NF/PE); true if `byte` is a good byte.
-    bool takeFromDataRegister(std::uint8_t& byte) noexcept;
+    enum class RxTake : std::uint8_t { None, Byte, Dropped };
+    /// Reads SR then DR (the sequence that clears ORE/FE/NF/PE): Byte (a good byte in `byte`),
+    /// Dropped (a byte with a framing or parity error), None (nothing was waiting).
+    RxTake take(std::uint8_t& byte) noexcept;
 
     UsartRegs& regs_;
     std::uint32_t brr_;
