@@ -15,6 +15,12 @@
 // reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
 // tick or a receive that hangs stops the reloads and the IWDG resets the board. (QEMU does not
 // model the IWDG: there the writes are only logged, see tests/board/watchdog_kicks.sh.)
+//
+// USART1 receives by interrupt into the driver's ring. With nothing to do the superloop sleeps in
+// WFI until a byte comes or SysTick wraps (every 2^18 cycles: board::kSysTickReload), so a silent
+// host still sees the watchdog reloaded, and QEMU is not kept busy by a polled status register.
+// The interrupts are masked except while the loop kicks the watchdog and polls: never inside the
+// measured tick.
 #include "board_config.hpp"
 #include "semihosting.hpp"
 
