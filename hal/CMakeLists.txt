@@ -12,7 +12,8 @@ if(FSMC_BUILD_HOST)
   target_compile_options(fsmc_hal_host PRIVATE ${FSMC_FIRMWARE_WARNINGS})
 
   # Linux backend: SocketCAN (vcan0, can0), SLCAN lines, the host's clocks and real-time pacing.
-  add_library(fsmc_hal_linux STATIC linux/src/socketcan_bus.cpp linux/src/slcan_bus.cpp linux/src/rt_pacer.cpp)
+  add_library(fsmc_hal_linux STATIC linux/src/socketcan_bus.cpp linux/src/slcan_bus.cpp linux/src/rt_pacer.cpp
+      linux/src/rt_setup.cpp)
   target_include_directories(fsmc_hal_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/linux/include)
   target_link_libraries(fsmc_hal_linux PUBLIC fsmc_hal fsmc_firmware)  # SLCAN codec
   target_compile_options(fsmc_hal_linux PRIVATE ${FSMC_FIRMWARE_WARNINGS})  # hal/: the firmware list

@@ -51,7 +51,8 @@ target_include_directories(fsmc_sim_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/f
 target_link_libraries(fsmc_sim_formats PUBLIC fsmc_sim_core nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 target_compile_options(fsmc_sim_formats PRIVATE ${FSMC_HOST_WARNINGS})
 
-add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp cli/src/dronecan_tool.cpp)
+add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp cli/src/dronecan_tool.cpp
+    cli/src/node_link.cpp)
 target_include_directories(fsmc_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/include)
 target_link_libraries(fsmc_sim_cli PUBLIC fsmc_sim_formats fsmc_hal_linux CLI11::CLI11)
 target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})

@@ -109,6 +109,7 @@ target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
+fsmc_add_test(test_realtime test_realtime.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sim_formats)
@@ -119,6 +120,7 @@ set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.log_write_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/log_write_errors.sh $<TARGET_FILE:fsmc-log>)
+add_test(NAME cli.realtime_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_options.sh ${CMAKE_BINARY_DIR}/bin)
 # fsmc-sil's --fault-* options: the same run as the same faults in config.json; bad values rejected.
 add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fault_options.sh $<TARGET_FILE:fsmc-sil>)
 

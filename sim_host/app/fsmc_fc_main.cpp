@@ -4,10 +4,11 @@
 //
 //   fsmc-fc --can vcan0 --arm                         lock-step: one tick per sensor sample
 //   fsmc-fc --can vcan0 --arm --mode realtime --duration 10     paced at 1 kHz
+//   fsmc-fc --slcan /tmp/fsmc-pty --arm --mode realtime --tick-on arrival --rt-priority 80 --lock-memory
+//                                       ticks on each sample's arrival, with a deadline, under SCHED_FIFO
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/hal/linux/monotonic_clock.hpp"
-#include "fsmc/hal/linux/socketcan_bus.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/bus_runner.hpp"
@@ -15,6 +16,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/node_link.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
 
@@ -39,6 +41,9 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("
 
 struct RunOptions {
     std::string mode = "lockstep";
+    std::string tickOn = "clock";  // realtime: "clock" (the pacer's deadlines) or "arrival" (each sample)
+    double deadlineMarginUs = 250.0;  // arrival: a tick is forced a period plus this after the last
+    fsmc::hal::linux_can::RtSettings rt;
     double durationS = 0.0;  // 0: until stopped or idle
     int idleExitMs = 3000;
     bool quiet = false;
@@ -56,20 +61,49 @@ nlohmann::json statsJson(const fsmc::hal::linux_can::JitterStats& s) {
             {"deadline_misses", s.deadlineMisses}};
 }
 
-/// The node's loop until the duration, a stop signal or (lock-step) --idle-exit-ms without a
-/// sample: lock-step ticks once per fresh sample; realtime ticks every period and notes overruns.
-/// `afterFresh()` runs after each tick on a fresh sample; `pacer` (its period the node's) keeps the
-/// realtime mode's jitter statistics.
+bool arrivalMode(const RunOptions& ro) { return ro.mode == "realtime" && ro.tickOn == "arrival"; }
+
+/// The realtime modes' period jitter and the settings that produced it, for --stats.
+void timingJson(nlohmann::json& j, const RunOptions& ro, const fsmc::hal::linux_can::JitterStats& jit,
+                const fsmc::sim::NodeLink& link) {
+    j["link"] = link.name();
+    j["realtime"] = {{"fifo_priority", ro.rt.fifoPriority}, {"lock_memory", ro.rt.lockMemory}, {"cpu", ro.rt.cpu}};
+    if (ro.mode != "realtime") return;
+    j["tick_on"] = ro.tickOn;
+    nlohmann::json pj = statsJson(jit);
+    if (arrivalMode(ro)) {
+        pj["measure"] = "|tick interval - period|; deadline_misses: ticks forced by the deadline (no sample in time)";
+        pj["deadline_margin_us"] = ro.deadlineMarginUs;
+    } else {
+        pj["measure"] = "wake-up lateness after the clock deadline; deadline_misses: a period or more late";
+    }
+    j["period_jitter"] = pj;
+}
+
+void printJitter(const RunOptions& ro, const fsmc::hal::linux_can::JitterStats& jit) {
+    if (ro.mode != "realtime") return;
+    std::printf("  %s p50 %.1f us, p99 %.1f us, max %.1f us, deadline misses %llu of %llu\n",
+                arrivalMode(ro) ? "tick-interval jitter" : "period jitter", jit.p50Us, jit.p99Us, jit.maxUs,
+                static_cast<unsigned long long>(jit.deadlineMisses), static_cast<unsigned long long>(jit.periods));
+}
+
+/// The node's loop until the duration, a stop signal, the SLCAN peer's hang-up or (lock-step)
+/// --idle-exit-ms without a sample: lock-step ticks once per fresh sample; realtime on the clock
+/// ticks every period and notes overruns; realtime on arrival ticks as soon as a sample is complete
+/// or, when none came, at the deadline. `afterFresh()` runs after each tick on a fresh sample.
+/// Returns the realtime modes' period jitter.
 template <class Node, class AfterFresh>
-void driveNode(const RunOptions& ro, fsmc::hal::linux_can::RtPacer& pacer, fsmc::hal::linux_can::SocketCanBus& bus,
-               Node& node, AfterFresh&& afterFresh) {
+fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t periodNs, fsmc::sim::NodeLink& link,
+                                            Node& node, AfterFresh&& afterFresh) {
     using fsmc::hal::linux_can::RtPacer;
     const std::uint64_t t0 = RtPacer::nowNs();
     const std::uint64_t endNs = ro.durationS > 0 ? t0 + static_cast<std::uint64_t>(ro.durationS * 1e9) : UINT64_MAX;
+    auto running = [&] { return !fsmc::sim::gStopRequested && !link.peerClosed() && RtPacer::nowNs() < endNs; };
     std::uint64_t lastSampleNs = 0;
     bool sawSample = false;
+    fsmc::hal::linux_can::JitterStats jit;
     if (ro.mode == "lockstep") {
-        while (!fsmc::sim::gStopRequested && RtPacer::nowNs() < endNs) {
+        while (running()) {
             if (node.poll() > 0) {
                 node.tick();
                 afterFresh();
@@ -79,36 +113,59 @@ void driveNode(const RunOptions& ro, fsmc::hal::linux_can::RtPacer& pacer, fsmc:
             }
             const std::uint64_t now = RtPacer::nowNs();
             if (sawSample && now - lastSampleNs > static_cast<std::uint64_t>(ro.idleExitMs) * 1'000'000u) break;
-            (void)bus.waitReadable(50);
+            (void)link.waitReadable(50);
         }
+    } else if (arrivalMode(ro)) {
+        fsmc::hal::linux_can::ArrivalPacer pacer(periodNs, static_cast<std::uint64_t>(ro.deadlineMarginUs * 1000.0));
+        pacer.start(RtPacer::nowNs());
+        while (running()) {
+            const std::uint64_t deadline = pacer.deadlineNs();
+            bool fresh = false;
+            for (;;) {
+                if (node.poll() > 0) {
+                    fresh = true;
+                    break;
+                }
+                if (!link.waitReadableUntil(deadline) &&
+                    (RtPacer::nowNs() >= deadline || fsmc::sim::gStopRequested)) {
+                    break;
+                }
+                if (link.peerClosed()) break;
+            }
+            const std::uint64_t now = RtPacer::nowNs();
+            node.tick();
+            if (fresh) afterFresh();
+            pacer.noteTick(now, fresh);
+        }
+        jit = pacer.stats();
     } else {
+        RtPacer pacer(periodNs);
         pacer.start();
-        while (!fsmc::sim::gStopRequested && RtPacer::nowNs() < endNs) {
+        while (running()) {
             const bool startedLate = pacer.waitNext();  // woke a whole period or more late
             const bool fresh = node.poll() > 0;
             node.tick();
             if (fresh) afterFresh();
             if (startedLate || pacer.behind()) node.noteOverrun();  // late start, or ran past the next deadline
         }
+        jit = pacer.stats();
     }
-    (void)bus.syncOverflowCount();
+    link.finish();
+    return jit;
 }
 
 template <class Controller>
-int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
-            fsmc::hal::linux_can::SocketCanBus& bus, Controller& ctl) {
+int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc, fsmc::sim::NodeLink& link, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
-    fsmc::node::FcNode<Controller> node(nc, bus, clock, ctl);
+    fsmc::node::FcNode<Controller> node(nc, link.bus(), clock, ctl);
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
-    fsmc::hal::linux_can::RtPacer pacer(nc.periodNs);
-    driveNode(ro, pacer, bus, node, [&] {
+    const fsmc::hal::linux_can::JitterStats jit = driveNode(ro, nc.periodNs, link, node, [&] {
         const std::uint64_t stamp = node.lastSampleStampUs();
         if (stamp != 0) latencyUs.push_back(static_cast<double>(fsmc::hal::linux_can::realtimeMicros() - stamp));
     });
 
     const fsmc::hal::linux_can::JitterStats lat = fsmc::hal::linux_can::summariseLateness(latencyUs, 1e9);
-    const fsmc::hal::linux_can::JitterStats jit = pacer.stats();
     const auto& ls = node.loop().status();
     const auto& nc2 = node.counters();
     nlohmann::json j;
@@ -130,9 +187,14 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
     j["e2e"] = {{"attitude", e2eJson(node.attitudeE2e())}, {"rates", e2eJson(node.ratesE2e())},
                 {"setpoint", e2eJson(node.setpointE2e())}, {"arm", e2eJson(node.armE2e())}};
     j["sensor_to_command_latency"] = statsJson(lat);
-    if (ro.mode == "realtime") j["period_jitter"] = statsJson(jit);
-    j["socket"] = {{"tx_frames", bus.counters().txFrames}, {"tx_would_block", bus.counters().txWouldBlock},
-                   {"rx_frames", bus.counters().rxFrames}, {"rx_overflows", bus.counters().rxOverflows}};
+    j["sensor_to_command_latency"].erase("deadline_misses");
+    j["sensor_to_command_latency"]["measure"] =
+        "from the sample's receive stamp (SocketCAN: the kernel's; SLCAN: when its line was parsed) to after MOMENT_CMD was sent";
+    timingJson(j, ro, jit, link);
+    const auto& bc = link.counters();
+    j["socket"] = {{"tx_frames", bc.txFrames}, {"tx_would_block", bc.txWouldBlock},
+                   {"rx_frames", bc.rxFrames}, {"rx_overflows", bc.rxOverflows},
+                   {"filtered_frames", link.filteredFrames()}};
     const auto target = ctl.target();
     j["target"] = {static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2))};
     if (!ro.statsPath.empty()) {
@@ -147,11 +209,7 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
                     node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
         std::printf("  sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n", lat.p50Us, lat.p99Us,
                     lat.maxUs);
-        if (ro.mode == "realtime") {
-            std::printf("  period jitter p50 %.1f us, p99 %.1f us, max %.1f us, deadline misses %llu of %llu\n",
-                        jit.p50Us, jit.p99Us, jit.maxUs, static_cast<unsigned long long>(jit.deadlineMisses),
-                        static_cast<unsigned long long>(jit.periods));
-        }
+        printJitter(ro, jit);
         const auto& a = node.attitudeE2e();
         std::printf("  e2e attitude: ok %llu, repeated %llu, lost %llu, wrong sequence %llu, wrong crc %llu\n",
                     static_cast<unsigned long long>(a.ok + a.initial), static_cast<unsigned long long>(a.repeated),
@@ -165,7 +223,7 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc,
 /// next start with --params reads it).
 template <class Controller>
 int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::string& paramsPath,
-                    fsmc::hal::linux_can::SocketCanBus& bus, Controller& ctl) {
+                    fsmc::sim::NodeLink& link, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -181,10 +239,10 @@ int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const
         return !paramsPath.empty() && (std::filesystem::remove(paramsPath, ec) || !ec);
     };
     fsmc::sim::SilParamHooks hooks(cfg, save, erase);
-    fsmc::node::DronecanFcNode<Controller> node(cfg.fc, bus, clock, ctl, hooks,
+    fsmc::node::DronecanFcNode<Controller> node(cfg.fc, link.bus(), clock, ctl, hooks,
                                                fsmc::sim::hostIdentity(cfg.fc.dronecan.nodeId));
-    fsmc::hal::linux_can::RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)));
-    driveNode(ro, pacer, bus, node, [] {});
+    const fsmc::hal::linux_can::JitterStats jit =
+        driveNode(ro, static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)), link, node, [] {});
     const auto& ls = node.loop().status();
     const auto& c = node.counters();
     const auto& rx = node.rxCounters();
@@ -211,6 +269,7 @@ int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const
     const auto target = ctl.target();
     j["target"] = {static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2))};
     j["lambda"] = node.config().controller.lambda;
+    timingJson(j, ro, jit, link);
     if (!ro.statsPath.empty()) {
         std::ofstream f(ro.statsPath);
         f << j.dump(2) << "\n";
@@ -224,6 +283,7 @@ int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const
                     node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
         std::printf("  frames accepted %llu, refused %llu\n", static_cast<unsigned long long>(rx.accepted),
                     static_cast<unsigned long long>(rx.refused()));
+        printJitter(ro, jit);
     }
     return 0;
 }
@@ -232,17 +292,27 @@ int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const
 
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-fc: the fuzzy sliding-mode attitude loop as a CAN node"};
-    std::string iface, configPath, controller, numeric;
+    std::string configPath, controller, numeric;
+    fsmc::sim::NodeLinkOptions linkOpts;
     RunOptions ro;
     bool arm = false;
     double telemetryHz = 100.0, statusHz = 10.0;
-    app.add_option("--can", iface, "CAN interface, e.g. vcan0 or can0")->required();
+    fsmc::sim::addNodeLinkOptions(app, linkOpts);
     app.add_option("--config", configPath, "JSON configuration (as fsmc-sil's): gains, dt, target")
         ->check(CLI::ExistingFile);
     app.add_option("--controller", controller, "fsmc or smc")->check(fsmc::sim::isChoice("controller"));
     app.add_option("--numeric", numeric, "float or q16")->check(fsmc::sim::isChoice("numeric"));
     app.add_option("--mode", ro.mode, "lockstep: one tick per sensor sample; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
+    auto* tickOn = app.add_option("--tick-on", ro.tickOn,
+                                  "Realtime: clock (every period on the clock) or arrival (as soon as the sensor "
+                                  "sample is complete, at the latest a period plus --deadline-margin-us after the last tick)")
+                       ->check(CLI::IsMember({"clock", "arrival"}));
+    app.add_option("--deadline-margin-us", ro.deadlineMarginUs,
+                   "--tick-on arrival: how long past the period to wait for a sample before ticking without one [us]")
+        ->check(fsmc::sim::numberIn(0.0, 1e6))
+        ->needs(tickOn);
+    fsmc::sim::addRealtimeOptions(app, ro.rt);
     app.add_option("--duration", ro.durationS, "Stop after this many seconds (0: until SIGINT/SIGTERM or idle)")
         ->check(fsmc::sim::numberIn(0.0, 86400.0));
     app.add_option("--idle-exit-ms", ro.idleExitMs, "Lock-step: stop when no sample came for this long")
@@ -258,6 +328,7 @@ int main(int argc, char** argv) {
                    "DroneCAN: parameters saved by param.ExecuteOpcode SAVE are written here and read at start");
     app.add_flag("-q,--quiet", ro.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
+    if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
     try {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
@@ -280,16 +351,17 @@ int main(int argc, char** argv) {
         // rate and arming.
         cfg.fc.statusHz = statusHz;
         cfg.fc.armAtStart = arm;
+        fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
         if (cfg.protocol == fsmc::sim::Protocol::Dronecan) {
-            auto bus = fsmc::sim::openNodeBus(iface, fsmc::dronecan::kDronecanFilters);
+            fsmc::sim::NodeLink link(linkOpts, fsmc::dronecan::kDronecanFilters);
             fsmc::sim::installStopHandlers();
             return fsmc::sim::withController(
-                cfg, [&](auto& ctl) { return runDronecanNode(ro, cfg, paramsPath, *bus, ctl); });
+                cfg, [&](auto& ctl) { return runDronecanNode(ro, cfg, paramsPath, link, ctl); });
         }
         const fsmc::node::FcNodeConfig nc = fsmc::node::fcNodeConfig(cfg.fc);
-        auto bus = fsmc::sim::openNodeBus(iface, fsmc::can::kFcNodeFilters);
+        fsmc::sim::NodeLink link(linkOpts, fsmc::can::kFcNodeFilters);
         fsmc::sim::installStopHandlers();
-        return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode(ro, nc, *bus, ctl); });
+        return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode(ro, nc, link, ctl); });
     } catch (const std::exception& e) {
         return fail(e.what());
     }

@@ -4,13 +4,15 @@
 //
 //   fsmc-plant --can vcan0 --out out/vcan/plant                  lock-step (default)
 //   fsmc-plant --can vcan0 --mode realtime --out DIR             paced at the loop rate
+//   fsmc-plant --slcan pty:/tmp/fsmc-pty --mode realtime --rt-priority 80 --lock-memory --out DIR
+//                          over a pseudo-terminal pair (fsmc-fc --slcan /tmp/fsmc-pty), under SCHED_FIFO
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/dronecan/node_io.hpp"
-#include "fsmc/hal/linux/socketcan_bus.hpp"
 #include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/node_link.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
 #include "fsmc/sim/run_record.hpp"
@@ -21,11 +23,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <filesystem>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -37,14 +45,21 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("
 
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-plant: the simulated mini-UAV as a CAN node (sensors out, moment commands in)"};
-    std::string iface, configPath, outDir, mode = "lockstep";
+    std::string configPath, outDir, statsPath, mode = "lockstep";
+    fsmc::sim::NodeLinkOptions linkOpts;
+    fsmc::hal::linux_can::RtSettings rt;
     bool quiet = false;
     int replyTimeoutMs = 2000;
-    app.add_option("--can", iface, "CAN interface, e.g. vcan0 or can0")->required();
+    fsmc::sim::addNodeLinkOptions(app, linkOpts);
     app.add_option("--config", configPath, "JSON configuration (as fsmc-sil's)")->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: config.json, trajectory.csv, summary.json")->required();
-    app.add_option("--mode", mode, "lockstep: advance when the step's command arrives; realtime: paced by the clock")
+    app.add_option("--mode", mode,
+                   "lockstep: advance when the step's command arrives; realtime: paced by the clock (a command that "
+                   "comes before the next period is applied in its step)")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
+    fsmc::sim::addRealtimeOptions(app, rt);
+    app.add_option("--stats", statsPath,
+                   "Realtime: write the pacing's jitter and the round trip (sensors out -> command in) as JSON here");
     fsmc::sim::ScenarioOverrides scenario;
     fsmc::sim::addScenarioOptions(app, scenario);
     app.add_option("--reply-timeout-ms", replyTimeoutMs, "Lock-step: longest wait for a command [ms]")
@@ -57,17 +72,31 @@ int main(int argc, char** argv) {
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
         cfg = fsmc::sim::fromJson(scenario.patch(), cfg);
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
+        if (!statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
+            std::error_code ec;
+            const bool existed = std::filesystem::exists(statsPath, ec);
+            std::ofstream probe(statsPath, std::ios::app);
+            if (!probe) return fail("cannot write " + statsPath + ": " + std::strerror(errno));
+            probe.close();
+            if (!existed) std::filesystem::remove(statsPath, ec);
+        }
+        fsmc::sim::applyRealtimeOptions(rt);  // before the bus: a refusal is said at once
 
         const bool dronecan = cfg.protocol == fsmc::sim::Protocol::Dronecan;
-        auto bus = dronecan ? fsmc::sim::openNodeBus(iface, fsmc::dronecan::kDronecanFilters)
-                            : fsmc::sim::openNodeBus(iface, fsmc::can::kVehicleNodeFilters);
+        fsmc::sim::NodeLink link(linkOpts, dronecan ? std::span<const fsmc::hal::IdFilter>(fsmc::dronecan::kDronecanFilters)
+                                                    : std::span<const fsmc::hal::IdFilter>(fsmc::can::kVehicleNodeFilters));
+        auto* bus = &link;
+        const std::string& iface = link.name();
         fsmc::sim::installStopHandlers();
 
-        fsmc::sim::VehicleNode vehicle(cfg, *bus);
+        fsmc::sim::VehicleNode vehicle(cfg, link.bus());
         fsmc::sim::RunRecorder recorder({});  // the command-stream digest
         vehicle.setCommandTap(recorder.taps().command);
         const std::int64_t n = fsmc::sim::tickCount(cfg);
         const auto wall0 = std::chrono::steady_clock::now();
+        std::vector<double> roundTripUs;
+        std::uint64_t lateCommands = 0, noCommandInTime = 0;
+        fsmc::hal::linux_can::JitterStats pacing;
         if (mode == "lockstep") {
             // Wait for each step's command, at most --reply-timeout-ms.
             std::chrono::steady_clock::time_point deadline;
@@ -84,7 +113,7 @@ int main(int argc, char** argv) {
                         throw std::runtime_error(std::string(dronecan ? "no actuator or ESC command" : "no MOMENT_CMD") +
                                                  " from a flight controller on " + iface + " within " +
                                                  std::to_string(replyTimeoutMs) + " ms at step " + std::to_string(k) +
-                                                 " (is fsmc-fc --can " + iface + (dronecan ? " --protocol dronecan" : "") +
+                                                 " (is fsmc-fc " + link.peerHint() + (dronecan ? " --protocol dronecan" : "") +
                                                  " running?)");
                     }
                     if (fsmc::sim::gStopRequested) return false;
@@ -93,15 +122,48 @@ int main(int argc, char** argv) {
                 },
                 &fsmc::sim::gStopRequested);
         } else {
-            // Paced: the step's sensors out, the rest of the period for the FC, then its command.
+            // Paced: the step's sensors out, then until the next period the wait for the FC's
+            // command (applied in this step when it comes in time, else the previous is held).
+            // The round trip is from the sensors' send to the wake-up on the command.
             RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)));
+            std::uint64_t publishedNs = 0, wokeNs = 0, appliedBefore = 0;
+            bool waited = false;
+            auto account = [&] {  // the previous step's outcome
+                if (publishedNs == 0) return;
+                const bool applied = vehicle.counters().commandsApplied > appliedBefore;
+                if (applied && waited) {
+                    roundTripUs.push_back(static_cast<double>(wokeNs - publishedNs) / 1000.0);
+                } else if (applied) {
+                    ++lateCommands;  // taken right after the send: the previous step's
+                } else {
+                    ++noCommandInTime;
+                }
+            };
+            roundTripUs.reserve(static_cast<std::size_t>(std::max<std::int64_t>(n, 0)) + 1);
             pacer.start();
             (void)fsmc::sim::runSteps(
-                vehicle, n, fsmc::sim::kNothing, [&](std::int64_t) { (void)pacer.waitNext(); }, fsmc::sim::kNoWait,
+                vehicle, n,
+                [&](std::int64_t) {
+                    account();
+                    (void)pacer.waitNext();
+                },
+                [&](std::int64_t) {
+                    publishedNs = RtPacer::nowNs();
+                    appliedBefore = vehicle.counters().commandsApplied;
+                    waited = false;
+                },
+                [&](std::int64_t) {
+                    waited = true;
+                    const bool input = link.waitReadableUntil(pacer.nextDeadlineNs());
+                    wokeNs = RtPacer::nowNs();
+                    return input && !fsmc::sim::gStopRequested && !link.peerClosed();
+                },
                 &fsmc::sim::gStopRequested);
+            account();
+            pacing = pacer.stats();
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-        (void)bus->syncOverflowCount();
+        link.finish();
 
         fsmc::sim::SilResult r;
         fsmc::sim::takeVehicleResults(vehicle, r);
@@ -109,6 +171,26 @@ int main(int argc, char** argv) {
         r.wallSeconds = wall;
         r.framesOnWire = bus->counters().txFrames + bus->counters().rxFrames;
         fsmc::sim::writeRunOutputs(outDir, cfg, r);
+        const fsmc::hal::linux_can::JitterStats rtt = fsmc::hal::linux_can::summariseLateness(roundTripUs, 1e9);
+        if (!statsPath.empty()) {
+            nlohmann::json j;
+            j["mode"] = mode;
+            j["link"] = link.name();
+            j["realtime"] = {{"fifo_priority", rt.fifoPriority}, {"lock_memory", rt.lockMemory}, {"cpu", rt.cpu}};
+            j["steps"] = vehicle.counters().steps;
+            if (mode == "realtime") {
+                j["period_jitter"] = {{"periods", pacing.periods}, {"p50_us", pacing.p50Us}, {"p99_us", pacing.p99Us},
+                                      {"max_us", pacing.maxUs}, {"deadline_misses", pacing.deadlineMisses},
+                                      {"measure", "wake-up lateness after the clock deadline"}};
+                j["round_trip"] = {{"commands_in_time", rtt.periods}, {"p50_us", rtt.p50Us}, {"p99_us", rtt.p99Us},
+                                   {"max_us", rtt.maxUs}, {"late_commands", lateCommands},
+                                   {"steps_without_command", noCommandInTime},
+                                   {"measure", "sensors sent -> woken by the step's command, before the next period"}};
+            }
+            std::ofstream f(statsPath);
+            f << j.dump(2) << "\n";
+            if (!f) return fail("cannot write " + statsPath);
+        }
         if (!quiet) {
             const auto& c = vehicle.counters();
             std::printf("fsmc-plant: %s on %s, %lld steps in %.3f s wall (%.2f simulated s per wall s) -> %s\n",
@@ -120,6 +202,13 @@ int main(int argc, char** argv) {
                         static_cast<unsigned long long>(c.commandsRejected),
                         static_cast<unsigned long long>(c.stepsWithoutCommand),
                         static_cast<unsigned long long>(bus->counters().rxOverflows));
+            if (mode == "realtime") {
+                std::printf("  period jitter p50 %.1f us, p99 %.1f us, max %.1f us; round trip p50 %.1f us, p99 %.1f us, "
+                            "max %.1f us (%llu in time, %llu late, %llu none)\n",
+                            pacing.p50Us, pacing.p99Us, pacing.maxUs, rtt.p50Us, rtt.p99Us, rtt.maxUs,
+                            static_cast<unsigned long long>(rtt.periods), static_cast<unsigned long long>(lateCommands),
+                            static_cast<unsigned long long>(noCommandInTime));
+            }
         }
         return fsmc::sim::gStopRequested ? 130 : 0;
     } catch (const std::exception& e) {

@@ -62,4 +62,35 @@ JitterStats RtPacer::stats() const {
     return s;
 }
 
+ArrivalPacer::ArrivalPacer(std::uint64_t periodNs, std::uint64_t marginNs) : periodNs_(periodNs), marginNs_(marginNs) {}
+
+void ArrivalPacer::start(std::uint64_t nowNs) {
+    lastTickNs_ = nowNs;
+    sawSample_ = false;
+    misses_ = 0;
+    deviationUs_.clear();
+    deviationUs_.reserve(1 << 16);
+}
+
+std::uint64_t ArrivalPacer::deadlineNs() const noexcept {
+    // Before the first sample there is no phase to keep: tick at the period.
+    return lastTickNs_ + periodNs_ + (sawSample_ ? marginNs_ : 0);
+}
+
+void ArrivalPacer::noteTick(std::uint64_t nowNs, bool onArrival) {
+    if (sawSample_) {
+        const double interval = static_cast<double>(nowNs - lastTickNs_);
+        deviationUs_.push_back(std::fabs(interval - static_cast<double>(periodNs_)) / 1000.0);
+        if (!onArrival) ++misses_;
+    }
+    if (onArrival) sawSample_ = true;
+    lastTickNs_ = nowNs;
+}
+
+JitterStats ArrivalPacer::stats() const {
+    JitterStats s = summariseLateness(deviationUs_, static_cast<double>(periodNs_) / 1000.0);
+    s.deadlineMisses = misses_;
+    return s;
+}
+
 }  // namespace fsmc::hal::linux_can

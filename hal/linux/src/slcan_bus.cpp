@@ -2,6 +2,7 @@
 #include "fd_guard.hpp"
 
 #include <fcntl.h>
+#include <stdlib.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -167,6 +168,63 @@ std::unique_ptr<SlcanBus> SlcanBus::open(const std::string& path, std::string& e
     return nullptr;
 }
 
+std::unique_ptr<SlcanBus> SlcanBus::createPty(const std::string& linkPath, std::string& error) {
+    error.clear();
+    if (linkPath.empty()) {
+        error = "no path given for the pseudo-terminal's link";
+        return nullptr;
+    }
+    struct stat st {};
+    if (::lstat(linkPath.c_str(), &st) == 0) {
+        if (!S_ISLNK(st.st_mode)) {
+            error = "'" + linkPath + "' exists and is not a symbolic link: will not replace it with the pty's link";
+            return nullptr;
+        }
+        (void)::unlink(linkPath.c_str());
+    }
+    const int m = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
+    if (m < 0) {
+        error = "cannot create a pseudo-terminal (posix_openpt): " + errnoText(errno);
+        return nullptr;
+    }
+    FdGuard master{m};
+    char slaveName[128] = {};
+    if (::grantpt(m) != 0 || ::unlockpt(m) != 0 || ::ptsname_r(m, slaveName, sizeof slaveName) != 0) {
+        error = "cannot unlock the pseudo-terminal's slave end: " + errnoText(errno);
+        return nullptr;
+    }
+    const int sl = ::open(slaveName, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    if (sl < 0) {
+        error = std::string("cannot open the pseudo-terminal's slave end ") + slaveName + ": " + errnoText(errno);
+        return nullptr;
+    }
+    FdGuard slave{sl};
+    termios tio{};
+    if (::tcgetattr(sl, &tio) != 0) {
+        error = std::string("cannot read the terminal settings of ") + slaveName + ": " + errnoText(errno);
+        return nullptr;
+    }
+    ::cfmakeraw(&tio);
+    tio.c_cc[VMIN] = 1;
+    tio.c_cc[VTIME] = 0;
+    if (::tcsetattr(sl, TCSANOW, &tio) != 0) {
+        error = std::string("cannot put ") + slaveName + " in raw mode: " + errnoText(errno);
+        return nullptr;
+    }
+    if (!setNonBlocking(m)) {
+        error = "cannot make the pseudo-terminal non-blocking: " + errnoText(errno);
+        return nullptr;
+    }
+    if (::symlink(slaveName, linkPath.c_str()) != 0) {
+        error = "cannot create the link '" + linkPath + "' to " + slaveName + ": " + errnoText(errno);
+        return nullptr;
+    }
+    auto bus = std::unique_ptr<SlcanBus>(new SlcanBus(master.release(), linkPath + " (" + slaveName + ")", false));
+    bus->slaveFd_ = slave.release();
+    bus->linkPath_ = linkPath;
+    return bus;
+}
+
 std::unique_ptr<SlcanBus> SlcanBus::adopt(int fd, std::string name) {
     if (fd < 0) return nullptr;
     (void)setNonBlocking(fd);
@@ -180,6 +238,8 @@ SlcanBus::SlcanBus(int fd, std::string name, bool isSocket) noexcept
 
 SlcanBus::~SlcanBus() {
     if (fd_ >= 0) ::close(fd_);
+    if (slaveFd_ >= 0) ::close(slaveFd_);
+    if (!linkPath_.empty()) (void)::unlink(linkPath_.c_str());
 }
 
 bool SlcanBus::queue(const char* data, std::size_t n) noexcept {

@@ -29,6 +29,8 @@ public:
     /// True when the next deadline has already passed (the work of this period overran it).
     [[nodiscard]] bool behind() const noexcept { return nowNs() > nextNs_; }
     [[nodiscard]] std::uint64_t periodNs() const noexcept { return periodNs_; }
+    /// The deadline waitNext() sleeps until next [ns, monotonic].
+    [[nodiscard]] std::uint64_t nextDeadlineNs() const noexcept { return nextNs_; }
     /// Monotonic clock now [ns].
     [[nodiscard]] static std::uint64_t nowNs() noexcept;
 
@@ -37,6 +39,34 @@ private:
     std::uint64_t nextNs_ = 0;
     std::uint64_t skipped_ = 0;
     std::vector<double> latenessUs_;
+};
+
+/// Phase-locked ticking: a tick follows the sensor sample's arrival, bounded by a deadline of one
+/// period plus a margin after the previous tick. A tick the deadline forces (no sample in time) is
+/// a deadline miss; it still runs, so the loop's sensor-timeout fail-safe acts. Before the first
+/// sample the ticks are forced at the period and not counted (the sensor has not started). Pure:
+/// the caller passes the time; the statistics are of |tick interval - period| [µs].
+class ArrivalPacer {
+public:
+    ArrivalPacer(std::uint64_t periodNs, std::uint64_t marginNs);
+    /// Restart the accounting at `nowNs` (the first deadline is a period plus the margin later).
+    void start(std::uint64_t nowNs);
+    /// Wait for a sample at most until here [ns].
+    [[nodiscard]] std::uint64_t deadlineNs() const noexcept;
+    /// A tick at `nowNs`: on a sample's arrival (true) or forced by the deadline (false).
+    void noteTick(std::uint64_t nowNs, bool onArrival);
+    /// periods: intervals measured; p50/p99/max of |interval - period|; deadlineMisses: ticks the
+    /// deadline forced after the first sample.
+    [[nodiscard]] JitterStats stats() const;
+    [[nodiscard]] std::uint64_t forcedTicks() const noexcept { return misses_; }
+    [[nodiscard]] bool sawSample() const noexcept { return sawSample_; }
+
+private:
+    std::uint64_t periodNs_, marginNs_;
+    std::uint64_t lastTickNs_ = 0;
+    bool sawSample_ = false;
+    std::uint64_t misses_ = 0;
+    std::vector<double> deviationUs_;
 };
 
 }  // namespace fsmc::hal::linux_can

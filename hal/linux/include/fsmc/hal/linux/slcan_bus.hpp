@@ -55,6 +55,13 @@ public:
     /// nor a terminal, connection refused, permission denied, ...).
     [[nodiscard]] static std::unique_ptr<SlcanBus> open(const std::string& path, std::string& error,
                                                         unsigned baud = 0);
+    /// Create a pseudo-terminal pair and be its master end; the other node opens the slave end
+    /// with open(linkPath): `linkPath` becomes a symbolic link to it (/dev/pts/N; an old link
+    /// there is replaced, anything else is refused). The pair is raw (no echo, no line editing);
+    /// the bus holds the slave open too, so a peer that closes or has not opened yet is not a
+    /// hang-up, and removes the link when destroyed. Two nodes on one machine, no adapter, no
+    /// relay process. nullptr and one sentence in `error` on failure.
+    [[nodiscard]] static std::unique_ptr<SlcanBus> createPty(const std::string& linkPath, std::string& error);
     /// Take over an already open descriptor (a socketpair() end, an accepted connection); it is
     /// made non-blocking and closed with the bus. `name` appears in messages. nullptr if fd < 0.
     [[nodiscard]] static std::unique_ptr<SlcanBus> adopt(int fd, std::string name);
@@ -113,6 +120,8 @@ private:
     void noteReply() noexcept;
 
     int fd_ = -1;
+    int slaveFd_ = -1;      ///< createPty(): the slave end held open
+    std::string linkPath_;  ///< createPty(): the link removed on destruction
     std::string name_;
     bool isSocket_ = false;  ///< send(MSG_NOSIGNAL) instead of write(): no SIGPIPE on a closed peer
     BusCounters counters_{};
