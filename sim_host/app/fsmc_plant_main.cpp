@@ -127,10 +127,12 @@ int main(int argc, char** argv) {
             // The round trip is from the sensors' send to the wake-up on the command.
             RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)));
             std::uint64_t publishedNs = 0, wokeNs = 0, appliedBefore = 0;
-            bool waited = false;
-            auto account = [&] {  // the previous step's outcome
+            bool waited = false, sawCommand = false;
+            auto account = [&] {  // the previous step's outcome, from the FC's first command on
                 if (publishedNs == 0) return;
                 const bool applied = vehicle.counters().commandsApplied > appliedBefore;
+                if (!applied && !sawCommand) return;  // the flight controller has not started yet
+                sawCommand = true;
                 if (applied && waited) {
                     roundTripUs.push_back(static_cast<double>(wokeNs - publishedNs) / 1000.0);
                 } else if (applied) {
@@ -185,7 +187,7 @@ int main(int argc, char** argv) {
                 j["round_trip"] = {{"commands_in_time", rtt.periods}, {"p50_us", rtt.p50Us}, {"p99_us", rtt.p99Us},
                                    {"max_us", rtt.maxUs}, {"late_commands", lateCommands},
                                    {"steps_without_command", noCommandInTime},
-                                   {"measure", "sensors sent -> woken by the step's command, before the next period"}};
+                                   {"measure", "sensors sent -> woken by the step's command, before the next period; from the first command on"}};
             }
             std::ofstream f(statsPath);
             f << j.dump(2) << "\n";
