@@ -2,7 +2,6 @@
 #include "fd_guard.hpp"
 
 #include <fcntl.h>
-#include <stdlib.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -12,6 +11,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>  // posix_openpt, grantpt, unlockpt, ptsname_r
 #include <cstring>
 #include <ctime>
 #include <utility>
