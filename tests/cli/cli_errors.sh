@@ -137,8 +137,10 @@ expect_error fsmc-pil "missing ELF"             "nope"           --image "$nope.
 expect_error fsmc-pil "ELF is a directory"      "adir' is a directory" --image "$dir" --out "$tmp/pil"
 expect_error fsmc-pil "missing config file"     "nope"           --image "$tmp/fake.elf" --config "$nope.json"
 expect_error fsmc-pil "config is a directory"   "adir"           --image "$tmp/fake.elf" --config "$dir"
-expect_error fsmc-pil "no QEMU"                 "qemu"           --image "$tmp/fake.elf" --qemu "$nope-qemu" --out "$tmp/pil"
-expect_error fsmc-pil "not an ELF"              "QEMU"           --image "$tmp/fake.elf" --out "$tmp/pil" --ready-timeout 5
+expect_error fsmc-pil "image names no machine"  "names no QEMU machine" --image "$tmp/fake.elf" --out "$tmp/pil"
+expect_error fsmc-pil "unknown machine"         "--machine"      --image "$tmp/fake.elf" --machine lm3s6965evb
+expect_error fsmc-pil "no QEMU"                 "qemu"           --image "$tmp/fake.elf" --machine netduinoplus2 --qemu "$nope-qemu" --out "$tmp/pil"
+expect_error fsmc-pil "not an ELF"              "QEMU"           --image "$tmp/fake.elf" --machine netduino2 --out "$tmp/pil" --ready-timeout 5
 expect_error fsmc-pil "unwritable output"       "$ro"            --image "$tmp/fake.elf" --out "$ro"
 help         fsmc-pil
 
