@@ -71,18 +71,14 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   # The flight builds compile too: main.cpp with the other FSMC_SEMIHOSTING (no console, no
   # FSMC-STATS, no node probe), for the fsmc and the DroneCAN node, compiled but not linked.
   if("dronecan-q16" IN_LIST FSMC_FW_VARIANTS)
-  add_library(fsmc-fw-other-console-check OBJECT board/main.cpp)
-  target_link_libraries(fsmc-fw-other-console-check PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
-  target_compile_definitions(fsmc-fw-other-console-check PRIVATE EIGEN_NO_MALLOC
-                             FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>> FSMC_FW_Q16=1 FSMC_FW_DRONECAN=1)
-  target_compile_options(fsmc-fw-other-console-check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
-  add_library(fsmc-fw-other-console-check-fsmc OBJECT board/main.cpp)
-  target_link_libraries(fsmc-fw-other-console-check-fsmc PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
-  target_compile_definitions(fsmc-fw-other-console-check-fsmc PRIVATE EIGEN_NO_MALLOC
-                             FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>> FSMC_FW_Q16=0 FSMC_FW_DRONECAN=0)
-  target_compile_options(fsmc-fw-other-console-check-fsmc PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
-  foreach(check fsmc-fw-other-console-check fsmc-fw-other-console-check-fsmc)
-    target_compile_definitions(${check} PRIVATE FSMC_BOARD_UID=0 FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
-  endforeach()
+    foreach(check dronecan-q16 float)  # the DroneCAN node (Q16) and the fsmc node (float)
+      set(target fsmc-fw-other-console-check-${check})
+      add_library(${target} OBJECT board/main.cpp)
+      target_link_libraries(${target} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
+      target_compile_definitions(${target} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>>
+                                 FSMC_FW_Q16=$<STREQUAL:${check},dronecan-q16> FSMC_FW_DRONECAN=$<STREQUAL:${check},dronecan-q16>
+                                 FSMC_BOARD_UID=0 FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
+      target_compile_options(${target} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
+    endforeach()
   endif()
 endif()
