@@ -111,7 +111,8 @@ fsmc_add_test(test_pil_parts test_pil_parts.cpp LIBS fsmc_pil)
 # STM32F4 drivers against register fakes: the board's driver sources compiled for the host.
 file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
 fsmc_add_test(test_board_drivers stm32f4/test_board_drivers.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal fsmc_firmware)
-target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include)
+target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include
+                           ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})

@@ -11,6 +11,7 @@
 
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/stm32f4/bxcan.hpp"
+#include "fsmc/hal/stm32f2/clock_plan.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/gpio.hpp"
 #include "fsmc/hal/stm32f4/iwdg.hpp"
@@ -60,6 +61,23 @@ TEST(Clock, HseAndPllReadyGive168MHzWithExactRegisterValues) {
     EXPECT_EQ(flash.ACR, 0x0000'0705u);
     // HSEON | PLLON added to the reset HSI bits and the pre-set ready flags.
     EXPECT_EQ(rcc.CR, 0x0303'0083u);
+}
+
+TEST(Clock, Stm32f205PlanGives120MHzWithExactRegisterValues) {
+    RccRegs rcc = rccAtReset();
+    rcc.CR = rcc.CR | RccRegs::CR_HSERDY | RccRegs::CR_PLLRDY;
+    rcc.CFGR = RccRegs::CFGR_SWS_PLL;
+    FlashRegs flash{};
+    const ClockResult r = configureClocks(rcc, flash, 8'000'000, 100000, fsmc::hal::stm32f2::kStm32f205Plan);
+    EXPECT_TRUE(r.fromHse);
+    EXPECT_EQ(r.sysclkHz, 120'000'000u);
+    EXPECT_EQ(r.hclkHz, 120'000'000u);
+    EXPECT_EQ(r.pclk1Hz, 30'000'000u);
+    EXPECT_EQ(r.pclk2Hz, 60'000'000u);
+    // PLLM = 8, PLLN = 240 (<< 6), PLLP = /2, PLLSRC = HSE, PLLQ = 5 (<< 24); reserved bit 29 kept.
+    EXPECT_EQ(rcc.PLLCFGR, 0x2540'3C08u);
+    EXPECT_EQ(rcc.CFGR, 0x0000'940Au);  // the same prescalers as the F405: APB1 /4, APB2 /2
+    EXPECT_EQ(flash.ACR, 0x0000'0703u);  // 3 wait states | PRFTEN | ICEN | DCEN
 }
 
 TEST(Clock, OtherCrystalChangesOnlyPllm) {
