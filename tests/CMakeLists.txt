@@ -38,6 +38,10 @@ target_link_libraries(test_fixed_ubsan PRIVATE fsmc_firmware GTest::gtest GTest:
 target_compile_options(test_fixed_ubsan PRIVATE -fsanitize=undefined -fno-sanitize-recover=all -Wall -Wextra -Werror)
 target_link_options(test_fixed_ubsan PRIVATE -fsanitize=undefined)
 add_test(NAME ubsan.test_fixed COMMAND test_fixed_ubsan)
+# The unchecked Q16 operations verify themselves here (FSMC_FIXED_VERIFY_UNCHECKED): the law over
+# any input, the fuzzy fast path and the shared trigonometry bit for bit.
+fsmc_add_test(test_unchecked test_unchecked.cpp LIBS fsmc_firmware)
+target_compile_definitions(test_unchecked PRIVATE FSMC_FIXED_VERIFY_UNCHECKED)
 
 # No floating-point operation anywhere in the Q16 path (built for a Cortex-M0 without FPU).
 find_program(FSMC_ARM_CXX arm-none-eabi-g++)

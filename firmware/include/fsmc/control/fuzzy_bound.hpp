@@ -46,10 +46,15 @@ struct Memberships {
 template <class T>
 [[nodiscard]] Memberships<T> triangularMemberships(T x) noexcept {
     using std::abs;
+    using math::mulUnchecked;
+    using math::subUnchecked;
     constexpr T zero(0), one(1), eighth(0.125f);  // constant-folded: no run-time conversion
     const T ax = abs(x);
-    return {math::clamp(T(-x) * eighth, zero, one), (ax < T(8)) ? T(one - ax * eighth) : zero,
-            math::clamp(x * eighth, zero, one)};
+    // Unchecked: |x / 8| <= 4096 for every representable x, and 1 - |x| / 8 is taken only for
+    // |x| < 8 (in (0, 1]): always in range (docs/q-format.md, range analysis).
+    return {math::clamp(mulUnchecked(T(-x), eighth), zero, one),
+            (ax < T(8)) ? subUnchecked(one, mulUnchecked(ax, eighth)) : zero,
+            math::clamp(mulUnchecked(x, eighth), zero, one)};
 }
 
 /// The result of one axis: the bound and, for inspection, the normalised firing strengths xi_j.
@@ -85,12 +90,17 @@ public:
             for (std::size_t j = 0; j < 3; ++j) {
                 if (!(zero < colD[j])) continue;
                 const std::size_t k = ruleIndex(i, j);
+                // Unchecked: memberships are in [0, 1], so mu is in [0, 1], |mu c| <= |c|, and the
+                // strengths of at most 4 fired rules sum to at most 4. The weighted sum stays
+                // checked (the centres may be any representable value).
+                using math::addUnchecked;
+                using math::mulUnchecked;
                 const T mu = (p_.conjunction == Conjunction::Product)
-                                 ? T(rowS[i] * colD[j])
+                                 ? mulUnchecked(rowS[i], colD[j])
                                  : (rowS[i] < colD[j] ? rowS[i] : colD[j]);
                 r.xi[k] = mu;
-                sum += mu;
-                weighted += mu * p_.centres[k];
+                sum = addUnchecked(sum, mu);
+                weighted += mulUnchecked(mu, p_.centres[k]);
             }
         }
         using std::abs;
@@ -105,10 +115,51 @@ public:
         return r;
     }
 
+    /// eta alone, bit for bit evaluateAxis(axis, s, sdot).eta, with the work of the rules that can
+    /// fire only: on [-8, 8] a triangular partition fires the pair (P, Z) for x >= 0 and (Z, N)
+    /// for x < 0, with memberships u = |x| / 8 (P or N) and 1 - u (Z), one multiplication per
+    /// input. The four rules of the two pairs are visited in evaluateAxis's order; a rule that
+    /// evaluateAxis skips (strength 0) adds exactly 0 here, so the sums are the same.
+    [[nodiscard]] T evaluateEta(std::size_t axis, T s, T sdot) const noexcept {
+        using std::abs;
+        using math::addUnchecked;
+        using math::mulUnchecked;
+        using math::subUnchecked;
+        const T lim(8);
+        constexpr T zero(0), one(1), eighth(0.125f);
+        const T xs = math::clamp(T(p_.sGain(static_cast<Eigen::Index>(axis)) * s), T(-lim), lim);
+        const T xd = math::clamp(T(p_.sdotGain(static_cast<Eigen::Index>(axis)) * sdot), T(-lim), lim);
+        // |x| <= 8: u in [0, 1], 1 - u in [0, 1] (range analysis, docs/q-format.md).
+        const T us = mulUnchecked(abs(xs), eighth);
+        const T ud = mulUnchecked(abs(xd), eighth);
+        const bool negS = xs < zero;
+        const bool negD = xd < zero;
+        // Rows S = P, Z, N (0, 1, 2) and columns Sdot = P, Z, N: the fired pair's first index and
+        // the memberships of the pair in index order.
+        const std::size_t i0 = negS ? 1 : 0;
+        const std::size_t j0 = negD ? 1 : 0;
+        const T zs = subUnchecked(one, us);
+        const T zd = subUnchecked(one, ud);
+        const std::array<T, 2> rowS{negS ? zs : us, negS ? us : zs};
+        const std::array<T, 2> colD{negD ? zd : ud, negD ? ud : zd};
+        T sum(0), weighted(0);
+        for (std::size_t i = 0; i < 2; ++i) {
+            for (std::size_t j = 0; j < 2; ++j) {
+                const T mu = (p_.conjunction == Conjunction::Product)
+                                 ? mulUnchecked(rowS[i], colD[j])
+                                 : (rowS[i] < colD[j] ? rowS[i] : colD[j]);
+                sum = addUnchecked(sum, mu);
+                weighted += mulUnchecked(mu, p_.centres[ruleIndex(i0 + i, j0 + j)]);
+            }
+        }
+        if (p_.conjunction == Conjunction::Product) return abs(weighted);
+        return abs(T(weighted / sum));
+    }
+
     /// eta for the three axes.
     [[nodiscard]] Vec3<T> operator()(const Vec3<T>& s, const Vec3<T>& sdot) const noexcept {
-        return Vec3<T>(evaluateAxis(0, s(0), sdot(0)).eta, evaluateAxis(1, s(1), sdot(1)).eta,
-                       evaluateAxis(2, s(2), sdot(2)).eta);
+        return Vec3<T>(evaluateEta(0, s(0), sdot(0)), evaluateEta(1, s(1), sdot(1)),
+                       evaluateEta(2, s(2), sdot(2)));
     }
 
     [[nodiscard]] const FuzzyParams<T>& params() const noexcept { return p_; }

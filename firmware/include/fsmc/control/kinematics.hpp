@@ -1,6 +1,7 @@
 // Euler-angle kinematics (11)-(13) of the paper: Theta_dot = M(Theta) * omega, its closed-form
-// inverse and the term Mdot(Theta) * omega of the control law. One trigonometric evaluation per
-// tick, shared by all three; no division but the single secant.
+// inverse and the term Mdot(Theta) * omega of the control law. One sin/cos evaluation per angle
+// per tick (sinCos, sinCosSec: one range reduction each), shared by all three; no division but the
+// single secant.
 #pragma once
 
 #include "fsmc/math/scalar.hpp"
@@ -19,41 +20,67 @@ struct AttitudeTrig {
 
 template <class T>
 [[nodiscard]] AttitudeTrig<T> attitudeTrig(const Vec3<T>& euler, T pitchLimit) noexcept {
-    using std::cos;
-    using std::sin;
-    using math::sec;
+    using math::sinCos;
+    using math::sinCosSec;
     const T theta = math::clamp(euler(1), T(-pitchLimit), pitchLimit);
+    // Two range reductions, four polynomials (or libm calls) and one division (sec) per update.
+    const auto phiTrig = sinCos(euler(0));
+    const auto thetaTrig = sinCosSec(theta);
     AttitudeTrig<T> t{};
-    t.sinPhi = sin(euler(0));
-    t.cosPhi = cos(euler(0));
-    t.sinTheta = sin(theta);
-    t.cosTheta = cos(theta);
-    t.secTheta = sec(theta);
-    t.tanTheta = t.sinTheta * t.secTheta;
+    t.sinPhi = phiTrig.sin;
+    t.cosPhi = phiTrig.cos;
+    t.sinTheta = thetaTrig.sin;
+    t.cosTheta = thetaTrig.cos;
+    t.secTheta = thetaTrig.sec;
+    // |sin| <= 1 and 0 < sec <= max (|theta| <= pitchLimit < pi/2): |tan| <= sec, in range.
+    using math::mulUnchecked;
+    t.tanTheta = mulUnchecked(t.sinTheta, t.secTheta);
     t.pitchLimited = !(theta == euler(1));
     return t;
+}
+
+/// Theta_dot = M(Theta) omega and the term a = Q sin(phi) + R cos(phi) it is built from (the law
+/// reuses a, and theta_dot = b = Q cos(phi) - R sin(phi), in Mdot omega).
+template <class T>
+struct EulerRateTerms {
+    Vec3<T> eulerDot;
+    T a;
+};
+
+template <class T>
+[[nodiscard]] EulerRateTerms<T> eulerRateTerms(const AttitudeTrig<T>& k, const Vec3<T>& omega) noexcept {
+    const T a = omega(1) * k.sinPhi + omega(2) * k.cosPhi;  // Q sin(phi) + R cos(phi)
+    return {Vec3<T>(omega(0) + k.tanTheta * a, omega(1) * k.cosPhi - omega(2) * k.sinPhi, a * k.secTheta), a};
 }
 
 /// Theta_dot = M(Theta) * omega, eqs (11)-(13).
 template <class T>
 [[nodiscard]] Vec3<T> eulerRates(const AttitudeTrig<T>& k, const Vec3<T>& omega) noexcept {
-    const T a = omega(1) * k.sinPhi + omega(2) * k.cosPhi;  // Q sin(phi) + R cos(phi)
-    return Vec3<T>(omega(0) + k.tanTheta * a,
-                   omega(1) * k.cosPhi - omega(2) * k.sinPhi,
-                   a * k.secTheta);
+    return eulerRateTerms(k, omega).eulerDot;
 }
 
 /// M^-1(Theta) * v in closed form (no inversion):
 /// [1 0 -sin(th); 0 cos(ph) sin(ph)cos(th); 0 -sin(ph) cos(ph)cos(th)] * v.
 template <class T>
 [[nodiscard]] Vec3<T> inverseEulerRates(const AttitudeTrig<T>& k, const Vec3<T>& v) noexcept {
+    using math::mulUnchecked;  // a product of two sines/cosines is in [-1, 1]
     return Vec3<T>(v(0) - k.sinTheta * v(2),
-                   k.cosPhi * v(1) + k.sinPhi * k.cosTheta * v(2),
-                   k.cosPhi * k.cosTheta * v(2) - k.sinPhi * v(1));
+                   k.cosPhi * v(1) + mulUnchecked(k.sinPhi, k.cosTheta) * v(2),
+                   mulUnchecked(k.cosPhi, k.cosTheta) * v(2) - k.sinPhi * v(1));
 }
 
 /// Mdot(Theta) * omega, with a = Q sin(phi) + R cos(phi), b = Q cos(phi) - R sin(phi):
 /// ( phi_dot tan(th) b + th_dot a sec^2(th),  -phi_dot a,  phi_dot b sec(th) + th_dot tan(th) a sec(th) ).
+/// This form takes a and b = theta_dot computed once by eulerRateTerms (the same values, bit for bit).
+template <class T>
+[[nodiscard]] Vec3<T> mDotOmega(const AttitudeTrig<T>& k, const Vec3<T>& eulerDot, T a, T b) noexcept {
+    const T phiDot = eulerDot(0);
+    const T thetaDotA = eulerDot(1) * a;
+    return Vec3<T>(phiDot * k.tanTheta * b + thetaDotA * k.secTheta * k.secTheta,
+                   -(phiDot * a),
+                   (phiDot * b + thetaDotA * k.tanTheta) * k.secTheta);
+}
+
 template <class T>
 [[nodiscard]] Vec3<T> mDotOmega(const AttitudeTrig<T>& k, const Vec3<T>& eulerDot,
                                 const Vec3<T>& omega) noexcept {

@@ -63,6 +63,38 @@ template <class T>
     return deriveConstants(p).tanhGain;
 }
 
+/// The inertia differences of the gyroscopic terms, (Jy - Jz, Jz - Jx, Jx - Jy): constants of the
+/// parameters, computed once (exact in Q16: a difference of two in-range inertias).
+template <class T>
+[[nodiscard]] Vec3<T> gyroscopicCoefficients(const SmcParams<T>& p) noexcept {
+    return Vec3<T>(p.inertia(1) - p.inertia(2), p.inertia(2) - p.inertia(0), p.inertia(0) - p.inertia(1));
+}
+
+/// The law from the terms an update has already computed: a = Q sin(phi) + R cos(phi) (eulerRateTerms)
+/// and the gyroscopic coefficients (gyroscopicCoefficients). Bit for bit slidingModeMoment below.
+template <class T>
+[[nodiscard]] Vec3<T> slidingModeMomentFromTerms(const SmcParams<T>& p, T tanhGainValue,
+                                                 const AttitudeTrig<T>& k, const Vec3<T>& omega,
+                                                 const Vec3<T>& eulerDot, T a, const Vec3<T>& s,
+                                                 const Vec3<T>& eta, const Vec3<T>& gyro) noexcept {
+    using std::tanh;
+    using math::mulUnchecked;
+    const Vec3<T> md = mDotOmega(k, eulerDot, a, eulerDot(1));
+    Vec3<T> wdotInput;
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        const T sw = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
+        // eta >= 0, eps > 0: eta + eps in [0, max] (checked), |sw| <= 1, so the product is in range.
+        wdotInput(i) = -md(i) - p.lambda(i) * eulerDot(i) - mulUnchecked(T(eta(i) + p.epsilon(i)), sw);
+    }
+    const Vec3<T> wdot = inverseEulerRates(k, wdotInput);
+    const T& jx = p.inertia(0);
+    const T& jy = p.inertia(1);
+    const T& jz = p.inertia(2);
+    return Vec3<T>(jx * wdot(0) - gyro(0) * omega(1) * omega(2),
+                   jy * wdot(1) - gyro(1) * omega(2) * omega(0),
+                   jz * wdot(2) - gyro(2) * omega(0) * omega(1));
+}
+
 /// The law itself: moments from the attitude terms, S and the bound. `tanhGainValue` is
 /// tanhGain(p). Exposed separately so tests can compare it with the paper's C^-1(-A - B) form.
 template <class T>
@@ -70,20 +102,23 @@ template <class T>
                                         const AttitudeTrig<T>& k, const Vec3<T>& omega,
                                         const Vec3<T>& eulerDot, const Vec3<T>& s,
                                         const Vec3<T>& eta) noexcept {
+    const T a = omega(1) * k.sinPhi + omega(2) * k.cosPhi;
+    // b = Q cos(phi) - R sin(phi), which is theta_dot for eulerDot = eulerRates(k, omega); the
+    // tests also call this with other eulerDot, so b is computed here.
+    const T b = omega(1) * k.cosPhi - omega(2) * k.sinPhi;
     using std::tanh;
-    Vec3<T> sw;
+    using math::mulUnchecked;
+    const Vec3<T> md = mDotOmega(k, eulerDot, a, b);
+    const Vec3<T> gyro = gyroscopicCoefficients(p);
+    Vec3<T> wdotInput;
     for (Eigen::Index i = 0; i < 3; ++i) {
-        sw(i) = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
+        const T sw = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
+        wdotInput(i) = -md(i) - p.lambda(i) * eulerDot(i) - mulUnchecked(T(eta(i) + p.epsilon(i)), sw);
     }
-    const Vec3<T> rhs = -mDotOmega(k, eulerDot, omega) - p.lambda.cwiseProduct(eulerDot) -
-                        (eta + p.epsilon).cwiseProduct(sw);
-    const Vec3<T> wdot = inverseEulerRates(k, rhs);
-    const T& jx = p.inertia(0);
-    const T& jy = p.inertia(1);
-    const T& jz = p.inertia(2);
-    return Vec3<T>(jx * wdot(0) - (jy - jz) * omega(1) * omega(2),
-                   jy * wdot(1) - (jz - jx) * omega(2) * omega(0),
-                   jz * wdot(2) - (jx - jy) * omega(0) * omega(1));
+    const Vec3<T> wdot = inverseEulerRates(k, wdotInput);
+    return Vec3<T>(p.inertia(0) * wdot(0) - gyro(0) * omega(1) * omega(2),
+                   p.inertia(1) * wdot(1) - gyro(1) * omega(2) * omega(0),
+                   p.inertia(2) * wdot(2) - gyro(2) * omega(0) * omega(1));
 }
 
 /// An angle difference with the bank and heading components wrapped into [-pi, pi); the pitch
@@ -141,7 +176,12 @@ public:
         : SlidingModeController(p, bound, deriveConstants(p)) {}
 
     SlidingModeController(const SmcParams<T>& p, const Bound& bound, const SmcDerived<T>& d) noexcept
-        : p_(p), bound_(bound), invDt_(d.invDt), alpha_(d.sdotAlpha), tanhGain_(d.tanhGain) {
+        : p_(p),
+          bound_(bound),
+          invDt_(d.invDt),
+          alpha_(d.sdotAlpha),
+          tanhGain_(d.tanhGain),
+          gyro_(gyroscopicCoefficients(p)) {
         reset();
     }
 
@@ -166,6 +206,7 @@ public:
         invDt_ = d.invDt;
         alpha_ = d.sdotAlpha;
         tanhGain_ = d.tanhGain;
+        gyro_ = gyroscopicCoefficients(p);
     }
 
     /// Forget the Sdot history (the next update starts the estimate afresh).
@@ -180,7 +221,8 @@ public:
     /// [rad/s]. Call exactly once per period dt.
     const Output& update(const Vec3<T>& euler, const Vec3<T>& omega) noexcept {
         const AttitudeTrig<T> k = attitudeTrig(euler, p_.pitchLimit);
-        const Vec3<T> eulerDot = eulerRates(k, omega);
+        const EulerRateTerms<T> rates = eulerRateTerms(k, omega);
+        const Vec3<T>& eulerDot = rates.eulerDot;
         const Vec3<T> e = attitudeError(euler, target_);
         const Vec3<T> s = eulerDot + p_.lambda.cwiseProduct(e);
 
@@ -199,7 +241,7 @@ public:
         out_.s = s;
         out_.sdot = sdotFiltered_;
         out_.eta = bound_(s, sdotFiltered_);
-        out_.moment = slidingModeMoment(p_, tanhGain_, k, omega, eulerDot, s, out_.eta);
+        out_.moment = slidingModeMomentFromTerms(p_, tanhGain_, k, omega, eulerDot, rates.a, s, out_.eta, gyro_);
         out_.pitchLimited = k.pitchLimited;
         return out_;
     }
@@ -214,6 +256,7 @@ private:
     T invDt_;
     T alpha_;
     T tanhGain_;
+    Vec3<T> gyro_;  ///< Jy - Jz, Jz - Jx, Jx - Jy
     Vec3<T> target_ = Vec3<T>::Zero();
     Vec3<T> prevEulerDot_ = Vec3<T>::Zero();
     Vec3<T> prevError_ = Vec3<T>::Zero();

@@ -38,6 +38,10 @@ namespace detail {
 /// from an interrupt while the loop may be setting it.
 inline constinit bool overflowFlag = false;
 
+/// Set by an unchecked operation (mulUnchecked & co.) whose result did not fit, when the build
+/// verifies them (FSMC_FIXED_VERIFY_UNCHECKED); never touched otherwise.
+inline constinit bool uncheckedViolationFlag = false;
+
 /// Raises the flag, except during constant evaluation (there results just saturate).
 constexpr void raiseOverflow() noexcept {
     if (!std::is_constant_evaluated()) overflowFlag = true;
@@ -55,6 +59,11 @@ concept StdInteger =
 template <class T, int F>
 inline constexpr T invScale = T(1) / static_cast<T>(std::int64_t{1} << F);
 }  // namespace detail
+
+/// True once an unchecked operation's result was out of range (only in a build that defines
+/// FSMC_FIXED_VERIFY_UNCHECKED; the tests do). Sticky; clearUncheckedViolation() resets it.
+[[nodiscard]] inline bool uncheckedViolated() noexcept { return detail::uncheckedViolationFlag; }
+inline void clearUncheckedViolation() noexcept { detail::uncheckedViolationFlag = false; }
 
 /// True once any Fixed operation or conversion saturated since the last clearOverflow() (sticky).
 [[nodiscard]] inline bool overflowed() noexcept { return detail::overflowFlag; }
@@ -185,6 +194,22 @@ public:
         return saturate(q);
     }
 
+    /// Unchecked sum, difference and product: the same result as +, - and * whenever that result
+    /// is in range, without the saturation test. Only for operations whose range is PROVEN in
+    /// range for every input the law accepts (docs/q-format.md, "Range analysis"); out of range
+    /// the raw value wraps (two's complement, defined in C++20), it never saturates or flags.
+    /// With FSMC_FIXED_VERIFY_UNCHECKED defined (the verifying tests), each one also checks its
+    /// result and raises uncheckedViolated() if it did not fit.
+    [[nodiscard]] friend constexpr Fixed addUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(Wide{a.raw_} + Wide{b.raw_});
+    }
+    [[nodiscard]] friend constexpr Fixed subUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(Wide{a.raw_} - Wide{b.raw_});
+    }
+    [[nodiscard]] friend constexpr Fixed mulUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(roundShift(Wide{a.raw_} * Wide{b.raw_}, FracBits));
+    }
+
     constexpr Fixed& operator+=(Fixed o) noexcept { return *this = *this + o; }
     constexpr Fixed& operator-=(Fixed o) noexcept { return *this = *this - o; }
     constexpr Fixed& operator*=(Fixed o) noexcept { return *this = *this * o; }
@@ -195,6 +220,15 @@ public:
     friend constexpr std::strong_ordering operator<=>(const Fixed&, const Fixed&) noexcept = default;
 
 private:
+    static constexpr Fixed fromUnchecked(Wide w) noexcept {
+#ifdef FSMC_FIXED_VERIFY_UNCHECKED
+        if ((w > Wide{rawMax} || w < Wide{rawMin}) && !std::is_constant_evaluated()) {
+            detail::uncheckedViolationFlag = true;
+        }
+#endif
+        return fromRaw(static_cast<Raw>(w));
+    }
+
     template <class I>
     static constexpr Raw fromInteger(I v) noexcept {
         constexpr Raw hi = static_cast<Raw>(rawMax >> FracBits);  // largest integer in range

@@ -263,6 +263,49 @@ requires detail::mathRaw<R>
     return detail::divToFixed<Fx>(detail::I64{1} << (32 + F), c);
 }
 
+/// sin, cos and sec of one angle from ONE range reduction: bit for bit sin(x), cos(x) and sec(x)
+/// above (the same phase, the same octant polynomials, the same rounded division), so the law can
+/// take the three from one call without changing a result. The secant's division is the only
+/// division. A pole (c == 0) gives sec = max with the flag, as sec().
+template <int F, class R, class W>
+requires detail::mathRaw<R>
+struct SinCosSec {
+    Fixed<F, R, W> sin, cos, sec;
+};
+
+template <int F, class R, class W>
+requires detail::mathRaw<R>
+[[nodiscard]] constexpr SinCosSec<F, R, W> sinCosSec(Fixed<F, R, W> x) noexcept {
+    using Fx = Fixed<F, R, W>;
+    const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
+    const detail::I64 s = detail::sinTurns(t);
+    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
+    SinCosSec<F, R, W> r{detail::fromQ32<Fx>(x.raw() < 0 ? -s : s), detail::fromQ32<Fx>(c), Fx::max()};
+    if (c == 0) {
+        detail::raiseOverflow();
+    } else {
+        r.sec = detail::divToFixed<Fx>(detail::I64{1} << (32 + F), c);
+    }
+    return r;
+}
+
+/// sin and cos of one angle from one range reduction, bit for bit sin(x) and cos(x).
+template <int F, class R, class W>
+requires detail::mathRaw<R>
+struct SinCos {
+    Fixed<F, R, W> sin, cos;
+};
+
+template <int F, class R, class W>
+requires detail::mathRaw<R>
+[[nodiscard]] constexpr SinCos<F, R, W> sinCos(Fixed<F, R, W> x) noexcept {
+    using Fx = Fixed<F, R, W>;
+    const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
+    const detail::I64 s = detail::sinTurns(t);
+    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
+    return {detail::fromQ32<Fx>(x.raw() < 0 ? -s : s), detail::fromQ32<Fx>(c)};
+}
+
 /// tanh(x), any x: |error| <= 0.5 LSB + 2^-29; exactly +-1 for |x| >= 12, exactly 0 at 0, odd.
 template <int F, class R, class W>
 requires detail::mathRaw<R>

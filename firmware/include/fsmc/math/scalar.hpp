@@ -20,6 +20,29 @@ using Mat3 = Eigen::Matrix<T, 3, 3>;
 inline float sec(float x) noexcept { return 1.0f / std::cos(x); }
 inline double sec(double x) noexcept { return 1.0 / std::cos(x); }
 
+/// sin and cos of one angle; sin, cos and sec = 1/cos (one division). Q-format types bring their
+/// own (one range reduction for all three, fixed_math.hpp); generic code calls them unqualified
+/// after `using fsmc::math::sinCos; using fsmc::math::sinCosSec;`. The values equal
+/// std::sin(x), std::cos(x) and sec(x) bit for bit.
+template <class T>
+struct SinCosPair {
+    T sin, cos;
+};
+template <class T>
+struct SinCosSecTriple {
+    T sin, cos, sec;
+};
+inline SinCosPair<float> sinCos(float x) noexcept { return {std::sin(x), std::cos(x)}; }
+inline SinCosPair<double> sinCos(double x) noexcept { return {std::sin(x), std::cos(x)}; }
+inline SinCosSecTriple<float> sinCosSec(float x) noexcept {
+    const float c = std::cos(x);
+    return {std::sin(x), c, 1.0f / c};
+}
+inline SinCosSecTriple<double> sinCosSec(double x) noexcept {
+    const double c = std::cos(x);
+    return {std::sin(x), c, 1.0 / c};
+}
+
 /// Round half away from zero to int32, saturating at the int32 limits (NaN gives 0).
 template <class F>
 [[nodiscard]] inline std::int32_t roundFloatToInt32(F x) noexcept {
@@ -46,6 +69,15 @@ template <class T>
     const T zero(0);
     return zero < x ? T(1) : (x < zero ? T(-1) : zero);
 }
+
+/// The unchecked operations of a Q-format type (fixed.hpp: mulUnchecked & co.) are plain
+/// arithmetic for floating point, so the law writes them once for every scalar.
+inline float mulUnchecked(float a, float b) noexcept { return a * b; }
+inline double mulUnchecked(double a, double b) noexcept { return a * b; }
+inline float addUnchecked(float a, float b) noexcept { return a + b; }
+inline double addUnchecked(double a, double b) noexcept { return a + b; }
+inline float subUnchecked(float a, float b) noexcept { return a - b; }
+inline double subUnchecked(double a, double b) noexcept { return a - b; }
 
 /// How a float sample from the HAL becomes the loop's scalar (Q-format types specialise this).
 template <class T>
