@@ -145,16 +145,13 @@ public:
     [[nodiscard]] static constexpr Fixed epsilon() noexcept { return fromRaw(Raw{1}); }
 
     /// Clamps w (a raw value in Wide) to [Raw_min, Raw_max], raising the flag if it had to.
+    /// One test: w fits iff it survives the round trip through Raw (the narrowing is modular,
+    /// defined in C++20); on a 32-bit core that is one compare of the high word with the low
+    /// word's sign instead of two 64-bit compares.
     [[nodiscard]] static constexpr Fixed saturate(Wide w) noexcept {
-        if (w > Wide{rawMax}) {
-            detail::raiseOverflow();
-            return max();
-        }
-        if (w < Wide{rawMin}) {
-            detail::raiseOverflow();
-            return lowest();
-        }
-        return fromRaw(static_cast<Raw>(w));
+        if (static_cast<Wide>(static_cast<Raw>(w)) == w) return fromRaw(static_cast<Raw>(w));
+        detail::raiseOverflow();
+        return w > 0 ? max() : lowest();
     }
 
     /// round(w * 2^-s), ties away from zero, for 1 <= s < digits(Wide); never overflows for
@@ -163,12 +160,21 @@ public:
         return (w + (Wide{1} << (s - 1)) - (w < 0 ? Wide{1} : Wide{0})) >> s;
     }
 
-    /// Saturating sum, difference, negation (-lowest gives max).
+    /// Saturating sum, difference, negation (-lowest gives max). The sum and the difference test
+    /// the processor's overflow flag (adds + bvs on ARM) instead of widening: the same results.
+    /// On overflow the exact result has a's sign (a sum overflows only for operands of one sign, a
+    /// difference only for operands of opposite signs).
     friend constexpr Fixed operator+(Fixed a, Fixed b) noexcept {
-        return saturate(Wide{a.raw_} + Wide{b.raw_});
+        Raw r{};
+        if (!__builtin_add_overflow(a.raw_, b.raw_, &r)) return fromRaw(r);
+        detail::raiseOverflow();
+        return a.raw_ < 0 ? lowest() : max();
     }
     friend constexpr Fixed operator-(Fixed a, Fixed b) noexcept {
-        return saturate(Wide{a.raw_} - Wide{b.raw_});
+        Raw r{};
+        if (!__builtin_sub_overflow(a.raw_, b.raw_, &r)) return fromRaw(r);
+        detail::raiseOverflow();
+        return a.raw_ < 0 ? lowest() : max();
     }
     friend constexpr Fixed operator-(Fixed a) noexcept { return saturate(-Wide{a.raw_}); }
     friend constexpr Fixed operator+(Fixed a) noexcept { return a; }
