@@ -38,6 +38,10 @@ namespace detail {
 /// from an interrupt while the loop may be setting it.
 inline constinit bool overflowFlag = false;
 
+/// Set by an unchecked operation (mulUnchecked & co.) whose result did not fit, when the build
+/// verifies them (FSMC_FIXED_VERIFY_UNCHECKED); never touched otherwise.
+inline constinit bool uncheckedViolationFlag = false;
+
 /// Raises the flag, except during constant evaluation (there results just saturate).
 constexpr void raiseOverflow() noexcept {
     if (!std::is_constant_evaluated()) overflowFlag = true;
@@ -55,6 +59,11 @@ concept StdInteger =
 template <class T, int F>
 inline constexpr T invScale = T(1) / static_cast<T>(std::int64_t{1} << F);
 }  // namespace detail
+
+/// True once an unchecked operation's result was out of range (only in a build that defines
+/// FSMC_FIXED_VERIFY_UNCHECKED; the tests do). Sticky; clearUncheckedViolation() resets it.
+[[nodiscard]] inline bool uncheckedViolated() noexcept { return detail::uncheckedViolationFlag; }
+inline void clearUncheckedViolation() noexcept { detail::uncheckedViolationFlag = false; }
 
 /// True once any Fixed operation or conversion saturated since the last clearOverflow() (sticky).
 [[nodiscard]] inline bool overflowed() noexcept { return detail::overflowFlag; }
@@ -136,16 +145,13 @@ public:
     [[nodiscard]] static constexpr Fixed epsilon() noexcept { return fromRaw(Raw{1}); }
 
     /// Clamps w (a raw value in Wide) to [Raw_min, Raw_max], raising the flag if it had to.
+    /// One test: w fits iff it survives the round trip through Raw (the narrowing is modular,
+    /// defined in C++20); on a 32-bit core that is one compare of the high word with the low
+    /// word's sign instead of two 64-bit compares.
     [[nodiscard]] static constexpr Fixed saturate(Wide w) noexcept {
-        if (w > Wide{rawMax}) {
-            detail::raiseOverflow();
-            return max();
-        }
-        if (w < Wide{rawMin}) {
-            detail::raiseOverflow();
-            return lowest();
-        }
-        return fromRaw(static_cast<Raw>(w));
+        if (static_cast<Wide>(static_cast<Raw>(w)) == w) return fromRaw(static_cast<Raw>(w));
+        detail::raiseOverflow();
+        return w > 0 ? max() : lowest();
     }
 
     /// round(w * 2^-s), ties away from zero, for 1 <= s < digits(Wide); never overflows for
@@ -154,12 +160,21 @@ public:
         return (w + (Wide{1} << (s - 1)) - (w < 0 ? Wide{1} : Wide{0})) >> s;
     }
 
-    /// Saturating sum, difference, negation (-lowest gives max).
+    /// Saturating sum, difference, negation (-lowest gives max). The sum and the difference test
+    /// the processor's overflow flag (adds + bvs on ARM) instead of widening: the same results.
+    /// On overflow the exact result has a's sign (a sum overflows only for operands of one sign, a
+    /// difference only for operands of opposite signs).
     friend constexpr Fixed operator+(Fixed a, Fixed b) noexcept {
-        return saturate(Wide{a.raw_} + Wide{b.raw_});
+        Raw r{};
+        if (!__builtin_add_overflow(a.raw_, b.raw_, &r)) return fromRaw(r);
+        detail::raiseOverflow();
+        return a.raw_ < 0 ? lowest() : max();
     }
     friend constexpr Fixed operator-(Fixed a, Fixed b) noexcept {
-        return saturate(Wide{a.raw_} - Wide{b.raw_});
+        Raw r{};
+        if (!__builtin_sub_overflow(a.raw_, b.raw_, &r)) return fromRaw(r);
+        detail::raiseOverflow();
+        return a.raw_ < 0 ? lowest() : max();
     }
     friend constexpr Fixed operator-(Fixed a) noexcept { return saturate(-Wide{a.raw_}); }
     friend constexpr Fixed operator+(Fixed a) noexcept { return a; }
@@ -185,6 +200,22 @@ public:
         return saturate(q);
     }
 
+    /// Unchecked sum, difference and product: the same result as +, - and * whenever that result
+    /// is in range, without the saturation test. Only for operations whose range is PROVEN in
+    /// range for every input the law accepts (docs/q-format.md, "Range analysis"); out of range
+    /// the raw value wraps (two's complement, defined in C++20), it never saturates or flags.
+    /// With FSMC_FIXED_VERIFY_UNCHECKED defined (the verifying tests), each one also checks its
+    /// result and raises uncheckedViolated() if it did not fit.
+    [[nodiscard]] friend constexpr Fixed addUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(Wide{a.raw_} + Wide{b.raw_});
+    }
+    [[nodiscard]] friend constexpr Fixed subUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(Wide{a.raw_} - Wide{b.raw_});
+    }
+    [[nodiscard]] friend constexpr Fixed mulUnchecked(Fixed a, Fixed b) noexcept {
+        return fromUnchecked(roundShift(Wide{a.raw_} * Wide{b.raw_}, FracBits));
+    }
+
     constexpr Fixed& operator+=(Fixed o) noexcept { return *this = *this + o; }
     constexpr Fixed& operator-=(Fixed o) noexcept { return *this = *this - o; }
     constexpr Fixed& operator*=(Fixed o) noexcept { return *this = *this * o; }
@@ -195,6 +226,15 @@ public:
     friend constexpr std::strong_ordering operator<=>(const Fixed&, const Fixed&) noexcept = default;
 
 private:
+    static constexpr Fixed fromUnchecked(Wide w) noexcept {
+#ifdef FSMC_FIXED_VERIFY_UNCHECKED
+        if ((w > Wide{rawMax} || w < Wide{rawMin}) && !std::is_constant_evaluated()) {
+            detail::uncheckedViolationFlag = true;
+        }
+#endif
+        return fromRaw(static_cast<Raw>(w));
+    }
+
     template <class I>
     static constexpr Raw fromInteger(I v) noexcept {
         constexpr Raw hi = static_cast<Raw>(rawMax >> FracBits);  // largest integer in range
