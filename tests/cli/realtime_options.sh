@@ -55,9 +55,15 @@ if [ ${#unpriv[@]} -gt 0 ]; then
     expect_error --status 1 $tool "SCHED_FIFO refused" \
       "--rt-priority 50: SCHED_FIFO refused (EPERM): needs CAP_SYS_NICE or root, or RLIMIT_RTPRIO >= 50 (it is 0)" \
       --slcan "$nope" "${out[@]}" --rt-priority 50
-    expect_error --status 1 $tool "mlockall refused" "--lock-memory: mlockall refused (EPERM): needs CAP_IPC_LOCK" \
-      --slcan "$nope" "${out[@]}" --lock-memory
+    # AddressSanitizer intercepts mlockall and makes it a no-op that succeeds (its shadow memory
+    # could not be locked), so the sanitizer pass (ASAN_OPTIONS set by its test preset) cannot
+    # see the kernel refuse it.
+    if [ -z "${ASAN_OPTIONS:-}" ]; then
+      expect_error --status 1 $tool "mlockall refused" "--lock-memory: mlockall refused (EPERM): needs CAP_IPC_LOCK" \
+        --slcan "$nope" "${out[@]}" --lock-memory
+    fi
   done
+  [ -n "${ASAN_OPTIONS:-}" ] && echo "note: AddressSanitizer build: mlockall is a no-op there, its refusal case is skipped"
   CLI_BIN=$bin
 else
   echo "note: no prlimit/setpriv here: the kernel-refusal cases are skipped"
