@@ -213,6 +213,28 @@ constexpr Fx fromQ31(I64 v) noexcept {
     if (r > I64{Fx::rawMax}) r = I64{Fx::rawMax} + 1;  // pre-clamp: a 16-bit Raw's Wide cannot wrap
     return Fx::saturate(static_cast<typename Fx::WideType>(v < 0 ? -r : r));
 }
+
+/// sin and cos of the angle raw * 2^-F from one range reduction, Q.32 (sin with the angle's sign):
+/// what tan, sec and the pairs below share with sin() and cos().
+struct SinCosQ32 {
+    I64 s, c;
+};
+template <int F, class R>
+constexpr SinCosQ32 sinCosQ32(R raw) noexcept {
+    const U64 t = quarterTurns<F>(magnitude(raw));
+    const I64 s = sinTurns(t);
+    return {raw < 0 ? -s : s, sinTurns(t + (U64{1} << 32))};
+}
+
+/// 1 / c for a Q.32 cosine c, rounded into Fx; at a pole (c == 0) max, with the flag.
+template <class Fx>
+constexpr Fx secFromQ32(I64 c) noexcept {
+    if (c == 0) {
+        raiseOverflow();
+        return Fx::max();
+    }
+    return divToFixed<Fx>(I64{1} << (32 + Fx::fracBits), c);
+}
 }  // namespace detail
 
 /// sin(x), any x: |error| <= 0.5 LSB + 2^-29.
@@ -237,10 +259,8 @@ template <int F, class R, class W>
 requires detail::mathRaw<R>
 [[nodiscard]] constexpr Fixed<F, R, W> tan(Fixed<F, R, W> x) noexcept {
     using Fx = Fixed<F, R, W>;
-    const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
-    const detail::I64 s = detail::sinTurns(t);
-    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
-    const detail::I64 n = (x.raw() < 0 ? -s : s) * (detail::I64{1} << F);  // |n| <= 2^62
+    const auto [s, c] = detail::sinCosQ32<F>(x.raw());
+    const detail::I64 n = s * (detail::I64{1} << F);  // |n| <= 2^62
     if (c == 0) {
         detail::raiseOverflow();
         return n < 0 ? -Fx::max() : Fx::max();
@@ -253,14 +273,8 @@ requires detail::mathRaw<R>
 template <int F, class R, class W>
 requires detail::mathRaw<R>
 [[nodiscard]] constexpr Fixed<F, R, W> sec(Fixed<F, R, W> x) noexcept {
-    using Fx = Fixed<F, R, W>;
     const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
-    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
-    if (c == 0) {
-        detail::raiseOverflow();
-        return Fx::max();
-    }
-    return detail::divToFixed<Fx>(detail::I64{1} << (32 + F), c);
+    return detail::secFromQ32<Fixed<F, R, W>>(detail::sinTurns(t + (detail::U64{1} << 32)));
 }
 
 /// sin, cos and sec of one angle from ONE range reduction: bit for bit sin(x), cos(x) and sec(x)
@@ -277,16 +291,8 @@ template <int F, class R, class W>
 requires detail::mathRaw<R>
 [[nodiscard]] constexpr SinCosSec<F, R, W> sinCosSec(Fixed<F, R, W> x) noexcept {
     using Fx = Fixed<F, R, W>;
-    const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
-    const detail::I64 s = detail::sinTurns(t);
-    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
-    SinCosSec<F, R, W> r{detail::fromQ32<Fx>(x.raw() < 0 ? -s : s), detail::fromQ32<Fx>(c), Fx::max()};
-    if (c == 0) {
-        detail::raiseOverflow();
-    } else {
-        r.sec = detail::divToFixed<Fx>(detail::I64{1} << (32 + F), c);
-    }
-    return r;
+    const auto [s, c] = detail::sinCosQ32<F>(x.raw());
+    return {detail::fromQ32<Fx>(s), detail::fromQ32<Fx>(c), detail::secFromQ32<Fx>(c)};
 }
 
 /// sin and cos of one angle from one range reduction, bit for bit sin(x) and cos(x).
@@ -300,10 +306,8 @@ template <int F, class R, class W>
 requires detail::mathRaw<R>
 [[nodiscard]] constexpr SinCos<F, R, W> sinCos(Fixed<F, R, W> x) noexcept {
     using Fx = Fixed<F, R, W>;
-    const detail::U64 t = detail::quarterTurns<F>(detail::magnitude(x.raw()));
-    const detail::I64 s = detail::sinTurns(t);
-    const detail::I64 c = detail::sinTurns(t + (detail::U64{1} << 32));
-    return {detail::fromQ32<Fx>(x.raw() < 0 ? -s : s), detail::fromQ32<Fx>(c)};
+    const auto [s, c] = detail::sinCosQ32<F>(x.raw());
+    return {detail::fromQ32<Fx>(s), detail::fromQ32<Fx>(c)};
 }
 
 /// tanh(x), any x: |error| <= 0.5 LSB + 2^-29; exactly +-1 for |x| >= 12, exactly 0 at 0, odd.

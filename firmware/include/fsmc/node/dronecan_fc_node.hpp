@@ -315,10 +315,7 @@ private:
             static_assert(T::fracBits <= 21, "pi * 2^F must fit float's 24-bit significand");
             const auto e = math::eulerFromQuaternionFixed<T>(q);
             if (!e) return std::nullopt;
-            constexpr float lsb = 1.0f / static_cast<float>(1u << T::fracBits);
-            return math::EulerAngles<float>{static_cast<float>(e->phi.raw()) * lsb,
-                                            static_cast<float>(e->theta.raw()) * lsb,
-                                            static_cast<float>(e->psi.raw()) * lsb};
+            return math::EulerAngles<float>{toFloat(e->phi), toFloat(e->theta), toFloat(e->psi)};
         } else {
             return math::eulerFromQuaternion<float>(q);
         }
