@@ -116,7 +116,15 @@ void BM_PlantStepRk4(benchmark::State& st) {
     sim::Plant plant(sim::PlantParams{});
     const int substeps = static_cast<int>(st.range(0));
     const Eigen::Vector3d u(0.01, -0.02, 0.005), d(0.1, 0.2, -0.3);
+    // Back to rest after every simulated second: held moments spin the airframe up without
+    // bound, and angles of thousands of radians would time libm's slow range reduction instead
+    // of the plant (the paper's angles stay within 2 rad).
+    int k = 0;
     for (auto _ : st) {
+        if (++k == 1000) {
+            k = 0;
+            plant.setState(sim::Vector6d::Zero());
+        }
         plant.step(1e-3, substeps, u, d);
         benchmark::DoNotOptimize(plant.state().data());
     }
