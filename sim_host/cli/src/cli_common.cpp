@@ -3,10 +3,13 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/number_parse.hpp"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdlib>
 #include <limits>
 #include <cstdio>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -149,6 +152,73 @@ void SendStateFile::write(const std::vector<unsigned>& values) const {
     if (!f) {
         throw std::runtime_error("cannot write " + path_ + ": the next fsmc-send would repeat this one's counters");
     }
+}
+
+void addProgressOption(CLI::App& app, ProgressMode& mode) {
+    app.add_option("--progress", mode,
+                   "Show progress on stderr: auto (when it is a terminal), always (also in a log file), never")
+        ->transform(CLI::CheckedTransformer(
+            std::map<std::string, ProgressMode>{{"auto", ProgressMode::Auto}, {"always", ProgressMode::Always},
+                                                {"never", ProgressMode::Never}}));
+}
+
+ProgressLine::ProgressLine(std::string prog, std::string unit, std::size_t total, ProgressMode mode)
+    : prog_(std::move(prog)),
+      unit_(std::move(unit)),
+      total_(total),
+      enabled_(mode == ProgressMode::Always || (mode == ProgressMode::Auto && isatty(STDERR_FILENO) == 1)),
+      terminal_(isatty(STDERR_FILENO) == 1),
+      start_(std::chrono::steady_clock::now()),
+      lastDraw_(start_) {}
+
+ProgressLine::~ProgressLine() { finish(); }
+
+std::string ProgressLine::text(std::size_t done, double elapsed) const {
+    char b[160];
+    const double rate = elapsed > 0.0 ? static_cast<double>(done) / elapsed : 0.0;
+    if (done >= total_) {
+        std::snprintf(b, sizeof b, "%s: %zu/%zu %s, %.1f %s/s, done in %.0f s", prog_.c_str(), done, total_,
+                      unit_.c_str(), rate, unit_.c_str(), elapsed);
+    } else if (done == 0 || rate <= 0.0) {
+        std::snprintf(b, sizeof b, "%s: %zu/%zu %s", prog_.c_str(), done, total_, unit_.c_str());
+    } else {
+        const double left = static_cast<double>(total_ - done) / rate;
+        std::snprintf(b, sizeof b, "%s: %zu/%zu %s, %.1f %s/s, %.0f s left", prog_.c_str(), done, total_,
+                      unit_.c_str(), rate, unit_.c_str(), left);
+    }
+    return b;
+}
+
+void ProgressLine::draw(std::size_t done, bool last) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const std::string line = text(done, elapsed);
+    if (terminal_) {
+        std::fprintf(stderr, "\r\033[K%s%s", line.c_str(), last ? "\n" : "");
+    } else {
+        std::fprintf(stderr, "%s\n", line.c_str());
+    }
+    std::fflush(stderr);
+    drawn_ = true;
+}
+
+void ProgressLine::update(std::size_t done) {
+    if (!enabled_) return;
+    const std::lock_guard<std::mutex> lock(mu_);
+    if (finished_ || done < last_) return;
+    last_ = done;
+    const auto now = std::chrono::steady_clock::now();
+    const auto every = terminal_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(5000);
+    if (drawn_ && now - lastDraw_ < every) return;
+    lastDraw_ = now;
+    draw(done, false);
+}
+
+void ProgressLine::finish() {
+    if (!enabled_) return;
+    const std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+    finished_ = true;
+    draw(last_, true);
 }
 
 }  // namespace fsmc::sim

@@ -5,6 +5,8 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 namespace fsmc::sim {
@@ -27,6 +29,15 @@ std::vector<BatchCase> batchGrid(const std::vector<control::ControllerKind>& con
             for (double m : mismatches)
                 for (double j : jxz)
                     for (std::uint64_t s = firstSeed; s < firstSeed + seeds; ++s) out.push_back({c, n, m, j, s});
+    return out;
+}
+
+std::vector<BatchCase> shardOf(const std::vector<BatchCase>& cases, std::size_t k, std::size_t n) {
+    if (n == 0 || k == 0 || k > n) {
+        throw std::invalid_argument("shard " + std::to_string(k) + "/" + std::to_string(n) + " is not a slice (need 1 <= K <= N)");
+    }
+    std::vector<BatchCase> out;
+    for (std::size_t i = k - 1; i < cases.size(); i += n) out.push_back(cases[i]);
     return out;
 }
 
@@ -59,13 +70,17 @@ BatchRun runOne(const SilConfig& base, const BatchCase& bc, double successBy) {
 }  // namespace
 
 std::vector<BatchRun> runBatch(const SilConfig& base, const std::vector<BatchCase>& cases, unsigned threads,
-                               double successBy) {
+                               double successBy, const BatchProgress& progress) {
     validate(base);
     std::vector<BatchRun> out(cases.size());
     if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-    std::atomic<std::size_t> next{0};
+    std::atomic<std::size_t> next{0}, done{0};
     auto work = [&] {
-        for (std::size_t i = next++; i < cases.size(); i = next++) out[i] = runOne(base, cases[i], successBy);
+        for (std::size_t i = next++; i < cases.size(); i = next++) {
+            out[i] = runOne(base, cases[i], successBy);
+            const std::size_t d = ++done;
+            if (progress) progress(d, cases.size());
+        }
     };
     std::vector<std::thread> pool;
     for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);

@@ -8,6 +8,9 @@
 #include <CLI/CLI.hpp>
 
 #include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -55,6 +58,42 @@ public:
 
 private:
     std::string path_;
+};
+
+/// When a campaign shows its progress (--progress): auto (only when stderr is a terminal),
+/// always, never.
+enum class ProgressMode : std::uint8_t { Auto, Always, Never };
+
+/// --progress auto|always|never into `mode`.
+void addProgressOption(CLI::App& app, ProgressMode& mode);
+
+/// A long campaign's progress on stderr: "PROG: 120/400 runs, 35.2 runs/s, 8 s left". On a
+/// terminal one line redrawn in place (at most 5 times a second); with --progress always and
+/// stderr a file or a pipe (a batch job's log), a full line at most every 5 s. Thread-safe.
+class ProgressLine {
+public:
+    ProgressLine(std::string prog, std::string unit, std::size_t total, ProgressMode mode);
+    ProgressLine(const ProgressLine&) = delete;
+    ProgressLine& operator=(const ProgressLine&) = delete;
+    ~ProgressLine();  ///< finish()
+
+    [[nodiscard]] bool enabled() const { return enabled_; }
+    /// `done` of the total are finished.
+    void update(std::size_t done);
+    /// The last state, and the line ended, if anything was drawn; idempotent.
+    void finish();
+    /// The line for `done` after `elapsed` seconds (what update() draws).
+    [[nodiscard]] std::string text(std::size_t done, double elapsed) const;
+
+private:
+    void draw(std::size_t done, bool last);
+
+    std::string prog_, unit_;
+    std::size_t total_;
+    bool enabled_, terminal_, drawn_ = false, finished_ = false;
+    std::size_t last_ = 0;
+    std::chrono::steady_clock::time_point start_, lastDraw_;
+    std::mutex mu_;
 };
 
 /// Set by SIGINT/SIGTERM once installStopHandlers() ran.

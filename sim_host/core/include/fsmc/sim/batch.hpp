@@ -6,7 +6,9 @@
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,8 +42,18 @@ struct BatchRun {
                                                const std::vector<double>& jxz, std::uint64_t firstSeed,
                                                std::uint64_t seeds);
 
+/// Slice k of n (1 <= k <= n) of a campaign: the cases whose index i has i mod n = k - 1, in
+/// order. Round robin, so every slice gets a share of each grid cell. Throws
+/// std::invalid_argument for k outside [1, n].
+[[nodiscard]] std::vector<BatchCase> shardOf(const std::vector<BatchCase>& cases, std::size_t k, std::size_t n);
+
+/// Called after each finished run with the number done so far and the total, from the worker
+/// threads (one call at a time is not guaranteed: the callee synchronises).
+using BatchProgress = std::function<void(std::size_t done, std::size_t total)>;
+
 /// Run every case on `threads` threads (0: all cores); results in the order of `cases`.
 [[nodiscard]] std::vector<BatchRun> runBatch(const SilConfig& base, const std::vector<BatchCase>& cases,
-                                             unsigned threads, double successBy = 8.0);
+                                             unsigned threads, double successBy = 8.0,
+                                             const BatchProgress& progress = {});
 
 }  // namespace fsmc::sim
