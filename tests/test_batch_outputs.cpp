@@ -105,7 +105,10 @@ TEST(BatchShards, RunsCsvReadsBackToTheSameDoubles) {
             EXPECT_EQ(a.metrics.axes[k].finalError, b.metrics.axes[k].finalError);
             EXPECT_EQ(a.metrics.axes[k].momentTotalVariation, b.metrics.axes[k].momentTotalVariation);
             EXPECT_EQ(a.metrics.axes[k].peakMoment, b.metrics.axes[k].peakMoment);
+            EXPECT_EQ(a.metrics.axes[k].rmsErrorAfterSettling, b.metrics.axes[k].rmsErrorAfterSettling);
+            EXPECT_EQ(a.metrics.axes[k].momentHfShare, b.metrics.axes[k].momentHfShare);
         }
+        EXPECT_EQ(a.metrics.axes[2].rmsErrorAfterSettling.has_value(), !std::isinf(a.worstSettling));
         never += std::isinf(a.worstSettling) ? 1 : 0;
     }
     EXPECT_EQ(never, 12);  // every SMC run: psi does not settle in 4 s
@@ -186,13 +189,18 @@ TEST(BatchShards, MergeRefusesWhatIsNotOneCampaignsCompleteSlices) {
 TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
     std::stringstream ok;
     ok << runsCsvHeader() << "\n";
-    const std::string row = "fsmc,off,0.3,0,1,0.0144,0.0254,0.0312,1.4,1.8,2.4,2.4,1,0,0,0,1,2,3,0.1,0.1,0.1";
+    const std::string row = "fsmc,off,0.3,0,1,0.0144,0.0254,0.0312,1.4,1.8,2.4,2.4,1,0,0,0,1,2,3,0.1,0.1,0.1,1e-4,2e-4,never,0.01,0.02,never";
     auto read = [](const std::string& text) {
         std::stringstream s(text);
         return readRunsCsv(s, "r.csv");
     };
     EXPECT_EQ(read(ok.str() + row + "\n").size(), 1u);
-    EXPECT_EQ(read(ok.str() + row + "\n").front().totalVariation, 6.0);
+    const BatchRun one = read(ok.str() + row + "\n").front();
+    EXPECT_EQ(one.totalVariation, 6.0);
+    EXPECT_EQ(one.metrics.axes[1].rmsErrorAfterSettling, 2e-4);
+    EXPECT_FALSE(one.metrics.axes[2].rmsErrorAfterSettling.has_value());
+    EXPECT_EQ(one.metrics.axes[0].momentHfShare, 0.01);
+    EXPECT_FALSE(one.metrics.axes[2].momentHfShare.has_value());
     auto message = [&](const std::string& text) {
         try {
             (void)read(text);
@@ -202,7 +210,7 @@ TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
         return std::string("no error");
     };
     EXPECT_EQ(message(""), "r.csv line 1: empty file (expected the runs.csv header)");
-    EXPECT_EQ(message(ok.str() + row + ",7\n"), "r.csv line 2: 23 columns, expected 22");
+    EXPECT_EQ(message(ok.str() + row + ",7\n"), "r.csv line 2: 29 columns, expected 28");
     std::string bad = row;
     bad.replace(bad.find("0.0254"), 6, "heavy");
     EXPECT_EQ(message(ok.str() + row + "\n" + bad + "\n"), "r.csv line 3: column 7 'heavy' is not a number");

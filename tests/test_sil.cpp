@@ -203,4 +203,58 @@ TEST(Metrics, SettlingIsTheLastExitFromTheBand) {
     EXPECT_EQ(m.axes[0].peakMoment, 1.0);
 }
 
+TEST(Metrics, RmsAfterSettlingCountsTheRowsFromTheSettlingTimeOn) {
+    std::vector<TrajectoryRow> rows(6);
+    const double errs[6] = {0.1, 0.03, 0.01, -0.01, 0.01, 0.0};  // band for target 1 is 0.02
+    for (int k = 0; k < 6; ++k) {
+        rows[k].t = 0.5 * k;
+        rows[k].ref = Eigen::Vector3d(1, 1, 1);
+        rows[k].euler = Eigen::Vector3d(1 + errs[k], 1, 1.5);
+        rows[k].cmd = Eigen::Vector3d::Zero();
+    }
+    const RunMetrics m = computeMetrics(rows);
+    ASSERT_EQ(*m.axes[0].settlingTime, 1.0);
+    EXPECT_NEAR(*m.axes[0].rmsErrorAfterSettling, std::sqrt(3e-4 / 4.0), 1e-15);  // 0.01, -0.01, 0.01, 0
+    EXPECT_EQ(*m.axes[1].rmsErrorAfterSettling, 0.0);
+    EXPECT_FALSE(m.axes[2].rmsErrorAfterSettling.has_value());  // never settled
+    EXPECT_EQ(*m.axes[0].momentHfShare, 0.0);                  // a constant moment
+    EXPECT_FALSE(m.axes[2].momentHfShare.has_value());
+}
+
+TEST(Metrics, HfShareIsThePowerAboveFiftyHertz) {
+    // 1 s at 1 kHz: 10 Hz of amplitude 1 plus 100 Hz of amplitude 0.1 on a 0.3 offset: the
+    // 100 Hz line has 1 % of the 10 Hz line's power, so 0.01 / 1.01 of the whole.
+    std::vector<double> x(1000);
+    for (std::size_t k = 0; k < x.size(); ++k) {
+        const double t = 1e-3 * static_cast<double>(k);
+        x[k] = 0.3 + std::sin(2 * M_PI * 10 * t) + 0.1 * std::sin(2 * M_PI * 100 * t);
+    }
+    EXPECT_NEAR(powerShareAbove(x, 1e-3, 50.0), 0.01 / 1.01, 1e-12);
+    EXPECT_NEAR(powerShareAbove(x, 1e-3, 5.0), 1.0, 1e-12);      // both lines above 5 Hz
+    EXPECT_NEAR(powerShareAbove(x, 1e-3, 100.0), 0.0, 1e-12);    // the 100 Hz bin is not above 100 Hz
+    // A sign flip every tick (the worst chattering, 500 Hz) is all high frequency.
+    std::vector<double> flip(501);
+    for (std::size_t k = 0; k < flip.size(); ++k) flip[k] = (k % 2 == 0) ? 0.2 : -0.2;
+    EXPECT_GT(powerShareAbove(flip, 1e-3, 50.0), 0.99);
+    EXPECT_EQ(powerShareAbove(std::vector<double>(7, 2.0), 1e-3, 50.0), 0.0);
+    EXPECT_EQ(powerShareAbove({1.0}, 1e-3, 50.0), 0.0);
+}
+
+TEST(Metrics, ThePaperRunsMomentsHaveLittlePowerAboveFiftyHertz) {
+    // After settling, the FSMC without noise holds a slowly varying moment (0.05-0.75 % of its
+    // power above 50 Hz); the paper's white noise (1 dBW) puts 4-6 % there (measured).
+    SilConfig c = defaultConfig();
+    c.noiseDbw.reset();
+    const RunMetrics quiet = computeMetrics(runSil(c).rows);
+    c.noiseDbw = 1.0;
+    const RunMetrics noisy = computeMetrics(runSil(c).rows);
+    for (std::size_t a = 0; a < 3; ++a) {
+        std::printf("axis %zu: HF share after settling %.3g without noise, %.3g at 1 dBW\n", a,
+                    *quiet.axes[a].momentHfShare, *noisy.axes[a].momentHfShare);
+        EXPECT_LT(*quiet.axes[a].momentHfShare, 0.01) << a;
+        EXPECT_GT(*noisy.axes[a].momentHfShare, 0.03) << a;
+        EXPECT_GT(*noisy.axes[a].momentHfShare, 5.0 * *quiet.axes[a].momentHfShare) << a;
+    }
+}
+
 }  // namespace

@@ -1,7 +1,10 @@
 #include "fsmc/sim/metrics.hpp"
 
+#include <unsupported/Eigen/FFT>
+
 #include <algorithm>
 #include <cmath>
+#include <complex>
 
 namespace fsmc::sim {
 
@@ -17,6 +20,28 @@ double angleError(Eigen::Index a, const TrajectoryRow& r) {
 }  // namespace
 
 double bandHalfWidth(double target) noexcept { return std::max(0.02 * std::abs(target), 1e-3); }
+
+double powerShareAbove(const std::vector<double>& x, double dt, double hz) {
+    const std::size_t n = x.size();
+    if (n < 2) return 0.0;
+    double mean = 0.0;
+    for (double v : x) mean += v;
+    mean /= static_cast<double>(n);
+    std::vector<double> centred(n);
+    for (std::size_t k = 0; k < n; ++k) centred[k] = x[k] - mean;
+    Eigen::FFT<double> fft;
+    std::vector<std::complex<double>> spec;
+    fft.fwd(spec, centred);
+    const double df = 1.0 / (static_cast<double>(n) * dt);
+    double all = 0.0, high = 0.0;
+    for (std::size_t k = 1; k < n; ++k) {
+        const double f = static_cast<double>(std::min(k, n - k)) * df;  // bins above n/2 are the negative frequencies
+        const double p = std::norm(spec[k]);
+        all += p;
+        if (f > hz) high += p;
+    }
+    return all > 0.0 ? high / all : 0.0;
+}
 
 RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows) {
     RunMetrics m;
@@ -47,6 +72,24 @@ RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows) {
             ax.settlingTime = rows[*lastOutside + 1].t;
         }
         allBy6 = allBy6 && ax.settlingTime && *ax.settlingTime <= 6.0 + 1e-9;
+        if (ax.settlingTime) {
+            double sq = 0.0;
+            std::size_t n = 0;
+            for (const TrajectoryRow& r : rows) {
+                if (r.t < *ax.settlingTime) continue;
+                const double err = angleError(a, r);
+                sq += err * err;
+                ++n;
+            }
+            ax.rmsErrorAfterSettling = std::sqrt(sq / static_cast<double>(n));  // n >= 1: the settling row
+        }
+        if (ax.settlingTime && rows.size() >= 2) {
+            std::vector<double> u;
+            for (const TrajectoryRow& r : rows) {
+                if (r.t >= *ax.settlingTime) u.push_back(r.cmd(a));
+            }
+            ax.momentHfShare = powerShareAbove(u, rows[1].t - rows[0].t, kChatterHz);
+        }
     }
     m.allSettledBy6s = allBy6;
     return m;

@@ -35,6 +35,9 @@ std::string num(double v) {
     return b;
 }
 
+/// A share as a percentage: "5.332 %", "never" for +inf.
+std::string pct(double v) { return std::isinf(v) ? "never" : num(100 * v) + " %"; }
+
 std::string noiseText(const std::optional<double>& n) { return n ? exact(*n) : "off"; }
 
 double percentile(std::vector<double> v, double p) {
@@ -44,7 +47,7 @@ double percentile(std::vector<double> v, double p) {
     return v[std::min(i, v.size() - 1)];
 }
 
-constexpr std::size_t kColumns = 22;
+constexpr std::size_t kColumns = 28;
 
 bool sameCase(const BatchCase& a, const BatchCase& b) {
     return a.controller == b.controller && a.noiseDbw == b.noiseDbw && a.mismatch == b.mismatch && a.jxz == b.jxz &&
@@ -73,19 +76,37 @@ std::vector<Cell> cellsOf(const std::vector<BatchRun>& runs) {
 }
 
 struct CellStats {
-    double rate, s50, s90, smax, tv50, tv90;
+    double rate, s50, s90, smax, tv50, tv90, rms50, rms90, peak50, hf50, hf90;
 };
 
+/// The worst axis of an optional per-axis figure: +inf when an axis has none (never settled).
+template <class F>
+double worstAxis(const BatchRun& r, F get) {
+    double w = 0.0;
+    for (const auto& a : r.metrics.axes) {
+        const std::optional<double> v = get(a);
+        w = std::max(w, v ? *v : std::numeric_limits<double>::infinity());
+    }
+    return w;
+}
+
 CellStats statsOf(const Cell& c) {
-    std::vector<double> settle, tv;
+    std::vector<double> settle, tv, rms, peak, hf;
     std::size_t ok = 0;
     for (const auto* r : c.runs) {
         settle.push_back(r->worstSettling);
         tv.push_back(r->totalVariation);
+        rms.push_back(worstAxis(*r, [](const AxisMetrics& a) { return a.rmsErrorAfterSettling; }));
+        peak.push_back(worstAxis(*r, [](const AxisMetrics& a) { return std::optional<double>(a.peakMoment); }));
+        hf.push_back(worstAxis(*r, [](const AxisMetrics& a) { return a.momentHfShare; }));
         ok += r->success ? 1 : 0;
     }
-    return {static_cast<double>(ok) / static_cast<double>(c.runs.size()), percentile(settle, 0.5),
-            percentile(settle, 0.9), percentile(settle, 1.0), percentile(tv, 0.5), percentile(tv, 0.9)};
+    return {static_cast<double>(ok) / static_cast<double>(c.runs.size()),
+            percentile(settle, 0.5), percentile(settle, 0.9), percentile(settle, 1.0),
+            percentile(tv, 0.5), percentile(tv, 0.9),
+            percentile(rms, 0.5), percentile(rms, 0.9),
+            percentile(peak, 0.5),
+            percentile(hf, 0.5), percentile(hf, 0.9)};
 }
 
 void writeFile(const std::filesystem::path& dir, const char* name, const std::string& text) {
@@ -111,7 +132,8 @@ std::vector<std::string_view> split(std::string_view line) {
 const std::string& runsCsvHeader() {
     static const std::string h =
         "controller,noise_dbw,mismatch,jxz,seed,jx,jy,jz,settle_phi,settle_theta,settle_psi,worst_settle,"
-        "success,final_err_phi,final_err_theta,final_err_psi,tv_l,tv_m,tv_n,peak_l,peak_m,peak_n";
+        "success,final_err_phi,final_err_theta,final_err_psi,tv_l,tv_m,tv_n,peak_l,peak_m,peak_n,"
+        "rms_settled_phi,rms_settled_theta,rms_settled_psi,hf_share_l,hf_share_m,hf_share_n";
     return h;
 }
 
@@ -126,6 +148,8 @@ void writeRunsCsv(std::ostream& os, const std::vector<BatchRun>& runs) {
         for (const auto& a : r.metrics.axes) os << ',' << exact(a.finalError);
         for (const auto& a : r.metrics.axes) os << ',' << exact(a.momentTotalVariation);
         for (const auto& a : r.metrics.axes) os << ',' << exact(a.peakMoment);
+        for (const auto& a : r.metrics.axes) os << ',' << (a.rmsErrorAfterSettling ? exact(*a.rmsErrorAfterSettling) : "never");
+        for (const auto& a : r.metrics.axes) os << ',' << (a.momentHfShare ? exact(*a.momentHfShare) : "never");
         os << '\n';
     }
 }
@@ -186,6 +210,12 @@ std::vector<BatchRun> readRunsCsv(std::istream& is, const std::string& name) {
         for (auto& a : r.metrics.axes) a.finalError = number();
         for (auto& a : r.metrics.axes) a.momentTotalVariation = number();
         for (auto& a : r.metrics.axes) a.peakMoment = number();
+        for (auto& a : r.metrics.axes) {
+            if (const double v = settle(); !std::isinf(v)) a.rmsErrorAfterSettling = v;
+        }
+        for (auto& a : r.metrics.axes) {
+            if (const double v = settle(); !std::isinf(v)) a.momentHfShare = v;
+        }
         for (const auto& a : r.metrics.axes) r.totalVariation += a.momentTotalVariation;  // as runBatch sums
         runs.push_back(r);
     }
@@ -195,12 +225,15 @@ std::vector<BatchRun> readRunsCsv(std::istream& is, const std::string& name) {
 std::string summaryMarkdown(const std::vector<BatchRun>& runs, double successBy) {
     std::ostringstream md;
     md << "| controller | noise [dBW] | inertia mismatch | Jxz [kg m²] | runs | success (±2 % by " << num(successBy)
-       << " s) | worst-axis settling p50 / p90 / max [s] | moment TV p50 / p90 [N m] |\n|---|---|---|---|---|---|---|---|\n";
+       << " s) | worst-axis settling p50 / p90 / max [s] | moment TV p50 / p90 [N m] | worst-axis RMS after "
+          "settling p50 / p90 [rad] | peak moment p50 [N m] | moment power above 50 Hz p50 / p90 |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const Cell& c : cellsOf(runs)) {
         const CellStats s = statsOf(c);
         md << "| " << c.controller << " | " << c.noise << " | ±" << num(100 * c.mismatch) << " % | " << num(c.jxz)
            << " | " << c.runs.size() << " | " << num(100 * s.rate) << " % | " << num(s.s50) << " / " << num(s.s90)
-           << " / " << num(s.smax) << " | " << num(s.tv50) << " / " << num(s.tv90) << " |\n";
+           << " / " << num(s.smax) << " | " << num(s.tv50) << " / " << num(s.tv90) << " | " << num(s.rms50) << " / "
+           << num(s.rms90) << " | " << num(s.peak50) << " | " << pct(s.hf50) << " / " << pct(s.hf90) << " |\n";
     }
     return md.str();
 }
@@ -212,11 +245,13 @@ void writeBatchOutputs(const std::string& dir, const std::vector<BatchRun>& runs
     writeFile(d, "runs.csv", rc.str());
 
     std::ostringstream sc;
-    sc << "controller,noise_dbw,mismatch,jxz,runs,success_rate,settle_p50,settle_p90,settle_max,tv_p50,tv_p90\n";
+    sc << "controller,noise_dbw,mismatch,jxz,runs,success_rate,settle_p50,settle_p90,settle_max,tv_p50,tv_p90,"
+          "rms_settled_p50,rms_settled_p90,peak_p50,hf_share_p50,hf_share_p90\n";
     for (const Cell& c : cellsOf(runs)) {
         const CellStats s = statsOf(c);
         sc << c.controller << ',' << c.noise << ',' << c.mismatch << ',' << c.jxz << ',' << c.runs.size() << ','
            << s.rate << ',' << num(s.s50) << ',' << num(s.s90) << ',' << num(s.smax) << ',' << s.tv50 << ',' << s.tv90
+           << ',' << num(s.rms50) << ',' << num(s.rms90) << ',' << s.peak50 << ',' << num(s.hf50) << ',' << num(s.hf90)
            << '\n';
     }
     writeFile(d, "summary.csv", sc.str());

@@ -77,6 +77,8 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                {"settling_time_s", optionalJson(ax.settlingTime)},
                                {"settled", ax.settlingTime.has_value()},
                                {"rms_error_after_6s", ax.rmsErrorAfter6s},
+                               {"rms_error_after_settling", optionalJson(ax.rmsErrorAfterSettling)},
+                               {"moment_hf_share_after_settling", optionalJson(ax.momentHfShare)},
                                {"peak_moment", ax.peakMoment},
                                {"moment_total_variation", ax.momentTotalVariation}};
     }

@@ -1,4 +1,5 @@
-// Figures of merit of a run: settling into the +-2 % band, errors, moment peaks and total variation.
+// Figures of merit of a run: settling into the +-2 % band, errors, moment peaks and total variation,
+// and the moments' high-frequency share (chattering).
 #pragma once
 
 #include "fsmc/sim/sil_config.hpp"
@@ -16,7 +17,21 @@ struct AxisMetrics {
     double rmsErrorAfter6s = 0.0;          ///< RMS of angle - target over t >= 6 s [rad]
     double peakMoment = 0.0;               ///< max |moment command| [N m]
     double momentTotalVariation = 0.0;     ///< sum |u_cmd[k+1] - u_cmd[k]| [N m]
+    /// RMS of angle - target over the rows from the settling time on [rad]; none if never settled.
+    std::optional<double> rmsErrorAfterSettling;
+    /// Chattering: the share of the moment command's power above kChatterHz, of its power at all
+    /// frequencies above 0 (the mean removed), over the same rows as rmsErrorAfterSettling [-],
+    /// in [0, 1]; none if never settled, 0 for a constant moment.
+    std::optional<double> momentHfShare;
 };
+
+/// The frequency above which moment power counts as chattering [Hz].
+inline constexpr double kChatterHz = 50.0;
+
+/// The share of the power of `x` (sampled every `dt` s) above `hz`, of its power above 0 Hz: the
+/// discrete Fourier transform (Eigen's FFT) of x minus its mean, bins with |f| > hz over all bins
+/// but 0. 0 when x is constant or has fewer than 2 samples.
+[[nodiscard]] double powerShareAbove(const std::vector<double>& x, double dt, double hz);
 
 struct RunMetrics {
     std::array<AxisMetrics, 3> axes{};
