@@ -61,8 +61,15 @@ target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
 # Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
 add_subdirectory(pil)
 
+# fsmc-tune's optimiser over the batch (NLopt, Debian's libnlopt-cxx-dev).
+find_package(NLopt CONFIG REQUIRED)
+add_library(fsmc_sim_tune STATIC tune/src/tune.cpp)
+target_include_directories(fsmc_sim_tune PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tune/include)
+target_link_libraries(fsmc_sim_tune PUBLIC fsmc_sim_core PRIVATE ${NLOPT_LIBRARIES})
+target_compile_options(fsmc_sim_tune PRIVATE ${FSMC_HOST_WARNINGS})
+
 # The programs: the single-process simulator and the CAN nodes and tools.
-set(FSMC_PROGRAMS fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch)
+set(FSMC_PROGRAMS fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch fsmc-tune)
 foreach(tool ${FSMC_PROGRAMS})
   string(REPLACE "-" "_" src ${tool})
   add_executable(${tool} app/${src}_main.cpp)
@@ -70,5 +77,7 @@ foreach(tool ${FSMC_PROGRAMS})
   target_compile_options(${tool} PRIVATE -Wall -Wextra -Werror)
 endforeach()
 target_link_libraries(fsmc-pil PRIVATE fsmc_pil)
-# `cmake --build --preset host --target fsmc-programs` builds the seven programs and nothing else.
+target_link_libraries(fsmc-tune PRIVATE fsmc_sim_tune)
+# `cmake --build --preset host --target fsmc-programs` builds the eight programs and nothing else.
 add_custom_target(fsmc-programs DEPENDS ${FSMC_PROGRAMS})
+

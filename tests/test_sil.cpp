@@ -222,16 +222,21 @@ TEST(Metrics, RmsAfterSettlingCountsTheRowsFromTheSettlingTimeOn) {
 }
 
 TEST(Metrics, HfShareIsThePowerAboveFiftyHertz) {
-    // 1 s at 1 kHz: 10 Hz of amplitude 1 plus 100 Hz of amplitude 0.1 on a 0.3 offset: the
+    // 1 s at 1,024 Hz: 10 Hz of amplitude 1 plus 100 Hz of amplitude 0.1 on a 0.3 offset: the
     // 100 Hz line has 1 % of the 10 Hz line's power, so 0.01 / 1.01 of the whole.
-    std::vector<double> x(1000);
+    const double dt = 1.0 / 1024.0;
+    std::vector<double> x(1024);
     for (std::size_t k = 0; k < x.size(); ++k) {
-        const double t = 1e-3 * static_cast<double>(k);
+        const double t = dt * static_cast<double>(k);
         x[k] = 0.3 + std::sin(2 * M_PI * 10 * t) + 0.1 * std::sin(2 * M_PI * 100 * t);
     }
-    EXPECT_NEAR(powerShareAbove(x, 1e-3, 50.0), 0.01 / 1.01, 1e-12);
-    EXPECT_NEAR(powerShareAbove(x, 1e-3, 5.0), 1.0, 1e-12);      // both lines above 5 Hz
-    EXPECT_NEAR(powerShareAbove(x, 1e-3, 100.0), 0.0, 1e-12);    // the 100 Hz bin is not above 100 Hz
+    EXPECT_NEAR(powerShareAbove(x, dt, 50.0), 0.01 / 1.01, 1e-12);
+    EXPECT_NEAR(powerShareAbove(x, dt, 5.0), 1.0, 1e-12);      // both lines above 5 Hz
+    EXPECT_NEAR(powerShareAbove(x, dt, 100.0), 0.0, 1e-12);    // the 100 Hz bin is not above 100 Hz
+    // 1,000 samples (padded to 1,024): no whole periods, so the 10 Hz line leaks a little above
+    // 50 Hz (measured 1.18 % against 0.99 %).
+    x.resize(1000);
+    EXPECT_NEAR(powerShareAbove(x, dt, 50.0), 0.01 / 1.01, 3e-3);
     // A sign flip every tick (the worst chattering, 500 Hz) is all high frequency.
     std::vector<double> flip(501);
     for (std::size_t k = 0; k < flip.size(); ++k) flip[k] = (k % 2 == 0) ? 0.2 : -0.2;

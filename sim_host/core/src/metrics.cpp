@@ -27,15 +27,19 @@ double powerShareAbove(const std::vector<double>& x, double dt, double hz) {
     double mean = 0.0;
     for (double v : x) mean += v;
     mean /= static_cast<double>(n);
-    std::vector<double> centred(n);
+    // Zero-padded to a power of two: the FFT of any other length can fall back to O(n^2) for
+    // large prime factors; the padding adds no power and samples the same spectrum more finely.
+    std::size_t m = 1;
+    while (m < n) m *= 2;
+    std::vector<double> centred(m, 0.0);
     for (std::size_t k = 0; k < n; ++k) centred[k] = x[k] - mean;
     Eigen::FFT<double> fft;
     std::vector<std::complex<double>> spec;
     fft.fwd(spec, centred);
-    const double df = 1.0 / (static_cast<double>(n) * dt);
+    const double df = 1.0 / (static_cast<double>(m) * dt);
     double all = 0.0, high = 0.0;
-    for (std::size_t k = 1; k < n; ++k) {
-        const double f = static_cast<double>(std::min(k, n - k)) * df;  // bins above n/2 are the negative frequencies
+    for (std::size_t k = 1; k < m; ++k) {
+        const double f = static_cast<double>(std::min(k, m - k)) * df;  // bins above m/2 are the negative frequencies
         const double p = std::norm(spec[k]);
         all += p;
         if (f > hz) high += p;

@@ -29,8 +29,8 @@ struct AxisMetrics {
 inline constexpr double kChatterHz = 50.0;
 
 /// The share of the power of `x` (sampled every `dt` s) above `hz`, of its power above 0 Hz: the
-/// discrete Fourier transform (Eigen's FFT) of x minus its mean, bins with |f| > hz over all bins
-/// but 0. 0 when x is constant or has fewer than 2 samples.
+/// discrete Fourier transform (Eigen's FFT) of x minus its mean, zero-padded to a power of two,
+/// bins with |f| > hz over all bins but 0. 0 when x is constant or has fewer than 2 samples.
 [[nodiscard]] double powerShareAbove(const std::vector<double>& x, double dt, double hz);
 
 struct RunMetrics {

@@ -1,0 +1,88 @@
+// fsmc-tune's core: one derivative-free optimiser (NLopt) for every controller, over a stated
+// parameter set per controller, minimising one stated cost over a training set of Monte Carlo
+// cases (seeds x noise x inertia mismatch), with the same budget of evaluations for each.
+//
+// Cost of one run (seconds; lower is better):
+//   worst-axis settling time into +-2 % (duration + kNeverPenalty when an axis never settles)
+//   + weights.rms  * worst-axis RMS error after settling [rad] (after 6 s when never settled)
+//   + weights.tv   * moment total variation, summed over the axes [N m]
+// The cost of a parameter vector is the mean over the set's runs.
+#pragma once
+
+#include "fsmc/sim/batch.hpp"
+#include "fsmc/sim/sil_config.hpp"
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace fsmc::sim {
+
+/// One tunable parameter: its name (the config.json key it sets, with the axes it covers), unit,
+/// bounds, whether the optimiser moves it on a log scale, and where it lives in a configuration
+/// (set() writes the value into every field it stands for; get() reads the first).
+struct TuneParam {
+    std::string name;
+    std::string unit;
+    double lo = 0.0, hi = 1.0;
+    bool logScale = true;
+    std::function<double(const SilConfig&)> get;
+    std::function<void(SilConfig&, double)> set;
+};
+
+/// The parameter set of a controller (docs: README "Tuning"). Throws std::invalid_argument for a
+/// controller with no tuning set.
+[[nodiscard]] std::vector<TuneParam> tuneParameters(control::ControllerKind kind);
+
+struct CostWeights {
+    double rms = 100.0;  ///< [s/rad] on the worst-axis RMS error after settling
+    double tv = 0.01;    ///< [s/(N m)] on the moment total variation (sum over the axes)
+};
+
+/// Added to the duration as the settling time of an axis that never settles [s].
+inline constexpr double kNeverPenalty = 10.0;
+
+/// The cost of one finished run (see the file comment); `duration` is the run's length [s].
+[[nodiscard]] double runCost(const BatchRun& r, const CostWeights& w, double duration);
+
+/// The mean cost of `base` over `cases` (their controller replaced by base's).
+[[nodiscard]] double campaignCost(const SilConfig& base, const std::vector<BatchCase>& cases,
+                                  const CostWeights& w, unsigned threads);
+
+struct TuneOptions {
+    std::string algorithm = "sbplx";  ///< NLopt local derivative-free: sbplx, neldermead, bobyqa, cobyla
+    std::size_t budget = 200;         ///< evaluations of the training set (the optimiser's maxeval)
+    double initialStep = 0.1;         ///< first simplex size in the unit box of every parameter
+    unsigned threads = 0;             ///< 0: all cores (results do not depend on it)
+    CostWeights weights{};
+};
+
+/// One evaluation: its number (1-based), the cost and the parameter values.
+struct TuneEvaluation {
+    std::size_t index = 0;
+    double cost = 0.0;
+    std::vector<double> values;
+};
+
+struct TuneResult {
+    SilConfig best;                       ///< base with the best parameters
+    std::vector<double> initialValues, bestValues;
+    double initialCost = 0.0, bestCost = 0.0;
+    std::vector<TuneEvaluation> history;  ///< every evaluation, in order (the first is the initial point)
+    std::string stopReason;               ///< NLopt's result, e.g. "MAXEVAL_REACHED"
+};
+
+/// The algorithm names TuneOptions::algorithm accepts.
+[[nodiscard]] const std::vector<std::string>& tuneAlgorithms();
+
+/// Minimises campaignCost over the parameters, from base's values (clamped into the bounds),
+/// the optimiser working in the unit box (log-scaled parameters on a log axis). `onEvaluation`
+/// runs after each evaluation. Deterministic for given inputs. Throws std::invalid_argument for
+/// an unknown algorithm, an empty parameter set or no cases.
+[[nodiscard]] TuneResult tune(const SilConfig& base, const std::vector<TuneParam>& params,
+                              const std::vector<BatchCase>& train, const TuneOptions& opt,
+                              const std::function<void(const TuneEvaluation&)>& onEvaluation = {});
+
+}  // namespace fsmc::sim
