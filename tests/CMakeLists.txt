@@ -124,6 +124,7 @@ fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_realtime test_realtime.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_batch_outputs test_batch_outputs.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_tune test_tune.cpp LIBS fsmc_sim_tune)
 fsmc_add_test(test_faults test_faults.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sim_formats)
 
@@ -133,6 +134,7 @@ set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.batch_shards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch_shards.sh ${CMAKE_BINARY_DIR}/bin)
+add_test(NAME cli.tune COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/tune.sh ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME cli.log_write_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/log_write_errors.sh $<TARGET_FILE:fsmc-log>)
 add_test(NAME cli.realtime_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_options.sh ${CMAKE_BINARY_DIR}/bin)
 # fsmc-sil's --fault-* options: the same run as the same faults in config.json; bad values rejected.

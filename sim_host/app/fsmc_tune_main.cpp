@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
                            {"initial_step_unit_box", opt.initialStep}, {"xtol_abs_unit_box", 1e-4}}},
             {"evaluations", res.history.size()},
             {"stop", res.stopReason},
-            {"cost", {{"formula", "mean over the runs of: worst-axis settling time [s] (duration + 10 s if never) + "
+            {"cost", {{"formula", "mean over the runs of: worst-axis settling time [s] (if never: duration + final error in band half-widths, 1 s each) + "
                                   "weight_rms * worst-axis RMS error after settling [rad] (after 6 s if never) + "
                                   "weight_tv * moment total variation summed over the axes [N m]"},
                       {"weight_rms", opt.weights.rms}, {"weight_tv", opt.weights.tv}}},

@@ -96,7 +96,8 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
 double runCost(const BatchRun& r, const CostWeights& w, double duration) {
     double settle = 0.0, rms = 0.0;
     for (const AxisMetrics& a : r.metrics.axes) {
-        settle = std::max(settle, a.settlingTime ? *a.settlingTime : duration + kNeverPenalty);
+        const double never = duration + std::abs(a.finalError) / bandHalfWidth(a.target);
+        settle = std::max(settle, a.settlingTime ? *a.settlingTime : never);
         rms = std::max(rms, a.rmsErrorAfterSettling ? *a.rmsErrorAfterSettling : a.rmsErrorAfter6s);
     }
     return settle + w.rms * rms + w.tv * r.totalVariation;

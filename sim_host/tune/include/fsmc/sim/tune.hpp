@@ -3,7 +3,8 @@
 // cases (seeds x noise x inertia mismatch), with the same budget of evaluations for each.
 //
 // Cost of one run (seconds; lower is better):
-//   worst-axis settling time into +-2 % (duration + kNeverPenalty when an axis never settles)
+//   worst-axis settling time into +-2 % [s]; an axis that never settles counts the duration plus
+//   its final error in band half-widths (1 s per half-width: the nearer the band, the cheaper)
 //   + weights.rms  * worst-axis RMS error after settling [rad] (after 6 s when never settled)
 //   + weights.tv   * moment total variation, summed over the axes [N m]
 // The cost of a parameter vector is the mean over the set's runs.
@@ -40,9 +41,6 @@ struct CostWeights {
     double rms = 100.0;  ///< [s/rad] on the worst-axis RMS error after settling
     double tv = 0.01;    ///< [s/(N m)] on the moment total variation (sum over the axes)
 };
-
-/// Added to the duration as the settling time of an axis that never settles [s].
-inline constexpr double kNeverPenalty = 10.0;
 
 /// The cost of one finished run (see the file comment); `duration` is the run's length [s].
 [[nodiscard]] double runCost(const BatchRun& r, const CostWeights& w, double duration);
