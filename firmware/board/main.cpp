@@ -80,7 +80,8 @@ namespace {
 
 using namespace fsmc;
 namespace st = fsmc::hal::stm32f4;
-using Controller = control::FuzzySmc<Scalar>;
+/// The law the compiled-in configuration names (its `controller.kind`): one type per image.
+using Controller = control::ControllerOf<Scalar, board::kFcConfig.controller.kind>;
 
 /// The loop's clock: one control period per tick (the board runs lock-step on the sensor).
 class TickClock final : public hal::Clock {

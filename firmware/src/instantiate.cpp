@@ -20,6 +20,8 @@ template class FuzzyBound<float>;
 template class SlidingModeController<fixed::Q16, FuzzyBound<fixed::Q16>>;
 template class SlidingModeController<fixed::Q16, ConstantBound<fixed::Q16>>;
 template class FuzzyBound<fixed::Q16>;
+template class CascadedPid<float>;
+template class CascadedPid<fixed::Q16>;
 }  // namespace fsmc::control
 
 namespace fsmc::loop {
@@ -27,6 +29,8 @@ template class AttitudeLoop<control::FuzzySmc<float>>;
 template class AttitudeLoop<control::Smc<float>>;
 template class AttitudeLoop<control::FuzzySmc<fixed::Q16>>;
 template class AttitudeLoop<control::Smc<fixed::Q16>>;
+template class AttitudeLoop<control::CascadedPid<float>>;
+template class AttitudeLoop<control::CascadedPid<fixed::Q16>>;
 }  // namespace fsmc::loop
 
 namespace fsmc::can {
@@ -38,6 +42,8 @@ namespace fsmc::node {
 template class FcNode<control::FuzzySmc<float>>;
 template class FcNode<control::FuzzySmc<fixed::Q16>>;
 template class FcNode<control::Smc<fixed::Q16>>;
+template class FcNode<control::CascadedPid<float>>;
+template class FcNode<control::CascadedPid<fixed::Q16>>;
 }  // namespace fsmc::node
 
 namespace fsmc::can {
@@ -52,6 +58,9 @@ namespace fsmc::control {
 template FuzzySmc<float> makeController<FuzzySmc<float>>(const ControllerConfig&) noexcept;
 template FuzzySmc<fixed::Q16> makeController<FuzzySmc<fixed::Q16>>(const ControllerConfig&) noexcept;
 template Smc<fixed::Q16> makeController<Smc<fixed::Q16>>(const ControllerConfig&) noexcept;
+template CascadedPid<float> makeController<CascadedPid<float>>(const ControllerConfig&) noexcept;
+template CascadedPid<fixed::Q16> makeController<CascadedPid<fixed::Q16>>(const ControllerConfig&) noexcept;
+template void retuneController<CascadedPid<fixed::Q16>>(CascadedPid<fixed::Q16>&, const ControllerConfig&) noexcept;
 }  // namespace fsmc::control
 
 namespace fsmc::dronecan {
@@ -115,4 +124,5 @@ namespace fsmc::node {
 // The flight controller as a DroneCAN node, both scalars.
 template class DronecanFcNode<control::FuzzySmc<float>>;
 template class DronecanFcNode<control::FuzzySmc<fixed::Q16>>;
+template class DronecanFcNode<control::CascadedPid<fixed::Q16>>;
 }  // namespace fsmc::node

@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
     bool noNoise = false, quiet = false;
     app.add_option("--config", configPath, "Base JSON configuration (as fsmc-sil's)")->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: runs.csv, summary.csv, summary.md")->required();
-    app.add_option("--controller", controllers, "fsmc and/or smc (repeat)")->check(fsmc::sim::isChoice("controller"));
+    app.add_option("--controller", controllers, "fsmc, smc and/or pid (repeat)")->check(fsmc::sim::isChoice("controller"));
     app.add_option("--noise-dbw", noise, "Disturbance power [dBW] (repeat for a grid)");
     app.add_flag("--no-noise", noNoise, "Add a noise-free cell to the grid");
     app.add_option("--mismatch", mismatch, "Plant inertia mismatch, e.g. 0.3 = each axis +-30 % (repeat)")

@@ -2,6 +2,7 @@
 //
 //   fsmc-sil --out out/paper/fsmc                     the paper's scenario, fuzzy SMC, 1 dBW noise
 //   fsmc-sil --controller smc --no-noise --out DIR    the constant-bound SMC without noise
+//   fsmc-sil --controller pid --out DIR               the cascaded PX4-style PID (PX4 defaults carried over)
 //   fsmc-sil --config DIR/config.json --out DIR2      reproduce a run exactly
 //   fsmc-sil --transport can --fault-bus-off 2,2.05 --out DIR   a 50 ms bus-off burst
 //
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
     app.add_option("--config", configPath, "JSON file with any parameters (see docs/sil.md)")
         ->check(CLI::ExistingFile);
     app.add_option("--out", outDir, "Output folder: config.json, trajectory.csv, summary.json");
-    app.add_option("--controller", controller, "fsmc (fuzzy bound) or smc (constant bound)")
+    app.add_option("--controller", controller, "fsmc (fuzzy bound), smc (constant bound) or pid (cascaded PX4-style attitude/rate PID)")
         ->check(fsmc::sim::isChoice("controller"));
     app.add_option("--switching", switching, "tanh (boundary layer) or sign")
         ->check(fsmc::sim::isChoice("switching"));

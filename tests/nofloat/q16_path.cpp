@@ -4,6 +4,7 @@
 // Cortex-M0 (no FPU, soft-float ABI) with FSMC_FIXED_NO_RUNTIME_FLOAT, so that a float constant
 // converted at run time is a compile error. check_no_float.sh then proves the object references
 // no floating-point helper (__aeabi_f*, __aeabi_d*, libgcc's *sf3/*df3) and no libm function.
+#include "fsmc/control/cascaded_pid.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
@@ -16,6 +17,9 @@ template class control::SlidingModeController<Q16, control::FuzzyBound<Q16>>;
 template class control::SlidingModeController<Q16, control::ConstantBound<Q16>>;
 template class loop::AttitudeLoop<control::FuzzySmc<Q16>>;
 template class loop::AttitudeLoop<control::Smc<Q16>>;
+// The cascaded PID (quaternion error, reduced attitude, rate PID) with integers only.
+template class control::CascadedPid<Q16>;
+template class loop::AttitudeLoop<control::CascadedPid<Q16>>;
 template class control::Mixer<Q16>;
 // DroneCAN's ahrs.Solution quaternion (floats read as bits) to the Q16 Euler angles.
 template std::optional<math::EulerAngles<Q16>> math::eulerFromQuaternionFixed<Q16>(const math::Quaternion<float>&) noexcept;  // the mix itself (its factory runs in double, at start)

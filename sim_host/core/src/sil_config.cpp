@@ -31,7 +31,7 @@ using Windows = std::vector<TimeWindow>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Names of the enumerations, indexed by their values.
-constexpr std::array<std::string_view, 2> kControllerNames{"fsmc", "smc"};
+constexpr std::array<std::string_view, 3> kControllerNames{"fsmc", "smc", "pid"};
 constexpr std::array<std::string_view, 2> kNumericNames{"float", "q16"};
 constexpr std::array<std::string_view, 2> kTransportNames{"hal", "can"};
 constexpr std::array<std::string_view, 2> kProtocolNames{"fsmc", "dronecan"};
@@ -40,7 +40,7 @@ constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
 constexpr std::array<std::string_view, 2> kActuatorsNames{"moments", "motors"};
 constexpr std::array<std::string_view, 2> kGeometryNames{"x", "plus"};
 constexpr std::array<std::string_view, 3> kMotorOrderNames{"ardupilot", "px4", "betaflight"};
-static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(Numeric::Q16) == 1 &&
+static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(ControllerKind::Pid) == 2 && static_cast<int>(Numeric::Q16) == 1 &&
               static_cast<int>(Transport::Can) == 1 && static_cast<int>(Protocol::Dronecan) == 1 && static_cast<int>(Switching::Sign) == 1 &&
               static_cast<int>(Conjunction::Min) == 1);
 static_assert(static_cast<int>(true) == 1 && static_cast<int>(control::MixerGeometry::QuadPlus) == 1 &&
@@ -80,7 +80,8 @@ constexpr std::array kFields{
     ConfigField{"duration", field::Number{FSMC_AT(double, duration)}, {0.0, 3600.0, true, false}, "s",
                 "simulated time"},
     ConfigField{"controller", FSMC_CHOICE(fc.controller.kind, ControllerKind, kControllerNames), any(), "",
-                "bound source: the fuzzy bound (15) or the constant `eta_const`"},
+                "the law: `fsmc` (the fuzzy bound (15)), `smc` (the constant `eta_const`) or `pid` (the cascaded "
+                "PX4-style attitude and rate controller, `pid.*`)"},
     ConfigField{"numeric", FSMC_CHOICE(numeric, Numeric, kNumericNames), any(), "",
                 "scalar type of the control law ([q-format.md](q-format.md))"},
     ConfigField{"inertia", field::Array3{FSMC_AT(Triple, fc.controller.inertia)}, positive(), "kg·m²",
@@ -107,6 +108,26 @@ constexpr std::array kFields{
                 "s", "Ṡ low-pass time constant (0: none)"},
     ConfigField{"pitch_limit", field::Number{FSMC_AT(double, fc.controller.pitchLimit)},
                 {0.0, 1.5707963267948966, true, true}, "rad", "θ limit inside the law", "(0, π/2)"},
+    ConfigField{"pid.attitude_p", field::Array3{FSMC_AT(Triple, fc.controller.pid.attitudeP)}, from(node::range::kPidGain),
+                "1/s", "PID: rate setpoint per attitude error (PX4 `MC_ROLL_P`, `MC_PITCH_P`, `MC_YAW_P`); default 6.5, 6.5, 2.8"},
+    ConfigField{"pid.yaw_weight", field::Number{FSMC_AT(double, fc.controller.pid.yawWeight)}, from(node::range::kPidYawWeight),
+                "", "PID: yaw's share of the reduced attitude (`MC_YAW_WEIGHT`); default 0.4"},
+    ConfigField{"pid.rate_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateLimit)}, from(node::range::kPidRateLimit),
+                "rad/s", "PID: rate setpoint limits (`MC_*RATE_MAX`); default 220, 220, 200 deg/s"},
+    ConfigField{"pid.rate_p", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateP)}, from(node::range::kPidGain),
+                "1/s", "PID: angular acceleration per rate error; default PX4's 0.15, 0.15, 0.2 carried over: 18.06, 10.24, 1.006"},
+    ConfigField{"pid.rate_i", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateI)}, from(node::range::kPidGain),
+                "1/s²", "PID: integrator gain; default (0.2, 0.2, 0.1) carried over: 24.08, 13.65, 0.503"},
+    ConfigField{"pid.rate_d", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateD)}, from(node::range::kPidGain),
+                "–", "PID: gain on the measured, filtered angular acceleration; default (0.003, 0.003, 0) carried over: 0.361, 0.205, 0"},
+    ConfigField{"pid.rate_ff", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateFf)}, from(node::range::kPidGain),
+                "1/s", "PID: feed-forward of the rate setpoint; default 0 (off)"},
+    ConfigField{"pid.integrator_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.integratorLimit)}, from(node::range::kPidGain),
+                "rad/s²", "PID: \\|integrator\\| limit; default PX4's 0.3 carried over: 36.12, 20.48, 1.509"},
+    ConfigField{"pid.moment_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.momentLimit)}, from(node::range::kMomentLimit),
+                "N·m", "PID: output limit, where the integrator stops growing (anti-windup); default the airframe's authority 1.7336, 1.7336, 0.15691"},
+    ConfigField{"pid.dterm_cutoff", field::Number{FSMC_AT(double, fc.controller.pid.dtermCutoff)}, from(node::range::kPidDtermCutoff),
+                "Hz", "PID: first-order low-pass on the angular acceleration (`IMU_DGYRO_CUTOFF`); 0: none; default 30"},
     ConfigField{"plant_inertia", field::Array3{FSMC_AT(Triple, plant.inertia)}, positive(), "kg·m²",
                 "the simulated vehicle's Jx, Jy, Jz"},
     ConfigField{"plant_jxz", field::Number{FSMC_AT(double, plant.jxz)}, any(), "kg·m²",

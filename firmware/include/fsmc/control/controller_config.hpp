@@ -6,6 +6,7 @@
 // host and on the board holds the same bits.
 #pragma once
 
+#include "fsmc/control/cascaded_pid.hpp"
 #include "fsmc/control/fuzzy_bound.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/math/scalar.hpp"
@@ -17,9 +18,9 @@
 
 namespace fsmc::control {
 
-/// Which bound the sliding-mode law uses: the paper's fuzzy bound (15) or its constant-bound
-/// comparison SMC.
-enum class ControllerKind : std::uint8_t { Fsmc, Smc };
+/// Which law flies: the sliding-mode law with the paper's fuzzy bound (15), with its constant-bound
+/// comparison (SMC), or the cascaded PX4-style attitude/rate controller (cascaded_pid.hpp).
+enum class ControllerKind : std::uint8_t { Fsmc, Smc, Pid };
 
 /// The fuzzy mechanism's tuning (15).
 struct FuzzyConfig {
@@ -29,6 +30,49 @@ struct FuzzyConfig {
     std::array<double, 9> centres{6.0, 4.0, 2.0, 1.0, 0.0, -1.0, -2.0, -4.0, -6.0};
     Conjunction conjunction = Conjunction::Product;
     friend constexpr bool operator==(const FuzzyConfig&, const FuzzyConfig&) noexcept = default;
+};
+
+/// PX4's defaults (docs/design-choices.md gives the files and releases) and the carry-over of its
+/// normalised rate-loop gains into physical ones: PX4's torque setpoint 1 is taken as the vehicle's
+/// whole moment authority around hover, tau_max, so a gain k of PX4 becomes k tau_max / J here (an
+/// angular acceleration per rate error). tau_max of the default airframe (MixerConfig{}: quad X,
+/// 0.25 m arms, hover 2.4517 N of 5.5 N per motor, k_yaw = 0.016 m): each motor can move by the
+/// hover thrust either way, so roll and pitch 4 * 2.4517 N * 0.25 m / sqrt(2) = 1.7336 N m, yaw
+/// 4 * 2.4517 N * 0.016 m = 0.15691 N m (tests/test_cascaded_pid.cpp recomputes both).
+namespace px4 {
+inline constexpr std::array<double, 3> kAttitudeP{6.5, 6.5, 2.8};  ///< MC_ROLL_P, MC_PITCH_P, MC_YAW_P [1/s]
+inline constexpr double kYawWeight = 0.4;                         ///< MC_YAW_WEIGHT
+inline constexpr double kDegToRad = 0.017453292519943295;
+/// MC_ROLLRATE_MAX, MC_PITCHRATE_MAX, MC_YAWRATE_MAX: 220, 220, 200 deg/s [rad/s].
+inline constexpr std::array<double, 3> kRateMax{220.0 * kDegToRad, 220.0 * kDegToRad, 200.0 * kDegToRad};
+inline constexpr std::array<double, 3> kRateP{0.15, 0.15, 0.2};     ///< MC_*RATE_P [torque/(rad/s)]
+inline constexpr std::array<double, 3> kRateI{0.2, 0.2, 0.1};       ///< MC_*RATE_I
+inline constexpr std::array<double, 3> kRateD{0.003, 0.003, 0.0};   ///< MC_*RATE_D
+inline constexpr std::array<double, 3> kIntLimit{0.3, 0.3, 0.3};    ///< MC_RR/PR/YR_INT_LIM
+inline constexpr double kDtermCutoffHz = 30.0;                      ///< IMU_DGYRO_CUTOFF [Hz]
+/// The default airframe's moment authority tau_max [N m] (above).
+inline constexpr std::array<double, 3> kAuthority{1.7336, 1.7336, 0.15691};
+/// The paper's nominal inertia [kg m^2] (ControllerConfig::inertia's default).
+inline constexpr std::array<double, 3> kInertia{0.0144, 0.0254, 0.0312};
+/// PX4 gain k of axis i carried over: k tau_max,i / J_i.
+[[nodiscard]] constexpr std::array<double, 3> carryOver(const std::array<double, 3>& k) noexcept {
+    return {k[0] * kAuthority[0] / kInertia[0], k[1] * kAuthority[1] / kInertia[1], k[2] * kAuthority[2] / kInertia[2]};
+}
+}  // namespace px4
+
+/// The cascaded controller's tuning in physical units, PX4's defaults carried over.
+struct PidConfig {
+    std::array<double, 3> attitudeP = px4::kAttitudeP;  ///< rate setpoint per attitude error [1/s]
+    double yawWeight = px4::kYawWeight;                 ///< yaw's share of the reduced attitude, [0, 1]
+    std::array<double, 3> rateLimit = px4::kRateMax;    ///< rate setpoint limits [rad/s]
+    std::array<double, 3> rateP = px4::carryOver(px4::kRateP);  ///< [1/s]: 18.06, 10.24, 1.006
+    std::array<double, 3> rateI = px4::carryOver(px4::kRateI);  ///< [1/s^2]: 24.08, 13.65, 0.503
+    std::array<double, 3> rateD = px4::carryOver(px4::kRateD);  ///< [-]: 0.361, 0.205, 0
+    std::array<double, 3> rateFf{0.0, 0.0, 0.0};                ///< feed-forward of the setpoint [1/s]; off
+    std::array<double, 3> integratorLimit = px4::carryOver(px4::kIntLimit);  ///< [rad/s^2]: 36.1, 20.5, 1.51
+    std::array<double, 3> momentLimit = px4::kAuthority;        ///< output limit [N m] (anti-windup)
+    double dtermCutoff = px4::kDtermCutoffHz;                   ///< derivative low-pass [Hz]; 0: none
+    friend constexpr bool operator==(const PidConfig&, const PidConfig&) noexcept = default;
 };
 
 struct ControllerConfig {
@@ -44,6 +88,7 @@ struct ControllerConfig {
     double sdotFilterTau = 0.02;                       ///< low-pass time constant on Sdot [s]; 0: none
     double pitchLimit = 1.3962634015954636;            ///< |theta| limit inside the law, 80 deg [rad]
     std::array<double, 3> target{0.3, 0.7, 1.2};       ///< target attitude phi0, theta0, psi0 [rad]
+    PidConfig pid{};                                   ///< the cascaded controller (kind Pid)
     friend constexpr bool operator==(const ControllerConfig&, const ControllerConfig&) noexcept = default;
 };
 
@@ -84,11 +129,41 @@ template <class T>
     return f;
 }
 
-/// The controller `Controller` (FuzzySmc<T> or Smc<T>) of the configuration, its target set. The
-/// configuration's kind is not consulted: the type says which bound. The target must pass
-/// checkTarget (validated configurations do); otherwise the controller keeps a zero target.
+/// The cascaded controller's constants: every derived value computed in double, rounded once.
+template <class T>
+[[nodiscard]] PidParams<T> pidParams(const ControllerConfig& c) noexcept {
+    const PidConfig& g = c.pid;
+    PidParams<T> p{};
+    std::array<double, 3> att = g.attitudeP;
+    if (g.yawWeight > 1e-4) att[2] /= g.yawWeight;  // PX4: a small yaw error still sees MC_YAW_P
+    p.attitudeGain = toVec3<T>(att);
+    p.yawWeight = static_cast<T>(g.yawWeight);
+    p.rateLimit = toVec3<T>(g.rateLimit);
+    p.rateP = toVec3<T>(g.rateP);
+    p.rateIDt = toVec3<T>({g.rateI[0] * c.dt, g.rateI[1] * c.dt, g.rateI[2] * c.dt});
+    p.rateD = toVec3<T>(g.rateD);
+    p.rateFf = toVec3<T>(g.rateFf);
+    p.integratorLimit = toVec3<T>(g.integratorLimit);
+    p.momentLimit = toVec3<T>(g.momentLimit);
+    p.inertia = toVec3<T>(c.inertia);
+    p.invDt = static_cast<T>(1.0 / c.dt);
+    const double tau = g.dtermCutoff > 0.0 ? 1.0 / (2.0 * 3.141592653589793 * g.dtermCutoff) : 0.0;
+    p.accelAlpha = static_cast<T>(c.dt / (tau + c.dt));
+    p.iFactorScale = static_cast<T>(1.0 / (400.0 * px4::kDegToRad));
+    p.antiparallel = static_cast<T>(1.0 / 1024.0);  // sin of 0.056 deg; exact in Q16
+    p.half = static_cast<T>(0.5);
+    p.pitchLimit = static_cast<T>(c.pitchLimit);
+    return p;
+}
+
+template <class C>
+inline constexpr bool isCascadedPid = false;
+template <class T>
+inline constexpr bool isCascadedPid<CascadedPid<T>> = true;
+
+/// The sliding-mode controller (FuzzySmc<T> or Smc<T>) of the configuration, its target set.
 template <class Controller>
-[[nodiscard]] Controller makeController(const ControllerConfig& c) noexcept {
+[[nodiscard]] Controller makeSlidingMode(const ControllerConfig& c) noexcept {
     using T = typename Controller::Scalar;
     using Bound = typename Controller::BoundType;
     Bound bound = [&] {
@@ -104,14 +179,38 @@ template <class Controller>
     return ctl;
 }
 
+/// The controller `Controller` (FuzzySmc<T>, Smc<T> or CascadedPid<T>) of the configuration, its
+/// target set. The configuration's kind is not consulted: the type says which law. The target must
+/// pass checkTarget (validated configurations do); otherwise the controller keeps a zero target.
+template <class Controller>
+[[nodiscard]] Controller makeController(const ControllerConfig& c) noexcept {
+    using T = typename Controller::Scalar;
+    if constexpr (isCascadedPid<Controller>) {
+        Controller ctl(pidParams<T>(c));
+        (void)ctl.setTarget(toVec3<T>(c.target));
+        return ctl;
+    } else {
+        return makeSlidingMode<Controller>(c);
+    }
+}
+
 /// Gives `ctl` the parameters of `c` between two updates, converted exactly as makeController
 /// converts them (so a retuned Q16 controller holds the bits a fresh one would), keeping its state
 /// and its target (a target changes through setTarget()).
 template <class Controller>
 void retuneController(Controller& ctl, const ControllerConfig& c) noexcept {
-    const Controller fresh = makeController<Controller>(c);
-    ctl.retune(fresh.params(), fresh.bound(), smcDerived<typename Controller::Scalar>(c));
+    if constexpr (isCascadedPid<Controller>) {
+        ctl.retune(pidParams<typename Controller::Scalar>(c));
+    } else {
+        const Controller fresh = makeController<Controller>(c);
+        ctl.retune(fresh.params(), fresh.bound(), smcDerived<typename Controller::Scalar>(c));
+    }
 }
+
+/// The controller type of a kind, for a program that fixes the kind at compile time (the board).
+template <class T, ControllerKind K>
+using ControllerOf = std::conditional_t<K == ControllerKind::Pid, CascadedPid<T>,
+                                        std::conditional_t<K == ControllerKind::Smc, Smc<T>, FuzzySmc<T>>>;
 
 /// Calls f(controller) with the controller the configuration's kind names, in scalar T; returns
 /// what f returns (both branches must return the same type).
@@ -119,6 +218,10 @@ template <class T, class F>
 decltype(auto) visitController(const ControllerConfig& c, F&& f) {
     if (c.kind == ControllerKind::Smc) {
         Smc<T> ctl = makeController<Smc<T>>(c);
+        return f(ctl);
+    }
+    if (c.kind == ControllerKind::Pid) {
+        CascadedPid<T> ctl = makeController<CascadedPid<T>>(c);
         return f(ctl);
     }
     FuzzySmc<T> ctl = makeController<FuzzySmc<T>>(c);

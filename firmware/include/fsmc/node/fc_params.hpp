@@ -51,6 +51,10 @@ inline constexpr ParamRange kEtaConst = kNonNegative;     ///< [rad/s^2]
 inline constexpr ParamRange kFuzzyGain = kPositive;       ///< S and Sdot gains
 inline constexpr ParamRange kFuzzyCentre = kAny;          ///< [rad/s^2]
 inline constexpr ParamRange kSdotFilterTau{0.0, 1.0};     ///< [s]
+inline constexpr ParamRange kPidGain{0.0, 10000.0};       ///< the PID's gains and limits (fits Q16)
+inline constexpr ParamRange kPidYawWeight{0.0, 1.0};      ///< MC_YAW_WEIGHT
+inline constexpr ParamRange kPidRateLimit{0.0, 100.0, true, false};  ///< [rad/s]
+inline constexpr ParamRange kPidDtermCutoff{0.0, 10000.0};           ///< [Hz]; 0: no filter
 inline constexpr ParamRange kMomentLimit{0.0, can::kMomentFrameHi<double>, true, false};  ///< [N m]
 inline constexpr ParamRange kSensorTimeoutTicks{0.0, 1000.0, false, false, true};        ///< [ticks]
 // The mixer (control/mixer.hpp; checkMixerConfig() adds the cross rules: hover within 4 f_max,
