@@ -159,7 +159,7 @@ TEST(ConfigTable, EveryKeyOfTheJsonIsAFieldAndEveryFieldIsInTheJson) {
         EXPECT_FALSE(f.meaning.empty()) << f.key;
     }
     EXPECT_EQ(fromJsonKeys, fields);
-    EXPECT_EQ(fields.size(), 58u);
+    EXPECT_EQ(fields.size(), 68u);
 }
 
 /// A valid value for each field that differs from the default (so a field that is not read or
@@ -267,15 +267,16 @@ TEST(ConfigTable, EachIntervalIsCheckedAtItsEndsWithTheKeyNamed) {
 
 TEST(ConfigTable, ChoicesAreParsedOnceWithTheirNames) {
     EXPECT_EQ(parseControllerKind("smc"), control::ControllerKind::Smc);
+    EXPECT_EQ(parseControllerKind("pid"), control::ControllerKind::Pid);
     EXPECT_EQ(parseNumeric("q16"), Numeric::Q16);
     EXPECT_EQ(nameOf(Transport::Can), "can");
     EXPECT_EQ(nameOf(control::Conjunction::Min), "min");
     EXPECT_EQ(nameOf(control::Switching::Sign), "sign");
     try {
-        (void)parseControllerKind("pid");
+        (void)parseControllerKind("lqr");
         ADD_FAILURE();
     } catch (const std::invalid_argument& e) {
-        EXPECT_STREQ(e.what(), "config: 'controller' must be \"fsmc\" or \"smc\", not \"pid\"");
+        EXPECT_STREQ(e.what(), "config: 'controller' must be \"fsmc\", \"smc\" or \"pid\", not \"lqr\"");
     }
     EXPECT_EQ(errorOf(json::parse(R"({"fuzzy": {"conjunction": 1}})")), "config: 'fuzzy.conjunction' must be a string");
     const auto names = choiceNames("transport");

@@ -31,6 +31,7 @@ printf '{"dt": 0.001,' >"$tmp/broken.json"
 printf '{"lambda": [5, 5]}' >"$tmp/short.json"
 printf '{"colour": "red"}' >"$tmp/unknown.json"
 printf '{"target": [0, 1.6, 0]}' >"$tmp/pitch.json"
+printf '{"pid": {"yaw_weight": 1.5}}' >"$tmp/yaw_weight.json"
 printf '0 0 0 0\n1 0 0\n' >"$tmp/short_line.sched"
 printf '0 0 0 0\n1 0 nan 0\n' >"$tmp/nan.sched"
 printf '2 0 0 0\n1 0 0 0\n' >"$tmp/decreasing.sched"
@@ -48,7 +49,7 @@ nocan=nosuch0             # no such CAN interface
 # ---- fsmc-sil ---------------------------------------------------------------------------------
 expect_error fsmc-sil "unknown option"        "--bogus"          --bogus --out "$tmp/x"
 expect_error fsmc-sil "missing value"         "--duration"       --out "$tmp/x" --duration
-expect_error fsmc-sil "bad controller"        "controller"       --controller pid --out "$tmp/x"
+expect_error fsmc-sil "bad controller"        "controller"       --controller lqr --out "$tmp/x"
 expect_error fsmc-sil "non-numeric duration"  "duration"         --duration fast --out "$tmp/x"
 expect_error fsmc-sil "negative duration"     "duration"         --duration -1 --out "$tmp/x"
 expect_error fsmc-sil "missing config file"   "nope"             --config "$nope.json" --out "$tmp/x"
@@ -151,7 +152,7 @@ expect_error fsmc-batch "no output folder"      "--out"
 expect_error fsmc-batch "non-numeric seeds"     "'many' is not a whole number" --out "$tmp/b" --seeds many
 expect_error fsmc-batch "seeds out of range"    "0 is outside"   --out "$tmp/b" --seeds 0
 expect_error fsmc-batch "non-numeric threads"   "'-1' is not a valid number" --out "$tmp/b" --threads -1
-expect_error fsmc-batch "bad controller"        "--controller"   --out "$tmp/b" --controller pid
+expect_error fsmc-batch "bad controller"        "--controller"   --out "$tmp/b" --controller lqr
 expect_error fsmc-batch "missing config file"   "nope"           --out "$tmp/b" --config "$nope.json"
 expect_error fsmc-batch "config is a directory" "adir"           --out "$tmp/b" --config "$dir"
 expect_error fsmc-batch "malformed JSON"        "not valid JSON" --out "$tmp/b" --config "$tmp/broken.json"
@@ -167,6 +168,15 @@ if "$sil" -q --duration 0.05 --out "$tmp/ok" && [ -s "$tmp/ok/config.json" ] \
 if "$sil" --print-config --seed 5 >"$tmp/printed.json" && "$sil" -q --config "$tmp/printed.json" \
    --duration 0.01 --out "$tmp/ok2" && grep -q '"seed": 5' "$tmp/ok2/config.json"; then
   ok "fsmc-sil / --print-config round trip"; else fail "fsmc-sil / --print-config round trip"; fi
+# --controller pid (the cascaded PID), in float and Q16: the run says which law flew, and rolls.
+for num in float q16; do
+  if "$sil" -q --controller pid --numeric "$num" --duration 0.5 --out "$tmp/pid_$num" \
+     && grep -q '"controller": "pid"' "$tmp/pid_$num/config.json" \
+     && grep -q '"pid.rate_p"\|"pid": ' "$tmp/pid_$num/config.json" \
+     && [ "$(wc -l <"$tmp/pid_$num/trajectory.csv")" -eq 501 ]; then ok "fsmc-sil / --controller pid ($num)"; else
+    fail "fsmc-sil / --controller pid ($num)"; fi
+done
+expect_error fsmc-sil "PID yaw weight above 1" "pid.yaw_weight" --controller pid --out "$tmp/x" --config "$tmp/yaw_weight.json"
 # fsmc-send --print with a good target prints one cansend frame.
 if "$bin/fsmc-send" --print --counter 1 --target 0.3 0.7 1.2 2>/dev/null | grep -qE '^120#[0-9A-F]{16}$'; then
   ok "fsmc-send / --print a good target"; else fail "fsmc-send / --print a good target"; fi
