@@ -50,6 +50,18 @@ TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
     }
 }
 
+// The batch flies the cascaded PID too (`fsmc-batch --controller pid`): the nominal seed-1 run is
+// the paper-scenario run of tests/test_cascaded_pid.cpp, which settles only at 9.9 s (no success
+// by 8 s).
+TEST(Batch, FliesTheCascadedPid) {
+    const auto cases = batchGrid({fsmc::control::ControllerKind::Pid}, {1.0}, {0.0}, {0.0}, 1, 1);
+    const auto runs = runBatch(defaultConfig(), cases, 1);
+    ASSERT_EQ(runs.size(), 1u);
+    EXPECT_EQ(runs[0].c.controller, fsmc::control::ControllerKind::Pid);
+    EXPECT_NEAR(runs[0].worstSettling, 9.902, 0.15);
+    EXPECT_FALSE(runs[0].success);
+}
+
 TEST(Batch, MismatchSignsComeFromTheSeed) {
     EXPECT_EQ(mismatchSigns(1), mismatchSigns(1));
     int plus = 0;

@@ -29,10 +29,11 @@ TEST(FcParams, NamesAreUniqueAndFitGetSet) {
         EXPECT_LE(p.name.size(), 92u) << p.name;  // GetSet's name field
         EXPECT_EQ(p.name.substr(0, 5), "fsmc.") << p.name;
     }
-    EXPECT_EQ(kParams.size(), 38u);
+    EXPECT_EQ(kParams.size(), 64u);
     EXPECT_EQ(node::findParam("fsmc.lambda_x"), 0u);
     EXPECT_EQ(node::findParam("fsmc.sensor_timeout_ticks"), 29u);
-    EXPECT_EQ(node::findParam("fsmc.mixer.thrust_expo"), kParams.size() - 1);
+    EXPECT_EQ(node::findParam("fsmc.mixer.thrust_expo"), 37u);
+    EXPECT_EQ(node::findParam("fsmc.pid.dterm_cutoff"), kParams.size() - 1);
     EXPECT_FALSE(node::findParam("fsmc.lambda"));
 }
 

@@ -129,6 +129,17 @@ inline constexpr std::array kParams{
     FSMC_PARAM_REAL("fsmc.mixer.max_thrust", range::kMaxThrust, "N", mixer.maxThrust),
     FSMC_PARAM_REAL("fsmc.mixer.mass", range::kMass, "kg", mixer.mass),
     FSMC_PARAM_REAL("fsmc.mixer.thrust_expo", range::kThrustExpo, "", mixer.thrustExpo),
+    // The cascaded PID (control/cascaded_pid.hpp): they act when the law flown is the PID.
+    FSMC_PARAM_AXES("fsmc.pid.attitude_p", range::kPidGain, "1/s", controller.pid.attitudeP),
+    FSMC_PARAM_REAL("fsmc.pid.yaw_weight", range::kPidYawWeight, "", controller.pid.yawWeight),
+    FSMC_PARAM_AXES("fsmc.pid.rate_limit", range::kPidRateLimit, "rad/s", controller.pid.rateLimit),
+    FSMC_PARAM_AXES("fsmc.pid.rate_p", range::kPidGain, "1/s", controller.pid.rateP),
+    FSMC_PARAM_AXES("fsmc.pid.rate_i", range::kPidGain, "1/s^2", controller.pid.rateI),
+    FSMC_PARAM_AXES("fsmc.pid.rate_d", range::kPidGain, "", controller.pid.rateD),
+    FSMC_PARAM_AXES("fsmc.pid.rate_ff", range::kPidGain, "1/s", controller.pid.rateFf),
+    FSMC_PARAM_AXES("fsmc.pid.integrator_limit", range::kPidGain, "rad/s^2", controller.pid.integratorLimit),
+    FSMC_PARAM_AXES("fsmc.pid.moment_limit", range::kMomentLimit, "N m", controller.pid.momentLimit),
+    FSMC_PARAM_REAL("fsmc.pid.dterm_cutoff", range::kPidDtermCutoff, "Hz", controller.pid.dtermCutoff),
 };
 // clang-format on
 #undef FSMC_PARAM_AXES
