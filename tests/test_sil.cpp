@@ -168,7 +168,7 @@ TEST(Config, RejectsBadInputWithTheKeyNamed) {
     expectRejected(R"({"dt": 0})", "'dt'");
     expectRejected(R"({"lambda": [5, 5]})", "'lambda' must be an array of 3");
     expectRejected(R"({"lambda": [5, -1, 5]})", "'lambda'");
-    expectRejected(R"({"controller": "pid"})", "'controller'");
+    expectRejected(R"({"controller": "lqr"})", "'controller'");
     expectRejected(R"({"switching": "sat"})", "'switching'");
     expectRejected(R"({"target": [0, 1.5707963, 0]})", "pitch target");
     expectRejected(R"({"plant_jxz": 1.0})", "plant_jxz");
