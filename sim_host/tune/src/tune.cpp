@@ -89,6 +89,29 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
                     axes("epsilon (all axes)", "rad/s^2", 0.01, 10.0, eps, {0, 1, 2}),
                     scalar("delta", "rad/s", 0.005, 2.0, &ControllerConfig::delta)};
         }
+        case control::ControllerKind::Pid: {
+            using Arr = std::array<double, 3>;
+            // Roll with pitch in proportion: the carried-over gains differ by the axes' inertia.
+            auto rollPitch = [](std::string name, std::string unit, double lo, double hi, Arr control::PidConfig::*f) {
+                return TuneParam{std::move(name), std::move(unit), lo, hi, true,
+                                 [f](const SilConfig& c) { return (c.controller().pid.*f)[0]; },
+                                 [f](SilConfig& c, double v) {
+                                     Arr& a = c.controller().pid.*f;
+                                     a[1] *= v / a[0];
+                                     a[0] = v;
+                                 }};
+            };
+            auto attP = [](SilConfig& c) -> Arr& { return c.controller().pid.attitudeP; };
+            auto rateP = [](SilConfig& c) -> Arr& { return c.controller().pid.rateP; };
+            auto rateI = [](SilConfig& c) -> Arr& { return c.controller().pid.rateI; };
+            return {axes("pid.attitude_p[roll, pitch]", "1/s", 0.5, 40.0, attP, {0, 1}),
+                    axes("pid.attitude_p[yaw]", "1/s", 0.3, 40.0, attP, {2}),
+                    rollPitch("pid.rate_p[roll] (pitch in proportion)", "1/s", 0.5, 500.0, &control::PidConfig::rateP),
+                    rollPitch("pid.rate_i[roll] (pitch in proportion)", "1/s^2", 0.05, 1000.0, &control::PidConfig::rateI),
+                    rollPitch("pid.rate_d[roll] (pitch in proportion)", "-", 0.003, 20.0, &control::PidConfig::rateD),
+                    axes("pid.rate_p[yaw]", "1/s", 0.05, 200.0, rateP, {2}),
+                    axes("pid.rate_i[yaw]", "1/s^2", 0.01, 500.0, rateI, {2})};
+        }
     }
     throw std::invalid_argument("no tuning parameter set for this controller");
 }
