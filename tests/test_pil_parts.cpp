@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -174,11 +176,25 @@ TEST(PilConsole, LastLogLineAndHint) {
 TEST(PilQemu, ArgvForTheDefaultBoard) {
     QemuOptions o;
     o.image = "/fw/fsmc-fw-q16.elf";
+    o.udpHostPort = 40001;
+    o.udpQemuPort = 40002;
+    EXPECT_EQ(qemuArgv(o), (std::vector<std::string>{
+                               "qemu-system-arm", "-M", "netduinoplus2", "-nographic", "-monitor", "none",
+                               "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
+                               "enable=on,target=native", "-echr", "256", "-chardev",
+                               "udp,id=slcan,host=127.0.0.1,port=40001,localaddr=127.0.0.1,localport=40002,mux=on",
+                               "-serial", "chardev:slcan"}));
+}
+
+TEST(PilQemu, ArgvForTheUnixSocket) {
+    QemuOptions o;
+    o.image = "/fw/fsmc-fw-q16.elf";
+    o.link = fsmc::pil::SerialLink::Unix;
     o.socketPath = "/tmp/fsmc-pil-abc/slcan.sock";
     EXPECT_EQ(qemuArgv(o), (std::vector<std::string>{
                                "qemu-system-arm", "-M", "netduinoplus2", "-nographic", "-monitor", "none",
                                "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
-                               "enable=on,target=native", "-chardev",
+                               "enable=on,target=native", "-echr", "256", "-chardev",
                                "socket,id=slcan,path=/tmp/fsmc-pil-abc/slcan.sock,server=on,wait=off,mux=on", "-serial",
                                "chardev:slcan"}));
 }
@@ -188,13 +204,14 @@ TEST(PilQemu, ArgvForAnotherBoardWithIcount) {
     o.program = "/opt/qemu/bin/qemu-system-arm";
     o.machine = "netduino2";
     o.image = "/fw/f2.elf";
+    o.link = fsmc::pil::SerialLink::Unix;
     o.socketPath = "/s/l.sock";
     o.icountShift = 3;
     EXPECT_EQ(qemuArgv(o), (std::vector<std::string>{
                                "/opt/qemu/bin/qemu-system-arm", "-M", "netduino2", "-nographic", "-monitor", "none",
                                "-no-reboot", "-kernel", "/fw/f2.elf", "-semihosting-config", "enable=on,target=native",
-                               "-chardev", "socket,id=slcan,path=/s/l.sock,server=on,wait=off,mux=on", "-serial",
-                               "chardev:slcan", "-icount", "shift=3"}));
+                               "-echr", "256", "-chardev", "socket,id=slcan,path=/s/l.sock,server=on,wait=off,mux=on",
+                               "-serial", "chardev:slcan", "-icount", "shift=3"}));
     o.icountShift = 0;  // present, not "unset"
     const auto a = qemuArgv(o);
     ASSERT_GE(a.size(), 2u);
@@ -461,6 +478,83 @@ TEST_F(PilLink, HandshakeAndClose) {
     EXPECT_EQ(fw.bus().slcanCounters().acks, 3u);
     EXPECT_EQ(fw.bus().slcanCounters().nacks, 0u);
     EXPECT_TRUE(qemu_.running());
+}
+
+TEST_F(PilLink, CompactFramesWhenTheFirmwareAnswersY1) {
+    startQemu(qemu_, log_, "FSMC-READY q16");
+    FakeFirmware fw([](const std::string& line, int n) { return line == "Y1" ? std::string("Y1\r") : goodFirmware(line, n); });
+    ASSERT_EQ(fsmc::pil::probeVersion(fw.bus(), qemu_, log_, Clock::now() + 2s, 2.0), "1013");
+    fsmc::pil::openChannel(fw.bus(), qemu_, log_, 500);
+    EXPECT_FALSE(fw.bus().compactFrames());
+    EXPECT_TRUE(fsmc::pil::negotiateCompact(fw.bus(), qemu_, log_, 500));
+    EXPECT_TRUE(fw.bus().compactFrames());
+    EXPECT_EQ(fw.waitLines(5), (std::vector<std::string>{"V", "V", "S8", "O", "Y1"}));
+}
+
+TEST_F(PilLink, APlainSlcanDeviceKeepsTheFramesText) {
+    startQemu(qemu_, log_, "FSMC-READY q16");
+    // slcanpty and most adapters answer an unknown command with BEL; some with OK; some with a
+    // 'Y' reply that is not "Y1".
+    for (const std::string answer : {"\a", "\r", "Y0\r"}) {
+        FakeFirmware fw([answer](const std::string& line, int n) { return line == "Y1" ? answer : goodFirmware(line, n); });
+        const auto t0 = Clock::now();
+        EXPECT_FALSE(fsmc::pil::negotiateCompact(fw.bus(), qemu_, log_, 500)) << answer;
+        EXPECT_LT(msSince(t0), 400.0) << "an answer, not the timeout";
+        EXPECT_FALSE(fw.bus().compactFrames());
+    }
+    // Silence is a broken line, as for the other commands.
+    FakeFirmware mute([](const std::string&, int) { return std::string(); });
+    EXPECT_EQ(errorOf([&] { (void)fsmc::pil::negotiateCompact(mute.bus(), qemu_, log_, 100); }),
+              "1: the firmware did not answer 'Y1' within 100 ms (an SLCAN device answers '\\r' or BEL)");
+    EXPECT_FALSE(mute.bus().compactFrames());
+}
+
+TEST_F(PilLink, TheLineClosingDuringTheCompactQuestion) {
+    startQemu(qemu_, log_, "FSMC-READY q16");
+    const pid_t pid = qemu_.pid();
+    FakeFirmware fw([](const std::string& line, int n) { return line == "Y1" ? FakeFirmware::kHangUp : goodFirmware(line, n); },
+                    [pid] {
+                        std::this_thread::sleep_for(100ms);
+                        ::kill(pid, SIGKILL);
+                    });
+    EXPECT_EQ(errorOf([&] { (void)fsmc::pil::negotiateCompact(fw.bus(), qemu_, log_, 2000); }),
+              "1: QEMU closed the serial line after 'Y1' and was killed by signal 9 "
+              "(last console line: \"FSMC-READY q16\")");
+}
+
+TEST(PilUdpLink, TwoLoopbackPortsAndADatagramBus) {
+    fsmc::pil::UdpLink link = fsmc::pil::makeUdpLink();
+    ASSERT_TRUE(link.bus);
+    EXPECT_TRUE(link.bus->datagram());
+    EXPECT_GT(link.hostPort, 0);
+    EXPECT_GT(link.qemuPort, 0);
+    EXPECT_NE(link.hostPort, link.qemuPort);
+    // Stand in for QEMU: bind its port, connect back, and talk.
+    const int q = ::socket(AF_INET, SOCK_DGRAM, 0);
+    ASSERT_GE(q, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(link.qemuPort));
+    ASSERT_EQ(::bind(q, reinterpret_cast<const sockaddr*>(&a), sizeof a), 0);
+    a.sin_port = htons(static_cast<std::uint16_t>(link.hostPort));
+    ASSERT_EQ(::connect(q, reinterpret_cast<const sockaddr*>(&a), sizeof a), 0);
+    ASSERT_TRUE(link.bus->sendCommand("V", 500));
+    char buf[16] = {};
+    pollfd p{q, POLLIN, 0};
+    ASSERT_EQ(::poll(&p, 1, 1000), 1);
+    EXPECT_EQ(::recv(q, buf, sizeof buf, 0), 2);
+    EXPECT_EQ(std::string(buf, 2), "V\r");
+    for (const char c : std::string("V1013\r")) ASSERT_EQ(::send(q, &c, 1, 0), 1);  // as QEMU: a byte each
+    ASSERT_TRUE(link.bus->waitReadable(1000));
+    fsmc::hal::linux_can::SlcanReplyLine r{};
+    for (int i = 0; i < 100 && !link.bus->takeReply(r); ++i) {
+        (void)link.bus->pump();
+        (void)link.bus->waitReadable(10);
+    }
+    EXPECT_EQ(r.command, 'V');
+    EXPECT_STREQ(r.args.data(), "1013");
+    ::close(q);
 }
 
 TEST_F(PilLink, ABelAnswerToOpenIsARefusal) {

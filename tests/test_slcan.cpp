@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -391,6 +393,101 @@ std::string commandReply(SlcanDevice& d, const std::string& line) {
     return replyText(d.onCommand(p.command(), p.commandArgs(), p.commandArgsLength()));
 }
 
+// ---------------------------------------------------------------------------------------------
+// Compact frame records (the PIL link's host -> device encoding)
+
+std::string compact(const CanFrame& f) {
+    std::uint8_t buf[32];
+    const std::size_t n = fsmc::can::formatSlcanCompact(f, buf, sizeof buf);
+    return std::string(reinterpret_cast<const char*>(buf), n);
+}
+
+TEST(SlcanCompact, ExactRecords) {
+    EXPECT_EQ(compact(makeFrame(0x123, false, {0xDE, 0xAD, 0xBE, 0xEF, 0x00, 0x01, 0x0D, 0xFF})),
+              std::string("\xC1\x23\xDE\xAD\xBE\xEF\x00\x01\x0D\xFF", 10));
+    EXPECT_EQ(compact(makeFrame(0x7FF, false, {})), std::string("\x87\xFF", 2));
+    EXPECT_EQ(compact(makeFrame(0x000, false, {0x55})), std::string("\x88\x00\x55", 3));
+    EXPECT_EQ(compact(makeFrame(0x1ABCDEF0, true, {1, 2})), std::string("\xD2\x1A\xBC\xDE\xF0\x01\x02", 7));
+    EXPECT_EQ(compact(makeFrame(0x1FFFFFFF, true, {1, 2, 3, 4, 5, 6, 7, 8})).size(), fsmc::can::kSlcanMaxCompactRecord);
+    // Invalid frames and short buffers: nothing.
+    EXPECT_EQ(compact(makeFrame(0x800, false, {1})), "");
+    EXPECT_EQ(compact(makeFrame(0x20000000, true, {1})), "");
+    CanFrame nine = makeFrame(0x10, false, {1});
+    nine.dlc = 9;
+    EXPECT_EQ(compact(nine), "");
+    std::uint8_t small[9];
+    EXPECT_EQ(fsmc::can::formatSlcanCompact(makeFrame(0x10, false, {1, 2, 3, 4, 5, 6, 7, 8}), small, sizeof small), 0u);
+    EXPECT_EQ(fsmc::can::slcanCompactLength(makeFrame(0x10, false, {1, 2, 3})), 5u);
+}
+
+TEST(SlcanCompact, OffByDefault) {
+    // Plain SLCAN: a byte >= 0x80 is a bad character and the line ends as an error.
+    SlcanParser p;
+    EXPECT_FALSE(p.compact());
+    const std::string rec = compact(makeFrame(0x123, false, {1, 2}));
+    EXPECT_EQ(feedAll(p, rec + "\r"), (std::vector<Event>{Event::Error}));
+    EXPECT_EQ(p.lastError(), ErrorKind::BadCharacter);
+    EXPECT_EQ(feedLine(p, "t1231AA\r"), Event::Frame);
+}
+
+TEST(SlcanCompact, RecordsAndTextLinesMix) {
+    SlcanParser p;
+    p.setCompact(true);
+    std::mt19937_64 rng(5);
+    for (int k = 0; k < 5000; ++k) {
+        const CanFrame f = randomFrame(rng);
+        const bool text = k % 3 == 0;
+        ASSERT_EQ(feedLine(p, text ? format(f) : compact(f)), Event::Frame) << k;
+        EXPECT_EQ(p.frame(), f) << k;
+        if (k % 7 == 0) {
+            ASSERT_EQ(feedLine(p, "C\r"), Event::Command);  // commands stay text
+            EXPECT_EQ(p.command(), 'C');
+        }
+    }
+    EXPECT_EQ(p.counters().errors, 0u);
+    // A record's data may hold any byte: '\r', BEL, '\n', 0x01 (QEMU's mux escape), 0x80.
+    const CanFrame odd = makeFrame(0x0D, false, {'\r', '\a', '\n', 0x01, 0x80, 0xFF, 'x', 0});
+    ASSERT_EQ(feedLine(p, compact(odd)), Event::Frame);
+    EXPECT_EQ(p.frame(), odd);
+}
+
+TEST(SlcanCompact, ABadHeaderIsOneErrorAndTheNextRecordParses) {
+    SlcanParser p;
+    p.setCompact(true);
+    const std::string good = compact(makeFrame(0x321, false, {9, 8, 7}));
+    for (const unsigned char bad : {0xC8, 0xCF, 0xD9, 0xE0, 0xFF}) {
+        EXPECT_EQ(feedAll(p, std::string(1, static_cast<char>(bad)) + good), (std::vector<Event>{Event::Error, Event::Frame}))
+            << static_cast<int>(bad);
+        EXPECT_EQ(p.frame().id, 0x321u);
+    }
+    EXPECT_EQ(p.lastError(), ErrorKind::BadCompactHeader);
+    EXPECT_EQ(p.counters().errors, 5u);
+    // An extended ID beyond 29 bits: BadId, and the stream goes on.
+    EXPECT_EQ(feedAll(p, std::string("\xD1\xFF\xFF\xFF\xFF\x00", 6) + good), (std::vector<Event>{Event::Error, Event::Frame}));
+    // (lastError is of the error event; the frame after it does not clear it.)
+    // A byte >= 0x80 inside a text line is still a bad character of that line.
+    EXPECT_EQ(feedAll(p, "t12\x80" "1AA\r"), (std::vector<Event>{Event::Error}));
+    EXPECT_EQ(p.lastError(), ErrorKind::BadCharacter);
+    // Turning compact records off forgets a partial one; the next line is text.
+    EXPECT_EQ(feedAll(p, good.substr(0, 3)), std::vector<Event>{});
+    p.setCompact(false);
+    EXPECT_EQ(feedLine(p, "t1231AA\r"), Event::Frame);
+    EXPECT_EQ(p.frame().id, 0x123u);
+}
+
+TEST(SlcanCompact, TheDeviceTurnsThemOnAndOff) {
+    SlcanDevice d;
+    EXPECT_FALSE(d.compact());
+    EXPECT_EQ(commandReply(d, "Y1"), "Y1\r");
+    EXPECT_TRUE(d.compact());
+    EXPECT_EQ(commandReply(d, "Y0"), "Y0\r");
+    EXPECT_FALSE(d.compact());
+    EXPECT_EQ(commandReply(d, "Y2"), "\a");
+    EXPECT_EQ(commandReply(d, "Y"), "\a");
+    EXPECT_EQ(commandReply(d, "Y11"), "\a");
+    EXPECT_FALSE(d.compact());
+}
+
 TEST(SlcanDevice, AnswersTheHandshakeAsALawicelAdapter) {
     SlcanDevice d;
     EXPECT_EQ(commandReply(d, "V"), "V1013\r");
@@ -554,6 +651,93 @@ TEST(SlcanBus, WouldBlockWhenTheLineIsFullAndNothingIsTorn) {
     EXPECT_EQ(got, accepted);
     EXPECT_EQ(b->counters().rxErrors, 0u);
     EXPECT_EQ(a->pendingTxBytes(), 0u);
+}
+
+TEST(SlcanBus, CompactAndCorkedFramesLeaveInOneWrite) {
+    int sv[2];
+    ASSERT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);  // keeps write boundaries
+    auto a = SlcanBus::adopt(sv[0], "a");
+    const int b = sv[1];
+    a->setCompactFrames(true);
+    a->setCorked(true);
+    const CanFrame f1 = makeFrame(0x110, false, {1, 2, 3, 4, 5, 6, 7, 8});
+    const CanFrame f2 = makeFrame(0x111, false, {9, 10, 11, 12, 13, 14, 15, 16});
+    ASSERT_EQ(a->send(f1), IoResult::Done);
+    ASSERT_EQ(a->send(f2), IoResult::Done);
+    EXPECT_EQ(a->pendingTxBytes(), 20u) << "corked: queued, not written";
+    pollfd p{b, POLLIN, 0};
+    EXPECT_EQ(::poll(&p, 1, 0), 0);
+    ASSERT_TRUE(a->flush(500));
+    char buf[64];
+    ASSERT_EQ(::recv(b, buf, sizeof buf, 0), 20) << "one write of both records";
+    EXPECT_EQ(std::string(buf, 20), compact(f1) + compact(f2));
+    // Uncorked, text again: each frame goes at once.
+    a->setCorked(false);
+    a->setCompactFrames(false);
+    ASSERT_EQ(a->send(f1), IoResult::Done);
+    ASSERT_EQ(::recv(b, buf, sizeof buf, 0), 22);
+    EXPECT_EQ(std::string(buf, 22), format(f1));
+    ::close(b);
+}
+
+TEST(SlcanBus, ADatagramSocket) {
+    int sv[2];
+    ASSERT_EQ(::socketpair(AF_UNIX, SOCK_DGRAM, 0, sv), 0);
+    auto a = SlcanBus::adopt(sv[0], "dgram");
+    const int b = sv[1];
+    ASSERT_TRUE(a->datagram());
+    // The device (QEMU) sends a datagram per byte, and an empty one is no end of stream.
+    ASSERT_EQ(::send(b, "", 0, 0), 0);
+    const std::string line = format(makeFrame(0x123, false, {0xAA, 0xBB})) + "V1013\r";
+    for (const char c : line) ASSERT_EQ(::send(b, &c, 1, 0), 1);
+    CanFrame in{};
+    ASSERT_TRUE(receiveWithin(*a, in, 1000));
+    EXPECT_EQ(in, makeFrame(0x123, false, {0xAA, 0xBB}));
+    EXPECT_FALSE(a->peerClosed());
+    (void)a->pump();
+    SlcanReplyLine r{};
+    ASSERT_TRUE(a->takeReply(r));
+    EXPECT_EQ(r.command, 'V');
+    EXPECT_EQ(a->slcanCounters().bytesRead, line.size());
+    // A write is one datagram.
+    a->setCorked(true);
+    ASSERT_EQ(a->send(makeFrame(0x1, false, {1})), IoResult::Done);
+    ASSERT_EQ(a->send(makeFrame(0x2, false, {2})), IoResult::Done);
+    ASSERT_TRUE(a->flush(500));
+    char buf[64];
+    EXPECT_EQ(::recv(b, buf, sizeof buf, 0), 2 * 8);
+    // The peer goes: "connection refused" after it has spoken is the peer closing.
+    ::close(b);
+    EXPECT_EQ(a->send(makeFrame(0x3, false, {3})), IoResult::Done);  // queued (corked)
+    EXPECT_FALSE(a->flush(200));
+    EXPECT_TRUE(a->peerClosed());
+    EXPECT_EQ(a->receive(in), IoResult::Error);
+}
+
+TEST(SlcanBus, ADatagramPeerThatIsNotThereYet) {
+    // Before the peer has said anything, "connection refused" is a peer still starting: the bytes
+    // wait, nothing is closed.
+    const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
+    ASSERT_GE(s, 0);
+    const int t = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof addr;
+    ASSERT_EQ(::bind(t, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+    ASSERT_EQ(::getsockname(t, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+    ::close(t);  // nobody at that port now
+    ASSERT_EQ(::connect(s, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+    auto a = SlcanBus::adopt(s, "udp");
+    ASSERT_TRUE(a->datagram());
+    for (int i = 0; i < 5; ++i) {
+        (void)a->sendCommand("V", 20);
+        CanFrame in{};
+        EXPECT_NE(a->receive(in), IoResult::Error) << i;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    EXPECT_FALSE(a->peerClosed());
+    EXPECT_EQ(a->counters().rxErrors, 0u);
 }
 
 TEST(SlcanBus, RepliesAcksAndBadLinesFromTheDevice) {

@@ -93,7 +93,9 @@ private:
 };
 
 /// A CanBus over SLCAN text on a USART: frames `tIIILDD..\r`, and the few commands a host
-/// (slcand, python-can, fsmc-pil) sends: V (version), O (open), C (close), S (bit rate), F.
+/// (slcand, python-can, fsmc-pil) sends: V (version), O (open), C (close), S (bit rate), F, and
+/// fsmc's Y1 / Y0: the host's frames as compact binary records from then on, or text again
+/// (can/slcan.hpp; fsmc-pil asks for them, the replies and this image's frames stay text).
 class SlcanUsartBus final : public hal::CanBus {
 public:
     explicit SlcanUsartBus(st::Usart& u) noexcept : u_(u) {}
@@ -154,6 +156,16 @@ private:
                 reply("\r");
                 break;
             case 'F': reply("F00\r"); break;
+            case 'Y': {
+                const char* a = parser_.commandArgs();
+                if (parser_.commandArgsLength() != 1 || (a[0] != '0' && a[0] != '1')) {
+                    reply("\a");
+                    break;
+                }
+                parser_.setCompact(a[0] == '1');
+                reply(a[0] == '1' ? "Y1\r" : "Y0\r");
+                break;
+            }
             default: reply("\r"); break;  // S (bit rate), Z (time stamps), M/m: accepted, no effect
         }
     }

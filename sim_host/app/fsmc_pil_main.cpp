@@ -57,8 +57,19 @@ int main(int argc, char** argv) {
     app.add_option("--reply-timeout-ms", o.replyTimeoutMs, "Lock-step: longest wait for a step's command [ms]")
         ->check(fsmc::sim::integerIn(1, 600000))
         ->capture_default_str();
+    std::string link = "udp";
+    app.add_option("--serial-link", link,
+                   "How QEMU's USART1 reaches fsmc-pil: udp (a datagram per step, the fast one) or unix "
+                   "(a UNIX-domain stream socket, one byte per QEMU main-loop pass)")
+        ->check(CLI::IsMember({"udp", "unix"}))
+        ->capture_default_str();
+    bool textFrames = false;
+    app.add_flag("--text-frames", textFrames,
+                 "Send the sensor frames as SLCAN text (do not ask the image for compact binary records)");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, kProg)) return *rc;
+    o.udpLink = link == "udp";
+    o.compactFrames = !textFrames;
 
     try {
         const fsmc::pil::PilReport r = fsmc::pil::runPil(o);

@@ -5,6 +5,7 @@
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <termios.h>
 #include <unistd.h>
@@ -230,7 +231,12 @@ std::unique_ptr<SlcanBus> SlcanBus::adopt(int fd, std::string name) {
     (void)setNonBlocking(fd);
     struct stat st {};
     const bool sock = ::fstat(fd, &st) == 0 && S_ISSOCK(st.st_mode);
-    return std::unique_ptr<SlcanBus>(new SlcanBus(fd, std::move(name), sock));
+    int type = 0;
+    socklen_t len = sizeof type;
+    const bool dgram = sock && ::getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) == 0 && type == SOCK_DGRAM;
+    auto bus = std::unique_ptr<SlcanBus>(new SlcanBus(fd, std::move(name), sock));
+    bus->datagram_ = dgram;
+    return bus;
 }
 
 SlcanBus::SlcanBus(int fd, std::string name, bool isSocket) noexcept
@@ -258,7 +264,8 @@ bool SlcanBus::queue(const char* data, std::size_t n) noexcept {
 
 bool SlcanBus::writeSome() noexcept {
     while (txPos_ < txLen_) {
-        const std::size_t n = txLen_ - txPos_;
+        std::size_t n = txLen_ - txPos_;
+        if (datagram_ && n > kMaxDatagram) n = kMaxDatagram;
         const ssize_t w = isSocket_ ? ::send(fd_, tx_.data() + txPos_, n, MSG_NOSIGNAL)
                                     : ::write(fd_, tx_.data() + txPos_, n);
         if (w > 0) {
@@ -268,6 +275,12 @@ bool SlcanBus::writeSome() noexcept {
         }
         if (w < 0 && errno == EINTR) continue;
         if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+        if (w < 0 && datagram_ && errno == ECONNREFUSED) {
+            // An ICMP "port unreachable" for an earlier datagram: the peer is not bound (yet, or
+            // any more). Before it has said anything this is a start-up: keep the bytes for later.
+            if (!heardPeer_) break;
+            peerClosed_ = true;
+        }
         lastErrno_ = w < 0 ? errno : EIO;
         if (lastErrno_ == EPIPE || lastErrno_ == ECONNRESET || lastErrno_ == EIO) peerClosed_ = true;
         return false;
@@ -278,12 +291,16 @@ bool SlcanBus::writeSome() noexcept {
 
 IoResult SlcanBus::send(const CanFrame& frame) noexcept {
     char line[can::kSlcanMaxFrameLine + 1];
-    const std::size_t n = can::formatSlcanFrame(frame, line, sizeof line);
+    static_assert(sizeof line >= can::kSlcanMaxCompactRecord);
+    const std::size_t n = compactFrames_
+                              ? can::formatSlcanCompact(frame, reinterpret_cast<std::uint8_t*>(line), sizeof line)
+                              : can::formatSlcanFrame(frame, line, sizeof line);
     if (n == 0 || peerClosed_) {
         ++counters_.txErrors;
         return IoResult::Error;
     }
-    if (!writeSome()) {  // make room first
+    const bool room = txLen_ - txPos_ + n <= kTxBytes;
+    if ((!corked_ || !room) && !writeSome()) {  // make room first
         ++counters_.txErrors;
         return IoResult::Error;
     }
@@ -291,7 +308,7 @@ IoResult SlcanBus::send(const CanFrame& frame) noexcept {
         ++counters_.txWouldBlock;
         return IoResult::WouldBlock;
     }
-    if (!writeSome()) {
+    if (!corked_ && !writeSome()) {
         ++counters_.txErrors;
         return IoResult::Error;
     }
@@ -362,6 +379,7 @@ bool SlcanBus::parseBuffered(CanFrame& frame) noexcept {
 
 int SlcanBus::readSome() noexcept {
     if (peerClosed_) return -1;
+    if (datagram_) return readDatagrams();
     for (;;) {
         const ssize_t r = ::read(fd_, rx_.data(), rx_.size());
         if (r > 0) {
@@ -378,6 +396,46 @@ int SlcanBus::readSome() noexcept {
         if (errno == EAGAIN || errno == EWOULDBLOCK) return 0;
         lastErrno_ = errno;
         if (errno == EIO || errno == ECONNRESET) peerClosed_ = true;  // pty master gone, reset
+        ++counters_.rxErrors;
+        return -1;
+    }
+}
+
+int SlcanBus::readDatagrams() noexcept {
+    // Up to kBatch datagrams in one call, each into its own slot, then packed into rx_ in order
+    // (QEMU writes a datagram per byte the USART sends).
+    constexpr std::size_t kBatch = 64;
+    constexpr std::size_t kSlot = kRxBytes / kBatch;
+    static_assert(kSlot >= 64);
+    std::array<mmsghdr, kBatch> msgs{};
+    std::array<iovec, kBatch> iov{};
+    for (std::size_t i = 0; i < kBatch; ++i) {
+        iov[i].iov_base = rxSlots_.data() + i * kSlot;
+        iov[i].iov_len = kSlot;
+        msgs[i].msg_hdr.msg_iov = &iov[i];
+        msgs[i].msg_hdr.msg_iovlen = 1;
+    }
+    for (;;) {
+        const int got = ::recvmmsg(fd_, msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
+        if (got > 0) {
+            std::size_t n = 0;
+            for (int i = 0; i < got; ++i) {
+                const std::size_t len = msgs[static_cast<std::size_t>(i)].msg_len;
+                if ((msgs[static_cast<std::size_t>(i)].msg_hdr.msg_flags & MSG_TRUNC) != 0) ++counters_.rxErrors;
+                std::memmove(rx_.data() + n, rxSlots_.data() + static_cast<std::size_t>(i) * kSlot, len);
+                n += len;
+            }
+            heardPeer_ = true;
+            rxLen_ = n;
+            rxPos_ = 0;
+            slcan_.bytesRead += n;
+            return n > 0 ? 1 : 0;  // only empty datagrams: nothing to parse, not an end of stream
+        }
+        if (errno == EINTR) continue;
+        if (errno == EAGAIN || errno == EWOULDBLOCK) return 0;
+        if (errno == ECONNREFUSED && !heardPeer_) return 0;  // the peer is still starting
+        lastErrno_ = errno;
+        if (errno == ECONNREFUSED) peerClosed_ = true;  // it answered before and is gone now
         ++counters_.rxErrors;
         return -1;
     }

@@ -74,6 +74,16 @@ PilReport runPil(const PilOptions& o) {
     qo.image = image;
     qo.socketPath = sock;
     qo.icountShift = o.icount;
+    std::unique_ptr<SlcanBus> bus;
+    if (o.udpLink) {
+        UdpLink link = makeUdpLink();
+        qo.link = SerialLink::Udp;
+        qo.udpHostPort = link.hostPort;
+        qo.udpQemuPort = link.qemuPort;
+        bus = std::move(link.bus);
+    } else {
+        qo.link = SerialLink::Unix;
+    }
     fsmc::sim::installStopHandlers();
     const auto wallStart = Clock::now();
     const auto runDeadline = wallStart + std::chrono::milliseconds(static_cast<long long>(o.timeoutS * 1000.0));
@@ -89,10 +99,12 @@ PilReport runPil(const PilOptions& o) {
     // ---- the serial line: connect to QEMU's socket, wait for the firmware's 'V' answer, S8, O
     const auto readyDeadline =
         std::min(runDeadline, wallStart + std::chrono::milliseconds(static_cast<long long>(o.readyTimeoutS * 1000.0)));
-    std::unique_ptr<SlcanBus> bus = connectSlcan(sock.string(), qemu, log, readyDeadline);
+    if (!bus) bus = connectSlcan(sock.string(), qemu, log, readyDeadline);
     const std::string version = probeVersion(*bus, qemu, log, readyDeadline, o.readyTimeoutS);
     const double handshakeS = secondsSince(wallStart);
     openChannel(*bus, qemu, log, 2000);
+    const bool compact = o.compactFrames && negotiateCompact(*bus, qemu, log, 2000);
+    bus->setCorked(true);  // a step's sensor frames in one write: flushed in the controller callback
 
     // ---- lock-step, as fsmc-plant
     fsmc::sim::VehicleNode vehicle(cfg, *bus);
@@ -110,7 +122,7 @@ PilReport runPil(const PilOptions& o) {
             failuresBefore = vehicle.counters().sendFailures;
         },
         [&](std::int64_t k) {
-            if (vehicle.counters().sendFailures != failuresBefore) {
+            if (vehicle.counters().sendFailures != failuresBefore || !bus->flush(o.replyTimeoutMs)) {
                 if (bus->peerClosed()) throw PilError(closedLine(qemu, log, "at step " + std::to_string(k)));
                 throw PilError("cannot send the sensor frames of step " + std::to_string(k) + " to the firmware: " +
                                std::strerror(bus->lastErrno()));
@@ -176,6 +188,8 @@ PilReport runPil(const PilOptions& o) {
         {"machine", qo.machine},
         {"icount_shift", o.icount ? nlohmann::json(*o.icount) : nlohmann::json(nullptr)},
         {"slcan_version", version},
+        {"serial_link", o.udpLink ? "udp" : "unix"},
+        {"compact_frames", compact},
         {"ready", readyJson},
         {"stats_line", stats.has_value()},
         {"qemu_exit_status", exitedByItself ? nlohmann::json(qemu.exitStatus()) : nlohmann::json(nullptr)},

@@ -15,7 +15,13 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
                                      "-no-reboot",
                                      "-kernel", o.image.string(),
                                      "-semihosting-config", "enable=on,target=native",
-                                     "-chardev", "socket,id=slcan,path=" + o.socketPath.string() + ",server=on,wait=off,mux=on",
+                                     "-echr", "256",  // no mux escape character: binary passes
+                                     "-chardev",
+                                     o.link == SerialLink::Udp
+                                         ? "udp,id=slcan,host=127.0.0.1,port=" + std::to_string(o.udpHostPort) +
+                                               ",localaddr=127.0.0.1,localport=" + std::to_string(o.udpQemuPort) +
+                                               ",mux=on"
+                                         : "socket,id=slcan,path=" + o.socketPath.string() + ",server=on,wait=off,mux=on",
                                      "-serial", "chardev:slcan"};
     if (o.icountShift) {
         argv.emplace_back("-icount");

@@ -3,6 +3,12 @@
 
 #include "fsmc/pil/console.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
 #include <thread>
 
@@ -92,6 +98,83 @@ void commandWithAck(SlcanBus& bus, ChildProcess& qemu, const char* cmd, int time
         if (Clock::now() >= deadline) {
             throw PilError("the firmware did not answer '" + shown + "' within " + std::to_string(timeoutMs) +
                            " ms (an SLCAN device answers '\\r')");
+        }
+        (void)bus.waitReadable(10);
+    }
+}
+
+UdpLink makeUdpLink() {
+    const auto fail = [](const std::string& what) -> PilError {
+        return PilError("cannot set up the UDP serial link: " + what + ": " + std::strerror(errno));
+    };
+    const auto loopback = [](int port) {
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        a.sin_port = htons(static_cast<std::uint16_t>(port));
+        return a;
+    };
+    // A free port: bind port 0 and read which one it got.
+    const auto bindFree = [&](int& port) {
+        const int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        if (s < 0) throw fail("socket");
+        sockaddr_in a = loopback(0);
+        socklen_t len = sizeof a;
+        if (::bind(s, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0 ||
+            ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+            const int e = errno;
+            ::close(s);
+            errno = e;
+            throw fail("bind 127.0.0.1");
+        }
+        port = ntohs(a.sin_port);
+        return s;
+    };
+    UdpLink link;
+    const int host = bindFree(link.hostPort);
+    int probe = -1;
+    try {
+        probe = bindFree(link.qemuPort);  // QEMU's: released for it to bind
+    } catch (...) {
+        ::close(host);
+        throw;
+    }
+    ::close(probe);
+    const sockaddr_in q = loopback(link.qemuPort);
+    if (::connect(host, reinterpret_cast<const sockaddr*>(&q), sizeof q) != 0) {
+        const int e = errno;
+        ::close(host);
+        errno = e;
+        throw fail("connect to 127.0.0.1:" + std::to_string(link.qemuPort));
+    }
+    link.bus = SlcanBus::adopt(host, "udp 127.0.0.1:" + std::to_string(link.qemuPort));
+    return link;
+}
+
+bool negotiateCompact(SlcanBus& bus, ChildProcess& qemu, const fs::path& log, int timeoutMs) {
+    const auto acks = bus.slcanCounters().acks;
+    const auto nacks = bus.slcanCounters().nacks;
+    if (!bus.sendCommand("Y1\r", timeoutMs)) {
+        throw PilError(std::string("cannot send 'Y1' to the firmware: ") +
+                       (bus.peerClosed() ? std::string("QEMU closed the serial line") : std::strerror(bus.lastErrno())));
+    }
+    const auto deadline = Clock::now() + std::chrono::milliseconds(timeoutMs);
+    for (;;) {
+        dropFrames(bus);
+        fsmc::hal::linux_can::SlcanReplyLine r{};
+        while (bus.takeReply(r)) {
+            if (r.command != 'Y') continue;  // a late reply to something else
+            const bool on = std::strcmp(r.args.data(), "1") == 0;
+            bus.setCompactFrames(on);
+            return on;
+        }
+        if (bus.slcanCounters().nacks != nacks || bus.slcanCounters().acks != acks) return false;  // plain SLCAN
+        if (bus.peerClosed()) throw PilError(closedLine(qemu, log, "after 'Y1'"));
+        if (!qemu.running()) throw PilError("QEMU " + qemu.describeExit() + " after 'Y1'" + consoleHint(log));
+        checkStop();
+        if (Clock::now() >= deadline) {
+            throw PilError("the firmware did not answer 'Y1' within " + std::to_string(timeoutMs) +
+                           " ms (an SLCAN device answers '\\r' or BEL)");
         }
         (void)bus.waitReadable(10);
     }

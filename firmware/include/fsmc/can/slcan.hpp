@@ -22,6 +22,22 @@
 // hex digit, a wrong length for the DLC, a control or non-ASCII character, or a line longer than
 // the buffer is an Error; the parser recovers at the next line end.
 //
+// The compact frame records (fsmc's own, not Lawicel's; off unless the host turns them on with the
+// command "Y1", see SlcanDevice): a link optimisation for the processor-in-the-loop, where every
+// byte host -> board costs the emulator a trip through its main loop. Once on, a byte >= 0x80 at the
+// start of a line begins a binary record of a data frame (SLCAN text never has one: it is ASCII):
+//
+//   0x80 | DLC << 3 | ID[10:8], ID[7:0], DATA[0..DLC)          standard frame, 2 + DLC bytes
+//   0xD0 | DLC, ID[28:24], ID[23:16], ID[15:8], ID[7:0], DATA  extended frame, 5 + DLC bytes
+//
+// (DLC 0..8: the first byte of a standard record is 0x80..0xC7, of an extended one 0xD0..0xD8.)
+// Text lines, commands included, keep working in between. A first byte outside those two ranges
+// is an Error (BadCompactHeader) on its own and the parser goes on with the next byte; an extended
+// ID beyond 0x1FFFFFFF is BadId. The record has no check of its own: the frames fsmc carries are
+// E2E-protected (CRC and alive counter, e2e.hpp), and the links it is for (QEMU's serial socket)
+// do not lose bytes. The device answers frames as it does in text. Only the host -> device
+// direction uses it; the device still writes text.
+//
 // Checked against python-can 4.1 can/interfaces/slcan.py (formats "t%03X%d" + "%02X" per byte,
 // "T%08X%d", "r%03X%d", "R%08X%d"; OK = '\r', ERROR = '\a'; V reply "Vhhss" of 6 characters with
 // '\r'), the kernel's drivers/net/can/slcan (CR or BEL ends a line; DLC '0'..'8'; upper-case hex
@@ -95,6 +111,37 @@ constexpr std::size_t formatSlcanFrame(const hal::CanFrame& f, char* out, std::s
     return p;
 }
 
+/// First byte of a compact standard record (0x80..0xC7) and of a compact extended one (0xD0..0xD8).
+inline constexpr std::uint8_t kSlcanCompactStandard = 0x80;
+inline constexpr std::uint8_t kSlcanCompactExtended = 0xD0;
+/// Longest compact record (an extended frame with 8 data bytes).
+inline constexpr std::size_t kSlcanMaxCompactRecord = 5 + hal::CanFrame::kMaxData;
+
+/// Bytes of the compact record formatSlcanCompact() writes for `f` (0 if `f` is invalid).
+[[nodiscard]] constexpr std::size_t slcanCompactLength(const hal::CanFrame& f) noexcept {
+    if (!hal::isValid(f)) return 0;
+    return (f.extended ? 5u : 2u) + f.dlc;
+}
+
+/// Format a data frame as a compact record (see the header). Returns the bytes written, or 0 (and
+/// nothing written) when the frame is invalid or `cap` is too small.
+constexpr std::size_t formatSlcanCompact(const hal::CanFrame& f, std::uint8_t* out, std::size_t cap) noexcept {
+    const std::size_t n = slcanCompactLength(f);
+    if (n == 0 || out == nullptr || cap < n) return 0;
+    std::size_t p = 0;
+    if (f.extended) {
+        out[p++] = static_cast<std::uint8_t>(kSlcanCompactExtended | f.dlc);
+        out[p++] = static_cast<std::uint8_t>(f.id >> 24);
+        out[p++] = static_cast<std::uint8_t>(f.id >> 16);
+        out[p++] = static_cast<std::uint8_t>(f.id >> 8);
+    } else {
+        out[p++] = static_cast<std::uint8_t>(kSlcanCompactStandard | (f.dlc << 3) | (f.id >> 8));
+    }
+    out[p++] = static_cast<std::uint8_t>(f.id);
+    for (std::size_t i = 0; i < f.dlc; ++i) out[p++] = f.data[i];
+    return p;
+}
+
 /// Format a remote (RTR) frame: "rIIIL\r" or "RIIIIIIIIL\r". Returns the characters written, or 0
 /// (ID out of range, DLC > 8, `cap` too small).
 constexpr std::size_t formatSlcanRemote(std::uint32_t id, bool extended, std::uint8_t dlc, char* out,
@@ -139,6 +186,7 @@ public:
         BadLength,     ///< too short for the header, or the length does not match the DLC
         Overlong,      ///< more than kMaxLine characters before the line end
         BelInLine,     ///< a BEL ended a non-empty line
+        BadCompactHeader,  ///< compact records on: a first byte >= 0x80 that begins no record
     };
 
     struct Counters {
@@ -156,6 +204,9 @@ public:
     /// Take one character. Returns the event the character completed, if any.
     constexpr Event feed(char c) noexcept {
         const auto u = static_cast<unsigned char>(c);
+        if (recordLeft_ != 0 || (compact_ && u >= 0x80 && len_ == 0 && !overlong_ && !badChar_)) {
+            return feedCompact(u);
+        }
         if (u == '\r' || u == '\a' || u == '\n') {
             if (u == '\n' && len_ == 0 && !overlong_ && !badChar_) return Event::None;
             return endLine(u == '\a');
@@ -170,12 +221,21 @@ public:
         return Event::None;
     }
 
-    /// Forget a partial line (counters are kept).
+    /// Forget a partial line or record (counters are kept).
     constexpr void reset() noexcept {
         len_ = 0;
         overlong_ = false;
         badChar_ = false;
+        recordLeft_ = 0;
     }
+
+    /// Accept compact frame records (see the header) besides text; off by default (plain SLCAN,
+    /// where a byte >= 0x80 is a BadCharacter). Turning it off forgets a partial record.
+    constexpr void setCompact(bool on) noexcept {
+        if (!on && recordLeft_ != 0) reset();
+        compact_ = on;
+    }
+    [[nodiscard]] constexpr bool compact() const noexcept { return compact_; }
 
     /// The frame of the last Frame or Remote event (timestampUs is 0: the parser has no clock).
     [[nodiscard]] constexpr const hal::CanFrame& frame() const noexcept { return frame_; }
@@ -191,10 +251,54 @@ public:
 
     [[nodiscard]] constexpr ErrorKind lastError() const noexcept { return error_; }
     [[nodiscard]] constexpr const Counters& counters() const noexcept { return counters_; }
-    /// True while a line is partly received.
+    /// True while a line (or a compact record) is partly received.
     [[nodiscard]] constexpr bool inLine() const noexcept { return len_ != 0 || overlong_; }
 
 private:
+    /// A byte of a compact record: its first (the header, which says how many follow) or a later one.
+    constexpr Event feedCompact(std::uint8_t u) noexcept {
+        if (recordLeft_ == 0) {
+            std::size_t follow = 0;
+            if (u >= kSlcanCompactStandard && u <= (kSlcanCompactStandard | (8u << 3) | 7u)) {
+                follow = 1u + ((u >> 3) & 0xFu);
+            } else if (u >= kSlcanCompactExtended && u <= (kSlcanCompactExtended | 8u)) {
+                follow = 4u + (u & 0xFu);
+            } else {
+                return fail(ErrorKind::BadCompactHeader);
+            }
+            line_[0] = static_cast<char>(u);
+            len_ = 1;
+            recordLeft_ = follow;
+            return Event::None;
+        }
+        line_[len_++] = static_cast<char>(u);
+        if (--recordLeft_ != 0) return Event::None;
+        const std::size_t n = len_;
+        len_ = 0;
+        const auto b = [this](std::size_t i) noexcept { return static_cast<std::uint8_t>(line_[i]); };
+        hal::CanFrame f{};
+        const std::uint8_t head = b(0);
+        std::size_t at = 0;
+        if (head >= kSlcanCompactExtended) {
+            f.extended = true;
+            f.dlc = static_cast<std::uint8_t>(head & 0xFu);
+            f.id = (static_cast<std::uint32_t>(b(1)) << 24) | (static_cast<std::uint32_t>(b(2)) << 16) |
+                   (static_cast<std::uint32_t>(b(3)) << 8) | b(4);
+            if (f.id > 0x1FFFFFFFu) return fail(ErrorKind::BadId);
+            at = 5;
+        } else {
+            f.dlc = static_cast<std::uint8_t>((head >> 3) & 0xFu);
+            f.id = (static_cast<std::uint32_t>(head & 7u) << 8) | b(1);
+            at = 2;
+        }
+        for (std::size_t i = 0; i < f.dlc && at + i < n; ++i) f.data[i] = b(at + i);
+        frame_ = f;
+        hasTimestamp_ = false;
+        timestampMs_ = 0;
+        ++counters_.frames;
+        return Event::Frame;
+    }
+
     constexpr Event fail(ErrorKind k) noexcept {
         error_ = k;
         ++counters_.errors;
@@ -295,6 +399,8 @@ private:
     std::size_t argsLen_ = 0;
     ErrorKind error_ = ErrorKind::None;
     Counters counters_{};
+    bool compact_ = false;        ///< compact records accepted (setCompact)
+    std::size_t recordLeft_ = 0;  ///< bytes still to come of the compact record in line_
 };
 
 /// A device's answer to one line: at most 7 characters (e.g. "V1013\r"), and whether a frame line
@@ -318,6 +424,9 @@ struct SlcanReply {
 ///   C           -> '\r' and the channel closes (also when already closed: slcand sends "C\rS8\r")
 ///   Z0 / Z1     -> '\r' (time stamps off / on: timestamps())
 ///   Mxxxxxxxx / mxxxxxxxx -> '\r' (acceptance filter accepted and ignored, as slcanpty)
+///   Y1 / Y0     -> "Y1\r" / "Y0\r": compact frame records from the host on / off (compact(); the
+///                  caller sets its parser's setCompact). fsmc's own: a plain device answers '\a'
+///                  (or '\r'), and the host keeps to text
 ///   a frame     -> open: accepted, "z\r" (standard) / "Z\r" (extended) as the CANUSB (ackFrames),
 ///                  or nothing; closed: not accepted, '\a'
 ///   an Error    -> '\a'; anything else -> '\a'
@@ -366,6 +475,10 @@ public:
             case 'm':
                 if (n != 8 || !allHex(args, n)) return error();
                 return ok();
+            case 'Y':
+                if (n != 1 || (args[0] != '0' && args[0] != '1')) return error();
+                compact_ = args[0] == '1';
+                return compact_ ? text("Y1\r") : text("Y0\r");
             default: return error();
         }
     }
@@ -386,6 +499,8 @@ public:
     /// The last 'S' code accepted ('0'..'9'), '8' (1 Mbit/s) until one arrives.
     [[nodiscard]] constexpr char bitrateCode() const noexcept { return bitrate_; }
     [[nodiscard]] constexpr bool timestamps() const noexcept { return timestamps_; }
+    /// Whether the host turned compact frame records on ("Y1").
+    [[nodiscard]] constexpr bool compact() const noexcept { return compact_; }
     /// Times the channel was opened / closed (a 'C' that closed an open channel).
     [[nodiscard]] constexpr std::uint32_t opens() const noexcept { return opens_; }
     [[nodiscard]] constexpr std::uint32_t closes() const noexcept { return closes_; }
@@ -429,6 +544,7 @@ private:
     bool ackFrames_ = true;
     bool open_ = false;
     bool timestamps_ = false;
+    bool compact_ = false;
     char bitrate_ = '8';
     std::uint32_t opens_ = 0;
     std::uint32_t closes_ = 0;

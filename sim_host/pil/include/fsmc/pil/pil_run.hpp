@@ -7,7 +7,10 @@
 //   host: "V\r" every 50 ms until the firmware answers "Vhhss\r" (QEMU drops bytes that arrive
 //         before the firmware enables its USART, so the first ones are lost);
 //   host: "S8\r" (1 Mbit/s), firmware: "\r";  host: "O\r" (open), firmware: "\r";
-//   frames both ways ("tIIILDD..\r"; the firmware may answer each with "z\r");
+//   host: "Y1\r", firmware: "Y1\r" (fsmc's images; not with --text-frames): the host's frames are
+//         compact binary records from then on (can/slcan.hpp); any other answer keeps them text;
+//   frames both ways ("tIIILDD..\r"; the firmware may answer each with "z\r"); each step's
+//         sensor frames leave in one write (one datagram on the UDP link);
 //   host: "C\r" (close), firmware: "\r", prints "FSMC-STATS key=value ..." and exits through
 //         semihosting with status 0.
 #pragma once
@@ -31,6 +34,8 @@ struct PilOptions {
     double timeoutS = 600.0;              ///< the whole run [s]
     double readyTimeoutS = 30.0;          ///< the firmware's first answer [s]
     int replyTimeoutMs = 5000;            ///< a step's command [ms]
+    bool udpLink = true;                  ///< USART1 over UDP (qemu.hpp), else a UNIX-domain socket
+    bool compactFrames = true;            ///< ask the image for compact frame records ("Y1")
 };
 
 /// What the run did, for the program's one line.

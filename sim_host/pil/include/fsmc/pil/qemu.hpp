@@ -1,6 +1,14 @@
 // QEMU's command line for a firmware image on an emulated STM32 board: no display, no monitor,
-// semihosting for the firmware's console, and the board's first serial port (USART1) on a
-// UNIX-domain socket that QEMU listens on (the SLCAN link).
+// semihosting for the firmware's console, and the board's first serial port (USART1) on the SLCAN
+// link: a UDP socket pair on 127.0.0.1 (the default, SerialLink::Udp) or a UNIX-domain socket that
+// QEMU listens on (SerialLink::Unix), either behind a chardev mux with its escape character off.
+//
+// Why UDP: QEMU 7.2's socket, pipe and pty backends read as many bytes per main-loop pass as the
+// front end says it takes, and the USART (and the mux in front of it) say 1: one pass, about ten
+// system calls, per received byte. The UDP backend reads a whole datagram and hands it on byte by
+// byte while the front end takes more: the mux's 32-byte buffer fills in one pass, and the
+// firmware's reads of DR drain it without the main loop. The mux's escape character (Ctrl-A) is
+// switched off (-echr 256), so binary records (the compact frames, can/slcan.hpp) pass unchanged.
 #pragma once
 
 #include <filesystem>
@@ -10,18 +18,26 @@
 
 namespace fsmc::pil {
 
+/// How USART1 reaches fsmc-pil.
+enum class SerialLink { Udp, Unix };
+
 struct QemuOptions {
     std::string program = "qemu-system-arm";
     std::string machine = "netduinoplus2";  ///< -M: the board (netduinoplus2: STM32F405, Cortex-M4;
                                              ///< netduino2: STM32F205, Cortex-M3)
     std::filesystem::path image;             ///< the firmware ELF (-kernel)
-    std::filesystem::path socketPath;        ///< where QEMU listens for the serial line
+    SerialLink link = SerialLink::Udp;
+    std::filesystem::path socketPath;        ///< Unix: where QEMU listens for the serial line
+    int udpHostPort = 0;                     ///< Udp: fsmc-pil's port on 127.0.0.1 (QEMU sends there)
+    int udpQemuPort = 0;                     ///< Udp: QEMU's own port on 127.0.0.1
     std::optional<int> icountShift;          ///< -icount shift=K: 2^K ns of virtual time per instruction
 };
 
 /// The argument list, program first: PROGRAM -M MACHINE -nographic -monitor none -no-reboot
-/// -kernel IMAGE -semihosting-config enable=on,target=native
-/// -chardev socket,id=slcan,path=SOCKET,server=on,wait=off -serial chardev:slcan [-icount shift=K].
+/// -kernel IMAGE -semihosting-config enable=on,target=native -echr 256
+/// -chardev udp,id=slcan,host=127.0.0.1,port=H,localaddr=127.0.0.1,localport=Q,mux=on
+/// (Unix: -chardev socket,id=slcan,path=SOCKET,server=on,wait=off,mux=on)
+/// -serial chardev:slcan [-icount shift=K].
 [[nodiscard]] std::vector<std::string> qemuArgv(const QemuOptions& o);
 
 /// The QEMU machines fsmc-pil knows, and what they model.

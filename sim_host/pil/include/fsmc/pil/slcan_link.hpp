@@ -7,7 +7,9 @@
 //   host: "V\r" every 50 ms until the firmware answers "Vhhss\r" (QEMU drops bytes that arrive
 //         before the firmware enables its USART, so the first ones are lost);
 //   host: "S8\r" (1 Mbit/s), firmware: "\r";  host: "O\r" (open), firmware: "\r";
-//   ... frames both ways ...
+//   host: "Y1\r" (compact frames, fsmc's own), firmware: "Y1\r" (fsmc's images) or '\a' / '\r'
+//         (a plain SLCAN device: the host keeps to text);
+//   ... frames both ways (host -> firmware as compact records after "Y1") ...
 //   host: "C\r" (close), firmware: "\r".
 #pragma once
 
@@ -36,6 +38,16 @@ using fsmc::hal::linux_can::SlcanBus;
 [[nodiscard]] std::unique_ptr<SlcanBus> connectSlcan(const std::string& socketPath, ChildProcess& qemu,
                                                      const std::filesystem::path& log, Clock::time_point deadline);
 
+/// The UDP link (SerialLink::Udp): fsmc-pil's datagram socket on 127.0.0.1, connected to the
+/// port QEMU will bind (chosen free just before; QEMU is started with both ports).
+struct UdpLink {
+    std::unique_ptr<SlcanBus> bus;
+    int hostPort = 0;
+    int qemuPort = 0;
+};
+/// Throws PilError ("cannot set up the UDP serial link: REASON") when a socket call fails.
+[[nodiscard]] UdpLink makeUdpLink();
+
 /// Send "V\r" every 50 ms until the firmware answers with its version ("V1013\r"); returns the
 /// version text ("1013"; "?" for a bare "V\r"). Data frames that arrive meanwhile are dropped.
 /// Throws PilError when the line closes, QEMU ends, or `deadline` passes: "the firmware did not
@@ -51,6 +63,13 @@ using fsmc::hal::linux_can::SlcanBus;
 /// ..."), when the line closes or QEMU ends, or when interrupted.
 void commandWithAck(SlcanBus& bus, ChildProcess& qemu, const char* cmd, int timeoutMs,
                     const std::filesystem::path& log);
+
+/// Ask for compact frame records: send "Y1\r" and wait up to `timeoutMs` [ms]. True when the
+/// firmware answers "Y1" (then the bus sends its frames compact: setCompactFrames(true)); false
+/// when it answers anything else, OK or BEL (a plain SLCAN device; the bus stays text). Throws
+/// PilError as commandWithAck when it cannot be sent, on silence, when the line closes or QEMU
+/// ends, or when interrupted.
+bool negotiateCompact(SlcanBus& bus, ChildProcess& qemu, const std::filesystem::path& log, int timeoutMs = 2000);
 
 /// Open the CAN channel: "S8\r" (1 Mbit/s) then "O\r", each through commandWithAck.
 void openChannel(SlcanBus& bus, ChildProcess& qemu, const std::filesystem::path& log, int timeoutMs = 2000);

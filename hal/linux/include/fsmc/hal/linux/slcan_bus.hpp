@@ -13,6 +13,17 @@
 // are dropped and counted.
 //
 // Frames carry a receive time stamp: the host's CLOCK_REALTIME in µs when the line completed.
+//
+// A connected datagram socket (adopt(): QEMU's `-chardev udp`, which fsmc-pil uses) carries the
+// same byte stream in datagrams: each write goes out as one datagram of at most kMaxDatagram bytes,
+// reads take up to 64 waiting datagrams in one recvmmsg(), an empty datagram is not an end of
+// stream, and "connection refused" (nothing bound at the peer's port) counts as the peer closing
+// only after something came from it (before that, the peer is still starting).
+//
+// Two PIL link options, both off by default: setCompactFrames() sends data frames as the compact
+// binary records of can/slcan.hpp (only to a device that answered "Y1"), and setCorked() queues
+// frames without writing them until flush() (or receive(), waitReadable()), so the frames of one
+// step leave in one write.
 #pragma once
 
 #include "fsmc/can/slcan.hpp"
@@ -62,8 +73,9 @@ public:
     /// hang-up, and removes the link when destroyed. Two nodes on one machine, no adapter, no
     /// relay process. nullptr and one sentence in `error` on failure.
     [[nodiscard]] static std::unique_ptr<SlcanBus> createPty(const std::string& linkPath, std::string& error);
-    /// Take over an already open descriptor (a socketpair() end, an accepted connection); it is
-    /// made non-blocking and closed with the bus. `name` appears in messages. nullptr if fd < 0.
+    /// Take over an already open descriptor (a socketpair() end, an accepted connection, a
+    /// connected datagram socket); it is made non-blocking and closed with the bus. `name` appears
+    /// in messages. nullptr if fd < 0.
     [[nodiscard]] static std::unique_ptr<SlcanBus> adopt(int fd, std::string name);
 
     ~SlcanBus() override;
@@ -92,6 +104,19 @@ public:
     bool flush(int timeoutMs = 0) noexcept;
     [[nodiscard]] std::size_t pendingTxBytes() const noexcept { return txLen_ - txPos_; }
 
+    /// Data frames as compact binary records (can/slcan.hpp) instead of text lines. Only for a
+    /// device that answered "Y1" (fsmc's images); commands stay text.
+    void setCompactFrames(bool on) noexcept { compactFrames_ = on; }
+    [[nodiscard]] bool compactFrames() const noexcept { return compactFrames_; }
+    /// Corked: send() queues and writes only when the buffer has no room; flush(), receive() and
+    /// waitReadable() write it out (one write, one datagram, for the frames queued meanwhile).
+    void setCorked(bool on) noexcept { corked_ = on; }
+    [[nodiscard]] bool corked() const noexcept { return corked_; }
+    /// Whether the descriptor is a datagram socket (see the header).
+    [[nodiscard]] bool datagram() const noexcept { return datagram_; }
+    /// Largest datagram a write sends.
+    static constexpr std::size_t kMaxDatagram = 1024;
+
     /// Read and parse what is waiting without handing out frames: replies, acks and errors are
     /// taken in; data frames stay queued for receive(). Returns false when the read failed or the
     /// peer closed. (Parsing stops at the first complete data frame, which receive() returns.)
@@ -117,6 +142,8 @@ private:
     bool parseBuffered(CanFrame& frame) noexcept;
     /// Read once into the (empty) input buffer. 1: bytes, 0: would block, -1: error or hang-up.
     int readSome() noexcept;
+    /// readSome() of a datagram socket: the waiting datagrams, in order, into the input buffer.
+    int readDatagrams() noexcept;
     void noteReply() noexcept;
 
     int fd_ = -1;
@@ -124,6 +151,10 @@ private:
     std::string linkPath_;  ///< createPty(): the link removed on destruction
     std::string name_;
     bool isSocket_ = false;  ///< send(MSG_NOSIGNAL) instead of write(): no SIGPIPE on a closed peer
+    bool datagram_ = false;  ///< a SOCK_DGRAM socket (adopt)
+    bool heardPeer_ = false; ///< datagram: something came from the peer
+    bool compactFrames_ = false;
+    bool corked_ = false;
     BusCounters counters_{};
     SlcanCounters slcan_{};
     can::SlcanParser parser_{};
@@ -136,6 +167,7 @@ private:
     static constexpr std::size_t kTxBytes = 8192;
     static constexpr std::size_t kReplies = 16;
     std::array<char, kRxBytes> rx_{};
+    std::array<char, kRxBytes> rxSlots_{};  ///< readDatagrams(): one slot per datagram
     std::size_t rxLen_ = 0, rxPos_ = 0;
     std::array<char, kTxBytes> tx_{};
     std::size_t txLen_ = 0, txPos_ = 0;
