@@ -139,6 +139,7 @@ expect_error fsmc-pil "missing config file"     "nope"           --image "$tmp/f
 expect_error fsmc-pil "config is a directory"   "adir"           --image "$tmp/fake.elf" --config "$dir"
 expect_error fsmc-pil "image names no machine"  "names no QEMU machine" --image "$tmp/fake.elf" --out "$tmp/pil"
 expect_error fsmc-pil "unknown machine"         "--machine"      --image "$tmp/fake.elf" --machine lm3s6965evb
+expect_error fsmc-pil "unknown serial link"     "--serial-link"  --image "$tmp/fake.elf" --serial-link tcp
 expect_error fsmc-pil "no QEMU"                 "qemu"           --image "$tmp/fake.elf" --machine netduinoplus2 --qemu "$nope-qemu" --out "$tmp/pil"
 expect_error fsmc-pil "not an ELF"              "QEMU"           --image "$tmp/fake.elf" --machine netduino2 --out "$tmp/pil" --ready-timeout 5
 expect_error fsmc-pil "unwritable output"       "$ro"            --image "$tmp/fake.elf" --out "$ro"
