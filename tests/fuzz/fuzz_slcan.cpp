@@ -1,7 +1,8 @@
 // libFuzzer harness: arbitrary bytes -> SlcanParser::feed, one character at a time. Every parsed
 // data frame is re-formatted with formatSlcanFrame and must parse back to the same frame (and a
 // remote frame, with formatSlcanRemote, to the same ID and DLC). Event and counter bookkeeping
-// must stay consistent.
+// must stay consistent. An input whose first byte has its top bit set runs the parser with compact
+// records on (slcan.hpp); every data frame must also survive formatSlcanCompact and a compact parse.
 #include "fsmc/can/slcan.hpp"
 
 #include <cstddef>
@@ -35,6 +36,7 @@ SlcanParser::Event reparse(const char* line, std::size_t n, SlcanParser& p) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     SlcanParser parser;
+    parser.setCompact(size > 0 && (data[0] & 0x80u) != 0);
     std::uint64_t frames = 0, remotes = 0, errors = 0, commands = 0, acks = 0, nacks = 0;
     for (std::size_t i = 0; i < size; ++i) {
         const auto ev = parser.feed(static_cast<char>(data[i]));
@@ -55,6 +57,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                 if (!(again.frame() == f)) die("re-formatted frame parses to a different frame");
                 // A too-small buffer must be refused, not overrun.
                 if (fsmc::can::formatSlcanFrame(f, line, n - 1) != 0) die("formatSlcanFrame wrote into a short buffer");
+                std::uint8_t rec[fsmc::can::kSlcanMaxCompactRecord];
+                const std::size_t m = fsmc::can::formatSlcanCompact(f, rec, sizeof rec);
+                if (m == 0 || m != fsmc::can::slcanCompactLength(f)) die("formatSlcanCompact refused a parsed frame");
+                if (fsmc::can::formatSlcanCompact(f, rec, m - 1) != 0) die("formatSlcanCompact wrote into a short buffer");
+                SlcanParser compact;
+                compact.setCompact(true);
+                if (reparse(reinterpret_cast<const char*>(rec), m, compact) != SlcanParser::Event::Frame) {
+                    die("compact record does not parse");
+                }
+                if (!(compact.frame() == f)) die("compact record parses to a different frame");
                 break;
             }
             case SlcanParser::Event::Remote: {
