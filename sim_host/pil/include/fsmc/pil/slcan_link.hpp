@@ -39,7 +39,10 @@ using fsmc::hal::linux_can::SlcanBus;
                                                      const std::filesystem::path& log, Clock::time_point deadline);
 
 /// The UDP link (SerialLink::Udp): fsmc-pil's datagram socket on 127.0.0.1, connected to the
-/// port QEMU will bind (chosen free just before; QEMU is started with both ports).
+/// port QEMU will bind (chosen free just before; QEMU is started with both ports). Both ends are
+/// connected, so the kernel drops datagrams from any other port. Should another process take
+/// QEMU's port in the moment between, QEMU fails to bind and exits at start-up (a PilError naming
+/// its exit and console line); run again.
 struct UdpLink {
     std::unique_ptr<SlcanBus> bus;
     int hostPort = 0;
