@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <exception>
 #include <iterator>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,12 +68,23 @@ int main(int argc, char** argv) {
     app.add_flag("--text-frames", textFrames,
                  "Send the sensor frames as SLCAN text (do not ask the image for compact binary records)");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
+    fsmc::sim::ProgressMode progress = fsmc::sim::ProgressMode::Auto;
+    fsmc::sim::addProgressOption(app, progress);
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, kProg)) return *rc;
+    std::optional<fsmc::sim::ProgressLine> line;  // made at the first step, when the total is known
+    o.progress = [&](std::int64_t done, std::int64_t total) {
+        if (!line) line.emplace("fsmc-pil", "steps", static_cast<std::size_t>(total), progress);
+        line->update(static_cast<std::size_t>(done));
+    };
     o.udpLink = link == "udp";
     o.compactFrames = !textFrames;
 
     try {
         const fsmc::pil::PilReport r = fsmc::pil::runPil(o);
+        if (line) {
+            line->update(static_cast<std::size_t>(r.steps));
+            line->finish();
+        }
         if (!quiet) {
             std::printf("fsmc-pil: %s in QEMU%s, %lld steps in %.2f s wall (%.2f simulated s per wall s), "
                         "commands applied %llu, rejected %llu; firmware%s -> %s\n",

@@ -48,7 +48,12 @@ case "$what" in
     if [ "$got" = "$want" ]; then ok "$board Q16 command stream = the host's recorded hash $want"; else bad "hash $got != $want"; fi
     ;;
   float)
-    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-float.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil float"
+    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-float.elf" --no-noise --out "$tmp/pil" 2>"$tmp/pil.err" || bad "fsmc-pil float"
+    if grep -q "steps/s" "$tmp/pil.err"; then bad "progress in a file (stderr is not a terminal)"; else ok "no progress line when stderr is a file"; fi
+    # On a terminal (script(1) gives it one) the run shows its progress, the last state ending the line.
+    script -qec "'$bin/fsmc-pil' --reply-timeout-ms 60000 --image '$fw/fsmc-fw-float.elf' --no-noise --duration 0.3 --out '$tmp/tty' -q" \
+      /dev/null >"$tmp/tty.log" </dev/null || bad "fsmc-pil on a terminal"
+    if grep -q "fsmc-pil: 300/300 steps, .* steps/s, done in" "$tmp/tty.log"; then ok "progress on a terminal"; else bad "no progress on a terminal: $(head -c 300 "$tmp/tty.log")"; fi
     "$bin/fsmc-sil" -q --no-noise --transport can --out "$tmp/host" || bad "host float run"
     if /usr/bin/python3 - "$tmp/pil/trajectory.csv" "$tmp/host/trajectory.csv" <<'PY'
 import csv, sys

@@ -119,6 +119,7 @@ PilReport runPil(const PilOptions& o) {
         [&](std::int64_t k) {
             checkStop();
             checkBudget("at step " + std::to_string(k) + " of " + std::to_string(n));
+            if (o.progress) o.progress(k, n);
             failuresBefore = vehicle.counters().sendFailures;
         },
         [&](std::int64_t k) {

@@ -18,6 +18,7 @@
 #include "fsmc/sim/config_json.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -36,6 +37,8 @@ struct PilOptions {
     int replyTimeoutMs = 5000;            ///< a step's command [ms]
     bool udpLink = true;                  ///< USART1 over UDP (qemu.hpp), else a UNIX-domain socket
     bool compactFrames = true;            ///< ask the image for compact frame records ("Y1")
+    /// Called before each lock-step with the steps done and the run's total (progress display).
+    std::function<void(std::int64_t done, std::int64_t total)> progress;
 };
 
 /// What the run did, for the program's one line.
