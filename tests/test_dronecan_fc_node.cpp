@@ -82,9 +82,9 @@ public:
     bool erased = false;
 };
 
-template <class T>
+template <class T, class Law = control::FuzzySmc<T>>
 struct Rig {
-    using C = control::FuzzySmc<T>;
+    using C = Law;
     hal::host::SimClock clock;
     hal::host::VirtualCanNetwork net{&clock};
     hal::CanBus& fcPort = *net.attach();
@@ -164,8 +164,8 @@ TEST(DronecanFcNode, GetSetVectorWritesLambda) {
     EXPECT_EQ(rig.tool.got[0].transferId, 2);
 }
 
-template <class T>
-dc::ParamGetSet::Response getSet(Rig<T>& rig, std::string_view name, dc::ParamValue v, std::uint16_t index = 0) {
+template <class T, class Law>
+dc::ParamGetSet::Response getSet(Rig<T, Law>& rig, std::string_view name, dc::ParamValue v, std::uint16_t index = 0) {
     dc::ParamGetSet::Request q{};
     q.index = index;
     q.value = v;
@@ -219,6 +219,32 @@ TEST(DronecanFcNode, ParamsReadWriteRefuse) {
     EXPECT_EQ(c.paramWritesRefused, 5u);
     EXPECT_EQ(c.paramUnknown, 2u);
     EXPECT_EQ(c.paramReads, 1u);  // by index; the past-the-end one is unknown
+}
+
+// A node serves the parameters of the law it flies: the PID's (fsmc.pid.*, the table's last
+// group) only when it flies the PID, at the table's own indices.
+TEST(DronecanFcNode, ServesThePidsParametersOnlyWhenItFliesThePid) {
+    static_assert(node::kServedParams<control::ControllerKind::Fsmc>.size() == node::kPidParamsFirst);
+    static_assert(node::kServedParams<control::ControllerKind::Pid>.size() == node::kParams.size());
+    Rig<float> fsmcNode;
+    auto r = getSet(fsmcNode, "fsmc.pid.rate_p_x", dc::ParamValue::empty());
+    EXPECT_TRUE(r.name.empty());  // unknown here
+    r = getSet(fsmcNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst - 1));
+    EXPECT_EQ(dc::textView(r.name), node::kParams[node::kPidParamsFirst - 1].name);
+    r = getSet(fsmcNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
+    EXPECT_TRUE(r.name.empty());
+    EXPECT_EQ(fsmcNode.fc.counters().paramUnknown, 2u);
+
+    Rig<float, control::CascadedPid<float>> pidNode;
+    r = getSet(pidNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
+    EXPECT_EQ(dc::textView(r.name), "fsmc.pid.attitude_p_x");
+    EXPECT_EQ(r.value, dc::ParamValue::real(6.5f));
+    r = getSet(pidNode, "fsmc.pid.rate_p_z", dc::ParamValue::real(5.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::real(5.0f));
+    EXPECT_EQ(pidNode.fc.config().controller.pid.rateP[2], 5.0);
+    // The FSMC's parameters stay readable on a PID node (one table, one index for every node).
+    r = getSet(pidNode, "", dc::ParamValue::empty(), 6);
+    EXPECT_EQ(dc::textView(r.name), "fsmc.delta");
 }
 
 // An integer written to an integer parameter is range-checked before it is converted to the

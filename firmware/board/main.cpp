@@ -316,7 +316,7 @@ constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
     static RamBus bus;
     static TickClock clock;
     static Controller ctl = control::makeController<Controller>(cfg.controller);
-    static node::RangeCheckHooks hooks;
+    static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
     static node::DronecanFcNode<Controller> fc(cfg, bus, clock, ctl, hooks);
     const auto periodUs = static_cast<std::uint32_t>(node::fcNodeConfig(cfg).periodNs / 1000u);
     for (std::uint32_t k = 0; k < 600; ++k) {
@@ -410,7 +410,7 @@ extern "C" int appMain() {
     const node::FcNodeConfig nodeConfig = node::fcNodeConfig(fcConfig);
 #if FSMC_FW_DRONECAN
     // The board has no parameter storage: SAVE and ERASE answer ok = false (docs/dronecan.md).
-    static node::RangeCheckHooks hooks;
+    static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
     static const node::NodeIdentity identity = boardIdentity();
     static node::DronecanFcNode<Controller> fc(fcConfig, bus, clock, ctl, hooks, identity);
 #else

@@ -212,6 +212,13 @@ template <class T, ControllerKind K>
 using ControllerOf = std::conditional_t<K == ControllerKind::Pid, CascadedPid<T>,
                                         std::conditional_t<K == ControllerKind::Smc, Smc<T>, FuzzySmc<T>>>;
 
+/// The kind of a controller type (ControllerOf's inverse).
+template <class C>
+inline constexpr ControllerKind kKindOf =
+    std::is_same_v<C, CascadedPid<typename C::Scalar>> ? ControllerKind::Pid
+    : std::is_same_v<C, Smc<typename C::Scalar>>       ? ControllerKind::Smc
+                                                        : ControllerKind::Fsmc;
+
 /// Calls f(controller) with the controller the configuration's kind names, in scalar T; returns
 /// what f returns (both branches must return the same type).
 template <class T, class F>

@@ -59,9 +59,10 @@ protected:
 /// The board's hooks: a write must keep every parameter in its range; the board has no parameter
 /// storage, so SAVE and ERASE answer "not done" (ok = false) and a reset returns to the
 /// compiled-in configuration (firmware/board/board_config.hpp).
+template <control::ControllerKind Kind>
 class RangeCheckHooks final : public ParamHooks {
 public:
-    bool accept(const FcConfig& c) noexcept override { return paramsInRange(c); }
+    bool accept(const FcConfig& c) noexcept override { return paramsInRange(c, kServedParams<Kind>); }
     bool save(const FcConfig&) noexcept override { return false; }
     bool erase() noexcept override { return false; }
 };
@@ -109,6 +110,8 @@ template <class Controller>
 class DronecanFcNode {
 public:
     using T = typename Controller::Scalar;
+    /// The parameters this node serves: those of the law it flies (fc_params.hpp).
+    static constexpr const auto& kServed = kServedParams<control::kKindOf<Controller>>;
     static constexpr std::uint8_t kCommandPriority = 8;  ///< actuator and ESC commands (high)
     static constexpr std::uint8_t kStatusPriority = 16;  ///< NodeStatus (medium)
 
@@ -368,13 +371,13 @@ private:
     dronecan::ParamGetSet::Response getSet(const dronecan::ParamGetSet::Request& q) noexcept {
         dronecan::ParamGetSet::Response r{};
         const std::optional<std::size_t> index =
-            q.name.empty() ? (q.index < kParams.size() ? std::optional<std::size_t>(q.index) : std::nullopt)
-                           : findParam(dronecan::textView(q.name));
+            q.name.empty() ? (q.index < kServed.size() ? std::optional<std::size_t>(q.index) : std::nullopt)
+                           : findParamIn(kServed, dronecan::textView(q.name));
         if (!index) {
             ++counters_.paramUnknown;
             return r;  // empty value, empty name: no such parameter
         }
-        const ParamInfo& p = kParams[*index];
+        const ParamInfo& p = kServed[*index];
         if (q.value.tag == dronecan::ParamValue::Tag::Empty) {
             ++counters_.paramReads;
         } else {

@@ -154,13 +154,45 @@ inline constexpr std::array kParams{
     return std::nullopt;
 }
 
-/// Every parameter of `c` in its range (the check the board applies to a write; the host applies
-/// config.json's whole validation, which includes these ranges).
-[[nodiscard]] inline bool paramsInRange(const FcConfig& c) noexcept {
-    for (const ParamInfo& p : kParams) {
+/// The first of the PID's parameters (fsmc.pid.*, the table's last group).
+inline constexpr std::size_t kPidParamsFirst = *findParam("fsmc.pid.attitude_p_x");
+
+/// The table's first N entries, as a table of their own.
+template <std::size_t N>
+[[nodiscard]] constexpr std::array<ParamInfo, N> firstParams() noexcept {
+    static_assert(N <= kParams.size());
+    std::array<ParamInfo, N> t{};
+    for (std::size_t i = 0; i < N; ++i) t[i] = kParams[i];
+    return t;
+}
+
+/// The parameters a node flying a law of `Kind` serves: every one for the PID; without the
+/// PID's (they would act on no law) for the FSMC and the SMC. The indices are the table's, so a
+/// tool's index means the same parameter on every node; the board links only this table.
+template <control::ControllerKind Kind>
+inline constexpr auto kServedParams = firstParams<Kind == control::ControllerKind::Pid ? kParams.size() : kPidParamsFirst>();
+
+/// The index of the parameter `name` in `table`, or nullopt.
+template <std::size_t N>
+[[nodiscard]] constexpr std::optional<std::size_t> findParamIn(const std::array<ParamInfo, N>& table,
+                                                               std::string_view name) noexcept {
+    for (std::size_t i = 0; i < N; ++i) {
+        if (table[i].name == name) return i;
+    }
+    return std::nullopt;
+}
+
+/// Every parameter of `table` in its range in `c`, and the mixer's cross rules.
+template <std::size_t N>
+[[nodiscard]] bool paramsInRange(const FcConfig& c, const std::array<ParamInfo, N>& table) noexcept {
+    for (const ParamInfo& p : table) {
         if (!p.range.contains(p.get(c))) return false;
     }
     return control::checkMixerConfig(c.mixer) == control::MixerCheck::Ok;
 }
+
+/// Every parameter of `c` in its range (the check the board applies to a write; the host applies
+/// config.json's whole validation, which includes these ranges).
+[[nodiscard]] inline bool paramsInRange(const FcConfig& c) noexcept { return paramsInRange(c, kParams); }
 
 }  // namespace fsmc::node
