@@ -84,9 +84,11 @@ TEST(ControllerConfig, MakeControllerConvertsOnceAndSetsTheTarget) {
     using fixed::Q16;
     const control::ControllerConfig c{};
     const auto q = control::makeController<control::FuzzySmc<Q16>>(c);
-    // Derived constants are rounded once from double: 1/dt = 1000 exactly, not 1/Q16(0.001) = 992.9.
+    // Derived constants are rounded once from double: the Sdot filter's 1/(tau + dt) = 1/0.021 =
+    // 47.619 (raw 3120762), not 1/(Q16(0.02) + Q16(0.001)) = 47.59 (raw 3119076).
     const auto d = control::smcDerived<Q16>(c);
-    EXPECT_EQ(d.invDt.raw(), 1000 * 65536);
+    EXPECT_EQ(d.sdotGain.raw(), 3120762);
+    EXPECT_EQ(d.sdotKeep.raw(), 62415);  // 0.02 / 0.021 = 0.952381
     EXPECT_EQ(q.target()(2).raw(), Q16(1.2).raw());
     EXPECT_EQ(q.params().inertia(0).raw(), Q16(0.0144).raw());
     const auto s = control::makeController<control::Smc<float>>(c);

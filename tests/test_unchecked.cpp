@@ -11,9 +11,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <string>
 
 namespace {
 
@@ -164,11 +168,16 @@ TEST(SharedTrig, SinCosSecEqualSinCosAndSecBitForBit) {
     }
 }
 
-TEST(SharedTerms, TheUpdatesMomentEqualsSlidingModeMomentBitForBit) {
+TEST(SharedTerms, TheUpdatesMomentAgreesWithSlidingModeMoment) {
+    // The update's path (slidingModeMomentFromTerms: Mdot omega from the Euler rates, seven
+    // multiplications) and the general form (slidingModeMoment: Mdot omega from omega, nine) are
+    // the same in exact arithmetic and round differently. Measured: at most 1 LSB of a moment
+    // (1.53e-5 N m) over these 20,000 states; the bound allows 4.
     std::mt19937_64 g(5);
     std::uniform_real_distribution<double> ang(-3, 3), pitch(-1.5, 1.5), rate(-20, 20), eta(0, 6);
     const auto p = lawParams<Q16>(control::Switching::Tanh, 1.3962634015954636);
     const Q16 gain = control::tanhGain(p);
+    double worst = 0;
     for (int i = 0; i < 20000; ++i) {
         const V3q euler(Q16(ang(g)), Q16(pitch(g)), Q16(ang(g)));
         const V3q omega(Q16(rate(g)), Q16(rate(g)), Q16(rate(g)));
@@ -178,9 +187,14 @@ TEST(SharedTerms, TheUpdatesMomentEqualsSlidingModeMomentBitForBit) {
         const auto terms = control::eulerRateTerms(k, omega);
         const V3q a = control::slidingModeMoment(p, gain, k, omega, terms.eulerDot, s, e);
         const V3q b = control::slidingModeMomentFromTerms(p, gain, k, omega, terms.eulerDot, terms.a, s, e,
-                                                          control::gyroscopicCoefficients(p));
-        for (int j = 0; j < 3; ++j) ASSERT_EQ(a(j).raw(), b(j).raw()) << i;
+                                                          control::momentCoefficients(p));
+        for (int j = 0; j < 3; ++j) {
+            worst = std::max(worst, std::abs(static_cast<double>(a(j)) - static_cast<double>(b(j))));
+        }
     }
+    RecordProperty("worst_difference_Nm", std::to_string(worst));
+    std::printf("worst difference %.3g N m\n", worst);
+    EXPECT_LE(worst, 4.0 / 65536.0);
 }
 
 }  // namespace

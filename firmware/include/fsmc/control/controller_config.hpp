@@ -71,7 +71,7 @@ template <class T>
 template <class T>
 [[nodiscard]] SmcDerived<T> smcDerived(const ControllerConfig& c) noexcept {
     const SmcDerived<double> d = deriveConstants(smcParams<double>(c));
-    return {static_cast<T>(d.invDt), static_cast<T>(d.sdotAlpha), static_cast<T>(d.tanhGain)};
+    return {static_cast<T>(d.sdotKeep), static_cast<T>(d.sdotGain), static_cast<T>(d.tanhGain)};
 }
 
 template <class T>

@@ -64,44 +64,73 @@ struct FuzzyAxisResult {
     std::array<T, kRuleCount> xi;
 };
 
+/// The input x / 8 in the unit universe, x = g * v limited to [-8, 8] first: with the gain's
+/// eighth g / 8 folded in, one multiplication, u = min(|(g / 8) v|, 1) and its sign.
+template <class T>
+struct UnitInput {
+    T u;       ///< |x| / 8 in [0, 1]: the membership of P (x >= 0) or N (x < 0)
+    bool neg;  ///< x < 0
+};
+
+template <class T>
+[[nodiscard]] UnitInput<T> unitInput(T gainEighth, T v) noexcept {
+    using math::subUnchecked;
+    constexpr T zero(0), one(1);
+    const T x = gainEighth * v;  // checked: a rate times a gain
+    const bool neg = x < zero;
+    // -x for x in [-1, 0) is exact and in range (docs/q-format.md, range analysis).
+    const T u = neg ? (x < T(-one) ? one : subUnchecked(zero, x)) : (one < x ? one : x);
+    return {u, neg};
+}
+
 template <class T>
 class FuzzyBound {
 public:
     using Scalar = T;
-    explicit FuzzyBound(const FuzzyParams<T>& p) noexcept : p_(p) {}
+    explicit FuzzyBound(const FuzzyParams<T>& p) noexcept
+        : p_(p), sGainEighth_(eighthOf(p.sGain)), sdotGainEighth_(eighthOf(p.sdotGain)) {}
 
-    /// eta_i >= 0 for axis i (0..2) from S_i and Sdot_i.
+    /// eta_i >= 0 for axis i (0..2) from S_i and Sdot_i, and every rule's normalised strength.
+    /// Memberships in the unit universe (x / 8, the gain's eighth folded in); eta bit for bit
+    /// evaluateEta below (the product conjunction's sum factored by rows, in the same order).
     [[nodiscard]] FuzzyAxisResult<T> evaluateAxis(std::size_t axis, T s, T sdot) const noexcept {
-        const T lim(8);
-        const T xs = math::clamp(T(p_.sGain(static_cast<Eigen::Index>(axis)) * s), T(-lim), lim);
-        const T xd = math::clamp(T(p_.sdotGain(static_cast<Eigen::Index>(axis)) * sdot), T(-lim), lim);
-        const Memberships<T> ms = triangularMemberships(xs);
-        const Memberships<T> md = triangularMemberships(xd);
-        const std::array<T, 3> rowS{ms.p, ms.z, ms.n};
-        const std::array<T, 3> colD{md.p, md.z, md.n};
+        using math::addUnchecked;
+        using math::mulUnchecked;
+        using math::subUnchecked;
+        const auto ax = static_cast<Eigen::Index>(axis);
+        constexpr T zero(0), one(1);
+        const UnitInput<T> is = unitInput(sGainEighth_(ax), s);
+        const UnitInput<T> id = unitInput(sdotGainEighth_(ax), sdot);
+        // Rows S = P, Z, N; columns Sdot = P, Z, N.
+        const std::array<T, 3> rowS{is.neg ? zero : is.u, subUnchecked(one, is.u), is.neg ? is.u : zero};
+        const std::array<T, 3> colD{id.neg ? zero : id.u, subUnchecked(one, id.u), id.neg ? id.u : zero};
 
         FuzzyAxisResult<T> r{};
         T sum(0), weighted(0);
-        const T zero(0);
         for (std::size_t i = 0; i < 3; ++i) {
             // A partition fires at most two sets per input: skip the rules of a silent row/column
             // (their strength is 0 under both conjunctions), four rules instead of nine.
             if (!(zero < rowS[i])) continue;
+            T row(0);
             for (std::size_t j = 0; j < 3; ++j) {
                 if (!(zero < colD[j])) continue;
                 const std::size_t k = ruleIndex(i, j);
                 // Unchecked: memberships are in [0, 1], so mu is in [0, 1], |mu c| <= |c|, and the
-                // strengths of at most 4 fired rules sum to at most 4. The weighted sum stays
-                // checked (the centres may be any representable value).
-                using math::addUnchecked;
-                using math::mulUnchecked;
+                // strengths of at most 4 fired rules sum to at most 4. The sums of products with
+                // the centres stay checked (the centres may be any representable value).
                 const T mu = (p_.conjunction == Conjunction::Product)
                                  ? mulUnchecked(rowS[i], colD[j])
                                  : (rowS[i] < colD[j] ? rowS[i] : colD[j]);
                 r.xi[k] = mu;
                 sum = addUnchecked(sum, mu);
-                weighted += mulUnchecked(mu, p_.centres[k]);
+                if (p_.conjunction == Conjunction::Product) {
+                    row += mulUnchecked(colD[j], p_.centres[k]);
+                } else {
+                    weighted += mulUnchecked(mu, p_.centres[k]);
+                }
             }
+            // Product: sum_ij r_i d_j c_ij = sum_i r_i (sum_j d_j c_ij), |r_i| <= 1.
+            if (p_.conjunction == Conjunction::Product) weighted += mulUnchecked(rowS[i], row);
         }
         using std::abs;
         if (p_.conjunction == Conjunction::Product) {
@@ -116,43 +145,44 @@ public:
     }
 
     /// eta alone, bit for bit evaluateAxis(axis, s, sdot).eta, with the work of the rules that can
-    /// fire only: on [-8, 8] a triangular partition fires the pair (P, Z) for x >= 0 and (Z, N)
-    /// for x < 0, with memberships u = |x| / 8 (P or N) and 1 - u (Z), one multiplication per
-    /// input. The four rules of the two pairs are visited in evaluateAxis's order; a rule that
-    /// evaluateAxis skips (strength 0) adds exactly 0 here, so the sums are the same.
+    /// fire only: on the unit universe a triangular partition fires the pair (P, Z) for x >= 0 and
+    /// (Z, N) for x < 0, with memberships u = |x| / 8 (P or N) and 1 - u (Z). With the product
+    /// conjunction the sum is factored by rows, eta = |r1 (d1 c11 + d2 c12) + r2 (d1 c21 + d2 c22)|:
+    /// six multiplications and three additions for the four rules. A rule that evaluateAxis skips
+    /// (strength 0) adds exactly 0 here, so the sums are the same.
     [[nodiscard]] T evaluateEta(std::size_t axis, T s, T sdot) const noexcept {
         using std::abs;
         using math::addUnchecked;
         using math::mulUnchecked;
         using math::subUnchecked;
-        const T lim(8);
-        constexpr T zero(0), one(1), eighth(0.125f);
-        const T xs = math::clamp(T(p_.sGain(static_cast<Eigen::Index>(axis)) * s), T(-lim), lim);
-        const T xd = math::clamp(T(p_.sdotGain(static_cast<Eigen::Index>(axis)) * sdot), T(-lim), lim);
-        // |x| <= 8: u in [0, 1], 1 - u in [0, 1] (range analysis, docs/q-format.md).
-        const T us = mulUnchecked(abs(xs), eighth);
-        const T ud = mulUnchecked(abs(xd), eighth);
-        const bool negS = xs < zero;
-        const bool negD = xd < zero;
+        const auto ax = static_cast<Eigen::Index>(axis);
+        constexpr T one(1);
+        const UnitInput<T> is = unitInput(sGainEighth_(ax), s);
+        const UnitInput<T> id = unitInput(sdotGainEighth_(ax), sdot);
         // Rows S = P, Z, N (0, 1, 2) and columns Sdot = P, Z, N: the fired pair's first index and
-        // the memberships of the pair in index order.
-        const std::size_t i0 = negS ? 1 : 0;
-        const std::size_t j0 = negD ? 1 : 0;
-        const T zs = subUnchecked(one, us);
-        const T zd = subUnchecked(one, ud);
-        const std::array<T, 2> rowS{negS ? zs : us, negS ? us : zs};
-        const std::array<T, 2> colD{negD ? zd : ud, negD ? ud : zd};
+        // the memberships of the pair in index order. u in [0, 1], 1 - u in [0, 1].
+        const std::size_t i0 = is.neg ? 1 : 0;
+        const std::size_t j0 = id.neg ? 1 : 0;
+        const T zs = subUnchecked(one, is.u);
+        const T zd = subUnchecked(one, id.u);
+        const std::array<T, 2> rowS{is.neg ? zs : is.u, is.neg ? is.u : zs};
+        const std::array<T, 2> colD{id.neg ? zd : id.u, id.neg ? id.u : zd};
+        const std::size_t k0 = ruleIndex(i0, j0);
+        const auto& c = p_.centres;
+        if (p_.conjunction == Conjunction::Product) {
+            // Unchecked: |d c| <= |c| and |r x| <= |x| (memberships in [0, 1]); the sums checked.
+            const T row0 = mulUnchecked(colD[0], c[k0]) + mulUnchecked(colD[1], c[k0 + 1]);
+            const T row1 = mulUnchecked(colD[0], c[k0 + 3]) + mulUnchecked(colD[1], c[k0 + 4]);
+            return abs(T(mulUnchecked(rowS[0], row0) + mulUnchecked(rowS[1], row1)));
+        }
         T sum(0), weighted(0);
         for (std::size_t i = 0; i < 2; ++i) {
             for (std::size_t j = 0; j < 2; ++j) {
-                const T mu = (p_.conjunction == Conjunction::Product)
-                                 ? mulUnchecked(rowS[i], colD[j])
-                                 : (rowS[i] < colD[j] ? rowS[i] : colD[j]);
+                const T mu = rowS[i] < colD[j] ? rowS[i] : colD[j];
                 sum = addUnchecked(sum, mu);
-                weighted += mulUnchecked(mu, p_.centres[ruleIndex(i0 + i, j0 + j)]);
+                weighted += mulUnchecked(mu, c[k0 + ruleIndex(i, j)]);
             }
         }
-        if (p_.conjunction == Conjunction::Product) return abs(weighted);
         return abs(T(weighted / sum));
     }
 
@@ -165,7 +195,16 @@ public:
     [[nodiscard]] const FuzzyParams<T>& params() const noexcept { return p_; }
 
 private:
+    /// g / 8 for each axis (exact in binary floating point; rounded once in Q16: |g / 8| <= 4096).
+    static Vec3<T> eighthOf(const Vec3<T>& g) noexcept {
+        using math::mulUnchecked;
+        constexpr T eighth(0.125f);
+        return Vec3<T>(mulUnchecked(g(0), eighth), mulUnchecked(g(1), eighth), mulUnchecked(g(2), eighth));
+    }
+
     FuzzyParams<T> p_;
+    Vec3<T> sGainEighth_;
+    Vec3<T> sdotGainEighth_;
 };
 
 /// The comparison controller's bound: a constant eta_i (the paper uses 0.05).

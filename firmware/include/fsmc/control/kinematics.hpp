@@ -60,13 +60,28 @@ template <class T>
 }
 
 /// M^-1(Theta) * v in closed form (no inversion):
-/// [1 0 -sin(th); 0 cos(ph) sin(ph)cos(th); 0 -sin(ph) cos(ph)cos(th)] * v.
+/// [1 0 -sin(th); 0 cos(ph) sin(ph)cos(th); 0 -sin(ph) cos(ph)cos(th)] * v, with cos(th) v3 formed
+/// once and shared by the second and third rows (six multiplications).
 template <class T>
 [[nodiscard]] Vec3<T> inverseEulerRates(const AttitudeTrig<T>& k, const Vec3<T>& v) noexcept {
-    using math::mulUnchecked;  // a product of two sines/cosines is in [-1, 1]
-    return Vec3<T>(v(0) - k.sinTheta * v(2),
-                   k.cosPhi * v(1) + mulUnchecked(k.sinPhi, k.cosTheta) * v(2),
-                   mulUnchecked(k.cosPhi, k.cosTheta) * v(2) - k.sinPhi * v(1));
+    using math::mulUnchecked;
+    // 0 < cos(th) <= 1 (|th| <= pitchLimit < pi/2): |cos(th) v3| <= |v3|, in range for any v3
+    // (docs/q-format.md, range analysis). The products with sin(ph), cos(ph) stay checked: a
+    // factor of exactly -1 times -32768 would not fit.
+    const T c3 = mulUnchecked(k.cosTheta, v(2));
+    return Vec3<T>(v(0) - k.sinTheta * v(2), k.cosPhi * v(1) + k.sinPhi * c3, k.cosPhi * c3 - k.sinPhi * v(1));
+}
+
+/// Mdot(Theta) * omega from the Euler rates of the same omega (eulerDot = eulerRates(k, omega)) and
+/// a = Q sin(phi) + R cos(phi): with theta_dot = b = Q cos(phi) - R sin(phi) and psi_dot = a sec(th),
+///   ( th_dot (phi_dot tan(th) + psi_dot sec(th)),  -phi_dot a,  th_dot (phi_dot sec(th) + psi_dot tan(th)) ),
+/// seven multiplications and two additions (the general form below needs nine and three). The same
+/// values as mDotOmega(k, eulerDot, omega) in exact arithmetic; the roundings differ.
+template <class T>
+[[nodiscard]] Vec3<T> mDotOmegaFromRates(const AttitudeTrig<T>& k, const Vec3<T>& eulerDot, T a) noexcept {
+    const T phiDot = eulerDot(0), thetaDot = eulerDot(1), psiDot = eulerDot(2);
+    return Vec3<T>(thetaDot * (phiDot * k.tanTheta + psiDot * k.secTheta), -(phiDot * a),
+                   thetaDot * (phiDot * k.secTheta + psiDot * k.tanTheta));
 }
 
 /// Mdot(Theta) * omega, with a = Q sin(phi) + R cos(phi), b = Q cos(phi) - R sin(phi):

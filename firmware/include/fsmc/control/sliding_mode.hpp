@@ -43,18 +43,19 @@ struct SmcOutput {
 };
 
 /// Constants an update uses, derived once from SmcParams. A narrow scalar should get them
-/// computed in a wide one and converted (deriveConstants<double> then cast), so that 1/dt is not
-/// the reciprocal of an already rounded dt.
+/// computed in a wide one and converted (deriveConstants<double> then cast), so that the filter's
+/// gain 1/(tau + dt) is not computed from an already rounded dt.
 template <class T>
 struct SmcDerived {
-    T invDt;      ///< 1 / dt [1/s]
-    T sdotAlpha;  ///< dt / (tau + dt): the low-pass's step gain
+    T sdotKeep;   ///< tau / (tau + dt) = 1 - alpha: the low-pass's weight of the previous Sdot
+    T sdotGain;   ///< 1 / (tau + dt) = alpha / dt: its weight of the new difference dS [1/s]
     T tanhGain;   ///< 5 / delta [s/rad]
 };
 
 template <class T>
 [[nodiscard]] SmcDerived<T> deriveConstants(const SmcParams<T>& p) noexcept {
-    return {T(1) / p.dt, p.dt / (p.sdotFilterTau + p.dt), T(5) / p.delta};
+    const T sum = p.sdotFilterTau + p.dt;
+    return {p.sdotFilterTau / sum, T(1) / sum, T(5) / p.delta};
 }
 
 /// Gain of the tanh switching function, 5 / delta.
@@ -70,67 +71,82 @@ template <class T>
     return Vec3<T>(p.inertia(1) - p.inertia(2), p.inertia(2) - p.inertia(0), p.inertia(0) - p.inertia(1));
 }
 
-/// The law from the terms an update has already computed: a = Q sin(phi) + R cos(phi) (eulerRateTerms)
-/// and the gyroscopic coefficients (gyroscopicCoefficients). Bit for bit slidingModeMoment below.
+/// The constants of the moment equation: -J (the law's sign folded into the inertia, exact) and
+/// the gyroscopic coefficients.
+template <class T>
+struct MomentCoefficients {
+    Vec3<T> negInertia;  ///< -Jx, -Jy, -Jz
+    Vec3<T> gyro;        ///< Jy - Jz, Jz - Jx, Jx - Jy
+};
+
+template <class T>
+[[nodiscard]] MomentCoefficients<T> momentCoefficients(const SmcParams<T>& p) noexcept {
+    return {Vec3<T>(-p.inertia(0), -p.inertia(1), -p.inertia(2)), gyroscopicCoefficients(p)};
+}
+
+/// The law from Mdot omega: w_dot_c = -M^-1 u with u = Mdot w + Lambda Theta_dot + (eta + eps) o
+/// switch(S), and the moments (-J) o (M^-1 u) - gyroscopic terms: the minus sign rides on the
+/// constant -J, so no negation is computed.
+template <class T>
+[[nodiscard]] Vec3<T> slidingModeMomentFromMdot(const SmcParams<T>& p, T tanhGainValue,
+                                                const AttitudeTrig<T>& k, const Vec3<T>& omega,
+                                                const Vec3<T>& eulerDot, const Vec3<T>& md,
+                                                const Vec3<T>& s, const Vec3<T>& eta,
+                                                const MomentCoefficients<T>& c) noexcept {
+    using std::tanh;
+    using math::mulUnchecked;
+    Vec3<T> u;
+    for (Eigen::Index i = 0; i < 3; ++i) {
+        const T sw = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
+        // eta >= 0, eps > 0: eta + eps in [0, max] (checked), |sw| <= 1, so the product is in range.
+        u(i) = md(i) + p.lambda(i) * eulerDot(i) + mulUnchecked(T(eta(i) + p.epsilon(i)), sw);
+    }
+    const Vec3<T> w = inverseEulerRates(k, u);  // = -w_dot_c
+    const Vec3<T>& nj = c.negInertia;
+    const Vec3<T>& g = c.gyro;
+    return Vec3<T>(nj(0) * w(0) - g(0) * omega(1) * omega(2), nj(1) * w(1) - g(1) * omega(2) * omega(0),
+                   nj(2) * w(2) - g(2) * omega(0) * omega(1));
+}
+
+/// The law from the terms an update has already computed: eulerDot = eulerRates(k, omega) and
+/// a = Q sin(phi) + R cos(phi) (eulerRateTerms), with Mdot omega in its shortest form
+/// (mDotOmegaFromRates). The same moments as slidingModeMoment below in exact arithmetic.
 template <class T>
 [[nodiscard]] Vec3<T> slidingModeMomentFromTerms(const SmcParams<T>& p, T tanhGainValue,
                                                  const AttitudeTrig<T>& k, const Vec3<T>& omega,
                                                  const Vec3<T>& eulerDot, T a, const Vec3<T>& s,
-                                                 const Vec3<T>& eta, const Vec3<T>& gyro) noexcept {
-    using std::tanh;
-    using math::mulUnchecked;
-    const Vec3<T> md = mDotOmega(k, eulerDot, a, eulerDot(1));
-    Vec3<T> wdotInput;
-    for (Eigen::Index i = 0; i < 3; ++i) {
-        const T sw = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
-        // eta >= 0, eps > 0: eta + eps in [0, max] (checked), |sw| <= 1, so the product is in range.
-        wdotInput(i) = -md(i) - p.lambda(i) * eulerDot(i) - mulUnchecked(T(eta(i) + p.epsilon(i)), sw);
-    }
-    const Vec3<T> wdot = inverseEulerRates(k, wdotInput);
-    const T& jx = p.inertia(0);
-    const T& jy = p.inertia(1);
-    const T& jz = p.inertia(2);
-    return Vec3<T>(jx * wdot(0) - gyro(0) * omega(1) * omega(2),
-                   jy * wdot(1) - gyro(1) * omega(2) * omega(0),
-                   jz * wdot(2) - gyro(2) * omega(0) * omega(1));
+                                                 const Vec3<T>& eta, const MomentCoefficients<T>& c) noexcept {
+    return slidingModeMomentFromMdot(p, tanhGainValue, k, omega, eulerDot, mDotOmegaFromRates(k, eulerDot, a), s,
+                                     eta, c);
 }
 
-/// The law itself: moments from the attitude terms, S and the bound. `tanhGainValue` is
-/// tanhGain(p). Exposed separately so tests can compare it with the paper's C^-1(-A - B) form.
+/// The law itself: moments from the attitude terms, S and the bound, for any eulerDot (Mdot omega
+/// in its general form). `tanhGainValue` is tanhGain(p). Exposed separately so tests can compare
+/// it with the paper's C^-1(-A - B) form.
 template <class T>
 [[nodiscard]] Vec3<T> slidingModeMoment(const SmcParams<T>& p, T tanhGainValue,
                                         const AttitudeTrig<T>& k, const Vec3<T>& omega,
                                         const Vec3<T>& eulerDot, const Vec3<T>& s,
                                         const Vec3<T>& eta) noexcept {
-    const T a = omega(1) * k.sinPhi + omega(2) * k.cosPhi;
-    // b = Q cos(phi) - R sin(phi), which is theta_dot for eulerDot = eulerRates(k, omega); the
-    // tests also call this with other eulerDot, so b is computed here.
-    const T b = omega(1) * k.cosPhi - omega(2) * k.sinPhi;
-    using std::tanh;
-    using math::mulUnchecked;
-    const Vec3<T> md = mDotOmega(k, eulerDot, a, b);
-    const Vec3<T> gyro = gyroscopicCoefficients(p);
-    Vec3<T> wdotInput;
-    for (Eigen::Index i = 0; i < 3; ++i) {
-        const T sw = (p.switching == Switching::Sign) ? math::sign(s(i)) : tanh(T(tanhGainValue * s(i)));
-        wdotInput(i) = -md(i) - p.lambda(i) * eulerDot(i) - mulUnchecked(T(eta(i) + p.epsilon(i)), sw);
-    }
-    const Vec3<T> wdot = inverseEulerRates(k, wdotInput);
-    return Vec3<T>(p.inertia(0) * wdot(0) - gyro(0) * omega(1) * omega(2),
-                   p.inertia(1) * wdot(1) - gyro(1) * omega(2) * omega(0),
-                   p.inertia(2) * wdot(2) - gyro(2) * omega(0) * omega(1));
+    return slidingModeMomentFromMdot(p, tanhGainValue, k, omega, eulerDot, mDotOmega(k, eulerDot, omega), s, eta,
+                                     momentCoefficients(p));
+}
+
+/// An angle wrapped into [-pi, pi) (inputs of a few turns at most: a bounded loop, no division).
+template <class T>
+[[nodiscard]] T wrapAngle(T x) noexcept {
+    constexpr T pi = static_cast<T>(3.141592653589793), twoPi = static_cast<T>(6.283185307179586);
+    for (int n = 0; n < 8 && !(x < pi); ++n) x -= twoPi;
+    for (int n = 0; n < 8 && x < T(-pi); ++n) x += twoPi;
+    return x;
 }
 
 /// An angle difference with the bank and heading components wrapped into [-pi, pi); the pitch
 /// component needs no wrap (|theta| < pi/2).
 template <class T>
 [[nodiscard]] Vec3<T> wrapBankAndHeading(Vec3<T> e) noexcept {
-    constexpr T pi = static_cast<T>(3.141592653589793), twoPi = static_cast<T>(6.283185307179586);
-    for (Eigen::Index i : {Eigen::Index{0}, Eigen::Index{2}}) {
-        // Inputs are angles of a few turns at most: a bounded loop, no division.
-        for (int n = 0; n < 8 && !(e(i) < pi); ++n) e(i) -= twoPi;
-        for (int n = 0; n < 8 && e(i) < T(-pi); ++n) e(i) += twoPi;
-    }
+    e(0) = wrapAngle(e(0));
+    e(2) = wrapAngle(e(2));
     return e;
 }
 
@@ -178,10 +194,10 @@ public:
     SlidingModeController(const SmcParams<T>& p, const Bound& bound, const SmcDerived<T>& d) noexcept
         : p_(p),
           bound_(bound),
-          invDt_(d.invDt),
-          alpha_(d.sdotAlpha),
+          sdotKeep_(d.sdotKeep),
+          sdotGain_(d.sdotGain),
           tanhGain_(d.tanhGain),
-          gyro_(gyroscopicCoefficients(p)) {
+          coeffs_(momentCoefficients(p)) {
         reset();
     }
 
@@ -203,16 +219,16 @@ public:
     void retune(const SmcParams<T>& p, const Bound& bound, const SmcDerived<T>& d) noexcept {
         p_ = p;
         bound_ = bound;
-        invDt_ = d.invDt;
-        alpha_ = d.sdotAlpha;
+        sdotKeep_ = d.sdotKeep;
+        sdotGain_ = d.sdotGain;
         tanhGain_ = d.tanhGain;
-        gyro_ = gyroscopicCoefficients(p);
+        coeffs_ = momentCoefficients(p);
     }
 
     /// Forget the Sdot history (the next update starts the estimate afresh).
     void reset() noexcept {
         havePrev_ = false;
-        prevEulerDot_.setZero();
+        prevS_.setZero();
         prevError_.setZero();
         sdotFiltered_.setZero();
     }
@@ -226,22 +242,31 @@ public:
         const Vec3<T> e = attitudeError(euler, target_);
         const Vec3<T> s = eulerDot + p_.lambda.cwiseProduct(e);
 
-        // Sdot: backward difference of S over one period, through a first-order low-pass. The
-        // error's part is differenced wrapped, so S's 2 pi lambda jump where a wrapped error
-        // crosses +-pi is not mistaken for a huge Sdot.
+        // Sdot: backward difference of S over one period, through a first-order low-pass,
+        // Sdot <- (1 - alpha) Sdot + (alpha / dt) dS. Where a wrapped error crosses +-pi, S jumps
+        // by 2 pi lambda: that axis's dS is corrected by lambda times the wrap of the error's
+        // difference, so the jump is not mistaken for a huge Sdot.
         if (havePrev_) {
-            const Vec3<T> ds = (eulerDot - prevEulerDot_) +
-                               p_.lambda.cwiseProduct(wrapBankAndHeading<T>(e - prevError_));
-            sdotFiltered_ += (ds * invDt_ - sdotFiltered_) * alpha_;
+            Vec3<T> ds = s - prevS_;
+            constexpr T pi = static_cast<T>(3.141592653589793);
+            for (Eigen::Index i : {Eigen::Index{0}, Eigen::Index{2}}) {
+                const T de = e(i) - prevError_(i);
+                if (!(de < pi) || de < T(-pi)) ds(i) += p_.lambda(i) * T(wrapAngle(de) - de);
+            }
+            // 0 <= 1 - alpha < 1: |(1 - alpha) Sdot| <= |Sdot|, in range (range analysis).
+            using math::mulUnchecked;
+            for (Eigen::Index i = 0; i < 3; ++i) {
+                sdotFiltered_(i) = mulUnchecked(sdotKeep_, sdotFiltered_(i)) + sdotGain_ * ds(i);
+            }
         }
-        prevEulerDot_ = eulerDot;
+        prevS_ = s;
         prevError_ = e;
         havePrev_ = true;
 
         out_.s = s;
         out_.sdot = sdotFiltered_;
         out_.eta = bound_(s, sdotFiltered_);
-        out_.moment = slidingModeMomentFromTerms(p_, tanhGain_, k, omega, eulerDot, rates.a, s, out_.eta, gyro_);
+        out_.moment = slidingModeMomentFromTerms(p_, tanhGain_, k, omega, eulerDot, rates.a, s, out_.eta, coeffs_);
         out_.pitchLimited = k.pitchLimited;
         return out_;
     }
@@ -253,12 +278,12 @@ public:
 private:
     SmcParams<T> p_;
     Bound bound_;
-    T invDt_;
-    T alpha_;
+    T sdotKeep_;
+    T sdotGain_;
     T tanhGain_;
-    Vec3<T> gyro_;  ///< Jy - Jz, Jz - Jx, Jx - Jy
+    MomentCoefficients<T> coeffs_;  ///< -J and Jy - Jz, Jz - Jx, Jx - Jy
     Vec3<T> target_ = Vec3<T>::Zero();
-    Vec3<T> prevEulerDot_ = Vec3<T>::Zero();
+    Vec3<T> prevS_ = Vec3<T>::Zero();
     Vec3<T> prevError_ = Vec3<T>::Zero();
     Vec3<T> sdotFiltered_ = Vec3<T>::Zero();
     bool havePrev_ = false;
