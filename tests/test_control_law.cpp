@@ -7,8 +7,11 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <vector>
 
 namespace {
 
@@ -70,6 +73,38 @@ RandomState randomState(std::mt19937_64& g) {
     r.target = V3(ang(g), 0.5 * pitch(g), ang(g));
     r.eta = V3(eta(g), eta(g), eta(g));
     return r;
+}
+
+TEST(FloatSinCos, TheKernelsAreWithinOneUlpAndAgreeWithLibmBeyond) {
+    // math::sinCos(float): fdlibm's kernels for |x| <= pi/4, std::sin/std::cos beyond; 2.4 million
+    // points of [-1.2, 1.2] and tiny values, against double.
+    double worstUlp = 0;
+    auto ulpErr = [](float got, double exact) {
+        const float e = static_cast<float>(exact);
+        const double ulp = std::nextafter(std::abs(e), std::numeric_limits<float>::infinity()) - std::abs(e);
+        return std::abs(static_cast<double>(got) - exact) / ulp;
+    };
+    std::vector<float> xs;
+    for (int i = 0; i <= 2400000; ++i) xs.push_back(static_cast<float>(-1.2 + 1e-6 * i));
+    for (float t : {1e-30f, 1e-10f, 3e-8f, 1e-5f, 0.3f, 0.29999998f, 0.78125f, 0.78125006f}) {
+        xs.push_back(t);
+        xs.push_back(-t);
+    }
+    for (float x : xs) {
+        const auto p = fsmc::math::sinCos(x);
+        worstUlp = std::max({worstUlp, ulpErr(p.sin, std::sin(static_cast<double>(x))),
+                             ulpErr(p.cos, std::cos(static_cast<double>(x)))});
+        const auto t = fsmc::math::sinCosSec(x);
+        ASSERT_EQ(t.sin, p.sin);
+        ASSERT_EQ(t.cos, p.cos);
+        ASSERT_EQ(t.sec, 1.0f / p.cos);
+    }
+    EXPECT_LT(worstUlp, 1.0);
+    for (float x : {1.0f, -2.5f, 3.2f, 100.0f, -1e4f}) {
+        const auto p = fsmc::math::sinCos(x);
+        EXPECT_EQ(p.sin, std::sin(x));
+        EXPECT_EQ(p.cos, std::cos(x));
+    }
 }
 
 TEST(Kinematics, MatchesMatrixFormAndClosedFormInverse) {

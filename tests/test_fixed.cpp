@@ -244,6 +244,55 @@ void checkDivision() {
 }
 
 TEST(FixedArithmetic, DivideIsCorrectlyRoundedQ16) { checkDivision<Q16>(); }
+
+TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
+    // detail::sinOctant/cosOctant (32 x 32 -> 64 multiplies) against the 64-bit reference forms,
+    // for z in [0, 2^31]: a stride through the whole range, the ends and random arguments.
+    namespace d = fsmc::fixed::detail;
+    auto check = [](std::int64_t z) {
+        ASSERT_EQ(d::sinOctant(z), d::sinOctantReference(z)) << z;
+        ASSERT_EQ(d::cosOctant(z), d::cosOctantReference(z)) << z;
+    };
+    constexpr std::int64_t top = std::int64_t{1} << 31;
+    for (std::int64_t z = 0; z <= top; z += 211) check(z);
+    for (std::int64_t z = 0; z < 4096; ++z) {
+        check(z);
+        check(top - z);
+    }
+    std::mt19937_64 g(31);
+    for (int i = 0; i < 2000000; ++i) check(static_cast<std::int64_t>(g() % (top + 1)));
+    static_assert(d::sinOctant(top) == d::sinOctantReference(top));
+    static_assert(d::cosOctant(123456789) == d::cosOctantReference(123456789));
+}
+
+TEST(FixedDivision, SixtyFourByThirtyTwoInThirtyTwoBitStepsIsExact) {
+    // detail::divU64ByU32 (the secant's division on 32-bit cores) against the 64-bit operators:
+    // random divisors of every width and numerators below d * 2^32, the secant's n = 2^48 over
+    // every divisor it is used for, and the edges.
+    namespace d = fsmc::fixed::detail;
+    std::mt19937_64 g(12);
+    auto check = [](std::uint64_t n, std::uint32_t v) {
+        const d::DivU32 r = d::divU64ByU32(n, v);
+        ASSERT_EQ(r.q, n / v) << n << " / " << v;
+        ASSERT_EQ(r.r, n % v) << n << " % " << v;
+    };
+    for (int i = 0; i < 2000000; ++i) {
+        const int bits = 1 + static_cast<int>(g() % 32);
+        std::uint32_t v = static_cast<std::uint32_t>(g() >> (64 - bits));
+        if (v == 0) v = 1;
+        const std::uint64_t n = g() % (static_cast<std::uint64_t>(v) << 32);
+        check(n, v);
+    }
+    for (std::uint64_t v = (std::uint64_t{1} << 16) + 1; v <= 0xFFFFFFFFULL; v += 997) {
+        check(std::uint64_t{1} << 48, static_cast<std::uint32_t>(v));
+    }
+    for (std::uint32_t v : {1U, 2U, 3U, 0x7FFFFFFFU, 0x80000000U, 0x80000001U, 0xFFFFFFFEU, 0xFFFFFFFFU}) {
+        check(0, v);
+        check((static_cast<std::uint64_t>(v) << 32) - 1, v);
+        check(static_cast<std::uint64_t>(v) * (v - 1), v);
+    }
+}
+
 TEST(FixedArithmetic, DivideIsCorrectlyRoundedQ24) { checkDivision<Q24>(); }
 
 TEST(FixedArithmetic, DivideExamplesAndByZero) {

@@ -29,6 +29,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 
@@ -72,13 +73,50 @@ constexpr I64 polyQ32(const std::array<I64, N>& c, I64 x) noexcept {
     return 2 * c[0] + mulShift(hornerTail(c, x), x, 31);
 }
 
-/// sin(pi/2 z), cos(pi/2 z) for z in [0, 2^31] (Q.32, i.e. [0, 1/2] quarter turn); Q.32 results.
-constexpr I64 sinOctant(I64 z) noexcept {
+/// The reference forms of the octant polynomials below, in 64-bit products throughout (the tests
+/// check that the 32-bit forms give the same values for every argument).
+constexpr I64 sinOctantReference(I64 z) noexcept {
     const I64 w = mulShift(z, z, 32);
     const I64 p = kSinQ31[0] + mulShift(hornerTail(kSinQ31, w), w, 32);  // Q.31, < 2^31.7
     return mulShift(p, z, 31);
 }
-constexpr I64 cosOctant(I64 z) noexcept { return polyQ32(kCosQ31, mulShift(z, z, 32)); }
+constexpr I64 cosOctantReference(I64 z) noexcept { return polyQ32(kCosQ31, mulShift(z, z, 32)); }
+
+/// round(a b 2^-32) for 32-bit a, b: mulShift(a, b, 32) through one 32 x 32 -> 64 multiply
+/// (smull), where the 64-bit form costs three multiplies on a 32-bit core.
+constexpr std::int32_t mulShift32(std::int32_t a, std::int32_t b) noexcept {
+    return static_cast<std::int32_t>((I64{a} * I64{b} + (I64{1} << 31)) >> 32);
+}
+
+/// x^2 in Q.32 for a Q.32 z in [0, 2^31]: in [0, 2^30].
+constexpr std::int32_t squareQ32(I64 z) noexcept {
+    const auto u = static_cast<std::uint32_t>(z);
+    return static_cast<std::int32_t>((U64{u} * U64{u} + (U64{1} << 31)) >> 32);
+}
+
+/// sin(pi/2 z), cos(pi/2 z) for z in [0, 2^31] (Q.32, i.e. [0, 1/2] quarter turn); Q.32 results.
+/// Horner in 32-bit operands: for w = z^2 in [0, 2^30] every partial sum of the tails fits int32
+/// (sin: within [-1.39e9, 1.72e8]; cos up to its last step, which is in [-2.65e9, -2.51e9] and
+/// multiplies as a negated magnitude), the sine's head p = c0 + ... in [3.02e9, 3.38e9] is a
+/// uint32. Exactly the reference forms above, in a third of the multiplies.
+constexpr I64 sinOctant(I64 z) noexcept {
+    const std::int32_t w = squareQ32(z);
+    std::int32_t t = static_cast<std::int32_t>(kSinQ31[4]);
+    t = static_cast<std::int32_t>(kSinQ31[3]) + mulShift32(t, w);
+    t = static_cast<std::int32_t>(kSinQ31[2]) + mulShift32(t, w);
+    t = static_cast<std::int32_t>(kSinQ31[1]) + mulShift32(t, w);
+    const auto p = static_cast<std::uint32_t>(kSinQ31[0] + mulShift32(t, w));
+    return static_cast<I64>((U64{p} * U64{static_cast<std::uint32_t>(z)} + (U64{1} << 30)) >> 31);
+}
+constexpr I64 cosOctant(I64 z) noexcept {
+    const std::int32_t w = squareQ32(z);
+    std::int32_t t = static_cast<std::int32_t>(kCosQ31[4]);
+    t = static_cast<std::int32_t>(kCosQ31[3]) + mulShift32(t, w);
+    t = static_cast<std::int32_t>(kCosQ31[2]) + mulShift32(t, w);
+    const auto m = static_cast<std::uint32_t>(-(kCosQ31[1] + mulShift32(t, w)));  // the tail's magnitude
+    const I64 prod = -static_cast<I64>(U64{m} * U64{static_cast<std::uint32_t>(w)});
+    return 2 * kCosQ31[0] + ((prod + (I64{1} << 30)) >> 31);
+}
 
 /// Phase of |x| = mag * 2^-F rad in quarter turns, Q.32 (only the low 34 bits matter), mag <= 2^31.
 template <int F>
@@ -120,16 +158,58 @@ constexpr I64 expNegQ32(I64 y) noexcept {
     return (e + (I64{1} << (k - 1))) >> k;
 }
 
+/// q saturated into Fx (flag).
+template <class Fx>
+constexpr Fx saturateFromI64(I64 q) noexcept {
+    // Pre-clamp so that a narrow Wide (16-bit Raw) cannot wrap; saturate() then raises the flag.
+    if (q > I64{Fx::rawMax}) q = I64{Fx::rawMax} + 1;
+    if (q < I64{Fx::rawMin}) q = I64{Fx::rawMin} - 1;
+    return Fx::saturate(static_cast<typename Fx::WideType>(q));
+}
+
 /// round(n / d), ties away from zero, d != 0, saturated into Fx (flag).
 template <class Fx>
 constexpr Fx divToFixed(I64 n, I64 d) noexcept {
     I64 q = n / d;
     const I64 r = n % d;
     if (2 * (r < 0 ? -r : r) >= (d < 0 ? -d : d)) q += ((n < 0) != (d < 0)) ? -1 : 1;
-    // Pre-clamp so that a narrow Wide (16-bit Raw) cannot wrap; saturate() then raises the flag.
-    if (q > I64{Fx::rawMax}) q = I64{Fx::rawMax} + 1;
-    if (q < I64{Fx::rawMin}) q = I64{Fx::rawMin} - 1;
-    return Fx::saturate(static_cast<typename Fx::WideType>(q));
+    return saturateFromI64<Fx>(q);
+}
+
+/// Quotient and remainder of a 64-bit by a 32-bit unsigned division whose quotient fits 32 bits.
+struct DivU32 {
+    std::uint32_t q, r;
+};
+
+/// floor(n / d) and n mod d for 0 < d < 2^32 and n < d * 2^32 (so the quotient fits 32 bits), with
+/// 32-bit divisions only (Knuth's algorithm D in 16-bit digits, Hacker's Delight's divlu): two
+/// hardware divides on a Cortex-M3/M4 instead of libgcc's 64-bit __aeabi_uldivmod. Exact.
+constexpr DivU32 divU64ByU32(U64 n, std::uint32_t d) noexcept {
+    using U32 = std::uint32_t;
+    constexpr U32 b = 0x10000U;
+    const int s = std::countl_zero(d);  // normalise: the divisor's top bit set
+    const U32 v = d << s;
+    const U32 vn1 = v >> 16, vn0 = v & 0xFFFFU;
+    const auto u1 = static_cast<U32>(n >> 32), u0 = static_cast<U32>(n);
+    const U32 un32 = s == 0 ? u1 : (u1 << s) | (u0 >> (32 - s));  // < v: u1 < d
+    const U32 un10 = u0 << s;
+    const U32 un1 = un10 >> 16, un0 = un10 & 0xFFFFU;
+    U32 q1 = un32 / vn1;
+    U32 rhat = un32 - q1 * vn1;
+    while (q1 >= b || q1 * vn0 > ((rhat << 16) | un1)) {
+        --q1;
+        rhat += vn1;
+        if (rhat >= b) break;
+    }
+    const U32 un21 = (un32 << 16) + un1 - q1 * v;  // modulo 2^32: the true value is < v
+    U32 q0 = un21 / vn1;
+    rhat = un21 - q0 * vn1;
+    while (q0 >= b || q0 * vn0 > ((rhat << 16) | un0)) {
+        --q0;
+        rhat += vn1;
+        if (rhat >= b) break;
+    }
+    return {(q1 << 16) | q0, ((un21 << 16) + un0 - q0 * v) >> s};
 }
 
 /// A Q.32 value (|v| <= 2^33) rounded into Fx.
@@ -233,7 +313,15 @@ constexpr Fx secFromQ32(I64 c) noexcept {
         raiseOverflow();
         return Fx::max();
     }
-    return divToFixed<Fx>(I64{1} << (32 + Fx::fracBits), c);
+    constexpr I64 n = I64{1} << (32 + Fx::fracBits);
+    const U64 m = magnitude(c);
+    if (m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
+        // The same rounded quotient as divToFixed(n, c), through 32-bit divisions.
+        const DivU32 qr = divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m));
+        const I64 q = I64{qr.q} + (2 * U64{qr.r} >= m ? 1 : 0);
+        return saturateFromI64<Fx>(c < 0 ? -q : q);
+    }
+    return divToFixed<Fx>(n, c);
 }
 }  // namespace detail
 

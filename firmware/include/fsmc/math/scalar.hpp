@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -22,8 +23,11 @@ inline double sec(double x) noexcept { return 1.0 / std::cos(x); }
 
 /// sin and cos of one angle; sin, cos and sec = 1/cos (one division). Q-format types bring their
 /// own (one range reduction for all three, fixed_math.hpp); generic code calls them unqualified
-/// after `using fsmc::math::sinCos; using fsmc::math::sinCosSec;`. The values equal
-/// std::sin(x), std::cos(x) and sec(x) bit for bit.
+/// after `using fsmc::math::sinCos; using fsmc::math::sinCosSec;`. double: std::sin, std::cos.
+/// float: for |x| <= pi/4 (the law's attitudes near level) fdlibm's float kernels evaluated side
+/// by side on one x^2 (what newlib's sinf and cosf compute there, without their two calls, the
+/// range test of each and the kernels' tiny-argument branch, whose result the polynomials give
+/// anyway); beyond it std::sin and std::cos. Accuracy is fdlibm's: below 1 ulp.
 template <class T>
 struct SinCosPair {
     T sin, cos;
@@ -32,11 +36,47 @@ template <class T>
 struct SinCosSecTriple {
     T sin, cos, sec;
 };
-inline SinCosPair<float> sinCos(float x) noexcept { return {std::sin(x), std::cos(x)}; }
+
+namespace detail {
+// The float kernels of fdlibm (k_sinf.c, k_cosf.c as in newlib), for |x| <= pi/4 with no tail
+// (y = 0). Their notice: Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+// Developed at SunPro, a Sun Microsystems, Inc. business. Permission to use, copy, modify, and
+// distribute this software is freely granted, provided that this notice is preserved.
+inline SinCosPair<float> sinCosKernel(float x) noexcept {
+    constexpr float s1 = -1.6666667163e-01f, s2 = 8.3333337680e-03f, s3 = -1.9841270114e-04f,
+                    s4 = 2.7557314297e-06f, s5 = -2.5050759689e-08f, s6 = 1.5896910177e-10f;
+    constexpr float c1 = 4.1666667908e-02f, c2 = -1.3888889225e-03f, c3 = 2.4801587642e-05f,
+                    c4 = -2.7557314297e-07f, c5 = 2.0875723372e-09f, c6 = -1.1359647598e-11f;
+    const float z = x * x;
+    const float v = z * x;
+    const float rs = s2 + z * (s3 + z * (s4 + z * (s5 + z * s6)));
+    const float sinX = x + v * (s1 + z * rs);
+    const float rc = z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * c6)))));
+    const std::uint32_t ix = std::bit_cast<std::uint32_t>(x) & 0x7fffffffU;
+    float cosX;
+    if (ix < 0x3e99999aU) {  // |x| < 0.3
+        cosX = 1.0f - (0.5f * z - z * rc);
+    } else {
+        // qx = |x| / 4 by the exponent (0.28125 above 0.78125), so 1 - qx is exact.
+        const float qx = ix > 0x3f480000U ? 0.28125f : std::bit_cast<float>(ix - 0x01000000U);
+        cosX = (1.0f - qx) - ((0.5f * z - qx) - z * rc);
+    }
+    return {sinX, cosX};
+}
+/// The largest |x| fdlibm's sinf/cosf hand to the kernels directly (0x3f490fd8, just below pi/4).
+inline constexpr std::uint32_t kSinCosKernelMaxBits = 0x3f490fd8U;
+}  // namespace detail
+
+inline SinCosPair<float> sinCos(float x) noexcept {
+    if ((std::bit_cast<std::uint32_t>(x) & 0x7fffffffU) <= detail::kSinCosKernelMaxBits) {
+        return detail::sinCosKernel(x);
+    }
+    return {std::sin(x), std::cos(x)};
+}
 inline SinCosPair<double> sinCos(double x) noexcept { return {std::sin(x), std::cos(x)}; }
 inline SinCosSecTriple<float> sinCosSec(float x) noexcept {
-    const float c = std::cos(x);
-    return {std::sin(x), c, 1.0f / c};
+    const SinCosPair<float> p = sinCos(x);
+    return {p.sin, p.cos, 1.0f / p.cos};
 }
 inline SinCosSecTriple<double> sinCosSec(double x) noexcept {
     const double c = std::cos(x);
