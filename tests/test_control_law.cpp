@@ -75,32 +75,33 @@ RandomState randomState(std::mt19937_64& g) {
     return r;
 }
 
-TEST(FloatSinCos, TheKernelsAreWithinOneUlpAndAgreeWithLibmBeyond) {
-    // math::sinCos(float): fdlibm's kernels for |x| <= pi/4, std::sin/std::cos beyond; 2.4 million
-    // points of [-1.2, 1.2] and tiny values, against double.
+TEST(FloatSinCos, TheNewlibKernelsAreAccurateAndTheHostUsesLibm) {
+    // math::detail::sinCosKernel: fdlibm's float kernels, which math::sinCos(float) evaluates for
+    // |x| <= pi/4 on newlib (the boards); 2.4 million points of [-pi/4, pi/4] and tiny values,
+    // against double, in ulps of the exact value. Measured here (x86-64, no FMA): sin 0.74,
+    // cos 1.30 ulp (glibc's sinf/cosf 0.56, which is why the host keeps them).
     double worstUlp = 0;
     auto ulpErr = [](float got, double exact) {
-        const float e = static_cast<float>(exact);
-        const double ulp = std::nextafter(std::abs(e), std::numeric_limits<float>::infinity()) - std::abs(e);
-        return std::abs(static_cast<double>(got) - exact) / ulp;
+        int e = 0;
+        (void)std::frexp(exact, &e);
+        return std::abs(static_cast<double>(got) - exact) / std::ldexp(1.0, e - 24);
     };
     std::vector<float> xs;
-    for (int i = 0; i <= 2400000; ++i) xs.push_back(static_cast<float>(-1.2 + 1e-6 * i));
+    for (int i = 0; i <= 1570796; ++i) xs.push_back(static_cast<float>(-0.785398 + 1e-6 * i));
     for (float t : {1e-30f, 1e-10f, 3e-8f, 1e-5f, 0.3f, 0.29999998f, 0.78125f, 0.78125006f}) {
         xs.push_back(t);
         xs.push_back(-t);
     }
     for (float x : xs) {
-        const auto p = fsmc::math::sinCos(x);
+        const auto p = fsmc::math::detail::sinCosKernel(x);
         worstUlp = std::max({worstUlp, ulpErr(p.sin, std::sin(static_cast<double>(x))),
                              ulpErr(p.cos, std::cos(static_cast<double>(x)))});
         const auto t = fsmc::math::sinCosSec(x);
-        ASSERT_EQ(t.sin, p.sin);
-        ASSERT_EQ(t.cos, p.cos);
-        ASSERT_EQ(t.sec, 1.0f / p.cos);
+        ASSERT_EQ(t.sec, 1.0f / t.cos);
     }
-    EXPECT_LT(worstUlp, 1.0);
-    for (float x : {1.0f, -2.5f, 3.2f, 100.0f, -1e4f}) {
+    EXPECT_LT(worstUlp, 1.5);
+    // The host (glibc) takes libm's sin and cos for every angle.
+    for (float x : {0.1f, -0.7f, 1.0f, -2.5f, 3.2f, 100.0f, -1e4f}) {
         const auto p = fsmc::math::sinCos(x);
         EXPECT_EQ(p.sin, std::sin(x));
         EXPECT_EQ(p.cos, std::cos(x));

@@ -121,6 +121,46 @@ TEST(UncheckedInTheLaw, NoUncheckedOperationLeavesItsRangeForAnyInputOrCentres) 
     }
 }
 
+TEST(UncheckedInTheLaw, TheMinimalFormsAtTheirExtremes) {
+    // The unchecked operations of the minimal forms at the edges of their premises: the Sdot
+    // filter's (1 - alpha) Sdot with 1 - alpha = 1 (the largest a rounded tau / (tau + dt) can be)
+    // and Sdot at +-32768; cos(th) v3 at th = 0 (cos exactly 1) with v3 = -32768; the fuzzy
+    // inputs with the largest gains (g / 8 = 4096), x exactly -1 and below, and centres at the
+    // extremes of Q16, so d c and r (d1 c1 + d2 c2) meet their bounds.
+    std::mt19937_64 g(13);
+    control::FuzzyParams<Q16> f{};
+    f.sGain = V3q(Q16::max(), Q16(8), Q16::epsilon());
+    f.sdotGain = V3q(Q16::max(), Q16(8), Q16(1));
+    const std::int32_t centres[9] = {std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(),
+                                     std::numeric_limits<std::int32_t>::min(), -1, 0, 1,
+                                     std::numeric_limits<std::int32_t>::max(), std::numeric_limits<std::int32_t>::min(),
+                                     std::numeric_limits<std::int32_t>::max()};
+    for (std::size_t i = 0; i < 9; ++i) f.centres[i] = raw(centres[i]);
+    const auto p = lawParams<Q16>(control::Switching::Tanh, 1.3962634015954636);
+    const control::SmcDerived<Q16> keepAll{Q16(1), Q16(1000), control::tanhGain(p)};
+    control::FuzzySmc<Q16> ctl(p, control::FuzzyBound<Q16>(f), keepAll);
+    fixed::clearUncheckedViolation();
+    const std::int32_t big[] = {std::numeric_limits<std::int32_t>::min(), std::numeric_limits<std::int32_t>::max(), 0,
+                                -65536, 65536};
+    for (int i = 0; i < 20000; ++i) {
+        // Alternating extreme rates drive S, dS and Sdot to the ends of the range.
+        const V3q euler(anyValue(g), i % 3 == 0 ? Q16(0) : anyValue(g), anyValue(g));
+        const V3q omega(raw(big[g() % 5]), raw(big[g() % 5]), raw(big[g() % 5]));
+        (void)ctl.update(euler, omega);
+        ASSERT_FALSE(fixed::uncheckedViolated()) << "update " << i;
+    }
+    for (std::int32_t x : {-65536, -65537, -65535, std::numeric_limits<std::int32_t>::min(), 65536, 0}) {
+        for (std::size_t axis = 0; axis < 3; ++axis) {
+            (void)control::FuzzyBound<Q16>(f).evaluateAxis(axis, raw(x), raw(-x / 2));
+            (void)control::FuzzyBound<Q16>(f).evaluateEta(axis, raw(x), raw(x));
+        }
+    }
+    const control::AttitudeTrig<Q16> level = control::attitudeTrig(V3q(Q16(0), Q16(0), Q16(0)), p.pitchLimit);
+    ASSERT_EQ(level.cosTheta.raw(), 65536);
+    (void)control::inverseEulerRates(level, V3q(Q16::lowest(), Q16::lowest(), Q16::lowest()));
+    EXPECT_FALSE(fixed::uncheckedViolated());
+}
+
 template <class T>
 void expectEtaFastPathEqualsEvaluateAxis(control::Conjunction conj, std::uint64_t seed) {
     std::mt19937_64 g(seed);

@@ -84,18 +84,8 @@ template <class T>
                    thetaDot * (phiDot * k.secTheta + psiDot * k.tanTheta));
 }
 
-/// Mdot(Theta) * omega, with a = Q sin(phi) + R cos(phi), b = Q cos(phi) - R sin(phi):
+/// Mdot(Theta) * omega for any eulerDot, with a = Q sin(phi) + R cos(phi), b = Q cos(phi) - R sin(phi):
 /// ( phi_dot tan(th) b + th_dot a sec^2(th),  -phi_dot a,  phi_dot b sec(th) + th_dot tan(th) a sec(th) ).
-/// This form takes a and b = theta_dot computed once by eulerRateTerms (the same values, bit for bit).
-template <class T>
-[[nodiscard]] Vec3<T> mDotOmega(const AttitudeTrig<T>& k, const Vec3<T>& eulerDot, T a, T b) noexcept {
-    const T phiDot = eulerDot(0);
-    const T thetaDotA = eulerDot(1) * a;
-    return Vec3<T>(phiDot * k.tanTheta * b + thetaDotA * k.secTheta * k.secTheta,
-                   -(phiDot * a),
-                   (phiDot * b + thetaDotA * k.tanTheta) * k.secTheta);
-}
-
 template <class T>
 [[nodiscard]] Vec3<T> mDotOmega(const AttitudeTrig<T>& k, const Vec3<T>& eulerDot,
                                 const Vec3<T>& omega) noexcept {

@@ -24,10 +24,12 @@ inline double sec(double x) noexcept { return 1.0 / std::cos(x); }
 /// sin and cos of one angle; sin, cos and sec = 1/cos (one division). Q-format types bring their
 /// own (one range reduction for all three, fixed_math.hpp); generic code calls them unqualified
 /// after `using fsmc::math::sinCos; using fsmc::math::sinCosSec;`. double: std::sin, std::cos.
-/// float: for |x| <= pi/4 (the law's attitudes near level) fdlibm's float kernels evaluated side
-/// by side on one x^2 (what newlib's sinf and cosf compute there, without their two calls, the
-/// range test of each and the kernels' tiny-argument branch, whose result the polynomials give
-/// anyway); beyond it std::sin and std::cos. Accuracy is fdlibm's: below 1 ulp.
+/// float with newlib (the boards): for |x| <= pi/4 (the law's attitudes near level) fdlibm's
+/// float kernels evaluated side by side on one x^2 -- what newlib's sinf and cosf compute there,
+/// with the same coefficients and branches, without their two calls, the range test of each and
+/// the kernels' tiny-argument branch (whose result the polynomials give anyway) -- and sinf/cosf
+/// beyond; newlib's own sincosf just calls the two. Elsewhere (glibc, whose sinf/cosf are more
+/// accurate than these kernels: 0.56 against 1.3 ulp without FMA) std::sin and std::cos.
 template <class T>
 struct SinCosPair {
     T sin, cos;
@@ -68,9 +70,11 @@ inline constexpr std::uint32_t kSinCosKernelMaxBits = 0x3f490fd8U;
 }  // namespace detail
 
 inline SinCosPair<float> sinCos(float x) noexcept {
+#ifdef _NEWLIB_VERSION
     if ((std::bit_cast<std::uint32_t>(x) & 0x7fffffffU) <= detail::kSinCosKernelMaxBits) {
         return detail::sinCosKernel(x);
     }
+#endif
     return {std::sin(x), std::cos(x)};
 }
 inline SinCosPair<double> sinCos(double x) noexcept { return {std::sin(x), std::cos(x)}; }
