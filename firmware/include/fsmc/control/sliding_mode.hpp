@@ -14,6 +14,7 @@
 #include "fsmc/math/scalar.hpp"
 
 #include <cstdint>
+#include <limits>
 
 namespace fsmc::control {
 
@@ -228,7 +229,7 @@ public:
     /// Forget the Sdot history (the next update starts the estimate afresh).
     void reset() noexcept {
         havePrev_ = false;
-        prevS_.setZero();
+        prevBase_.setZero();
         prevError_.setZero();
         sdotFiltered_.setZero();
     }
@@ -244,22 +245,37 @@ public:
 
         // Sdot: backward difference of S over one period, through a first-order low-pass,
         // Sdot <- (1 - alpha) Sdot + (alpha / dt) dS. Where a wrapped error crosses +-pi, S jumps
-        // by 2 pi lambda: that axis's dS is corrected by lambda times the wrap of the error's
-        // difference, so the jump is not mistaken for a huge Sdot.
+        // by 2 pi lambda: the error's part of dS is its wrapped difference, so the jump is not
+        // mistaken for a huge Sdot.
         if (havePrev_) {
-            Vec3<T> ds = s - prevS_;
-            constexpr T pi = static_cast<T>(3.141592653589793);
-            for (Eigen::Index i : {Eigen::Index{0}, Eigen::Index{2}}) {
-                const T de = e(i) - prevError_(i);
-                if (!(de < pi) || de < T(-pi)) ds(i) += p_.lambda(i) * T(wrapAngle(de) - de);
+            Vec3<T> ds;
+            if constexpr (std::numeric_limits<T>::is_exact) {
+                // Q-format: S - S_prev is exact (fixed resolution; it differs from the two
+                // differences below only by the roundings of lambda e, <= 1 LSB), 3 subtractions;
+                // an axis whose error difference is outside [-pi, pi) gets lambda times its wrap.
+                ds = s - prevBase_;
+                constexpr T pi = static_cast<T>(3.141592653589793);
+                for (Eigen::Index i : {Eigen::Index{0}, Eigen::Index{2}}) {
+                    const T de = e(i) - prevError_(i);
+                    if (!(de < pi) || de < T(-pi)) ds(i) += p_.lambda(i) * T(wrapAngle(de) - de);
+                }
+            } else {
+                // Floating point: S - S_prev of two close values would cancel (S rounded at
+                // |S|'s ulp), so the small differences of Theta_dot and of the error are taken
+                // first, as precise as their operands.
+                ds = (eulerDot - prevBase_) + p_.lambda.cwiseProduct(wrapBankAndHeading<T>(e - prevError_));
             }
-            // 0 <= 1 - alpha < 1: |(1 - alpha) Sdot| <= |Sdot|, in range (range analysis).
+            // 0 <= 1 - alpha <= 1: |(1 - alpha) Sdot| <= |Sdot|, in range (range analysis).
             using math::mulUnchecked;
             for (Eigen::Index i = 0; i < 3; ++i) {
                 sdotFiltered_(i) = mulUnchecked(sdotKeep_, sdotFiltered_(i)) + sdotGain_ * ds(i);
             }
         }
-        prevS_ = s;
+        if constexpr (std::numeric_limits<T>::is_exact) {
+            prevBase_ = s;
+        } else {
+            prevBase_ = eulerDot;
+        }
         prevError_ = e;
         havePrev_ = true;
 
@@ -283,7 +299,7 @@ private:
     T tanhGain_;
     MomentCoefficients<T> coeffs_;  ///< -J and Jy - Jz, Jz - Jx, Jx - Jy
     Vec3<T> target_ = Vec3<T>::Zero();
-    Vec3<T> prevS_ = Vec3<T>::Zero();
+    Vec3<T> prevBase_ = Vec3<T>::Zero();  ///< the previous S (exact scalars) or Theta_dot (floating point)
     Vec3<T> prevError_ = Vec3<T>::Zero();
     Vec3<T> sdotFiltered_ = Vec3<T>::Zero();
     bool havePrev_ = false;
