@@ -105,10 +105,11 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
         EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 10u + 9u) << tau;
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
     }
-    // At 0.1 s the roll no longer holds its band by 6 s (docs/dronecan.md).
+    // At 0.11 s the roll no longer holds its band by 6 s (settles at 8.39 s; docs/dronecan.md).
+    // 0.1 s is at the edge: it failed before the law's minimal forms and holds after them.
     SilConfig slow = dronecan();
     slow.fc.motors = true;
-    slow.motors.tau = 0.1;
+    slow.motors.tau = 0.11;
     EXPECT_FALSE(computeMetrics(runSil(slow).rows).allSettledBy6s);
 }
 

@@ -315,7 +315,9 @@ constexpr Fx secFromQ32(I64 c) noexcept {
     }
     constexpr I64 n = I64{1} << (32 + Fx::fracBits);
     const U64 m = magnitude(c);
-    if (m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
+    // On a 32-bit core (no 64-bit divide instruction): through 32-bit divisions. A 64-bit core
+    // divides n / c in one instruction; the quotient is the same either way.
+    if (sizeof(void*) < 8 && m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
         // The same rounded quotient as divToFixed(n, c), through 32-bit divisions.
         const DivU32 qr = divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m));
         const I64 q = I64{qr.q} + (2 * U64{qr.r} >= m ? 1 : 0);
