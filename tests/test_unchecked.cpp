@@ -151,7 +151,7 @@ TEST(UncheckedInTheLaw, TheMinimalFormsAtTheirExtremes) {
     }
     for (std::int32_t x : {-65536, -65537, -65535, std::numeric_limits<std::int32_t>::min(), 65536, 0}) {
         for (std::size_t axis = 0; axis < 3; ++axis) {
-            (void)control::FuzzyBound<Q16>(f).evaluateAxis(axis, raw(x), raw(-x / 2));
+            (void)control::FuzzyBound<Q16>(f).evaluateAxis(axis, raw(x), raw(x / -2));
             (void)control::FuzzyBound<Q16>(f).evaluateEta(axis, raw(x), raw(x));
         }
     }
