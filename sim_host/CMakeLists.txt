@@ -7,11 +7,14 @@
 #                              runners, metrics, the Monte Carlo batch     (+ firmware, host HAL)
 #   fsmc_sim_formats  formats/ file and text formats: config.json, trajectory.csv/summary.json,
 #                              candump logs, the frame decoder, setpoint schedules, the number
-#                              parser, the command-stream digest           (+ nlohmann_json, OpenSSL)
-#   fsmc_sim_cli      cli/     the command-line layer: the one error line, option checks, stop
-#                              signals, a node's SocketCAN interface, --bus runs (+ CLI11, Linux HAL)
+#                              parser, the command-stream digest, fsmc-batch's files and the merge
+#                              of its slices                               (+ nlohmann_json, OpenSSL)
+#   fsmc_sim_cli      cli/     the command-line layer: the one error line, option checks, the
+#                              progress line, stop signals, a node's SocketCAN interface, --bus
+#                              runs                                        (+ CLI11, Linux HAL)
 #   fsmc_pil          pil/     processor-in-the-loop: child process, QEMU, console, SLCAN link
-#   app/                       the seven programs, thin mains over the above
+#   fsmc_sim_tune     tune/    fsmc-tune's optimiser over the batch        (+ NLopt)
+#   app/                       the eight programs, thin mains over the above
 #
 # No library above the command-line layer links CLI11, OpenSSL's SSL parts or the Linux HAL.
 
