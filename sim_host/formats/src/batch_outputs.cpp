@@ -71,6 +71,7 @@ std::vector<Cell> cellsOf(const std::vector<BatchRun>& runs) {
         cells[{nameOf(r.c.controller), r.c.noiseDbw ? num(*r.c.noiseDbw) : "off", r.c.mismatch, r.c.jxz}].push_back(&r);
     }
     std::vector<Cell> out;
+    out.reserve(cells.size());
     for (auto& [k, v] : cells) out.push_back({std::get<0>(k), std::get<1>(k), std::get<2>(k), std::get<3>(k), std::move(v)});
     return out;
 }
@@ -85,7 +86,7 @@ double worstAxis(const BatchRun& r, F get) {
     double w = 0.0;
     for (const auto& a : r.metrics.axes) {
         const std::optional<double> v = get(a);
-        w = std::max(w, v ? *v : std::numeric_limits<double>::infinity());
+        w = std::max(w, v.value_or(std::numeric_limits<double>::infinity()));
     }
     return w;
 }
@@ -325,6 +326,7 @@ std::vector<BatchCase> campaignCases(const nlohmann::json& c) {
 /// campaign's slices 1..N, each once and complete.
 std::vector<BatchRun> mergeShards(const std::vector<std::string>& dirs, double& successBy) {
     std::vector<ShardManifest> manifests;
+    manifests.reserve(dirs.size());
     for (const auto& d : dirs) manifests.push_back(readShardManifest((std::filesystem::path(d) / "shard.json").string()));
     const auto& first = manifests.front();
     if (manifests.size() != first.of) {
