@@ -14,14 +14,15 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -109,11 +110,9 @@ int main(int argc, char** argv) {
                                        [&line](std::size_t done, std::size_t) { line.update(done); });
             line.finish();
             if (shard) {
-                const std::string file = (fs::path(outDir) / "runs.csv").string();
-                std::ofstream rc(file);
+                std::ostringstream rc;
                 fsmc::sim::writeRunsCsv(rc, runs);
-                rc.close();
-                if (!rc) return fail("cannot write runs.csv in " + outDir);
+                fsmc::sim::writeTextFile(fs::path(outDir) / "runs.csv", rc.str());
                 fsmc::sim::writeShardManifest((fs::path(outDir) / "shard.json").string(),
                                               {campaign, shard->first, shard->second, all.size()});
                 if (!quiet) {

@@ -9,6 +9,7 @@
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/tune.hpp"
 
 #include <CLI/CLI.hpp>
@@ -27,13 +28,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("fsmc-tune", msg, code); }
-
-void writeText(const fs::path& p, const std::string& text) {
-    std::ofstream f(p);
-    f << text;
-    f.close();
-    if (!f) throw std::runtime_error("cannot write " + p.string());
-}
 
 json casesJson(const std::vector<std::optional<double>>& noise, const std::vector<double>& mismatch, std::uint64_t first,
                std::uint64_t seeds, std::size_t count) {
@@ -126,8 +120,8 @@ int main(int argc, char** argv) {
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
         const fs::path out(outDir);
-        writeText(out / "config.json", fsmc::sim::toJson(res.best).dump(2) + "\n");
-        writeText(out / "history.csv", hist.str());
+        fsmc::sim::writeTextFile(out / "config.json", fsmc::sim::toJson(res.best).dump(2) + "\n");
+        fsmc::sim::writeTextFile(out / "history.csv", hist.str());
         json ps = json::array();
         for (std::size_t i = 0; i < params.size(); ++i) {
             ps.push_back({{"name", params[i].name}, {"unit", params[i].unit}, {"lo", params[i].lo}, {"hi", params[i].hi},
@@ -151,7 +145,7 @@ int main(int argc, char** argv) {
             {"training_cost", {{"initial", costOrNull(res.initialCost)}, {"tuned", costOrNull(res.bestCost)}}},
             {"held_out_cost", {{"initial", costOrNull(evalInitial)}, {"tuned", costOrNull(evalTuned)}}},
             {"wall_s", wall}};
-        writeText(out / "tune.json", report.dump(2) + "\n");
+        fsmc::sim::writeTextFile(out / "tune.json", report.dump(2) + "\n");
         if (!quiet) {
             std::printf("fsmc-tune: %s, %zu evaluations (%s, NLopt %s) in %.1f s -> %s\n", controller.c_str(),
                         res.history.size(), res.stopReason.c_str(), algorithm.c_str(), wall, outDir.c_str());

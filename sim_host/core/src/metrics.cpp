@@ -77,22 +77,17 @@ RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows) {
         }
         allBy6 = allBy6 && ax.settlingTime && *ax.settlingTime <= 6.0 + 1e-9;
         if (ax.settlingTime) {
+            // The rows from the settling time on: their RMS error and their moments' HF share.
             double sq = 0.0;
-            std::size_t n = 0;
+            std::vector<double> u;
             for (const TrajectoryRow& r : rows) {
                 if (r.t < *ax.settlingTime) continue;
                 const double err = angleError(a, r);
                 sq += err * err;
-                ++n;
+                u.push_back(r.cmd(a));
             }
-            ax.rmsErrorAfterSettling = std::sqrt(sq / static_cast<double>(n));  // n >= 1: the settling row
-        }
-        if (ax.settlingTime && rows.size() >= 2) {
-            std::vector<double> u;
-            for (const TrajectoryRow& r : rows) {
-                if (r.t >= *ax.settlingTime) u.push_back(r.cmd(a));
-            }
-            ax.momentHfShare = powerShareAbove(u, rows[1].t - rows[0].t, kChatterHz);
+            ax.rmsErrorAfterSettling = std::sqrt(sq / static_cast<double>(u.size()));  // >= 1: the settling row
+            if (rows.size() >= 2) ax.momentHfShare = powerShareAbove(u, rows[1].t - rows[0].t, kChatterHz);
         }
     }
     m.allSettledBy6s = allBy6;

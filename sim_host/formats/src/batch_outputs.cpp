@@ -3,6 +3,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -108,13 +109,6 @@ CellStats statsOf(const Cell& c) {
             percentile(rms, 0.5), percentile(rms, 0.9),
             percentile(peak, 0.5),
             percentile(hf, 0.5), percentile(hf, 0.9)};
-}
-
-void writeFile(const std::filesystem::path& dir, const char* name, const std::string& text) {
-    std::ofstream f(dir / name);
-    f << text;
-    f.close();
-    if (!f) throw std::runtime_error(std::string("cannot write ") + name + " in " + dir.string());
 }
 
 std::vector<std::string_view> split(std::string_view line) {
@@ -243,7 +237,7 @@ void writeBatchOutputs(const std::string& dir, const std::vector<BatchRun>& runs
     const std::filesystem::path d(dir);
     std::ostringstream rc;
     writeRunsCsv(rc, runs);
-    writeFile(d, "runs.csv", rc.str());
+    writeTextFile(d / "runs.csv", rc.str());
 
     std::ostringstream sc;
     sc << "controller,noise_dbw,mismatch,jxz,runs,success_rate,settle_p50,settle_p90,settle_max,tv_p50,tv_p90,"
@@ -255,17 +249,14 @@ void writeBatchOutputs(const std::string& dir, const std::vector<BatchRun>& runs
            << ',' << num(s.rms50) << ',' << num(s.rms90) << ',' << s.peak50 << ',' << num(s.hf50) << ',' << num(s.hf90)
            << '\n';
     }
-    writeFile(d, "summary.csv", sc.str());
-    writeFile(d, "summary.md", summaryMarkdown(runs, successBy));
+    writeTextFile(d / "summary.csv", sc.str());
+    writeTextFile(d / "summary.md", summaryMarkdown(runs, successBy));
 }
 
 void writeShardManifest(const std::string& path, const ShardManifest& m) {
     const nlohmann::json j{{"format", "fsmc-batch shard 1"}, {"shard", m.shard}, {"of", m.of},
                            {"cases", m.cases}, {"campaign", m.campaign}};
-    std::ofstream f(path);
-    f << j.dump(2) << '\n';
-    f.close();
-    if (!f) throw std::runtime_error("cannot write " + path);
+    writeTextFile(path, j.dump(2) + "\n");
 }
 
 ShardManifest readShardManifest(const std::string& path) {

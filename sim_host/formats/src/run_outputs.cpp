@@ -29,14 +29,6 @@ void appendVec(std::string& out, const Eigen::Vector3d& v) {
     }
 }
 
-void writeText(const std::filesystem::path& p, const std::string& text) {
-    std::ofstream f(p, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot open " + p.string() + " for writing");
-    f.write(text.data(), static_cast<std::streamsize>(text.size()));
-    f.close();
-    if (!f) throw std::runtime_error("cannot write " + p.string());
-}
-
 json optionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
 json faultJson(const FaultCounters& f) {
@@ -51,6 +43,15 @@ json faultJson(const FaultCounters& f) {
 }
 
 }  // namespace
+
+void writeTextFile(const std::filesystem::path& p, const std::string& text) {
+    std::ofstream f(p, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot open " + p.string() + " for writing");
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.close();
+    if (!f) throw std::runtime_error("cannot write " + p.string());
+}
+
 
 const char* trajectoryCsvHeader() noexcept {
     return "t,phi,theta,psi,p,q,r,phi_ref,theta_ref,psi_ref,s1,s2,s3,sdot1,sdot2,sdot3,eta1,eta2,"
@@ -118,7 +119,7 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
     std::filesystem::create_directories(dir, ec);
     if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
 
-    writeText(dir / "config.json", toJson(cfg).dump(2) + "\n");
+    writeTextFile(dir / "config.json", toJson(cfg).dump(2) + "\n");
 
     std::string csv;
     csv.reserve(r.rows.size() * 28 * 24 + 256);
@@ -137,12 +138,12 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
         appendVec(csv, row.d);
         csv += '\n';
     }
-    writeText(dir / "trajectory.csv", csv);
+    writeTextFile(dir / "trajectory.csv", csv);
 
     json s = summaryJson(cfg, r);
     if (!extra.is_object()) throw std::logic_error("writeRunOutputs: the extra summary must be a JSON object");
     for (const auto& [k, v] : extra.items()) s[k] = v;
-    writeText(dir / "summary.json", s.dump(2) + "\n");
+    writeTextFile(dir / "summary.json", s.dump(2) + "\n");
 }
 
 }  // namespace fsmc::sim

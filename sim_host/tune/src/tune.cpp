@@ -20,11 +20,12 @@ TuneParam scalar(std::string name, std::string unit, double lo, double hi, doubl
             [field](SilConfig& c, double v) { c.controller().*field = v; }};
 }
 
-/// A parameter that stands for the axes `axes` of a per-axis field (one value for all of them).
+/// A parameter that stands for the axes `axes` of a per-axis field (one value for all of them);
+/// arrayOf(c) is the field of a const or mutable configuration.
 template <class Get>
 TuneParam axes(std::string name, std::string unit, double lo, double hi, Get arrayOf, std::vector<std::size_t> which) {
     return {std::move(name), std::move(unit), lo, hi, true,
-            [arrayOf, which](const SilConfig& c) { return arrayOf(const_cast<SilConfig&>(c))[which.front()]; },
+            [arrayOf, which](const SilConfig& c) { return arrayOf(c)[which.front()]; },
             [arrayOf, which](SilConfig& c, double v) {
                 for (std::size_t i : which) arrayOf(c)[i] = v;
             }};
@@ -63,11 +64,11 @@ std::string resultName(nlopt::result r) {
 }  // namespace
 
 std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
-    auto eps = [](SilConfig& c) -> std::array<double, 3>& { return c.controller().epsilon; };
+    auto eps = [](auto& c) -> auto& { return c.controller().epsilon; };
     switch (kind) {
         case control::ControllerKind::Fsmc: {
-            auto sGain = [](SilConfig& c) -> std::array<double, 3>& { return c.controller().fuzzy.sGain; };
-            auto sdotGain = [](SilConfig& c) -> std::array<double, 3>& { return c.controller().fuzzy.sdotGain; };
+            auto sGain = [](auto& c) -> auto& { return c.controller().fuzzy.sGain; };
+            auto sdotGain = [](auto& c) -> auto& { return c.controller().fuzzy.sdotGain; };
             TuneParam centres{"fuzzy.centres (PH; the others in proportion)", "rad/s^2", 0.5, 60.0, true,
                               [](const SilConfig& c) { return c.controller().fuzzy.centres[0]; },
                               [](SilConfig& c, double v) {
@@ -84,7 +85,7 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
                     std::move(centres)};
         }
         case control::ControllerKind::Smc: {
-            auto eta = [](SilConfig& c) -> std::array<double, 3>& { return c.controller().etaConst; };
+            auto eta = [](auto& c) -> auto& { return c.controller().etaConst; };
             return {axes("eta_const (all axes)", "rad/s^2", 0.005, 20.0, eta, {0, 1, 2}),
                     axes("epsilon (all axes)", "rad/s^2", 0.01, 10.0, eps, {0, 1, 2}),
                     scalar("delta", "rad/s", 0.005, 2.0, &ControllerConfig::delta)};
@@ -101,9 +102,9 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
                                      a[0] = v;
                                  }};
             };
-            auto attP = [](SilConfig& c) -> Arr& { return c.controller().pid.attitudeP; };
-            auto rateP = [](SilConfig& c) -> Arr& { return c.controller().pid.rateP; };
-            auto rateI = [](SilConfig& c) -> Arr& { return c.controller().pid.rateI; };
+            auto attP = [](auto& c) -> auto& { return c.controller().pid.attitudeP; };
+            auto rateP = [](auto& c) -> auto& { return c.controller().pid.rateP; };
+            auto rateI = [](auto& c) -> auto& { return c.controller().pid.rateI; };
             return {axes("pid.attitude_p[roll, pitch]", "1/s", 0.5, 40.0, attP, {0, 1}),
                     axes("pid.attitude_p[yaw]", "1/s", 0.3, 40.0, attP, {2}),
                     rollPitch("pid.rate_p[roll] (pitch in proportion)", "1/s", 0.5, 500.0, &control::PidConfig::rateP),

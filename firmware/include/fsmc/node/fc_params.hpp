@@ -146,12 +146,19 @@ inline constexpr std::array kParams{
 #undef FSMC_PARAM_REAL
 // NOLINTEND(bugprone-macro-parentheses)
 
-/// The index of the parameter `name`, or nullopt.
-[[nodiscard]] constexpr std::optional<std::size_t> findParam(std::string_view name) noexcept {
-    for (std::size_t i = 0; i < kParams.size(); ++i) {
-        if (kParams[i].name == name) return i;
+/// The index of the parameter `name` in `table`, or nullopt.
+template <std::size_t N>
+[[nodiscard]] constexpr std::optional<std::size_t> findParamIn(const std::array<ParamInfo, N>& table,
+                                                               std::string_view name) noexcept {
+    for (std::size_t i = 0; i < N; ++i) {
+        if (table[i].name == name) return i;
     }
     return std::nullopt;
+}
+
+/// The index of the parameter `name`, or nullopt.
+[[nodiscard]] constexpr std::optional<std::size_t> findParam(std::string_view name) noexcept {
+    return findParamIn(kParams, name);
 }
 
 /// The first of the PID's parameters (fsmc.pid.*, the table's last group).
@@ -172,15 +179,6 @@ template <std::size_t N>
 template <control::ControllerKind Kind>
 inline constexpr auto kServedParams = firstParams<Kind == control::ControllerKind::Pid ? kParams.size() : kPidParamsFirst>();
 
-/// The index of the parameter `name` in `table`, or nullopt.
-template <std::size_t N>
-[[nodiscard]] constexpr std::optional<std::size_t> findParamIn(const std::array<ParamInfo, N>& table,
-                                                               std::string_view name) noexcept {
-    for (std::size_t i = 0; i < N; ++i) {
-        if (table[i].name == name) return i;
-    }
-    return std::nullopt;
-}
 
 /// Every parameter of `table` in its range in `c`, and the mixer's cross rules.
 template <std::size_t N>

@@ -29,7 +29,7 @@ void writeRunsCsv(std::ostream& os, const std::vector<BatchRun>& runs);
 [[nodiscard]] std::vector<BatchRun> readRunsCsv(std::istream& is, const std::string& name);
 
 /// Writes runs.csv, summary.csv and summary.md into `dir` (which exists); throws
-/// std::runtime_error("cannot write FILE in DIR") on a failed write.
+/// std::runtime_error naming the file on a failed write.
 void writeBatchOutputs(const std::string& dir, const std::vector<BatchRun>& runs, double successBy);
 
 /// The summary table (the same text as summary.md), for the terminal.

@@ -13,6 +13,10 @@
 namespace fsmc::sim {
 
 /// summary.json's content for a run.
+/// Writes `text` to the file `p` (created or truncated); throws std::runtime_error naming the
+/// file when it cannot be opened or written.
+void writeTextFile(const std::filesystem::path& p, const std::string& text);
+
 [[nodiscard]] nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r);
 
 /// Write config.json, trajectory.csv and summary.json of a run into `dir` (created if needed);
