@@ -21,6 +21,7 @@ fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_
 fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_cascaded_pid test_cascaded_pid.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_config test_config.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_scenarios test_scenarios.cpp LIBS fsmc_sim_formats)
 
 # Benchmarks (not tests: run them with tools/bench; FSMC_BUILD_BENCHMARKS=OFF leaves them out).
 if(FSMC_BUILD_BENCHMARKS)

@@ -161,7 +161,7 @@ TEST(ConfigTable, EveryKeyOfTheJsonIsAFieldAndEveryFieldIsInTheJson) {
         EXPECT_FALSE(f.meaning.empty()) << f.key;
     }
     EXPECT_EQ(fromJsonKeys, fields);
-    EXPECT_EQ(fields.size(), 68u);
+    EXPECT_EQ(fields.size(), 69u);
 }
 
 /// A valid value for each field that differs from the default (so a field that is not read or
@@ -177,6 +177,7 @@ json otherValue(const ConfigField& f) {
             if constexpr (std::is_same_v<R, field::MessageTicks>) return json{{"RATES", 2}};
             if constexpr (std::is_same_v<R, field::Window>) return json::array({0.5, 1.5});
             if constexpr (std::is_same_v<R, field::WindowList>) return json::parse("[[0.5, 1.5], [2, 2.25]]");
+            if constexpr (std::is_same_v<R, field::TargetList>) return json::parse("[[1, 0.1, -0.2, 0.3], [2.5, 0, 0, -3]]");
             if constexpr (std::is_same_v<R, field::Array9>) return json::parse("[7, 5, 3, 1.5, 0, -1.5, -3, -5, -7]");
             if constexpr (std::is_same_v<R, field::OptionalNumber>) return -3.5;
             if constexpr (std::is_same_v<R, field::Array3>) {

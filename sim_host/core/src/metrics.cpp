@@ -10,11 +10,38 @@ namespace fsmc::sim {
 
 namespace {
 
-/// angle - target for axis a, wrapped into [-pi, pi) for bank and heading (as the law does).
-double angleError(Eigen::Index a, const TrajectoryRow& r) {
-    const double e = r.euler(a) - r.ref(a);
-    if (a == 1) return e;
+/// a - b for axis `axis`, wrapped into [-pi, pi) for bank and heading (as the law does).
+double angleDifference(Eigen::Index axis, double a, double b) {
+    const double e = a - b;
+    if (axis == 1) return e;
     return e - 2.0 * M_PI * std::floor((e + M_PI) / (2.0 * M_PI));
+}
+
+/// angle - target for axis a.
+double angleError(Eigen::Index a, const TrajectoryRow& r) { return angleDifference(a, r.euler(a), r.ref(a)); }
+
+/// One axis of the segment rows[begin, end), which follows a reference `previous`.
+SegmentAxisMetrics segmentAxis(const std::vector<TrajectoryRow>& rows, std::size_t begin, std::size_t end,
+                               Eigen::Index a, double previous) {
+    SegmentAxisMetrics m;
+    m.target = rows[begin].ref(a);
+    m.step = angleDifference(a, m.target, previous);
+    m.band = std::max(0.02 * std::abs(m.step), 1e-3);
+    std::optional<std::size_t> lastOutside;
+    double beyond = 0.0;
+    for (std::size_t k = begin; k < end; ++k) {
+        const double err = angleError(a, rows[k]);
+        if (!(std::abs(err) <= m.band)) lastOutside = k;
+        m.peakError = std::max(m.peakError, std::abs(err));
+        beyond = std::max(beyond, m.step > 0.0 ? err : -err);  // past the target, seen from where it started
+    }
+    if (!lastOutside) {
+        m.settlingTime = 0.0;
+    } else if (*lastOutside + 1 < end) {
+        m.settlingTime = rows[*lastOutside + 1].t - rows[begin].t;
+    }
+    if (std::abs(m.step) > 1e-3) m.overshoot = beyond / std::abs(m.step);
+    return m;
 }
 
 }  // namespace
@@ -45,6 +72,27 @@ double powerShareAbove(const std::vector<double>& x, double dt, double hz) {
         if (f > hz) high += p;
     }
     return all > 0.0 ? high / all : 0.0;
+}
+
+std::vector<SegmentMetrics> segmentMetrics(const std::vector<TrajectoryRow>& rows) {
+    std::vector<SegmentMetrics> out;
+    if (rows.empty()) return out;
+    const double dt = rows.size() >= 2 ? rows[1].t - rows[0].t : 0.0;
+    std::size_t begin = 0;
+    Eigen::Vector3d previous = rows.front().euler;  // the first step starts from the initial attitude
+    for (std::size_t k = 1; k <= rows.size(); ++k) {
+        if (k < rows.size() && rows[k].ref == rows[begin].ref) continue;
+        SegmentMetrics s;
+        s.t0 = rows[begin].t;
+        s.t1 = k < rows.size() ? rows[k].t : rows.back().t + dt;
+        for (Eigen::Index a = 0; a < 3; ++a) {
+            s.axes[static_cast<std::size_t>(a)] = segmentAxis(rows, begin, k, a, previous(a));
+        }
+        out.push_back(s);
+        previous = rows[begin].ref;
+        begin = k;
+    }
+    return out;
 }
 
 RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows) {

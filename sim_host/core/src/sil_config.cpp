@@ -27,6 +27,7 @@ using ProbTable = std::map<std::string, double>;
 using TickTable = std::map<std::string, int>;
 using OptWindow = std::optional<TimeWindow>;
 using Windows = std::vector<TimeWindow>;
+using Targets = std::vector<TimedTarget>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -139,6 +140,11 @@ constexpr std::array kFields{
     ConfigField{"target", field::Array3{FSMC_AT(Triple, fc.controller.target)}, any(), "rad",
                 "the target attitude φ0, θ0, ψ0 at start (a `SETPOINT` frame changes it in flight)",
                 "\\|θ0\\| < `pitch_limit`; \\|φ0\\|, \\|ψ0\\| ≤ 3.1416"},
+    ConfigField{"setpoints", field::TargetList{FSMC_AT(Targets, setpoints)}, any(), "s, rad",
+                "the setpoint schedule: at each time t the target becomes φ0, θ0, ψ0 (transport `hal`: in the law; "
+                "`can`: a `SETPOINT` frame, or `fsmc.AttitudeTarget` from node 127 in DroneCAN, as a ground station "
+                "sends it); `summary.json` `segments` has each step's settling; default none",
+                "0 < t < `duration`, increasing; each target as `target`"},
     ConfigField{"noise_dbw", field::OptionalNumber{FSMC_AT(std::optional<double>, noiseDbw)}, closed(-200.0, 60.0),
                 "dBW", "disturbance power; null = off"},
     ConfigField{"seed", field::Unsigned64{FSMC_AT(std::uint64_t, seed)}, any(), "", "disturbance seed",
@@ -304,6 +310,15 @@ void checkField(const ConfigField& f, const SilConfig& c) {
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
                 const auto& ws = valueAt(ref.at, c);
                 for (std::size_t i = 0; i < ws.size(); ++i) checkWindow(ws[i], key + "[" + std::to_string(i) + "]");
+            } else if constexpr (std::is_same_v<R, field::TargetList>) {
+                const auto& ts = valueAt(ref.at, c);
+                for (std::size_t i = 0; i < ts.size(); ++i) {
+                    const std::string what = "'" + key + "[" + std::to_string(i) + "]'";
+                    if (!(std::isfinite(ts[i].t) && ts[i].t > 0.0 && ts[i].t < c.duration)) {
+                        fail(what + " must take effect at a time t with 0 < t < duration s");
+                    }
+                    if (i > 0 && !(ts[i].t > ts[i - 1].t)) fail(what + " must come after the setpoint before it");
+                }
             } else {
                 static_assert(std::is_same_v<R, field::Unsigned64>, "every field type is checked");
             }
@@ -325,6 +340,7 @@ std::string typeText(const FieldRef& ref) {
             if constexpr (std::is_same_v<R, field::MessageTicks>) return "{message: integer}";
             if constexpr (std::is_same_v<R, field::Window>) return "[t0, t1] or null";
             if constexpr (std::is_same_v<R, field::WindowList>) return "[[t0, t1], …]";
+            if constexpr (std::is_same_v<R, field::TargetList>) return "[[t, φ0, θ0, ψ0], …]";
         },
         ref);
 }
@@ -438,11 +454,17 @@ void validate(const SilConfig& c) {
     // What one key cannot say alone.
     const control::ControllerConfig& ctl = c.controller();
     if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
-    switch (control::checkTarget<double>(Eigen::Vector3d(ctl.target[0], ctl.target[1], ctl.target[2]), ctl.pitchLimit)) {
-        case control::TargetCheck::Accepted: break;
-        case control::TargetCheck::NonFinite: fail("the target must be finite");
-        case control::TargetCheck::PitchAtLimit: fail("the pitch target must lie strictly inside +-pitch_limit");
-        case control::TargetCheck::OutOfRange: fail("the bank and heading targets must lie in [-pi, pi] rad");
+    const auto checkTargetOf = [&](const Triple& t, const std::string& what) {
+        switch (control::checkTarget<double>(Eigen::Vector3d(t[0], t[1], t[2]), ctl.pitchLimit)) {
+            case control::TargetCheck::Accepted: break;
+            case control::TargetCheck::NonFinite: fail(what + "the target must be finite");
+            case control::TargetCheck::PitchAtLimit: fail(what + "the pitch target must lie strictly inside +-pitch_limit");
+            case control::TargetCheck::OutOfRange: fail(what + "the bank and heading targets must lie in [-pi, pi] rad");
+        }
+    };
+    checkTargetOf(ctl.target, "");
+    for (std::size_t i = 0; i < c.setpoints.size(); ++i) {
+        checkTargetOf(c.setpoints[i].target, "'setpoints[" + std::to_string(i) + "]': ");
     }
     if (!(std::abs(c.plant.initialAttitude[1]) < 1.5707963267948966)) {
         fail("the initial pitch must lie strictly inside +-pi/2");
@@ -465,6 +487,10 @@ void validate(const SilConfig& c) {
         if (c.faults.any()) fail("fault injection acts on the fsmc protocol's frames: not with protocol \"dronecan\"");
         if (c.vehicleDronecan.nodeId == c.fc.dronecan.nodeId) {
             fail("'dronecan.vehicle_node_id' must differ from 'dronecan.node_id'");
+        }
+        if (!c.setpoints.empty() && (c.fc.dronecan.nodeId == 127 || c.vehicleDronecan.nodeId == 127)) {
+            fail("'setpoints' come from DroneCAN node 127 (the ground station): 'dronecan.node_id' and "
+                 "'dronecan.vehicle_node_id' must not be 127");
         }
         const auto& ids = c.fc.dronecan.actuatorIds;
         if (ids[0] == ids[1] || ids[1] == ids[2] || ids[0] == ids[2]) fail("the three 'dronecan.actuator_id_*' must differ");

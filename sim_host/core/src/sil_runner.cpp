@@ -11,6 +11,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <span>
 
 namespace fsmc::sim {
 
@@ -37,6 +39,64 @@ struct VirtualBus {
             vehicle->setFilters(can::kVehicleNodeFilters);
         }
     }
+};
+
+/// The setpoint schedule (SilConfig::setpoints) as the run steps: the setpoint due at step k, once.
+class Schedule {
+public:
+    explicit Schedule(const SilConfig& cfg) noexcept : cfg_(cfg) {}
+    /// The setpoint that takes effect at step k (the first step at or after its time), or null.
+    [[nodiscard]] const TimedTarget* due(std::int64_t k) noexcept {
+        if (next_ >= cfg_.setpoints.size()) return nullptr;
+        const TimedTarget& s = cfg_.setpoints[next_];
+        // Within 1e-9 s of the tick time counts as at it (t = 2.5 with dt = 1 ms is step 2500).
+        if (static_cast<double>(k) * cfg_.dt() < s.t - 1e-9) return nullptr;
+        ++next_;
+        return &s;
+    }
+
+private:
+    const SilConfig& cfg_;
+    std::size_t next_ = 0;
+};
+
+/// Transport can: a ground station on the bus that sends the schedule's setpoints as a tool
+/// would (fsmc-send): SETPOINT frames, or fsmc.AttitudeTarget from DroneCAN node kGroundNodeId.
+/// Attached only when there is a schedule, so a run without one has the same bus as before.
+class GroundStation {
+public:
+    static constexpr std::uint8_t kGroundNodeId = 127;
+    GroundStation(VirtualBus& bus, const SilConfig& cfg) : cfg_(cfg), schedule_(cfg) {
+        if (cfg.setpoints.empty()) return;
+        port_ = bus.net.attach();
+        // It only sends: it takes standard ID 0x7FF alone, which CAN 2.0A reserves (no node sends it).
+        static constexpr std::array<hal::IdFilter, 1> kNothing{hal::IdFilter{0x7FF, 0x7FF, false}};
+        (void)port_->setFilters(kNothing);
+        if (cfg.protocol == Protocol::Dronecan) io_.emplace(*port_, kGroundNodeId, std::span<const dronecan::KnownType>{});
+    }
+    /// Send the setpoint due at step k, if any (before the FC's turn, so it flies it from step k).
+    void beforeStep(std::int64_t k, std::uint64_t nowUs) {
+        const TimedTarget* s = schedule_.due(k);
+        if (s == nullptr) return;
+        if (cfg_.protocol == Protocol::Dronecan) {
+            dronecan::AttitudeTarget t{};
+            t.roll = static_cast<float>(s->target[0]);
+            t.pitch = static_cast<float>(s->target[1]);
+            t.yaw = static_cast<float>(s->target[2]);
+            (void)io_->publish(t, 16, nowUs);
+        } else {
+            const math::Vec3<double> v(s->target[0], s->target[1], s->target[2]);
+            (void)port_->send(can::encodeSetpoint(v, counter_));
+            counter_ = static_cast<std::uint8_t>((counter_ + 1) & 15u);
+        }
+    }
+
+private:
+    const SilConfig& cfg_;
+    Schedule schedule_;
+    hal::host::VirtualCanPort* port_ = nullptr;
+    std::optional<dronecan::NodeIo<1, 64>> io_;  ///< protocol dronecan: its node (only publishes)
+    std::uint8_t counter_ = 0;                    ///< SETPOINT's alive counter
 };
 
 using WallClock = std::chrono::steady_clock;
@@ -75,13 +135,21 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
     loop::AttitudeLoop<Controller> loop(fcNodeConfig(cfg).loop, sensor, *bus.fc, bus.clock, ctl);
-    // Nothing retargets a HAL run: the FC flies the configured target.
+    // The configured target, then the schedule's, set in the law (no frame carries a setpoint here).
     const Triple& target = cfg.controller().target;
-    const Eigen::Vector3d ref(target[0], target[1], target[2]);
+    Eigen::Vector3d ref(target[0], target[1], target[2]);
+    Schedule schedule(cfg);
 
     const auto wall0 = WallClock::now();
     (void)runSteps(
-        vehicle, tickCount(cfg), [&](std::int64_t k) { bus.clock.set(stepMicros(cfg, k)); },
+        vehicle, tickCount(cfg),
+        [&](std::int64_t k) {
+            bus.clock.set(stepMicros(cfg, k));
+            if (const TimedTarget* s = schedule.due(k)) {
+                (void)ctl.setTarget(control::toVec3<typename Controller::Scalar>(s->target));  // validate() checked it
+                ref = Eigen::Vector3d(s->target[0], s->target[1], s->target[2]);
+            }
+        },
         [&](std::int64_t) {
             loop.tick();
             if (keepRows) {
@@ -105,6 +173,7 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     VehicleNode vehicle(cfg, vehBus);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
+    GroundStation ground(bus, cfg);
 
     const auto wall0 = WallClock::now();
     (void)runSteps(
@@ -113,6 +182,7 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
             bus.clock.set(stepMicros(cfg, k));
             fcBus.beginTick(k);
             vehBus.beginTick(k);
+            ground.beforeStep(k, stepMicros(cfg, k));
         },
         pollAndTick(fc), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
@@ -130,10 +200,15 @@ SilResult runDronecan(const SilConfig& cfg, Controller& ctl, bool keepRows, cons
     VehicleNode vehicle(cfg, *bus.vehicle);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
+    GroundStation ground(bus, cfg);
 
     const auto wall0 = WallClock::now();
     (void)runSteps(
-        vehicle, tickCount(cfg), [&](std::int64_t k) { bus.clock.set(stepMicros(cfg, k)); },
+        vehicle, tickCount(cfg),
+        [&](std::int64_t k) {
+            bus.clock.set(stepMicros(cfg, k));
+            ground.beforeStep(k, stepMicros(cfg, k));
+        },
         // The rows show what the bus shows (as fsmc-plant's over a real interface): the command as
         // received, the reference from fsmc.AttitudeTarget; DroneCAN has no S/Sdot/eta telemetry.
         pollAndTick(fc), kNoWait);

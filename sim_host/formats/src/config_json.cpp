@@ -105,6 +105,14 @@ void readField(const ConfigField& f, const json& v, SilConfig& c) {
                     const auto w = numbers<2>(v[i], key + "[" + std::to_string(i) + "]");
                     list.emplace_back(w[0], w[1]);
                 }
+            } else if constexpr (std::is_same_v<R, field::TargetList>) {
+                if (!v.is_array()) fail("'" + key + "' must be a list of [t, phi, theta, psi] setpoints");
+                auto& list = ref.at(c);
+                list.clear();
+                for (std::size_t i = 0; i < v.size(); ++i) {
+                    const auto w = numbers<4>(v[i], key + "[" + std::to_string(i) + "]");
+                    list.push_back(TimedTarget{w[0], {w[1], w[2], w[3]}});
+                }
             }
         },
         f.ref);
@@ -127,6 +135,12 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
                 json list = json::array();
                 for (const TimeWindow& w : valueAt(ref.at, c)) list.push_back(json::array({w.first, w.second}));
+                return list;
+            } else if constexpr (std::is_same_v<R, field::TargetList>) {
+                json list = json::array();
+                for (const TimedTarget& s : valueAt(ref.at, c)) {
+                    list.push_back(json::array({s.t, s.target[0], s.target[1], s.target[2]}));
+                }
                 return list;
             } else if constexpr (std::is_same_v<R, field::MessageTable> || std::is_same_v<R, field::MessageTicks>) {
                 json t = json::object();

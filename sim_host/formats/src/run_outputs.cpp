@@ -84,6 +84,21 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                {"moment_total_variation", ax.momentTotalVariation}};
     }
     s["all_settled_by_6s"] = m.allSettledBy6s;
+    json segments = json::array();
+    for (const SegmentMetrics& seg : segmentMetrics(r.rows)) {
+        json j{{"t0", seg.t0}, {"t1", seg.t1}};
+        for (std::size_t a = 0; a < 3; ++a) {
+            const SegmentAxisMetrics& ax = seg.axes[a];
+            j["axes"][kAxis[a]] = {{"target", ax.target},
+                                   {"step", ax.step},
+                                   {"band_half_width", ax.band},
+                                   {"settling_time_s", optionalJson(ax.settlingTime)},
+                                   {"overshoot", optionalJson(ax.overshoot)},
+                                   {"peak_error", ax.peakError}};
+        }
+        segments.push_back(std::move(j));
+    }
+    s["segments"] = std::move(segments);
     const loop::LoopStatus& ls = r.loopStatus;
     s["loop"] = {{"ticks", ls.ticks},
                  {"sensor_misses", ls.sensorMisses},

@@ -67,11 +67,12 @@ struct MessageTable { Member<std::map<std::string, double>> at; };  ///< {messag
 struct MessageTicks { Member<std::map<std::string, int>> at; };     ///< {message: integer}
 struct Window { Member<std::optional<TimeWindow>> at; };            ///< [t0, t1] or null
 struct WindowList { Member<std::vector<TimeWindow>> at; };          ///< [[t0, t1], ...]
+struct TargetList { Member<std::vector<TimedTarget>> at; };         ///< [[t, phi, theta, psi], ...]
 }  // namespace field
 
 using FieldRef = std::variant<field::Number, field::OptionalNumber, field::Integer, field::Unsigned64,
                               field::Array3, field::Array9, field::Choice, field::MessageTable,
-                              field::MessageTicks, field::Window, field::WindowList>;
+                              field::MessageTicks, field::Window, field::WindowList, field::TargetList>;
 
 struct ConfigField {
     std::string_view key;   ///< config.json path, '.' between levels: "fuzzy.s_gain"

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <optional>
+#include <vector>
 
 namespace fsmc::sim {
 
@@ -37,6 +38,29 @@ struct RunMetrics {
     std::array<AxisMetrics, 3> axes{};
     bool allSettledBy6s = false;  ///< every angle inside its band from t <= 6 s to the end
 };
+
+/// One step of a run: from a change of the flight controller's reference (or t = 0) to the next
+/// change or the end (a run with a setpoint schedule has one per setpoint, and the first).
+struct SegmentAxisMetrics {
+    double target = 0.0;
+    /// target - the previous target (the first segment: - the initial angle), bank and heading
+    /// wrapped into [-pi, pi): the way the law turns [rad]
+    double step = 0.0;
+    double band = 0.0;                   ///< max(2 % of |step|, 1e-3 rad) [rad]
+    std::optional<double> settlingTime;  ///< after t0: first t after the segment's last row outside the band [s]; none if outside at its end
+    /// How far the angle went past the target, as a share of |step| [-]; none for |step| <= 1e-3 rad.
+    std::optional<double> overshoot;
+    double peakError = 0.0;              ///< max |angle - target| in the segment [rad]
+};
+
+struct SegmentMetrics {
+    double t0 = 0.0;   ///< the first row with this reference [s]
+    double t1 = 0.0;   ///< the first row of the next segment, or the last row's t + dt [s]
+    std::array<SegmentAxisMetrics, 3> axes{};
+};
+
+/// The segments of `rows`, split where the rows' reference changes.
+[[nodiscard]] std::vector<SegmentMetrics> segmentMetrics(const std::vector<TrajectoryRow>& rows);
 
 /// Band half-width for a target: 2 % of |target| (an absolute 1e-3 rad for a zero target).
 [[nodiscard]] double bandHalfWidth(double target) noexcept;

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 namespace fsmc::sim {
 
@@ -48,6 +49,13 @@ struct PlantConfig {
     Triple initialRates{0.0, 0.0, 0.0};      ///< P, Q, R at t = 0 [rad/s]
 };
 
+/// One change of the flight controller's target during a run (config.json `setpoints`).
+struct TimedTarget {
+    double t = 0.0;       ///< when it takes effect [s] (the first tick at or after t)
+    Triple target{};      ///< phi0, theta0, psi0 [rad]
+    friend constexpr bool operator==(const TimedTarget&, const TimedTarget&) noexcept = default;
+};
+
 struct SilConfig {
     /// The flight controller: controller, telemetry rate, actuator limits, sensor timeout. A run
     /// flies from t = 0, so it starts armed.
@@ -67,6 +75,10 @@ struct SilConfig {
     VehicleDronecanConfig vehicleDronecan{};
     FaultConfig faults{};                  ///< fault injection (transport can only)
     MotorSettings motors{};                ///< the motors' lag and ESC timeout (actuators Motors; geometry: fc.mixer)
+    /// The setpoint schedule: the target changes in flight, times strictly increasing, after the
+    /// start target `fc.controller.target`. Transport hal sets it in the law directly; transport
+    /// can sends it as a ground station would (SETPOINT, or fsmc.AttitudeTarget in DroneCAN).
+    std::vector<TimedTarget> setpoints;
 
     [[nodiscard]] const control::ControllerConfig& controller() const noexcept { return fc.controller; }
     [[nodiscard]] control::ControllerConfig& controller() noexcept { return fc.controller; }
