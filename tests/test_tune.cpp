@@ -24,9 +24,9 @@ TEST(Tune, ParameterSetsWriteAndReadTheirFields) {
     }
     EXPECT_EQ(c.controller().epsilon[0], std::sqrt(0.01 * 10.0));
     EXPECT_EQ(c.controller().fuzzy.sGain[2], c.controller().fuzzy.sGain[0]);  // one gain for all axes
-    // The centres keep the paper's proportions: PH = sqrt(0.5 * 60), PB = 2/3 of it, ZE = 0.
+    // The centres keep the paper's proportions: PH = sqrt(0.5 * 300), PB = 2/3 of it, ZE = 0.
     const auto& k = c.controller().fuzzy.centres;
-    EXPECT_DOUBLE_EQ(k[0], std::sqrt(30.0));
+    EXPECT_DOUBLE_EQ(k[0], std::sqrt(150.0));
     EXPECT_DOUBLE_EQ(k[1], k[0] * 4.0 / 6.0);
     EXPECT_EQ(k[4], 0.0);
     EXPECT_DOUBLE_EQ(k[8], -k[0]);

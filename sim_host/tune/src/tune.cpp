@@ -69,7 +69,7 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
         case control::ControllerKind::Fsmc: {
             auto sGain = [](auto& c) -> auto& { return c.controller().fuzzy.sGain; };
             auto sdotGain = [](auto& c) -> auto& { return c.controller().fuzzy.sdotGain; };
-            TuneParam centres{"fuzzy.centres (PH; the others in proportion)", "rad/s^2", 0.5, 60.0, true,
+            TuneParam centres{"fuzzy.centres (PH; the others in proportion)", "rad/s^2", 0.5, 300.0, true,
                               [](const SilConfig& c) { return c.controller().fuzzy.centres[0]; },
                               [](SilConfig& c, double v) {
                                   auto& k = c.controller().fuzzy.centres;
@@ -79,16 +79,16 @@ std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
             return {axes("epsilon[phi]", "rad/s^2", 0.01, 10.0, eps, {0}),
                     axes("epsilon[theta]", "rad/s^2", 0.01, 10.0, eps, {1}),
                     axes("epsilon[psi]", "rad/s^2", 0.01, 10.0, eps, {2}),
-                    scalar("delta", "rad/s", 0.005, 2.0, &ControllerConfig::delta),
+                    scalar("delta", "rad/s", 0.005, 10.0, &ControllerConfig::delta),
                     axes("fuzzy.s_gain (all axes)", "1/(rad/s)", 0.25, 40.0, sGain, {0, 1, 2}),
-                    axes("fuzzy.sdot_gain (all axes)", "1/(rad/s^2)", 0.05, 20.0, sdotGain, {0, 1, 2}),
+                    axes("fuzzy.sdot_gain (all axes)", "1/(rad/s^2)", 0.005, 20.0, sdotGain, {0, 1, 2}),
                     std::move(centres)};
         }
         case control::ControllerKind::Smc: {
             auto eta = [](auto& c) -> auto& { return c.controller().etaConst; };
             return {axes("eta_const (all axes)", "rad/s^2", 0.005, 20.0, eta, {0, 1, 2}),
                     axes("epsilon (all axes)", "rad/s^2", 0.01, 10.0, eps, {0, 1, 2}),
-                    scalar("delta", "rad/s", 0.005, 2.0, &ControllerConfig::delta)};
+                    scalar("delta", "rad/s", 0.005, 10.0, &ControllerConfig::delta)};
         }
         case control::ControllerKind::Pid: {
             using Arr = std::array<double, 3>;
