@@ -35,14 +35,6 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("
 
 using fsmc::sim::Setpoint;
 
-/// The schedule file at `path`; throws std::invalid_argument with one line naming the file.
-std::vector<Setpoint> readSchedule(const std::string& path) {
-    std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw std::invalid_argument("schedule '" + path + "' is a directory");
-    std::ifstream f(path);
-    if (!f) throw std::invalid_argument("cannot open schedule '" + path + "'");
-    return fsmc::sim::parseSchedule(f, path);
-}
 
 /// Alive counters survive between invocations (one file per interface), so consecutive commands
 /// are never taken for repeats by the FC's end-to-end check. The file holds the last counter sent
@@ -131,7 +123,7 @@ int main(int argc, char** argv) {
             points.push_back({0.0, Eigen::Vector3d(target[0], target[1], target[2])});
             if (const std::string e = fsmc::sim::checkSetpointTarget(points.back().target); !e.empty()) return fail(e, 2);
         }
-        if (!schedule.empty()) points = readSchedule(schedule);
+        if (!schedule.empty()) points = fsmc::sim::readScheduleFile(schedule);
         if (print && points.size() > 1) return fail("--print takes one frame: use --target, --arm or --disarm", 2);
 
         CounterStore store(iface.empty() ? "print" : iface);

@@ -16,6 +16,7 @@
 #include "fsmc/sim/number_parse.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/run_record.hpp"
+#include "fsmc/sim/schedule.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
@@ -87,6 +88,7 @@ int main(int argc, char** argv) {
     CLI::App app{"fsmc-sil: the fuzzy sliding-mode attitude loop against the simulated mini-UAV"};
     app.set_version_flag("--version", "fsmc-sil 0.1.0");
 
+    std::string schedulePath;
     std::string configPath, outDir, controller, switching, numeric, transport, busIf, logIf = "vcan0";
     std::vector<double> target;
     bool printConfig = false, quiet = false;
@@ -105,7 +107,11 @@ int main(int argc, char** argv) {
         ->check(fsmc::sim::isChoice("numeric"));
     fsmc::sim::ScenarioOverrides scenario;
     fsmc::sim::addScenarioOptions(app, scenario);
-    app.add_option("--target", target, "Target attitude PHI THETA PSI [rad]")->expected(3);
+    auto* targetOpt = app.add_option("--target", target, "Target attitude PHI THETA PSI [rad]")->expected(3);
+    app.add_option("--schedule", schedulePath,
+                   "Setpoint schedule: lines 't phi theta psi' [s, rad] as for fsmc-send; a line at t = 0 is the "
+                   "start target, the others config.json's 'setpoints'")
+        ->excludes(targetOpt);
     app.add_option("--transport", transport,
                    "hal: sensor through the host HAL, commands as frames; can: everything as CAN frames")
         ->check(fsmc::sim::isChoice("transport"));
@@ -157,6 +163,18 @@ int main(int argc, char** argv) {
         if (!switching.empty()) patch["switching"] = switching;
         if (!numeric.empty()) patch["numeric"] = numeric;
         if (!target.empty()) patch["target"] = target;
+        if (!schedulePath.empty()) {
+            json list = json::array();
+            for (const fsmc::sim::Setpoint& sp : fsmc::sim::readScheduleFile(schedulePath)) {
+                const json t = json::array({sp.target(0), sp.target(1), sp.target(2)});
+                if (sp.t == 0.0) {
+                    patch["target"] = t;
+                } else {
+                    list.push_back(json::array({sp.t, t[0], t[1], t[2]}));
+                }
+            }
+            patch["setpoints"] = list;
+        }
         if (!transport.empty()) patch["transport"] = transport;
         if (!busIf.empty()) patch["transport"] = "can";
         auto table = [&](const char* key, const std::vector<std::string>& entries, bool ticks) {
@@ -240,6 +258,15 @@ int main(int argc, char** argv) {
                             kAxis[a], ax.target,
                             ax.settlingTime ? (std::to_string(*ax.settlingTime) + " s").c_str() : "never",
                             ax.finalError, ax.peakMoment);
+            }
+            const auto segments = fsmc::sim::segmentMetrics(r.rows);
+            for (std::size_t i = 1; i < segments.size(); ++i) {
+                std::printf("  step at %.3f s:", segments[i].t0);
+                for (std::size_t a = 0; a < 3; ++a) {
+                    const auto& st = segments[i].axes[a].settlingTime;
+                    std::printf("  %s %s", kAxis[a], st ? (std::to_string(*st) + " s").c_str() : "never");
+                }
+                std::printf(" (settling after the step)\n");
             }
             std::printf("  wall %.4f s, %.0fx real time\n", r.wallSeconds,
                         r.wallSeconds > 0 ? cfg.duration / r.wallSeconds : 0.0);

@@ -36,6 +36,8 @@ printf '0 0 0 0\n1 0 0\n' >"$tmp/short_line.sched"
 printf '0 0 0 0\n1 0 nan 0\n' >"$tmp/nan.sched"
 printf '2 0 0 0\n1 0 0 0\n' >"$tmp/decreasing.sched"
 printf '# nothing\n' >"$tmp/empty.sched"
+printf '3 0 0 0\n3 0 0 1\n' >"$tmp/same_time.sched"
+printf '0 0.3 0.7 1.2\n0.02 -0.2, 0.1, 0.5\n' >"$tmp/good.sched"
 printf '0 0 0.1.2 0\n' >"$tmp/bad_num.sched"
 printf '(0000000000.001000) vcan0 100#F80177047C0500B4\n' >"$tmp/good.log"
 printf '(0000000000.001000) vcan0 100#F80177047C0500B4\nnot a candump line\n' >"$tmp/bad.log"
@@ -63,6 +65,10 @@ expect_error fsmc-sil "noise and no noise"    "excludes"         --no-noise --no
 expect_error fsmc-sil "no output folder"      "--out"
 expect_error fsmc-sil "no CAN interface"      "CAN"              --bus "$nocan" --duration 0.01 --out "$tmp/xbus"
 expect_error fsmc-sil "unwritable output"     "cannot"           --duration 0.01 --out "$ro"
+expect_error fsmc-sil "schedule missing"      "cannot open schedule" --schedule "$nope" --out "$tmp/x"
+expect_error fsmc-sil "schedule times equal"  "'setpoints[1]' must come after" --schedule "$tmp/same_time.sched" --out "$tmp/x"
+expect_error fsmc-sil "schedule past the end" "0 < t < duration" --schedule "$tmp/same_time.sched" --duration 2 --out "$tmp/x"
+expect_error fsmc-sil "schedule and target"   "excludes"         --schedule "$tmp/good.sched" --target 0 0 0 --out "$tmp/x"
 help         fsmc-sil
 [ ! -e "$tmp/x" ] || { fail "fsmc-sil / a rejected run left $tmp/x"; rm -rf "$tmp/x"; }
 cli_result fsmc-sil "no CAN interface leaves no folder" "$([ -e "$tmp/xbus" ] && echo "$tmp/xbus exists")"
@@ -169,6 +175,11 @@ if "$sil" -q --duration 0.05 --out "$tmp/ok" && [ -s "$tmp/ok/config.json" ] \
 if "$sil" --print-config --seed 5 >"$tmp/printed.json" && "$sil" -q --config "$tmp/printed.json" \
    --duration 0.01 --out "$tmp/ok2" && grep -q '"seed": 5' "$tmp/ok2/config.json"; then
   ok "fsmc-sil / --print-config round trip"; else fail "fsmc-sil / --print-config round trip"; fi
+# --schedule: the t = 0 line is the start target, the rest the setpoints; the run reports the step.
+if "$sil" --schedule "$tmp/good.sched" --duration 0.05 --out "$tmp/sched" >"$tmp/sched.out" \
+   && grep -q '"setpoints": \[' "$tmp/sched/config.json" && grep -q 'step at 0.020 s' "$tmp/sched.out" \
+   && python3 -c "import json,sys; c=json.load(open(sys.argv[1])); sys.exit(c['setpoints']!=[[0.02,-0.2,0.1,0.5]] or c['target']!=[0.3,0.7,1.2])" "$tmp/sched/config.json"; then
+  ok "fsmc-sil / --schedule"; else fail "fsmc-sil / --schedule"; cat "$tmp/sched.out"; fi
 # --controller pid (the cascaded PID), in float and Q16: the run says which law flew, and rolls.
 for num in float q16; do
   if "$sil" -q --controller pid --numeric "$num" --duration 0.5 --out "$tmp/pid_$num" \

@@ -4,6 +4,8 @@
 #include "fsmc/sim/number_parse.hpp"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -85,6 +87,14 @@ std::vector<Setpoint> parseSchedule(std::istream& in, std::string_view source) {
     if (in.bad()) throw std::invalid_argument("cannot read schedule '" + src + "'");
     if (out.empty()) throw std::invalid_argument("schedule '" + src + "' has no setpoints");
     return out;
+}
+
+std::vector<Setpoint> readScheduleFile(const std::string& path) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) throw std::invalid_argument("schedule '" + path + "' is a directory");
+    std::ifstream f(path);
+    if (!f) throw std::invalid_argument("cannot open schedule '" + path + "'");
+    return parseSchedule(f, path);
 }
 
 }  // namespace fsmc::sim

@@ -32,4 +32,8 @@ inline constexpr double kMaxScheduleTime = 1e7;
 /// Throws std::invalid_argument with one line on the first bad line, or when there is no setpoint.
 [[nodiscard]] std::vector<Setpoint> parseSchedule(std::istream& in, std::string_view source);
 
+/// The schedule file at `path` (parseSchedule); throws std::invalid_argument with one line naming
+/// the file when it cannot be read or is a directory.
+[[nodiscard]] std::vector<Setpoint> readScheduleFile(const std::string& path);
+
 }  // namespace fsmc::sim
