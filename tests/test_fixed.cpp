@@ -526,6 +526,29 @@ TEST(FixedMath, SinCosTanhWholeRangeQ16) { sweepSinCosTanh<Q16>("Q16", 1021); }
 TEST(FixedMath, SinCosTanhWholeRangeQ24) { sweepSinCosTanh<Q24>("Q24", 1021); }
 TEST(FixedMath, SinCosTanhWholeRangeQ30) { sweepSinCosTanh<Fixed<30>>("Q30 (range +-2)", 1021); }
 
+// sinCos and sinCosSec (one fold, both octant polynomials once) are bit for bit sin, cos and sec.
+template <class Fx>
+void sweepSinCosPairs(std::int64_t stride) {
+    clearOverflow();
+    long n = 0;
+    sweepRaw(kMin, kMax, stride, 1 << 20, [&](std::int32_t r) {
+        const Fx x = Fx::fromRaw(r);
+        const auto p = sinCos(x);
+        const auto t = sinCosSec(x);
+        ASSERT_EQ(p.sin, sin(x)) << r;
+        ASSERT_EQ(p.cos, cos(x)) << r;
+        ASSERT_EQ(t.sin, sin(x)) << r;
+        ASSERT_EQ(t.cos, cos(x)) << r;
+        ASSERT_EQ(t.sec, sec(x)) << r;
+        ++n;
+    });
+    EXPECT_GT(n, 5000000);
+    clearOverflow();  // sec saturates near the poles
+}
+TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ16) { sweepSinCosPairs<Q16>(1021); }
+TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ24) { sweepSinCosPairs<Q24>(1021); }
+
+
 TEST(FixedMath, EveryRawValueOf16BitRaw) {  // Q8.8 in int16: exhaustive
     clearOverflow();
     const double bound = sinCosTanhBound<Q8s>();

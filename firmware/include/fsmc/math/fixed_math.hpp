@@ -299,11 +299,31 @@ constexpr Fx fromQ31(I64 v) noexcept {
 struct SinCosQ32 {
     I64 s, c;
 };
+/// sinTurns(t) and sinTurns(t + 1 quarter turn), bit for bit, from one fold: both share the
+/// octant argument z (f or 1 - f), so the two octant polynomials are evaluated once each on one
+/// z^2 and only swapped and signed (sinTurns(t + 1) is in the next quadrant: the other
+/// polynomial of the same z, negated in quadrants 1 and 2).
+constexpr SinCosQ32 sinCosTurns(U64 t) noexcept {
+    constexpr U64 half = U64{1} << 31;
+    constexpr U64 one = U64{1} << 32;
+    const unsigned quadrant = static_cast<unsigned>(t >> 32) & 3U;
+    const U64 f = t & (one - 1);
+    const bool low = f <= half;
+    const I64 z = static_cast<I64>(low ? f : one - f);
+    const I64 so = sinOctant(z);
+    const I64 co = cosOctant(z);
+    // sinTurns(t) takes cosOctant where (low, odd quadrant) agree; sinTurns(t + 1), whose
+    // quadrant has the other parity, takes the other one.
+    const bool cosFirst = low == ((quadrant & 1U) != 0);
+    const I64 s = cosFirst ? co : so;
+    const I64 c = cosFirst ? so : co;
+    return {(quadrant & 2U) != 0 ? -s : s, ((quadrant + 1U) & 2U) != 0 ? -c : c};
+}
+
 template <int F, class R>
 constexpr SinCosQ32 sinCosQ32(R raw) noexcept {
-    const U64 t = quarterTurns<F>(magnitude(raw));
-    const I64 s = sinTurns(t);
-    return {raw < 0 ? -s : s, sinTurns(t + (U64{1} << 32))};
+    const SinCosQ32 v = sinCosTurns(quarterTurns<F>(magnitude(raw)));
+    return {raw < 0 ? -v.s : v.s, v.c};
 }
 
 /// 1 / c for a Q.32 cosine c, rounded into Fx; at a pole (c == 0) max, with the flag.
