@@ -265,6 +265,31 @@ TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
     static_assert(d::cosOctant(123456789) == d::cosOctantReference(123456789));
 }
 
+TEST(FixedTrig, SecantDivisionEqualsTheSignedRoundedQuotient) {
+    // detail::secFromQ32 (unsigned magnitudes; 32-bit steps on a 32-bit core) against
+    // divToFixed(2^(32 + F), c), the signed rounded quotient it replaces, for Q.32 cosines of
+    // either sign: a stride through [-2^32, 2^32], every c near the smallest magnitudes whose
+    // quotient still fits, and random values.
+    namespace d = fsmc::fixed::detail;
+    auto check = [](std::int64_t c) {
+        if (c == 0) return;
+        ASSERT_EQ(d::secFromQ32<Q16>(c), d::divToFixed<Q16>(std::int64_t{1} << 48, c)) << c;
+        ASSERT_EQ(d::secFromQ32<Q24>(c), d::divToFixed<Q24>(std::int64_t{1} << 56, c)) << c;
+    };
+    constexpr std::int64_t top = std::int64_t{1} << 32;
+    for (std::int64_t c = -top; c <= top; c += 4099) check(c);
+    for (std::int64_t c = 0; c < 70000; ++c) {
+        check(c);
+        check(-c);
+        check((std::int64_t{1} << 24) + c - 35000);  // Q24's 32-bit limit
+        check(top - c);
+    }
+    std::mt19937_64 g(48);
+    for (int i = 0; i < 1000000; ++i) check(static_cast<std::int64_t>(g() % (2 * top + 1)) - top);
+    clearOverflow();  // the smallest magnitudes saturate (in both forms)
+}
+
+
 TEST(FixedDivision, SixtyFourByThirtyTwoInThirtyTwoBitStepsIsExact) {
     // detail::divU64ByU32 (the secant's division on 32-bit cores) against the 64-bit operators:
     // random divisors of every width and numerators below d * 2^32, the secant's n = 2^48 over

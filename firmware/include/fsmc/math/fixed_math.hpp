@@ -335,11 +335,16 @@ constexpr Fx secFromQ32(I64 c) noexcept {
     }
     constexpr I64 n = I64{1} << (32 + Fx::fracBits);
     const U64 m = magnitude(c);
-    // On a 32-bit core (no 64-bit divide instruction): through 32-bit divisions. A 64-bit core
-    // divides n / c in one instruction; the quotient is the same either way.
-    if (sizeof(void*) < 8 && m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
-        // The same rounded quotient as divToFixed(n, c), through 32-bit divisions.
-        const DivU32 qr = divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m));
+    // The quotient of the magnitudes fits 32 bits (|c| > 2^F: every |cos| > 2^(F - 32)): the
+    // same rounded quotient as divToFixed(n, c), as floor(n / |c|) and the remainder's rounding
+    // bit, unsigned. On a 32-bit core (no 64-bit divide instruction) through 32-bit divisions; a
+    // 64-bit core divides in one unsigned instruction (cheaper than the signed division and its
+    // sign fix-ups). The quotient is the same either way.
+    if (m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
+        const DivU32 qr = sizeof(void*) < 8
+                              ? divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m))
+                              : DivU32{static_cast<std::uint32_t>(static_cast<U64>(n) / m),
+                                       static_cast<std::uint32_t>(static_cast<U64>(n) % m)};
         const I64 q = I64{qr.q} + (2 * U64{qr.r} >= m ? 1 : 0);
         return saturateFromI64<Fx>(c < 0 ? -q : q);
     }
