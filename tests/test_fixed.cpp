@@ -249,9 +249,13 @@ TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
     // detail::sinOctant/cosOctant (32 x 32 -> 64 multiplies) against the 64-bit reference forms,
     // for z in [0, 2^31]: a stride through the whole range, the ends and random arguments.
     namespace d = fsmc::fixed::detail;
+    // Both forms on every host: the 32-bit operands of a Cortex-M and the 64-bit registers of a
+    // 64-bit core (sinOctant/cosOctant pick one by the pointer size).
     auto check = [](std::int64_t z) {
-        ASSERT_EQ(d::sinOctant(z), d::sinOctantReference(z)) << z;
-        ASSERT_EQ(d::cosOctant(z), d::cosOctantReference(z)) << z;
+        ASSERT_EQ(d::sinOctant32(z), d::sinOctantReference(z)) << z;
+        ASSERT_EQ(d::cosOctant32(z), d::cosOctantReference(z)) << z;
+        ASSERT_EQ(d::sinOctant64(z), d::sinOctantReference(z)) << z;
+        ASSERT_EQ(d::cosOctant64(z), d::cosOctantReference(z)) << z;
     };
     constexpr std::int64_t top = std::int64_t{1} << 31;
     for (std::int64_t z = 0; z <= top; z += 211) check(z);
@@ -261,8 +265,10 @@ TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
     }
     std::mt19937_64 g(31);
     for (int i = 0; i < 2000000; ++i) check(static_cast<std::int64_t>(g() % (top + 1)));
-    static_assert(d::sinOctant(top) == d::sinOctantReference(top));
-    static_assert(d::cosOctant(123456789) == d::cosOctantReference(123456789));
+    static_assert(d::sinOctant32(top) == d::sinOctantReference(top));
+    static_assert(d::cosOctant32(123456789) == d::cosOctantReference(123456789));
+    static_assert(d::sinOctant64(top) == d::sinOctantReference(top));
+    static_assert(d::cosOctant64(123456789) == d::cosOctantReference(123456789));
 }
 
 TEST(FixedTrig, SecantDivisionEqualsTheSignedRoundedQuotient) {
@@ -288,7 +294,6 @@ TEST(FixedTrig, SecantDivisionEqualsTheSignedRoundedQuotient) {
     for (int i = 0; i < 1000000; ++i) check(static_cast<std::int64_t>(g() % (2 * top + 1)) - top);
     clearOverflow();  // the smallest magnitudes saturate (in both forms)
 }
-
 
 TEST(FixedDivision, SixtyFourByThirtyTwoInThirtyTwoBitStepsIsExact) {
     // detail::divU64ByU32 (the secant's division on 32-bit cores) against the 64-bit operators:
@@ -572,7 +577,6 @@ void sweepSinCosPairs(std::int64_t stride) {
 }
 TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ16) { sweepSinCosPairs<Q16>(1021); }
 TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ24) { sweepSinCosPairs<Q24>(1021); }
-
 
 TEST(FixedMath, EveryRawValueOf16BitRaw) {  // Q8.8 in int16: exhaustive
     clearOverflow();

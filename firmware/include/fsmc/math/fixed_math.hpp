@@ -99,7 +99,7 @@ constexpr std::int32_t squareQ32(I64 z) noexcept {
 /// (sin: within [-1.39e9, 1.72e8]; cos up to its last step, which is in [-2.65e9, -2.51e9] and
 /// multiplies as a negated magnitude), the sine's head p = c0 + ... in [3.02e9, 3.38e9] is a
 /// uint32. Exactly the reference forms above, in a third of the multiplies.
-constexpr I64 sinOctant(I64 z) noexcept {
+constexpr I64 sinOctant32(I64 z) noexcept {
     const std::int32_t w = squareQ32(z);
     std::int32_t t = static_cast<std::int32_t>(kSinQ31[4]);
     t = static_cast<std::int32_t>(kSinQ31[3]) + mulShift32(t, w);
@@ -108,7 +108,7 @@ constexpr I64 sinOctant(I64 z) noexcept {
     const auto p = static_cast<std::uint32_t>(kSinQ31[0] + mulShift32(t, w));
     return static_cast<I64>((U64{p} * U64{static_cast<std::uint32_t>(z)} + (U64{1} << 30)) >> 31);
 }
-constexpr I64 cosOctant(I64 z) noexcept {
+constexpr I64 cosOctant32(I64 z) noexcept {
     const std::int32_t w = squareQ32(z);
     std::int32_t t = static_cast<std::int32_t>(kCosQ31[4]);
     t = static_cast<std::int32_t>(kCosQ31[3]) + mulShift32(t, w);
@@ -117,6 +117,44 @@ constexpr I64 cosOctant(I64 z) noexcept {
     const I64 prod = -static_cast<I64>(U64{m} * U64{static_cast<std::uint32_t>(w)});
     return 2 * kCosQ31[0] + ((prod + (I64{1} << 30)) >> 31);
 }
+
+/// c + round(t w 2^-32) as one rounded shift: (t w + c 2^32 + 2^31) >> 32, exact (the added
+/// c 2^32 leaves the low word alone). The sum is formed modulo 2^64 and is, as an integer, the
+/// true value whenever that fits int64, which it does for every Horner step below (|c| < 2^31,
+/// |t w| < 2^61).
+constexpr I64 hornerStep64(I64 t, I64 w, I64 c) noexcept {
+    return static_cast<I64>(static_cast<U64>(t * w) + (static_cast<U64>(c) << 32) + (U64{1} << 31)) >> 32;
+}
+
+/// The same values as sinOctant32 / cosOctant32 (the same products, the same roundings), for a
+/// 64-bit core: the partial sums stay in 64-bit registers (no narrowing and re-widening between
+/// the steps) and each coefficient rides on the rounding constant, so a Horner step is one
+/// multiply, one add and one shift. The sine's head c0 + round(t w 2^-32) is in [3.02e9, 3.38e9]:
+/// the unsigned sum c0 2^32 + t w + 2^31 is below 2^64, so its high word is that head. The
+/// cosine's last step keeps its own form (c1 2^32 does not fit 64 bits).
+constexpr I64 sinOctant64(I64 z) noexcept {
+    const I64 w = squareQ32(z);
+    I64 t = kSinQ31[4];
+    t = hornerStep64(t, w, kSinQ31[3]);
+    t = hornerStep64(t, w, kSinQ31[2]);
+    t = hornerStep64(t, w, kSinQ31[1]);
+    const U64 p = (static_cast<U64>(t * w) + (static_cast<U64>(kSinQ31[0]) << 32) + (U64{1} << 31)) >> 32;
+    return static_cast<I64>((p * static_cast<U64>(z) + (U64{1} << 30)) >> 31);
+}
+constexpr I64 cosOctant64(I64 z) noexcept {
+    const I64 w = squareQ32(z);
+    I64 t = kCosQ31[4];
+    t = hornerStep64(t, w, kCosQ31[3]);
+    t = hornerStep64(t, w, kCosQ31[2]);
+    const U64 m = static_cast<U64>(-(kCosQ31[1] + ((t * w + (I64{1} << 31)) >> 32)));  // the tail's magnitude
+    const I64 prod = -static_cast<I64>(m * static_cast<U64>(w));
+    return 2 * kCosQ31[0] + ((prod + (I64{1} << 30)) >> 31);
+}
+
+/// The octant polynomials in the form that suits the core: 32-bit operands (one smull/umull each
+/// on a Cortex-M) or 64-bit registers. Both equal the reference forms (test_fixed checks both).
+constexpr I64 sinOctant(I64 z) noexcept { return sizeof(void*) < 8 ? sinOctant32(z) : sinOctant64(z); }
+constexpr I64 cosOctant(I64 z) noexcept { return sizeof(void*) < 8 ? cosOctant32(z) : cosOctant64(z); }
 
 /// Phase of |x| = mag * 2^-F rad in quarter turns, Q.32 (only the low 34 bits matter), mag <= 2^31.
 template <int F>
