@@ -19,7 +19,7 @@ struct AttitudeTrig {
 };
 
 template <class T>
-[[nodiscard]] AttitudeTrig<T> attitudeTrig(const Vec3<T>& euler, T pitchLimit) noexcept {
+[[nodiscard, gnu::always_inline]] inline AttitudeTrig<T> attitudeTrig(const Vec3<T>& euler, T pitchLimit) noexcept {
     using math::sinCos;
     using math::sinCosSec;
     const T theta = math::clamp(euler(1), T(-pitchLimit), pitchLimit);
