@@ -8,7 +8,9 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <vector>
@@ -105,6 +107,58 @@ TEST(FloatSinCos, TheNewlibKernelsAreAccurateAndTheHostUsesLibm) {
         const auto p = fsmc::math::sinCos(x);
         EXPECT_EQ(p.sin, std::sin(x));
         EXPECT_EQ(p.cos, std::cos(x));
+    }
+}
+
+// math::roundToInt32 for float and double (the frames' scaling): on a 64-bit host it rounds without
+// libm's roundf/round; it must give std::round's value, half away from zero, saturating at the
+// int32 limits, NaN 0. Every 97th float bit pattern (44 million values of every sign and
+// exponent, the infinities and NaNs included), every half-integer and its neighbours up to 2^17,
+// the edges of the 2^30 fast range, and random doubles. (All 2^32 floats were checked once.)
+template <class F>
+std::int32_t roundReference(F x) {
+    if (!(x == x)) return 0;
+    constexpr F lo = static_cast<F>(std::numeric_limits<std::int32_t>::min());
+    constexpr F hi = static_cast<F>(std::numeric_limits<std::int32_t>::max());
+    const F r = std::round(x);
+    if (r <= lo) return std::numeric_limits<std::int32_t>::min();
+    if (r >= hi) return std::numeric_limits<std::int32_t>::max();
+    return static_cast<std::int32_t>(r);
+}
+
+TEST(ScalarRounding, RoundToInt32IsStdRoundHalfAwayFromZero) {
+    using fsmc::math::roundToInt32;
+    for (std::uint64_t b = 0; b <= 0xFFFFFFFFull; b += 97) {
+        const float x = std::bit_cast<float>(static_cast<std::uint32_t>(b));
+        ASSERT_EQ(roundToInt32(x), roundReference(x)) << x;
+    }
+    for (std::int32_t k = -(1 << 17); k <= (1 << 17); ++k) {
+        for (double h : {0.5, 0.49999999999999994, 0.5000000000000001}) {
+            const double d = k + h;
+            ASSERT_EQ(roundToInt32(d), roundReference(d)) << d;
+            ASSERT_EQ(roundToInt32(-d), roundReference(-d)) << d;
+            const float f = static_cast<float>(d);
+            ASSERT_EQ(roundToInt32(f), roundReference(f)) << f;
+            ASSERT_EQ(roundToInt32(-f), roundReference(-f)) << f;
+            ASSERT_EQ(roundToInt32(std::nextafter(f, 0.0f)), roundReference(std::nextafter(f, 0.0f))) << f;
+        }
+    }
+    for (double e : {0x1p30, 0x1p31, 0x1p31 - 0.5, 0x1p31 + 0.5, 0x1p31 - 1, 0x1p32, 1e300}) {
+        for (double x : {e, -e, std::nextafter(e, 0.0), -std::nextafter(e, 0.0), std::nextafter(e, 1e308)}) {
+            ASSERT_EQ(roundToInt32(x), roundReference(x)) << x;
+            ASSERT_EQ(roundToInt32(static_cast<float>(x)), roundReference(static_cast<float>(x))) << x;
+        }
+    }
+    EXPECT_EQ(roundToInt32(2.5f), 3);
+    EXPECT_EQ(roundToInt32(-2.5), -3);
+    EXPECT_EQ(roundToInt32(-0.0f), 0);
+    EXPECT_EQ(roundToInt32(std::numeric_limits<double>::quiet_NaN()), 0);
+    std::mt19937_64 g(5);
+    for (int i = 0; i < 2000000; ++i) {
+        const double x = std::bit_cast<double>(g());
+        ASSERT_EQ(roundToInt32(x), roundReference(x)) << x;
+        const double y = std::ldexp(static_cast<double>(g() >> 11) * 0x1p-53 - 0.5, static_cast<int>(g() % 33));
+        ASSERT_EQ(roundToInt32(y), roundReference(y)) << y;
     }
 }
 

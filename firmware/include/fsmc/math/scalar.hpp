@@ -90,6 +90,23 @@ inline SinCosSecTriple<double> sinCosSec(double x) noexcept {
 /// Round half away from zero to int32, saturating at the int32 limits (NaN gives 0).
 template <class F>
 [[nodiscard]] inline std::int32_t roundFloatToInt32(F x) noexcept {
+#if defined(__x86_64__) || defined(__aarch64__)
+    // std::round's value without its libm call (x86-64 without SSE4.1 has no rounding
+    // instruction): for |x| < 2^30 the truncation t fits, x - t is exact (the fraction of x), and
+    // half away from zero is one step of t. The boards keep the library call (a soft-float core
+    // would pay more for the conversions than roundf costs).
+    constexpr F safe = static_cast<F>(std::int32_t{1} << 30);
+    if (x > -safe && x < safe) {
+        auto t = static_cast<std::int32_t>(x);
+        const F frac = x - static_cast<F>(t);
+        if (frac >= F(0.5)) {
+            ++t;
+        } else if (frac <= F(-0.5)) {
+            --t;
+        }
+        return t;
+    }
+#endif
     if (!(x == x)) return 0;  // NaN
     constexpr F lo = static_cast<F>(std::numeric_limits<std::int32_t>::min());
     constexpr F hi = static_cast<F>(std::numeric_limits<std::int32_t>::max());
