@@ -97,14 +97,10 @@ template <class F>
     // would pay more for the conversions than roundf costs).
     constexpr F safe = static_cast<F>(std::int32_t{1} << 30);
     if (x > -safe && x < safe) {
-        auto t = static_cast<std::int32_t>(x);
+        const auto t = static_cast<std::int32_t>(x);
         const F frac = x - static_cast<F>(t);
-        if (frac >= F(0.5)) {
-            ++t;
-        } else if (frac <= F(-0.5)) {
-            --t;
-        }
-        return t;
+        // Without branches: the fraction's side of +-1/2 is data, a branch on it mispredicts.
+        return t + static_cast<std::int32_t>(frac >= F(0.5)) - static_cast<std::int32_t>(frac <= F(-0.5));
     }
 #endif
     if (!(x == x)) return 0;  // NaN
