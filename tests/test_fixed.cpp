@@ -249,9 +249,13 @@ TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
     // detail::sinOctant/cosOctant (32 x 32 -> 64 multiplies) against the 64-bit reference forms,
     // for z in [0, 2^31]: a stride through the whole range, the ends and random arguments.
     namespace d = fsmc::fixed::detail;
+    // Both forms on every host: the 32-bit operands of a Cortex-M and the 64-bit registers of a
+    // 64-bit core (sinOctant/cosOctant pick one by the pointer size).
     auto check = [](std::int64_t z) {
-        ASSERT_EQ(d::sinOctant(z), d::sinOctantReference(z)) << z;
-        ASSERT_EQ(d::cosOctant(z), d::cosOctantReference(z)) << z;
+        ASSERT_EQ(d::sinOctant32(z), d::sinOctantReference(z)) << z;
+        ASSERT_EQ(d::cosOctant32(z), d::cosOctantReference(z)) << z;
+        ASSERT_EQ(d::sinOctant64(z), d::sinOctantReference(z)) << z;
+        ASSERT_EQ(d::cosOctant64(z), d::cosOctantReference(z)) << z;
     };
     constexpr std::int64_t top = std::int64_t{1} << 31;
     for (std::int64_t z = 0; z <= top; z += 211) check(z);
@@ -261,8 +265,34 @@ TEST(FixedTrig, OctantPolynomialsIn32BitOperandsEqualTheReference) {
     }
     std::mt19937_64 g(31);
     for (int i = 0; i < 2000000; ++i) check(static_cast<std::int64_t>(g() % (top + 1)));
-    static_assert(d::sinOctant(top) == d::sinOctantReference(top));
-    static_assert(d::cosOctant(123456789) == d::cosOctantReference(123456789));
+    static_assert(d::sinOctant32(top) == d::sinOctantReference(top));
+    static_assert(d::cosOctant32(123456789) == d::cosOctantReference(123456789));
+    static_assert(d::sinOctant64(top) == d::sinOctantReference(top));
+    static_assert(d::cosOctant64(123456789) == d::cosOctantReference(123456789));
+}
+
+TEST(FixedTrig, SecantDivisionEqualsTheSignedRoundedQuotient) {
+    // detail::secFromQ32 (unsigned magnitudes; 32-bit steps on a 32-bit core) against
+    // divToFixed(2^(32 + F), c), the signed rounded quotient it replaces, for Q.32 cosines of
+    // either sign: a stride through [-2^32, 2^32], every c near the smallest magnitudes whose
+    // quotient still fits, and random values.
+    namespace d = fsmc::fixed::detail;
+    auto check = [](std::int64_t c) {
+        if (c == 0) return;
+        ASSERT_EQ(d::secFromQ32<Q16>(c), d::divToFixed<Q16>(std::int64_t{1} << 48, c)) << c;
+        ASSERT_EQ(d::secFromQ32<Q24>(c), d::divToFixed<Q24>(std::int64_t{1} << 56, c)) << c;
+    };
+    constexpr std::int64_t top = std::int64_t{1} << 32;
+    for (std::int64_t c = -top; c <= top; c += 4099) check(c);
+    for (std::int64_t c = 0; c < 70000; ++c) {
+        check(c);
+        check(-c);
+        check((std::int64_t{1} << 24) + c - 35000);  // Q24's 32-bit limit
+        check(top - c);
+    }
+    std::mt19937_64 g(48);
+    for (int i = 0; i < 1000000; ++i) check(static_cast<std::int64_t>(g() % (2 * top + 1)) - top);
+    clearOverflow();  // the smallest magnitudes saturate (in both forms)
 }
 
 TEST(FixedDivision, SixtyFourByThirtyTwoInThirtyTwoBitStepsIsExact) {
@@ -525,6 +555,28 @@ void sweepSinCosTanh(const char* name, std::int64_t stride) {
 TEST(FixedMath, SinCosTanhWholeRangeQ16) { sweepSinCosTanh<Q16>("Q16", 1021); }
 TEST(FixedMath, SinCosTanhWholeRangeQ24) { sweepSinCosTanh<Q24>("Q24", 1021); }
 TEST(FixedMath, SinCosTanhWholeRangeQ30) { sweepSinCosTanh<Fixed<30>>("Q30 (range +-2)", 1021); }
+
+// sinCos and sinCosSec (one fold, both octant polynomials once) are bit for bit sin, cos and sec.
+template <class Fx>
+void sweepSinCosPairs(std::int64_t stride) {
+    clearOverflow();
+    long n = 0;
+    sweepRaw(kMin, kMax, stride, 1 << 20, [&](std::int32_t r) {
+        const Fx x = Fx::fromRaw(r);
+        const auto p = sinCos(x);
+        const auto t = sinCosSec(x);
+        ASSERT_EQ(p.sin, sin(x)) << r;
+        ASSERT_EQ(p.cos, cos(x)) << r;
+        ASSERT_EQ(t.sin, sin(x)) << r;
+        ASSERT_EQ(t.cos, cos(x)) << r;
+        ASSERT_EQ(t.sec, sec(x)) << r;
+        ++n;
+    });
+    EXPECT_GT(n, 5000000);
+    clearOverflow();  // sec saturates near the poles
+}
+TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ16) { sweepSinCosPairs<Q16>(1021); }
+TEST(FixedMath, SinCosPairsAreSinCosSecBitForBitQ24) { sweepSinCosPairs<Q24>(1021); }
 
 TEST(FixedMath, EveryRawValueOf16BitRaw) {  // Q8.8 in int16: exhaustive
     clearOverflow();

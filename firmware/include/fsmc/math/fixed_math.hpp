@@ -99,7 +99,7 @@ constexpr std::int32_t squareQ32(I64 z) noexcept {
 /// (sin: within [-1.39e9, 1.72e8]; cos up to its last step, which is in [-2.65e9, -2.51e9] and
 /// multiplies as a negated magnitude), the sine's head p = c0 + ... in [3.02e9, 3.38e9] is a
 /// uint32. Exactly the reference forms above, in a third of the multiplies.
-constexpr I64 sinOctant(I64 z) noexcept {
+constexpr I64 sinOctant32(I64 z) noexcept {
     const std::int32_t w = squareQ32(z);
     std::int32_t t = static_cast<std::int32_t>(kSinQ31[4]);
     t = static_cast<std::int32_t>(kSinQ31[3]) + mulShift32(t, w);
@@ -108,7 +108,7 @@ constexpr I64 sinOctant(I64 z) noexcept {
     const auto p = static_cast<std::uint32_t>(kSinQ31[0] + mulShift32(t, w));
     return static_cast<I64>((U64{p} * U64{static_cast<std::uint32_t>(z)} + (U64{1} << 30)) >> 31);
 }
-constexpr I64 cosOctant(I64 z) noexcept {
+constexpr I64 cosOctant32(I64 z) noexcept {
     const std::int32_t w = squareQ32(z);
     std::int32_t t = static_cast<std::int32_t>(kCosQ31[4]);
     t = static_cast<std::int32_t>(kCosQ31[3]) + mulShift32(t, w);
@@ -117,6 +117,44 @@ constexpr I64 cosOctant(I64 z) noexcept {
     const I64 prod = -static_cast<I64>(U64{m} * U64{static_cast<std::uint32_t>(w)});
     return 2 * kCosQ31[0] + ((prod + (I64{1} << 30)) >> 31);
 }
+
+/// c + round(t w 2^-32) as one rounded shift: (t w + c 2^32 + 2^31) >> 32, exact (the added
+/// c 2^32 leaves the low word alone). The sum is formed modulo 2^64 and is, as an integer, the
+/// true value whenever that fits int64, which it does for every Horner step below (|c| < 2^31,
+/// |t w| < 2^61).
+constexpr I64 hornerStep64(I64 t, I64 w, I64 c) noexcept {
+    return static_cast<I64>(static_cast<U64>(t * w) + (static_cast<U64>(c) << 32) + (U64{1} << 31)) >> 32;
+}
+
+/// The same values as sinOctant32 / cosOctant32 (the same products, the same roundings), for a
+/// 64-bit core: the partial sums stay in 64-bit registers (no narrowing and re-widening between
+/// the steps) and each coefficient rides on the rounding constant, so a Horner step is one
+/// multiply, one add and one shift. The sine's head c0 + round(t w 2^-32) is in [3.02e9, 3.38e9]:
+/// the unsigned sum c0 2^32 + t w + 2^31 is below 2^64, so its high word is that head. The
+/// cosine's last step keeps its own form (c1 2^32 does not fit 64 bits).
+constexpr I64 sinOctant64(I64 z) noexcept {
+    const I64 w = squareQ32(z);
+    I64 t = kSinQ31[4];
+    t = hornerStep64(t, w, kSinQ31[3]);
+    t = hornerStep64(t, w, kSinQ31[2]);
+    t = hornerStep64(t, w, kSinQ31[1]);
+    const U64 p = (static_cast<U64>(t * w) + (static_cast<U64>(kSinQ31[0]) << 32) + (U64{1} << 31)) >> 32;
+    return static_cast<I64>((p * static_cast<U64>(z) + (U64{1} << 30)) >> 31);
+}
+constexpr I64 cosOctant64(I64 z) noexcept {
+    const I64 w = squareQ32(z);
+    I64 t = kCosQ31[4];
+    t = hornerStep64(t, w, kCosQ31[3]);
+    t = hornerStep64(t, w, kCosQ31[2]);
+    const U64 m = static_cast<U64>(-(kCosQ31[1] + ((t * w + (I64{1} << 31)) >> 32)));  // the tail's magnitude
+    const I64 prod = -static_cast<I64>(m * static_cast<U64>(w));
+    return 2 * kCosQ31[0] + ((prod + (I64{1} << 30)) >> 31);
+}
+
+/// The octant polynomials in the form that suits the core: 32-bit operands (one smull/umull each
+/// on a Cortex-M) or 64-bit registers. Both equal the reference forms (test_fixed checks both).
+constexpr I64 sinOctant(I64 z) noexcept { return sizeof(void*) < 8 ? sinOctant32(z) : sinOctant64(z); }
+constexpr I64 cosOctant(I64 z) noexcept { return sizeof(void*) < 8 ? cosOctant32(z) : cosOctant64(z); }
 
 /// Phase of |x| = mag * 2^-F rad in quarter turns, Q.32 (only the low 34 bits matter), mag <= 2^31.
 template <int F>
@@ -299,11 +337,31 @@ constexpr Fx fromQ31(I64 v) noexcept {
 struct SinCosQ32 {
     I64 s, c;
 };
+/// sinTurns(t) and sinTurns(t + 1 quarter turn), bit for bit, from one fold: both share the
+/// octant argument z (f or 1 - f), so the two octant polynomials are evaluated once each on one
+/// z^2 and only swapped and signed (sinTurns(t + 1) is in the next quadrant: the other
+/// polynomial of the same z, negated in quadrants 1 and 2).
+constexpr SinCosQ32 sinCosTurns(U64 t) noexcept {
+    constexpr U64 half = U64{1} << 31;
+    constexpr U64 one = U64{1} << 32;
+    const unsigned quadrant = static_cast<unsigned>(t >> 32) & 3U;
+    const U64 f = t & (one - 1);
+    const bool low = f <= half;
+    const I64 z = static_cast<I64>(low ? f : one - f);
+    const I64 so = sinOctant(z);
+    const I64 co = cosOctant(z);
+    // sinTurns(t) takes cosOctant where (low, odd quadrant) agree; sinTurns(t + 1), whose
+    // quadrant has the other parity, takes the other one.
+    const bool cosFirst = low == ((quadrant & 1U) != 0);
+    const I64 s = cosFirst ? co : so;
+    const I64 c = cosFirst ? so : co;
+    return {(quadrant & 2U) != 0 ? -s : s, ((quadrant + 1U) & 2U) != 0 ? -c : c};
+}
+
 template <int F, class R>
 constexpr SinCosQ32 sinCosQ32(R raw) noexcept {
-    const U64 t = quarterTurns<F>(magnitude(raw));
-    const I64 s = sinTurns(t);
-    return {raw < 0 ? -s : s, sinTurns(t + (U64{1} << 32))};
+    const SinCosQ32 v = sinCosTurns(quarterTurns<F>(magnitude(raw)));
+    return {raw < 0 ? -v.s : v.s, v.c};
 }
 
 /// 1 / c for a Q.32 cosine c, rounded into Fx; at a pole (c == 0) max, with the flag.
@@ -315,11 +373,16 @@ constexpr Fx secFromQ32(I64 c) noexcept {
     }
     constexpr I64 n = I64{1} << (32 + Fx::fracBits);
     const U64 m = magnitude(c);
-    // On a 32-bit core (no 64-bit divide instruction): through 32-bit divisions. A 64-bit core
-    // divides n / c in one instruction; the quotient is the same either way.
-    if (sizeof(void*) < 8 && m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
-        // The same rounded quotient as divToFixed(n, c), through 32-bit divisions.
-        const DivU32 qr = divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m));
+    // The quotient of the magnitudes fits 32 bits (|c| > 2^F: every |cos| > 2^(F - 32)): the
+    // same rounded quotient as divToFixed(n, c), as floor(n / |c|) and the remainder's rounding
+    // bit, unsigned. On a 32-bit core (no 64-bit divide instruction) through 32-bit divisions; a
+    // 64-bit core divides in one unsigned instruction (cheaper than the signed division and its
+    // sign fix-ups). The quotient is the same either way.
+    if (m <= 0xFFFFFFFFULL && static_cast<U64>(n >> 32) < m) {
+        const DivU32 qr = sizeof(void*) < 8
+                              ? divU64ByU32(static_cast<U64>(n), static_cast<std::uint32_t>(m))
+                              : DivU32{static_cast<std::uint32_t>(static_cast<U64>(n) / m),
+                                       static_cast<std::uint32_t>(static_cast<U64>(n) % m)};
         const I64 q = I64{qr.q} + (2 * U64{qr.r} >= m ? 1 : 0);
         return saturateFromI64<Fx>(c < 0 ? -q : q);
     }
