@@ -313,6 +313,23 @@ TEST(LoopOverrun, ATickThatRunsPastItsPeriodAndOneThatStartsLateAreBothSeen) {
     EXPECT_TRUE(r.status.back().faults & can::fault::kLoopOverrun);
 }
 
+TEST(RtPacerSpin, TheBusyWaitNeverWakesBeforeTheDeadline) {
+    // --spin-us: sleep to 200 us before each deadline, spin the rest. Only the lower bound is
+    // asserted (no wake-up before its deadline, none skipped); how much it helps is tools/bench-rt's.
+    hal::linux_can::RtPacer pacer(1'000'000, 200'000);
+    pacer.start();
+    for (int i = 0; i < 20; ++i) {
+        const std::uint64_t deadline = pacer.nextDeadlineNs();
+        (void)pacer.waitNext();
+        EXPECT_GE(hal::linux_can::RtPacer::nowNs(), deadline) << i;
+    }
+    EXPECT_EQ(pacer.stats().periods, 20u);
+    // A spin longer than the period is a spin from now on: still never early.
+    const std::uint64_t target = hal::linux_can::RtPacer::nowNs() + 300'000;
+    hal::linux_can::RtPacer::sleepUntil(target, 5'000'000);
+    EXPECT_GE(hal::linux_can::RtPacer::nowNs(), target);
+}
+
 TEST(ActuatorLimits, ThePaperScenarioUnderAThirdOfItsPeakMomentStillSettles) {
     // Unlimited, the paper run peaks at 0.050 / 0.114 / 0.140 N m. At 0.05 N m per axis (config
     // key moment_limit) the moments are held to it, the frames say so, and every angle is still

@@ -67,7 +67,8 @@ bool arrivalMode(const RunOptions& ro) { return ro.mode == "realtime" && ro.tick
 void timingJson(nlohmann::json& j, const RunOptions& ro, const fsmc::hal::linux_can::JitterStats& jit,
                 const fsmc::sim::NodeLink& link) {
     j["link"] = link.name();
-    j["realtime"] = {{"fifo_priority", ro.rt.fifoPriority}, {"lock_memory", ro.rt.lockMemory}, {"cpu", ro.rt.cpu}};
+    j["realtime"] = {{"fifo_priority", ro.rt.fifoPriority}, {"lock_memory", ro.rt.lockMemory}, {"cpu", ro.rt.cpu},
+                     {"spin_us", ro.rt.spinUs}};
     if (ro.mode != "realtime") return;
     j["tick_on"] = ro.tickOn;
     nlohmann::json pj = statsJson(jit);
@@ -96,6 +97,7 @@ template <class Node, class AfterFresh>
 fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t periodNs, fsmc::sim::NodeLink& link,
                                             Node& node, AfterFresh&& afterFresh) {
     using fsmc::hal::linux_can::RtPacer;
+    const std::uint64_t spinNs = std::uint64_t{ro.rt.spinUs} * 1000u;
     const std::uint64_t t0 = RtPacer::nowNs();
     const std::uint64_t endNs = ro.durationS > 0 ? t0 + static_cast<std::uint64_t>(ro.durationS * 1e9) : UINT64_MAX;
     auto running = [&] { return !fsmc::sim::gStopRequested && !link.peerClosed() && RtPacer::nowNs() < endNs; };
@@ -121,7 +123,20 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
         while (running()) {
             const std::uint64_t deadline = pacer.deadlineNs();
             bool fresh = false;
+            if (spinNs > 0) {
+                // Sleep in the link's wait until spinNs before the sample is due (a period after
+                // the last tick), then poll it without sleeping until it comes or the deadline.
+                const std::uint64_t due = deadline - static_cast<std::uint64_t>(ro.deadlineMarginUs * 1000.0);
+                if (due > spinNs) (void)link.waitReadableUntil(due - spinNs);
+                while (!fsmc::sim::gStopRequested && !link.peerClosed() && RtPacer::nowNs() < deadline) {
+                    if (node.poll() > 0) {
+                        fresh = true;
+                        break;
+                    }
+                }
+            }
             for (;;) {
+                if (fresh) break;
                 if (node.poll() > 0) {
                     fresh = true;
                     break;
@@ -139,7 +154,7 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
         }
         jit = pacer.stats();
     } else {
-        RtPacer pacer(periodNs);
+        RtPacer pacer(periodNs, spinNs);
         pacer.start();
         while (running()) {
             const bool startedLate = pacer.waitNext();  // woke a whole period or more late

@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
             // Paced: the step's sensors out, then until the next period the wait for the FC's
             // command (applied in this step when it comes in time, else the previous is held).
             // The round trip is from the sensors' send to the wake-up on the command.
-            RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)));
+            RtPacer pacer(static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)), std::uint64_t{rt.spinUs} * 1000u);
             std::uint64_t publishedNs = 0, wokeNs = 0, appliedBefore = 0;
             bool waited = false, sawCommand = false;
             auto account = [&] {  // the previous step's outcome, from the FC's first command on
@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
             nlohmann::json j;
             j["mode"] = mode;
             j["link"] = link.name();
-            j["realtime"] = {{"fifo_priority", rt.fifoPriority}, {"lock_memory", rt.lockMemory}, {"cpu", rt.cpu}};
+            j["realtime"] = {{"fifo_priority", rt.fifoPriority}, {"lock_memory", rt.lockMemory}, {"cpu", rt.cpu}, {"spin_us", rt.spinUs}};
             j["steps"] = vehicle.counters().steps;
             if (mode == "realtime") {
                 j["period_jitter"] = {{"periods", pacing.periods}, {"p50_us", pacing.p50Us}, {"p99_us", pacing.p99Us},

@@ -79,6 +79,8 @@ expect_error fsmc-fc "missing value"          "--can"            --can
 expect_error fsmc-fc "no interface given"     "--can"
 expect_error fsmc-fc "non-numeric duration"   "'fast' is not a number" --can "$nocan" --duration fast
 expect_error fsmc-fc "NaN duration"           "nan is outside"   --can "$nocan" --duration nan
+expect_error fsmc-fc "spin beyond a second"   "--spin-us"        --can "$nocan" --mode realtime --spin-us 2000000
+expect_error fsmc-plant "negative spin"        "--spin-us"        --can "$nocan" --out "$tmp/x" --mode realtime --spin-us -5
 expect_error fsmc-fc "non-integer idle time"  "not a whole number" --can "$nocan" --idle-exit-ms 1.5
 expect_error fsmc-fc "bad mode"               "--mode"           --can "$nocan" --mode fast
 expect_error fsmc-fc "missing config file"    "nope"             --can "$nocan" --config "$nope.json"

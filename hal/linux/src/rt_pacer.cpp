@@ -23,7 +23,18 @@ JitterStats summariseLateness(std::vector<double> v, double periodUs) {
     return s;
 }
 
-RtPacer::RtPacer(std::uint64_t periodNs) : periodNs_(periodNs) {}
+RtPacer::RtPacer(std::uint64_t periodNs, std::uint64_t spinNs) : periodNs_(periodNs), spinNs_(spinNs) {}
+
+void RtPacer::sleepUntil(std::uint64_t ns, std::uint64_t spinNs) noexcept {
+    const std::uint64_t wake = ns > spinNs ? ns - spinNs : 0;
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(wake / 1'000'000'000ull);
+    ts.tv_nsec = static_cast<long>(wake % 1'000'000'000ull);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    while (spinNs > 0 && nowNs() < ns) {
+    }
+}
 
 std::uint64_t RtPacer::nowNs() noexcept {
     timespec ts{};
@@ -38,11 +49,7 @@ void RtPacer::start() {
 }
 
 bool RtPacer::waitNext() {
-    timespec ts{};
-    ts.tv_sec = static_cast<time_t>(nextNs_ / 1'000'000'000ull);
-    ts.tv_nsec = static_cast<long>(nextNs_ % 1'000'000'000ull);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    sleepUntil(nextNs_, spinNs_);
     const std::uint64_t now = nowNs();
     const std::uint64_t lateNs = now - nextNs_;
     latenessUs_.push_back(static_cast<double>(lateNs) / 1000.0);

@@ -20,6 +20,10 @@ void addRealtimeOptions(CLI::App& app, hal::linux_can::RtSettings& s) {
                  "Lock all memory (mlockall current and future; needs CAP_IPC_LOCK or root, or RLIMIT_MEMLOCK) "
                  "and pre-fault 256 KiB of stack");
     app.add_option("--cpu", s.cpu, "Pin the process to this CPU (sched_setaffinity)")->check(integerIn(0, 1023));
+    app.add_option("--spin-us", s.spinUs,
+                   "Realtime mode: sleep until this long before each deadline, then busy-wait to it (0..1000000 us; "
+                   "costs that share of a CPU; default 0, sleep to the deadline)")
+        ->check(integerIn(0, 1000000));
 }
 
 void applyRealtimeOptions(const hal::linux_can::RtSettings& s) {

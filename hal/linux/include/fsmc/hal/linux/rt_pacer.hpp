@@ -18,8 +18,10 @@ struct JitterStats {
 
 class RtPacer {
 public:
-    /// Period [ns]; the first deadline is one period after start().
-    explicit RtPacer(std::uint64_t periodNs);
+    /// Period [ns]; the first deadline is one period after start(). `spinNs`: sleep only until
+    /// this long before each deadline, then busy-wait on the clock to it (a wake-up from a busy
+    /// CPU is faster than from an idle one, most of all in a virtual machine); 0: sleep to it.
+    explicit RtPacer(std::uint64_t periodNs, std::uint64_t spinNs = 0);
     void start();
     /// Sleep until the next absolute deadline; records how late the wake-up was. A deadline that
     /// has already passed by more than a period is counted as a miss and skipped (no catch-up burst).
@@ -34,8 +36,12 @@ public:
     /// Monotonic clock now [ns].
     [[nodiscard]] static std::uint64_t nowNs() noexcept;
 
+    /// Sleep until `ns` (monotonic) less `spinNs`, then spin to `ns`.
+    static void sleepUntil(std::uint64_t ns, std::uint64_t spinNs) noexcept;
+
 private:
     std::uint64_t periodNs_;
+    std::uint64_t spinNs_;
     std::uint64_t nextNs_ = 0;
     std::uint64_t skipped_ = 0;
     std::vector<double> latenessUs_;

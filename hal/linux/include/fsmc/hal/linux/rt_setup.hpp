@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace fsmc::hal::linux_can {
@@ -18,6 +19,10 @@ struct RtSettings {
     bool lockMemory = false;   ///< mlockall(MCL_CURRENT | MCL_FUTURE), heap kept, stack pre-faulted
     int cpu = -1;              ///< pin the process to this CPU (sched_setaffinity); -1: any CPU
     std::size_t prefaultStackBytes = 256 * 1024;  ///< stack touched once when locking memory
+    /// The pacers' busy-wait before each deadline [µs] (RtPacer, and the arrival wait of fsmc-fc):
+    /// sleep until this long before it, then spin on the clock. 0: sleep to the deadline. Not a
+    /// process setting: applyRealtime() does not use it.
+    std::uint32_t spinUs = 0;
 
     [[nodiscard]] bool any() const noexcept { return fifoPriority != 0 || lockMemory || cpu >= 0; }
 };
