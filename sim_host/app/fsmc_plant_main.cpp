@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
         fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
         if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
         cfg = fsmc::sim::fromJson(scenario.patch(), cfg);
+        fsmc::sim::requireNoSetpoints(cfg, "by fsmc-plant");
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
         if (!statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
             std::error_code ec;

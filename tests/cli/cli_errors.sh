@@ -37,6 +37,7 @@ printf '0 0 0 0\n1 0 nan 0\n' >"$tmp/nan.sched"
 printf '2 0 0 0\n1 0 0 0\n' >"$tmp/decreasing.sched"
 printf '# nothing\n' >"$tmp/empty.sched"
 printf '3 0 0 0\n3 0 0 1\n' >"$tmp/same_time.sched"
+printf '{"setpoints": [[1, 0, 0, 0]]}' >"$tmp/setpoints.json"
 printf '0 0.3 0.7 1.2\n0.02 -0.2, 0.1, 0.5\n' >"$tmp/good.sched"
 printf '0 0 0.1.2 0\n' >"$tmp/bad_num.sched"
 printf '(0000000000.001000) vcan0 100#F80177047C0500B4\n' >"$tmp/good.log"
@@ -68,6 +69,7 @@ expect_error fsmc-sil "unwritable output"     "cannot"           --duration 0.01
 expect_error fsmc-sil "schedule missing"      "cannot open schedule" --schedule "$nope" --out "$tmp/x"
 expect_error fsmc-sil "schedule times equal"  "'setpoints[1]' must come after" --schedule "$tmp/same_time.sched" --out "$tmp/x"
 expect_error fsmc-sil "schedule past the end" "0 < t < duration" --schedule "$tmp/same_time.sched" --duration 2 --out "$tmp/x"
+expect_error fsmc-sil "schedule over a real bus" "not over a real interface" --bus "$nocan" --config "$tmp/setpoints.json" --out "$tmp/x"
 expect_error fsmc-sil "schedule and target"   "excludes"         --schedule "$tmp/good.sched" --target 0 0 0 --out "$tmp/x"
 help         fsmc-sil
 [ ! -e "$tmp/x" ] || { fail "fsmc-sil / a rejected run left $tmp/x"; rm -rf "$tmp/x"; }
@@ -93,6 +95,7 @@ help         fsmc-fc
 # ---- fsmc-plant -------------------------------------------------------------------------------
 expect_error fsmc-plant "unknown option"        "--bogus"        --can "$nocan" --out "$tmp/p" --bogus
 expect_error fsmc-plant "missing value"         "--out"          --can "$nocan" --out
+expect_error fsmc-plant "setpoints in the config" "not by fsmc-plant" --can "$nocan" --out "$tmp/p" --config "$tmp/setpoints.json"
 expect_error fsmc-plant "no interface given"    "--can"          --out "$tmp/p"
 expect_error fsmc-plant "non-numeric duration"  "'fast' is not a valid number" --can "$nocan" --out "$tmp/p" --duration fast
 expect_error fsmc-plant "reply timeout range"   "0 is outside"   --can "$nocan" --out "$tmp/p" --reply-timeout-ms 0
@@ -146,6 +149,7 @@ expect_error fsmc-pil "missing ELF"             "nope"           --image "$nope.
 expect_error fsmc-pil "ELF is a directory"      "adir' is a directory" --image "$dir" --out "$tmp/pil"
 expect_error fsmc-pil "missing config file"     "nope"           --image "$tmp/fake.elf" --config "$nope.json"
 expect_error fsmc-pil "config is a directory"   "adir"           --image "$tmp/fake.elf" --config "$dir"
+expect_error fsmc-pil "setpoints in the config" "not by fsmc-pil" --image "$tmp/fake.elf" --config "$tmp/setpoints.json"
 expect_error fsmc-pil "image names no machine"  "names no QEMU machine" --image "$tmp/fake.elf" --out "$tmp/pil"
 expect_error fsmc-pil "unknown machine"         "--machine"      --image "$tmp/fake.elf" --machine lm3s6965evb
 expect_error fsmc-pil "unknown serial link"     "--serial-link"  --image "$tmp/fake.elf" --serial-link tcp

@@ -78,6 +78,7 @@ std::unique_ptr<hal::linux_can::SocketCanBus> openNodeBus(const std::string& ifa
 
 SilResult runSilOnInterface(const SilConfig& cfg, const std::string& iface, bool keepRows, const RunTaps& taps) {
     validate(cfg);
+    requireNoSetpoints(cfg, "over a real interface (--bus)");
     if (cfg.transport != Transport::Can) {
         throw std::invalid_argument("a real bus (--bus) carries the sensors too: use transport \"can\"");
     }

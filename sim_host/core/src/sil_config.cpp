@@ -143,7 +143,8 @@ constexpr std::array kFields{
     ConfigField{"setpoints", field::TargetList{FSMC_AT(Targets, setpoints)}, any(), "s, rad",
                 "the setpoint schedule: at each time t the target becomes φ0, θ0, ψ0 (transport `hal`: in the law; "
                 "`can`: a `SETPOINT` frame, or `fsmc.AttitudeTarget` from node 127 in DroneCAN, as a ground station "
-                "sends it); `summary.json` `segments` has each step's settling; default none",
+                "sends it; fsmc-sil in process only: `--bus`, fsmc-plant and fsmc-pil refuse them, `fsmc-send --schedule` "
+                "plays them there); `summary.json` `segments` has each step's settling; default none",
                 "0 < t < `duration`, increasing; each target as `target`"},
     ConfigField{"noise_dbw", field::OptionalNumber{FSMC_AT(std::optional<double>, noiseDbw)}, closed(-200.0, 60.0),
                 "dBW", "disturbance power; null = off"},
@@ -446,6 +447,12 @@ std::string configKeyTableMarkdown() {
 
 // ---- SilConfig ---------------------------------------------------------------------------------
 SilConfig defaultConfig() { return SilConfig{}; }
+
+void requireNoSetpoints(const SilConfig& c, const std::string& where) {
+    if (c.setpoints.empty()) return;
+    fail("'setpoints' are played only by fsmc-sil in process (transport hal or can), not " + where +
+         ": send them with fsmc-send --schedule");
+}
 
 std::int64_t tickCount(const SilConfig& c) { return std::llround(c.duration / c.dt()); }
 

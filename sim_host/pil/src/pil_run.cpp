@@ -43,6 +43,7 @@ PilReport runPil(const PilOptions& o) {
     // ---- configuration
     fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
     if (!o.configPath.empty()) cfg = fsmc::sim::loadConfigFile(o.configPath, cfg);
+    fsmc::sim::requireNoSetpoints(cfg, "by fsmc-pil");
     nlohmann::json patch = o.scenario.patch();
     patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
     cfg = fsmc::sim::fromJson(patch, cfg);

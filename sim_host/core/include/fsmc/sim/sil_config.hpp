@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace fsmc::sim {
@@ -92,6 +93,11 @@ struct SilConfig {
 /// Throws std::invalid_argument with one sentence naming the key when a parameter is outside its
 /// documented range or the parameters contradict each other (config_fields.cpp).
 void validate(const SilConfig& c);
+
+/// Throws std::invalid_argument (one sentence naming `where`) when `c` has a setpoint schedule:
+/// only fsmc-sil's in-process runs play it; over a real bus or the board a tool sends the
+/// setpoints (fsmc-send --schedule), and a program that would ignore them refuses them instead.
+void requireNoSetpoints(const SilConfig& c, const std::string& where);
 
 /// Number of control ticks of a run: round(duration / dt).
 [[nodiscard]] std::int64_t tickCount(const SilConfig& c);
