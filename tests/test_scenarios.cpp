@@ -3,13 +3,11 @@
 // show for the three laws: a heading change across +-pi the short way, an initial spin recovered,
 // a pitch target near the limit held.
 #include "fsmc/sim/config_fields.hpp"
-#include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <string>
@@ -18,33 +16,6 @@ namespace {
 
 using namespace fsmc::sim;
 using fsmc::control::ControllerKind;
-
-void expectRejected(const std::string& text, const std::string& needle) {
-    try {
-        (void)fromJson(nlohmann::json::parse(text));
-        ADD_FAILURE() << "accepted: " << text;
-    } catch (const std::invalid_argument& e) {
-        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
-}
-
-TEST(Setpoints, ConfigReadsWritesAndChecksTheSchedule) {
-    const SilConfig c = fromJson(nlohmann::json::parse(R"({"setpoints": [[2.5, 0.1, -0.2, 3.0], [4, 0, 0, 0]]})"));
-    ASSERT_EQ(c.setpoints.size(), 2u);
-    EXPECT_EQ(c.setpoints[0], (TimedTarget{2.5, {0.1, -0.2, 3.0}}));
-    EXPECT_EQ(fromJson(toJson(c)).setpoints, c.setpoints);
-    EXPECT_TRUE(defaultConfig().setpoints.empty());
-    expectRejected(R"({"setpoints": [[0, 0, 0, 0]]})", "'setpoints[0]' must take effect at a time t with 0 < t < duration");
-    expectRejected(R"({"setpoints": [[10, 0, 0, 0]]})", "'setpoints[0]' must take effect");
-    expectRejected(R"({"setpoints": [[3, 0, 0, 0], [3, 0.1, 0, 0]]})", "'setpoints[1]' must come after");
-    expectRejected(R"({"setpoints": [[3, 0, 1.4, 0]]})", "'setpoints[0]': the pitch target must lie strictly inside +-pitch_limit");
-    expectRejected(R"({"setpoints": [[3, 0, 0, 3.2]]})", "'setpoints[0]': the bank and heading targets must lie in [-pi, pi]");
-    expectRejected(R"({"setpoints": [[3, 0, 0]]})", "'setpoints[0]' must be an array of 4 numbers");
-    expectRejected(R"({"transport": "can", "protocol": "dronecan", "dt": 0.002, "dronecan": {"node_id": 127},
-                       "setpoints": [[1, 0, 0, 0]]})",
-                   "'setpoints' come from DroneCAN node 127");
-    expectRejected(R"({"setpoints": {"t": 3}})", "'setpoints' must be a list of [t, phi, theta, psi] setpoints");
-}
 
 SilConfig scheduled(Transport transport, Protocol protocol = Protocol::Fsmc) {
     SilConfig c = defaultConfig();

@@ -178,6 +178,24 @@ TEST(Config, RejectsBadInputWithTheKeyNamed) {
     expectRejected(R"([1, 2])", "object");
 }
 
+TEST(Setpoints, ConfigReadsWritesAndChecksTheSchedule) {
+    const SilConfig c = fromJson(nlohmann::json::parse(R"({"setpoints": [[2.5, 0.1, -0.2, 3.0], [4, 0, 0, 0]]})"));
+    ASSERT_EQ(c.setpoints.size(), 2u);
+    EXPECT_EQ(c.setpoints[0], (TimedTarget{2.5, {0.1, -0.2, 3.0}}));
+    EXPECT_EQ(fromJson(toJson(c)).setpoints, c.setpoints);
+    EXPECT_TRUE(defaultConfig().setpoints.empty());
+    expectRejected(R"({"setpoints": [[0, 0, 0, 0]]})", "'setpoints[0]' must take effect at a time t with 0 < t < duration");
+    expectRejected(R"({"setpoints": [[10, 0, 0, 0]]})", "'setpoints[0]' must take effect");
+    expectRejected(R"({"setpoints": [[3, 0, 0, 0], [3, 0.1, 0, 0]]})", "'setpoints[1]' must come after");
+    expectRejected(R"({"setpoints": [[3, 0, 1.4, 0]]})", "'setpoints[0]': the pitch target must lie strictly inside +-pitch_limit");
+    expectRejected(R"({"setpoints": [[3, 0, 0, 3.2]]})", "'setpoints[0]': the bank and heading targets must lie in [-pi, pi]");
+    expectRejected(R"({"setpoints": [[3, 0, 0]]})", "'setpoints[0]' must be an array of 4 numbers");
+    expectRejected(R"({"transport": "can", "protocol": "dronecan", "dt": 0.002, "dronecan": {"node_id": 127},
+                       "setpoints": [[1, 0, 0, 0]]})",
+                   "'setpoints' come from DroneCAN node 127");
+    expectRejected(R"({"setpoints": {"t": 3}})", "'setpoints' must be a list of [t, phi, theta, psi] setpoints");
+}
+
 TEST(Config, PartialFilesOverrideOnlyWhatTheyName) {
     const SilConfig c = fromJson(nlohmann::json::parse(R"({"seed": 9, "fuzzy": {"conjunction": "min"}})"));
     EXPECT_EQ(c.seed, 9u);
