@@ -13,7 +13,7 @@
 #                              progress line, stop signals, a node's SocketCAN interface, --bus
 #                              runs                                        (+ CLI11, Linux HAL)
 #   fsmc_pil          pil/     processor-in-the-loop: child process, QEMU, console, SLCAN link
-#   fsmc_sim_tune     tune/    fsmc-tune's optimiser over the batch        (+ NLopt)
+#   fsmc_sim_tune     tune/    fsmc-tune's optimiser over the batch        (+ NLopt, Boost.Random's Sobol points)
 #   app/                       the eight programs, thin mains over the above
 #
 # No library above the command-line layer links CLI11, OpenSSL's SSL parts or the Linux HAL.
@@ -65,10 +65,12 @@ target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
 add_subdirectory(pil)
 
 # fsmc-tune's optimiser over the batch (NLopt, Debian's libnlopt-cxx-dev).
+# The multi-start's Sobol points: Boost.Random (header-only, Debian's libboost-dev).
 find_package(NLopt CONFIG REQUIRED)
+find_package(Boost 1.71 REQUIRED)
 add_library(fsmc_sim_tune STATIC tune/src/tune.cpp)
 target_include_directories(fsmc_sim_tune PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tune/include)
-target_link_libraries(fsmc_sim_tune PUBLIC fsmc_sim_core PRIVATE ${NLOPT_LIBRARIES})
+target_link_libraries(fsmc_sim_tune PUBLIC fsmc_sim_core PRIVATE ${NLOPT_LIBRARIES} Boost::headers)
 target_compile_options(fsmc_sim_tune PRIVATE ${FSMC_HOST_WARNINGS})
 
 # The programs: the single-process simulator and the CAN nodes and tools.

@@ -50,16 +50,22 @@ TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
     }
 }
 
-// The batch flies the cascaded PID too (`fsmc-batch --controller pid`): the nominal seed-1 run is
-// the paper-scenario run of tests/test_cascaded_pid.cpp, which settles only at 9.9 s (no success
-// by 8 s).
+// The batch flies the cascaded PID too (`fsmc-batch --controller pid`): the nominal seed-1 run with
+// the airframe's limits is the paper-scenario run of tests/test_cascaded_pid.cpp: its Euler phi
+// never holds its band (no success by 8 s per Euler axis), while the tilt settles at 0.6 s and the
+// heading at 3.36 s (success by the frame-free view), with 98 ticks of yaw at its limit.
 TEST(Batch, FliesTheCascadedPid) {
     const auto cases = batchGrid({fsmc::control::ControllerKind::Pid}, {1.0}, {0.0}, {0.0}, 1, 1);
-    const auto runs = runBatch(defaultConfig(), cases, 1);
+    SilConfig base = defaultConfig();
+    base.fc.actuators = fsmc::node::Actuators::Airframe;
+    const auto runs = runBatch(base, cases, 1);
     ASSERT_EQ(runs.size(), 1u);
     EXPECT_EQ(runs[0].c.controller, fsmc::control::ControllerKind::Pid);
-    EXPECT_NEAR(runs[0].worstSettling, 9.902, 0.15);
+    EXPECT_TRUE(std::isinf(runs[0].worstSettling));
     EXPECT_FALSE(runs[0].success);
+    EXPECT_NEAR(runs[0].tiltYawSettling, 3.361, 0.15);
+    EXPECT_TRUE(runs[0].tiltYawSuccess);
+    EXPECT_NEAR(static_cast<double>(runs[0].saturatedTicks), 98.0, 10.0);
 }
 
 TEST(Batch, MismatchSignsComeFromTheSeed) {

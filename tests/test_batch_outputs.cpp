@@ -189,7 +189,8 @@ TEST(BatchShards, MergeRefusesWhatIsNotOneCampaignsCompleteSlices) {
 TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
     std::stringstream ok;
     ok << runsCsvHeader() << "\n";
-    const std::string row = "fsmc,off,0.3,0,1,0.0144,0.0254,0.0312,1.4,1.8,2.4,2.4,1,0,0,0,1,2,3,0.1,0.1,0.1,1e-4,2e-4,never,0.01,0.02,never";
+    const std::string row = "fsmc,off,0.3,0,1,0.0144,0.0254,0.0312,1.4,1.8,2.4,2.4,1,0,0,0,1,2,3,0.1,0.1,0.1,1e-4,2e-4,never,0.01,0.02,never,"
+                            "0.9,never,0,3e-4,never,-0.25,17";
     auto read = [](const std::string& text) {
         std::stringstream s(text);
         return readRunsCsv(s, "r.csv");
@@ -201,6 +202,13 @@ TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
     EXPECT_FALSE(one.metrics.axes[2].rmsErrorAfterSettling.has_value());
     EXPECT_EQ(one.metrics.axes[0].momentHfShare, 0.01);
     EXPECT_FALSE(one.metrics.axes[2].momentHfShare.has_value());
+    EXPECT_EQ(one.metrics.tilt.settlingTime, 0.9);
+    EXPECT_FALSE(one.metrics.yaw.settlingTime.has_value());
+    EXPECT_TRUE(std::isinf(one.tiltYawSettling));
+    EXPECT_FALSE(one.tiltYawSuccess);
+    EXPECT_EQ(one.metrics.tilt.rmsAfterSettling, 3e-4);
+    EXPECT_EQ(one.metrics.yaw.finalError, -0.25);
+    EXPECT_EQ(one.saturatedTicks, 17u);
     auto message = [&](const std::string& text) {
         try {
             (void)read(text);
@@ -210,7 +218,7 @@ TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
         return std::string("no error");
     };
     EXPECT_EQ(message(""), "r.csv line 1: empty file (expected the runs.csv header)");
-    EXPECT_EQ(message(ok.str() + row + ",7\n"), "r.csv line 2: 29 columns, expected 28");
+    EXPECT_EQ(message(ok.str() + row + ",7\n"), "r.csv line 2: 36 columns, expected 35");
     std::string bad = row;
     bad.replace(bad.find("0.0254"), 6, "heavy");
     EXPECT_EQ(message(ok.str() + row + "\n" + bad + "\n"), "r.csv line 3: column 7 'heavy' is not a number");
@@ -220,6 +228,12 @@ TEST(BatchShards, ReadRunsCsvNamesTheLineOfBadText) {
     bad = row;
     bad.replace(bad.find(",1,0,0,0,"), 3, ",2,");
     EXPECT_EQ(message(ok.str() + bad + "\n"), "r.csv line 2: success '2' is not 0 or 1");
+    bad = row;
+    bad.replace(bad.find(",never,0,3e-4,"), 9, ",never,5,");
+    EXPECT_EQ(message(ok.str() + bad + "\n"), "r.csv line 2: success_tilt_yaw '5' is not 0 or 1");
+    bad = row;
+    bad.replace(bad.rfind(",17"), 3, ",-1");
+    EXPECT_EQ(message(ok.str() + bad + "\n"), "r.csv line 2: saturated_ticks '-1' is not a whole number");
 }
 
 }  // namespace

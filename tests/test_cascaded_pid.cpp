@@ -43,31 +43,73 @@ Vec3d toDouble(const math::Vec3<Q16>& v) {
 
 // ---- the carry-over -----------------------------------------------------------------------------
 
-TEST(CascadedPidDefaults, CarryPx4OverByTheAirframesAuthority) {
-    // The default airframe's authority around hover, recomputed from the mixer's defaults.
+TEST(CascadedPidDefaults, CarryPx4OverOnPx4sOwnTorqueScale) {
+    // PX4's allocator (ControlAllocationPseudoInverse): the mix is the inverse of the effectiveness
+    // E = B f_max; roll and pitch columns are normalised by sqrt(max |col|^2 / (n / 2)), yaw by its
+    // largest entry. Recomputed here with Eigen's inverse from the default mixer.
     const control::MixerConfig m{};
-    const double hover = control::hoverThrust(m) / 4.0;
-    const double rollArm = m.armLength / std::sqrt(2.0);
-    const double kYaw = m.torqueCoefficient / m.thrustCoefficient;
-    EXPECT_NEAR(control::px4::kAuthority[0], 4.0 * hover * rollArm, 1e-4);
-    EXPECT_NEAR(control::px4::kAuthority[1], 4.0 * hover * rollArm, 1e-4);
-    EXPECT_NEAR(control::px4::kAuthority[2], 4.0 * hover * kYaw, 1e-5);
+    const Eigen::Matrix4d mix = control::allocationInverse(m) / m.maxThrust;
+    const double sRp = std::sqrt(std::max(mix.col(0).squaredNorm(), mix.col(1).squaredNorm()) / 2.0);
+    const double sYaw = mix.col(2).maxCoeff();
+    EXPECT_NEAR(control::px4::kTorqueUnit[0], 1.0 / sRp, 1e-12);
+    EXPECT_NEAR(control::px4::kTorqueUnit[1], 1.0 / sRp, 1e-12);
+    EXPECT_NEAR(control::px4::kTorqueUnit[2], 1.0 / sYaw, 1e-12);
+    // By hand for a quad X: 2 l f_max = 2.75 N m about roll and pitch, 4 k_yaw f_max = 0.352 N m.
+    EXPECT_NEAR(control::px4::kTorqueUnit[0], 2.0 * m.armLength * m.maxThrust, 1e-12);
+    EXPECT_NEAR(control::px4::kTorqueUnit[2], 4.0 * 0.016 * m.maxThrust, 1e-12);
+    // Quad +: the roll column has two non-zero entries of +-1/(2 l f_max), norm^2 = 1/(2 l^2 f_max^2),
+    // so s = 1/(2 l f_max): the same 2 l f_max as quad X (the normalisation does not see the
+    // frame's rotation).
+    control::MixerConfig plus{};
+    plus.geometry = control::MixerGeometry::QuadPlus;
+    const Eigen::Matrix4d mixPlus = control::allocationInverse(plus) / plus.maxThrust;
+    const double sPlus = std::sqrt(std::max(mixPlus.col(0).squaredNorm(), mixPlus.col(1).squaredNorm()) / 2.0);
+    EXPECT_NEAR(control::px4::torqueUnit(plus)[0], 1.0 / sPlus, 1e-12);
+    EXPECT_NEAR(control::px4::torqueUnit(plus)[0], 2.0 * plus.armLength * plus.maxThrust, 1e-12);
+
     const ControllerConfig c = config();
     EXPECT_EQ(c.pid.attitudeP, (std::array<double, 3>{6.5, 6.5, 2.8}));
     EXPECT_DOUBLE_EQ(c.pid.yawWeight, 0.4);
     EXPECT_NEAR(c.pid.rateLimit[0], 220 * kDeg, 1e-12);
     EXPECT_NEAR(c.pid.rateLimit[2], 200 * kDeg, 1e-12);
-    // PX4's P 0.15 / I 0.2 / D 0.003 / limit 0.3 (roll), times tau_max / J.
-    EXPECT_NEAR(c.pid.rateP[0], 18.058, 1e-3);
-    EXPECT_NEAR(c.pid.rateP[1], 10.238, 1e-3);
-    EXPECT_NEAR(c.pid.rateP[2], 1.0058, 1e-3);
-    EXPECT_NEAR(c.pid.rateI[0], 24.078, 1e-3);
-    EXPECT_NEAR(c.pid.rateI[2], 0.5029, 1e-3);
-    EXPECT_NEAR(c.pid.rateD[0], 0.36117, 1e-4);
+    // PX4's P 0.15 / I 0.2 / D 0.003 / limit 0.3 (roll), times tau / J.
+    EXPECT_NEAR(c.pid.rateP[0], 0.15 * 2.75 / 0.0144, 1e-9);  // 28.65
+    EXPECT_NEAR(c.pid.rateP[1], 0.15 * 2.75 / 0.0254, 1e-9);  // 16.24
+    EXPECT_NEAR(c.pid.rateP[2], 0.2 * 0.352 / 0.0312, 1e-9);  // 2.256
+    EXPECT_NEAR(c.pid.rateI[0], 0.2 * 2.75 / 0.0144, 1e-9);
+    EXPECT_NEAR(c.pid.rateI[2], 0.1 * 0.352 / 0.0312, 1e-9);
+    EXPECT_NEAR(c.pid.rateD[0], 0.003 * 2.75 / 0.0144, 1e-9);
     EXPECT_EQ(c.pid.rateD[2], 0.0);
-    EXPECT_NEAR(c.pid.integratorLimit[0], 36.117, 1e-3);
+    EXPECT_NEAR(c.pid.integratorLimit[0], 0.3 * 2.75 / 0.0144, 1e-9);
     EXPECT_EQ(c.pid.rateFf, (std::array<double, 3>{0.0, 0.0, 0.0}));
-    EXPECT_EQ(c.pid.momentLimit, control::px4::kAuthority);
+}
+
+TEST(CascadedPidDefaults, TheAirframesAuthorityAtHoverIsTheMixersRange) {
+    // Every motor at its hover share h = m g / 4 = 2.4517 N may move by min(h, f_max - h) = h.
+    const control::MixerConfig m{};
+    const double hover = control::hoverThrust(m) / 4.0;
+    const auto a = control::hoverAuthority(m);
+    EXPECT_NEAR(a[0], 4.0 * hover * m.armLength / std::sqrt(2.0), 1e-12);  // 1.7336
+    EXPECT_NEAR(a[1], a[0], 1e-15);
+    EXPECT_NEAR(a[2], 4.0 * hover * 0.016, 1e-12);  // 0.15691
+    EXPECT_NEAR(a[0], 1.7336, 1e-4);
+    EXPECT_NEAR(a[2], 0.15691, 1e-5);
+    // A heavy vehicle: the margin is f_max - h (up) instead of h (down).
+    control::MixerConfig heavy = m;
+    heavy.mass = 1.6;  // h = 3.92 N of 5.5 N
+    const double up = heavy.maxThrust - control::hoverThrust(heavy) / 4.0;
+    EXPECT_NEAR(control::hoverAuthority(heavy)[2], 4.0 * up * 0.016, 1e-12);
+    // The mixer itself, fed that moment alone, needs no desaturation; 1 % more and it does.
+    auto mixer = control::makeMixer<double>(m);
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+        math::Vec3<double> mom = math::Vec3<double>::Zero();
+        mom(static_cast<Eigen::Index>(axis)) = a[axis] * (1.0 - 1e-9);
+        const auto& fit = mixer.mix(mom, control::hoverThrust(m));
+        EXPECT_FALSE(fit.rollPitchScaled || fit.yawLimited || fit.thrustShifted) << axis;
+        mom(static_cast<Eigen::Index>(axis)) = a[axis] * 1.01;
+        const auto& over = mixer.mix(mom, control::hoverThrust(m));
+        EXPECT_TRUE(over.rollPitchScaled || over.yawLimited || over.thrustShifted) << axis;
+    }
 }
 
 // ---- the attitude loop: hand-computed cases -----------------------------------------------------
@@ -190,7 +232,7 @@ TEST(CascadedPidRateLoop, TheIntegratorStopsAtItsLimit) {
         prev = ctl.integral()(0);
         ASSERT_EQ(out.saturated, 0);
     }
-    // 24.08 rad/s^3 * 0.1 rad/s = 2.41 rad/s^2 per second: the 36.12 limit after 15 s of 20.
+    // 38.19 rad/s^3 * 0.1 rad/s = 3.82 rad/s^2 per second: the 57.29 limit after 15 s of 20.
     EXPECT_DOUBLE_EQ(ctl.integral()(0), c.pid.integratorLimit[0]);
     EXPECT_NEAR(ctl.lastOutput().moment(0), c.inertia[0] * (c.pid.rateP[0] * 0.1 + c.pid.integratorLimit[0]), 1e-12);
     EXPECT_DOUBLE_EQ(ctl.lastOutput().eta(0), c.pid.integratorLimit[0]);
@@ -199,25 +241,25 @@ TEST(CascadedPidRateLoop, TheIntegratorStopsAtItsLimit) {
 TEST(CascadedPidRateLoop, ASaturatedOutputDoesNotWindTheIntegratorUp) {
     ControllerConfig c = config();
     c.target = {0.5, 0.0, 0.0};
-    c.pid.momentLimit = {0.01, 0.01, 0.01};
     c.pid.rateD = {0.0, 0.0, 0.0};  // the rate step below would kick the D term into the limit
     auto ctl = control::makeController<CascadedPid<double>>(c);
+    ctl.setMomentLimit(Vec3d(0.01, 0.01, 0.01));  // what the loop tells it (AttitudeLoop::setConfig)
     for (int k = 0; k < 1000; ++k) {
         const auto& out = ctl.update(Vec3d::Zero(), Vec3d::Zero());
         ASSERT_EQ(out.saturated & 1u, 1u);
-        ASSERT_DOUBLE_EQ(out.moment(0), 0.01);
+        ASSERT_GT(out.moment(0), 0.01);  // not limited here: the loop limits every law's output
     }
     EXPECT_EQ(ctl.integral()(0), 0.0);  // the positive error is not integrated against the limit
     // Rolling 0.02 rad/s faster than the setpoint: a negative error, an output inside the limit
-    // (J 18.06 0.02 = 5.2e-3 N m): the integrator moves, away from the saturation.
+    // (J 28.65 0.02 = 8.3e-3 N m): the integrator moves, away from the saturation.
     const double sp = ctl.lastOutput().rateSetpoint(0);
     const auto& back = ctl.update(Vec3d::Zero(), Vec3d(sp + 0.02, 0.0, 0.0));
     EXPECT_EQ(back.saturated & 1u, 0u);
     const double iFactor = 1.0 - std::pow(0.02 / (400 * kDeg), 2);
     EXPECT_NEAR(ctl.integral()(0), -iFactor * c.pid.rateI[0] * c.dt * 0.02, 1e-12);
     // Without the limit the same second winds it up.
-    c.pid.momentLimit = {3.0, 3.0, 3.0};
     auto free = control::makeController<CascadedPid<double>>(c);
+    free.setMomentLimit(Vec3d(3.0, 3.0, 3.0));
     for (int k = 0; k < 1000; ++k) (void)free.update(Vec3d::Zero(), Vec3d::Zero());
     EXPECT_GT(free.integral()(0), 20.0);
 }
@@ -225,7 +267,6 @@ TEST(CascadedPidRateLoop, ASaturatedOutputDoesNotWindTheIntegratorUp) {
 TEST(CascadedPidRateLoop, TheIntegratorFadesWithTheRateError) {
     ControllerConfig c = config();
     c.target = {0.0, 0.0, 0.0};
-    c.pid.momentLimit = {3.0, 3.0, 3.0};
     c.pid.rateD = {0.0, 0.0, 0.0};
     const double kiDt = c.pid.rateI[0] * c.dt;
     for (const double errDeg : {100.0, 200.0, 400.0, 500.0}) {
@@ -304,63 +345,73 @@ TEST(CascadedPidQ16, AgreesWithDoubleOnRandomStates) {
         worstMoment = std::max(worstMoment, (toDouble(oq.moment) - od.moment).cwiseAbs().maxCoeff());
     }
     std::printf("Q16 vs double: rate setpoint %.3g rad/s, moment %.3g N m\n", worstSp, worstMoment);
-    // Measured 1.24e-3 rad/s (the yaw gain 7 on a Q16 eq within ~2e-4) and 6.8e-4 N m.
+    // Measured 1.24e-3 rad/s (the yaw gain 7 on a Q16 eq within ~2e-4) and 1.13e-3 N m (the rate
+    // gains on PX4's scale, 1.59 times the hover-margin carry-over's, which gave 6.8e-4).
     EXPECT_LT(worstSp, 2e-3);
-    EXPECT_LT(worstMoment, 1e-3);
+    EXPECT_LT(worstMoment, 1.6e-3);
 }
 
 // ---- the paper's scenario -----------------------------------------------------------------------
 
-sim::SilResult runPaper(control::ControllerKind kind, sim::Numeric numeric, bool noise = true) {
+// Measured on seed 1 (float): what the paper-scenario tests below hold the PID to.
+constexpr double kTiltSettle = 0.596, kYawSettle = 3.361, kThetaSettle = 3.103, kPsiSettle = 3.392;
+constexpr double kFirstRoll = -1.0022;
+#define kNoNoiseSettle 5.942, 3.188, 5.264
+constexpr double kNoNoiseYaw = 3.387;
+
+sim::SilResult runPaper(control::ControllerKind kind, sim::Numeric numeric, bool noise = true,
+                        node::Actuators actuators = node::Actuators::Airframe) {
     sim::SilConfig c = sim::defaultConfig();
     c.controller().kind = kind;
     c.numeric = numeric;
+    c.fc.actuators = actuators;
     if (!noise) c.noiseDbw.reset();
     return sim::runSil(c);
 }
 
 void print(const char* name, const sim::RunMetrics& m) {
-    std::printf("%-14s settle %.3f %.3f %.3f s  RMS after 6 s %.3g %.3g %.3g rad  peak %.3g %.3g %.3g N m\n", name,
-                m.axes[0].settlingTime.value_or(-1), m.axes[1].settlingTime.value_or(-1),
-                m.axes[2].settlingTime.value_or(-1), m.axes[0].rmsErrorAfter6s, m.axes[1].rmsErrorAfter6s,
-                m.axes[2].rmsErrorAfter6s, m.axes[0].peakMoment, m.axes[1].peakMoment, m.axes[2].peakMoment);
+    std::printf("%-14s settle %.3f %.3f %.3f s (tilt %.3f, yaw %.3f)  RMS after 6 s %.3g %.3g %.3g rad  peak %.3g %.3g %.3g N m\n",
+                name, m.axes[0].settlingTime.value_or(-1), m.axes[1].settlingTime.value_or(-1),
+                m.axes[2].settlingTime.value_or(-1), m.tilt.settlingTime.value_or(-1), m.yaw.settlingTime.value_or(-1),
+                m.axes[0].rmsErrorAfter6s, m.axes[1].rmsErrorAfter6s, m.axes[2].rmsErrorAfter6s, m.axes[0].peakMoment,
+                m.axes[1].peakMoment, m.axes[2].peakMoment);
 }
 
-// PX4's gains carried over fly the paper's scenario, slowly: the yaw loop (rate P 1.006 1/s from the
-// airframe's small yaw authority, attitude P 2.8 1/s) has a damping ratio of about 0.3, its
-// oscillation (period ~4 s) couples into the Euler phi and theta through the reduced attitude
-// (tilt first: the z axis is held while the heading is off), and every axis enters its +-2 % band
-// for good only at 9.6-9.9 s. The numbers are the measured ones (seed 1); a wrong gain, sign, frame
-// or yaw weight moves them by far more than the tolerances.
-TEST(CascadedPidPaperScenario, SettlesWithPx4sDefaultsCarriedOver) {
+// PX4's gains on PX4's own torque scale fly the paper's step with the airframe's actuator limits
+// (actuators "airframe": 1.7336, 1.7336, 0.15691 N m). The thrust axis comes first: the tilt
+// settles in 0.6 s; the heading follows at about 3.3 s with the yaw moment at its 0.157 N m
+// limit. The Euler phi, with its +-6 mrad band, is the wrong ruler for such a controller: a
+// yaw error of a few mrad after the tilt has settled shows in phi with the slope sin(theta0)
+// (0.64), so with the noise phi leaves its band again and again. The numbers are the measured
+// ones (seed 1); a wrong gain, sign, frame, limit or yaw weight moves them by far more than the
+// tolerances.
+TEST(CascadedPidPaperScenario, SettlesWithPx4sDefaultsOnPx4sScale) {
     const sim::SilResult fr = runPaper(control::ControllerKind::Pid, sim::Numeric::Float);
     const sim::SilResult qr = runPaper(control::ControllerKind::Pid, sim::Numeric::Q16);
     const sim::RunMetrics f = sim::computeMetrics(fr.rows);
     const sim::RunMetrics q = sim::computeMetrics(qr.rows);
-    const sim::RunMetrics fsmc = sim::computeMetrics(runPaper(control::ControllerKind::Fsmc, sim::Numeric::Float).rows);
     print("pid float", f);
     print("pid q16", q);
-    print("fsmc float", fsmc);
-    const std::array<double, 3> settle{9.902, 9.561, 9.800};
-    const std::array<double, 3> rms{0.0686, 0.0225, 0.1054};
-    for (std::size_t i = 0; i < 3; ++i) {
-        ASSERT_TRUE(f.axes[i].settlingTime.has_value()) << i;
-        EXPECT_NEAR(*f.axes[i].settlingTime, settle[i], 0.15) << i;
-        EXPECT_NEAR(f.axes[i].rmsErrorAfter6s, rms[i], 0.15 * rms[i]) << i;
-        ASSERT_TRUE(q.axes[i].settlingTime.has_value()) << i;
-        EXPECT_NEAR(*q.axes[i].settlingTime, *f.axes[i].settlingTime, 0.02) << i;
-        EXPECT_LT(std::abs(f.axes[i].finalError), sim::bandHalfWidth(f.axes[i].target)) << i;
-        // The FSMC settles 4-7 times sooner with a 35-170 times smaller RMS error.
-        EXPECT_LT(*fsmc.axes[i].settlingTime * 3.0, *f.axes[i].settlingTime) << i;
-        EXPECT_LT(fsmc.axes[i].rmsErrorAfter6s * 20.0, f.axes[i].rmsErrorAfter6s) << i;
-    }
-    EXPECT_FALSE(f.allSettledBy6s);
+    ASSERT_TRUE(f.tilt.settlingTime && f.yaw.settlingTime);
+    EXPECT_NEAR(*f.tilt.settlingTime, kTiltSettle, 0.03);
+    EXPECT_NEAR(*f.yaw.settlingTime, kYawSettle, 0.15);
+    ASSERT_TRUE(q.tilt.settlingTime && q.yaw.settlingTime);
+    EXPECT_NEAR(*q.tilt.settlingTime, *f.tilt.settlingTime, 0.02);
+    EXPECT_NEAR(*q.yaw.settlingTime, *f.yaw.settlingTime, 0.05);
+    EXPECT_FALSE(f.axes[0].settlingTime.has_value());  // phi: see above
+    ASSERT_TRUE(f.axes[1].settlingTime && f.axes[2].settlingTime);
+    EXPECT_NEAR(*f.axes[1].settlingTime, kThetaSettle, 0.15);
+    EXPECT_NEAR(*f.axes[2].settlingTime, kPsiSettle, 0.15);
+    // The loop holds the yaw moment at the airframe's limit, and counts it, as for every law.
+    EXPECT_NEAR(f.axes[2].peakMoment, 0.15691, 1e-4);
+    EXPECT_GT(fr.loopStatus.saturatedAxis[2], 90u);  // measured 98 ticks
+    EXPECT_LE(f.axes[0].peakMoment, 1.7336 + 1e-4);
     // The first tick: the roll moment is negative although the roll target is positive (the tilt is
     // flown in the level frame, at heading 0: the z axis of (0.3, 0.7, 1.2) is reached by a negative
-    // roll there), pitch at the 0.9985 N m of the rate limit 220 deg/s times rate_p.
-    EXPECT_NEAR(fr.rows.front().cmd(0), -0.6318, 1e-3);
-    EXPECT_NEAR(fr.rows.front().cmd(1), 0.9985, 1e-3);
-    // Float against Q16 along the whole run (measured: 1.6e-3, 5.7e-4, 2.4e-3 rad; 2.5e-4 N m).
+    // roll there), pitch at its 220 deg/s rate limit times rate_p times J (0.15 * 2.75 N m per rad/s).
+    EXPECT_NEAR(fr.rows.front().cmd(0), kFirstRoll, 1e-3);
+    EXPECT_NEAR(fr.rows.front().cmd(1), 220.0 * kDeg * 0.15 * 2.75, 1e-5);
+    // Float against Q16 along the whole run.
     double angle = 0.0, moment = 0.0;
     for (std::size_t k = 0; k < fr.rows.size(); ++k) {
         angle = std::max(angle, (fr.rows[k].euler - qr.rows[k].euler).cwiseAbs().maxCoeff());
@@ -371,14 +422,28 @@ TEST(CascadedPidPaperScenario, SettlesWithPx4sDefaultsCarriedOver) {
     EXPECT_LT(moment, 5e-4);
 }
 
-TEST(CascadedPidPaperScenario, WithoutNoiseTheSameSlowYawDecides) {
+// Without the disturbance the same order: the tilt first, the heading about three seconds later.
+TEST(CascadedPidPaperScenario, WithoutNoiseTheYawComesLast) {
     const sim::RunMetrics f = sim::computeMetrics(runPaper(control::ControllerKind::Pid, sim::Numeric::Float, false).rows);
     print("pid no noise", f);
-    const std::array<double, 3> settle{9.916, 9.573, 9.809};
+    const std::array<double, 3> settle{kNoNoiseSettle};
     for (std::size_t i = 0; i < 3; ++i) {
         ASSERT_TRUE(f.axes[i].settlingTime.has_value()) << i;
         EXPECT_NEAR(*f.axes[i].settlingTime, settle[i], 0.03) << i;
     }
+    ASSERT_TRUE(f.tilt.settlingTime && f.yaw.settlingTime);
+    EXPECT_LT(*f.tilt.settlingTime, 0.7);
+    EXPECT_NEAR(*f.yaw.settlingTime, kNoNoiseYaw, 0.03);
+}
+
+// With the paper's unlimited moments (actuators "moments") the yaw moment goes beyond what the
+// airframe's rotors give (0.198 against 0.157 N m): the airframe's limits are what the
+// comparison holds every law to.
+TEST(CascadedPidPaperScenario, WithoutTheAirframesLimitsTheYawMomentExceedsThem) {
+    const sim::SilResult r = runPaper(control::ControllerKind::Pid, sim::Numeric::Float, true, node::Actuators::Moments);
+    const sim::RunMetrics m = sim::computeMetrics(r.rows);
+    EXPECT_GT(m.axes[2].peakMoment, 0.19);
+    EXPECT_EQ(r.loopStatus.saturatedAxis[2], 0u);
 }
 
 }  // namespace

@@ -161,7 +161,7 @@ TEST(ConfigTable, EveryKeyOfTheJsonIsAFieldAndEveryFieldIsInTheJson) {
         EXPECT_FALSE(f.meaning.empty()) << f.key;
     }
     EXPECT_EQ(fromJsonKeys, fields);
-    EXPECT_EQ(fields.size(), 69u);
+    EXPECT_EQ(fields.size(), 68u);
 }
 
 /// A valid value for each field that differs from the default (so a field that is not read or

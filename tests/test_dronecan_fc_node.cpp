@@ -103,7 +103,7 @@ struct Rig {
 
     explicit Rig(bool motors = false) {
         if (motors) {
-            cfg.motors = true;
+            cfg.actuators = fsmc::node::Actuators::Motors;
         }
     }
     void sendSolution(double phi, double theta, double psi, double p, double q, double r) {
@@ -302,7 +302,7 @@ TEST(DronecanFcNode, AttitudeInCommandsOut) {
 TEST(DronecanFcNode, ArmingVectorAndMotors) {
     Rig<float> rig;
     rig.cfg.armAtStart = false;
-    rig.cfg.motors = true;
+    rig.cfg.actuators = fsmc::node::Actuators::Motors;
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(rig.cfg.controller);
     node::DronecanFcNode<control::FuzzySmc<float>> fc(rig.cfg, rig.fcPort, rig.clock, ctl, rig.hooks);
     EXPECT_EQ(fc.mode(), node::FcMode::Disarmed);

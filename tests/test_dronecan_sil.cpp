@@ -97,7 +97,7 @@ TEST(DronecanSil, Q16CommandStreamIsTheRecordedOne) {
 TEST(DronecanSil, MotorsThroughTheFcsMixer) {
     for (double tau : {0.0, 0.04}) {
         SilConfig c = dronecan();
-        c.fc.motors = true;
+        c.fc.actuators = fsmc::node::Actuators::Motors;
         c.motors.tau = tau;
         const SilResult r = runSil(c);
         EXPECT_TRUE(computeMetrics(r.rows).allSettledBy6s) << tau;
@@ -108,7 +108,7 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
     // At 0.11 s the roll no longer holds its band by 6 s (settles at 8.39 s; docs/dronecan.md).
     // 0.1 s is at the edge: it failed before the law's minimal forms and holds after them.
     SilConfig slow = dronecan();
-    slow.fc.motors = true;
+    slow.fc.actuators = fsmc::node::Actuators::Motors;
     slow.motors.tau = 0.11;
     EXPECT_FALSE(computeMetrics(runSil(slow).rows).allSettledBy6s);
 }
@@ -127,7 +127,7 @@ TEST(DronecanSil, BusLoad) {
     EXPECT_GT(load, 0.5);
     EXPECT_LT(load, 0.6);
     SilConfig m = c;
-    m.fc.motors = true;
+    m.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_LT(dronecanBusLoad(m), 0.6);
     // At 1 kHz the ahrs.Solution alone fills three quarters of the bus: refused.
     SilConfig fast = c;
@@ -160,7 +160,7 @@ TEST(DronecanSil, TheDocumentIsTheCode) {
     const std::string doc = docText();
     EXPECT_EQ(between(doc, "<!-- bus-load moments -->"), dronecanBusLoadMarkdown(dronecan()));
     SilConfig m = dronecan();
-    m.fc.motors = true;
+    m.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_EQ(between(doc, "<!-- bus-load motors -->"), dronecanBusLoadMarkdown(m));
     for (const auto& p : fsmc::node::kParams) {
         EXPECT_NE(doc.find("| `" + std::string(p.name) + "` |"), std::string::npos) << p.name;

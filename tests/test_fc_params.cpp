@@ -29,7 +29,7 @@ TEST(FcParams, NamesAreUniqueAndFitGetSet) {
         EXPECT_LE(p.name.size(), 92u) << p.name;  // GetSet's name field
         EXPECT_EQ(p.name.substr(0, 5), "fsmc.") << p.name;
     }
-    EXPECT_EQ(kParams.size(), 64u);
+    EXPECT_EQ(kParams.size(), 61u);
     EXPECT_EQ(node::findParam("fsmc.lambda_x"), 0u);
     EXPECT_EQ(node::findParam("fsmc.sensor_timeout_ticks"), 29u);
     EXPECT_EQ(node::findParam("fsmc.mixer.thrust_expo"), 37u);

@@ -380,4 +380,33 @@ TEST(Mixer, NonFiniteInputCountsAsZero) {
     EXPECT_FALSE(m.mix(vec<float>(0, 0, 0)).invalidInput);
 }
 
+// The constant-expression inverse (the airframe's authority and PX4's torque unit use it) rests on
+// B's rows being orthogonal: true for both geometries, every motor order and any arm or yaw arm;
+// then it is Eigen's inverse.
+TEST(Mixer, TheConstantExpressionInverseIsEigens) {
+    int checked = 0;
+    for (const auto geometry : {MixerGeometry::QuadX, MixerGeometry::QuadPlus}) {
+        for (const auto order : {MotorOrder::Ardupilot, MotorOrder::Px4, MotorOrder::Betaflight}) {
+            MixerConfig c;
+            c.geometry = geometry;
+            c.order = order;
+            c.torqueCoefficient = 3.7e-7;
+            c.armLength = 0.31;
+            if (checkMixerConfig(c) != MixerCheck::Ok) continue;
+            const Eigen::Matrix4d b = allocationMatrix(c);
+            const Eigen::Matrix4d bbt = b * b.transpose();
+            EXPECT_TRUE(bbt.isApprox(Eigen::Matrix4d(bbt.diagonal().asDiagonal()), 1e-15)) << bbt;
+            const Matrix4 inv = allocationInverseRows(c);
+            const Eigen::Matrix4d ref = allocationInverse(c);
+            for (Eigen::Index i = 0; i < 4; ++i) {
+                for (Eigen::Index j = 0; j < 4; ++j) {
+                    EXPECT_NEAR(inv[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)], ref(i, j), 1e-12);
+                }
+            }
+            ++checked;
+        }
+    }
+    EXPECT_EQ(checked, 5);  // Betaflight has no quad +
+}
+
 }  // namespace

@@ -204,7 +204,7 @@ void fliesThePaperScenario(bool noisy) {
     SCOPED_TRACE(noisy ? "noise 1 dBW, seed 1" : "no noise");
     fsmc::sim::SilConfig c = fsmc::sim::defaultConfig();
     if (!noisy) c.noiseDbw.reset();
-    c.fc.motors = true;  // actuators "motors"
+    c.fc.actuators = fsmc::node::Actuators::Motors;  // actuators "motors"
     const fsmc::sim::SilResult r = fsmc::sim::runSil(c);
     ASSERT_FALSE(r.rows.empty());
     const auto& last = r.rows.back();
@@ -253,7 +253,7 @@ TEST(VehicleWithMotors, MotorKeysChangeNothingWhenTheMotorsAreOff) {
 TEST(VehicleWithMotors, ZeroLagMotorsApplyTheMixedCommand) {
     fsmc::sim::SilConfig c = fsmc::sim::defaultConfig();
     c.duration = 0.5;
-    c.fc.motors = true;  // actuators "motors"
+    c.fc.actuators = fsmc::node::Actuators::Motors;  // actuators "motors"
     c.motors.tau = 0;
     const auto r = fsmc::sim::runSil(c);
     // Each row's applied moment is the command as mixed (within the ESC's 1/8191 resolution),

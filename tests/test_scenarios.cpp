@@ -155,6 +155,33 @@ TEST(Manoeuvres, InitialSpinIsRecovered) {
     }
 }
 
+// One actuator authority for every law, in one place: with actuators "airframe" the loop holds the
+// FSMC, the SMC and the PID alike to what the rotors give at hover (1.7336, 1.7336, 0.15691 N m),
+// counts each clamped tick, and the commands the vehicle gets never exceed it. The initial spin
+// asks every law for more than that.
+TEST(Manoeuvres, EveryLawIsHeldToTheAirframesLimitsByTheLoop) {
+    for (const ControllerKind kind : {ControllerKind::Fsmc, ControllerKind::Smc, ControllerKind::Pid}) {
+        SCOPED_TRACE(std::string(nameOf(kind)));
+        SilConfig c = manoeuvre(kind);
+        c.fc.actuators = fsmc::node::Actuators::Airframe;
+        c.controller().etaConst = {20.0, 20.0, 20.0};  // the SMC as tuned: it too must ask for more
+        c.plant.initialRates = {4.0, 4.0, 4.0};
+        c.fc.controller.target = {0.0, 0.0, 0.0};
+        const SilResult r = runSil(c);
+        const auto limit = fsmc::node::momentLimitsInForce(c.fc);
+        std::array<std::uint64_t, 3> atLimit{};
+        for (const TrajectoryRow& row : r.rows) {
+            for (Eigen::Index a = 0; a < 3; ++a) {
+                const auto i = static_cast<std::size_t>(a);
+                ASSERT_LE(std::abs(row.cmd(a)), limit[i] + 1e-4) << a;
+                if (std::abs(row.cmd(a)) > limit[i] - 1e-4) ++atLimit[i];
+            }
+        }
+        EXPECT_GT(r.loopStatus.saturatedAxis[2], 10u);  // yaw's 0.157 N m is the tight one
+        for (std::size_t a = 0; a < 3; ++a) EXPECT_LE(r.loopStatus.saturatedAxis[a], atLimit[a]) << a;
+    }
+}
+
 // Pitch 1.3 rad (74.5 deg, the limit 80 deg) with the paper's bank and heading: sec(theta) is 3.7,
 // the coupling of the Euler rates strongest. The FSMC settles all three axes, no tick pitch-limited.
 TEST(Manoeuvres, PitchNearTheLimitIsHeld) {

@@ -5,6 +5,7 @@
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -196,6 +197,46 @@ TEST(Setpoints, ConfigReadsWritesAndChecksTheSchedule) {
     expectRejected(R"({"setpoints": {"t": 3}})", "'setpoints' must be a list of [t, phi, theta, psi] setpoints");
 }
 
+// One actuator authority for every law: actuators "airframe" and "motors" hold the moments to what
+// the mixer's four rotors give at hover; an explicit moment_limit then contradicts them.
+TEST(Config, TheAirframesLimitsAndWhatContradictsThem) {
+    SilConfig c = fromJson(nlohmann::json::parse(R"({"actuators": "airframe"})"));
+    EXPECT_EQ(c.fc.actuators, fsmc::node::Actuators::Airframe);
+    const auto limit = fsmc::node::momentLimitsInForce(c.fc);
+    EXPECT_NEAR(limit[0], 1.7336, 1e-4);
+    EXPECT_NEAR(limit[2], 0.15691, 1e-5);
+    EXPECT_EQ(fsmc::node::momentLimitsInForce(defaultConfig().fc), defaultConfig().fc.momentLimit);
+    expectRejected(R"({"actuators": "airframe", "moment_limit": [1, 1, 1]})",
+                   "'moment_limit' applies with 'actuators' \"moments\" only: with \"airframe\" the limits are the "
+                   "airframe's at hover, from 'mixer.*' (1.7336, 1.7336, 0.15691 N m)");
+    expectRejected(R"({"actuators": "motors", "moment_limit": [1, 1, 1]})", "with \"motors\" the limits");
+    expectRejected(R"({"actuators": "rotors"})", R"('actuators' must be "moments", "airframe" or "motors")");
+    expectRejected(R"({"pid": {"moment_limit": [1, 1, 1]}})", "unknown key 'moment_limit' in 'pid'");
+    // A lighter arm: the authority follows the mixer.
+    c = fromJson(nlohmann::json::parse(R"({"actuators": "airframe", "mixer": {"arm_length": 0.2}})"));
+    EXPECT_NEAR(fsmc::node::momentLimitsInForce(c.fc)[0], 1.7336 * 0.2 / 0.25, 1e-4);
+}
+
+// --print-config's "in_force" comes back as it went out; an edited one is refused.
+TEST(Config, InForceIsReadOnly) {
+    const SilConfig c = fromJson(nlohmann::json::parse(R"({"actuators": "airframe"})"));
+    const nlohmann::json printed = toJsonWithInForce(c);
+    EXPECT_EQ(printed["in_force"]["actuator_limits"]["source"], "airframe");
+    EXPECT_NEAR(printed["in_force"]["actuator_limits"]["moment_limit"][2].get<double>(), 0.15691, 1e-5);
+    EXPECT_EQ(toJson(fromJson(printed)), toJson(c));
+    nlohmann::json edited = printed;
+    edited["in_force"]["actuator_limits"]["moment_limit"][2] = 1.0;
+    try {
+        (void)fromJson(edited);
+        ADD_FAILURE() << "an edited in_force was accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("'in_force' is what the rest of the configuration gives (read-only)"),
+                  std::string::npos)
+            << e.what();
+    }
+    EXPECT_EQ(toJsonWithInForce(defaultConfig())["in_force"]["actuator_limits"]["source"], "moment_limit");
+}
+
 TEST(Config, PartialFilesOverrideOnlyWhatTheyName) {
     const SilConfig c = fromJson(nlohmann::json::parse(R"({"seed": 9, "fuzzy": {"conjunction": "min"}})"));
     EXPECT_EQ(c.seed, 9u);
@@ -219,6 +260,75 @@ TEST(Metrics, SettlingIsTheLastExitFromTheBand) {
     EXPECT_FALSE(m.axes[2].settlingTime.has_value());
     EXPECT_EQ(m.axes[0].momentTotalVariation, 4.0);
     EXPECT_EQ(m.axes[0].peakMoment, 1.0);
+}
+
+// An error must be seen inside its band for kSettleHold (1 s) before the end to count as settled.
+TEST(Metrics, SettlingMustHoldBeforeTheEnd) {
+    std::vector<TrajectoryRow> rows(30);  // 3 s at 0.1 s: the run ends at 3.0
+    for (int k = 0; k < 30; ++k) {
+        rows[k].t = 0.1 * k;
+        rows[k].ref = Eigen::Vector3d(1, 1, 1);
+        // phi enters its 0.02 band at 2.0 s (exactly 1 s before the end), theta at 2.1 s.
+        rows[k].euler = Eigen::Vector3d(k < 20 ? 1.1 : 1.0, k < 21 ? 1.1 : 1.0, 1.0);
+        rows[k].cmd = Eigen::Vector3d::Zero();
+    }
+    const RunMetrics m = computeMetrics(rows);
+    ASSERT_TRUE(m.axes[0].settlingTime.has_value());
+    EXPECT_NEAR(*m.axes[0].settlingTime, 2.0, 1e-12);
+    EXPECT_FALSE(m.axes[1].settlingTime.has_value());  // 0.9 s inside at the end: not seen to stay
+    EXPECT_FALSE(m.axes[1].rmsErrorAfterSettling.has_value());
+    EXPECT_EQ(*m.axes[2].settlingTime, 0.0);
+    EXPECT_EQ(kSettleHold, 1.0);
+}
+
+// The frame-free errors (metrics.hpp): the tilt between the thrust axes, the heading about it.
+TEST(Metrics, TiltAndYawErrorsSplitTheAttitudeErrorAtTheThrustAxis) {
+    using V = Eigen::Vector3d;
+    auto near = [](const TiltYaw& e, double tilt, double yaw) {
+        EXPECT_NEAR(e.tilt, tilt, 1e-12);
+        EXPECT_NEAR(e.yaw, yaw, 1e-12);
+    };
+    near(tiltYawError(V(0.3, 0.7, 1.2), V(0.3, 0.7, 1.2)), 0.0, 0.0);
+    near(tiltYawError(V(0, 0, 0.3), V(0, 0, 0)), 0.0, 0.3);     // heading only: measured - target
+    near(tiltYawError(V(0, 0, -3.0), V(0, 0, 3.0)), 0.0, 2 * M_PI - 6.0);  // the short way across pi
+    near(tiltYawError(V(0.2, 0, 0), V(0, 0, 0)), 0.2, 0.0);     // roll only
+    near(tiltYawError(V(0, -0.4, 0), V(0, 0, 0)), 0.4, 0.0);    // pitch only
+    // The initial error of the paper's step: cos(tilt) = cos(phi0) cos(theta0).
+    EXPECT_NEAR(tiltYawError(V::Zero(), V(0.3, 0.7, 1.2)).tilt, std::acos(std::cos(0.3) * std::cos(0.7)), 1e-12);
+    // The target turned about its own thrust axis by 0.01 rad: no tilt, a 0.01 rad yaw error, and
+    // an Euler phi error beyond phi0's +-6 mrad band (the ruler a thrust-axis-first law fails).
+    const Eigen::Quaterniond qd = Eigen::AngleAxisd(1.2, V::UnitZ()) * Eigen::AngleAxisd(0.7, V::UnitY()) *
+                                  Eigen::AngleAxisd(0.3, V::UnitX());
+    const Eigen::Matrix3d turned = (qd * Eigen::AngleAxisd(0.01, V::UnitZ())).toRotationMatrix();
+    const V euler(std::atan2(turned(2, 1), turned(2, 2)), -std::asin(turned(2, 0)), std::atan2(turned(1, 0), turned(0, 0)));
+    near(tiltYawError(euler, V(0.3, 0.7, 1.2)), 0.0, 0.01);
+    EXPECT_GT(std::abs(euler(0) - 0.3), bandHalfWidth(0.3));
+    // Tilted about a body axis perpendicular to the thrust axis: tilt only.
+    const Eigen::Matrix3d rolled = (qd * Eigen::AngleAxisd(0.05, V::UnitX())).toRotationMatrix();
+    const V e2(std::atan2(rolled(2, 1), rolled(2, 2)), -std::asin(rolled(2, 0)), std::atan2(rolled(1, 0), rolled(0, 0)));
+    near(tiltYawError(e2, V(0.3, 0.7, 1.2)), 0.05, 0.0);
+}
+
+TEST(Metrics, TiltAndYawSettleInTheirOwnBands) {
+    // Level target, from a 0.1 rad roll and 0.2 rad heading error: bands 2e-3 and 4e-3 rad. The
+    // roll decays first (inside from t = 0.5), the heading at t = 1.2.
+    std::vector<TrajectoryRow> rows(40);
+    for (int k = 0; k < 40; ++k) {
+        rows[k].t = 0.1 * k;
+        rows[k].ref = Eigen::Vector3d::Zero();
+        rows[k].euler = Eigen::Vector3d(k < 5 ? 0.1 : 0.001, 0.0, k < 12 ? 0.2 : -0.003);
+        rows[k].cmd = Eigen::Vector3d::Zero();
+    }
+    const RunMetrics m = computeMetrics(rows);
+    EXPECT_NEAR(m.tilt.initial, 0.1, 1e-12);
+    EXPECT_NEAR(m.tilt.band, 2e-3, 1e-15);
+    EXPECT_NEAR(*m.tilt.settlingTime, 0.5, 1e-12);
+    EXPECT_NEAR(m.yaw.initial, 0.2, 1e-12);
+    EXPECT_NEAR(m.yaw.band, 4e-3, 1e-15);
+    EXPECT_NEAR(*m.yaw.settlingTime, 1.2, 1e-12);
+    EXPECT_NEAR(m.yaw.finalError, -0.003, 1e-9);
+    EXPECT_NEAR(*m.yaw.rmsAfterSettling, 0.003, 1e-9);
+    EXPECT_NEAR(m.tilt.peak, 0.1, 1e-12);
 }
 
 TEST(Metrics, RmsAfterSettlingCountsTheRowsFromTheSettlingTimeOn) {

@@ -34,24 +34,60 @@ TEST(Tune, ParameterSetsWriteAndReadTheirFields) {
 }
 
 TEST(Tune, RunCostIsSettlingPlusWeightedRmsPlusWeightedTotalVariation) {
+    // The frame-free errors: the later of tilt and yaw, the larger of their RMS errors.
     BatchRun r;
-    r.metrics.axes[0].settlingTime = 1.5;
-    r.metrics.axes[1].settlingTime = 2.5;
-    r.metrics.axes[2].settlingTime = 2.0;
-    r.metrics.axes[0].rmsErrorAfterSettling = 1e-3;
-    r.metrics.axes[1].rmsErrorAfterSettling = 4e-3;
-    r.metrics.axes[2].rmsErrorAfterSettling = 2e-3;
+    r.metrics.tilt.settlingTime = 1.5;
+    r.metrics.yaw.settlingTime = 2.5;
+    r.metrics.tilt.rmsAfterSettling = 4e-3;
+    r.metrics.yaw.rmsAfterSettling = 2e-3;
+    r.metrics.axes[0].settlingTime = 9.0;  // the Euler view does not count
     r.totalVariation = 20.0;
     const CostWeights w{100.0, 0.01};
     EXPECT_DOUBLE_EQ(runCost(r, w, 10.0), 2.5 + 100.0 * 4e-3 + 0.01 * 20.0);
-    // psi never settles: the duration plus its final error in band half-widths (target 1.2 rad:
-    // 0.024 rad, so 0.12 rad is 5 s more), and its RMS after 6 s.
-    r.metrics.axes[2].settlingTime.reset();
-    r.metrics.axes[2].rmsErrorAfterSettling.reset();
-    r.metrics.axes[2].rmsErrorAfter6s = 0.05;
-    r.metrics.axes[2].target = 1.2;
-    r.metrics.axes[2].finalError = -0.12;
+    // The yaw never settles: the duration plus its final error in band half-widths (0.024 rad:
+    // 0.12 rad is 5 s more), and its RMS after 6 s.
+    r.metrics.yaw.settlingTime.reset();
+    r.metrics.yaw.rmsAfterSettling.reset();
+    r.metrics.yaw.rmsAfter6s = 0.05;
+    r.metrics.yaw.band = 0.024;
+    r.metrics.yaw.finalError = -0.12;
     EXPECT_DOUBLE_EQ(runCost(r, w, 10.0), 15.0 + 100.0 * 0.05 + 0.01 * 20.0);
+}
+
+// The PID's natural parameter set: every axis of every gain and limit on its own, yaw D and the
+// feed-forward included; each entry writes its own axis and nothing else.
+TEST(Tune, ThePidsParameterSetIsEveryAxisOfEveryGain) {
+    const auto pid = tuneParameters(ControllerKind::Pid);
+    ASSERT_EQ(pid.size(), 18u);
+    const SilConfig d = defaultConfig();
+    for (std::size_t i = 0; i < pid.size(); ++i) {
+        SilConfig c = d;
+        const double v = std::sqrt(pid[i].lo * pid[i].hi);
+        pid[i].set(c, v);
+        EXPECT_DOUBLE_EQ(pid[i].get(c), v) << pid[i].name;
+        // Exactly one number of the PID's configuration changed.
+        const auto& a = c.controller().pid;
+        const auto& b = d.controller().pid;
+        int changed = 0;
+        using Field = std::array<double, 3> fsmc::control::PidConfig::*;
+        for (const Field f : {&fsmc::control::PidConfig::attitudeP, &fsmc::control::PidConfig::rateP,
+                              &fsmc::control::PidConfig::rateI, &fsmc::control::PidConfig::rateD,
+                              &fsmc::control::PidConfig::rateFf, &fsmc::control::PidConfig::integratorLimit}) {
+            for (std::size_t k = 0; k < 3; ++k) changed += (a.*f)[k] != (b.*f)[k] ? 1 : 0;
+        }
+        EXPECT_EQ(changed, 1) << pid[i].name;
+    }
+    EXPECT_EQ(pid[16].name, "pid.integrator_limit[pitch]");
+    EXPECT_EQ(pid[11].name, "pid.rate_d[yaw]");
+}
+
+TEST(Tune, BoundHitNamesABoundThatBinds) {
+    const TuneParam p = tuneParameters(ControllerKind::Smc)[0];  // eta_const, 0.005 .. 20, log
+    EXPECT_EQ(boundHit(p, 0.005), "lower");
+    EXPECT_EQ(boundHit(p, 20.0), "upper");
+    EXPECT_EQ(boundHit(p, 19.0), "");  // log(19/0.005)/log(4000) = 0.9938: inside
+    EXPECT_EQ(boundHit(p, 19.9), "upper");
+    EXPECT_EQ(boundHit(p, 1.0), "");
 }
 
 /// Two 5 s runs at 1 dBW, nominal and +-30 %: the paper's SMC (eta = 0.05) never settles psi.
@@ -86,10 +122,57 @@ TEST(Tune, TheTunedSmcSettlesWhereThePapersNeverDoes) {
     EXPECT_GT(res.best.controller().etaConst[0], 0.05);
 }
 
+// The same kind of start for every law: the configuration's values, then opt.starts Sobol points,
+// all evaluated before the local search, which starts from the best of them; no point is
+// evaluated twice and the budget counts every evaluation.
+TEST(Tune, StartsFromTheDefaultsAndSobolPointsThenSearchesFromTheBest) {
+    const SilConfig base = shortRun(ControllerKind::Smc);
+    const auto params = tuneParameters(ControllerKind::Smc);
+    TuneOptions opt;
+    opt.budget = 20;
+    opt.starts = 4;
+    opt.threads = 2;
+    const auto res = tune(base, params, trainingCases(), opt);
+    ASSERT_EQ(res.starts.size(), 5u);
+    EXPECT_EQ(res.history.size(), 20u);
+    EXPECT_EQ(res.starts[0].values, res.initialValues);
+    for (std::size_t i = 0; i < res.starts.size(); ++i) {
+        EXPECT_EQ(res.history[i].values, res.starts[i].values) << i;  // the starts come first
+        EXPECT_EQ(res.history[i].cost, res.starts[i].cost) << i;
+        for (std::size_t k = 0; k < params.size(); ++k) {
+            EXPECT_GE(res.starts[i].values[k], params[k].lo);
+            EXPECT_LE(res.starts[i].values[k], params[k].hi);
+        }
+    }
+    // Sobol's first points in 3 dimensions (after the corner): (1/2, 1/2, 1/2), then the quarters.
+    EXPECT_NEAR(res.starts[1].values[0], std::sqrt(params[0].lo * params[0].hi), 1e-12);
+    EXPECT_NE(res.starts[1].values, res.starts[2].values);
+    // The local searches used the rest of the budget, the best start first.
+    std::size_t local = 0, best = 0;
+    for (std::size_t i = 0; i < res.starts.size(); ++i) {
+        local += res.starts[i].localEvaluations;
+        if (res.starts[i].cost < res.starts[best].cost) best = i;
+    }
+    EXPECT_EQ(local, 20u - 5u);
+    EXPECT_GT(res.starts[best].localEvaluations, 0u);
+    EXPECT_FALSE(res.starts[best].stopReason.empty());
+    EXPECT_LE(res.bestCost, res.starts[best].cost);
+    for (std::size_t i = 0; i < res.history.size(); ++i) {
+        for (std::size_t j = 0; j < i; ++j) EXPECT_NE(res.history[i].values, res.history[j].values) << i << " " << j;
+    }
+    // A budget smaller than the starts: only the first starts, no search.
+    opt.budget = 3;
+    const auto few = tune(base, params, trainingCases(), opt);
+    EXPECT_EQ(few.history.size(), 3u);
+    EXPECT_EQ(few.starts.size(), 3u);
+    for (const auto& st : few.starts) EXPECT_EQ(st.localEvaluations, 0u);
+}
+
 TEST(Tune, IsDeterministicAndIndependentOfTheThreadCount) {
     const SilConfig base = shortRun(ControllerKind::Fsmc);
     TuneOptions opt;
     opt.budget = 6;
+    opt.starts = 2;  // 3 starts, then 3 evaluations of the local search
     opt.threads = 1;
     const auto a = tune(base, tuneParameters(ControllerKind::Fsmc), trainingCases(), opt);
     opt.threads = 2;
@@ -99,8 +182,8 @@ TEST(Tune, IsDeterministicAndIndependentOfTheThreadCount) {
         EXPECT_EQ(a.history[i].cost, b.history[i].cost) << i;
         EXPECT_EQ(a.history[i].values, b.history[i].values) << i;
     }
-    // The optimiser moved: not every evaluation is the start.
-    EXPECT_NE(a.history.back().values, a.history.front().values);
+    // The local search moved: its evaluations are none of the starts.
+    for (std::size_t i = 0; i < 3; ++i) EXPECT_NE(a.history.back().values, a.history[i].values);
 }
 
 TEST(Tune, RefusesWhatItCannotDo) {

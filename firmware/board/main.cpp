@@ -310,7 +310,7 @@ constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
 [[gnu::noinline, gnu::cold]] NodeProbe probeDronecanNode() noexcept {
     NodeProbe r;
     node::FcConfig cfg = board::kDronecanFcConfig;
-    cfg.motors = true;
+    cfg.actuators = node::Actuators::Motors;
     // Static, not on the stack: the node is 3.5 KB, and with appMain's frame and the receive path
     // below it the stack would come within 0.5 KB of its 8 KB.
     static RamBus bus;

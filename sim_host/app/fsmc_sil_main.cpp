@@ -215,7 +215,7 @@ int main(int argc, char** argv) {
         cfg = fsmc::sim::fromJson(patch, cfg);
 
         if (printConfig) {
-            std::cout << fsmc::sim::toJson(cfg).dump(2) << "\n";
+            std::cout << fsmc::sim::toJsonWithInForce(cfg).dump(2) << "\n";
             return 0;
         }
         if (printBusLoad) {

@@ -55,6 +55,10 @@ int main(int argc, char** argv) {
     app.add_option("--out", outDir, "Output folder: config.json, tune.json, history.csv")->required();
     app.add_option("--budget", budget, "Evaluations of the training set (the same for every controller)")
         ->check(fsmc::sim::integerIn(1, 100000));
+    app.add_option("--starts", opt.starts,
+                   "Sobol points of the unit box evaluated beside the configuration's values before the local search "
+                   "(the same for every controller)")
+        ->check(fsmc::sim::integerIn(0, 10000));
     app.add_option("--algorithm", algorithm, "NLopt algorithm: sbplx, neldermead, bobyqa or cobyla")
         ->check(CLI::IsMember(fsmc::sim::tuneAlgorithms()));
     app.add_option("--train-seeds", trainSeeds, "Seeds per training cell")->check(fsmc::sim::integerIn(1, 10000));
@@ -123,25 +127,38 @@ int main(int argc, char** argv) {
         fsmc::sim::writeTextFile(out / "config.json", fsmc::sim::toJson(res.best).dump(2) + "\n");
         fsmc::sim::writeTextFile(out / "history.csv", hist.str());
         json ps = json::array();
+        json binding = json::array();
         for (std::size_t i = 0; i < params.size(); ++i) {
+            const std::string hit = fsmc::sim::boundHit(params[i], res.bestValues[i]);
             ps.push_back({{"name", params[i].name}, {"unit", params[i].unit}, {"lo", params[i].lo}, {"hi", params[i].hi},
                           {"log_scale", params[i].logScale}, {"initial", res.initialValues[i]},
-                          {"tuned", res.bestValues[i]}});
+                          {"tuned", res.bestValues[i]}, {"at_bound", hit.empty() ? json(nullptr) : json(hit)}});
+            if (!hit.empty()) binding.push_back(params[i].name + " (" + hit + ")");
         }
         auto costOrNull = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+        json starts = json::array();
+        for (const auto& st : res.starts) {
+            starts.push_back({{"values", st.values}, {"cost", costOrNull(st.cost)},
+                              {"local_evaluations", st.localEvaluations}, {"local_best", costOrNull(st.localBest)},
+                              {"local_stop", st.stopReason.empty() ? json(nullptr) : json(st.stopReason)}});
+        }
         const json report{
             {"controller", controller},
             {"optimiser", {{"library", "NLopt"}, {"algorithm", algorithm}, {"budget", budget},
-                           {"initial_step_unit_box", opt.initialStep}, {"xtol_abs_unit_box", 1e-4}}},
+                           {"sobol_starts", opt.starts}, {"initial_step_unit_box", opt.initialStep},
+                           {"xtol_abs_unit_box", 1e-4}}},
             {"evaluations", res.history.size()},
             {"stop", res.stopReason},
-            {"cost", {{"formula", "mean over the runs of: worst-axis settling time [s] (if never: duration + final error in band half-widths, 1 s each) + "
-                                  "weight_rms * worst-axis RMS error after settling [rad] (after 6 s if never) + "
-                                  "weight_tv * moment total variation summed over the axes [N m]"},
+            {"cost", {{"formula", "mean over the runs of: the later of the tilt's and the yaw's settling time [s] (each into "
+                                  "max(2 % of its initial error, 1e-3 rad), held 1 s; if never: duration + final error in band "
+                                  "half-widths, 1 s each) + weight_rms * the larger of their RMS errors after settling [rad] "
+                                  "(after 6 s if never) + weight_tv * moment total variation summed over the axes [N m]"},
                       {"weight_rms", opt.weights.rms}, {"weight_tv", opt.weights.tv}}},
             {"training", casesJson(noiseGrid, mismatch, trainFirst, trainSeeds, train.size())},
             {"held_out", casesJson(noiseGrid, mismatch, evalFirst, evalSeeds, held.size())},
             {"parameters", ps},
+            {"binding_bounds", binding},
+            {"starts", starts},
             {"training_cost", {{"initial", costOrNull(res.initialCost)}, {"tuned", costOrNull(res.bestCost)}}},
             {"held_out_cost", {{"initial", costOrNull(evalInitial)}, {"tuned", costOrNull(evalTuned)}}},
             {"wall_s", wall}};
@@ -154,6 +171,7 @@ int main(int argc, char** argv) {
                 std::printf("| %s | %s | %.4g | %.4g |\n", params[i].name.c_str(), params[i].unit.c_str(),
                             res.initialValues[i], res.bestValues[i]);
             }
+            if (!binding.empty()) std::printf("at a bound: %s\n", binding.dump().c_str());
             std::printf("cost on the %zu training runs: %.4g -> %.4g; on the %zu held-out runs: %.4g -> %.4g\n",
                         train.size(), res.initialCost, res.bestCost, held.size(), evalInitial, evalTuned);
         }

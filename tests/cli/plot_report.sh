@@ -9,8 +9,9 @@ trap 'rm -rf "$tmp"' EXIT
 fails=0; passes=0
 check() { if eval "$2"; then passes=$((passes + 1)); else fails=$((fails + 1)); echo "FAIL: $1"; fi; }
 
-"$sil" -q --duration 2 --controller fsmc --out "$tmp/fsmc"
-"$sil" -q --duration 2 --controller smc --out "$tmp/smc"
+# 3 s: phi settles at 1.46 s, and must then be seen inside its band for 1 s (metrics.hpp kSettleHold)
+"$sil" -q --duration 3 --controller fsmc --out "$tmp/fsmc"
+"$sil" -q --duration 3 --controller smc --out "$tmp/smc"
 "$py" "$src/tools/plot_paper.py" --fsmc "$tmp/fsmc" --smc "$tmp/smc" --out "$tmp/rep" >"$tmp/stdout" 2>"$tmp/stderr"
 check "plot_paper exits 0" "[ $? -eq 0 ]"
 for f in fig4_angles fig5_rates fig6_sliding_surfaces fig7_fsmc_moments fig8_smc_moments \

@@ -185,7 +185,7 @@ private:
     static node::FcConfig configOf(std::uint8_t opts) {
         node::FcConfig c{};
         c.armAtStart = (opts & 0x02u) != 0;
-        c.motors = (opts & 0x04u) != 0;
+        c.actuators = (opts & 0x04u) != 0 ? fsmc::node::Actuators::Motors : fsmc::node::Actuators::Moments;
         if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = 1.0 / c.controller.dt;
         return c;
     }
@@ -416,7 +416,7 @@ private:
                 checkArray(mustDecode<dc::ActuatorArrayCommand>(t, "ArrayCommand does not decode"));
             } else if (dc::isMessage<dc::EscRawCommand>(t)) {
                 const auto e = mustDecode<dc::EscRawCommand>(t, "esc.RawCommand does not decode");
-                if (!fc_->config().motors) die("esc.RawCommand without motors");
+                if (!fsmc::node::drivesMotors(fc_->config())) die("esc.RawCommand without motors");
                 if (e.cmd.size != control::kMotorCount) die("esc.RawCommand: not one value per motor");
             } else if (dc::isResponse<dc::GetNodeInfo>(t)) {
                 (void)mustDecode<dc::GetNodeInfo::Response>(t, "GetNodeInfo response does not decode");

@@ -41,6 +41,21 @@ std::vector<BatchCase> shardOf(const std::vector<BatchCase>& cases, std::size_t 
     return out;
 }
 
+void summarise(BatchRun& r, double successBy) {
+    constexpr double kNever = std::numeric_limits<double>::infinity();
+    r.success = true;
+    r.worstSettling = 0.0;
+    r.totalVariation = 0.0;
+    for (const AxisMetrics& a : r.metrics.axes) {
+        const double t = a.settlingTime.value_or(kNever);
+        r.worstSettling = std::max(r.worstSettling, t);
+        r.totalVariation += a.momentTotalVariation;
+        r.success = r.success && t <= successBy + 1e-9;
+    }
+    r.tiltYawSettling = std::max(r.metrics.tilt.settlingTime.value_or(kNever), r.metrics.yaw.settlingTime.value_or(kNever));
+    r.tiltYawSuccess = r.tiltYawSettling <= successBy + 1e-9;
+}
+
 namespace {
 
 BatchRun runOne(const SilConfig& base, const BatchCase& bc, double successBy) {
@@ -56,14 +71,10 @@ BatchRun runOne(const SilConfig& base, const BatchCase& bc, double successBy) {
     BatchRun r;
     r.c = bc;
     r.plantInertia = cfg.plant.inertia;
-    r.metrics = computeMetrics(runSil(cfg).rows);
-    r.success = true;
-    for (const AxisMetrics& a : r.metrics.axes) {
-        const double t = a.settlingTime ? *a.settlingTime : std::numeric_limits<double>::infinity();
-        r.worstSettling = std::max(r.worstSettling, t);
-        r.totalVariation += a.momentTotalVariation;
-        r.success = r.success && t <= successBy + 1e-9;
-    }
+    const SilResult run = runSil(cfg);
+    r.metrics = computeMetrics(run.rows);
+    for (const std::uint64_t n : run.loopStatus.saturatedAxis) r.saturatedTicks += n;
+    summarise(r, successBy);
     return r;
 }
 

@@ -61,7 +61,7 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     t.push_back(row("ahrs.Solution (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsSolution{})));
     dc::ActuatorArrayCommand a{};
     for (int i = 0; i < 3; ++i) (void)a.commands.push_back(dc::ActuatorCommand{});
-    if (c.fc.motors) {
+    if (node::drivesMotors(c.fc)) {
         dc::EscRawCommand e{};
         for (int i = 0; i < 4; ++i) (void)e.cmd.push_back(0);
         t.push_back(row("esc.RawCommand (FC)", 1.0 / dt, payloadOf(e)));

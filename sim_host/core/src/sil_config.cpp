@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -38,13 +39,13 @@ constexpr std::array<std::string_view, 2> kTransportNames{"hal", "can"};
 constexpr std::array<std::string_view, 2> kProtocolNames{"fsmc", "dronecan"};
 constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
 constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
-constexpr std::array<std::string_view, 2> kActuatorsNames{"moments", "motors"};
+constexpr std::array<std::string_view, 3> kActuatorsNames{"moments", "airframe", "motors"};
 constexpr std::array<std::string_view, 2> kGeometryNames{"x", "plus"};
 constexpr std::array<std::string_view, 3> kMotorOrderNames{"ardupilot", "px4", "betaflight"};
 static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(ControllerKind::Pid) == 2 && static_cast<int>(Numeric::Q16) == 1 &&
               static_cast<int>(Transport::Can) == 1 && static_cast<int>(Protocol::Dronecan) == 1 && static_cast<int>(Switching::Sign) == 1 &&
               static_cast<int>(Conjunction::Min) == 1);
-static_assert(static_cast<int>(true) == 1 && static_cast<int>(control::MixerGeometry::QuadPlus) == 1 &&
+static_assert(static_cast<int>(node::Actuators::Airframe) == 1 && static_cast<int>(node::Actuators::Motors) == 2 && static_cast<int>(control::MixerGeometry::QuadPlus) == 1 &&
               static_cast<int>(control::MotorOrder::Px4) == 1 && static_cast<int>(control::MotorOrder::Betaflight) == 2);
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument("config: " + msg); }
@@ -116,17 +117,15 @@ constexpr std::array kFields{
     ConfigField{"pid.rate_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateLimit)}, from(node::range::kPidRateLimit),
                 "rad/s", "PID: rate setpoint limits (`MC_*RATE_MAX`); default 220, 220, 200 deg/s"},
     ConfigField{"pid.rate_p", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateP)}, from(node::range::kPidGain),
-                "1/s", "PID: angular acceleration per rate error; default PX4's 0.15, 0.15, 0.2 carried over: 18.06, 10.24, 1.006"},
+                "1/s", "PID: angular acceleration per rate error; default PX4's 0.15, 0.15, 0.2 carried over on PX4's torque scale (docs/design-choices.md): 28.65, 16.24, 2.256"},
     ConfigField{"pid.rate_i", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateI)}, from(node::range::kPidGain),
-                "1/s²", "PID: integrator gain; default (0.2, 0.2, 0.1) carried over: 24.08, 13.65, 0.503"},
+                "1/s²", "PID: integrator gain; default (0.2, 0.2, 0.1) carried over: 38.19, 21.65, 1.128"},
     ConfigField{"pid.rate_d", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateD)}, from(node::range::kPidGain),
-                "–", "PID: gain on the measured, filtered angular acceleration; default (0.003, 0.003, 0) carried over: 0.361, 0.205, 0"},
+                "–", "PID: gain on the measured, filtered angular acceleration; default (0.003, 0.003, 0) carried over: 0.573, 0.325, 0"},
     ConfigField{"pid.rate_ff", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateFf)}, from(node::range::kPidGain),
                 "1/s", "PID: feed-forward of the rate setpoint; default 0 (off)"},
     ConfigField{"pid.integrator_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.integratorLimit)}, from(node::range::kPidGain),
-                "rad/s²", "PID: \\|integrator\\| limit; default PX4's 0.3 carried over: 36.12, 20.48, 1.509"},
-    ConfigField{"pid.moment_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.momentLimit)}, from(node::range::kMomentLimit),
-                "N·m", "PID: output limit, where the integrator stops growing (anti-windup); default the airframe's authority 1.7336, 1.7336, 0.15691"},
+                "rad/s²", "PID: \\|integrator\\| limit; default PX4's 0.3 carried over: 57.29, 32.48, 3.385"},
     ConfigField{"pid.dterm_cutoff", field::Number{FSMC_AT(double, fc.controller.pid.dtermCutoff)}, from(node::range::kPidDtermCutoff),
                 "Hz", "PID: first-order low-pass on the angular acceleration (`IMU_DGYRO_CUTOFF`); 0: none; default 30"},
     ConfigField{"plant_inertia", field::Array3{FSMC_AT(Triple, plant.inertia)}, positive(), "kg·m²",
@@ -175,18 +174,24 @@ constexpr std::array kFields{
                 "rate of the FC's TELEM_* frames (transport `can`, `fsmc-fc`); 0 = off", "[0, 1/dt]"},
     ConfigField{"moment_limit", field::Array3{FSMC_AT(Triple, fc.momentLimit)},
                 from(node::range::kMomentLimit), "N·m",
-                "actuator limits \\|l\\|, \\|m\\|, \\|n\\|: a larger command is clamped to it, its `Sat` flag set in "
-                "`MOMENT_CMD`, counted (`summary.json` `loop.saturated_ticks_per_axis`, "
-                "`FC_HEALTH.SaturatedFrames`) and flagged in `FC_STATUS`; default 3.2767, the frame's range"},
+                "actuator limits \\|l\\|, \\|m\\|, \\|n\\| with `actuators` `moments`: the loop clamps every law's "
+                "command to it, sets its `Sat` flag in `MOMENT_CMD`, counts it (`summary.json` "
+                "`loop.saturated_ticks_per_axis`, `FC_HEALTH.SaturatedFrames`) and flags it in `FC_STATUS`; default "
+                "3.2767, the frame's range (the paper has no actuator limit). With `airframe` or `motors` the limits are "
+                "the airframe's (`actuators`) and this key must stay unset; the limits in force: `summary.json` "
+                "`actuator_limits`, `--print-config`'s `in_force`"},
     ConfigField{"sensor_timeout_ticks", FSMC_INTEGER(fc.sensorTimeoutTicks, std::uint32_t), from(node::range::kSensorTimeoutTicks),
                 "ticks",
                 "the FC uses a sample for this many ticks after it arrived, then commands zero moments until "
                 "a fresh one comes (`FC_STATUS` bit 0, mode failsafe); default 3"},
-    ConfigField{"actuators", FSMC_CHOICE(fc.motors, bool, kActuatorsNames), any(), "",
-                "`moments`: the commanded moments act on the plant (the paper); `motors`: four motors (`motors.*`, "
-                "geometry and thrust `mixer.*`) make them, driven through the mixer (roll/pitch before yaw before "
-                "thrust): by the vehicle from `MOMENT_CMD` (protocol `fsmc`), by the FC as `esc.RawCommand` "
-                "(protocol `dronecan`); the motors start at hover"},
+    ConfigField{"actuators", FSMC_CHOICE(fc.actuators, node::Actuators, kActuatorsNames), any(), "",
+                "`moments`: the commanded moments act on the plant, limited only by `moment_limit` (the paper); "
+                "`airframe`: they act on the plant, each limited to what the airframe's four rotors give about that "
+                "axis with the collective at hover (from `mixer.*`: 1.7336, 1.7336, 0.15691 N·m by default); "
+                "`motors`: four motors (`motors.*`, geometry and thrust `mixer.*`) make them, driven through the mixer "
+                "(roll/pitch before yaw before thrust): by the vehicle from `MOMENT_CMD` (protocol `fsmc`), by the FC "
+                "as `esc.RawCommand` (protocol `dronecan`); the motors start at hover and the loop holds every law to "
+                "the airframe's limits, as with `airframe`"},
     ConfigField{"motors.tau", field::Number{FSMC_AT(double, motors.tau)}, closed(0.0, 1.0), "s",
                 "first-order lag of each motor's thrust (0: none)"},
     ConfigField{"motors.esc_timeout", field::Number{FSMC_AT(double, motors.escTimeout)}, closed(0.0, 10.0), "s",
@@ -488,6 +493,14 @@ void validate(const SilConfig& c) {
             fail("'mixer.max_thrust' must be at least mixer.mass * g / 4 (the vehicle must hover)");
         case control::MixerCheck::OrderNotForFrame: fail("'mixer.order' \"betaflight\" needs 'mixer.geometry' \"x\"");
         default: fail("'mixer.*' do not describe a mixer");  // the per-key ranges catch the rest
+    }
+    if (c.fc.actuators != node::Actuators::Moments && c.fc.momentLimit != node::FcConfig{}.momentLimit) {
+        const std::array<double, 3> a = node::momentLimitsInForce(c.fc);
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "%.5g, %.5g, %.5g N m", a[0], a[1], a[2]);
+        fail(std::string("'moment_limit' applies with 'actuators' \"moments\" only: with \"") +
+             std::string(kActuatorsNames[static_cast<std::size_t>(c.fc.actuators)]) +
+             "\" the limits are the airframe's at hover, from 'mixer.*' (" + buf + ")");
     }
     if (c.protocol == Protocol::Dronecan) {
         if (c.transport != Transport::Can) fail("protocol \"dronecan\" needs transport \"can\" (--transport can)");

@@ -192,7 +192,7 @@ VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* s
     plant_.setState(x0);
     // Until the flight controller says otherwise (FC_TARGET), the target is the configured one.
     busView_.ref = toVector(cfg.controller().target);
-    if (cfg.fc.motors) {
+    if (node::drivesMotors(cfg.fc)) {
         mixer_.emplace(control::makeMixer<float>(cfg.fc.mixer));
         motors_.emplace(MotorModelConfig{cfg.fc.mixer, cfg.motors.tau, cfg.motors.escTimeout});
         // In flight at t = 0: the motors hold the hover thrust.

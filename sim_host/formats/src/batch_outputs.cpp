@@ -48,7 +48,7 @@ double percentile(std::vector<double> v, double p) {
     return v[std::min(i, v.size() - 1)];
 }
 
-constexpr std::size_t kColumns = 28;
+constexpr std::size_t kColumns = 35;
 
 bool sameCase(const BatchCase& a, const BatchCase& b) {
     return a.controller == b.controller && a.noiseDbw == b.noiseDbw && a.mismatch == b.mismatch && a.jxz == b.jxz &&
@@ -79,6 +79,7 @@ std::vector<Cell> cellsOf(const std::vector<BatchRun>& runs) {
 
 struct CellStats {
     double rate, s50, s90, smax, tv50, tv90, rms50, rms90, peak50, hf50, hf90;
+    double tyRate, ty50, ty90, tyMax, tyRms50, sat50;  ///< the tilt/yaw view; saturated ticks
 };
 
 /// The worst axis of an optional per-axis figure: +inf when an axis has none (never settled).
@@ -93,9 +94,14 @@ double worstAxis(const BatchRun& r, F get) {
 }
 
 CellStats statsOf(const Cell& c) {
-    std::vector<double> settle, tv, rms, peak, hf;
-    std::size_t ok = 0;
+    std::vector<double> settle, tv, rms, peak, hf, ty, tyRms, sat;
+    std::size_t ok = 0, tyOk = 0;
     for (const auto* r : c.runs) {
+        ty.push_back(r->tiltYawSettling);
+        tyRms.push_back(std::max(r->metrics.tilt.rmsAfterSettling.value_or(std::numeric_limits<double>::infinity()),
+                                 r->metrics.yaw.rmsAfterSettling.value_or(std::numeric_limits<double>::infinity())));
+        sat.push_back(static_cast<double>(r->saturatedTicks));
+        tyOk += r->tiltYawSuccess ? 1 : 0;
         settle.push_back(r->worstSettling);
         tv.push_back(r->totalVariation);
         rms.push_back(worstAxis(*r, [](const AxisMetrics& a) { return a.rmsErrorAfterSettling; }));
@@ -108,7 +114,10 @@ CellStats statsOf(const Cell& c) {
             percentile(tv, 0.5), percentile(tv, 0.9),
             percentile(rms, 0.5), percentile(rms, 0.9),
             percentile(peak, 0.5),
-            percentile(hf, 0.5), percentile(hf, 0.9)};
+            percentile(hf, 0.5), percentile(hf, 0.9),
+            static_cast<double>(tyOk) / static_cast<double>(c.runs.size()),
+            percentile(ty, 0.5), percentile(ty, 0.9), percentile(ty, 1.0), percentile(tyRms, 0.5),
+            percentile(sat, 0.5)};
 }
 
 std::vector<std::string_view> split(std::string_view line) {
@@ -128,7 +137,8 @@ const std::string& runsCsvHeader() {
     static const std::string h =
         "controller,noise_dbw,mismatch,jxz,seed,jx,jy,jz,settle_phi,settle_theta,settle_psi,worst_settle,"
         "success,final_err_phi,final_err_theta,final_err_psi,tv_l,tv_m,tv_n,peak_l,peak_m,peak_n,"
-        "rms_settled_phi,rms_settled_theta,rms_settled_psi,hf_share_l,hf_share_m,hf_share_n";
+        "rms_settled_phi,rms_settled_theta,rms_settled_psi,hf_share_l,hf_share_m,hf_share_n,"
+        "settle_tilt,settle_yaw,success_tilt_yaw,rms_settled_tilt,rms_settled_yaw,final_err_yaw,saturated_ticks";
     return h;
 }
 
@@ -145,6 +155,10 @@ void writeRunsCsv(std::ostream& os, const std::vector<BatchRun>& runs) {
         for (const auto& a : r.metrics.axes) os << ',' << exact(a.peakMoment);
         for (const auto& a : r.metrics.axes) os << ',' << (a.rmsErrorAfterSettling ? exact(*a.rmsErrorAfterSettling) : "never");
         for (const auto& a : r.metrics.axes) os << ',' << (a.momentHfShare ? exact(*a.momentHfShare) : "never");
+        const auto opt = [](const std::optional<double>& v) { return v ? exact(*v) : std::string("never"); };
+        os << ',' << opt(r.metrics.tilt.settlingTime) << ',' << opt(r.metrics.yaw.settlingTime) << ','
+           << (r.tiltYawSuccess ? 1 : 0) << ',' << opt(r.metrics.tilt.rmsAfterSettling) << ','
+           << opt(r.metrics.yaw.rmsAfterSettling) << ',' << exact(r.metrics.yaw.finalError) << ',' << r.saturatedTicks;
         os << '\n';
     }
 }
@@ -211,6 +225,19 @@ std::vector<BatchRun> readRunsCsv(std::istream& is, const std::string& name) {
         for (auto& a : r.metrics.axes) {
             if (const double v = settle(); !std::isinf(v)) a.momentHfShare = v;
         }
+        if (const double v = settle(); !std::isinf(v)) r.metrics.tilt.settlingTime = v;
+        if (const double v = settle(); !std::isinf(v)) r.metrics.yaw.settlingTime = v;
+        r.tiltYawSettling = std::max(r.metrics.tilt.settlingTime.value_or(std::numeric_limits<double>::infinity()),
+                                     r.metrics.yaw.settlingTime.value_or(std::numeric_limits<double>::infinity()));
+        if (f[col] != "0" && f[col] != "1") throw bad("success_tilt_yaw '" + std::string(f[col]) + "' is not 0 or 1");
+        r.tiltYawSuccess = f[col++] == "1";
+        if (const double v = settle(); !std::isinf(v)) r.metrics.tilt.rmsAfterSettling = v;
+        if (const double v = settle(); !std::isinf(v)) r.metrics.yaw.rmsAfterSettling = v;
+        r.metrics.yaw.finalError = number();
+        const auto sat = parseInteger(f[col]);
+        if (!sat || *sat < 0) throw bad("saturated_ticks '" + std::string(f[col]) + "' is not a whole number");
+        r.saturatedTicks = static_cast<std::uint64_t>(*sat);
+        ++col;
         for (const auto& a : r.metrics.axes) r.totalVariation += a.momentTotalVariation;  // as runBatch sums
         runs.push_back(r);
     }
@@ -221,14 +248,17 @@ std::string summaryMarkdown(const std::vector<BatchRun>& runs, double successBy)
     std::ostringstream md;
     md << "| controller | noise [dBW] | inertia mismatch | Jxz [kg m²] | runs | success (±2 % by " << num(successBy)
        << " s) | worst-axis settling p50 / p90 / max [s] | moment TV p50 / p90 [N m] | worst-axis RMS after "
-          "settling p50 / p90 [rad] | peak moment p50 [N m] | moment power above 50 Hz p50 / p90 |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|\n";
+          "settling p50 / p90 [rad] | peak moment p50 [N m] | moment power above 50 Hz p50 / p90 | success, tilt and "
+          "yaw | tilt/yaw settling p50 / p90 / max [s] | tilt/yaw RMS after settling p50 [rad] | saturated ticks p50 |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const Cell& c : cellsOf(runs)) {
         const CellStats s = statsOf(c);
         md << "| " << c.controller << " | " << c.noise << " | ±" << num(100 * c.mismatch) << " % | " << num(c.jxz)
            << " | " << c.runs.size() << " | " << num(100 * s.rate) << " % | " << num(s.s50) << " / " << num(s.s90)
            << " / " << num(s.smax) << " | " << num(s.tv50) << " / " << num(s.tv90) << " | " << num(s.rms50) << " / "
-           << num(s.rms90) << " | " << num(s.peak50) << " | " << pct(s.hf50) << " / " << pct(s.hf90) << " |\n";
+           << num(s.rms90) << " | " << num(s.peak50) << " | " << pct(s.hf50) << " / " << pct(s.hf90) << " | "
+           << num(100 * s.tyRate) << " % | " << num(s.ty50) << " / " << num(s.ty90) << " / " << num(s.tyMax) << " | "
+           << num(s.tyRms50) << " | " << num(s.sat50) << " |\n";
     }
     return md.str();
 }
@@ -241,13 +271,15 @@ void writeBatchOutputs(const std::string& dir, const std::vector<BatchRun>& runs
 
     std::ostringstream sc;
     sc << "controller,noise_dbw,mismatch,jxz,runs,success_rate,settle_p50,settle_p90,settle_max,tv_p50,tv_p90,"
-          "rms_settled_p50,rms_settled_p90,peak_p50,hf_share_p50,hf_share_p90\n";
+          "rms_settled_p50,rms_settled_p90,peak_p50,hf_share_p50,hf_share_p90,success_rate_tilt_yaw,"
+          "tilt_yaw_settle_p50,tilt_yaw_settle_p90,tilt_yaw_settle_max,tilt_yaw_rms_settled_p50,saturated_ticks_p50\n";
     for (const Cell& c : cellsOf(runs)) {
         const CellStats s = statsOf(c);
         sc << c.controller << ',' << c.noise << ',' << c.mismatch << ',' << c.jxz << ',' << c.runs.size() << ','
            << s.rate << ',' << num(s.s50) << ',' << num(s.s90) << ',' << num(s.smax) << ',' << s.tv50 << ',' << s.tv90
            << ',' << num(s.rms50) << ',' << num(s.rms90) << ',' << s.peak50 << ',' << num(s.hf50) << ',' << num(s.hf90)
-           << '\n';
+           << ',' << s.tyRate << ',' << num(s.ty50) << ',' << num(s.ty90) << ',' << num(s.tyMax) << ',' << num(s.tyRms50)
+           << ',' << s.sat50 << '\n';
     }
     writeTextFile(d / "summary.csv", sc.str());
     writeTextFile(d / "summary.md", summaryMarkdown(runs, successBy));

@@ -195,8 +195,33 @@ nlohmann::json toJson(const SilConfig& c) {
     return j;
 }
 
+nlohmann::json inForceJson(const SilConfig& c) {
+    const bool airframe = c.fc.actuators != node::Actuators::Moments;
+    return {{"actuator_limits",
+             {{"source", airframe ? "airframe" : "moment_limit"}, {"moment_limit", node::momentLimitsInForce(c.fc)}}}};
+}
+
+nlohmann::json toJsonWithInForce(const SilConfig& c) {
+    json j = toJson(c);
+    j["in_force"] = inForceJson(c);
+    return j;
+}
+
 SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
     SilConfig c = base;
+    if (j.is_object() && j.contains("in_force")) {
+        // Read-only: what --print-config printed comes back as it was; an edited value is refused.
+        json rest = j;
+        rest.erase("in_force");
+        readObject(rest, "", c);
+        validate(c);
+        const json derived = inForceJson(c);
+        if (j["in_force"] != derived) {
+            fail("'in_force' is what the rest of the configuration gives (read-only): " + derived.dump() +
+                 "; set 'actuators', 'moment_limit' or 'mixer.*' instead");
+        }
+        return c;
+    }
     readObject(j, "", c);
     validate(c);
     return c;

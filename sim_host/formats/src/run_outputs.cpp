@@ -8,6 +8,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace fsmc::sim {
 
@@ -84,6 +85,18 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                {"moment_total_variation", ax.momentTotalVariation}};
     }
     s["all_settled_by_6s"] = m.allSettledBy6s;
+    s["settle_hold_s"] = kSettleHold;
+    const auto frameFree = [](const ErrorMetrics& e) {
+        return json{{"initial", e.initial},
+                    {"band_half_width", e.band},
+                    {"final_error", e.finalError},
+                    {"peak", e.peak},
+                    {"settling_time_s", optionalJson(e.settlingTime)},
+                    {"settled", e.settlingTime.has_value()},
+                    {"rms_error_after_settling", optionalJson(e.rmsAfterSettling)}};
+    };
+    s["tilt"] = frameFree(m.tilt);
+    s["yaw"] = frameFree(m.yaw);
     json segments = json::array();
     for (const SegmentMetrics& seg : segmentMetrics(r.rows)) {
         json j{{"t0", seg.t0}, {"t1", seg.t1}};
@@ -96,9 +109,16 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                    {"overshoot", optionalJson(ax.overshoot)},
                                    {"peak_error", ax.peakError}};
         }
+        for (const auto& [name, e] : {std::pair{"tilt", &seg.tilt}, std::pair{"yaw", &seg.yaw}}) {
+            j[name] = {{"initial", e->initial},
+                       {"band_half_width", e->band},
+                       {"settling_time_s", optionalJson(e->settlingTime)},
+                       {"peak", e->peak}};
+        }
         segments.push_back(std::move(j));
     }
     s["segments"] = std::move(segments);
+    s["actuator_limits"] = inForceJson(cfg)["actuator_limits"];
     const loop::LoopStatus& ls = r.loopStatus;
     s["loop"] = {{"ticks", ls.ticks},
                  {"sensor_misses", ls.sensorMisses},

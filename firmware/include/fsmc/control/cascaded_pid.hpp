@@ -10,14 +10,17 @@
 //                  error sees MC_YAW_P), limited to +-rate_limit.
 //   rate loop      alpha = Kp o (w_sp - w) + I - Kd o w_dot_f + Kff o w_sp, with w_dot_f the
 //                  backward difference of the MEASURED rate through a first-order low-pass (a
-//                  setpoint step gives no derivative kick); moment = J o alpha, limited to
-//                  +-moment_limit. The integrator is advanced after the output (as PX4): attenuated
-//                  by i_factor = max(0, 1 - (e / 400 deg/s)^2), frozen in the direction of a
+//                  setpoint step gives no derivative kick); moment = J o alpha. The loop limits it
+//                  as it limits every law; the PID knows those limits (setMomentLimit) only for
+//                  its anti-windup, as PX4's allocator reports its saturation to the rate loop:
+//                  saturated = |moment| beyond the limit. The integrator is
+//                  advanced after the output (as PX4): attenuated by
+//                  i_factor = max(0, 1 - (e / 400 deg/s)^2), frozen in the direction of a
 //                  saturated output (anti-windup), limited to +-integrator_limit.
 //
 // PX4's rate loop outputs a normalised torque; this one an angular acceleration [rad/s^2] times
 // the nominal inertia, i.e. moments (l, m, n) [N m] as the sliding-mode law outputs. Its gains are
-// in physical units; the defaults carry PX4's over by the vehicle's authority (PidConfig).
+// in physical units; the defaults carry PX4's over on PX4's own torque scale (PidConfig, px4::).
 // Pure: no I/O, no clock, no allocation, noexcept; one source for float and Q16.16 (integer-only:
 // the trigonometry is fixed_math.hpp's sinCos/atan2/sqrt, every constant comes from the factory).
 #pragma once
@@ -26,6 +29,7 @@
 #include "fsmc/math/scalar.hpp"
 
 #include <cstdint>
+#include <limits>
 
 namespace fsmc::control {
 
@@ -93,7 +97,6 @@ struct PidParams {
     Vec3<T> rateD;            ///< [-] (rad/s^2 per rad/s^2)
     Vec3<T> rateFf;           ///< [1/s]
     Vec3<T> integratorLimit;  ///< [rad/s^2]
-    Vec3<T> momentLimit;      ///< output limit [N m]; saturation freezes the integrator
     Vec3<T> inertia;          ///< nominal Jx, Jy, Jz [kg m^2]
     T invDt;                  ///< 1 / dt [1/s]
     T accelAlpha;             ///< dt / (tau + dt) of the derivative's low-pass (1: none)
@@ -148,14 +151,14 @@ template <class T>
 /// pitchLimited is always false: the quaternion error has no singularity.
 template <class T>
 struct PidOutput {
-    Vec3<T> moment = Vec3<T>::Zero();        ///< commanded (l, m, n) [N m], within momentLimit
+    Vec3<T> moment = Vec3<T>::Zero();        ///< commanded (l, m, n) [N m], before the loop's limits
     Vec3<T> s = Vec3<T>::Zero();             ///< w - w_sp [rad/s]
     Vec3<T> sdot = Vec3<T>::Zero();          ///< filtered w_dot [rad/s^2]
     Vec3<T> eta = Vec3<T>::Zero();           ///< integrator [rad/s^2] (its value for this output)
     bool pitchLimited = false;
     Vec3<T> eq = Vec3<T>::Zero();            ///< weighted attitude error [rad]
     Vec3<T> rateSetpoint = Vec3<T>::Zero();  ///< [rad/s]
-    std::uint8_t saturated = 0;              ///< bit i: moment i at its limit this update
+    std::uint8_t saturated = 0;              ///< bit i: moment i beyond its limit this update
 };
 
 /// The cascaded PX4-style attitude controller in scalar T.
@@ -178,7 +181,14 @@ public:
     }
     [[nodiscard]] const Vec3<T>& target() const noexcept { return target_; }
 
-    /// New parameters between two updates, keeping the integrator, the filter and the target.
+    /// The actuator limits |l|, |m|, |n| [N m] the caller enforces after the law (the loop's, from
+    /// AttitudeLoop::setConfig): the integrator does not grow into them (the output is not limited
+    /// here). Until told, none (the type's largest value). Kept across retune() and reset().
+    void setMomentLimit(const Vec3<T>& limit) noexcept { momentLimit_ = limit; }
+    [[nodiscard]] const Vec3<T>& momentLimit() const noexcept { return momentLimit_; }
+
+    /// New parameters between two updates, keeping the integrator, the filter, the target and the
+    /// moment limit.
     void retune(const PidParams<T>& p) noexcept {
         p_ = p;
         qd_ = quatFromEuler(target_, p_.half);
@@ -207,10 +217,10 @@ public:
             const T alpha = p_.rateP(i) * err + integral_(i) - p_.rateD(i) * accel_(i) +
                             p_.rateFf(i) * att.rateSetpoint(i);
             const T m = p_.inertia(i) * alpha;
-            const T lim = p_.momentLimit(i);
+            const T lim = momentLimit_(i);
             const bool satPos = lim < m;
             const bool satNeg = m < T(-lim);
-            out_.moment(i) = satPos ? lim : (satNeg ? T(-lim) : m);
+            out_.moment(i) = m;  // the loop limits it (and flags it), as for every law
             if (satPos || satNeg) out_.saturated = static_cast<std::uint8_t>(out_.saturated | (1u << i));
             out_.eta(i) = integral_(i);
             // The integrator after the output (the next update's): no growth into a saturation.
@@ -242,6 +252,7 @@ private:
     Vec3<T> prevOmega_ = Vec3<T>::Zero();
     Vec3<T> accel_ = Vec3<T>::Zero();
     Vec3<T> integral_ = Vec3<T>::Zero();
+    Vec3<T> momentLimit_ = Vec3<T>::Constant(std::numeric_limits<T>::max());
     bool havePrev_ = false;
     Output out_{};
 };

@@ -8,9 +8,11 @@
 
 #include "fsmc/control/cascaded_pid.hpp"
 #include "fsmc/control/fuzzy_bound.hpp"
+#include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/math/scalar.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -33,12 +35,18 @@ struct FuzzyConfig {
 };
 
 /// PX4's defaults (docs/design-choices.md gives the files and releases) and the carry-over of its
-/// normalised rate-loop gains into physical ones: PX4's torque setpoint 1 is taken as the vehicle's
-/// whole moment authority around hover, tau_max, so a gain k of PX4 becomes k tau_max / J here (an
-/// angular acceleration per rate error). tau_max of the default airframe (MixerConfig{}: quad X,
-/// 0.25 m arms, hover 2.4517 N of 5.5 N per motor, k_yaw = 0.016 m): each motor can move by the
-/// hover thrust either way, so roll and pitch 4 * 2.4517 N * 0.25 m / sqrt(2) = 1.7336 N m, yaw
-/// 4 * 2.4517 N * 0.016 m = 0.15691 N m (tests/test_cascaded_pid.cpp recomputes both).
+/// normalised rate-loop gains into physical ones on PX4's own scale. PX4's rate loop outputs a
+/// torque setpoint normalised by its control allocator (ControlAllocationPseudoInverse,
+/// updateControlAllocationMatrixScale and normalizeControlAllocationMatrix): the allocator's mix is
+/// the pseudo-inverse of the effectiveness E = B f_max (an actuator u in [0, 1] gives the thrust
+/// f_max u, PX4's CA_ROTORn_CT), its roll and pitch columns divided by
+/// s_rp = sqrt(max(|col_roll|^2, |col_pitch|^2) / (n / 2)) and its yaw column by its largest entry
+/// s_y. Torque setpoint 1 on axis j then makes E mix_j / s_j = e_j / s_j: PX4's unit of torque
+/// about axis j is tau_j = 1 / s_j [N m], and a PX4 gain k becomes k tau_j / J_j here (an angular
+/// acceleration per rate error; the law multiplies by J again). The default airframe (MixerConfig{}:
+/// quad X, 0.25 m arms, f_max 5.5 N, k_yaw = 0.016 m): roll and pitch tau = 2 * 0.25 m * 5.5 N =
+/// 2.75 N m, yaw 4 * 0.016 m * 5.5 N = 0.352 N m (tests/test_cascaded_pid.cpp recomputes both with
+/// Eigen's inverse).
 namespace px4 {
 inline constexpr std::array<double, 3> kAttitudeP{6.5, 6.5, 2.8};  ///< MC_ROLL_P, MC_PITCH_P, MC_YAW_P [1/s]
 inline constexpr double kYawWeight = 0.4;                         ///< MC_YAW_WEIGHT
@@ -50,13 +58,43 @@ inline constexpr std::array<double, 3> kRateI{0.2, 0.2, 0.1};       ///< MC_*RAT
 inline constexpr std::array<double, 3> kRateD{0.003, 0.003, 0.0};   ///< MC_*RATE_D
 inline constexpr std::array<double, 3> kIntLimit{0.3, 0.3, 0.3};    ///< MC_RR/PR/YR_INT_LIM
 inline constexpr double kDtermCutoffHz = 30.0;                      ///< IMU_DGYRO_CUTOFF [Hz]
-/// The default airframe's moment authority tau_max [N m] (above).
-inline constexpr std::array<double, 3> kAuthority{1.7336, 1.7336, 0.15691};
 /// The paper's nominal inertia [kg m^2] (ControllerConfig::inertia's default).
 inline constexpr std::array<double, 3> kInertia{0.0144, 0.0254, 0.0312};
-/// PX4 gain k of axis i carried over: k tau_max,i / J_i.
-[[nodiscard]] constexpr std::array<double, 3> carryOver(const std::array<double, 3>& k) noexcept {
-    return {k[0] * kAuthority[0] / kInertia[0], k[1] * kAuthority[1] / kInertia[1], k[2] * kAuthority[2] / kInertia[2]};
+
+/// sqrt(x) for x >= 0 in a constant expression (Newton's iteration to the last bit).
+[[nodiscard]] constexpr double sqrtConst(double x) noexcept {
+    if (!(x > 0.0)) return 0.0;
+    double r = x > 1.0 ? x : 1.0;
+    for (int i = 0; i < 200; ++i) {
+        const double next = 0.5 * (r + x / r);
+        if (next >= r) break;  // monotone from above: stops where it no longer decreases
+        r = next;
+    }
+    return r;
+}
+
+/// PX4's unit of normalised torque about roll, pitch, yaw for the airframe `m` [N m] (above).
+[[nodiscard]] constexpr std::array<double, 3> torqueUnit(const MixerConfig& m) noexcept {
+    const Matrix4 inv = allocationInverseRows(m);  // B^-1: motor thrust [N] per (Mx, My, Mz, F)
+    double roll = 0.0, pitch = 0.0, yawMax = 0.0;
+    for (std::size_t i = 0; i < kMotorCount; ++i) {
+        const double r = inv[i][0] / m.maxThrust, p = inv[i][1] / m.maxThrust, y = inv[i][2] / m.maxThrust;
+        roll += r * r;  // the mix E^-1 = B^-1 / f_max, column by column
+        pitch += p * p;
+        yawMax = std::max(yawMax, y);
+    }
+    const double sRp = sqrtConst(std::max(roll, pitch) / (static_cast<double>(kMotorCount) / 2.0));
+    return {sRp > 0.0 ? 1.0 / sRp : 0.0, sRp > 0.0 ? 1.0 / sRp : 0.0, yawMax > 0.0 ? 1.0 / yawMax : 0.0};
+}
+
+/// The default airframe's units (MixerConfig{}): 2.75, 2.75, 0.352 N m.
+inline constexpr std::array<double, 3> kTorqueUnit = torqueUnit(MixerConfig{});
+
+/// PX4 gain k of axis i carried over for the airframe of `unit` and the inertia J: k tau_i / J_i.
+[[nodiscard]] constexpr std::array<double, 3> carryOver(const std::array<double, 3>& k,
+                                                        const std::array<double, 3>& unit = kTorqueUnit,
+                                                        const std::array<double, 3>& inertia = kInertia) noexcept {
+    return {k[0] * unit[0] / inertia[0], k[1] * unit[1] / inertia[1], k[2] * unit[2] / inertia[2]};
 }
 }  // namespace px4
 
@@ -65,12 +103,11 @@ struct PidConfig {
     std::array<double, 3> attitudeP = px4::kAttitudeP;  ///< rate setpoint per attitude error [1/s]
     double yawWeight = px4::kYawWeight;                 ///< yaw's share of the reduced attitude, [0, 1]
     std::array<double, 3> rateLimit = px4::kRateMax;    ///< rate setpoint limits [rad/s]
-    std::array<double, 3> rateP = px4::carryOver(px4::kRateP);  ///< [1/s]: 18.06, 10.24, 1.006
-    std::array<double, 3> rateI = px4::carryOver(px4::kRateI);  ///< [1/s^2]: 24.08, 13.65, 0.503
-    std::array<double, 3> rateD = px4::carryOver(px4::kRateD);  ///< [-]: 0.361, 0.205, 0
+    std::array<double, 3> rateP = px4::carryOver(px4::kRateP);  ///< [1/s]: 28.65, 16.24, 2.256
+    std::array<double, 3> rateI = px4::carryOver(px4::kRateI);  ///< [1/s^2]: 38.19, 21.65, 1.128
+    std::array<double, 3> rateD = px4::carryOver(px4::kRateD);  ///< [-]: 0.573, 0.325, 0
     std::array<double, 3> rateFf{0.0, 0.0, 0.0};                ///< feed-forward of the setpoint [1/s]; off
-    std::array<double, 3> integratorLimit = px4::carryOver(px4::kIntLimit);  ///< [rad/s^2]: 36.1, 20.5, 1.51
-    std::array<double, 3> momentLimit = px4::kAuthority;        ///< output limit [N m] (anti-windup)
+    std::array<double, 3> integratorLimit = px4::carryOver(px4::kIntLimit);  ///< [rad/s^2]: 57.29, 32.48, 3.385
     double dtermCutoff = px4::kDtermCutoffHz;                   ///< derivative low-pass [Hz]; 0: none
     friend constexpr bool operator==(const PidConfig&, const PidConfig&) noexcept = default;
 };
@@ -144,7 +181,6 @@ template <class T>
     p.rateD = toVec3<T>(g.rateD);
     p.rateFf = toVec3<T>(g.rateFf);
     p.integratorLimit = toVec3<T>(g.integratorLimit);
-    p.momentLimit = toVec3<T>(g.momentLimit);
     p.inertia = toVec3<T>(c.inertia);
     p.invDt = static_cast<T>(1.0 / c.dt);
     const double tau = g.dtermCutoff > 0.0 ? 1.0 / (2.0 * 3.141592653589793 * g.dtermCutoff) : 0.0;

@@ -79,10 +79,12 @@
 #include <Eigen/LU>
 #pragma GCC diagnostic pop
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 
 namespace fsmc::control {
 
@@ -142,11 +144,11 @@ enum class MixerCheck : std::uint8_t {
 };
 
 /// k_yaw = c_Q / c_T [m].
-[[nodiscard]] inline double yawArm(const MixerConfig& c) noexcept { return c.torqueCoefficient / c.thrustCoefficient; }
+[[nodiscard]] constexpr double yawArm(const MixerConfig& c) noexcept { return c.torqueCoefficient / c.thrustCoefficient; }
 /// m g [N].
-[[nodiscard]] inline double hoverThrust(const MixerConfig& c) noexcept { return c.mass * c.gravity; }
+[[nodiscard]] constexpr double hoverThrust(const MixerConfig& c) noexcept { return c.mass * c.gravity; }
 
-[[nodiscard]] inline MixerCheck checkMixerConfig(const MixerConfig& c) noexcept {
+[[nodiscard]] constexpr MixerCheck checkMixerConfig(const MixerConfig& c) noexcept {
     if (!(c.armLength > 0.0 && c.armLength <= 10.0)) return MixerCheck::ArmLength;
     if (!(c.thrustCoefficient > 0.0 && c.torqueCoefficient > 0.0)) return MixerCheck::Coefficients;
     const double k = yawArm(c);
@@ -168,7 +170,7 @@ struct MotorPlacement {
 
 /// The four motors of the configuration, in its motor order (index 0 = motor 1). A configuration
 /// that fails checkMixerConfig with OrderNotForFrame gets the ArduPilot numbering.
-[[nodiscard]] inline std::array<MotorPlacement, kMotorCount> motorLayout(const MixerConfig& c) noexcept {
+[[nodiscard]] constexpr std::array<MotorPlacement, kMotorCount> motorLayout(const MixerConfig& c) noexcept {
     const double l = c.armLength;
     if (c.geometry == MixerGeometry::QuadPlus) {
         return {{{0.0, l, +1}, {0.0, -l, +1}, {l, 0.0, -1}, {-l, 0.0, -1}}};
@@ -198,6 +200,62 @@ struct MotorPlacement {
 /// B^-1, in double: f = B^-1 (Mx, My, Mz, F).
 [[nodiscard]] inline Eigen::Matrix4d allocationInverse(const MixerConfig& c) noexcept {
     return allocationMatrix(c).inverse();
+}
+
+/// A 4x4 matrix in double, row-major, usable in constant expressions (the board's compiled-in
+/// configuration derives from it): rows Mx, My, Mz, F of B, or motors of B^-1.
+using Matrix4 = std::array<std::array<double, 4>, 4>;
+
+/// |x| in a constant expression (std::abs is constexpr only from C++23).
+[[nodiscard]] constexpr double absConst(double x) noexcept { return x < 0.0 ? -x : x; }
+
+/// B as a Matrix4 (allocationMatrix's entries, in a constant expression).
+[[nodiscard]] constexpr Matrix4 allocationRows(const MixerConfig& c) noexcept {
+    const auto layout = motorLayout(c);
+    const double k = yawArm(c);
+    Matrix4 b{};
+    for (std::size_t i = 0; i < kMotorCount; ++i) {
+        b[0][i] = -layout[i].y;
+        b[1][i] = layout[i].x;
+        b[2][i] = k * static_cast<double>(layout[i].spin);
+        b[3][i] = 1.0;
+    }
+    return b;
+}
+
+/// B^-1 in a constant expression: the rows of B (roll, pitch and yaw arms, the collective) are
+/// orthogonal for every geometry and motor order here (tests/test_mixer.cpp checks it and compares
+/// the result with Eigen's inverse), so B B^T = D is diagonal and B^-1 = B^T D^-1: column j of
+/// B^-1 is row j of B divided by its squared norm.
+[[nodiscard]] constexpr Matrix4 allocationInverseRows(const MixerConfig& c) noexcept {
+    const Matrix4 b = allocationRows(c);
+    Matrix4 inv{};
+    for (std::size_t j = 0; j < 4; ++j) {
+        double norm2 = 0.0;
+        for (std::size_t i = 0; i < kMotorCount; ++i) norm2 += b[j][i] * b[j][i];
+        for (std::size_t i = 0; i < kMotorCount; ++i) inv[i][j] = norm2 > 0.0 ? b[j][i] / norm2 : 0.0;
+    }
+    return inv;
+}
+
+/// The airframe's moment authority about each axis at hover [N m]: the largest |Mx|, |My|, |Mz|
+/// that, alone and with the collective held at m g, keeps every motor's thrust within
+/// [0, f_max]. Each motor starts at its hover share h = m g / 4 and moves by (B^-1)_(i,axis) M, so
+/// the authority is min(h, f_max - h) / max_i |(B^-1)_(i,axis)|. The default airframe: roll and
+/// pitch 4 * 2.4517 N * 0.25 m / sqrt(2) = 1.7336 N m, yaw 4 * 2.4517 N * 0.016 m = 0.15691 N m.
+/// (The mixer's desaturation may shift the collective to give up to f_max / max_i |(B^-1)_(i,axis)|,
+/// 1.945 and 0.176 N m, at the cost of the vehicle's altitude: not counted here.)
+[[nodiscard]] constexpr std::array<double, 3> hoverAuthority(const MixerConfig& c) noexcept {
+    const Matrix4 inv = allocationInverseRows(c);
+    const double h = hoverThrust(c) / static_cast<double>(kMotorCount);
+    const double margin = std::min(h, c.maxThrust - h);
+    std::array<double, 3> out{};
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+        double largest = 0.0;
+        for (std::size_t i = 0; i < kMotorCount; ++i) largest = std::max(largest, absConst(inv[i][axis]));
+        out[axis] = largest > 0.0 ? margin / largest : 0.0;
+    }
+    return out;
 }
 
 /// The normalised thrust t in [0, 1] of a normalised command c in [0, 1] (double; the simulated ESC).

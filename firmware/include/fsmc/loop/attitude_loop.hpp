@@ -34,8 +34,9 @@ struct LoopStatus {
 
 /// Loop settings.
 struct LoopConfig {
-    /// Actuator limits |l|, |m|, |n| [N m]; a larger command is clamped to it and flagged. The
-    /// default is the MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
+    /// Actuator limits |l|, |m|, |n| [N m]; a larger command is clamped to it and flagged, whatever
+    /// the law (a law with an integrator is told them: setMomentLimit). The default is the
+    /// MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
     std::array<float, 3> momentLimit{can::kMomentFrameHi<float>, can::kMomentFrameHi<float>,
                                      can::kMomentFrameHi<float>};
 };
@@ -61,6 +62,9 @@ public:
             limit(i) = Convert::fromFloat(cfg.momentLimit[static_cast<std::size_t>(i)]);
         }
         limits_ = can::momentLimits(limit);
+        // A law with an integrator (the PID) is told the limits this loop enforces after it, for
+        // its anti-windup: one limit for every law, applied here.
+        if constexpr (requires { ctl_.setMomentLimit(limits_.hi); }) ctl_.setMomentLimit(limits_.hi);
     }
 
     /// One control period: update() then transmit(). Never blocks; safe from a timer interrupt.

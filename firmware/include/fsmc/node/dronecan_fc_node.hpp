@@ -416,9 +416,9 @@ private:
     void sendCommands(std::uint64_t now) noexcept {
         const math::Vec3<T>& m = loop_.lastCommand();  // zero when disarmed or without a sample
         // With motors the ArrayCommand only reports the moments, at its own rate.
-        const bool arrayDue = !cfg_.motors || (monitorDivider_ != 0 && ticks_ % monitorDivider_ == 0);
+        const bool arrayDue = !drivesMotors(cfg_) || (monitorDivider_ != 0 && ticks_ % monitorDivider_ == 0);
         if (arrayDue) sendArray(m, now);
-        if (!cfg_.motors) return;
+        if (!drivesMotors(cfg_)) return;
         dronecan::EscRawCommand e{};
         if (armed_) {
             lastMix_ = mixer_.mix(m);

@@ -26,25 +26,50 @@ struct DronecanConfig {
     friend constexpr bool operator==(const DronecanConfig&, const DronecanConfig&) noexcept = default;
 };
 
+/// What the flight controller's moments act on, and so which actuator limits the loop enforces
+/// after every law (momentLimitsInForce).
+enum class Actuators : std::uint8_t {
+    /// The moments act on the plant directly, limited by `momentLimit` only (the MOMENT_CMD frame's
+    /// range by default): the paper's scenario, which has no actuator limit.
+    Moments,
+    /// The moments act on the plant directly, each limited to what the airframe's four rotors give
+    /// about that axis at hover (control::hoverAuthority of `mixer`).
+    Airframe,
+    /// Four motors make the moments through the mixer (DroneCAN: esc.RawCommand; the fsmc
+    /// protocol: the simulated vehicle mixes MOMENT_CMD); the loop holds the moments to the
+    /// airframe's limits at hover, as with Airframe.
+    Motors,
+};
+
 struct FcConfig {
     control::ControllerConfig controller{};
     double telemetryHz = 100.0;  ///< TELEM_* rate [Hz], at most 1/dt; 0: off
     double statusHz = 10.0;      ///< FC_STATUS, FC_E2E and FC_HEALTH rate [Hz], > 0
-    /// Actuator limits |l|, |m|, |n| [N m]; the default is the MOMENT_CMD frame's own range.
+    /// Actuator limits |l|, |m|, |n| [N m] with actuators Moments; the default is the MOMENT_CMD
+    /// frame's own range. With Airframe and Motors the airframe's limits apply instead.
     std::array<double, 3> momentLimit{can::kMomentFrameHi<double>, can::kMomentFrameHi<double>,
                                       can::kMomentFrameHi<double>};
     std::uint32_t sensorTimeoutTicks = 3;  ///< a sample older than this many ticks is not used
     bool armAtStart = false;               ///< a real flight controller starts disarmed
     DronecanConfig dronecan{};
-    /// The vehicle flies on four motors driven through the mixer: on DroneCAN the FC sends
+    /// What the moments act on (config.json `actuators`). With Motors, on DroneCAN the FC sends
     /// esc.RawCommand (besides the moments' ArrayCommand); the simulated vehicle on the native
-    /// protocol mixes the MOMENT_CMD itself (config.json `actuators` "motors").
-    bool motors = false;
+    /// protocol mixes the MOMENT_CMD itself.
+    Actuators actuators = Actuators::Moments;
     /// The vehicle's motor geometry and thrust as the mixer knows them (the simulated vehicle's
     /// motors are built from the same).
     control::MixerConfig mixer{};
     friend constexpr bool operator==(const FcConfig&, const FcConfig&) noexcept = default;
 };
+
+/// The vehicle flies on four motors driven through the mixer.
+[[nodiscard]] constexpr bool drivesMotors(const FcConfig& c) noexcept { return c.actuators == Actuators::Motors; }
+
+/// The actuator limits |l|, |m|, |n| the loop enforces after every law [N m]: `momentLimit` with
+/// actuators Moments, the airframe's authority at hover (control::hoverAuthority) otherwise.
+[[nodiscard]] constexpr std::array<double, 3> momentLimitsInForce(const FcConfig& c) noexcept {
+    return c.actuators == Actuators::Moments ? c.momentLimit : control::hoverAuthority(c.mixer);
+}
 
 /// Ticks per frame of a frame rate `hz` at the loop rate 1/dt: round((1/dt) / hz), at least 1;
 /// 0 (never) for hz <= 0.
@@ -63,7 +88,8 @@ struct FcConfig {
     if (n.statusDivider == 0) n.statusDivider = 1;
     n.armAtStart = c.armAtStart;
     n.sensorTimeoutTicks = c.sensorTimeoutTicks;
-    for (std::size_t i = 0; i < 3; ++i) n.loop.momentLimit[i] = static_cast<float>(c.momentLimit[i]);
+    const std::array<double, 3> limit = momentLimitsInForce(c);
+    for (std::size_t i = 0; i < 3; ++i) n.loop.momentLimit[i] = static_cast<float>(limit[i]);
     return n;
 }
 

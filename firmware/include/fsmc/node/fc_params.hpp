@@ -138,7 +138,6 @@ inline constexpr std::array kParams{
     FSMC_PARAM_AXES("fsmc.pid.rate_d", range::kPidGain, "", controller.pid.rateD),
     FSMC_PARAM_AXES("fsmc.pid.rate_ff", range::kPidGain, "1/s", controller.pid.rateFf),
     FSMC_PARAM_AXES("fsmc.pid.integrator_limit", range::kPidGain, "rad/s^2", controller.pid.integratorLimit),
-    FSMC_PARAM_AXES("fsmc.pid.moment_limit", range::kMomentLimit, "N m", controller.pid.momentLimit),
     FSMC_PARAM_REAL("fsmc.pid.dterm_cutoff", range::kPidDtermCutoff, "Hz", controller.pid.dtermCutoff),
 };
 // clang-format on

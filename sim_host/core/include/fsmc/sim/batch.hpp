@@ -27,10 +27,18 @@ struct BatchRun {
     BatchCase c;
     Triple plantInertia{};            ///< what the plant had
     RunMetrics metrics;
-    bool success = false;             ///< every angle inside +-2 % from successBy to the end
-    double worstSettling = 0.0;       ///< max over the axes [s]; +inf when an axis never settled
+    bool success = false;             ///< every Euler angle inside its +-2 % band from successBy to the end
+    double worstSettling = 0.0;       ///< max over the Euler axes [s]; +inf when an axis never settled
+    /// The frame-free view (metrics.hpp): tilt and yaw inside their bands from successBy to the end.
+    bool tiltYawSuccess = false;
+    double tiltYawSettling = 0.0;     ///< max of the tilt's and the yaw's settling [s]; +inf: never
     double totalVariation = 0.0;      ///< sum over the axes of sum |du| [N m]
+    std::uint64_t saturatedTicks = 0; ///< ticks x axes the loop clamped a moment to its limit
 };
+
+/// Fills r's success, worstSettling, tiltYawSuccess, tiltYawSettling and totalVariation from its
+/// metrics (what runBatch does after each run; runs.csv keeps the results).
+void summarise(BatchRun& r, double successBy);
 
 /// The per-axis signs of the mismatch of a seed: each axis +1 or -1, from splitmix64(seed).
 [[nodiscard]] std::array<int, 3> mismatchSigns(std::uint64_t seed) noexcept;

@@ -16,6 +16,16 @@ namespace fsmc::sim {
 /// Every parameter, with the key names of docs/sil.md.
 [[nodiscard]] nlohmann::json toJson(const SilConfig& c);
 
+/// What a configuration gives that no key sets directly (read-only): the actuator limits the loop
+/// enforces after every law, {"actuator_limits": {"source": "moment_limit" | "airframe",
+/// "moment_limit": [l, m, n] [N m]}}. --print-config shows it as the key "in_force"; summary.json
+/// has "actuator_limits".
+[[nodiscard]] nlohmann::json inForceJson(const SilConfig& c);
+
+/// toJson(c) with "in_force" (inForceJson): what --print-config prints. fromJson reads it back:
+/// an "in_force" that is not what the rest of the configuration gives is refused.
+[[nodiscard]] nlohmann::json toJsonWithInForce(const SilConfig& c);
+
 /// Parameters from JSON, on top of `base`: keys present override, keys absent keep base's value;
 /// then validate(). Throws std::invalid_argument with one sentence naming the key on an unknown
 /// key, a wrong type or an out-of-range value.
