@@ -136,6 +136,13 @@ set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.batch_shards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch_shards.sh ${CMAKE_BINARY_DIR}/bin)
+# The campaign on a real Slurm cluster (label slurm): tools/slurm-local starts munged, slurmctld and
+# slurmd on this machine, the comparison's grid runs as an array job (sbatch --wait), the merged
+# slices equal the unsharded run byte for byte. Skips (77) without Slurm (tools/setup --slurm) or root.
+add_test(NAME slurm.campaign COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/campaign.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm.campaign PROPERTIES LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77)
+# The Slurm tools' refusals (no Slurm, not root, bad command lines), which need neither.
+add_test(NAME cli.slurm_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/slurm_errors.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 add_test(NAME cli.tune COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/tune.sh ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME cli.log_write_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/log_write_errors.sh $<TARGET_FILE:fsmc-log>)
 add_test(NAME cli.realtime_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_options.sh ${CMAKE_BINARY_DIR}/bin)

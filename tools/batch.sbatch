@@ -8,7 +8,8 @@
 #
 # Task K of N runs `FSMC_BATCH OPTIONS --shard K/N --out OUT/partK --threads C --progress always`
 # (C: --cpus-per-task, 1 unless given; the same binary and the same options on every node, so
-# FSMC_BATCH and OUT must be on a file system the nodes share). Once the array has finished
+# FSMC_BATCH and OUT must be on a file system the nodes share; the --output folder must exist,
+# Slurm does not create it). Once the array has finished
 # (sbatch --wait, or --dependency=afterok:JOBID): fsmc-batch --merge OUT/part* --out DIR gives the
 # campaign's runs.csv, summary.csv and summary.md, byte for byte those of one unsharded run.
 # The slurm test (tests/slurm/campaign.sh) and tools/compare --slurm submit this script.

@@ -10,8 +10,8 @@
 # stopped; fsmc-batch --merge joins the slices, and runs.csv, summary.csv and summary.md must be
 # byte for byte those of the same campaign run here unsharded. That the array really went through
 # Slurm is checked: sbatch's job ID, each task's log (written by slurmstepd, with its task ID and
-# the ID of its job), slurmctld's record of the three tasks (scontrol: COMPLETED, exit 0:0, on
-# this node), each slice's shard.json; and afterwards no daemon of the cluster is left running.
+# the ID of its job), slurmctld's record of the three tasks (its job completion log: COMPLETED,
+# exit 0:0, on this node), each slice's shard.json; and afterwards no daemon of the cluster is left running.
 # Every step is bounded (start-up 30 s, the array 120 s; CTest TIMEOUT 300 s).
 #
 # Skips (exit 77) with the reason when Slurm is not installed (tools/setup --slurm installs it) or
@@ -33,8 +33,9 @@ if [[ ${1:-} == --in-cluster ]]; then
     >"$work/sbatch.out" 2>"$work/sbatch.err"
   echo $? >"$work/sbatch.rc"
   date +%s.%N >"$work/t_array"
-  jobid=$(cut -d';' -f1 "$work/sbatch.out" | head -n 1)
-  [[ -n $jobid ]] && timeout 10 scontrol -o show job "$jobid" >"$work/scontrol.txt" 2>&1
+  # slurmctld's record of every finished job (jobcomp/filetxt), wherever the cluster keeps it.
+  comp=$(timeout 10 scontrol show config | sed -n 's/^JobCompLoc *= *//p')
+  cp "$comp" "$work/jobcomp.txt" 2>"$work/jobcomp.err"
   exit 0
 fi
 
@@ -88,11 +89,12 @@ for k in 1 2 3; do
     || fail "task $k's log has no shard line: $(head -c 300 "$log")"
   /usr/bin/python3 -c 'import json, sys; d = json.load(open(sys.argv[1])); sys.exit(0 if (d["shard"], d["of"], d["cases"]) == (int(sys.argv[2]), 3, 144) else 1)' \
     "$tmp/parts/part$k/shard.json" "$k" 2>/dev/null && ok || fail "part$k/shard.json is not slice $k of 3 of 144 runs"
-  record=$(grep "ArrayJobId=$jobid ArrayTaskId=$k " "$tmp/scontrol.txt")
-  [[ $record == *"JobState=COMPLETED "* && $record == *" ExitCode=0:0 "* && $record == *" NodeList=$host "* ]] && ok \
-    || fail "slurmctld's record of task $k: ${record:-none in: $(head -c 300 "$tmp/scontrol.txt")}"
+  record=$(grep " ArrayJobId=$jobid ArrayTaskId=$k " "$tmp/jobcomp.txt" 2>/dev/null)
+  [[ $record == *" JobState=COMPLETED "* && $record == *" ExitCode=0:0 "* && $record == *" NodeList=$host "* ]] && ok \
+    || fail "slurmctld's record of task $k: ${record:-none in: $(head -c 300 "$tmp/jobcomp.txt" "$tmp/jobcomp.err")}"
 done
-[[ $(grep -c "ArrayJobId=$jobid " "$tmp/scontrol.txt") == 3 ]] && ok || fail "slurmctld knows of $(grep -c "ArrayJobId=$jobid " "$tmp/scontrol.txt") tasks, not 3"
+n=$(grep -c " ArrayJobId=$jobid " "$tmp/jobcomp.txt" 2>/dev/null)
+[[ $n == 3 ]] && ok || fail "slurmctld recorded ${n:-no} tasks of job $jobid, not 3"
 
 # The merge is the unsharded run, byte for byte.
 t_merge=$(date +%s.%N)
