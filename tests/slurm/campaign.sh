@@ -20,8 +20,9 @@ set -u
 . "$(dirname "${BASH_SOURCE[0]}")/../cli/lib.sh"
 
 if [[ ${1:-} == --in-cluster ]]; then
-  # The part that runs while the cluster is up (under tools/slurm-local run, SLURM_CONF set):
-  # everything it learns goes into files in $2 for the checks below.
+  # campaign.sh --in-cluster BIN SRC WORK GRID...: the part that runs while the cluster is up
+  # (under tools/slurm-local run, SLURM_CONF set);
+  # everything it learns goes into files in WORK for the checks below.
   shift
   bin=$1 src=$2 work=$3
   shift 3
