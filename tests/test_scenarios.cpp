@@ -91,6 +91,15 @@ TEST(Segments, StepSettlingAndOvershootPerSegment) {
     // An axis that did not step: band 1e-3, no overshoot, settled from the segment's start.
     EXPECT_FALSE(s[1].axes[1].overshoot.has_value());
     EXPECT_EQ(*s[1].axes[1].settlingTime, 0.0);
+    // The frame-free view per segment (roll only here: the tilt is |phi - phi0|, no yaw): its band is
+    // 2 % of the error at the step; its settling counts from the step.
+    EXPECT_NEAR(s[0].tilt.initial, 1.0, 1e-12);
+    EXPECT_NEAR(s[0].tilt.band, 0.02, 1e-12);
+    EXPECT_NEAR(*s[0].tilt.settlingTime, 3.0, 1e-12);
+    EXPECT_NEAR(s[1].tilt.initial, 0.3, 1e-12);
+    EXPECT_FALSE(s[1].tilt.settlingTime.has_value());
+    EXPECT_EQ(*s[1].yaw.settlingTime, 0.0);
+    EXPECT_NEAR(s[1].yaw.band, 1e-3, 1e-15);
 }
 
 TEST(Segments, HeadingStepsTheShortWayAcrossPi) {

@@ -147,6 +147,9 @@ std::vector<SegmentMetrics> segmentMetrics(const std::vector<TrajectoryRow>& row
         }
         s.tilt = errorSegment(rows, ty, begin, k, s.t1, [](const TiltYaw& e) { return e.tilt; });
         s.yaw = errorSegment(rows, ty, begin, k, s.t1, [](const TiltYaw& e) { return e.yaw; });
+        for (SegmentErrorMetrics* e : {&s.tilt, &s.yaw}) {
+            if (e->settlingTime) *e->settlingTime -= s.t0;  // from the step, as the axes'
+        }
         out.push_back(s);
         previous = rows[begin].ref;
         begin = k;
