@@ -23,6 +23,25 @@ endif()
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/version.hpp @ONLY)
 target_include_directories(fsmc_firmware INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
+# The DroneCAN data types (fsmc/dronecan/types.hpp): structs and codecs generated at build time
+# from the DSDL definitions in dsdl/ for the types dsdl/types.txt names (tools/dsdl_codegen.py,
+# Debian's Python 3, standard library only). Every target that links fsmc_firmware (the host
+# libraries and tests, the board images) builds it first.
+set(FSMC_PYTHON /usr/bin/python3 CACHE FILEPATH "Python 3 for the build's generators (Debian's; standard library only)")
+set(FSMC_DSDL_ROOT ${PROJECT_SOURCE_DIR}/dsdl)
+set(FSMC_DSDL_TYPES_HPP ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/dronecan/types.hpp)
+file(GLOB_RECURSE FSMC_DSDL_FILES CONFIGURE_DEPENDS ${FSMC_DSDL_ROOT}/*.uavcan)
+add_custom_command(
+  OUTPUT ${FSMC_DSDL_TYPES_HPP}
+  COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/dsdl_codegen.py --root ${FSMC_DSDL_ROOT}
+          --list ${FSMC_DSDL_ROOT}/types.txt --out ${FSMC_DSDL_TYPES_HPP}
+  DEPENDS ${PROJECT_SOURCE_DIR}/tools/dsdl_codegen.py ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py
+          ${FSMC_DSDL_ROOT}/types.txt ${FSMC_DSDL_FILES}
+  COMMENT "Generating fsmc/dronecan/types.hpp from dsdl/"
+  VERBATIM)
+add_custom_target(fsmc_dsdl_types DEPENDS ${FSMC_DSDL_TYPES_HPP})
+add_dependencies(fsmc_firmware fsmc_dsdl_types)
+
 # Explicit instantiations compiled exactly as on the board: no exceptions, no RTTI, no heap in Eigen,
 # every warning an error. A template that breaks a firmware rule fails here, on every host build.
 add_library(fsmc_firmware_check STATIC src/instantiate.cpp)

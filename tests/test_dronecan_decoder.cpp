@@ -178,8 +178,8 @@ TEST(DronecanDecoder, EncodedResponsesAndVendorTypesRoundTrip) {
     EXPECT_EQ(f["status.uptime_sec"], "42");
 
     ParamGetSet::Response gs{};
-    gs.value = ParamValue::real(6.0f);
-    gs.default_value = ParamValue::real(5.0f);
+    gs.value = ParamValue::makeRealValue(6.0f);
+    gs.default_value = ParamValue::makeRealValue(5.0f);
     assignText(gs.name, "fsmc.lambda_x");
     Payload<ParamGetSet::Response> p2;
     ASSERT_EQ(encode(gs, p2).error, Error::None);

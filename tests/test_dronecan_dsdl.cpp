@@ -480,14 +480,14 @@ TEST(DronecanVectors, ActuatorArrayCommand) {
     ActuatorArrayCommand m;
     const std::array<float, 3> values{0.0504f, 0.1143f, -0.1404f};
     for (std::uint8_t i = 0; i < 3; ++i) {
-        ASSERT_TRUE(m.commands.push_back({i, ActuatorCommand::kTypeForce, values[i]}));
+        ASSERT_TRUE(m.commands.push_back({i, ActuatorCommand::kCommandTypeForce, values[i]}));
     }
     EXPECT_EQ(enc(m), payload);
     const auto d = decOk<ActuatorArrayCommand>(payload);
     ASSERT_EQ(d.commands.size, 3u);
     for (std::size_t i = 0; i < 3; ++i) {
         EXPECT_EQ(static_cast<std::size_t>(d.commands.items[i].actuator_id), i);
-        EXPECT_EQ(d.commands.items[i].command_type, ActuatorCommand::kTypeForce);
+        EXPECT_EQ(d.commands.items[i].command_type, ActuatorCommand::kCommandTypeForce);
         EXPECT_F16_NEAR(d.commands.items[i].command_value, values[i]);
     }
 }
@@ -506,13 +506,13 @@ TEST(DronecanVectors, AhrsSolution) {
     const Bytes payload = hex(
         "E8 03 00 00 00 00 00  66 2E 66 32 CD 34 6A 3B  00  00 38 00 B4 00 3C  00  00 00 00 00 E8 C8");
     AhrsSolution m;
-    m.timestamp_usec = 1000;
+    m.timestamp.usec = 1000;
     m.orientation_xyzw = {0.1f, 0.2f, 0.3f, 0.927f};
     m.angular_velocity = {0.5f, -0.25f, 1.0f};
     m.linear_acceleration = {0.0f, 0.0f, -9.81f};
     EXPECT_EQ(enc(m), payload);
     const auto d = decOk<AhrsSolution>(payload);
-    EXPECT_EQ(d.timestamp_usec, 1000u);
+    EXPECT_EQ(d.timestamp.usec, 1000u);
     for (std::size_t i = 0; i < 4; ++i) EXPECT_F16_NEAR(d.orientation_xyzw[i], m.orientation_xyzw[i]);
     for (std::size_t i = 0; i < 3; ++i) {
         EXPECT_F16_NEAR(d.angular_velocity[i], m.angular_velocity[i]);
@@ -525,10 +525,10 @@ TEST(DronecanVectors, AhrsSolution) {
 
 TEST(DronecanVectors, ArmingStatusFullyArmed) {
     const Bytes payload = hex("FF");  // 10044C1E#FFC0
-    ArmingStatus m;
-    m.status = ArmingStatus::kStatusFullyArmed;
+    SafetyArmingStatus m;
+    m.status = SafetyArmingStatus::kStatusFullyArmed;
     EXPECT_EQ(enc(m), payload);
-    EXPECT_EQ(decOk<ArmingStatus>(payload).status, 255);
+    EXPECT_EQ(decOk<SafetyArmingStatus>(payload).status, 255);
 }
 
 TEST(DronecanVectors, ParamGetSetRequestByName) {
@@ -537,12 +537,12 @@ TEST(DronecanVectors, ParamGetSetRequestByName) {
     const Bytes payload = hex("00 02 00 00 A0 40 66 73 6D 63 2E 6C 61 6D 62 64 61 5F 78");
     ParamGetSet::Request q;
     q.index = 0;
-    q.value = ParamValue::real(5.0f);
+    q.value = ParamValue::makeRealValue(5.0f);
     ASSERT_TRUE(assignText(q.name, "fsmc.lambda_x"));
     EXPECT_EQ(enc(q), payload);
     const auto d = decOk<ParamGetSet::Request>(payload);
     EXPECT_EQ(d.index, 0);
-    EXPECT_EQ(d.value.tag, ParamValue::Tag::Real);
+    EXPECT_EQ(d.value.tag, ParamValue::Tag::RealValue);
     EXPECT_EQ(d.value.real_value, 5.0f);
     EXPECT_EQ(textView(d.name), "fsmc.lambda_x");
     EXPECT_EQ(d, q);
@@ -559,10 +559,10 @@ TEST(DronecanVectors, GetNodeInfoRequestIsEmpty) {
 
 TEST(DronecanRoundTrip, GetSetResponseExactBytesForIntegers) {
     ParamGetSet::Response p;
-    p.value = ParamValue::integer(42);
-    p.default_value = ParamValue::integer(7);
-    p.max_value = ParamNumericValue::integer(100);
-    p.min_value = ParamNumericValue::integer(-1);
+    p.value = ParamValue::makeIntegerValue(42);
+    p.default_value = ParamValue::makeIntegerValue(7);
+    p.max_value = ParamNumericValue::makeIntegerValue(100);
+    p.min_value = ParamNumericValue::makeIntegerValue(-1);
     ASSERT_TRUE(assignText(p.name, "x"));
     // void5 + tag 1 = 0x01, int64; void5 + tag = 0x01, int64; void6 + 2-bit tag 1 = 0x01, int64
     // (twice); then the name without a prefix.
@@ -582,14 +582,14 @@ TEST(DronecanRoundTrip, GetSetResponseNoSuchParameter) {
 }
 
 TEST(DronecanRoundTrip, GetSetResponseEveryUnionArm) {
-    const std::array<ParamValue, 6> values{ParamValue::empty(),
-                                           ParamValue::integer(std::numeric_limits<std::int64_t>::min()),
-                                           ParamValue::real(-3.25e-7f),
-                                           ParamValue::boolean(true),
-                                           ParamValue::string("hello, fsmc"),
-                                           ParamValue::string(std::string(128, 'z'))};
-    const std::array<ParamNumericValue, 3> numerics{ParamNumericValue::empty(), ParamNumericValue::integer(-123456789),
-                                                    ParamNumericValue::real(1.5f)};
+    const std::array<ParamValue, 6> values{ParamValue::makeEmpty(),
+                                           ParamValue::makeIntegerValue(std::numeric_limits<std::int64_t>::min()),
+                                           ParamValue::makeRealValue(-3.25e-7f),
+                                           ParamValue::makeBooleanValue(true),
+                                           ParamValue::makeStringValue("hello, fsmc"),
+                                           ParamValue::makeStringValue(std::string(128, 'z'))};
+    const std::array<ParamNumericValue, 3> numerics{ParamNumericValue::makeEmpty(), ParamNumericValue::makeIntegerValue(-123456789),
+                                                    ParamNumericValue::makeRealValue(1.5f)};
     int trips = 0;
     for (const ParamValue& v : values) {
         for (const ParamValue& dv : values) {
@@ -612,7 +612,7 @@ TEST(DronecanRoundTrip, GetSetResponseEveryUnionArm) {
     EXPECT_EQ(trips, 108);
     // The boolean arm is a uint8 (saturated: a non-zero raw value stays what it is on the wire).
     ParamGetSet::Request q;
-    q.value.tag = ParamValue::Tag::Boolean;
+    q.value.tag = ParamValue::Tag::BooleanValue;
     q.value.boolean_value = 1;
     q.index = 9000;  // uint13 saturates at 8191
     const Bytes b = enc(q);
@@ -622,16 +622,16 @@ TEST(DronecanRoundTrip, GetSetResponseEveryUnionArm) {
 
 TEST(DronecanRoundTrip, GetSetLargestPayloads) {
     ParamGetSet::Response p;
-    p.value = ParamValue::string(std::string(128, 'a'));
-    p.default_value = ParamValue::string(std::string(128, 'b'));
-    p.max_value = ParamNumericValue::integer(1);
-    p.min_value = ParamNumericValue::integer(2);
+    p.value = ParamValue::makeStringValue(std::string(128, 'a'));
+    p.default_value = ParamValue::makeStringValue(std::string(128, 'b'));
+    p.max_value = ParamNumericValue::makeIntegerValue(1);
+    p.min_value = ParamNumericValue::makeIntegerValue(2);
     ASSERT_TRUE(assignText(p.name, std::string(92, 'c')));
     const Bytes b = enc(p);
     EXPECT_EQ(b.size(), 370u);  // 371 less the tail array's 7-bit prefix, rounded
     EXPECT_EQ(decOk<ParamGetSet::Response>(b), p);
     ParamGetSet::Request q;
-    q.value = ParamValue::string(std::string(128, 's'));
+    q.value = ParamValue::makeStringValue(std::string(128, 's'));
     ASSERT_TRUE(assignText(q.name, std::string(92, 'n')));
     EXPECT_EQ(enc(q).size(), 223u);
     EXPECT_FALSE(assignText(q.name, std::string(93, 'n')));
@@ -675,7 +675,7 @@ TEST(DronecanRoundTrip, GetNodeInfoResponseLargest) {
 
 TEST(DronecanRoundTrip, ExecuteOpcode) {
     ParamExecuteOpcode::Request q;
-    q.opcode = ParamExecuteOpcode::kOpcodeErase;
+    q.opcode = ParamExecuteOpcode::Request::kOpcodeErase;
     q.argument = -2;
     EXPECT_EQ(enc(q), hex("01 FE FF FF FF FF FF"));
     EXPECT_EQ(decOk<ParamExecuteOpcode::Request>(enc(q)), q);
@@ -694,13 +694,13 @@ TEST(DronecanRoundTrip, ExecuteOpcode) {
 
 TEST(DronecanRoundTrip, RestartNode) {
     RestartNode::Request q;
-    q.magic_number = RestartNode::kMagicNumber;
+    q.magic_number = RestartNode::Request::kMagicNumber;
+    EXPECT_EQ(RestartNode::Request::kMagicNumber, 0xACCE551B1EULL);  // the DSDL's MAGIC_NUMBER
     EXPECT_EQ(enc(q), hex("1E 1B 55 CE AC"));
     const auto d = decOk<RestartNode::Request>(hex("1E 1B 55 CE AC"));
-    EXPECT_TRUE(d.magicValid());
+    EXPECT_EQ(d.magic_number, RestartNode::Request::kMagicNumber);
     // A wrong magic is a well-formed request the node must refuse (RestartNode::Response ok=false).
-    EXPECT_FALSE(decOk<RestartNode::Request>(hex("1E 1B 55 CE AD")).magicValid());
-    EXPECT_FALSE(RestartNode::Request{}.magicValid());
+    EXPECT_EQ(decOk<RestartNode::Request>(hex("1E 1B 55 CE AD")).magic_number, 0xADCE551B1EULL);
     RestartNode::Request q2;
     EXPECT_EQ(dec(hex("1E 1B 55 CE"), q2), Error::Truncated);
 
@@ -713,7 +713,7 @@ TEST(DronecanRoundTrip, RestartNode) {
 
 TEST(DronecanRoundTrip, AhrsWithCovariances) {
     AhrsSolution m;
-    m.timestamp_usec = (std::uint64_t{1} << 56) + 5;  // truncated uint56: the low 56 bits
+    m.timestamp.usec = (std::uint64_t{1} << 56) + 5;  // truncated uint56: the low 56 bits
     m.orientation_xyzw = {0.0f, 0.0f, 0.0f, 1.0f};
     for (int i = 0; i < 9; ++i) ASSERT_TRUE(m.orientation_covariance.push_back(0.001f * static_cast<float>(i)));
     for (int i = 0; i < 9; ++i) ASSERT_TRUE(m.angular_velocity_covariance.push_back(0.5f));
@@ -721,7 +721,7 @@ TEST(DronecanRoundTrip, AhrsWithCovariances) {
     const Bytes b = enc(m);
     EXPECT_EQ(b.size(), 83u);  // 84 less the tail's 4-bit prefix
     const auto d = decOk<AhrsSolution>(b);
-    EXPECT_EQ(d.timestamp_usec, 5u);
+    EXPECT_EQ(d.timestamp.usec, 5u);
     ASSERT_EQ(d.orientation_covariance.size, 9u);
     for (std::size_t i = 0; i < 9; ++i) EXPECT_F16_NEAR(d.orientation_covariance.items[i], m.orientation_covariance.items[i]);
     ASSERT_EQ(d.angular_velocity_covariance.size, 9u);
@@ -740,7 +740,7 @@ TEST(DronecanRoundTrip, CommandsEveryLength) {
     for (std::size_t n = 0; n <= 15; ++n) {
         ActuatorArrayCommand m;
         for (std::size_t i = 0; i < n; ++i) {
-            m.commands.push_back({static_cast<std::uint8_t>(i * 17), ActuatorCommand::kTypePwm, 1500.0f});
+            m.commands.push_back({static_cast<std::uint8_t>(i * 17), ActuatorCommand::kCommandTypePwm, 1500.0f});
         }
         const Bytes b = enc(m);
         EXPECT_EQ(b.size(), n * 4);
@@ -751,8 +751,8 @@ TEST(DronecanRoundTrip, CommandsEveryLength) {
     sat.cmd.push_back(-9000);
     const auto d = decOk<EscRawCommand>(enc(sat));
     ASSERT_EQ(d.cmd.size, 2u);
-    EXPECT_EQ(d.cmd.items[0], EscRawCommand::kCmdMax);
-    EXPECT_EQ(d.cmd.items[1], EscRawCommand::kCmdMin);
+    EXPECT_EQ(d.cmd.items[0], 8191);   // int14 saturates at its maximum
+    EXPECT_EQ(d.cmd.items[1], -8192);  // and at its minimum
 }
 
 TEST(DronecanRoundTrip, NodeStatusSaturatesNarrowFields) {
@@ -773,7 +773,7 @@ TEST(DronecanRefuse, TooShortOrTooLong) {
     EXPECT_EQ(dec(hex("0C 00 00 00 00 34"), s), Error::Truncated);
     EXPECT_EQ(dec(Bytes{}, s), Error::Truncated);
     EXPECT_EQ(dec(hex("0C 00 00 00 00 34 12 00"), s), Error::TrailingBytes);
-    ArmingStatus a;
+    SafetyArmingStatus a;
     EXPECT_EQ(dec(Bytes{}, a), Error::Truncated);
     EXPECT_EQ(dec(hex("FF 00"), a), Error::TrailingBytes);
     ParamExecuteOpcode::Response r;
@@ -897,7 +897,7 @@ TEST(DronecanTypes, Constants) {
     EXPECT_EQ(AhrsSolution::kDataTypeId, 1000);
     EXPECT_EQ(ActuatorArrayCommand::kDataTypeId, 1010);
     EXPECT_EQ(EscRawCommand::kDataTypeId, 1030);
-    EXPECT_EQ(ArmingStatus::kDataTypeId, 1100);
+    EXPECT_EQ(SafetyArmingStatus::kDataTypeId, 1100);
     EXPECT_EQ(GetNodeInfo::kKind, Kind::Service);
     EXPECT_EQ(NodeStatus::kKind, Kind::Message);
     EXPECT_EQ(GetNodeInfo::Response::kMaxBytes, 377u);
@@ -906,7 +906,7 @@ TEST(DronecanTypes, Constants) {
     EXPECT_EQ(AhrsSolution::kMaxBytes, 84u);
     EXPECT_EQ(ActuatorArrayCommand::kMaxBytes, 61u);
     EXPECT_EQ(EscRawCommand::kMaxBytes, 36u);
-    EXPECT_EQ(ArmingStatus::kMaxBytes, 1u);
+    EXPECT_EQ(SafetyArmingStatus::kMaxBytes, 1u);
     EXPECT_EQ(NodeStatus::kMaxBytes, 7u);
 }
 

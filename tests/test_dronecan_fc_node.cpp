@@ -109,7 +109,7 @@ struct Rig {
     void sendSolution(double phi, double theta, double psi, double p, double q, double r) {
         const auto quat = math::quaternionFromEuler<double>({phi, theta, psi});
         dc::AhrsSolution s{};
-        s.timestamp_usec = clock.nowMicros();
+        s.timestamp.usec = clock.nowMicros();
         s.orientation_xyzw = {static_cast<float>(quat.x), static_cast<float>(quat.y), static_cast<float>(quat.z),
                               static_cast<float>(quat.w)};
         s.angular_velocity = {static_cast<float>(p), static_cast<float>(q), static_cast<float>(r)};
@@ -156,10 +156,10 @@ TEST(DronecanFcNode, GetSetVectorWritesLambda) {
     const auto r = rig.tool.all<dc::ParamGetSet::Response>(dc::ParamGetSet::kDataTypeId, dc::TransferKind::Response);
     ASSERT_EQ(r.size(), 1u);
     EXPECT_EQ(dc::textView(r[0].name), "fsmc.lambda_x");
-    EXPECT_EQ(r[0].value, dc::ParamValue::real(5.0f));
-    EXPECT_EQ(r[0].default_value, dc::ParamValue::real(5.0f));
-    EXPECT_EQ(r[0].min_value, dc::ParamNumericValue::real(0.0f));
-    EXPECT_EQ(r[0].max_value, dc::ParamNumericValue::empty());  // unbounded
+    EXPECT_EQ(r[0].value, dc::ParamValue::makeRealValue(5.0f));
+    EXPECT_EQ(r[0].default_value, dc::ParamValue::makeRealValue(5.0f));
+    EXPECT_EQ(r[0].min_value, dc::ParamNumericValue::makeRealValue(0.0f));
+    EXPECT_EQ(r[0].max_value, dc::ParamNumericValue::makeEmpty());  // unbounded
     EXPECT_EQ(rig.fc.counters().paramWrites, 1u);
     EXPECT_EQ(rig.tool.got[0].transferId, 2);
 }
@@ -182,37 +182,37 @@ dc::ParamGetSet::Response getSet(Rig<T, Law>& rig, std::string_view name, dc::Pa
 TEST(DronecanFcNode, ParamsReadWriteRefuse) {
     Rig<float> rig;
     // Read by index (no name): index 6 is fsmc.delta.
-    auto r = getSet(rig, "", dc::ParamValue::empty(), 6);
+    auto r = getSet(rig, "", dc::ParamValue::makeEmpty(), 6);
     EXPECT_EQ(dc::textView(r.name), "fsmc.delta");
-    EXPECT_EQ(r.value, dc::ParamValue::real(0.1f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(0.1f));
     // Write: applied and visible in the config and the law.
-    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::real(7.5f));
-    EXPECT_EQ(r.value, dc::ParamValue::real(7.5f));
+    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::makeRealValue(7.5f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(7.5f));
     EXPECT_EQ(rig.fc.config().controller.lambda[1], 7.5);
     EXPECT_EQ(rig.ctl.params().lambda(1), 7.5f);
     // Out of range (lambda > 0): refused, the response carries the unchanged value.
-    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::real(-1.0f));
-    EXPECT_EQ(r.value, dc::ParamValue::real(7.5f));
+    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::makeRealValue(-1.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(7.5f));
     // In range but refused by the platform's validation.
-    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::real(50.0f));
-    EXPECT_EQ(r.value, dc::ParamValue::real(7.5f));
+    r = getSet(rig, "fsmc.lambda_y", dc::ParamValue::makeRealValue(50.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(7.5f));
     // Wrong type for an integer parameter; an integer value for a real one is taken.
-    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::real(4.5f));
-    EXPECT_EQ(r.value, dc::ParamValue::integer(3));
-    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::integer(5));
-    EXPECT_EQ(r.value, dc::ParamValue::integer(5));
-    EXPECT_EQ(r.max_value, dc::ParamNumericValue::integer(1000));
-    r = getSet(rig, "fsmc.delta", dc::ParamValue::integer(1));
-    EXPECT_EQ(r.value, dc::ParamValue::real(1.0f));
+    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::makeRealValue(4.5f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(3));
+    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::makeIntegerValue(5));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(5));
+    EXPECT_EQ(r.max_value, dc::ParamNumericValue::makeIntegerValue(1000));
+    r = getSet(rig, "fsmc.delta", dc::ParamValue::makeIntegerValue(1));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(1.0f));
     // A string value, a mixer rule (hover above 4 f_max), an unknown name, an index past the end.
-    r = getSet(rig, "fsmc.delta", dc::ParamValue::string("0.2"));
-    EXPECT_EQ(r.value, dc::ParamValue::real(1.0f));
-    r = getSet(rig, "fsmc.mixer.max_thrust", dc::ParamValue::real(2.0f));
-    EXPECT_EQ(r.value, dc::ParamValue::real(5.5f));
-    r = getSet(rig, "fsmc.nope", dc::ParamValue::real(1.0f));
+    r = getSet(rig, "fsmc.delta", dc::ParamValue::makeStringValue("0.2"));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(1.0f));
+    r = getSet(rig, "fsmc.mixer.max_thrust", dc::ParamValue::makeRealValue(2.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(5.5f));
+    r = getSet(rig, "fsmc.nope", dc::ParamValue::makeRealValue(1.0f));
     EXPECT_EQ(r.value.tag, dc::ParamValue::Tag::Empty);
     EXPECT_TRUE(r.name.empty());
-    r = getSet(rig, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kParams.size()));
+    r = getSet(rig, "", dc::ParamValue::makeEmpty(), static_cast<std::uint16_t>(node::kParams.size()));
     EXPECT_TRUE(r.name.empty());
     const auto& c = rig.fc.counters();
     EXPECT_EQ(c.paramWrites, 3u);
@@ -227,23 +227,23 @@ TEST(DronecanFcNode, ServesThePidsParametersOnlyWhenItFliesThePid) {
     static_assert(node::kServedParams<control::ControllerKind::Fsmc>.size() == node::kPidParamsFirst);
     static_assert(node::kServedParams<control::ControllerKind::Pid>.size() == node::kParams.size());
     Rig<float> fsmcNode;
-    auto r = getSet(fsmcNode, "fsmc.pid.rate_p_x", dc::ParamValue::empty());
+    auto r = getSet(fsmcNode, "fsmc.pid.rate_p_x", dc::ParamValue::makeEmpty());
     EXPECT_TRUE(r.name.empty());  // unknown here
-    r = getSet(fsmcNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst - 1));
+    r = getSet(fsmcNode, "", dc::ParamValue::makeEmpty(), static_cast<std::uint16_t>(node::kPidParamsFirst - 1));
     EXPECT_EQ(dc::textView(r.name), node::kParams[node::kPidParamsFirst - 1].name);
-    r = getSet(fsmcNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
+    r = getSet(fsmcNode, "", dc::ParamValue::makeEmpty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
     EXPECT_TRUE(r.name.empty());
     EXPECT_EQ(fsmcNode.fc.counters().paramUnknown, 2u);
 
     Rig<float, control::CascadedPid<float>> pidNode;
-    r = getSet(pidNode, "", dc::ParamValue::empty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
+    r = getSet(pidNode, "", dc::ParamValue::makeEmpty(), static_cast<std::uint16_t>(node::kPidParamsFirst));
     EXPECT_EQ(dc::textView(r.name), "fsmc.pid.attitude_p_x");
-    EXPECT_EQ(r.value, dc::ParamValue::real(6.5f));
-    r = getSet(pidNode, "fsmc.pid.rate_p_z", dc::ParamValue::real(5.0f));
-    EXPECT_EQ(r.value, dc::ParamValue::real(5.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(6.5f));
+    r = getSet(pidNode, "fsmc.pid.rate_p_z", dc::ParamValue::makeRealValue(5.0f));
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(5.0f));
     EXPECT_EQ(pidNode.fc.config().controller.pid.rateP[2], 5.0);
     // The FSMC's parameters stay readable on a PID node (one table, one index for every node).
-    r = getSet(pidNode, "", dc::ParamValue::empty(), 6);
+    r = getSet(pidNode, "", dc::ParamValue::makeEmpty(), 6);
     EXPECT_EQ(dc::textView(r.name), "fsmc.delta");
 }
 
@@ -253,12 +253,12 @@ TEST(DronecanFcNode, ServesThePidsParametersOnlyWhenItFliesThePid) {
 // tests/fuzz/fuzz_dronecan_fc).
 TEST(DronecanFcNode, OutOfRangeIntegersRefusedBeforeConversion) {
     Rig<float> rig;
-    auto r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::integer(4294967296LL));
-    EXPECT_EQ(r.value, dc::ParamValue::integer(3));
-    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::integer(-1));
-    EXPECT_EQ(r.value, dc::ParamValue::integer(3));
-    r = getSet(rig, "fsmc.mixer.geometry", dc::ParamValue::integer(std::numeric_limits<std::int64_t>::max()));
-    EXPECT_EQ(r.value, dc::ParamValue::integer(0));
+    auto r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::makeIntegerValue(4294967296LL));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(3));
+    r = getSet(rig, "fsmc.sensor_timeout_ticks", dc::ParamValue::makeIntegerValue(-1));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(3));
+    r = getSet(rig, "fsmc.mixer.geometry", dc::ParamValue::makeIntegerValue(std::numeric_limits<std::int64_t>::max()));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(0));
     EXPECT_EQ(rig.fc.counters().paramWritesRefused, 3u);
     EXPECT_EQ(rig.fc.config(), rig.cfg);
 }
@@ -266,8 +266,8 @@ TEST(DronecanFcNode, OutOfRangeIntegersRefusedBeforeConversion) {
 TEST(DronecanFcNode, ReadBackOfAFloatKeepsTheDouble) {
     Rig<float> rig;
     // 0.02 is not a float: reading gives 0.02f; writing 0.02f back must not move the double.
-    auto r = getSet(rig, "fsmc.sdot_filter_tau", dc::ParamValue::empty());
-    ASSERT_EQ(r.value.tag, dc::ParamValue::Tag::Real);
+    auto r = getSet(rig, "fsmc.sdot_filter_tau", dc::ParamValue::makeEmpty());
+    ASSERT_EQ(r.value.tag, dc::ParamValue::Tag::RealValue);
     r = getSet(rig, "fsmc.sdot_filter_tau", r.value);
     EXPECT_EQ(rig.fc.config().controller.sdotFilterTau, 0.02);
 }
@@ -287,7 +287,7 @@ TEST(DronecanFcNode, AttitudeInCommandsOut) {
     ASSERT_EQ(a[0].commands.size, 3u);
     for (std::size_t i = 0; i < 3; ++i) {
         EXPECT_EQ(a[0].commands.items[i].actuator_id, i);
-        EXPECT_EQ(a[0].commands.items[i].command_type, dc::ActuatorCommand::kTypeForce);
+        EXPECT_EQ(a[0].commands.items[i].command_type, dc::ActuatorCommand::kCommandTypeForce);
         const float want = std::clamp(o.moment(static_cast<Eigen::Index>(i)), -3.2767f, 3.2767f);
         // float16 has 11 significant bits; the attitude came through float16 too.
         EXPECT_NEAR(a[0].commands.items[i].command_value, want, 2e-3f * std::max(1.0f, std::abs(want))) << i;
@@ -337,7 +337,7 @@ TEST(DronecanFcNode, ArmingVectorAndMotors) {
 TEST(DronecanFcNode, NodeStatusOnceASecondWithHealth) {
     Rig<float> rig;
     // Tight actuator limits: the first second's moments saturate (a warning).
-    (void)getSet(rig, "fsmc.moment_limit_l", dc::ParamValue::real(0.001f));
+    (void)getSet(rig, "fsmc.moment_limit_l", dc::ParamValue::makeRealValue(0.001f));
     rig.tool.clear();
     for (std::uint64_t k = 1; k <= 2000; ++k) rig.step(k);
     const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
@@ -367,13 +367,13 @@ TEST(DronecanFcNode, NodeStatusOnceASecondWithHealth) {
 
 TEST(DronecanFcNode, SaveAndRestart) {
     Rig<float> rig;
-    (void)getSet(rig, "fsmc.delta", dc::ParamValue::real(0.25f));
+    (void)getSet(rig, "fsmc.delta", dc::ParamValue::makeRealValue(0.25f));
     dc::ParamExecuteOpcode::Request save{};
-    save.opcode = dc::ParamExecuteOpcode::kOpcodeSave;
+    save.opcode = dc::ParamExecuteOpcode::Request::kOpcodeSave;
     ASSERT_TRUE(rig.tool.io.request<dc::ParamExecuteOpcode>(save, 10, 24, 0));
     rig.fc.poll();
     EXPECT_DOUBLE_EQ(rig.hooks.saved.controller.delta, 0.25);
-    (void)getSet(rig, "fsmc.delta", dc::ParamValue::real(0.5f));
+    (void)getSet(rig, "fsmc.delta", dc::ParamValue::makeRealValue(0.5f));
     // Wrong magic: refused; right magic: ok, and the node returns to the saved configuration.
     dc::RestartNode::Request bad{};
     bad.magic_number = 1;
@@ -386,7 +386,7 @@ TEST(DronecanFcNode, SaveAndRestart) {
     EXPECT_FALSE(r[0].ok);
     EXPECT_EQ(rig.fc.config().controller.delta, static_cast<double>(0.5f));
     dc::RestartNode::Request good{};
-    good.magic_number = dc::RestartNode::kMagicNumber;
+    good.magic_number = dc::RestartNode::Request::kMagicNumber;
     rig.tool.clear();
     ASSERT_TRUE(rig.tool.io.request<dc::RestartNode>(good, 10, 24, 0));
     rig.fc.poll();
@@ -409,13 +409,13 @@ TEST(DronecanFcNode, RestartAfterEraseReturnsToTheBuiltInConfiguration) {
         ASSERT_TRUE(rig.tool.io.request<dc::ParamExecuteOpcode>(q, 10, 24, 0));
         rig.fc.poll();
     };
-    (void)getSet(rig, "fsmc.delta", dc::ParamValue::real(0.25f));
-    opcode(dc::ParamExecuteOpcode::kOpcodeSave);
-    opcode(dc::ParamExecuteOpcode::kOpcodeErase);
+    (void)getSet(rig, "fsmc.delta", dc::ParamValue::makeRealValue(0.25f));
+    opcode(dc::ParamExecuteOpcode::Request::kOpcodeSave);
+    opcode(dc::ParamExecuteOpcode::Request::kOpcodeErase);
     EXPECT_TRUE(rig.hooks.erased);
     EXPECT_EQ(rig.fc.config().controller.delta, static_cast<double>(0.25f));  // still flying it
     dc::RestartNode::Request good{};
-    good.magic_number = dc::RestartNode::kMagicNumber;
+    good.magic_number = dc::RestartNode::Request::kMagicNumber;
     ASSERT_TRUE(rig.tool.io.request<dc::RestartNode>(good, 10, 24, 0));
     rig.fc.poll();
     EXPECT_EQ(rig.fc.counters().restarts, 1u);
@@ -426,9 +426,9 @@ TEST(DronecanFcNode, RestartAfterEraseReturnsToTheBuiltInConfiguration) {
 // in the same poll (found by tests/fuzz/fuzz_dronecan_fc).
 TEST(DronecanFcNode, RefusedRestartDoesNotCancelAnAcceptedOne) {
     Rig<float> rig;
-    (void)getSet(rig, "fsmc.delta", dc::ParamValue::real(0.5f));
+    (void)getSet(rig, "fsmc.delta", dc::ParamValue::makeRealValue(0.5f));
     dc::RestartNode::Request good{};
-    good.magic_number = dc::RestartNode::kMagicNumber;
+    good.magic_number = dc::RestartNode::Request::kMagicNumber;
     dc::RestartNode::Request bad{};
     bad.magic_number = 1;
     rig.tool.clear();
@@ -470,7 +470,7 @@ void liveWriteCase() {
         record(a, ma);
         record(b, mb);
     }
-    (void)getSet(b, "fsmc.epsilon_x", dc::ParamValue::real(2.0f));
+    (void)getSet(b, "fsmc.epsilon_x", dc::ParamValue::makeRealValue(2.0f));
     b.tool.clear();
     for (std::uint64_t k = 51; k <= 60; ++k) {
         fly(a, k);

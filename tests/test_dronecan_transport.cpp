@@ -2,7 +2,7 @@
 // byte, CRC, transmit and reassembly, against the vectors of an independent implementation
 // (/work/shared/design/dronecan.md, "Vectors from an independent implementation").
 #include "fsmc/dronecan/transport.hpp"
-#include "fsmc/dronecan/vendor_types.hpp"
+#include "fsmc/dronecan/types.hpp"
 
 #include <gtest/gtest.h>
 
@@ -396,12 +396,12 @@ TEST(DronecanTransport, GetNodeInfoResponse377Bytes) {
 }
 
 TEST(DronecanTransport, VendorAttitudeTargetRoundTrip) {
-    // fsmc.AttitudeTarget: 12 bytes, two frames, with the signature of vendor_types.hpp.
-    using T = AttitudeTargetType;
-    constexpr std::array<KnownType, 1> table{{{T::kId, TransferKind::Message,
-                                               {T::kSignature, static_cast<std::uint16_t>(T::kMaxPayload)}}}};
-    const auto payload = pattern(T::kMaxPayload, 20000);
-    const TxTransfer t{TransferKind::Message, T::kId, T::kSignature, 16, 10, 0, 0, payload};
+    // fsmc.AttitudeTarget: 12 bytes, two frames, with the signature generated from its DSDL file.
+    using T = AttitudeTarget;
+    constexpr std::array<KnownType, 1> table{{{T::kDataTypeId, TransferKind::Message,
+                                               {T::kSignature, static_cast<std::uint16_t>(T::kMaxBytes)}}}};
+    const auto payload = pattern(T::kMaxBytes, 20000);
+    const TxTransfer t{TransferKind::Message, T::kDataTypeId, T::kSignature, 16, 10, 0, 0, payload};
     const auto frames = emit(t);
     ASSERT_EQ(frames.size(), 2u);
     EXPECT_EQ(frames[0].id, composeMessageId(16, 20000, 10));

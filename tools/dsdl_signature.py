@@ -111,6 +111,9 @@ class Primitive:
     def max_bits(self):
         return self.bits
 
+    def min_bits(self):
+        return self.bits
+
 
 def parse_primitive(token):
     """Primitive or void type for a token, None if it names none; raises on a bad bit length."""
@@ -144,6 +147,8 @@ class Field:
         self.cast = cast
         self.name = name
         self.line = line
+        self.comments = []     # the comment lines just above it (no blank line between)
+        self.trailing = None   # the comment on its own line
 
     def is_void(self):
         return isinstance(self.type, Primitive) and self.type.kind == "void"
@@ -172,6 +177,28 @@ class Field:
             return self.array[1] * item
         return self.array[1].bit_length() + self.array[1] * item
 
+    def min_bits(self):
+        item = self.type.min_bits()
+        if self.array is None:
+            return item
+        if self.array[0] == "static":
+            return self.array[1] * item
+        return self.array[1].bit_length()  # no items
+
+
+class Constant:
+    """A constant: primitive type, name, the initializer as written, its value (int, float or
+    bool), and its comments."""
+
+    def __init__(self, ptype, name, init, value, line):
+        self.type = ptype
+        self.name = name
+        self.init = init
+        self.value = value
+        self.line = line
+        self.comments = []
+        self.trailing = None
+
 
 class Part:
     """A message, or the request or response part of a service."""
@@ -179,13 +206,23 @@ class Part:
     def __init__(self):
         self.union = False
         self.fields = []
+        self.constants = []
         self.names = set()
         self.attributes = 0
 
+    def tag_bits(self):
+        """A union's tag width, ceil(log2(number of fields))."""
+        return (len(self.fields) - 1).bit_length()
+
     def max_bits(self):
         if self.union:
-            return (len(self.fields) - 1).bit_length() + max(f.max_bits() for f in self.fields)
+            return self.tag_bits() + max(f.max_bits() for f in self.fields)
         return sum(f.max_bits() for f in self.fields)
+
+    def min_bits(self):
+        if self.union:
+            return self.tag_bits() + min(f.min_bits() for f in self.fields)
+        return sum(f.min_bits() for f in self.fields)
 
 
 class CompoundType:
@@ -198,6 +235,7 @@ class CompoundType:
         self.normalized_lines = []
         self.dsdl_signature = None
         self.signature = None
+        self.doc = []  # the file's first comment block
 
     @property
     def kind(self):
@@ -205,6 +243,9 @@ class CompoundType:
 
     def max_bits(self):  # as a nested type (only messages nest)
         return self.parts[0].max_bits()
+
+    def min_bits(self):
+        return self.parts[0].min_bits()
 
     def max_payload(self):
         """Bytes, per part (one for a message, request and response for a service)."""
@@ -248,13 +289,17 @@ def char_value(text):
     return ord(body)
 
 
+FLOAT_LIMITS = {16: 65504.0, 32: 3.4028234663852886e38, 64: sys.float_info.max}
+
+
 def check_constant(ptype, init):
-    """Raise if `init` is not a valid initializer for primitive `ptype` (or loses data)."""
+    """The value of initializer `init` for primitive `ptype`: a bool, an int, or a float for a
+    float constant. Raises if it is not a valid initializer or loses data."""
     init = re.sub(r"^([+-])\s+", r"\1", init.strip())  # "- 42" (the spec's example) is -42
     if init in ("true", "false"):
         if ptype.kind != "bool":
             raise DsdlError("boolean initializer for a %s constant" % ptype.name())
-        return
+        return init == "true"
     if CHAR_RE.match(init):
         value = char_value(init)
     else:
@@ -264,31 +309,34 @@ def check_constant(ptype, init):
                 raise DsdlError("bad constant initializer '%s'" % init)
             if ptype.kind != "float":
                 raise DsdlError("floating point initializer '%s' for a %s constant" % (init, ptype.name()))
-            limit = {16: 65504.0, 32: 3.4028234663852886e38, 64: sys.float_info.max}[ptype.bits]
             value_f = float(init)
-            if value_f != value_f or abs(value_f) > limit:
+            if value_f != value_f or abs(value_f) > FLOAT_LIMITS[ptype.bits]:
                 raise DsdlError("initializer '%s' overflows %s" % (init, ptype.name()))
-            return
+            return value_f
     if ptype.kind == "bool":
         if value not in (0, 1):
             raise DsdlError("initializer '%s' does not fit bool" % init)
-    elif ptype.kind == "uint":
+        return value == 1
+    if ptype.kind == "uint":
         if not 0 <= value < (1 << ptype.bits):
             raise DsdlError("initializer '%s' does not fit %s" % (init, ptype.name()))
     elif ptype.kind == "int":
         if not -(1 << (ptype.bits - 1)) <= value < (1 << (ptype.bits - 1)):
             raise DsdlError("initializer '%s' does not fit %s" % (init, ptype.name()))
     elif ptype.kind == "float":
-        if ptype.bits == 16 and abs(value) > 65504:
-            raise DsdlError("initializer '%s' overflows float16" % init)
+        if abs(value) > FLOAT_LIMITS[ptype.bits]:
+            raise DsdlError("initializer '%s' overflows %s" % (init, ptype.name()))
+        return float(value)
+    return value
 
 
 # ---------------------------------------------------------------------------------------------
 # Parser and resolver
 
 
-def strip_comment(line):
-    """The line without its comment ('#' to the end), a '#' inside a character literal kept."""
+def split_comment(line):
+    """(code, comment): the line before its comment ('#' to the end; a '#' inside a character
+    literal is code) and the comment's text without the '#' (None when there is none)."""
     in_char = False
     i = 0
     while i < len(line):
@@ -301,9 +349,21 @@ def strip_comment(line):
         elif c == "'":
             in_char = True
         elif c == "#":
-            return line[:i]
+            return line[:i], line[i + 1:]
         i += 1
-    return line
+    return line, None
+
+
+def strip_comment(line):
+    """The line without its comment."""
+    return split_comment(line)[0]
+
+
+def comment_text(comment):
+    """A comment's text as documentation: the '#' gone, one leading space and trailing blanks
+    dropped, control characters (and a CR of a CRLF line end) removed."""
+    text = "".join(c for c in comment if c == "\t" or ord(c) >= 32).rstrip()
+    return text[1:] if text.startswith(" ") else text
 
 
 def assignment_index(line):
@@ -333,6 +393,16 @@ def check_full_name(name):
             raise DsdlError("bad type name '%s' (dot-separated names of letters, digits, underscores)" % name)
     if len(name) > MAX_FULL_NAME:
         raise DsdlError("type name '%s' longer than %d characters" % (name, MAX_FULL_NAME))
+
+
+def trim_blank(lines):
+    """The comment lines without the empty ones at either end (a lone '#' frames many blocks)."""
+    lo, hi = 0, len(lines)
+    while lo < hi and not lines[lo].strip():
+        lo += 1
+    while hi > lo and not lines[hi - 1].strip():
+        hi -= 1
+    return lines[lo:hi]
 
 
 class Registry:
@@ -414,11 +484,33 @@ class Registry:
         except UnicodeDecodeError:
             raise DsdlError("%s: not UTF-8 text" % path)
         t = CompoundType(full_name, default_id, path)
+        # Comments are kept as documentation (they do not enter the signature): the file's first
+        # comment block describes the type; a block just above an attribute (no blank line
+        # between) and the comment on its line describe that attribute.
+        pending = []
+        in_header = True
         for lineno, raw_line in enumerate(text.splitlines(), 1):
+            code, comment = split_comment(raw_line)
+            code = code.strip()
+            if not code:
+                if comment is not None:
+                    pending.append(comment_text(comment))
+                    continue
+                if in_header and pending:
+                    t.doc, pending, in_header = pending, [], False
+                pending = []
+                continue
+            if in_header:
+                t.doc, pending, in_header = pending, [], False
             try:
-                self._parse_line(t, strip_comment(raw_line).strip(), lineno)
+                attribute = self._parse_line(t, code, lineno)
             except DsdlError as e:
                 raise DsdlError("%s:%d: %s" % (path, lineno, e))
+            if attribute is not None:
+                attribute.comments = trim_blank(pending)
+                attribute.trailing = comment_text(comment) if comment is not None else None
+            pending = []
+        t.doc = trim_blank(t.doc)
         where = "%s: " % path
         for part in t.parts:
             if part.union:
@@ -432,8 +524,9 @@ class Registry:
         return t
 
     def _parse_line(self, t, line, lineno):
+        """Parse one line (no comment, stripped); the Field or Constant it defines, else None."""
         if not line:
-            return
+            return None
         if any(ord(c) > 126 or (ord(c) < 32 and c != "\t") for c in line):
             raise DsdlError("non-ASCII character outside a comment")
         part = t.parts[-1]
@@ -442,7 +535,7 @@ class Registry:
                 raise DsdlError("second service response marker '---'")
             t.parts.append(Part())
             t.normalized_lines.append("---")
-            return
+            return None
         if line.startswith("@"):
             tokens = line.split()
             if tokens[0] != "@union":
@@ -455,11 +548,10 @@ class Registry:
                 raise DsdlError("@union must come before the first attribute")
             part.union = True
             t.normalized_lines.append("@union")
-            return
+            return None
         eq = assignment_index(line)
         if eq is not None:
-            self._parse_constant(part, line[:eq], line[eq + 1:])
-            return
+            return self._parse_constant(part, line[:eq], line[eq + 1:], lineno)
         field = self._parse_field(t, line, lineno)
         part.attributes += 1
         if not field.is_void():
@@ -470,8 +562,9 @@ class Registry:
             raise DsdlError("a union cannot hold a void field")
         part.fields.append(field)
         t.normalized_lines.append(field.normalized())
+        return field
 
-    def _parse_constant(self, part, left, init):
+    def _parse_constant(self, part, left, init, lineno):
         tokens = left.split()
         if len(tokens) == 3:
             if tokens[0] not in CAST_MODES:
@@ -486,11 +579,14 @@ class Registry:
         check_name(name, "constant name")
         if not init.strip():
             raise DsdlError("constant %s has no value" % name)
-        check_constant(ptype, init)
+        value = check_constant(ptype, init)
         if name in part.names:
             raise DsdlError("name '%s' used twice" % name)
         part.names.add(name)
         part.attributes += 1
+        constant = Constant(ptype, name, re.sub(r"^([+-])\s+", r"\1", init.strip()), value, lineno)
+        part.constants.append(constant)
+        return constant
 
     def _parse_field(self, t, line, lineno):
         tokens = line.split()

@@ -86,20 +86,7 @@ TxResult encodeTransferChecked(const TxTransfer& t, std::span<hal::CanFrame> out
     template Error decode<T>(std::span<const std::uint8_t>, T&) noexcept;                   \
     template struct Payload<T>;
 // NOLINTEND(bugprone-macro-parentheses)
-FSMC_DRONECAN_CODEC(NodeStatus)
-FSMC_DRONECAN_CODEC(GetNodeInfo::Request)
-FSMC_DRONECAN_CODEC(GetNodeInfo::Response)
-FSMC_DRONECAN_CODEC(RestartNode::Request)
-FSMC_DRONECAN_CODEC(RestartNode::Response)
-FSMC_DRONECAN_CODEC(ParamGetSet::Request)
-FSMC_DRONECAN_CODEC(ParamGetSet::Response)
-FSMC_DRONECAN_CODEC(ParamExecuteOpcode::Request)
-FSMC_DRONECAN_CODEC(ParamExecuteOpcode::Response)
-FSMC_DRONECAN_CODEC(AhrsSolution)
-FSMC_DRONECAN_CODEC(ActuatorArrayCommand)
-FSMC_DRONECAN_CODEC(EscRawCommand)
-FSMC_DRONECAN_CODEC(ArmingStatus)
-FSMC_DRONECAN_CODEC(AttitudeTarget)
+FSMC_DRONECAN_PAYLOAD_TYPES(FSMC_DRONECAN_CODEC)  // every payload type of dsdl/types.txt (types.hpp)
 #undef FSMC_DRONECAN_CODEC
 // The text helpers at every text field's size.
 template bool assignText<80>(BoundedArray<std::uint8_t, 80>&, std::string_view) noexcept;

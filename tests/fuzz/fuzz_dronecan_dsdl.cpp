@@ -1,6 +1,7 @@
-// libFuzzer harness: selector byte + payload -> the DroneCAN payload decoders
-// (firmware/include/fsmc/dronecan/types.hpp). The selector (modulo the number of types) picks the
-// type; the rest is the payload. Any input must decode without reading out of bounds (ASan) or
+// libFuzzer harness: selector byte + payload -> the DroneCAN payload decoders (fsmc/dronecan/
+// types.hpp, generated from dsdl/ by tools/dsdl_codegen.py). The selector (modulo the number of
+// payload types) picks the type, in the order of FSMC_DRONECAN_PAYLOAD_TYPES (dsdl/types.txt's:
+// 0 NodeStatus ... 12 safety.ArmingStatus, 13 fsmc.AttitudeTarget); the rest is the payload. Any input must decode without reading out of bounds (ASan) or
 // undefined behaviour (UBSan). An accepted payload must re-encode to exactly as many bytes as it
 // had (decode refuses trailing bytes, and a decoded value always fits its fields), the re-encoded
 // payload must decode again, and encoding is then idempotent (the bytes may differ from the input
@@ -44,6 +45,11 @@ void check(const char* name, std::span<const std::uint8_t> payload) {
     }
 }
 
+// The payload types, counted.
+#define FSMC_COUNT_TYPE(T) +1
+constexpr std::size_t kTypes = 0 FSMC_DRONECAN_PAYLOAD_TYPES(FSMC_COUNT_TYPE);
+#undef FSMC_COUNT_TYPE
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -51,20 +57,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return 0;
     }
     const std::span<const std::uint8_t> payload{data + 1, size - 1};
-    switch (data[0] % 13) {
-        case 0: check<NodeStatus>("NodeStatus", payload); break;
-        case 1: check<GetNodeInfo::Request>("GetNodeInfo.Request", payload); break;
-        case 2: check<GetNodeInfo::Response>("GetNodeInfo.Response", payload); break;
-        case 3: check<RestartNode::Request>("RestartNode.Request", payload); break;
-        case 4: check<RestartNode::Response>("RestartNode.Response", payload); break;
-        case 5: check<ParamGetSet::Request>("GetSet.Request", payload); break;
-        case 6: check<ParamGetSet::Response>("GetSet.Response", payload); break;
-        case 7: check<ParamExecuteOpcode::Request>("ExecuteOpcode.Request", payload); break;
-        case 8: check<ParamExecuteOpcode::Response>("ExecuteOpcode.Response", payload); break;
-        case 9: check<AhrsSolution>("ahrs.Solution", payload); break;
-        case 10: check<ActuatorArrayCommand>("actuator.ArrayCommand", payload); break;
-        case 11: check<EscRawCommand>("esc.RawCommand", payload); break;
-        default: check<ArmingStatus>("safety.ArmingStatus", payload); break;
+    const std::size_t pick = data[0] % kTypes;
+    std::size_t index = 0;
+#define FSMC_CHECK_TYPE(T)               \
+    if (pick == index++) {               \
+        check<T>(#T, payload);           \
     }
+    FSMC_DRONECAN_PAYLOAD_TYPES(FSMC_CHECK_TYPE)
+#undef FSMC_CHECK_TYPE
     return 0;
 }

@@ -77,7 +77,7 @@ struct Row {
 };
 constexpr std::array<Row, 16> kRows{{
     {false, dc::AhrsSolution::kDataTypeId, false},
-    {false, dc::ArmingStatus::kDataTypeId, false},
+    {false, dc::SafetyArmingStatus::kDataTypeId, false},
     {false, dc::AttitudeTarget::kDataTypeId, false},
     {true, dc::GetNodeInfo::kDataTypeId, true},
     {true, dc::RestartNode::kDataTypeId, true},
@@ -85,7 +85,7 @@ constexpr std::array<Row, 16> kRows{{
     {true, dc::ParamGetSet::kDataTypeId, true},
     {false, dc::AhrsSolution::kDataTypeId, false},
     {true, dc::ParamGetSet::kDataTypeId, true},
-    {false, dc::ArmingStatus::kDataTypeId, false},
+    {false, dc::SafetyArmingStatus::kDataTypeId, false},
     {true, dc::RestartNode::kDataTypeId, true},
     // Types the FC does not take (or not in this direction).
     {false, dc::NodeStatus::kDataTypeId, false},
@@ -276,8 +276,8 @@ private:
                 break;
             }
             case 1: {
-                dc::ArmingStatus a{};
-                if (built) a.status = (r[6] & 1u) != 0 ? dc::ArmingStatus::kStatusFullyArmed : r[7];
+                dc::SafetyArmingStatus a{};
+                if (built) a.status = (r[6] & 1u) != 0 ? dc::SafetyArmingStatus::kStatusFullyArmed : r[7];
                 if (built || decodeFrom(bytes, a)) (void)io.publish(a, prio, t);
                 break;
             }
@@ -299,7 +299,7 @@ private:
             }
             case 4: {
                 dc::RestartNode::Request q{};
-                if (built) q.magic_number = (r[6] & 1u) != 0 ? dc::RestartNode::kMagicNumber : le32(&r[7]);
+                if (built) q.magic_number = (r[6] & 1u) != 0 ? dc::RestartNode::Request::kMagicNumber : le32(&r[7]);
                 if (built || decodeFrom(bytes, q)) (void)io.template request<dc::RestartNode>(q, kFcNode, prio, t);
                 break;
             }
@@ -338,9 +338,9 @@ private:
             (void)dc::assignText(q.name, "fsmc.lambda");  // a prefix of real names: unknown
         }
         switch (r[7] % 5u) {
-            case 0: q.value = dc::ParamValue::empty(); break;
+            case 0: q.value = dc::ParamValue::makeEmpty(); break;
             case 1:
-                q.value = dc::ParamValue::integer((r[8] & 0x80u) != 0
+                q.value = dc::ParamValue::makeIntegerValue((r[8] & 0x80u) != 0
                                                       ? kIntegers[r[8] % kIntegers.size()]
                                                       : static_cast<std::int64_t>(static_cast<std::int32_t>(le32(&r[9]))));
                 break;
@@ -355,11 +355,11 @@ private:
                     const double d = which < node::kParams.size() ? node::kParams[which].get(node::FcConfig{}) : 1.0;
                     v = static_cast<float>(d * (static_cast<double>(r[9]) - 64.0) / 32.0);
                 }
-                q.value = dc::ParamValue::real(v);
+                q.value = dc::ParamValue::makeRealValue(v);
                 break;
             }
-            case 3: q.value = dc::ParamValue::boolean((r[8] & 1u) != 0); break;
-            default: q.value = dc::ParamValue::string("0.5"); break;
+            case 3: q.value = dc::ParamValue::makeBooleanValue((r[8] & 1u) != 0); break;
+            default: q.value = dc::ParamValue::makeStringValue("0.5"); break;
         }
         return q;
     }
@@ -373,7 +373,7 @@ private:
                                    s8(5) * (3.1415927f / 128.0f) - drift};
         const auto q = math::quaternionFromEuler<float>(e);
         dc::AhrsSolution s{};
-        s.timestamp_usec = now_;
+        s.timestamp.usec = now_;
         s.orientation_xyzw = {q.x, q.y, q.z, q.w};
         if ((r[10] & 0x80u) != 0) s.orientation_xyzw[r[10] & 3u] = kReals[r[11] % kReals.size()];  // a bad one
         s.angular_velocity = {s8(6) * 0.05f, s8(7) * 0.05f, s8(8) * 0.05f + drift};
@@ -385,13 +385,13 @@ private:
             case 0:
             case 3: {
                 dc::RestartNode::Request q{};
-                q.magic_number = r[1] % 4u == 0 ? dc::RestartNode::kMagicNumber : dc::RestartNode::kMagicNumber ^ 1u;
+                q.magic_number = r[1] % 4u == 0 ? dc::RestartNode::Request::kMagicNumber : dc::RestartNode::Request::kMagicNumber ^ 1u;
                 (void)toolIo_.template request<dc::RestartNode>(q, kFcNode, 24, now_);
                 break;
             }
             default: {
                 dc::ParamExecuteOpcode::Request q{};
-                q.opcode = r[1] % 4u == 1 ? dc::ParamExecuteOpcode::kOpcodeSave : dc::ParamExecuteOpcode::kOpcodeErase;
+                q.opcode = r[1] % 4u == 1 ? dc::ParamExecuteOpcode::Request::kOpcodeSave : dc::ParamExecuteOpcode::Request::kOpcodeErase;
                 (void)toolIo_.template request<dc::ParamExecuteOpcode>(q, kFcNode, 24, now_);
                 break;
             }
@@ -422,7 +422,7 @@ private:
                 (void)mustDecode<dc::GetNodeInfo::Response>(t, "GetNodeInfo response does not decode");
             } else if (dc::isResponse<dc::ParamGetSet>(t)) {
                 const auto g = mustDecode<dc::ParamGetSet::Response>(t, "GetSet response does not decode");
-                if (g.value.tag == dc::ParamValue::Tag::Real && !std::isfinite(g.value.real_value)) {
+                if (g.value.tag == dc::ParamValue::Tag::RealValue && !std::isfinite(g.value.real_value)) {
                     die("GetSet response with a non-finite value");
                 }
                 if (!g.name.empty() && !node::findParam(dc::textView(g.name))) die("GetSet response names no parameter");
@@ -440,7 +440,7 @@ private:
         if (a.commands.size != 3) die("ArrayCommand: not three commands");
         for (std::size_t i = 0; i < 3; ++i) {
             const auto& c = a.commands.items[i];
-            if (c.command_type != dc::ActuatorCommand::kTypeForce) die("ArrayCommand: not FORCE");
+            if (c.command_type != dc::ActuatorCommand::kCommandTypeForce) die("ArrayCommand: not FORCE");
             if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             const float v = c.command_value;
             if (!std::isfinite(v)) die("ArrayCommand: non-finite value");

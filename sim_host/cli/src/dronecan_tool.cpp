@@ -78,8 +78,8 @@ private:
 std::string numberText(const dc::ParamNumericValue& v) {
     char b[64];
     switch (v.tag) {
-        case dc::ParamNumericValue::Tag::Integer: std::snprintf(b, sizeof b, "%lld", static_cast<long long>(v.integer_value)); return b;
-        case dc::ParamNumericValue::Tag::Real: std::snprintf(b, sizeof b, "%.9g", static_cast<double>(v.real_value)); return b;
+        case dc::ParamNumericValue::Tag::IntegerValue: std::snprintf(b, sizeof b, "%lld", static_cast<long long>(v.integer_value)); return b;
+        case dc::ParamNumericValue::Tag::RealValue: std::snprintf(b, sizeof b, "%.9g", static_cast<double>(v.real_value)); return b;
         case dc::ParamNumericValue::Tag::Empty: break;
     }
     return "none";
@@ -88,10 +88,10 @@ std::string numberText(const dc::ParamNumericValue& v) {
 std::string valueText(const dc::ParamValue& v) {
     char b[64];
     switch (v.tag) {
-        case dc::ParamValue::Tag::Integer: std::snprintf(b, sizeof b, "%lld", static_cast<long long>(v.integer_value)); return b;
-        case dc::ParamValue::Tag::Real: std::snprintf(b, sizeof b, "%.9g", static_cast<double>(v.real_value)); return b;
-        case dc::ParamValue::Tag::Boolean: return v.boolean_value != 0 ? "true" : "false";
-        case dc::ParamValue::Tag::String: {
+        case dc::ParamValue::Tag::IntegerValue: std::snprintf(b, sizeof b, "%lld", static_cast<long long>(v.integer_value)); return b;
+        case dc::ParamValue::Tag::RealValue: std::snprintf(b, sizeof b, "%.9g", static_cast<double>(v.real_value)); return b;
+        case dc::ParamValue::Tag::BooleanValue: return v.boolean_value != 0 ? "true" : "false";
+        case dc::ParamValue::Tag::StringValue: {
             std::string t(1, '"');
             t.append(dc::textView(v.string_value));
             t.push_back('"');
@@ -103,8 +103,8 @@ std::string valueText(const dc::ParamValue& v) {
 }
 
 double asDouble(const dc::ParamValue& v) {
-    if (v.tag == dc::ParamValue::Tag::Integer) return static_cast<double>(v.integer_value);
-    if (v.tag == dc::ParamValue::Tag::Real) return static_cast<double>(v.real_value);
+    if (v.tag == dc::ParamValue::Tag::IntegerValue) return static_cast<double>(v.integer_value);
+    if (v.tag == dc::ParamValue::Tag::RealValue) return static_cast<double>(v.real_value);
     return std::nan("");
 }
 
@@ -133,8 +133,8 @@ void runDronecanTool(const DronecanToolRequest& r) {
     };
 
     if (r.arm) {
-        dc::ArmingStatus a{};
-        a.status = *r.arm ? dc::ArmingStatus::kStatusFullyArmed : dc::ArmingStatus::kStatusDisarmed;
+        dc::SafetyArmingStatus a{};
+        a.status = *r.arm ? dc::SafetyArmingStatus::kStatusFullyArmed : dc::SafetyArmingStatus::kStatusDisarmed;
         sent(io.publish(a, 16, 0, tid()));
     }
     if (!r.target.empty()) {
@@ -155,7 +155,7 @@ void runDronecanTool(const DronecanToolRequest& r) {
         } else if (!dc::assignText(q.name, r.param)) {
             throw std::invalid_argument("--param: a name has at most 92 characters");
         }
-        if (r.value) q.value = dc::ParamValue::real(static_cast<float>(*r.value));
+        if (r.value) q.value = dc::ParamValue::makeRealValue(static_cast<float>(*r.value));
         const std::uint8_t id = tid();
         sent(io.request<dc::ParamGetSet>(q, r.fcNode, 24, 0, id));
         if (!r.print) {

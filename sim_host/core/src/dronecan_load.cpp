@@ -77,11 +77,11 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     std::size_t longest = 0;
     for (const auto& p : node::kParams) longest = std::max(longest, p.name.size());
     dc::ParamGetSet::Request q{};
-    q.value = dc::ParamValue::real(0);
+    q.value = dc::ParamValue::makeRealValue(0);
     q.name.size = longest;
     dc::ParamGetSet::Response r{};
-    r.value = r.default_value = dc::ParamValue::real(0);
-    r.min_value = r.max_value = dc::ParamNumericValue::real(0);
+    r.value = r.default_value = dc::ParamValue::makeRealValue(0);
+    r.min_value = r.max_value = dc::ParamNumericValue::makeRealValue(0);
     r.name.size = longest;
     t.push_back(row("param.GetSet request (tool, 10/s)", 10.0, payloadOf(q)));
     t.push_back(row("param.GetSet response (FC, 10/s)", 10.0, payloadOf(r)));

@@ -73,7 +73,7 @@ public:
         if (divider_ != 0 && k % static_cast<std::int64_t>(divider_) == 0) {
             const auto q = math::quaternionFromEuler<double>({euler(0), euler(1), euler(2)});
             dronecan::AhrsSolution s{};
-            s.timestamp_usec = now;
+            s.timestamp.usec = now;
             s.orientation_xyzw = {static_cast<float>(q.x), static_cast<float>(q.y), static_cast<float>(q.z),
                                   static_cast<float>(q.w)};
             s.angular_velocity = {static_cast<float>(rates(0)), static_cast<float>(rates(1)),
@@ -137,7 +137,7 @@ bool VehicleNode::pollDronecan() {
             }
             ++d.counters.arrayCommands;
             for (const ActuatorCommand& c : a.commands) {
-                if (c.command_type != ActuatorCommand::kTypeForce) continue;
+                if (c.command_type != ActuatorCommand::kCommandTypeForce) continue;
                 for (std::size_t i = 0; i < 3; ++i) {
                     if (c.actuator_id == ids[i]) applied_(static_cast<Eigen::Index>(i)) = c.command_value;
                 }

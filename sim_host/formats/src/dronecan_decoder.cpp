@@ -27,7 +27,7 @@ constexpr std::array kLogTypes{
     dc::messageType<dc::AhrsSolution>(),
     dc::messageType<dc::ActuatorArrayCommand>(),
     dc::messageType<dc::EscRawCommand>(),
-    dc::messageType<dc::ArmingStatus>(),
+    dc::messageType<dc::SafetyArmingStatus>(),
     dc::messageType<dc::AttitudeTarget>(),
 };
 
@@ -67,10 +67,10 @@ std::string text(const dc::BoundedArray<std::uint8_t, N>& a) {
 std::string_view valueType(dc::ParamValue::Tag t) {
     switch (t) {
         case dc::ParamValue::Tag::Empty: return "empty";
-        case dc::ParamValue::Tag::Integer: return "integer";
-        case dc::ParamValue::Tag::Real: return "real";
-        case dc::ParamValue::Tag::Boolean: return "boolean";
-        case dc::ParamValue::Tag::String: return "string";
+        case dc::ParamValue::Tag::IntegerValue: return "integer";
+        case dc::ParamValue::Tag::RealValue: return "real";
+        case dc::ParamValue::Tag::BooleanValue: return "boolean";
+        case dc::ParamValue::Tag::StringValue: return "string";
     }
     return "?";
 }
@@ -79,10 +79,10 @@ std::string valueText(const dc::ParamValue& v) {
     char buf[40];
     switch (v.tag) {
         case dc::ParamValue::Tag::Empty: return "";
-        case dc::ParamValue::Tag::Integer: return std::to_string(v.integer_value);
-        case dc::ParamValue::Tag::Real: std::snprintf(buf, sizeof buf, "%.9g", double{v.real_value}); return buf;
-        case dc::ParamValue::Tag::Boolean: return std::to_string(unsigned{v.boolean_value});
-        case dc::ParamValue::Tag::String: return text(v.string_value);
+        case dc::ParamValue::Tag::IntegerValue: return std::to_string(v.integer_value);
+        case dc::ParamValue::Tag::RealValue: std::snprintf(buf, sizeof buf, "%.9g", double{v.real_value}); return buf;
+        case dc::ParamValue::Tag::BooleanValue: return std::to_string(unsigned{v.boolean_value});
+        case dc::ParamValue::Tag::StringValue: return text(v.string_value);
     }
     return "";
 }
@@ -91,8 +91,8 @@ std::string numericText(const dc::ParamNumericValue& v) {
     char buf[40];
     switch (v.tag) {
         case dc::ParamNumericValue::Tag::Empty: return "";
-        case dc::ParamNumericValue::Tag::Integer: return std::to_string(v.integer_value);
-        case dc::ParamNumericValue::Tag::Real: std::snprintf(buf, sizeof buf, "%.9g", double{v.real_value}); return buf;
+        case dc::ParamNumericValue::Tag::IntegerValue: return std::to_string(v.integer_value);
+        case dc::ParamNumericValue::Tag::RealValue: std::snprintf(buf, sizeof buf, "%.9g", double{v.real_value}); return buf;
     }
     return "";
 }
@@ -163,7 +163,7 @@ void covariance(Fields& o, const std::string& name, const dc::BoundedArray<float
 }
 
 void fieldsOf(Fields& o, const dc::AhrsSolution& v) {
-    o.u("timestamp_usec", v.timestamp_usec);
+    o.u("timestamp_usec", v.timestamp.usec);
     static constexpr std::array<const char*, 4> kXyzw{"x", "y", "z", "w"};
     for (std::size_t k = 0; k < 4; ++k) o.f(std::string("orientation.") + kXyzw[k], v.orientation_xyzw[k]);
     covariance(o, "orientation_covariance", v.orientation_covariance);
@@ -189,7 +189,7 @@ void fieldsOf(Fields& o, const dc::EscRawCommand& v) {
     }
 }
 
-void fieldsOf(Fields& o, const dc::ArmingStatus& v) { o.u("status", v.status); }
+void fieldsOf(Fields& o, const dc::SafetyArmingStatus& v) { o.u("status", v.status); }
 
 void fieldsOf(Fields& o, const dc::AttitudeTarget& v) {
     o.f("roll", v.roll);
@@ -223,7 +223,7 @@ auto dispatch(std::uint16_t id, dc::TransferKind kind, Fn&& fn) -> std::optional
         return fn.template operator()<dc::ActuatorArrayCommand>(dc::ActuatorArrayCommand::kFullName);
     }
     if (msg && id == dc::EscRawCommand::kDataTypeId) return fn.template operator()<dc::EscRawCommand>(dc::EscRawCommand::kFullName);
-    if (msg && id == dc::ArmingStatus::kDataTypeId) return fn.template operator()<dc::ArmingStatus>(dc::ArmingStatus::kFullName);
+    if (msg && id == dc::SafetyArmingStatus::kDataTypeId) return fn.template operator()<dc::SafetyArmingStatus>(dc::SafetyArmingStatus::kFullName);
     if (msg && id == dc::AttitudeTarget::kDataTypeId) {
         return fn.template operator()<dc::AttitudeTarget>(dc::AttitudeTarget::kFullName);
     }

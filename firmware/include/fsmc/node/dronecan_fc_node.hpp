@@ -20,7 +20,6 @@
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/types.hpp"
-#include "fsmc/dronecan/vendor_types.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
@@ -215,7 +214,7 @@ public:
 private:
     static constexpr std::array kTypes{
         dronecan::messageType<dronecan::AhrsSolution>(),
-        dronecan::messageType<dronecan::ArmingStatus>(),
+        dronecan::messageType<dronecan::SafetyArmingStatus>(),
         dronecan::messageType<dronecan::AttitudeTarget>(),
         dronecan::requestType<dronecan::GetNodeInfo>(),
         dronecan::requestType<dronecan::RestartNode>(),
@@ -226,12 +225,12 @@ private:
     std::uint32_t dispatch(const dronecan::RxTransfer& t) noexcept {
         using namespace dronecan;
         if (isMessage<AhrsSolution>(t)) return takeSolution(t);
-        if (isMessage<ArmingStatus>(t)) {
-            ArmingStatus a{};
+        if (isMessage<SafetyArmingStatus>(t)) {
+            SafetyArmingStatus a{};
             if (!decoded(t, a)) return 0;
-            if (a.status == ArmingStatus::kStatusFullyArmed || a.status == ArmingStatus::kStatusDisarmed) {
+            if (a.status == SafetyArmingStatus::kStatusFullyArmed || a.status == SafetyArmingStatus::kStatusDisarmed) {
                 ++counters_.armCommands;
-                setArmed(a.status == ArmingStatus::kStatusFullyArmed);
+                setArmed(a.status == SafetyArmingStatus::kStatusFullyArmed);
             } else {
                 ++counters_.armIgnored;
             }
@@ -248,7 +247,7 @@ private:
             RestartNode::Request q{};
             if (!decoded(t, q)) return 0;
             RestartNode::Response a{};
-            a.ok = q.magicValid();
+            a.ok = q.magic_number == RestartNode::Request::kMagicNumber;
             ++(a.ok ? counters_.restarts : counters_.restartsRefused);
             (void)io_.template respond<RestartNode>(t, a);
             // After this poll, once the response is out; a refused request later in the same
@@ -259,10 +258,10 @@ private:
             if (!decoded(t, q)) return 0;
             ++counters_.opcodes;
             ParamExecuteOpcode::Response a{};
-            if (q.opcode == ParamExecuteOpcode::kOpcodeSave) {
+            if (q.opcode == ParamExecuteOpcode::Request::kOpcodeSave) {
                 a.ok = hooks_.save(cfg_);
                 if (a.ok) startCfg_ = cfg_;  // what a restart returns to
-            } else if (q.opcode == ParamExecuteOpcode::kOpcodeErase) {
+            } else if (q.opcode == ParamExecuteOpcode::Request::kOpcodeErase) {
                 a.ok = hooks_.erase();
                 if (a.ok) startCfg_ = bootCfg_;  // nothing stored: a restart returns to the built-in one
             }
@@ -340,30 +339,30 @@ private:
 
     /// The value `v` of parameter `p` on the wire.
     static dronecan::ParamValue wireValue(const ParamInfo& p, double v) noexcept {
-        if (p.type == ParamType::Integer) return dronecan::ParamValue::integer(static_cast<std::int64_t>(v));
-        return dronecan::ParamValue::real(static_cast<float>(v));
+        if (p.type == ParamType::Integer) return dronecan::ParamValue::makeIntegerValue(static_cast<std::int64_t>(v));
+        return dronecan::ParamValue::makeRealValue(static_cast<float>(v));
     }
     static dronecan::ParamNumericValue wireBound(const ParamInfo& p, double v) noexcept {
-        if (!std::isfinite(v)) return dronecan::ParamNumericValue::empty();  // unbounded
+        if (!std::isfinite(v)) return dronecan::ParamNumericValue::makeEmpty();  // unbounded
         if (p.type == ParamType::Integer) {
-            return dronecan::ParamNumericValue::integer(static_cast<std::int64_t>(v));
+            return dronecan::ParamNumericValue::makeIntegerValue(static_cast<std::int64_t>(v));
         }
-        return dronecan::ParamNumericValue::real(static_cast<float>(v));
+        return dronecan::ParamNumericValue::makeRealValue(static_cast<float>(v));
     }
 
     /// The written value as a double, or nullopt when its type does not fit the parameter.
     static std::optional<double> writtenValue(const ParamInfo& p, const dronecan::ParamValue& v, double current) noexcept {
         using Tag = dronecan::ParamValue::Tag;
         switch (v.tag) {
-            case Tag::Integer: return static_cast<double>(v.integer_value);
-            case Tag::Real:
+            case Tag::IntegerValue: return static_cast<double>(v.integer_value);
+            case Tag::RealValue:
                 if (p.type == ParamType::Integer) return std::nullopt;
                 // A value read as float32 and written back unchanged keeps its double.
                 if (static_cast<float>(current) == v.real_value) return current;
                 return static_cast<double>(v.real_value);
             case Tag::Empty:
-            case Tag::Boolean:
-            case Tag::String: return std::nullopt;
+            case Tag::BooleanValue:
+            case Tag::StringValue: return std::nullopt;
         }
         return std::nullopt;
     }
@@ -435,7 +434,7 @@ private:
         for (std::size_t i = 0; i < 3; ++i) {
             dronecan::ActuatorCommand c{};
             c.actuator_id = cfg_.dronecan.actuatorIds[i];
-            c.command_type = dronecan::ActuatorCommand::kTypeForce;
+            c.command_type = dronecan::ActuatorCommand::kCommandTypeForce;
             c.command_value = toFloat(m(static_cast<Eigen::Index>(i)));
             (void)a.commands.push_back(c);
         }
