@@ -67,14 +67,36 @@ add_test(NAME cli.python_can_reads_sample_log
 
 # DroneCAN DSDL (dsdl/): the data type signatures tools/dsdl_signature.py computes by the
 # specification's rules must equal the table (the standard types' from an independent
-# implementation, and fsmc.AttitudeTarget's), and vendor_types.hpp must carry the computed ones.
-# Debian's /usr/bin/python3 (standard library only), like the other Python checks.
-set(FSMC_DSDL_TOOL /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py --root ${PROJECT_SOURCE_DIR}/dsdl)
+# implementation, and fsmc.AttitudeTarget's). Debian's Python 3 (FSMC_PYTHON, standard library
+# only), like the other Python checks.
+set(FSMC_DSDL_TOOL ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py --root ${PROJECT_SOURCE_DIR}/dsdl)
 add_test(NAME dsdl.self_test COMMAND ${FSMC_DSDL_TOOL} --self-test)
 add_test(NAME dsdl.signatures COMMAND ${FSMC_DSDL_TOOL} --check ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/signatures.txt)
-add_test(NAME dsdl.vendor_header
-         COMMAND ${FSMC_DSDL_TOOL} --check-header ${PROJECT_SOURCE_DIR}/firmware/include/fsmc/dronecan/vendor_types.hpp)
 add_test(NAME dsdl.tool_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/tool_errors.sh ${PROJECT_SOURCE_DIR})
+
+# The code generator (tools/dsdl_codegen.py, which writes fsmc/dronecan/types.hpp) on the hand-made
+# types of tests/dsdl/codegen/, every DSDL rule once: the header it writes compiled under the
+# firmware rules (fsmc_dsdl_demo_check), its codecs against hand-worked vectors (test_dsdl_codegen),
+# and the generator's own unittest (dsdl.codegen: errors, determinism, names, layout decisions).
+set(FSMC_DSDL_DEMO_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/codegen)
+set(FSMC_DSDL_DEMO_HPP ${CMAKE_CURRENT_BINARY_DIR}/generated/dsdl_demo_types.hpp)
+file(GLOB FSMC_DSDL_DEMO_FILES CONFIGURE_DEPENDS ${FSMC_DSDL_DEMO_ROOT}/demo/*.uavcan)
+add_custom_command(
+  OUTPUT ${FSMC_DSDL_DEMO_HPP}
+  COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/dsdl_codegen.py --root ${FSMC_DSDL_DEMO_ROOT}
+          --list ${FSMC_DSDL_DEMO_ROOT}/types.txt --out ${FSMC_DSDL_DEMO_HPP}
+  DEPENDS ${PROJECT_SOURCE_DIR}/tools/dsdl_codegen.py ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py
+          ${FSMC_DSDL_DEMO_ROOT}/types.txt ${FSMC_DSDL_DEMO_FILES}
+  COMMENT "Generating dsdl_demo_types.hpp from tests/dsdl/codegen/"
+  VERBATIM)
+add_custom_target(fsmc_dsdl_demo_types DEPENDS ${FSMC_DSDL_DEMO_HPP})
+add_library(fsmc_dsdl_demo_check STATIC dsdl/demo_firmware_check.cpp)
+add_dependencies(fsmc_dsdl_demo_check fsmc_dsdl_demo_types)
+target_include_directories(fsmc_dsdl_demo_check PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(fsmc_dsdl_demo_check PUBLIC fsmc_firmware)
+target_compile_options(fsmc_dsdl_demo_check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})
+fsmc_add_test(test_dsdl_codegen test_dsdl_codegen.cpp LIBS fsmc_dsdl_demo_check)
+add_test(NAME dsdl.codegen COMMAND ${FSMC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/test_dsdl_codegen.py)
 
 # SocketCAN on vcan0: built on every host build, run in the VM (see tests/vcan/).
 add_executable(test_socketcan vcan/test_socketcan.cpp)

@@ -1,6 +1,6 @@
 // fsmc::sim DroneCAN decoder (sim_host/formats/include/fsmc/sim/dronecan_decoder.hpp): the frames
-// of the independent vectors (/work/shared/design/dronecan.md, "Vectors from an independent
-// implementation"), reassembled by a promiscuous Reassembler over dronecanLogTable(), decode to
+// of the independent vectors (docs/dronecan.md, "Test vectors": an independent implementation's
+// frames), reassembled by a promiscuous Reassembler over dronecanLogTable(), decode to
 // the stated values, field by field.
 #include "fsmc/sim/dronecan_decoder.hpp"
 

@@ -1,14 +1,16 @@
-// DroneCAN DSDL serialisation (firmware/include/fsmc/dronecan/dsdl.hpp, types.hpp), payload level.
+// DroneCAN DSDL serialisation (firmware/include/fsmc/dronecan/dsdl.hpp and the codecs that
+// tools/dsdl_codegen.py generates from dsdl/ into fsmc/dronecan/types.hpp), payload level.
 //
-// The vectors are those of /work/shared/design/dronecan.md (an independent implementation). Each
+// The vectors are an independent implementation's frames (docs/dronecan.md, "Test vectors"). Each
 // payload below was extracted by hand from the frames: a single-frame transfer is the data minus
 // its last (tail) byte; a multi-frame transfer is the data minus the tail byte of each frame,
 // concatenated, minus the first two bytes (the transfer CRC). The test then checks that extraction
 // twice: mechanically (framesToPayload) and through the transfer CRC (CRC-16-CCITT-FALSE over the
 // type's signature, least significant byte first, then the payload), which also confirms the
-// signatures in types.hpp. The encoder must produce exactly those bytes; the decoder must give the
-// values back (float16 values within half a float16 unit).
+// generated signatures and CRC seeds. The encoder must produce exactly those bytes; the decoder
+// must give the values back (float16 values within half a float16 unit).
 #include "fsmc/dronecan/dsdl.hpp"
+#include "fsmc/dronecan/frame.hpp"
 #include "fsmc/dronecan/types.hpp"
 
 #include <gtest/gtest.h>
@@ -908,6 +910,52 @@ TEST(DronecanTypes, Constants) {
     EXPECT_EQ(EscRawCommand::kMaxBytes, 36u);
     EXPECT_EQ(SafetyArmingStatus::kMaxBytes, 1u);
     EXPECT_EQ(NodeStatus::kMaxBytes, 7u);
+    EXPECT_EQ(AttitudeTarget::kDataTypeId, 20000);
+    EXPECT_EQ(AttitudeTarget::kMaxBytes, 12u);
+    EXPECT_EQ(RestartNode::Request::kMaxBytes, 5u);
+    EXPECT_EQ(ParamExecuteOpcode::Response::kMaxBytes, 7u);
+    EXPECT_EQ(GetNodeInfo::Request::kMaxBytes, 0u);
+}
+
+// The generated signatures against the independent implementation's (docs/dronecan.md) and
+// fsmc.AttitudeTarget's (dsdl/README.md); the CRC seeds against the transport's CRC-16.
+TEST(DronecanTypes, SignaturesAndCrcSeeds) {
+    EXPECT_EQ(NodeStatus::kSignature, 0x0F0868D0C1A7C6F1ULL);
+    EXPECT_EQ(GetNodeInfo::kSignature, 0xEE468A8121C46A9EULL);
+    EXPECT_EQ(ParamGetSet::kSignature, 0xA7B622F939D1A4D5ULL);
+    EXPECT_EQ(ParamExecuteOpcode::kSignature, 0x3B131AC5EB69D2CDULL);
+    EXPECT_EQ(RestartNode::kSignature, 0x569E05394A3017F0ULL);
+    EXPECT_EQ(AhrsSolution::kSignature, 0x72A63A3C6F41FA9BULL);
+    EXPECT_EQ(ActuatorArrayCommand::kSignature, 0xD8A7486238EC3AF3ULL);
+    EXPECT_EQ(EscRawCommand::kSignature, 0x217F5C87D7EC951DULL);
+    EXPECT_EQ(SafetyArmingStatus::kSignature, 0x8700F375556A8003ULL);
+    EXPECT_EQ(AttitudeTarget::kSignature, 0xA8AD5AC02E69E70CULL);
+    const auto seed = [](std::uint64_t signature) {
+        Crc16 c;
+        c.addSignature(signature);
+        return c.value();
+    };
+#define FSMC_SEED(T) EXPECT_EQ(T::kCrcSeed, seed(T::kSignature)) << #T;
+    FSMC_SEED(NodeStatus)
+    FSMC_SEED(GetNodeInfo)
+    FSMC_SEED(ParamGetSet)
+    FSMC_SEED(ParamExecuteOpcode)
+    FSMC_SEED(RestartNode)
+    FSMC_SEED(AhrsSolution)
+    FSMC_SEED(ActuatorArrayCommand)
+    FSMC_SEED(EscRawCommand)
+    FSMC_SEED(SafetyArmingStatus)
+    FSMC_SEED(AttitudeTarget)
+    FSMC_SEED(ParamValue)
+#undef FSMC_SEED
+    // The transfer CRC of the ahrs.Solution vector continues from the seed.
+    const Transfer ahrs = framesToPayload({"0803E814#4A74E80300000081", "0803E814#0000662E6632CD21",
+                                           "0803E814#346A3B0000380001", "0803E814#B4003C0000000021",
+                                           "0803E814#00E8C841"});
+    Crc16 fromSeed(AhrsSolution::kCrcSeed);
+    fromSeed.add(std::span<const std::uint8_t>{ahrs.payload});
+    EXPECT_EQ(fromSeed.value(), ahrs.crc);
+    EXPECT_EQ(ahrs.crc, 0x744A);
 }
 
 // The codecs are constexpr: the NodeStatus vector holds at compile time.

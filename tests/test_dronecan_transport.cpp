@@ -1,6 +1,6 @@
 // The DroneCAN transport layer (firmware/include/fsmc/dronecan/transport.hpp): identifiers, tail
 // byte, CRC, transmit and reassembly, against the vectors of an independent implementation
-// (/work/shared/design/dronecan.md, "Vectors from an independent implementation").
+// (docs/dronecan.md, "Test vectors").
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
 

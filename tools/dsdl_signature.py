@@ -4,7 +4,6 @@
     tools/dsdl_signature.py --root dsdl fsmc.AttitudeTarget     -> fsmc.AttitudeTarget 20000 0x...
     tools/dsdl_signature.py --root dsdl --all                   every type under the root(s)
     tools/dsdl_signature.py --root dsdl --check TABLE           compare with a table, exit 1 on a difference
-    tools/dsdl_signature.py --root dsdl --check-header HEADER   compare a C++ header's kId/kSignature/kMaxPayload
     tools/dsdl_signature.py --self-test                         CRC-64-WE check value, the spec's normalisation examples
 
 Options: --normalized (print the normalised definition of each type too), --sizes (append the
@@ -24,8 +23,10 @@ Rules followed (DroneCAN specification, "Data structure description language", "
     (also as an array element), top to bottom (request, then response), extend the hash with the
     nested type's data type signature: feed the nested signature (8 bytes, LSB first), then the
     hash value saved before that (8 bytes, LSB first).
-  - Maximum payload (--sizes, and kMaxPayload): the largest encoded length in bits rounded up to
-    bytes, with every dynamic array's length prefix counted (as the generated codecs' MAX_SIZE).
+  - Maximum payload (--sizes): the largest encoded length in bits rounded up to bytes, with every
+    dynamic array's length prefix counted (the generated codecs' kMaxBytes).
+
+tools/dsdl_codegen.py generates the C++ structs and codecs from the types this parser reads.
 
 A type "a.b.C" is the file a/b/C.uavcan or a/b/<ID>.C.uavcan under a root directory, whose
 subdirectories are the root namespaces (e.g. dsdl/uavcan, dsdl/fsmc). Python 3 standard library only.
@@ -178,12 +179,14 @@ class Field:
         return self.array[1].bit_length() + self.array[1] * item
 
     def min_bits(self):
-        item = self.type.min_bits()
+        """The minimum bit length as the specification counts it for the tail array optimisation:
+        a dynamic array counts 0 (its length prefix too: the spec's root.Q, int4 + float64[<=64],
+        is 4 bits long at least)."""
         if self.array is None:
-            return item
+            return self.type.min_bits()
         if self.array[0] == "static":
-            return self.array[1] * item
-        return self.array[1].bit_length()  # no items
+            return self.array[1] * self.type.min_bits()
+        return 0
 
 
 class Constant:
@@ -656,7 +659,7 @@ class Registry:
 
 
 # ---------------------------------------------------------------------------------------------
-# Output, tables, headers
+# Output and tables
 
 
 def fmt_id(t):
@@ -719,54 +722,6 @@ def check_table(registry, path):
     if failures:
         raise DsdlError("%d of %d types in %s differ" % (failures, rows, path))
     print("all %d types match %s" % (rows, path))
-
-
-HEADER_STRUCT_RE = re.compile(r"struct\s+(\w+)\s*\{(.*?)\};", re.S)
-
-
-def header_int(body, member):
-    m = re.search(r"\b%s\s*=\s*(0[xX][0-9A-Fa-f']+|[0-9']+)\s*(?:[uU]?[lL]{0,2}|[lL]{1,2}[uU])?\s*;" % member, body)
-    return None if m is None else int(m.group(1).replace("'", ""), 0)
-
-
-def check_header(registry, path):
-    """Each struct with a kSignature must be preceded (in its comment) by 'DSDL type NAME'; its kId,
-    kSignature and (if present, messages only) kMaxPayload must equal the computed ones."""
-    text = read_text(path)
-    failures = 0
-    checked = 0
-    prev_end = 0
-    for m in HEADER_STRUCT_RE.finditer(text):
-        struct, body = m.group(1), m.group(2)
-        preamble = text[prev_end:m.start()]
-        prev_end = m.end()
-        sig = header_int(body, "kSignature")
-        if sig is None:
-            continue
-        names = re.findall(r"DSDL type ([A-Za-z0-9_.]+)", preamble)
-        if len(names) != 1:
-            raise DsdlError("%s: struct %s: want one 'DSDL type NAME' comment before it" % (path, struct))
-        t = registry.get(names[0])
-        checked += 1
-        problems = []
-        kid = header_int(body, "kId")
-        if kid is None or t.default_id is None or kid != t.default_id:
-            problems.append("kId %s, DSDL %s" % (kid, fmt_id(t)))
-        if sig != t.signature:
-            problems.append("kSignature %s, computed %s" % (fmt_sig(sig), fmt_sig(t.signature)))
-        size = header_int(body, "kMaxPayload")
-        if size is not None and str(size) != fmt_sizes(t):
-            problems.append("kMaxPayload %d, computed %s" % (size, fmt_sizes(t)))
-        if problems:
-            failures += 1
-            print("MISMATCH %s (%s): %s" % (struct, t.full_name, "; ".join(problems)))
-        else:
-            print("ok %s: %s" % (struct, line_for(t, True)))
-    if checked == 0:
-        raise DsdlError("%s: no struct with a kSignature" % path)
-    if failures:
-        raise DsdlError("%d of %d structs in %s differ" % (failures, checked, path))
-    print("all %d structs in %s match" % (checked, path))
 
 
 # The specification's two normalisation examples (message and service type A in namespace root).
@@ -852,13 +807,12 @@ def main(argv=None):
     ap.add_argument("types", nargs="*", metavar="TYPE", help="full type names, e.g. fsmc.AttitudeTarget")
     ap.add_argument("--all", action="store_true", help="every type under the root(s)")
     ap.add_argument("--check", metavar="TABLE", help="compare with TABLE (NAME ID SIGNATURE [MAX_PAYLOAD])")
-    ap.add_argument("--check-header", metavar="HEADER", help="compare a C++ header's constants")
     ap.add_argument("--self-test", action="store_true", help="CRC check value and the spec's examples")
     ap.add_argument("--normalized", action="store_true", help="also print each normalised definition")
     ap.add_argument("--sizes", action="store_true", help="append the maximum payload in bytes")
     args = ap.parse_args(argv)
-    if not (args.types or args.all or args.check or args.check_header or args.self_test):
-        ap.error("give TYPE..., --all, --check, --check-header or --self-test")
+    if not (args.types or args.all or args.check or args.self_test):
+        ap.error("give TYPE..., --all, --check or --self-test")
     try:
         if args.self_test:
             self_test()
@@ -884,8 +838,6 @@ def main(argv=None):
                     print("    " + nl)
         if args.check:
             check_table(registry, args.check)
-        if args.check_header:
-            check_header(registry, args.check_header)
     except DsdlError as e:
         print("%s: error: %s" % (PROG, e), file=sys.stderr)
         return 1

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # fsmc-log --protocol dronecan, offline (--decode, no CAN interface needed): the frames of the
-# independent vectors (/work/shared/design/dronecan.md; messages from nodes 10, 20, 30 and the
+# independent vectors (docs/dronecan.md, "Test vectors"; messages from nodes 10, 20, 30 and the
 # service requests of node 127 to node 10, none addressed to the logger) plus four bad frames are
 # reassembled promiscuously, every transfer is written to the CSV field by field, and the refused
 # frames are counted by reason. Then an fsmc-sil DroneCAN run's bus.log: nothing refused.

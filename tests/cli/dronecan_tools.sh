@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # DroneCAN from the command line: fsmc-send --protocol dronecan --print gives the frames of
-# ../shared/design/dronecan.md's vectors (an independent implementation's) bit for bit, in cansend
+# docs/dronecan.md's test vectors (an independent implementation's) bit for bit, in cansend
 # syntax with 8-digit IDs; bad requests get one error line; fsmc-sil --print-bus-load and the
 # refusal of a DroneCAN bus above 60 %.
 # Usage: dronecan_tools.sh BIN_DIR

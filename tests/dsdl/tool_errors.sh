@@ -50,7 +50,6 @@ expect_error "type without namespace" "bad type name 'AttitudeTarget'" --root "$
 expect_error "bad type name" "bad type name 'fsmc..X'" --root "$src/dsdl" fsmc..X
 expect_error "missing root" "root directory $tmp/none not found" --root "$tmp/none" fsmc.AttitudeTarget
 expect_error "missing table" "cannot read $tmp/none.txt" --root "$src/dsdl" --check "$tmp/none.txt"
-expect_error "missing header" "cannot read $tmp/none.hpp" --root "$src/dsdl" --check-header "$tmp/none.hpp"
 bad "no such primitive" "no such type 'uint1'" 1.T.uavcan 'uint1 a\n'
 bad "float8" "no such type 'float8'" 1.T.uavcan 'float8 a\n'
 bad "empty array" "less than one item" 1.T.uavcan 'uint8[<1] a\n'
@@ -116,11 +115,6 @@ edited "response field moved to request" fail "$gni" 's/^---$/uint8 x\n---/'
 edited "nested type changed (SoftwareVersion in GetNodeInfo)" fail uavcan/protocol/SoftwareVersion.uavcan 's/^uint32 vcs_commit/uint32 vcs_revision/'
 edited "nested Command in ArrayCommand" fail uavcan/equipment/actuator/Command.uavcan 's/^float16 command_value/float32 command_value/'
 edited "void width" fail uavcan/protocol/param/11.GetSet.uavcan '0,/^void5$/s//void6/'
-
-# The header check notices a changed constant.
-sed 's/0xA8AD5AC02E69E70CULL/0xA8AD5AC02E69E70DULL/' "$src/firmware/include/fsmc/dronecan/vendor_types.hpp" >"$tmp/h.hpp"
-"$py" "$tool" --root "$src/dsdl" --check-header "$tmp/h.hpp" >"$tmp/out" 2>"$tmp/err"
-if [ $? -eq 1 ] && grep -q "MISMATCH AttitudeTargetType" "$tmp/out"; then ok "header mismatch"; else fail "header mismatch not found"; fi
 
 if [ "$failures" -ne 0 ]; then echo "$failures case(s) failed"; exit 1; fi
 echo "all dsdl_signature.py cases pass"

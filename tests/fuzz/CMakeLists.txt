@@ -35,6 +35,20 @@ configure_file(${FSMC_FUZZ_ROOT}/firmware/src/version.hpp.in ${CMAKE_CURRENT_BIN
 target_include_directories(fsmc_fuzz_deps PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated
     ${FSMC_FUZZ_ROOT}/firmware/include ${FSMC_FUZZ_ROOT}/hal/include
     ${FSMC_FUZZ_ROOT}/hal/host/include ${FSMC_FUZZ_ROOT}/sim_host/core/include ${FSMC_FUZZ_ROOT}/sim_host/formats/include)
+# fsmc/dronecan/types.hpp (the DSDL codecs), generated from dsdl/ as firmware/CMakeLists.txt does.
+if(NOT DEFINED FSMC_PYTHON)
+  set(FSMC_PYTHON /usr/bin/python3)
+endif()
+file(GLOB_RECURSE FSMC_FUZZ_DSDL_FILES CONFIGURE_DEPENDS ${FSMC_FUZZ_ROOT}/dsdl/*.uavcan)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/dronecan/types.hpp
+  COMMAND ${FSMC_PYTHON} ${FSMC_FUZZ_ROOT}/tools/dsdl_codegen.py --root ${FSMC_FUZZ_ROOT}/dsdl
+          --list ${FSMC_FUZZ_ROOT}/dsdl/types.txt --out ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/dronecan/types.hpp
+  DEPENDS ${FSMC_FUZZ_ROOT}/tools/dsdl_codegen.py ${FSMC_FUZZ_ROOT}/tools/dsdl_signature.py
+          ${FSMC_FUZZ_ROOT}/dsdl/types.txt ${FSMC_FUZZ_DSDL_FILES}
+  VERBATIM)
+add_custom_target(fsmc_fuzz_dsdl_types DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/dronecan/types.hpp)
+add_dependencies(fsmc_fuzz_deps fsmc_fuzz_dsdl_types)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json QUIET)
 target_link_libraries(fsmc_fuzz_deps PUBLIC Eigen3::Eigen)

@@ -170,7 +170,8 @@ def dronecan_rx():
           bytes([0x80, 3, 0, 0x2A, 0xBC, 6]) + bytes.fromhex("0102030405C00000") +
           bytes([0x90, 0, 0, 0, 0, 8]) + b"\xC0" * 8 + bytes([0x00, 0x08, 0x01, 0x55, 0x0A, 12]) + b"\xC3" * 8)
     write(s, "empty", b"")
-# ---- fuzz_dronecan_dsdl: selector byte (type, see fuzz_dronecan_dsdl.cpp) + payload -------------
+# ---- fuzz_dronecan_dsdl: selector byte (type: the index in dsdl/types.txt's payload order, see
+# fuzz_dronecan_dsdl.cpp) + payload ----------------------------------------------------------------
 def dronecan_dsdl():
     s = "fuzz_dronecan_dsdl"
     h = bytes.fromhex
@@ -193,6 +194,7 @@ def dronecan_dsdl():
     write(s, "actuator_array_command", b"\x0A" + h("0002742A" "0102512F" "02027EB0"))
     write(s, "esc_raw_command", b"\x0B" + h("E80F407D4FBFDF"))
     write(s, "arming_status", b"\x0C" + h("FF"))
+    write(s, "attitude_target", b"\x0D" + struct.pack("<fff", 0.1, -0.2, 1.5))  # roll, pitch, yaw
 
 
 # ---- fuzz_dronecan_fc: options byte + 14-byte steps (see fuzz_dronecan_fc.cpp) -----------------

@@ -46,6 +46,14 @@ if cmp -s "$OUT/generated/fsmc/version.hpp.tmp" "$OUT/generated/fsmc/version.hpp
 else
     mv "$OUT/generated/fsmc/version.hpp.tmp" "$OUT/generated/fsmc/version.hpp"
 fi
+# fsmc/dronecan/types.hpp is generated at build time from dsdl/ (firmware/CMakeLists.txt); the
+# same here (tools/dsdl_codegen.py writes it only when it changes).
+mkdir -p "$OUT/generated/fsmc/dronecan"
+if ! /usr/bin/python3 "$SRC/tools/dsdl_codegen.py" --root "$SRC/dsdl" --list "$SRC/dsdl/types.txt" \
+        --out "$OUT/generated/fsmc/dronecan/types.hpp"; then
+    echo "run_fuzzers: cannot generate fsmc/dronecan/types.hpp" >&2
+    exit 2
+fi
 FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
        -I"$SRC/firmware/include" -I"$SRC/hal/include" -I"$SRC/hal/host/include"
@@ -66,7 +74,7 @@ declare -A DEPS=(
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up
 # because every object is rebuilt when any project header is newer than it).
-newest_header=$(find "$SRC/firmware/include" "$SRC/hal/include" "$SRC/hal/host/include" "$SRC/sim_host/core/include" "$SRC/sim_host/formats/include" \
+newest_header=$(find "$SRC/firmware/include" "$SRC/hal/include" "$SRC/hal/host/include" "$SRC/sim_host/core/include" "$SRC/sim_host/formats/include" "$OUT/generated" \
                 -name '*.hpp' -printf '%T@\n' 2>/dev/null | sort -n | tail -1)
 compile() {  # compile SRC_REL OBJ
     local src=$SRC/$1 obj=$2

@@ -1,8 +1,8 @@
 // DroneCAN (UAVCAN v0) CAN frame level: the 29-bit identifier, the tail byte, the transfer CRC
 // and transfer-ID arithmetic. Written from the specification, dronecan/dronecan.github.io
 // Specification/4.1_CAN_bus_transport_layer.md ("CAN frame format", "Transfer CRC", "Transfer ID
-// comparison"); the project's summary and test vectors are in docs/dronecan.md's source,
-// /work/shared/design/dronecan.md.
+// comparison"); the independent implementation's test vectors are in docs/dronecan.md ("Test
+// vectors").
 //
 //   29-bit ID, message:   28..24 priority | 23..8 data type ID (16 bits)          | 7: 0 | 6..0 source
 //   29-bit ID, anonymous: 28..24 priority | 23..10 discriminator | 9..8 type ID   | 7: 0 | 6..0 = 0
