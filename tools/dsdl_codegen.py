@@ -26,7 +26,7 @@ The rules followed (DroneCAN specification, "Data structure description language
     optimisation: the last field of the top-level type, when the item's minimum length is at least
     8 bits, has no prefix and takes every item the payload holds. The optimisation reaches into the
     last field of a nested type, the last item of an array and a union's field when these are
-    last in the top-level type (each codec takes a `tao` flag: true at the top level).
+    last in the top-level type (each codec takes a template flag Tao: true at the top level).
   - A union carries a tag of ceil(log2(number of fields)) bits, the field's index.
   - kMaxBits / kMaxBytes: the longest encoding with every length prefix counted (the figure the
     DSDL tools give). The tail array optimisation's "minimum length of an item" is the
@@ -81,7 +81,7 @@ FIXED_MEMBERS = ("kFullName", "kKind", "kDataTypeId", "kSignature", "kCrcSeed", 
 UNION_MEMBERS = ("Tag", "tag", "kFields", "kTagBits")
 
 # The locals of the generated functions; renamed (trailing underscore) where a member has the name.
-LOCALS = ("w", "r", "v", "tao", "e", "i", "a", "b", "x", "text", "raw")
+LOCALS = ("w", "r", "v", "Tao", "e", "i", "n", "a", "b", "x", "text", "raw")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -134,7 +134,7 @@ def tao_eligible(field):
 
 
 def tao_fields(part):
-    """The fields of a part that the `tao` flag reaches: the last of a structure, every field of a
+    """The fields of a part that the Tao flag reaches: the last of a structure, every field of a
     union (the one held is the last thing encoded)."""
     if not part.fields:
         return []
@@ -146,7 +146,7 @@ def item_tao_sensitive(ftype):
 
 
 def field_tao_sensitive(field):
-    """True when the field's encoding depends on `tao` (given the field is in a tao position)."""
+    """True when the field's encoding depends on Tao (given the field is in a position Tao reaches)."""
     if tao_eligible(field):
         return True
     return item_tao_sensitive(field.type)
@@ -166,6 +166,12 @@ def part_can_fail(part):
         if isinstance(f.type, dsdl.CompoundType) and part_can_fail(f.type.parts[0]):
             return True
     return False
+
+
+def out_of_line(part):
+    """A union's codec is a switch over every field; GCC would copy it whole into each place that
+    nests the union (param.Value: three in GetSet), so it is kept out of line, once."""
+    return "[[gnu::noinline]] " if part.union else ""
 
 
 def fixed_length(ftype):
@@ -338,7 +344,7 @@ class Generator:
         out.append("// signature, CRC-16 seed and maximum length, its constants and fields, and its codec:")
         out.append("// encodeFields/decodeFields over dsdl.hpp's bit writer and reader, with the specification's")
         out.append("// cast modes, float16 rounding, length prefixes, union tags and tail array optimisation")
-        out.append("// (`tao`: true at the top level). Run them on a payload with encode/decode (codec.hpp).")
+        out.append("// (template flag Tao: true at the top level). Run them on a payload with encode/decode (codec.hpp).")
         out.append("// The rules, the naming and the list: tools/dsdl_codegen.py, dsdl/README.md.")
         out.append("//")
         out.append("// Firmware rules: header-only, constexpr, noexcept, no heap, no exceptions, no RTTI.")
@@ -359,9 +365,9 @@ class Generator:
         out.append("")
         out.append("}  // namespace fsmc::dronecan")
         out.append("")
-        out.append("/// The payload types of the list (%d types: messages, and each service's Request and"
+        out.append("/// The payload types of the list's %d types (a message, or a service's Request and Response),"
                    % len(listed))
-        out.append("/// Response), in the list's order: X(T) for each.")
+        out.append("/// in the list's order: %s(T) for each." % MACRO_PARAMETER)
         payloads = []
         for t in self.listed:
             name = self.names[t.full_name]
@@ -379,9 +385,9 @@ class Generator:
         name = self.names[t.full_name]
         where = display(t.path)
         if t.default_id is not None:
-            what = "%s, default ID %d" % (t.kind, t.default_id)
+            what = "%s %d" % (t.kind, t.default_id)
         else:
-            what = "%s without a default ID (nested)" % t.kind if t.kind == "message" else t.kind
+            what = "%s, no default ID" % t.kind
         lines = ["/// %s: %s (%s)." % (t.full_name, what, where)]
         if t.doc:
             lines.append("///")
@@ -526,17 +532,28 @@ class Generator:
         return [ind + label + " {"] + statements + [ind + "    break;", ind + "}"]
 
     # -- encode --
+    #
+    # `Tao` is each codec's template parameter: true for the top level (codec.hpp's encode/decode),
+    # passed on to where the optimisation reaches, false elsewhere. A field's `tao` argument below
+    # is "false", Tao, or (for the last item of an array) a condition on the index.
 
-    def write_item(self, ftype, cast, expr, tao_expr, ind, loc):
+    def nested_call(self, ftype, fn, args, tao_arg):
+        """The call of a nested type's codec; a condition picks the Tao or the false instance."""
+        name = self.names[ftype.full_name]
+        if tao_arg in ("false", "true") or tao_arg == self.tao_name:
+            return "%s::%s<%s>(%s)" % (name, fn, tao_arg, args)
+        return "(%s) ? %s::%s<%s>(%s) : %s::%s<false>(%s)" % (tao_arg, name, fn, self.tao_name, args, name, fn, args)
+
+    def write_item(self, ftype, cast, expr, tao_arg, ind, loc):
         """Statements that write one scalar item."""
         w, e = loc["w"], loc["e"]
         if isinstance(ftype, dsdl.CompoundType):
-            call = "%s::encodeFields(%s, %s, %s)" % (self.names[ftype.full_name], w, expr, tao_expr)
+            call = self.nested_call(ftype, "encodeFields", "%s, %s" % (w, expr), tao_arg)
             if part_can_fail(ftype.parts[0]):
                 return [ind + "if (const Error %s = %s; %s != Error::None) {" % (e, call, e),
                         ind + "    return %s;" % e,
                         ind + "}"]
-            return [ind + call + ";"]
+            return [ind + "(void)" + call + ";" if call.startswith("(") else ind + call + ";"]
         cast_arg = ", Cast::Truncated" if cast == "truncated" else ""
         k = ftype.kind
         if k == "bool":
@@ -553,8 +570,8 @@ class Generator:
 
     def write_field(self, f, tao_here, expr, ind, loc):
         """Statements that write field `f` (`expr` is the member); `tao_here`: the field is in a
-        position the `tao` flag reaches."""
-        w, i, x, tao = loc["w"], loc["i"], loc["x"], loc["tao"]
+        position the Tao flag reaches."""
+        w, i, x, tao = loc["w"], loc["i"], loc["x"], self.tao_name
         if f.is_void():
             return [ind + "%s.writeVoid(%d);" % (w, f.type.bits)]
         if f.array is None:
@@ -565,8 +582,7 @@ class Generator:
             n = f.array[1]
             if item_tao:
                 lines.append(ind + "for (std::size_t %s = 0; %s < %d; ++%s) {" % (i, i, n, i))
-                lines += self.write_item(f.type, f.cast, "%s[%s]" % (expr, i), "%s && %s + 1 == %d" % (tao, i, n),
-                                         ind + "    ", loc)
+                lines += self.write_item(f.type, f.cast, "%s[%s]" % (expr, i), "%s + 1 == %d" % (i, n), ind + "    ", loc)
             else:
                 ref = "const %s" % self.scalar_cxx(f.type) + ("&" if isinstance(f.type, dsdl.CompoundType) else "")
                 lines.append(ind + "for (%s %s : %s) {" % (ref, x, expr))
@@ -579,28 +595,32 @@ class Generator:
         lines.append(ind + "}")
         optimised = tao_here and tao_eligible(f)
         if optimised:
-            lines.append(ind + "if (!%s) {  // tail array optimisation: no length at the top level" % tao)
+            lines.append(ind + "if constexpr (!%s) {  // tail array optimisation: no length at the top level" % tao)
             lines.append(ind + "    %s.writeUnsigned(%s.size, %d);" % (w, expr, prefix_bits))
             lines.append(ind + "}")
         else:
             lines.append(ind + "%s.writeUnsigned(%s.size, %d);" % (w, expr, prefix_bits))
         lines.append(ind + "for (std::size_t %s = 0; %s < %s.size; ++%s) {" % (i, i, expr, i))
-        last = "%s && %s + 1 == %s.size" % (tao, i, expr) if (item_tao and not optimised) else "false"
+        last = "%s + 1 == %s.size" % (i, expr) if (item_tao and not optimised) else "false"
         lines += self.write_item(f.type, f.cast, "%s.items[%s]" % (expr, i), last, ind + "    ", loc)
         lines.append(ind + "}")
         return lines
 
+    def codec_head(self, part, ind, what, signature):
+        """The template head and the declaration of encodeFields/decodeFields."""
+        return [ind + "/// %s (%s: the top level; codec.hpp's %s calls this with true)." % (what[0], self.tao_name, what[1]),
+                ind + "template <bool %s>" % self.tao_name,
+                ind + "%sstatic constexpr Error %s noexcept {" % (out_of_line(part), signature)]
+
     def encode_lines(self, part, sname, ind, loc):
-        w, v, tao = loc["w"], loc["v"], loc["tao"]
+        w, v = loc["w"], loc["v"]
+        self.tao_name = loc["Tao"]
         uses_tao = part_tao_sensitive(part)
-        lines = [ind + "/// The fields into `w` (`tao`: the top level; codec.hpp's encode calls this)."]
+        what = ("The fields into `%s`" % w, "encode")
         if not part.fields:
-            lines.append(ind + "static constexpr Error encodeFields(BitWriter&, const %s&, bool) noexcept {" % sname)
-            lines.append(ind + "    return Error::None;")
-            lines.append(ind + "}")
-            return lines
-        lines.append(ind + "static constexpr Error encodeFields(BitWriter& %s, const %s& %s, bool%s) noexcept {"
-                     % (w, sname, v, " " + tao if uses_tao else ""))
+            return self.codec_head(part, ind, what, "encodeFields(BitWriter&, const %s&)" % sname) + \
+                [ind + "    return Error::None;", ind + "}"]
+        lines = self.codec_head(part, ind, what, "encodeFields(BitWriter& %s, const %s& %s)" % (w, sname, v))
         body = ind + "    "
         tao_set = tao_fields(part)
         if part.union:
@@ -623,15 +643,15 @@ class Generator:
 
     # -- decode --
 
-    def read_item(self, ftype, target, tao_expr, ind, loc):
+    def read_item(self, ftype, target, tao_arg, ind, loc):
         r, e = loc["r"], loc["e"]
         if isinstance(ftype, dsdl.CompoundType):
-            call = "%s::decodeFields(%s, %s, %s)" % (self.names[ftype.full_name], r, target, tao_expr)
+            call = self.nested_call(ftype, "decodeFields", "%s, %s" % (r, target), tao_arg)
             if part_can_fail(ftype.parts[0]):
                 return [ind + "if (const Error %s = %s; %s != Error::None) {" % (e, call, e),
                         ind + "    return %s;" % e,
                         ind + "}"]
-            return [ind + call + ";"]
+            return [ind + "(void)" + call + ";" if call.startswith("(") else ind + call + ";"]
         k = ftype.kind
         if k == "bool":
             value = "%s.readBool()" % r
@@ -648,7 +668,7 @@ class Generator:
         return [ind + "%s = %s;" % (target, value)]
 
     def read_field(self, f, tao_here, expr, ind, loc):
-        r, i, x, tao = loc["r"], loc["i"], loc["x"], loc["tao"]
+        r, i, x, n, tao = loc["r"], loc["i"], loc["x"], loc["n"], self.tao_name
         if f.is_void():
             return [ind + "%s.skip(%d);" % (r, f.type.bits)]
         if f.array is None:
@@ -656,27 +676,22 @@ class Generator:
         item_tao = tao_here and item_tao_sensitive(f.type)
         lines = []
         if f.array[0] == "static":
-            n = f.array[1]
+            size = f.array[1]
             if item_tao:
-                lines.append(ind + "for (std::size_t %s = 0; %s < %d; ++%s) {" % (i, i, n, i))
-                lines += self.read_item(f.type, "%s[%s]" % (expr, i), "%s && %s + 1 == %d" % (tao, i, n), ind + "    ", loc)
+                lines.append(ind + "for (std::size_t %s = 0; %s < %d; ++%s) {" % (i, i, size, i))
+                lines += self.read_item(f.type, "%s[%s]" % (expr, i), "%s + 1 == %d" % (i, size), ind + "    ", loc)
             else:
                 lines.append(ind + "for (%s& %s : %s) {" % (self.scalar_cxx(f.type), x, expr))
                 lines += self.read_item(f.type, x, "false", ind + "    ", loc)
             lines.append(ind + "}")
             return lines
         cap = "kMax" + camel(f.name)
-        prefix = "%s.size = static_cast<std::size_t>(%s.readUnsigned(%d));" % (expr, r, f.array[1].bit_length())
+        prefix = "static_cast<std::size_t>(%s.readUnsigned(%d))" % (r, f.array[1].bit_length())
         optimised = tao_here and tao_eligible(f)
-        if optimised and fixed_length(f.type):
-            lines.append(ind + "if (%s) {  // tail array optimisation: every whole item that remains" % tao)
-            lines.append(ind + "    %s.size = %s.remainingBits() / %d;" % (expr, r, f.type.min_bits()))
-            lines.append(ind + "} else {")
-            lines.append(ind + "    " + prefix)
-            lines.append(ind + "}")
-        elif optimised:
+        if optimised and not fixed_length(f.type):
             # Items of variable length: take items while an item's minimum length remains.
-            lines.append(ind + "if (%s) {  // tail array optimisation: items while an item's minimum length remains" % tao)
+            lines.append(ind + "if constexpr (%s) {  // tail array optimisation: items while an item's minimum length remains"
+                         % tao)
             lines.append(ind + "    %s.size = 0;" % expr)
             lines.append(ind + "    while (%s.remainingBits() >= %d) {" % (r, f.type.min_bits()))
             lines.append(ind + "        if (%s.size == %s) {" % (expr, cap))
@@ -687,29 +702,36 @@ class Generator:
             lines.append(ind + "    }")
             lines.append(ind + "    return Error::None;")
             lines.append(ind + "}")
-            lines.append(ind + prefix)
+            # (the code below is then the non-optimised case; the compiler drops it when Tao is true)
+        # The length in a local (the reader's position is a size_t too: the compiler could not keep
+        # the member in a register across the reads).
+        if optimised and fixed_length(f.type):
+            lines.append(ind + "{  // tail array optimisation at the top level: every whole item that remains")
+            lines.append(ind + "    const std::size_t %s = %s ? %s.remainingBits() / %d : %s;"
+                         % (n, tao, r, f.type.min_bits(), prefix))
         else:
-            lines.append(ind + prefix)
-        lines.append(ind + "if (%s.size > %s) {" % (expr, cap))
-        lines.append(ind + "    return Error::ArrayTooLong;")
-        lines.append(ind + "}")
-        lines.append(ind + "for (std::size_t %s = 0; %s < %s.size; ++%s) {" % (i, i, expr, i))
-        last = "%s && %s + 1 == %s.size" % (tao, i, expr) if (item_tao and not optimised) else "false"
-        lines += self.read_item(f.type, "%s.items[%s]" % (expr, i), last, ind + "    ", loc)
+            lines.append(ind + "{")
+            lines.append(ind + "    const auto %s = %s;" % (n, prefix))
+        lines.append(ind + "    if (%s > %s) {" % (n, cap))
+        lines.append(ind + "        return Error::ArrayTooLong;")
+        lines.append(ind + "    }")
+        lines.append(ind + "    %s.size = %s;" % (expr, n))
+        lines.append(ind + "    for (std::size_t %s = 0; %s < %s; ++%s) {" % (i, i, n, i))
+        last = "%s + 1 == %s" % (i, n) if (item_tao and not optimised) else "false"
+        lines += self.read_item(f.type, "%s.items[%s]" % (expr, i), last, ind + "        ", loc)
+        lines.append(ind + "    }")
         lines.append(ind + "}")
         return lines
 
     def decode_lines(self, part, sname, ind, loc):
-        r, v, tao, raw = loc["r"], loc["v"], loc["tao"], loc["raw"]
+        r, v, raw = loc["r"], loc["v"], loc["raw"]
+        self.tao_name = loc["Tao"]
         uses_tao = part_tao_sensitive(part)
-        lines = [ind + "/// The fields from `r` (`tao`: the top level; codec.hpp's decode calls this)."]
+        what = ("The fields from `%s`" % r, "decode")
         if not part.fields:
-            lines.append(ind + "static constexpr Error decodeFields(BitReader&, %s&, bool) noexcept {" % sname)
-            lines.append(ind + "    return Error::None;")
-            lines.append(ind + "}")
-            return lines
-        lines.append(ind + "static constexpr Error decodeFields(BitReader& %s, %s& %s, bool%s) noexcept {"
-                     % (r, sname, v, " " + tao if uses_tao else ""))
+            return self.codec_head(part, ind, what, "decodeFields(BitReader&, %s&)" % sname) + \
+                [ind + "    return Error::None;", ind + "}"]
+        lines = self.codec_head(part, ind, what, "decodeFields(BitReader& %s, %s& %s)" % (r, sname, v))
         body = ind + "    "
         tao_set = tao_fields(part)
         if part.union:

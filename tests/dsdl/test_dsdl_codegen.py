@@ -179,29 +179,31 @@ class Layout(unittest.TestCase):
 
     def test_tail_array_only_where_the_rules_allow(self):
         tail = struct_body(self.h, "Tail")
-        self.assertIn("if (!tao) {  // tail array optimisation", tail)
-        self.assertIn("v.items.size = r.remainingBits() / 12;", tail)
-        bits = struct_body(self.h, "BitTail")
-        self.assertIn("encodeFields(BitWriter& w, const BitTail& v, bool) noexcept", bits)  # 1-bit items: never optimised
+        self.assertIn("if constexpr (!Tao) {  // tail array optimisation", tail)
+        self.assertIn("const std::size_t n = Tao ? r.remainingBits() / 12 : static_cast<std::size_t>(r.readUnsigned(3));", tail)
+        bits = struct_body(self.h, "BitTail")  # 1-bit items: never optimised
+        self.assertNotRegex(bits, r"Tao[ )]")   # the flag is not used
         self.assertIn("w.writeUnsigned(v.flags.size, 4);", bits)
-        arrays = struct_body(self.h, "Arrays")
-        self.assertIn("encodeFields(BitWriter& w, const Arrays& v, bool) noexcept", arrays)  # not last: no tao
+        arrays = struct_body(self.h, "Arrays")  # not last: never optimised
+        self.assertNotRegex(arrays, r"Tao[ )]")
         self.assertIn("w.writeUnsigned(v.small.size, 3);", arrays)
         self.assertIn("w.writeUnsigned(v.octets.size, 2);", arrays)  # [<3] is [<=2]
 
     def test_the_flag_reaches_the_last_nested_field_item_and_union_arm(self):
         nested = struct_body(self.h, "Nested")
-        self.assertIn("Tail::encodeFields(w, v.first, false)", nested)
-        self.assertIn("Tail::encodeFields(w, v.last, tao)", nested)
+        self.assertIn("Tail::encodeFields<false>(w, v.first)", nested)
+        self.assertIn("Tail::encodeFields<Tao>(w, v.last)", nested)
         x = struct_body(self.h, "X")  # Q's minimum is 4 bits: a prefix, and the last item optimised
         self.assertIn("w.writeUnsigned(v.array.size, 2);", x)
-        self.assertIn("Q::encodeFields(w, v.array.items[i], tao && i + 1 == v.array.size)", x)
+        self.assertIn("(i + 1 == v.array.size) ? Q::encodeFields<Tao>(w, v.array.items[i]) "
+                      ": Q::encodeFields<false>(w, v.array.items[i])", x)
         z = struct_body(self.h, "Z")  # A's minimum is 8 bits: optimised, items of variable length
         self.assertIn("while (r.remainingBits() >= 8) {", z)
-        self.assertIn("A::encodeFields(w, v.array.items[i], false)", z)
+        self.assertIn("A::encodeFields<false>(w, v.array.items[i])", z)
+        self.assertIn("if constexpr (Tao) {", z)
         holder = struct_body(self.h, "Holder")
-        self.assertIn("Pick::encodeFields(w, v.inner, false)", holder)
-        self.assertIn("Pick::encodeFields(w, v.outer, tao)", holder)
+        self.assertIn("Pick::encodeFields<false>(w, v.inner)", holder)
+        self.assertIn("Pick::encodeFields<Tao>(w, v.outer)", holder)
 
     def test_lengths_and_casts(self):
         self.assertIn("kMaxBits = 19;", struct_body(self.h, "Padded"))
@@ -309,14 +311,17 @@ class Compiles(unittest.TestCase):
 
     def test_locals_and_keywords_do_not_clash_with_fields(self):
         files = {"x/Names.uavcan": "uint8 w\nuint8 r\nuint8 v\nuint8 e\nuint8 i\nuint8 x\nuint8 a\nuint8 b\n"
-                                   "bool tao\nuint8 raw\nuint8 text\nuint8 class\nuint8[<=3] n\n",
+                                   "bool Tao\nuint8 raw\nuint8 text\nuint8 class\nuint8[<=3] n\n",
                  "x/U.uavcan": "@union\nuint8 w\nuint8 v\nuint8[<=3] x\nuint8 text\nuint8 a\nuint8 b\n",
                  "x/Top.uavcan": "U u\nNames names\n"}
         with tempfile.TemporaryDirectory() as tmp:
             write_tree(tmp, files)
             header = generate(tmp, ["x.Top"])
         self.assertIn("std::uint8_t class_ = 0;", header)
-        self.assertIn("encodeFields(BitWriter& w_, const Names& v_, bool tao_) noexcept", header)
+        self.assertIn("template <bool Tao_>\n    static constexpr Error encodeFields(BitWriter& w_, const Names& v_) noexcept",
+                      header)
+        self.assertIn("const std::size_t n_ = Tao_ ? r_.remainingBits() / 8 : static_cast<std::size_t>(r_.readUnsigned(2));",
+                      header)
         self.compile(header)
 
     def test_the_demo_types(self):

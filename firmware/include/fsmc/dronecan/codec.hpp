@@ -2,10 +2,10 @@
 // tools/dsdl_codegen.py from dsdl/) and their callers share: the errors, the dynamic array, the
 // text helpers, and encode/decode of a whole payload. The bit writer and reader are dsdl.hpp's.
 //
-// A generated type T has `static Error encodeFields(BitWriter&, const T&, bool tao)` and
-// `decodeFields(BitReader&, T&, bool tao)`; `tao` is true for the top-level type, whose last field
-// may use the tail array optimisation (Specification/3._Data_structure_description_language.md,
-// "Dynamic arrays"). encode/decode below call them with tao = true.
+// A generated type T has `template <bool Tao> static Error encodeFields(BitWriter&, const T&)` and
+// `decodeFields<Tao>(BitReader&, T&)`; Tao is true for the top-level type, whose last field may use
+// the tail array optimisation (Specification/3._Data_structure_description_language.md, "Dynamic
+// arrays"), and is decided at compile time. encode/decode below call them with Tao = true.
 //
 // Decoding refuses (returns an Error, never reads out of bounds): a payload shorter than its
 // fields (Truncated), an array length above its maximum (ArrayTooLong, including a tail array with
@@ -122,8 +122,8 @@ template <std::size_t N>
 template <class T>
 concept DsdlCodec = requires(BitWriter& w, BitReader& r, const T& c, T& m) {
     { T::kMaxBytes } -> std::convertible_to<std::size_t>;
-    { T::encodeFields(w, c, true) } -> std::same_as<Error>;
-    { T::decodeFields(r, m, true) } -> std::same_as<Error>;
+    { T::template encodeFields<true>(w, c) } -> std::same_as<Error>;
+    { T::template decodeFields<true>(r, m) } -> std::same_as<Error>;
 };
 
 /// Serialises `value` as a top-level payload (tail array optimisation on its last field) into
@@ -131,7 +131,7 @@ concept DsdlCodec = requires(BitWriter& w, BitReader& r, const T& c, T& m) {
 template <DsdlCodec T>
 [[nodiscard]] constexpr EncodeResult encode(const T& value, std::span<std::uint8_t> out) noexcept {
     BitWriter w(out);
-    const Error e = T::encodeFields(w, value, true);
+    const Error e = T::template encodeFields<true>(w, value);
     if (e != Error::None) {
         return {e, 0};
     }
@@ -146,7 +146,7 @@ template <DsdlCodec T>
 template <DsdlCodec T>
 [[nodiscard]] constexpr Error decode(std::span<const std::uint8_t> payload, T& out) noexcept {
     BitReader r(payload);
-    const Error e = T::decodeFields(r, out, true);
+    const Error e = T::template decodeFields<true>(r, out);
     if (!r.ok()) {
         return Error::Truncated;
     }
