@@ -1,8 +1,9 @@
 // libFuzzer harness: selector byte + payload -> the DroneCAN payload decoders (fsmc/dronecan/
 // types.hpp, generated from dsdl/ by tools/dsdl_codegen.py). The selector (modulo the number of
 // payload types) picks the type, in the order of FSMC_DRONECAN_PAYLOAD_TYPES (dsdl/types.txt's:
-// 0 NodeStatus ... 12 safety.ArmingStatus, 13 fsmc.AttitudeTarget); the rest is the payload. Any input must decode without reading out of bounds (ASan) or
-// undefined behaviour (UBSan). An accepted payload must re-encode to exactly as many bytes as it
+// 0 NodeStatus ... 12 safety.ArmingStatus, 13 fsmc.AttitudeTarget, then any type appended); the
+// rest is the payload. Any input must decode without reading out of bounds (ASan) or undefined
+// behaviour (UBSan). An accepted payload must re-encode to exactly as many bytes as it
 // had (decode refuses trailing bytes, and a decoded value always fits its fields), the re-encoded
 // payload must decode again, and encoding is then idempotent (the bytes may differ from the input
 // only in void and padding bits and in NaN payloads, which the first round normalises).
