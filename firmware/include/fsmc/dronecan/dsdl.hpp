@@ -34,8 +34,8 @@
 //
 // Reading past the end. DSDL v0 defines no implicit zero extension (that is a Cyphal v1 rule):
 // a payload shorter than its fixed fields is malformed. A read that needs bits beyond the end
-// reads nothing, returns 0 and latches `overrun()`; the type decoders (types.hpp) then refuse the
-// payload (Error::Truncated). Nothing is ever read or written outside the buffer.
+// reads nothing, returns 0 and latches `overrun()`; codec.hpp's decode then refuses the payload
+// (Error::Truncated). Nothing is ever read or written outside the buffer.
 //
 // Firmware rules: header-only, constexpr, noexcept, no heap, no exceptions, no RTTI.
 #pragma once
