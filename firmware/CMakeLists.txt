@@ -40,7 +40,9 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no linker script ${FSMC_LINKER_SCRIPT}")
   endif()
   option(FSMC_SEMIHOSTING "Print FSMC-READY/FSMC-STATS through semihosting (QEMU, a debugger); OFF for flight" ON)
-  # fsmc-fw-<numeric>: the fsmc protocol; fsmc-fw-dronecan-<numeric>: the DroneCAN node (FSMC_FW_DRONECAN=1).
+  # fsmc-fw-<numeric>: the fsmc protocol; fsmc-fw-dronecan-<numeric>: the DroneCAN node. Each image's
+  # protocol is one header, board/protocols/<protocol>.hpp (FSMC_BOARD_PROTOCOL), as its board is
+  # boards/<board>.hpp: main.cpp names neither.
   option(FSMC_BOARD_UID "DroneCAN images: read the STM32's 96-bit UID for GetNodeInfo (a real board; QEMU faults on it)" OFF)
   set(FSMC_BOARD_TRAITS ${CMAKE_CURRENT_SOURCE_DIR}/board/boards/${FSMC_BOARD}.hpp)
   if(NOT EXISTS ${FSMC_BOARD_TRAITS})
@@ -48,15 +50,23 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   endif()
   # The images the preset asks for (the STM32F205 builds the two fsmc-protocol ones).
   set(FSMC_FW_VARIANTS "float;q16;dronecan-float;dronecan-q16" CACHE STRING "Firmware images to build")
+  # fsmc_board_protocol(VARIANT OUT): the protocol header of an image variant ("dronecan-q16": dronecan).
+  function(fsmc_board_protocol variant out)
+    set(protocol fsmc)
+    if(variant MATCHES "^dronecan-")
+      set(protocol dronecan)
+    endif()
+    set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/protocols/${protocol}.hpp PARENT_SCOPE)
+  endfunction()
   foreach(variant ${FSMC_FW_VARIANTS})
     string(REGEX REPLACE "^dronecan-" "" numeric ${variant})
+    fsmc_board_protocol(${variant} protocol_header)
     set(image fsmc-fw-${variant})
     add_executable(${image} board/startup.cpp board/main.cpp)
     set_target_properties(${image} PROPERTIES SUFFIX ".elf")
     target_link_libraries(${image} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
     target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<BOOL:${FSMC_SEMIHOSTING}>
-                               FSMC_FW_Q16=$<STREQUAL:${numeric},q16>
-                               FSMC_FW_DRONECAN=$<STREQUAL:${variant},dronecan-${numeric}>
+                               FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_PROTOCOL="${protocol_header}"
                                FSMC_BOARD_UID=$<BOOL:${FSMC_BOARD_UID}> FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
     target_compile_options(${image} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS}
                            -Wno-psabi -fstack-usage -O2)
@@ -73,10 +83,11 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   if("dronecan-q16" IN_LIST FSMC_FW_VARIANTS)
     foreach(check dronecan-q16 float)  # the DroneCAN node (Q16) and the fsmc node (float)
       set(target fsmc-fw-other-console-check-${check})
+      fsmc_board_protocol(${check} protocol_header)
       add_library(${target} OBJECT board/main.cpp)
       target_link_libraries(${target} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
       target_compile_definitions(${target} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>>
-                                 FSMC_FW_Q16=$<STREQUAL:${check},dronecan-q16> FSMC_FW_DRONECAN=$<STREQUAL:${check},dronecan-q16>
+                                 FSMC_FW_Q16=$<STREQUAL:${check},dronecan-q16> FSMC_BOARD_PROTOCOL="${protocol_header}"
                                  FSMC_BOARD_UID=0 FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
       target_compile_options(${target} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
     endforeach()

@@ -2,7 +2,8 @@
 // scenario and the choices of docs/design-choices.md, the same struct the host programs read from
 // config.json), armed at start (the processor-in-the-loop run flies from t = 0), and what only
 // the board has: its watchdog. Change a parameter here, or in FcConfig's defaults for every
-// program at once.
+// program at once. A protocol's images may fly it at their protocol's rate
+// (protocols/<protocol>.hpp: DroneCAN's node::kDronecanPeriodS).
 #pragma once
 
 #include "fsmc/node/fc_config.hpp"
@@ -12,15 +13,6 @@ namespace fsmc::board {
 inline constexpr node::FcConfig kFcConfig = [] {
     node::FcConfig c;
     c.armAtStart = true;
-    return c;
-}();
-
-/// The DroneCAN image's configuration (FSMC_FW_DRONECAN=1): kFcConfig at DroneCAN's 500 Hz
-/// (dt = 2 ms, docs/dronecan.md: ahrs.Solution at 1 kHz would load the bus to 76 %), as the host's
-/// `--protocol dronecan` sets it.
-inline constexpr node::FcConfig kDronecanFcConfig = [] {
-    node::FcConfig c = kFcConfig;
-    c.controller.dt = 0.002;
     return c;
 }();
 

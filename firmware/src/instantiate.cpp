@@ -12,6 +12,7 @@
 #include "fsmc/node/dronecan_fc_node.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/fc_node_concept.hpp"
 
 namespace fsmc::control {
 template class SlidingModeController<float, FuzzyBound<float>>;
@@ -125,4 +126,9 @@ namespace fsmc::node {
 template class DronecanFcNode<control::FuzzySmc<float>>;
 template class DronecanFcNode<control::FuzzySmc<fixed::Q16>>;
 template class DronecanFcNode<control::CascadedPid<fixed::Q16>>;
+// Both nodes are one interface to the runners, the programs and the board.
+static_assert(FlightControllerNode<FcNode<control::FuzzySmc<float>>>);
+static_assert(FlightControllerNode<FcNode<control::CascadedPid<fixed::Q16>>>);
+static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<float>>>);
+static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<fixed::Q16>>>);
 }  // namespace fsmc::node

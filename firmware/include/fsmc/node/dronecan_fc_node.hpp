@@ -39,6 +39,13 @@
 
 namespace fsmc::node {
 
+/// DroneCAN's control period [s]: 500 Hz. ahrs.Solution is 29 bytes, five frames: at the paper's
+/// 1 kHz it alone would load a 1 Mbit/s bus to 76 % in the worst case; at 500 Hz everything the
+/// flight controller, the vehicle and a tool send stays below 60 % (docs/dronecan.md, "Rates and
+/// bus load"). The rate is stated here once: the board's DroneCAN images
+/// (firmware/board/protocols/dronecan.hpp) and the host's DroneCAN profile take it from here.
+inline constexpr double kDronecanPeriodS = 0.002;
+
 /// What the node's parameter services ask of the platform.
 class ParamHooks {
 public:
@@ -206,6 +213,8 @@ public:
     [[nodiscard]] FcMode mode() const noexcept { return mode_; }
     [[nodiscard]] const FcConfig& config() const noexcept { return cfg_; }
     [[nodiscard]] const DronecanFcCounters& counters() const noexcept { return counters_; }
+    /// ahrs.Solution transfers taken as samples so far.
+    [[nodiscard]] std::uint64_t samples() const noexcept { return counters_.samples; }
     [[nodiscard]] const dronecan::RxCounters& rxCounters() const noexcept { return io_.rxCounters(); }
     [[nodiscard]] const dronecan::TxCounters& txCounters() const noexcept { return io_.txCounters(); }
     [[nodiscard]] const loop::AttitudeLoop<Controller>& loop() const noexcept { return loop_; }

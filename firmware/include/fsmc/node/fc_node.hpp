@@ -215,6 +215,8 @@ public:
 
     [[nodiscard]] FcMode mode() const noexcept { return mode_; }
     [[nodiscard]] const FcNodeCounters& counters() const noexcept { return counters_; }
+    /// Complete sensor samples (ATTITUDE + RATES pairs) taken so far.
+    [[nodiscard]] std::uint64_t samples() const noexcept { return counters_.samples; }
     [[nodiscard]] const loop::AttitudeLoop<Controller>& loop() const noexcept { return loop_; }
     [[nodiscard]] const can::E2eCounters& attitudeE2e() const noexcept { return attitudeRx_.counters(); }
     [[nodiscard]] const can::E2eCounters& ratesE2e() const noexcept { return ratesRx_.counters(); }

@@ -1,0 +1,73 @@
+// What the board's superloop (main.cpp) and the protocol headers (protocols/<protocol>.hpp) share:
+// the loop's tick clock, cycle statistics, the painted stack and its high-water mark, and the
+// text helpers of the FSMC-STATS line. Included by main.cpp's one translation unit only, so its
+// contents have internal linkage there, as if written in main.cpp.
+#pragma once
+
+#include "fsmc/hal/clock.hpp"
+
+#include <cstdint>
+
+extern "C" std::uint32_t _sstack, _estack;
+
+namespace fsmc::board {
+namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
+
+/// The loop's clock: one control period per tick (the board runs lock-step on the sensor).
+class TickClock final : public hal::Clock {
+public:
+    [[nodiscard]] std::uint64_t nowMicros() const noexcept override { return now_; }
+    void advance(std::uint64_t us) noexcept { now_ += us; }
+
+private:
+    std::uint64_t now_ = 0;
+};
+
+struct CycleStats {
+    std::uint64_t n = 0, sum = 0;
+    std::uint32_t min = 0xFFFFFFFFu, max = 0;
+    void add(std::uint32_t c) noexcept {
+        ++n;
+        sum += c;
+        if (c < min) min = c;
+        if (c > max) max = c;
+    }
+};
+
+constexpr std::uint32_t kStackPaint = 0xA5A5A5A5u;
+
+/// Fill the unused part of the stack with a pattern (from its bottom to just below the caller's
+/// frame), so its high-water mark can be read at the end. Call it from appMain itself: it paints
+/// up to its own frame.
+[[gnu::noinline]] void paintStack() noexcept {
+    std::uint32_t* p = &_sstack;
+    std::uint32_t* const limit = reinterpret_cast<std::uint32_t*>(__builtin_frame_address(0)) - 64;
+    while (p < limit) *p++ = kStackPaint;
+}
+
+#if FSMC_SEMIHOSTING  // the FSMC-STATS line's helpers (a flight build has no console)
+std::uint32_t stackHighWater() noexcept {
+    const std::uint32_t* p = &_sstack;
+    while (p < &_estack && *p == kStackPaint) ++p;
+    return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(&_estack) - reinterpret_cast<std::uintptr_t>(p));
+}
+
+/// Decimal text of an unsigned value into `out` (no printf on the board).
+char* appendUint(char* out, std::uint64_t v) noexcept {
+    char tmp[24];
+    int n = 0;
+    do {
+        tmp[n++] = static_cast<char>('0' + v % 10);
+        v /= 10;
+    } while (v != 0);
+    while (n > 0) *out++ = tmp[--n];
+    return out;
+}
+char* appendText(char* out, const char* s) noexcept {
+    while (*s != '\0') *out++ = *s++;
+    return out;
+}
+#endif
+
+}  // namespace
+}  // namespace fsmc::board

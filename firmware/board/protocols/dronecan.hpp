@@ -1,0 +1,229 @@
+// The DroneCAN images (fsmc-fw-dronecan-float, fsmc-fw-dronecan-q16): the flight controller as a
+// DroneCAN (UAVCAN v0) node, node::DronecanFcNode, on the same SLCAN line (extended frames, 'T'
+// records), at DroneCAN's 500 Hz (node::kDronecanPeriodS), one tick per ahrs.Solution. What
+// main.cpp needs of a protocol: the compiled-in configuration, the node it composes (a
+// node::FlightControllerNode), and what FSMC-READY and FSMC-STATS add (with FSMC_SEMIHOSTING, the
+// node probe below). CMake picks this header for the images named dronecan-* (FSMC_BOARD_PROTOCOL).
+#pragma once
+
+#include "../board_config.hpp"
+#include "../board_support.hpp"
+
+#include "fsmc/control/controller_config.hpp"
+#include "fsmc/control/mixer.hpp"
+#include "fsmc/dronecan/transport.hpp"
+#include "fsmc/hal/can.hpp"
+#include "fsmc/hal/clock.hpp"
+#include "fsmc/hal/stm32f4/board.hpp"
+#include "fsmc/hal/stm32f4/systick.hpp"
+#include "fsmc/node/dronecan_fc_node.hpp"
+#include "fsmc/node/fc_config.hpp"
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+/// FSMC-READY's words after the numeric ("FSMC-READY q16 dronecan").
+#define FSMC_FW_PROTOCOL_WORDS " dronecan"
+
+namespace fsmc::board::protocol {
+namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
+
+/// The compiled-in configuration: board::kFcConfig at DroneCAN's rate (dt = 2 ms: the bus-load
+/// rule of node::kDronecanPeriodS), as the host's DroneCAN profile flies it.
+constexpr node::FcConfig kFcConfig = [] {
+    node::FcConfig c = board::kFcConfig;
+    c.controller.dt = node::kDronecanPeriodS;
+    return c;
+}();
+
+template <class Controller>
+using FcNode = node::DronecanFcNode<Controller>;
+
+/// The node's unique ID for GetNodeInfo: the STM32F4's 96-bit device UID (RM0090 39.1, at
+/// 0x1FFF7A10), 12 bytes, padded with zeros to DroneCAN's 16. Only with FSMC_BOARD_UID=1 (CMake
+/// option FSMC_BOARD_UID): QEMU's netduinoplus2 maps nothing there, the read is a bus fault and
+/// the core locks up, so the images for QEMU report zeros.
+node::NodeIdentity boardIdentity() noexcept {
+    node::NodeIdentity id;
+#if FSMC_BOARD_UID
+    const volatile std::uint8_t* uid = reinterpret_cast<const volatile std::uint8_t*>(0x1FFF7A10u);
+    for (std::size_t i = 0; i < 12; ++i) id.uniqueId[i] = uid[i];
+#endif
+    return id;
+}
+
+/// The flight node on `bus` (built in place: `static FcNode<C> fc = makeNode(...)`), from
+/// kFcConfig (the node derives its settings itself). The board has no parameter storage: SAVE and
+/// ERASE answer ok = false (docs/dronecan.md).
+template <class Controller>
+FcNode<Controller> makeNode(const node::FcNodeConfig& /*settings*/, hal::CanBus& bus, const hal::Clock& clock,
+                            Controller& ctl) noexcept {
+    static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
+    static const node::NodeIdentity identity = boardIdentity();
+    return FcNode<Controller>(kFcConfig, bus, clock, ctl, hooks, identity);
+}
+
+/// Right before the measured tick: nothing (the fsmc images need a scheduling barrier there).
+inline void beforeMeasuredTick() noexcept {}
+
+/// The FSMC-STATS line's size (the node probe's figures make it longer).
+constexpr std::size_t kStatsLineBytes = 640;
+
+#if FSMC_SEMIHOSTING
+namespace st = fsmc::hal::stm32f4;
+
+/// The node probe's bus: frames push()ed are received in order; what the node sends is counted
+/// and dropped (the link's cost is not the node's).
+class RamBus final : public hal::CanBus {
+public:
+    bool push(const hal::CanFrame& f) noexcept {
+        if (n_ == q_.size()) return false;
+        q_[(head_ + n_++) % q_.size()] = f;
+        return true;
+    }
+    hal::IoResult send(const hal::CanFrame&) noexcept override {
+        ++counters_.txFrames;
+        return hal::IoResult::Done;
+    }
+    hal::IoResult receive(hal::CanFrame& f) noexcept override {
+        if (n_ == 0) return hal::IoResult::WouldBlock;
+        f = q_[head_];
+        head_ = (head_ + 1) % q_.size();
+        --n_;
+        ++counters_.rxFrames;
+        return hal::IoResult::Done;
+    }
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return counters_; }
+
+private:
+    std::array<hal::CanFrame, 8> q_{};
+    std::size_t head_ = 0, n_ = 0;
+    hal::BusCounters counters_{};
+};
+
+struct NodeProbe {
+    CycleStats rx, tick, mix;
+    std::uint64_t samples = 0, framesSent = 0;
+};
+
+/// The probe's ahrs.Solution from node 20 (the vehicle's AHRS), framed at compile time (the
+/// encoder is the vehicle's, not the FC's: it stays out of the image). 20 deg roll, -10 deg pitch,
+/// 5 deg yaw, rates (0.1, -0.2, 0.3) rad/s; five frames.
+constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
+    dronecan::AhrsSolution s{};
+    s.orientation_xyzw = {0.1736f, -0.0749f, 0.0580f, 0.9801f};
+    s.angular_velocity = {0.1f, -0.2f, 0.3f};
+    dronecan::Payload<dronecan::AhrsSolution> p;
+    (void)dronecan::encode(s, p);
+    dronecan::TxTransfer t{};
+    t.dataTypeId = dronecan::AhrsSolution::kDataTypeId;
+    t.signature = dronecan::AhrsSolution::kSignature;
+    t.source = 20;
+    t.payload = p.view();
+    std::array<hal::CanFrame, 5> frames{};
+    (void)dronecan::encodeTransfer(t, frames);
+    return frames;
+}();
+
+/// The DroneCAN node's own cost, without the SLCAN link (the in-flight tick figure includes the
+/// link's text and UART writes, and the receive is spread over the polls that read the UART): a
+/// second DronecanFcNode with motors configured (the mixer and esc.RawCommand every tick,
+/// ArrayCommand at 100 Hz, NodeStatus once a second) on a RAM bus, 600 ticks (1.2 s) of
+/// ahrs.Solution transfers (kProbeSolution, five frames, a new transfer ID each).
+///   rx:   poll() for one ahrs.Solution: reassembly with the transfer CRC, the DSDL decode
+///         (float16), the quaternion to Euler angles, the sample handed to the loop;
+///   tick: tick(): the law, the mixer, the commands encoded and framed, NodeStatus when due;
+///   mix:  Mixer::mix() alone, on 200 moment vectors.
+/// It runs before the flight; the stack is painted again after it. gnu::cold keeps
+/// its own body small; poll(), tick() and mix() stay the out-of-line functions the flight calls.
+template <class Controller>
+[[gnu::noinline, gnu::cold]] NodeProbe probeDronecanNode() noexcept {
+    using Scalar = typename Controller::Scalar;
+    NodeProbe r;
+    node::FcConfig cfg = kFcConfig;
+    cfg.motors = true;
+    // Static, not on the stack: the node is 3.5 KB, and with appMain's frame and the receive path
+    // below it the stack would come within 0.5 KB of its 8 KB.
+    static RamBus bus;
+    static TickClock clock;
+    static Controller ctl = control::makeController<Controller>(cfg.controller);
+    static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
+    static node::DronecanFcNode<Controller> fc(cfg, bus, clock, ctl, hooks);
+    const auto periodUs = static_cast<std::uint32_t>(node::fcNodeConfig(cfg).periodNs / 1000u);
+    for (std::uint32_t k = 0; k < 600; ++k) {
+        for (hal::CanFrame f : kProbeSolution) {  // the transfer ID in the tail byte, as the vehicle counts
+            f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (k & 0x1Fu));
+            (void)bus.push(f);
+        }
+        const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+        r.samples += fc.poll();
+        const std::uint32_t t1 = st::sysTickNow(st::sysTick());
+        fc.tick();
+        const std::uint32_t t2 = st::sysTickNow(st::sysTick());
+        r.rx.add(st::elapsedTicks(t0, t1));
+        r.tick.add(st::elapsedTicks(t1, t2));
+        clock.advance(periodUs);
+    }
+    r.framesSent = bus.counters().txFrames;
+    control::Mixer<Scalar> mixer = control::makeMixer<Scalar>(cfg.mixer);
+    for (int k = 0; k < 200; ++k) {
+        const math::Vec3<Scalar> m = control::toVec3<Scalar>({0.001 * k, -0.002 * k, 0.0005 * k});
+        const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+        const auto& o = mixer.mix(m);
+        const std::uint32_t t1 = st::sysTickNow(st::sysTick());
+        asm volatile("" ::"r"(&o) : "memory");
+        r.mix.add(st::elapsedTicks(t0, t1));
+    }
+    return r;
+}
+
+/// What this protocol adds to FSMC-STATS: the node's samples and transfer CRC errors, and the
+/// node probe's figures (pil.instructions reads them).
+struct Stats {
+    NodeProbe node{};
+    std::uint32_t stackBytes = 0;  ///< the probe's stack high-water mark
+
+    /// The node probe, before the flight; true: the stack must be painted again after it (the
+    /// flight's high-water mark is its own).
+    template <class Controller>
+    bool probe() noexcept {
+        node = probeDronecanNode<Controller>();
+        stackBytes = stackHighWater();
+        return true;
+    }
+
+    template <class Node>
+    char* append(char* p, const Node& fc) const noexcept {
+        p = appendText(p, " protocol=dronecan samples=");
+        p = appendUint(p, fc.counters().samples);
+        p = appendText(p, " crc_mismatches=");
+        p = appendUint(p, fc.rxCounters().crcMismatch);
+        const auto stat = [&](const char* name, const CycleStats& c) noexcept {
+            p = appendText(p, name);
+            p = appendText(p, "_cycles_mean=");
+            p = appendUint(p, c.n ? c.sum / c.n : 0);
+            p = appendText(p, " ");
+            p = appendText(p, name);
+            p = appendText(p, "_cycles_max=");
+            p = appendUint(p, c.max);
+        };
+        p = appendText(p, " probe_samples=");
+        p = appendUint(p, node.samples);
+        p = appendText(p, " probe_frames_sent=");
+        p = appendUint(p, node.framesSent);
+        p = appendText(p, " ");
+        stat("probe_rx", node.rx);
+        p = appendText(p, " ");
+        stat("probe_tick", node.tick);
+        p = appendText(p, " ");
+        stat("mixer", node.mix);
+        p = appendText(p, " probe_stack_bytes=");
+        p = appendUint(p, stackBytes);
+        return p;
+    }
+};
+#endif
+
+}  // namespace
+}  // namespace fsmc::board::protocol

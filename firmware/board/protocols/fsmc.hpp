@@ -1,0 +1,63 @@
+// The fsmc-protocol images (fsmc-fw-float, fsmc-fw-q16): the flight controller as the project's
+// own CAN node (node::FcNode: ATTITUDE + RATES in, MOMENT_CMD out, docs/can-protocol.md) at the
+// paper's 1 kHz, one tick per sensor pair. What main.cpp needs of a protocol, and all it may know
+// of one: the compiled-in configuration, the node it composes (a node::FlightControllerNode),
+// and what FSMC-READY and FSMC-STATS add. CMake picks protocols/<protocol>.hpp for each image
+// (FSMC_BOARD_PROTOCOL), as the preset picks boards/<board>.hpp; protocols/dronecan.hpp is the
+// other one.
+#pragma once
+
+#include "../board_config.hpp"
+#include "../board_support.hpp"
+
+#include "fsmc/hal/can.hpp"
+#include "fsmc/hal/clock.hpp"
+#include "fsmc/node/fc_config.hpp"
+#include "fsmc/node/fc_node.hpp"
+
+#include <cstddef>
+
+/// FSMC-READY's words after the numeric: none ("FSMC-READY q16").
+#define FSMC_FW_PROTOCOL_WORDS ""
+
+namespace fsmc::board::protocol {
+namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
+
+/// The compiled-in configuration: board::kFcConfig as it is (1 kHz).
+constexpr const node::FcConfig& kFcConfig = board::kFcConfig;
+
+template <class Controller>
+using FcNode = node::FcNode<Controller>;
+
+/// The flight node on `bus` (built in place: `static FcNode<C> fc = makeNode(...)`) with the
+/// settings of kFcConfig (`settings`: node::fcNodeConfig(kFcConfig), which the superloop needs too).
+template <class Controller>
+FcNode<Controller> makeNode(const node::FcNodeConfig& settings, hal::CanBus& bus, const hal::Clock& clock,
+                            Controller& ctl) noexcept {
+    return FcNode<Controller>(settings, bus, clock, ctl);
+}
+
+/// Right before the measured tick. No instruction: a scheduling barrier. It keeps the call's
+/// set-up (this into r0) after the first SysTick read, inside the measured window, where GCC put
+/// it before the loop slept in WFI: the counts stay comparable with the recorded ones
+/// (pil.instructions, docs/dronecan.md). The DroneCAN images' GCC schedule needs none.
+inline void beforeMeasuredTick() noexcept { asm volatile(""); }
+
+/// The FSMC-STATS line's size.
+constexpr std::size_t kStatsLineBytes = 320;
+
+/// What this protocol adds to FSMC-STATS: nothing, and it measures nothing before the flight.
+struct Stats {
+    /// Measure before the flight; true when the stack must be painted again after it.
+    template <class Controller>
+    bool probe() noexcept {
+        return false;
+    }
+    template <class Node>
+    char* append(char* p, const Node& /*fc*/) const noexcept {
+        return p;
+    }
+};
+
+}  // namespace
+}  // namespace fsmc::board::protocol
