@@ -2,11 +2,13 @@
 #
 #   fsmc_sim_plant    core/    the simulated mini-UAV's physics: rigid-body plant (RK4), the
 #                              reproducible disturbance                              (Eigen)
-#   fsmc_sim_core     core/    the simulation: configuration and its field table, the vehicle
-#                              node, fault injection, the lock-step routine, the in-process
-#                              runners, metrics, the Monte Carlo batch     (+ firmware, host HAL)
-#   fsmc_sim_formats  formats/ file and text formats: config.json, trajectory.csv/summary.json,
-#                              candump logs, the frame decoder, setpoint schedules, the number
+#   fsmc_sim_core     core/    the simulation: configuration and its field table, the protocol
+#                              profiles, the vehicle node, fault injection, the lock-step
+#                              routine, the in-process runners, metrics, the Monte Carlo batch
+#                                                                          (+ firmware, host HAL)
+#   fsmc_sim_formats  formats/ file and text formats: config.json (and its layers), trajectory.csv/
+#                              summary.json, candump logs, the frame decoders and fsmc-log's
+#                              decoder per protocol, setpoint schedules, the number
 #                              parser, the command-stream digest, fsmc-batch's files and the merge
 #                              of its slices                               (+ nlohmann_json, OpenSSL)
 #   fsmc_sim_cli      cli/     the command-line layer: the one error line, option checks, the
@@ -31,7 +33,10 @@ add_library(fsmc_sim_core STATIC
     core/src/fault_injection.cpp
     core/src/vehicle_node.cpp
     core/src/motor_model.cpp
+    core/src/bus_load.cpp
     core/src/dronecan_load.cpp
+    core/src/fsmc_profile.cpp
+    core/src/dronecan_profile.cpp
     core/src/sil_runner.cpp
     core/src/metrics.cpp
     core/src/batch.cpp)
@@ -49,6 +54,7 @@ add_library(fsmc_sim_formats STATIC
     formats/src/candump_log.cpp
     formats/src/frame_decoder.cpp
     formats/src/dronecan_decoder.cpp
+    formats/src/log_decoders.cpp
     formats/src/schedule.cpp
     formats/src/batch_outputs.cpp)
 target_include_directories(fsmc_sim_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/formats/include)
@@ -56,7 +62,7 @@ target_link_libraries(fsmc_sim_formats PUBLIC fsmc_sim_core nlohmann_json::nlohm
 target_compile_options(fsmc_sim_formats PRIVATE ${FSMC_HOST_WARNINGS})
 
 add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp cli/src/dronecan_tool.cpp
-    cli/src/node_link.cpp)
+    cli/src/send_tools.cpp cli/src/node_link.cpp)
 target_include_directories(fsmc_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/include)
 target_link_libraries(fsmc_sim_cli PUBLIC fsmc_sim_formats fsmc_hal_linux CLI11::CLI11)
 target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})

@@ -21,6 +21,7 @@ fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_
 fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_cascaded_pid test_cascaded_pid.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_config test_config.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_profiles test_profiles.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_scenarios test_scenarios.cpp LIBS fsmc_sim_formats)
 
 # Benchmarks (not tests: run them with tools/bench; FSMC_BUILD_BENCHMARKS=OFF leaves them out).
@@ -149,5 +150,7 @@ fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware
 # The paper's scenario with the FC and the vehicle as DroneCAN nodes, in one process.
 fsmc_add_test(test_dronecan_sil test_dronecan_sil.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.dronecan_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_tools.sh ${CMAKE_BINARY_DIR}/bin)
+# The protocol profile's defaults and refusals on the command line (fsmc-sil, fsmc-plant, fsmc-fc, fsmc-pil).
+add_test(NAME cli.protocol_profile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/protocol_profile.sh ${CMAKE_BINARY_DIR}/bin)
 # fsmc-log --protocol dronecan on a candump file of the vectors: promiscuous reassembly, a row per field, refusals by reason.
 add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_log.sh ${CMAKE_BINARY_DIR}/bin)

@@ -7,6 +7,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
 #include "../firmware/board/board_config.hpp"
@@ -206,18 +207,19 @@ TEST(ConfigTable, EveryFieldIsReadWrittenAndKeptWhereItBelongs) {
     for (const ConfigField& f : configFields()) {
         json patch = patchOf(f.key, otherValue(f));
         if (f.key.rfind("faults.", 0) == 0) patch["transport"] = "can";
-        if (f.key == "protocol") {  // DroneCAN needs the CAN transport and a bus it fits on
-            patch["transport"] = "can";
-            patch["dt"] = 0.002;
-        }
         SilConfig c;
         ASSERT_NO_THROW(c = fromJson(patch)) << f.key << ": " << patch.dump();
         const json out = toJson(c);
         EXPECT_EQ(atKey(out, f.key), otherValue(f)) << f.key;
         EXPECT_NE(atKey(out, f.key), atKey(defaults, f.key)) << f.key << ": the test value must differ";
-        // Only that key (and the transport) changed.
+        // Only that key changed (and the transport the faults need, and the keys the protocol's
+        // profile gives a default: DroneCAN's transport, dt and substeps).
+        std::set<std::string_view> alsoChanged{"transport"};
+        if (f.key == "protocol") {
+            for (const ProfileDefault& d : DronecanProfile::kDefaults) alsoChanged.insert(d.key);
+        }
         for (const ConfigField& g : configFields()) {
-            if (g.key == f.key || g.key == "transport" || (f.key == "protocol" && g.key == "dt")) continue;
+            if (g.key == f.key || alsoChanged.count(g.key) != 0) continue;
             EXPECT_EQ(atKey(out, g.key), atKey(defaults, g.key)) << f.key << " changed " << g.key;
         }
         EXPECT_EQ(toJson(fromJson(out)), out) << f.key;
@@ -240,10 +242,6 @@ TEST(ConfigTable, EachIntervalIsCheckedAtItsEndsWithTheKeyNamed) {
         auto check = [&](double v, bool ok) {
             json patch = patchOf(f.key, value(v));
             if (f.key.rfind("faults.", 0) == 0) patch["transport"] = "can";
-        if (f.key == "protocol") {  // DroneCAN needs the CAN transport and a bus it fits on
-            patch["transport"] = "can";
-            patch["dt"] = 0.002;
-        }
             if (f.key == "dt") patch["telemetry_hz"] = 0;  // at 10 Hz (dt 0.1) the 100 Hz default is too fast
             const std::string e = errorOf(patch);
             if (ok) {

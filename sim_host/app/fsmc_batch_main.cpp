@@ -95,9 +95,12 @@ int main(int argc, char** argv) {
         } else {
             std::optional<std::pair<std::size_t, std::size_t>> shard;
             if (!shardText.empty()) shard = parseShard(shardText);
-            fsmc::sim::SilConfig base = fsmc::sim::defaultConfig();
-            if (!configPath.empty()) base = fsmc::sim::loadConfigFile(configPath, base);
-            fsmc::sim::validate(base);
+            fsmc::sim::ConfigLayers layers;
+            if (!configPath.empty()) layers.addFile(configPath);
+            // The keys the file does not set take the protocol profile's defaults, said first.
+            const fsmc::sim::SilConfig base = layers.resolve();
+            const std::string profileNote = fsmc::sim::profileDefaultsLine(base.protocol, layers.profileDefaults());
+            if (!quiet && !profileNote.empty()) std::printf("fsmc-batch: %s\n", profileNote.c_str());
             if (base.numeric == fsmc::sim::Numeric::Q16) threads = 1;  // Q16's overflow flag is one global: one thread
             std::vector<std::optional<double>> noiseGrid(noise.begin(), noise.end());
             if (noNoise) noiseGrid.emplace_back(std::nullopt);

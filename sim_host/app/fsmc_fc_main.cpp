@@ -1,22 +1,22 @@
 // fsmc-fc: the firmware attitude loop on the host HAL, talking only CAN. It takes ATTITUDE and
 // RATES from the vehicle, SETPOINT and ARM_CMD from tools, and sends MOMENT_CMD, FC_STATUS,
-// FC_E2E and telemetry.
+// FC_E2E and telemetry; with --protocol dronecan it is the DroneCAN node instead (the protocol's
+// profile gives the node, its filters and its defaults: protocol_profile.hpp).
 //
 //   fsmc-fc --can vcan0 --arm                         lock-step: one tick per sensor sample
 //   fsmc-fc --can vcan0 --arm --mode realtime --duration 10     paced at 1 kHz
 //   fsmc-fc --slcan /tmp/fsmc-pty --arm --mode realtime --tick-on arrival --rt-priority 80 --lock-memory
 //                                       ticks on each sample's arrival, with a deadline, under SCHED_FIFO
-#include "fsmc/can/protocol.hpp"
-#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/hal/linux/monotonic_clock.hpp"
 #include "fsmc/node/fc_config.hpp"
-#include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/fc_node_concept.hpp"
 #include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/node_link.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
 
@@ -93,7 +93,7 @@ void printJitter(const RunOptions& ro, const fsmc::hal::linux_can::JitterStats& 
 /// ticks every period and notes overruns; realtime on arrival ticks as soon as a sample is complete
 /// or, when none came, at the deadline. `afterFresh()` runs after each tick on a fresh sample.
 /// Returns the realtime modes' period jitter.
-template <class Node, class AfterFresh>
+template <fsmc::node::FlightControllerNode Node, class AfterFresh>
 fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t periodNs, fsmc::sim::NodeLink& link,
                                             Node& node, AfterFresh&& afterFresh) {
     using fsmc::hal::linux_can::RtPacer;
@@ -169,27 +169,26 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
     return jit;
 }
 
-template <class Controller>
-int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc, fsmc::sim::NodeLink& link, Controller& ctl) {
-    fsmc::hal::linux_can::MonotonicClock clock;
-    fsmc::node::FcNode<Controller> node(nc, link.bus(), clock, ctl);
-    std::vector<double> latencyUs;
-    latencyUs.reserve(1 << 16);
-    const fsmc::hal::linux_can::JitterStats jit = driveNode(ro, nc.periodNs, link, node, [&] {
-        const std::uint64_t stamp = node.lastSampleStampUs();
-        if (stamp != 0) latencyUs.push_back(static_cast<double>(fsmc::hal::linux_can::realtimeMicros() - stamp));
-    });
+// ---- what fsmc-fc reports of its node: one overload per node type (their own counters differ:
+// the fsmc node's end-to-end checks per frame and its sensor-to-command latency; the DroneCAN
+// node's transport and services). Everything else is the same for every protocol (runNode).
 
-    const fsmc::hal::linux_can::JitterStats lat = fsmc::hal::linux_can::summariseLateness(latencyUs, 1e9);
+/// The fsmc node: the sensor-to-command latency of each fresh sample (its stamp is the frame's
+/// receive time on the realtime clock).
+template <class Controller>
+void noteFreshSample(const fsmc::node::FcNode<Controller>& node, std::vector<double>& latencyUs) {
+    const std::uint64_t stamp = node.lastSampleStampUs();
+    if (stamp != 0) latencyUs.push_back(static_cast<double>(fsmc::hal::linux_can::realtimeMicros() - stamp));
+}
+/// The DroneCAN node stamps a sample with its own clock at the poll that completed it: no latency.
+template <class Controller>
+void noteFreshSample(const fsmc::node::DronecanFcNode<Controller>&, std::vector<double>&) {}
+
+template <class Controller>
+void nodeJson(nlohmann::json& j, const fsmc::node::FcNode<Controller>& node, const fsmc::sim::SilConfig& /*cfg*/,
+              const fsmc::hal::linux_can::JitterStats& lat, const fsmc::sim::NodeLink& link) {
     const auto& ls = node.loop().status();
     const auto& nc2 = node.counters();
-    nlohmann::json j;
-    j["mode"] = ro.mode;
-    j["ticks"] = ls.ticks;
-    j["samples"] = nc2.samples;
-    j["sensor_misses"] = ls.sensorMisses;
-    j["setpoints_accepted"] = nc2.setpointsAccepted;
-    j["setpoints_rejected"] = nc2.setpointsRejected;
     j["setpoints_rejected_by_reason"] = {{"non_finite", nc2.setpointsNonFinite},
                                          {"pitch_at_limit", nc2.setpointsPitchAtLimit},
                                          {"out_of_range", nc2.setpointsOutOfRange}};
@@ -197,48 +196,75 @@ int runNode(const RunOptions& ro, const fsmc::node::FcNodeConfig& nc, fsmc::sim:
     j["saturated_frames"] = ls.saturatedFrames;
     j["saturated_ticks_per_axis"] = ls.saturatedAxis;
     j["non_finite_ticks"] = ls.nonFiniteInputs + ls.nonFiniteOutputs;
-    j["arm_commands"] = nc2.armCommands;
-    j["armed"] = node.mode() == fsmc::node::FcMode::Armed;
     j["e2e"] = {{"attitude", e2eJson(node.attitudeE2e())}, {"rates", e2eJson(node.ratesE2e())},
                 {"setpoint", e2eJson(node.setpointE2e())}, {"arm", e2eJson(node.armE2e())}};
     j["sensor_to_command_latency"] = statsJson(lat);
     j["sensor_to_command_latency"].erase("deadline_misses");
     j["sensor_to_command_latency"]["measure"] =
         "from the sample's receive stamp (SocketCAN: the kernel's; SLCAN: when its line was parsed) to after MOMENT_CMD was sent";
-    timingJson(j, ro, jit, link);
     const auto& bc = link.counters();
     j["socket"] = {{"tx_frames", bc.txFrames}, {"tx_would_block", bc.txWouldBlock},
                    {"rx_frames", bc.rxFrames}, {"rx_overflows", bc.rxOverflows},
                    {"filtered_frames", link.filteredFrames()}};
-    const auto target = ctl.target();
-    j["target"] = {static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2))};
-    if (!ro.statsPath.empty()) {
-        std::ofstream f(ro.statsPath);
-        f << j.dump(2) << "\n";
-        if (!f) return fail("cannot write " + ro.statsPath);
-    }
-    if (!ro.quiet) {
-        std::printf("fsmc-fc: %s, %llu ticks, %llu samples, target %.4f %.4f %.4f, %s\n", ro.mode.c_str(),
-                    static_cast<unsigned long long>(ls.ticks), static_cast<unsigned long long>(nc2.samples),
-                    static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2)),
-                    node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
-        std::printf("  sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n", lat.p50Us, lat.p99Us,
-                    lat.maxUs);
-        printJitter(ro, jit);
-        const auto& a = node.attitudeE2e();
-        std::printf("  e2e attitude: ok %llu, repeated %llu, lost %llu, wrong sequence %llu, wrong crc %llu\n",
-                    static_cast<unsigned long long>(a.ok + a.initial), static_cast<unsigned long long>(a.repeated),
-                    static_cast<unsigned long long>(a.framesLost), static_cast<unsigned long long>(a.wrongSequence),
-                    static_cast<unsigned long long>(a.wrongCrc));
-    }
-    return 0;
 }
 
-/// Protocol dronecan: the DroneCAN FC node; SAVE writes the configuration to `paramsPath` (the
-/// next start with --params reads it).
 template <class Controller>
-int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::string& paramsPath,
-                    fsmc::sim::NodeLink& link, Controller& ctl) {
+void nodeJson(nlohmann::json& j, const fsmc::node::DronecanFcNode<Controller>& node, const fsmc::sim::SilConfig& cfg,
+              const fsmc::hal::linux_can::JitterStats& /*lat*/, const fsmc::sim::NodeLink& /*link*/) {
+    const auto& c = node.counters();
+    const auto& rx = node.rxCounters();
+    j["node_id"] = cfg.fc.dronecan.nodeId;
+    j["params"] = {{"reads", c.paramReads}, {"writes", c.paramWrites}, {"writes_refused", c.paramWritesRefused},
+                   {"unknown", c.paramUnknown}, {"opcodes", c.opcodes}};
+    j["node_info_requests"] = c.nodeInfoRequests;
+    j["restarts"] = c.restarts;
+    j["rx_frames"] = {{"accepted", rx.accepted},       {"not_for_us", rx.notForUs},   {"malformed", rx.malformed},
+                      {"unknown_type", rx.unknownType}, {"missing_start", rx.missingStart},
+                      {"bad_toggle", rx.badToggle},     {"wrong_transfer_id", rx.wrongTransferId},
+                      {"crc_mismatch", rx.crcMismatch}, {"overlong", rx.overlong},   {"no_slot", rx.noSlot}};
+    j["transfers_sent"] = node.txCounters().transfers;
+    j["lambda"] = node.config().controller.lambda;
+}
+
+template <class Controller>
+void printNode(const fsmc::node::FcNode<Controller>& node, const RunOptions& ro, const fsmc::sim::SilConfig& /*cfg*/,
+               const fsmc::hal::linux_can::JitterStats& jit, const fsmc::hal::linux_can::JitterStats& lat,
+               const fsmc::math::Vec3<typename Controller::Scalar>& target) {
+    const auto& ls = node.loop().status();
+    std::printf("fsmc-fc: %s, %llu ticks, %llu samples, target %.4f %.4f %.4f, %s\n", ro.mode.c_str(),
+                static_cast<unsigned long long>(ls.ticks), static_cast<unsigned long long>(node.samples()),
+                static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2)),
+                node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
+    std::printf("  sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n", lat.p50Us, lat.p99Us, lat.maxUs);
+    printJitter(ro, jit);
+    const auto& a = node.attitudeE2e();
+    std::printf("  e2e attitude: ok %llu, repeated %llu, lost %llu, wrong sequence %llu, wrong crc %llu\n",
+                static_cast<unsigned long long>(a.ok + a.initial), static_cast<unsigned long long>(a.repeated),
+                static_cast<unsigned long long>(a.framesLost), static_cast<unsigned long long>(a.wrongSequence),
+                static_cast<unsigned long long>(a.wrongCrc));
+}
+
+template <class Controller>
+void printNode(const fsmc::node::DronecanFcNode<Controller>& node, const RunOptions& ro, const fsmc::sim::SilConfig& cfg,
+               const fsmc::hal::linux_can::JitterStats& jit, const fsmc::hal::linux_can::JitterStats& /*lat*/,
+               const fsmc::math::Vec3<typename Controller::Scalar>& /*target*/) {
+    const auto& rx = node.rxCounters();
+    std::printf("fsmc-fc: DroneCAN node %u, %s, %llu ticks, %llu samples, %llu parameter writes, %s\n",
+                static_cast<unsigned>(cfg.fc.dronecan.nodeId), ro.mode.c_str(),
+                static_cast<unsigned long long>(node.loop().status().ticks), static_cast<unsigned long long>(node.samples()),
+                static_cast<unsigned long long>(node.counters().paramWrites),
+                node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
+    std::printf("  frames accepted %llu, refused %llu\n", static_cast<unsigned long long>(rx.accepted),
+                static_cast<unsigned long long>(rx.refused()));
+    printJitter(ro, jit);
+}
+
+/// The flight controller of `cfg` in the protocol of `Profile` on `link`, until driveNode stops;
+/// then its stats (--stats) and summary. A node with parameter services (DroneCAN's) writes SAVE's
+/// configuration to `paramsPath` (the next start with --params reads it).
+template <class Profile, class Controller>
+int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::string& paramsPath,
+            fsmc::sim::NodeLink& link, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -254,52 +280,35 @@ int runDronecanNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const
         return !paramsPath.empty() && (std::filesystem::remove(paramsPath, ec) || !ec);
     };
     fsmc::sim::SilParamHooks hooks(cfg, save, erase);
-    fsmc::node::DronecanFcNode<Controller> node(cfg.fc, link.bus(), clock, ctl, hooks,
-                                               fsmc::sim::hostIdentity(cfg.fc.dronecan.nodeId));
+    auto node = Profile::makeFcNode(cfg.fc, link.bus(), clock, ctl, hooks);
+    std::vector<double> latencyUs;
+    latencyUs.reserve(1 << 16);
+    const std::uint64_t periodNs = fsmc::node::fcNodeConfig(cfg.fc).periodNs;
     const fsmc::hal::linux_can::JitterStats jit =
-        driveNode(ro, static_cast<std::uint64_t>(std::llround(cfg.dt() * 1e9)), link, node, [] {});
+        driveNode(ro, periodNs, link, node, [&] { noteFreshSample(node, latencyUs); });
+
+    const fsmc::hal::linux_can::JitterStats lat = fsmc::hal::linux_can::summariseLateness(latencyUs, 1e9);
     const auto& ls = node.loop().status();
-    const auto& c = node.counters();
-    const auto& rx = node.rxCounters();
-    nlohmann::json j;
-    j["protocol"] = "dronecan";
-    j["mode"] = ro.mode;
-    j["node_id"] = cfg.fc.dronecan.nodeId;
-    j["ticks"] = ls.ticks;
-    j["samples"] = c.samples;
-    j["sensor_misses"] = ls.sensorMisses;
-    j["setpoints_accepted"] = c.setpointsAccepted;
-    j["setpoints_rejected"] = c.setpointsRejected;
-    j["params"] = {{"reads", c.paramReads}, {"writes", c.paramWrites}, {"writes_refused", c.paramWritesRefused},
-                   {"unknown", c.paramUnknown}, {"opcodes", c.opcodes}};
-    j["node_info_requests"] = c.nodeInfoRequests;
-    j["restarts"] = c.restarts;
-    j["arm_commands"] = c.armCommands;
-    j["armed"] = node.mode() == fsmc::node::FcMode::Armed;
-    j["rx_frames"] = {{"accepted", rx.accepted},       {"not_for_us", rx.notForUs},   {"malformed", rx.malformed},
-                      {"unknown_type", rx.unknownType}, {"missing_start", rx.missingStart},
-                      {"bad_toggle", rx.badToggle},     {"wrong_transfer_id", rx.wrongTransferId},
-                      {"crc_mismatch", rx.crcMismatch}, {"overlong", rx.overlong},   {"no_slot", rx.noSlot}};
-    j["transfers_sent"] = node.txCounters().transfers;
     const auto target = ctl.target();
+    nlohmann::json j;
+    j["protocol"] = Profile::kName;
+    j["mode"] = ro.mode;
+    j["ticks"] = ls.ticks;
+    j["samples"] = node.samples();
+    j["sensor_misses"] = ls.sensorMisses;
+    j["setpoints_accepted"] = node.counters().setpointsAccepted;
+    j["setpoints_rejected"] = node.counters().setpointsRejected;
+    j["arm_commands"] = node.counters().armCommands;
+    j["armed"] = node.mode() == fsmc::node::FcMode::Armed;
     j["target"] = {static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2))};
-    j["lambda"] = node.config().controller.lambda;
+    nodeJson(j, node, cfg, lat, link);
     timingJson(j, ro, jit, link);
     if (!ro.statsPath.empty()) {
         std::ofstream f(ro.statsPath);
         f << j.dump(2) << "\n";
         if (!f) return fail("cannot write " + ro.statsPath);
     }
-    if (!ro.quiet) {
-        std::printf("fsmc-fc: DroneCAN node %u, %s, %llu ticks, %llu samples, %llu parameter writes, %s\n",
-                    static_cast<unsigned>(cfg.fc.dronecan.nodeId), ro.mode.c_str(),
-                    static_cast<unsigned long long>(ls.ticks), static_cast<unsigned long long>(c.samples),
-                    static_cast<unsigned long long>(c.paramWrites),
-                    node.mode() == fsmc::node::FcMode::Armed ? "armed" : "disarmed");
-        std::printf("  frames accepted %llu, refused %llu\n", static_cast<unsigned long long>(rx.accepted),
-                    static_cast<unsigned long long>(rx.refused()));
-        printJitter(ro, jit);
-    }
+    if (!ro.quiet) printNode(node, ro, cfg, jit, lat, target);
     return 0;
 }
 
@@ -345,14 +354,17 @@ int main(int argc, char** argv) {
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
     if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
     try {
-        fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
-        if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) cfg = fsmc::sim::loadConfigFile(paramsPath, cfg);
-        nlohmann::json patch = fsmc::sim::protocolPatch(protocol);
+        fsmc::sim::ConfigLayers layers;
+        if (!configPath.empty()) layers.addFile(configPath);
+        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) layers.addFile(paramsPath);
+        nlohmann::json patch = nlohmann::json::object();
+        if (!protocol.empty()) patch["protocol"] = protocol;
         if (!controller.empty()) patch["controller"] = controller;
         if (!numeric.empty()) patch["numeric"] = numeric;
         patch["telemetry_hz"] = telemetryHz;
-        cfg = fsmc::sim::fromJson(patch, cfg);
+        // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
+        fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
+        const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
         if (!ro.statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
             std::error_code ec;
             const bool existed = std::filesystem::exists(ro.statsPath, ec);
@@ -367,16 +379,15 @@ int main(int argc, char** argv) {
         cfg.fc.statusHz = statusHz;
         cfg.fc.armAtStart = arm;
         fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
-        if (cfg.protocol == fsmc::sim::Protocol::Dronecan) {
-            fsmc::sim::NodeLink link(linkOpts, fsmc::dronecan::kDronecanFilters);
+        return fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
+            fsmc::sim::NodeLink link(linkOpts, Profile::kFcFilters);
             fsmc::sim::installStopHandlers();
-            return fsmc::sim::withController(
-                cfg, [&](auto& ctl) { return runDronecanNode(ro, cfg, paramsPath, link, ctl); });
-        }
-        const fsmc::node::FcNodeConfig nc = fsmc::node::fcNodeConfig(cfg.fc);
-        fsmc::sim::NodeLink link(linkOpts, fsmc::can::kFcNodeFilters);
-        fsmc::sim::installStopHandlers();
-        return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode(ro, nc, link, ctl); });
+            if (!ro.quiet && !profileNote.empty()) {
+                std::printf("fsmc-fc: %s\n", profileNote.c_str());
+                (void)std::fflush(stdout);
+            }
+            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, paramsPath, link, ctl); });
+        });
     } catch (const std::exception& e) {
         return fail(e.what());
     }

@@ -86,6 +86,7 @@ int main(int argc, char** argv) {
             line->finish();
         }
         if (!quiet) {
+            if (!r.profileNote.empty()) std::printf("fsmc-pil: %s\n", r.profileNote.c_str());
             std::printf("fsmc-pil: %s in QEMU%s, %lld steps in %.2f s wall (%.2f simulated s per wall s), "
                         "commands applied %llu, rejected %llu; firmware%s -> %s\n",
                         r.imageName.c_str(), o.icount ? (" -icount shift=" + std::to_string(*o.icount)).c_str() : "",

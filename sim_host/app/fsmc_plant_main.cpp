@@ -6,13 +6,12 @@
 //   fsmc-plant --can vcan0 --mode realtime --out DIR             paced at the loop rate
 //   fsmc-plant --slcan pty:/tmp/fsmc-pty --mode realtime --rt-priority 80 --lock-memory --out DIR
 //                          over a pseudo-terminal pair (fsmc-fc --slcan /tmp/fsmc-pty), under SCHED_FIFO
-#include "fsmc/can/protocol.hpp"
-#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/sim/bus_runner.hpp"
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/node_link.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
 #include "fsmc/sim/run_record.hpp"
@@ -32,7 +31,9 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace {
@@ -68,9 +69,10 @@ int main(int argc, char** argv) {
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-plant")) return *rc;
 
     try {
-        fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
-        if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
-        cfg = fsmc::sim::fromJson(scenario.patch(), cfg);
+        fsmc::sim::ConfigLayers layers;
+        if (!configPath.empty()) layers.addFile(configPath);
+        // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
+        const fsmc::sim::SilConfig cfg = layers.add(scenario.patch()).resolve();
         fsmc::sim::requireNoSetpoints(cfg, "by fsmc-plant");
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
         if (!statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
@@ -83,12 +85,23 @@ int main(int argc, char** argv) {
         }
         fsmc::sim::applyRealtimeOptions(rt);  // before the bus: a refusal is said at once
 
-        const bool dronecan = cfg.protocol == fsmc::sim::Protocol::Dronecan;
-        fsmc::sim::NodeLink link(linkOpts, dronecan ? std::span<const fsmc::hal::IdFilter>(fsmc::dronecan::kDronecanFilters)
-                                                    : std::span<const fsmc::hal::IdFilter>(fsmc::can::kVehicleNodeFilters));
+        // What the protocol's profile gives the vehicle's link and its messages.
+        struct ProfileParts {
+            std::span<const fsmc::hal::IdFilter> filters;
+            std::string_view command, option;
+        };
+        const ProfileParts proto = fsmc::sim::withProfile(cfg.protocol, []<class Profile>(Profile) {
+            return ProfileParts{Profile::kVehicleFilters, Profile::kCommandName, Profile::kOption};
+        });
+        fsmc::sim::NodeLink link(linkOpts, proto.filters);
         auto* bus = &link;
         const std::string& iface = link.name();
         fsmc::sim::installStopHandlers();
+        if (!quiet) {
+            const std::string note = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
+            if (!note.empty()) std::printf("fsmc-plant: %s\n", note.c_str());
+            (void)std::fflush(stdout);
+        }
 
         fsmc::sim::VehicleNode vehicle(cfg, link.bus());
         fsmc::sim::RunRecorder recorder({});  // the command-stream digest
@@ -111,11 +124,10 @@ int main(int argc, char** argv) {
                                           deadline - std::chrono::steady_clock::now())
                                           .count();
                     if (left <= 0) {
-                        throw std::runtime_error(std::string(dronecan ? "no actuator or ESC command" : "no MOMENT_CMD") +
-                                                 " from a flight controller on " + iface + " within " +
-                                                 std::to_string(replyTimeoutMs) + " ms at step " + std::to_string(k) +
-                                                 " (is fsmc-fc " + link.peerHint() + (dronecan ? " --protocol dronecan" : "") +
-                                                 " running?)");
+                        throw std::runtime_error("no " + std::string(proto.command) + " from a flight controller on " +
+                                                 iface + " within " + std::to_string(replyTimeoutMs) + " ms at step " +
+                                                 std::to_string(k) + " (is fsmc-fc " + link.peerHint() +
+                                                 std::string(proto.option) + " running?)");
                     }
                     if (fsmc::sim::gStopRequested) return false;
                     (void)bus->waitReadable(static_cast<int>(std::min<long long>(left, 100)));

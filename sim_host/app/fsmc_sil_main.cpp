@@ -11,9 +11,10 @@
 #include "fsmc/sim/cli_common.hpp"
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
-#include "fsmc/sim/dronecan_load.hpp"
+#include "fsmc/sim/bus_load.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/schedule.hpp"
@@ -141,7 +142,7 @@ int main(int argc, char** argv) {
     app.add_flag("--print-config", printConfig, "Print the configuration that would run, and exit");
     bool printKeys = false, printBusLoad = false;
     app.add_flag("--print-bus-load", printBusLoad,
-                 "Print the worst-case DroneCAN bus load of the configuration (docs/dronecan.md), and exit");
+                 "Print the worst-case bus load of the configuration in its protocol (docs/dronecan.md), and exit");
     app.add_flag("--print-keys", printKeys, "Print the table of configuration keys (docs/sil.md), and exit");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
 
@@ -152,12 +153,12 @@ int main(int argc, char** argv) {
         return 0;
     }
     try {
-        fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
-        if (!configPath.empty()) cfg = fsmc::sim::loadConfigFile(configPath, cfg);
+        fsmc::sim::ConfigLayers layers;
+        if (!configPath.empty()) layers.addFile(configPath);
         // The command line as a patch on top of it, read and checked by the same code as the file.
         // Fault tables and bus-off windows extend the file's (an entry of the same message replaces
         // the file's); the rest replace its values.
-        const json current = fsmc::sim::toJson(cfg);
+        const json current = fsmc::sim::toJson(layers.current());
         json patch = scenario.patch();
         if (!controller.empty()) patch["controller"] = controller;
         if (!switching.empty()) patch["switching"] = switching;
@@ -212,14 +213,21 @@ int main(int argc, char** argv) {
         }
         if (!faultNoiseWindow.empty()) patch["faults"]["sensor_noise"]["window"] = window(faultNoiseWindow);
         if (faultSeed) patch["faults"]["seed"] = *faultSeed;
-        cfg = fsmc::sim::fromJson(patch, cfg);
+        layers.add(patch);
+        // The keys neither the file nor the command line set take the protocol profile's defaults
+        // (DroneCAN: transport can, dt 2 ms, 2 substeps), said on the run's first line.
+        const fsmc::sim::SilConfig cfg = layers.resolve();
+        const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
 
         if (printConfig) {
+            if (!profileNote.empty()) std::cerr << "fsmc-sil: " << profileNote << "\n";  // stdout stays config.json
             std::cout << fsmc::sim::toJson(cfg).dump(2) << "\n";
             return 0;
         }
         if (printBusLoad) {
-            std::cout << fsmc::sim::dronecanBusLoadMarkdown(cfg);
+            fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
+                std::cout << fsmc::sim::busLoadMarkdown(Profile::busLoad(cfg), Profile::kBusLoadUnit);
+            });
             return 0;
         }
         if (outDir.empty()) {
@@ -229,6 +237,7 @@ int main(int argc, char** argv) {
         const bool outExisted = std::filesystem::exists(outDir, ec);
         std::filesystem::create_directories(outDir, ec);
         if (ec) throw std::runtime_error("cannot create " + outDir + ": " + ec.message());
+        if (!quiet && !profileNote.empty()) std::printf("fsmc-sil: %s\n", profileNote.c_str());
         fsmc::sim::RecordOptions rec;
         rec.busLogPath = (std::filesystem::path(outDir) / "bus.log").string();
         rec.logInterface = logIf;

@@ -1,10 +1,9 @@
 #include "fsmc/sim/bus_runner.hpp"
 
-#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
-#include "fsmc/node/fc_node.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 
 #include <chrono>
 #include <stdexcept>
@@ -13,14 +12,17 @@ namespace fsmc::sim {
 
 namespace {
 
-template <class Controller>
+/// The run over `iface` in the protocol of `Profile`: its FC node and the vehicle, each on a
+/// socket with its node's receive filters.
+template <class Profile, class Controller>
 SilResult runOn(const SilConfig& cfg, Controller& ctl, const std::string& iface, bool keepRows, const RunTaps& taps) {
-    auto fcBus = openNodeBus(iface, can::kFcNodeFilters);
-    auto vehBus = openNodeBus(iface, can::kVehicleNodeFilters);
+    auto fcBus = openNodeBus(iface, Profile::kFcFilters);
+    auto vehBus = openNodeBus(iface, Profile::kVehicleFilters);
     auto logBus = openNodeBus(iface, {}, 8 << 20);  // every frame
 
     hal::host::SimClock clock;
-    node::FcNode<Controller> fc(fcNodeConfig(cfg), *fcBus, clock, ctl);
+    SilParamHooks hooks(cfg);
+    auto fc = Profile::makeFcNode(cfg.fc, *fcBus, clock, ctl, hooks);
     VehicleNode vehicle(cfg, *vehBus);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
@@ -82,7 +84,9 @@ SilResult runSilOnInterface(const SilConfig& cfg, const std::string& iface, bool
     if (cfg.transport != Transport::Can) {
         throw std::invalid_argument("a real bus (--bus) carries the sensors too: use transport \"can\"");
     }
-    return withController(cfg, [&](auto& ctl) { return runOn(cfg, ctl, iface, keepRows, taps); });
+    return withProfile(cfg.protocol, [&]<class Profile>(Profile) {
+        return withController(cfg, [&](auto& ctl) { return runOn<Profile>(cfg, ctl, iface, keepRows, taps); });
+    });
 }
 
 }  // namespace fsmc::sim

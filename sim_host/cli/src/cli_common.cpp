@@ -94,8 +94,8 @@ void addScenarioOptions(CLI::App& app, ScenarioOverrides& s) {
     app.add_option("--dt", s.dt, "Control period [s] (the plant's step and the noise's sample period)");
     app.add_option("--substeps", s.substeps, "RK4 steps per period");
     app.add_option("--protocol", s.protocol,
-                   "fsmc (the project's frames) or dronecan (DroneCAN; transport can, dt 2 ms and 2 substeps "
-                   "unless --dt/--substeps)")
+                   "fsmc (the project's frames) or dronecan (DroneCAN; its profile's defaults transport can, dt 2 ms "
+                   "and 2 substeps where neither this command line nor --config sets them)")
         ->check(isChoice("protocol"));
     app.add_option("--actuators", s.actuators, "moments (the paper) or motors (mixer and four motors)")
         ->check(isChoice("actuators"));

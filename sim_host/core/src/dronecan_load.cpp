@@ -12,11 +12,6 @@ namespace fsmc::sim {
 
 namespace dc = fsmc::dronecan;
 
-std::size_t extendedFrameBitsWorst(std::size_t n) noexcept {
-    const std::size_t stuffed = 54 + 8 * n;  // SOF, arbitration, control, data, CRC
-    return 67 + 8 * n + (stuffed - 1) / 4;
-}
-
 std::vector<std::size_t> transferFrameBytes(std::size_t payload) {
     if (payload <= dc::kFramePayload) return {payload + 1};
     std::vector<std::size_t> out;
@@ -47,7 +42,7 @@ BusLoadRow row(std::string what, double hz, std::size_t payload) {
         ++r.frames;
         r.bits += extendedFrameBitsWorst(b);
     }
-    r.share = hz * static_cast<double>(r.bits) / kDronecanBitRate;
+    r.share = hz * static_cast<double>(r.bits) / kBusBitRate;
     return r;
 }
 
@@ -89,24 +84,8 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     return t;
 }
 
-double dronecanBusLoad(const SilConfig& c) {
-    double s = 0;
-    for (const BusLoadRow& r : dronecanBusLoadTable(c)) s += r.share;
-    return s;
-}
+double dronecanBusLoad(const SilConfig& c) { return totalLoad(dronecanBusLoadTable(c)); }
 
-std::string dronecanBusLoadMarkdown(const SilConfig& c) {
-    std::string out = "| transfer | rate [Hz] | payload [B] | frames | bits (worst) | load |\n|---|---|---|---|---|---|\n";
-    char buf[256];
-    double sum = 0;
-    for (const BusLoadRow& r : dronecanBusLoadTable(c)) {
-        std::snprintf(buf, sizeof buf, "| %s | %g | %zu | %zu | %zu | %.2f %% |\n", r.what.c_str(), r.hz, r.payload,
-                      r.frames, r.bits, 100.0 * r.share);
-        out += buf;
-        sum += r.share;
-    }
-    std::snprintf(buf, sizeof buf, "| **all** | | | | | **%.1f %%** |\n", 100.0 * sum);
-    return out + buf;
-}
+std::string dronecanBusLoadMarkdown(const SilConfig& c) { return busLoadMarkdown(dronecanBusLoadTable(c), "transfer"); }
 
 }  // namespace fsmc::sim

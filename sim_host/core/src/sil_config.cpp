@@ -6,7 +6,7 @@
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/node/fc_params.hpp"
 #include "fsmc/sim/config_fields.hpp"
-#include "fsmc/sim/dronecan_load.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -35,14 +35,15 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr std::array<std::string_view, 3> kControllerNames{"fsmc", "smc", "pid"};
 constexpr std::array<std::string_view, 2> kNumericNames{"float", "q16"};
 constexpr std::array<std::string_view, 2> kTransportNames{"hal", "can"};
-constexpr std::array<std::string_view, 2> kProtocolNames{"fsmc", "dronecan"};
+constexpr std::array<std::string_view, 2> kProtocolNames{FsmcProfile::kName, DronecanProfile::kName};
 constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
 constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
 constexpr std::array<std::string_view, 2> kActuatorsNames{"moments", "motors"};
 constexpr std::array<std::string_view, 2> kGeometryNames{"x", "plus"};
 constexpr std::array<std::string_view, 3> kMotorOrderNames{"ardupilot", "px4", "betaflight"};
 static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(ControllerKind::Pid) == 2 && static_cast<int>(Numeric::Q16) == 1 &&
-              static_cast<int>(Transport::Can) == 1 && static_cast<int>(Protocol::Dronecan) == 1 && static_cast<int>(Switching::Sign) == 1 &&
+              static_cast<int>(Transport::Can) == 1 && static_cast<int>(FsmcProfile::kProtocol) == 0 &&
+              static_cast<int>(DronecanProfile::kProtocol) == 1 && static_cast<int>(Switching::Sign) == 1 &&
               static_cast<int>(Conjunction::Min) == 1);
 static_assert(static_cast<int>(true) == 1 && static_cast<int>(control::MixerGeometry::QuadPlus) == 1 &&
               static_cast<int>(control::MotorOrder::Px4) == 1 && static_cast<int>(control::MotorOrder::Betaflight) == 2);
@@ -434,6 +435,9 @@ ControllerKind parseControllerKind(std::string_view text) {
 Numeric parseNumeric(std::string_view text) {
     return static_cast<Numeric>(choiceIndex(*findConfigField("numeric"), text));
 }
+Protocol parseProtocol(std::string_view text) {
+    return static_cast<Protocol>(choiceIndex(*findConfigField("protocol"), text));
+}
 
 std::string configKeyTableMarkdown() {
     std::string s = "| key | type | unit | range | meaning |\n|---|---|---|---|---|\n";
@@ -489,26 +493,8 @@ void validate(const SilConfig& c) {
         case control::MixerCheck::OrderNotForFrame: fail("'mixer.order' \"betaflight\" needs 'mixer.geometry' \"x\"");
         default: fail("'mixer.*' do not describe a mixer");  // the per-key ranges catch the rest
     }
-    if (c.protocol == Protocol::Dronecan) {
-        if (c.transport != Transport::Can) fail("protocol \"dronecan\" needs transport \"can\" (--transport can)");
-        if (c.faults.any()) fail("fault injection acts on the fsmc protocol's frames: not with protocol \"dronecan\"");
-        if (c.vehicleDronecan.nodeId == c.fc.dronecan.nodeId) {
-            fail("'dronecan.vehicle_node_id' must differ from 'dronecan.node_id'");
-        }
-        if (!c.setpoints.empty() && (c.fc.dronecan.nodeId == 127 || c.vehicleDronecan.nodeId == 127)) {
-            fail("'setpoints' come from DroneCAN node 127 (the ground station): 'dronecan.node_id' and "
-                 "'dronecan.vehicle_node_id' must not be 127");
-        }
-        const auto& ids = c.fc.dronecan.actuatorIds;
-        if (ids[0] == ids[1] || ids[1] == ids[2] || ids[0] == ids[2]) fail("the three 'dronecan.actuator_id_*' must differ");
-        if (!(c.vehicleDronecan.ahrsHz <= 1.0 / c.dt() + 1e-9)) fail("'dronecan.ahrs_hz' must be in [0, 1/dt] Hz");
-        if (!(c.fc.dronecan.monitorHz <= 1.0 / c.dt() + 1e-9)) fail("'dronecan.monitor_hz' must be in [0, 1/dt] Hz");
-        const double load = dronecanBusLoad(c);
-        if (!(load <= kDronecanMaxLoad)) {
-            fail("DroneCAN at these rates loads a 1 Mbit/s bus to " + std::to_string(static_cast<int>(std::lround(load * 100))) +
-                 " % (worst case, docs/dronecan.md), above 60 %: lower the rates or lengthen 'dt' (0.002 s fits)");
-        }
-    }
+    // The protocol's own rules (DroneCAN's transport, IDs and bus load), each refusal saying why.
+    withProfile(c.protocol, [&]<class Profile>(Profile) { Profile::validate(c); });
     if (c.faults.any() && c.transport != Transport::Can) {
         fail("fault injection needs transport \"can\" (--transport can: the faults act on CAN frames)");
     }

@@ -1,14 +1,14 @@
 #include "fsmc/sim/sil_runner.hpp"
 
-#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
-#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/node/fc_config.hpp"
-#include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/fc_node_concept.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -23,21 +23,18 @@ Eigen::Vector3d toDouble(const math::Vec3<T>& v) {
     return {static_cast<double>(v(0)), static_cast<double>(v(1)), static_cast<double>(v(2))};
 }
 
-/// The in-process bus: the FC's and the vehicle's ports, each with its node's receive filters.
+/// The in-process bus: the FC's and the vehicle's ports, each with its node's receive filters
+/// (the profile's).
 struct VirtualBus {
     hal::host::SimClock clock;
     hal::host::VirtualCanNetwork net{&clock};
     hal::host::VirtualCanPort* fc = net.attach();
     hal::host::VirtualCanPort* vehicle = net.attach();
-    VirtualBus(const RunTaps& taps, Protocol protocol) {
+    template <class Profile>
+    VirtualBus(const RunTaps& taps, Profile /*profile*/) {
         if (taps.bus) net.setTap(taps.bus);
-        if (protocol == Protocol::Dronecan) {
-            fc->setFilters(dronecan::kDronecanFilters);
-            vehicle->setFilters(dronecan::kDronecanFilters);
-        } else {
-            fc->setFilters(can::kFcNodeFilters);
-            vehicle->setFilters(can::kVehicleNodeFilters);
-        }
+        fc->setFilters(Profile::kFcFilters);
+        vehicle->setFilters(Profile::kVehicleFilters);
     }
 };
 
@@ -61,42 +58,30 @@ private:
 };
 
 /// Transport can: a ground station on the bus that sends the schedule's setpoints as a tool
-/// would (fsmc-send): SETPOINT frames, or fsmc.AttitudeTarget from DroneCAN node kGroundNodeId.
+/// would (fsmc-send), through its profile's GroundIo (SETPOINT frames, fsmc.AttitudeTarget).
 /// Attached only when there is a schedule, so a run without one has the same bus as before.
+template <class Profile>
 class GroundStation {
 public:
-    static constexpr std::uint8_t kGroundNodeId = 127;
-    GroundStation(VirtualBus& bus, const SilConfig& cfg) : cfg_(cfg), schedule_(cfg) {
+    GroundStation(VirtualBus& bus, const SilConfig& cfg) : schedule_(cfg) {
         if (cfg.setpoints.empty()) return;
         port_ = bus.net.attach();
         // It only sends: it takes standard ID 0x7FF alone, which CAN 2.0A reserves (no node sends it).
         static constexpr std::array<hal::IdFilter, 1> kNothing{hal::IdFilter{0x7FF, 0x7FF, false}};
         (void)port_->setFilters(kNothing);
-        if (cfg.protocol == Protocol::Dronecan) io_.emplace(*port_, kGroundNodeId, std::span<const dronecan::KnownType>{});
+        io_.emplace(*port_, cfg);
     }
     /// Send the setpoint due at step k, if any (before the FC's turn, so it flies it from step k).
     void beforeStep(std::int64_t k, std::uint64_t nowUs) {
         const TimedTarget* s = schedule_.due(k);
         if (s == nullptr) return;
-        if (cfg_.protocol == Protocol::Dronecan) {
-            dronecan::AttitudeTarget t{};
-            t.roll = static_cast<float>(s->target[0]);
-            t.pitch = static_cast<float>(s->target[1]);
-            t.yaw = static_cast<float>(s->target[2]);
-            (void)io_->publish(t, 16, nowUs);
-        } else {
-            const math::Vec3<double> v(s->target[0], s->target[1], s->target[2]);
-            (void)port_->send(can::encodeSetpoint(v, counter_));
-            counter_ = static_cast<std::uint8_t>((counter_ + 1) & 15u);
-        }
+        io_->sendTarget(s->target, nowUs);
     }
 
 private:
-    const SilConfig& cfg_;
     Schedule schedule_;
     hal::host::VirtualCanPort* port_ = nullptr;
-    std::optional<dronecan::NodeIo<1, 64>> io_;  ///< protocol dronecan: its node (only publishes)
-    std::uint8_t counter_ = 0;                    ///< SETPOINT's alive counter
+    std::optional<typename Profile::GroundIo> io_;
 };
 
 using WallClock = std::chrono::steady_clock;
@@ -117,7 +102,7 @@ SilResult resultOf(WallClock::time_point wall0, const loop::LoopStatus& loop, co
 
 /// The FC node's turn in a step: take what arrived, tick once (as its timer would: a period
 /// without a fresh sample runs on the last one until the sensor timeout, then sends zero moments).
-template <class Node>
+template <node::FlightControllerNode Node>
 auto pollAndTick(Node& fc) {
     return [&fc](std::int64_t) {
         (void)fc.poll();
@@ -125,10 +110,12 @@ auto pollAndTick(Node& fc) {
     };
 }
 
-/// Transport "hal": the bare loop reads the plant through the host HAL; only MOMENT_CMD crosses the bus.
-template <class Controller>
+/// Transport "hal": the bare loop reads the plant through the host HAL; only MOMENT_CMD crosses
+/// the bus (a profile with kHalTransport).
+template <class Profile, class Controller>
 SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const RunTaps& taps) {
-    VirtualBus bus(taps, cfg.protocol);
+    static_assert(Profile::kHalTransport);
+    VirtualBus bus(taps, Profile{});
     hal::host::SimAttitudeSensor sensor;
     HalSensorOutput sensorOut(sensor, bus.clock);
     VehicleNode vehicle(cfg, *bus.vehicle, &sensorOut);
@@ -162,18 +149,21 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     return resultOf(wall0, loop.status(), bus, vehicle, keepRows);
 }
 
-/// Transport "can": the same FcNode and VehicleNode as fsmc-fc and fsmc-plant on the in-process
-/// bus, fault injection on each node's send path (a no-op without faults).
-template <class Controller>
+/// Transport "can": the profile's FC node and the VehicleNode, as fsmc-fc and fsmc-plant fly them,
+/// on the in-process bus, fault injection on each node's send path (a no-op without faults). The
+/// rows show what the bus shows (as fsmc-plant's over a real interface): the command as received,
+/// the reference and telemetry as the FC sends them (DroneCAN has no S/Sdot/eta telemetry).
+template <class Profile, class Controller>
 SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const RunTaps& taps) {
-    VirtualBus bus(taps, cfg.protocol);
+    VirtualBus bus(taps, Profile{});
     FaultyBus fcBus(*bus.fc, cfg.faults, 1, cfg.dt());
     FaultyBus vehBus(*bus.vehicle, cfg.faults, 2, cfg.dt());
-    node::FcNode<Controller> fc(fcNodeConfig(cfg), fcBus, bus.clock, ctl);
+    SilParamHooks hooks(cfg);
+    auto fc = Profile::makeFcNode(cfg.fc, fcBus, bus.clock, ctl, hooks);
     VehicleNode vehicle(cfg, vehBus);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
-    GroundStation ground(bus, cfg);
+    GroundStation<Profile> ground(bus, cfg);
 
     const auto wall0 = WallClock::now();
     (void)runSteps(
@@ -189,30 +179,6 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     return r;
-}
-
-/// Transport "can", protocol "dronecan": the DroneCAN FC node and the vehicle as AHRS and ESC node.
-template <class Controller>
-SilResult runDronecan(const SilConfig& cfg, Controller& ctl, bool keepRows, const RunTaps& taps) {
-    VirtualBus bus(taps, cfg.protocol);
-    SilParamHooks hooks(cfg);
-    node::DronecanFcNode<Controller> fc(cfg.fc, *bus.fc, bus.clock, ctl, hooks, hostIdentity(cfg.fc.dronecan.nodeId));
-    VehicleNode vehicle(cfg, *bus.vehicle);
-    vehicle.setKeepRows(keepRows);
-    if (taps.command) vehicle.setCommandTap(taps.command);
-    GroundStation ground(bus, cfg);
-
-    const auto wall0 = WallClock::now();
-    (void)runSteps(
-        vehicle, tickCount(cfg),
-        [&](std::int64_t k) {
-            bus.clock.set(stepMicros(cfg, k));
-            ground.beforeStep(k, stepMicros(cfg, k));
-        },
-        // The rows show what the bus shows (as fsmc-plant's over a real interface): the command as
-        // received, the reference from fsmc.AttitudeTarget; DroneCAN has no S/Sdot/eta telemetry.
-        pollAndTick(fc), kNoWait);
-    return resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
 }
 
 }  // namespace
@@ -244,15 +210,6 @@ bool SilParamHooks::erase() noexcept {
     }
 }
 
-node::NodeIdentity hostIdentity(std::uint8_t nodeId) noexcept {
-    node::NodeIdentity id;
-    // A host node's unique ID: "fsmc-sim" and its node ID (a board reports its 96-bit UID).
-    constexpr std::string_view tag = "fsmc-sim";
-    for (std::size_t i = 0; i < tag.size(); ++i) id.uniqueId[i] = static_cast<std::uint8_t>(tag[i]);
-    id.uniqueId[15] = nodeId;
-    return id;
-}
-
 node::FcNodeConfig fcNodeConfig(const SilConfig& cfg) { return node::fcNodeConfig(cfg.fc); }
 
 std::uint64_t stepMicros(const SilConfig& cfg, std::int64_t k) noexcept {
@@ -267,9 +224,13 @@ void takeVehicleResults(VehicleNode& vehicle, SilResult& r, bool keepRows) {
 
 SilResult runSil(const SilConfig& cfg, bool keepRows, const RunTaps& taps) {
     validate(cfg);
-    return withController(cfg, [&](auto& ctl) {
-        if (cfg.transport == Transport::Hal) return runHal(cfg, ctl, keepRows, taps);
-        return cfg.protocol == Protocol::Dronecan ? runDronecan(cfg, ctl, keepRows, taps) : runCan(cfg, ctl, keepRows, taps);
+    return withProfile(cfg.protocol, [&]<class Profile>(Profile) {
+        return withController(cfg, [&](auto& ctl) -> SilResult {
+            if constexpr (Profile::kHalTransport) {
+                if (cfg.transport == Transport::Hal) return runHal<Profile>(cfg, ctl, keepRows, taps);
+            }
+            return runCan<Profile>(cfg, ctl, keepRows, taps);
+        });
     });
 }
 

@@ -1,6 +1,7 @@
 #include "fsmc/sim/config_json.hpp"
 
 #include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -165,7 +166,8 @@ std::set<std::string, std::less<>> childKeys(std::string_view prefix) {
     return keys;
 }
 
-void readObject(const json& j, const std::string& prefix, SilConfig& c) {
+/// Read `j` (the keys under `prefix`) into c; each field key it sets goes into `set`.
+void readObject(const json& j, const std::string& prefix, SilConfig& c, std::set<std::string, std::less<>>& set) {
     std::string where = "the configuration";
     if (!prefix.empty()) where = std::string("'").append(prefix, 0, prefix.size() - 1).append("'");
     if (!j.is_object()) fail(where + " must be a JSON object");
@@ -175,16 +177,40 @@ void readObject(const json& j, const std::string& prefix, SilConfig& c) {
         const std::string key = prefix + k;
         if (const ConfigField* f = findConfigField(key)) {
             readField(*f, v, c);
+            set.insert(key);
         } else if (v.is_null()) {
             // A whole object given as null: every key under it takes its default.
             const SilConfig defaults = defaultConfig();
             for (const ConfigField& g : configFields()) {
-                if (g.key.substr(0, key.size() + 1) == key + ".") readField(g, fieldJson(g, defaults), c);
+                if (g.key.substr(0, key.size() + 1) == key + ".") {
+                    readField(g, fieldJson(g, defaults), c);
+                    set.emplace(g.key);
+                }
             }
         } else {
-            readObject(v, key + ".", c);
+            readObject(v, key + ".", c, set);
         }
     }
+}
+
+/// A profile default's value as JSON.
+json valueJson(const ProfileDefault& d) {
+    return std::visit([](const auto& v) -> json {
+        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, std::string_view>) {
+            return std::string(v);
+        } else {
+            return v;
+        }
+    }, d.value);
+}
+
+/// As config.json writes it, with the key's unit: "0.002 s", "2", "can".
+std::string valueText(const ProfileDefault& d) {
+    const json v = valueJson(d);
+    std::string t = v.is_string() ? v.get<std::string>() : v.dump();
+    const ConfigField* f = findConfigField(d.key);
+    if (f != nullptr && !f->unit.empty()) t.append(" ").append(f->unit);
+    return t;
 }
 
 }  // namespace
@@ -195,40 +221,17 @@ nlohmann::json toJson(const SilConfig& c) {
     return j;
 }
 
-SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) {
-    SilConfig c = base;
-    readObject(j, "", c);
-    validate(c);
-    return c;
+SilConfig fromJson(const nlohmann::json& j, const SilConfig& base) { return ConfigLayers(base).add(j).resolve(); }
+
+// ---- ConfigLayers ------------------------------------------------------------------------------
+ConfigLayers::ConfigLayers(SilConfig base) : cfg_(std::move(base)) {}
+
+ConfigLayers& ConfigLayers::add(const nlohmann::json& j) {
+    readObject(j, "", cfg_, set_);
+    return *this;
 }
 
-nlohmann::json protocolPatch(const std::string& protocol) {
-    json j = json::object();
-    if (protocol.empty()) return j;
-    j["protocol"] = protocol;
-    if (protocol == "dronecan") {
-        j["transport"] = "can";
-        j["dt"] = 0.002;
-        j["substeps"] = 2;
-    }
-    return j;
-}
-
-nlohmann::json ScenarioOverrides::patch() const {
-    json j = json::object();
-    if (duration) j["duration"] = *duration;
-    if (seed) j["seed"] = *seed;
-    if (noiseDbw) j["noise_dbw"] = *noiseDbw;
-    if (noNoise) j["noise_dbw"] = nullptr;
-    j.update(protocolPatch(protocol));
-    if (dt) j["dt"] = *dt;
-    if (substeps) j["substeps"] = *substeps;
-    if (!actuators.empty()) j["actuators"] = actuators;
-    if (motorTau) j["motors"]["tau"] = *motorTau;
-    return j;
-}
-
-SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
+ConfigLayers& ConfigLayers::addFile(const std::string& path) {
     std::ifstream f(path);
     if (!f) throw std::invalid_argument("cannot open config file '" + path + "'");
     json j;
@@ -237,7 +240,62 @@ SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
     } catch (const json::parse_error& e) {
         throw std::invalid_argument("config file '" + path + "' is not valid JSON (" + std::string(e.what()) + ")");
     }
-    return fromJson(j, base);
+    return add(j);
+}
+
+bool ConfigLayers::sets(std::string_view key) const { return set_.find(key) != set_.end(); }
+
+std::vector<AppliedDefault> ConfigLayers::profileDefaults() const {
+    return withProfile(cfg_.protocol, [&]<class Profile>(Profile) {
+        std::vector<AppliedDefault> out;
+        for (const ProfileDefault& d : Profile::kDefaults) {
+            if (!sets(d.key)) out.push_back({std::string(d.key), valueText(d), std::string(d.reason)});
+        }
+        return out;
+    });
+}
+
+SilConfig ConfigLayers::resolve() const {
+    SilConfig c = cfg_;
+    withProfile(c.protocol, [&]<class Profile>(Profile) {
+        json j = json::object();
+        for (const ProfileDefault& d : Profile::kDefaults) {
+            if (!sets(d.key)) j[pointerOf(d.key)] = valueJson(d);
+        }
+        std::set<std::string, std::less<>> ignored;
+        readObject(j, "", c, ignored);
+    });
+    validate(c);
+    return c;
+}
+
+std::string profileDefaultsLine(Protocol protocol, const std::vector<AppliedDefault>& applied) {
+    if (applied.empty()) return {};
+    std::string s = "protocol ";
+    s.append(nameOf(protocol)).append(": ");
+    for (std::size_t i = 0; i < applied.size(); ++i) {
+        if (i > 0) s.append(", ");
+        s.append(applied[i].key).append(" ").append(applied[i].value).append(" (").append(applied[i].reason).append(")");
+    }
+    return s.append(": the profile's defaults for what the configuration does not set");
+}
+
+nlohmann::json ScenarioOverrides::patch() const {
+    json j = json::object();
+    if (duration) j["duration"] = *duration;
+    if (seed) j["seed"] = *seed;
+    if (noiseDbw) j["noise_dbw"] = *noiseDbw;
+    if (noNoise) j["noise_dbw"] = nullptr;
+    if (!protocol.empty()) j["protocol"] = protocol;
+    if (dt) j["dt"] = *dt;
+    if (substeps) j["substeps"] = *substeps;
+    if (!actuators.empty()) j["actuators"] = actuators;
+    if (motorTau) j["motors"]["tau"] = *motorTau;
+    return j;
+}
+
+SilConfig loadConfigFile(const std::string& path, const SilConfig& base) {
+    return ConfigLayers(base).addFile(path).resolve();
 }
 
 }  // namespace fsmc::sim

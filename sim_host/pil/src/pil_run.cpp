@@ -10,6 +10,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/protocol_profile.hpp"
 #include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
@@ -41,12 +42,18 @@ double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>
 
 PilReport runPil(const PilOptions& o) {
     // ---- configuration
-    fsmc::sim::SilConfig cfg = fsmc::sim::defaultConfig();
-    if (!o.configPath.empty()) cfg = fsmc::sim::loadConfigFile(o.configPath, cfg);
-    fsmc::sim::requireNoSetpoints(cfg, "by fsmc-pil");
+    fsmc::sim::ConfigLayers layers;
+    if (!o.configPath.empty()) layers.addFile(o.configPath);
+    fsmc::sim::requireNoSetpoints(layers.current(), "by fsmc-pil");
     nlohmann::json patch = o.scenario.patch();
     patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
-    cfg = fsmc::sim::fromJson(patch, cfg);
+    // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
+    fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
+    const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
+    // What the protocol's profile calls the firmware's command, and the images that speak it.
+    const std::string commandName = fsmc::sim::withProfile(cfg.protocol, []<class Profile>(Profile) {
+        return std::string(Profile::kCommandName) + " (is the image " + std::string(Profile::kImages) + "?)";
+    });
 
     std::error_code ec;
     const fs::path image = fs::absolute(o.image, ec);
@@ -139,12 +146,9 @@ PilReport runPil(const PilOptions& o) {
             checkStop();
             const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
             if (left <= 0) {
-                // Protocol dronecan: the vehicle's poll() is true once an ArrayCommand (or, with
-                // motors, an esc.RawCommand) transfer is complete; the image must speak it too.
-                const std::string what = cfg.protocol == fsmc::sim::Protocol::Dronecan
-                                             ? "DroneCAN command transfer (is the image fsmc-fw-dronecan-*?)"
-                                             : "MOMENT_CMD";
-                throw PilError("no " + what + " from the firmware within " + std::to_string(o.replyTimeoutMs) +
+                // The vehicle's poll() is true once a command is complete (MOMENT_CMD; DroneCAN's
+                // ArrayCommand or, with motors, esc.RawCommand); the image must speak the protocol too.
+                throw PilError("no " + commandName + " from the firmware within " + std::to_string(o.replyTimeoutMs) +
                                " ms at step " + std::to_string(k) + consoleHint(log));
             }
             (void)bus->waitReadable(static_cast<int>(std::min<long long>(left, 100)));
@@ -241,6 +245,7 @@ PilReport runPil(const PilOptions& o) {
     rep.dt = cfg.dt();
     rep.commandsApplied = sc.commandsApplied;
     rep.commandsRejected = sc.commandsRejected;
+    rep.profileNote = profileNote;
     return rep;
 }
 

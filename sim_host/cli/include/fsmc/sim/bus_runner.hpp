@@ -1,6 +1,7 @@
 // fsmc-sil --bus IF: the flight-controller node and the vehicle in this process, each on its own
 // socket of a real SocketCAN interface (vcan0, can0), a third socket recording the bus; stepped
-// by the one lock-step routine, waiting on the sockets. Also opens a SocketCAN bus for a node
+// by the one lock-step routine, waiting on the sockets, in the configured protocol (its profile's
+// nodes and filters, protocol_profile.hpp). Also opens a SocketCAN bus for a node
 // with the node's receive filters (fsmc-fc, fsmc-plant).
 #pragma once
 

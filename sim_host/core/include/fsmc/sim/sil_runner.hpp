@@ -1,10 +1,13 @@
 // Software-in-the-loop in one process: the firmware flight controller against the one simulated
 // vehicle (VehicleNode), stepped by the one lock-step routine (lockstep.hpp), over the transport
-// the configuration names:
+// the configuration names, in its protocol (one runner over the protocol profile,
+// protocol_profile.hpp):
 //   hal  the firmware AttitudeLoop reads the sensor through the host HAL (HalSensorOutput) and
-//        sends MOMENT_CMD on the in-process virtual bus;
-//   can  the firmware FcNode and the vehicle exchange every frame on the in-process virtual bus,
-//        each node's send path through fault injection (FaultyBus).
+//        sends MOMENT_CMD on the in-process virtual bus (a profile whose kHalTransport is true:
+//        the fsmc protocol);
+//   can  the profile's flight-controller node (FcNode, DronecanFcNode) and the vehicle exchange
+//        every frame on the in-process virtual bus, each node's send path through fault
+//        injection (FaultyBus; a no-op without faults).
 // A real interface (fsmc-sil --bus IF) is the command-line layer's (sim_host/cli, bus_runner.hpp).
 #pragma once
 
@@ -23,7 +26,7 @@
 
 namespace fsmc::sim {
 
-/// The host's answers to a DroneCAN FC's parameter services: a write is accepted when the whole
+/// The host's answers to an FC node's parameter services (DroneCAN's): a write is accepted when the whole
 /// configuration still passes validate() (config.json's rules); SAVE and ERASE call the given
 /// functions (none: answered "not done").
 class SilParamHooks final : public node::ParamHooks {
@@ -40,9 +43,6 @@ private:
     std::function<bool(const node::FcConfig&)> save_;
     std::function<bool()> erase_;
 };
-
-/// The GetNodeInfo identity of a host-side node.
-[[nodiscard]] node::NodeIdentity hostIdentity(std::uint8_t nodeId) noexcept;
 
 struct SilResult {
     std::vector<TrajectoryRow> rows;  ///< empty when the run was asked not to keep them

@@ -49,6 +49,8 @@ struct PilReport {
     double dt = 0.0;
     std::uint64_t commandsApplied = 0, commandsRejected = 0;
     std::string statsText;                ///< the firmware's FSMC-STATS pairs, " key=value ..."
+    /// The protocol profile's defaults the run took (config_json.hpp's profileDefaultsLine), or "".
+    std::string profileNote;
 };
 
 /// Run it. Throws PilError (one sentence, with the exit status) when the run fails; the outputs
