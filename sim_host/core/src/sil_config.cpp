@@ -155,7 +155,8 @@ constexpr std::array kFields{
                 "see `--transport`"},
     ConfigField{"protocol", FSMC_CHOICE(protocol, Protocol, kProtocolNames), any(), "",
                 "the frames' protocol: the project's own (`fsmc`) or DroneCAN ([dronecan.md](dronecan.md)); "
-                "`dronecan` needs transport `can`"},
+                "its profile gives the keys the configuration does not set (DroneCAN: `transport` `can`, `dt` 0.002, "
+                "`substeps` 2; [Protocol profiles](#protocol-profiles))"},
     ConfigField{"dronecan.node_id", FSMC_INTEGER(fc.dronecan.nodeId, std::uint8_t), integers(1, 127), "",
                 "the flight controller's DroneCAN node ID"},
     ConfigField{"dronecan.actuator_id_l", FSMC_INTEGER(fc.dronecan.actuatorIds[0], std::uint8_t), integers(0, 255), "",

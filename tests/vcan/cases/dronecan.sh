@@ -1,5 +1,6 @@
-# DroneCAN over vcan0. (1) The paper's scenario with fsmc-fc and fsmc-plant as two DroneCAN nodes
-# gives a trajectory.csv byte-identical to the in-process DroneCAN run. (2) The standard tools talk
+# DroneCAN over vcan0. (1) The paper's scenario with fsmc-fc and fsmc-plant as two DroneCAN nodes,
+# and with both in one fsmc-sil --bus vcan0, gives a trajectory.csv byte-identical to the
+# in-process DroneCAN run. (2) The standard tools talk
 # to a running fsmc-fc: cansend of dronecan.md's GetNodeInfo and GetSet request vectors gets the
 # responses (seen with candump), and fsmc-send reads, writes and is refused a parameter write.
 # POSIX sh (busybox in the VM). Prints "N passed, M failed" last.
@@ -22,6 +23,14 @@ else
   bad "the two-process DroneCAN trajectory differs from the in-process one"
 fi
 tr -d ' \n' <"$work/fc.json" | grep -q '"crc_mismatch":0' && ok "no transfer CRC errors at the FC" || bad "CRC errors at the FC"
+# (1a) The same two nodes in one process over vcan0 (fsmc-sil --bus: the one runner over the
+# DroneCAN profile, each node on its own socket with the profile's filters): the same trajectory.
+fsmc-sil --bus vcan0 --protocol dronecan --duration "$dur" -q --out "$work/bus" || bad "fsmc-sil --bus vcan0 --protocol dronecan"
+if cmp "$work/inproc/trajectory.csv" "$work/bus/trajectory.csv"; then
+  ok "fsmc-sil --bus vcan0 --protocol dronecan: trajectory.csv byte-identical to the in-process run"
+else
+  bad "the --bus DroneCAN trajectory differs from the in-process one"
+fi
 
 # (1b) A parameter written while flying: a longer run with fsmc.epsilon_x = 2 written by fsmc-send
 # 0.3 s (wall) after the vehicle starts, against the untouched in-process run of the same length
