@@ -52,12 +52,15 @@ FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
        -I"$SRC/sim_host/core/include" -I"$SRC/sim_host/formats/include" -I"$OUT/generated"
        -isystem /usr/include/eigen3)
 
-# Project sources each harness links (compiled once, shared; fuzzer-instrumented).
+# Project sources each harness links (compiled once, shared; fuzzer-instrumented). The
+# configuration's checks take the protocol profiles' rules (sim_host/core's profiles and what
+# they use).
+config="sim_host/core/src/sil_config.cpp sim_host/core/src/dronecan_load.cpp sim_host/core/src/bus_load.cpp sim_host/core/src/fsmc_profile.cpp sim_host/core/src/dronecan_profile.cpp sim_host/core/src/motor_model.cpp"
 declare -A DEPS=(
-    [fuzz_can_frames]="sim_host/formats/src/frame_decoder.cpp sim_host/core/src/sil_config.cpp sim_host/core/src/dronecan_load.cpp hal/host/src/virtual_can_bus.cpp"
+    [fuzz_can_frames]="sim_host/formats/src/frame_decoder.cpp $config hal/host/src/virtual_can_bus.cpp"
     [fuzz_slcan]=""
     [fuzz_candump]="sim_host/formats/src/candump_log.cpp"
-    [fuzz_config]="sim_host/core/src/sil_config.cpp sim_host/core/src/dronecan_load.cpp sim_host/formats/src/config_json.cpp"
+    [fuzz_config]="$config sim_host/formats/src/config_json.cpp"
     [fuzz_schedule]="sim_host/formats/src/schedule.cpp sim_host/formats/src/number_parse.cpp"
     [fuzz_dronecan_rx]=""
     [fuzz_dronecan_dsdl]=""
