@@ -28,7 +28,7 @@
 namespace fsmc::sim {
 
 class DronecanLogDecoder;  // sim_host/formats (log_decoders.hpp): fsmc-log's promiscuous reassembler
-class DronecanSendTool;    // sim_host/cli (send_tools.hpp): fsmc-send's tool node
+struct DronecanSendTool;   // sim_host/cli (send_tools.hpp): fsmc-send's tool node
 
 /// The GetNodeInfo identity of a host-side node: "fsmc-sim" and its node ID (a board reports its
 /// 96-bit UID).

@@ -24,7 +24,7 @@
 namespace fsmc::sim {
 
 class FsmcLogDecoder;  // sim_host/formats (log_decoders.hpp): fsmc-log's CSV of the frames
-class FsmcSendTool;    // sim_host/cli (send_tools.hpp): fsmc-send's SETPOINT and ARM_CMD frames
+struct FsmcSendTool;   // sim_host/cli (send_tools.hpp): fsmc-send's SETPOINT and ARM_CMD frames
 
 /// The vehicle on the fsmc protocol: ATTITUDE + RATES out (one alive counter for the pair, the
 /// FC pairs them by it; bank and heading wrapped into [-pi, pi), the frame spans +-3.2767 rad);
