@@ -23,6 +23,13 @@ set(FSMC_FIRMWARE_WARNINGS
     -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wdouble-promotion -Wshadow
     -Wcast-align -Wnull-dereference -Werror)
 set(FSMC_FIRMWARE_FLAGS -fno-exceptions -fno-rtti)
+# hal/host and hal/linux are held to the same rules, except in a tree built with UBSan's vptr check
+# (host-asan): that check reads the typeinfo of every polymorphic class a caller uses, so the
+# backends' classes keep RTTI there; the host and board trees still compile them -fno-rtti.
+set(FSMC_HAL_FLAGS ${FSMC_FIRMWARE_FLAGS})
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*(undefined|vptr)" AND NOT CMAKE_CXX_FLAGS MATCHES "-fno-sanitize=[^ ]*vptr")
+  set(FSMC_HAL_FLAGS -fno-exceptions)
+endif()
 
 add_subdirectory(firmware)
 add_subdirectory(hal)
