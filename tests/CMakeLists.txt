@@ -31,6 +31,9 @@ endif()
 
 # Command-line behaviour of fsmc-sil on bad and good input.
 add_test(NAME cli.fsmc_sil_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_errors.sh $<TARGET_FILE:fsmc-sil>)
+# Every program's integer options: unsigned ones refuse negatives and values beyond 64 bits (one
+# case per option, the list checked against each --help), decimal only; tools/bench-rt's counts.
+add_test(NAME cli.integer_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/integer_options.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 add_test(NAME tools.plot_paper_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_report.sh $<TARGET_FILE:fsmc-sil> ${PROJECT_SOURCE_DIR})
 
 # Q-format: the type's own suite, also built with UBSan (no overflow may wrap or be undefined).

@@ -20,6 +20,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <variant>
 
 namespace {
@@ -342,6 +343,30 @@ TEST(NumberParse, OneParserWithAgreedEdges) {
     EXPECT_FALSE(parseInteger("9223372036854775808").has_value());
     EXPECT_FALSE(parseInteger("1.0").has_value());
     EXPECT_FALSE(parseInteger("").has_value());
+}
+
+// The integer options' reader (parseCommandLine): sign and magnitude, decimal only, all of uint64.
+TEST(NumberParse, WholeNumbers) {
+    const auto whole = [](const char* text) {
+        WholeNumber w{true, 12345};
+        const NumberStatus st = parseWhole(text, w);
+        return std::make_tuple(st, w.negative, w.magnitude);
+    };
+    EXPECT_EQ(whole("18446744073709551615"), std::make_tuple(NumberStatus::Ok, false, 18446744073709551615ull));
+    EXPECT_EQ(whole("-18446744073709551615"), std::make_tuple(NumberStatus::Ok, true, 18446744073709551615ull));
+    EXPECT_EQ(whole("-1"), std::make_tuple(NumberStatus::Ok, true, 1ull));
+    EXPECT_EQ(whole("010"), std::make_tuple(NumberStatus::Ok, false, 10ull));  // not octal
+    EXPECT_EQ(whole("+7"), std::make_tuple(NumberStatus::Ok, false, 7ull));
+    EXPECT_EQ(whole("-0"), std::make_tuple(NumberStatus::Ok, false, 0ull));    // zero is not negative
+    EXPECT_EQ(std::get<0>(whole("18446744073709551616")), NumberStatus::OutOfRange);
+    EXPECT_EQ(std::get<0>(whole("-99999999999999999999")), NumberStatus::OutOfRange);
+    for (const char* bad : {"", "-", "+", " 1", "1 ", "0x10", "1.0", "1e3", "--1", "+-1", "-+1", "++1", "1_000"}) {
+        EXPECT_EQ(std::get<0>(whole(bad)), NumberStatus::NotANumber) << bad;
+    }
+    WholeNumber untouched{true, 99};
+    EXPECT_EQ(parseWhole("x", untouched), NumberStatus::NotANumber);
+    EXPECT_TRUE(untouched.negative);
+    EXPECT_EQ(untouched.magnitude, 99u);
 }
 
 }  // namespace

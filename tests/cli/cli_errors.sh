@@ -164,7 +164,7 @@ expect_error fsmc-batch "missing value"         "--out"          --out
 expect_error fsmc-batch "no output folder"      "--out"
 expect_error fsmc-batch "non-numeric seeds"     "'many' is not a whole number" --out "$tmp/b" --seeds many
 expect_error fsmc-batch "seeds out of range"    "0 is outside"   --out "$tmp/b" --seeds 0
-expect_error fsmc-batch "non-numeric threads"   "'-1' is not a valid number" --out "$tmp/b" --threads -1
+expect_error fsmc-batch "negative threads"      "--threads: -1 is negative" --out "$tmp/b" --threads -1
 expect_error fsmc-batch "bad controller"        "--controller"   --out "$tmp/b" --controller lqr
 expect_error fsmc-batch "missing config file"   "nope"           --out "$tmp/b" --config "$nope.json"
 expect_error fsmc-batch "config is a directory" "adir"           --out "$tmp/b" --config "$dir"

@@ -73,7 +73,12 @@ CLI::Validator integerIn(long long lo, long long hi) {
     return CLI::Validator(
         [lo, hi](std::string& s) -> std::string {
             const auto parsed = parseInteger(s);
-            if (!parsed) return "'" + s + "' is not a whole number";
+            if (!parsed) {
+                WholeNumber w;
+                if (parseWhole(s, w) == NumberStatus::NotANumber) return "'" + s + "' is not a whole number";
+                // A whole number beyond 64 bits.
+                return s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+            }
             const long long v = *parsed;
             if (v < lo || v > hi) return s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
             return {};
@@ -109,7 +114,58 @@ void createOutputDir(const std::string& dir) {
     if (!std::filesystem::is_directory(dir, ec)) throw std::invalid_argument("cannot create " + dir + ": not a folder");
 }
 
+namespace {
+
+constexpr const char* kWholeCheck = "fsmc-whole-number";
+
+/// What CLI11 converts after the checks: the text as a canonical decimal ("+010" -> "10", "-0" ->
+/// "0"), within the sign and 64 bits of the option's type.
+CLI::Validator wholeNumber(bool isUnsigned) {
+    return CLI::Validator(
+        [isUnsigned](std::string& s) -> std::string {
+            WholeNumber w;
+            const NumberStatus st = parseWhole(s, w);
+            if (st == NumberStatus::NotANumber) return "'" + s + "' is not a whole number";
+            constexpr std::uint64_t kMaxU = std::numeric_limits<std::uint64_t>::max();
+            constexpr auto kMaxI = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
+            if (isUnsigned) {
+                if (w.negative) return s + " is negative: the option takes a whole number >= 0";
+                if (st == NumberStatus::OutOfRange) return s + " is outside [0, " + std::to_string(kMaxU) + "]";
+            } else if (st == NumberStatus::OutOfRange || w.magnitude > kMaxI + (w.negative ? 1 : 0)) {
+                return s + " is outside [" + std::to_string(std::numeric_limits<std::int64_t>::min()) + ", " +
+                       std::to_string(kMaxI) + "]";
+            }
+            s = (w.negative ? "-" : "") + std::to_string(w.magnitude);
+            return {};
+        },
+        "");
+}
+
+enum class IntegerType : std::uint8_t { None, Signed, Unsigned };
+
+/// What CLI11 reads the option's value as: its type name ("UINT", "INT:in [1, 99]", ...).
+IntegerType integerType(const CLI::Option& o) {
+    const std::string type = o.get_type_name();
+    if (type.rfind("UINT", 0) == 0) return IntegerType::Unsigned;
+    if (type.rfind("INT", 0) == 0) return IntegerType::Signed;
+    return IntegerType::None;
+}
+
+/// wholeNumber() last on every option of `app` (and its subcommands) whose type is INT or UINT.
+void checkIntegerOptions(CLI::App& app) {
+    for (CLI::Option* o : app.get_options()) {
+        const IntegerType t = integerType(*o);
+        if (t == IntegerType::None) continue;
+        o->check(wholeNumber(t == IntegerType::Unsigned), kWholeCheck);
+        o->get_validator(kWholeCheck)->non_modifying(false);  // check() copies; this one rewrites the text
+    }
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) checkIntegerOptions(*sub);
+}
+
+}  // namespace
+
 std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::string_view prog) {
+    checkIntegerOptions(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -121,7 +177,14 @@ std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::s
         std::string m = e.what();
         const std::string head = "Could not convert: ";
         if (const auto eq = m.find(" = "); m.rfind(head, 0) == 0 && eq != std::string::npos) {
-            m = m.substr(head.size(), eq - head.size()) + ": '" + m.substr(eq + 3) + "' is not a valid number";
+            const std::string name = m.substr(head.size(), eq - head.size()), value = m.substr(eq + 3);
+            const CLI::Option* o = app.get_option_no_throw(name);
+            if (o != nullptr && integerType(*o) != IntegerType::None && !value.empty()) {
+                // wholeNumber() passed it: a whole number beyond the range of a type narrower than 64 bits.
+                m = name + ": " + value + " is too " + (value.front() == '-' ? "small" : "large") + " for this option";
+            } else {
+                m = name + ": '" + value + "' is not a valid number";
+            }
         }
         return reportError(prog, m + " (see --help)", 2);
     } catch (const CLI::ParseError& e) {

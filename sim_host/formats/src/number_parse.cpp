@@ -77,4 +77,26 @@ std::optional<std::int64_t> parseInteger(std::string_view text) noexcept {
     return v;
 }
 
+NumberStatus parseWhole(std::string_view text, WholeNumber& out) noexcept {
+    std::string_view s = text;
+    bool negative = false;
+    if (!s.empty() && s.front() == '-') {
+        negative = true;
+        s.remove_prefix(1);
+    } else if (!dropPlus(s)) {
+        return NumberStatus::NotANumber;
+    }
+    if (s.empty()) return NumberStatus::NotANumber;
+    for (const char c : s) {
+        if (c < '0' || c > '9') return NumberStatus::NotANumber;
+    }
+    std::uint64_t v = 0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v, 10);
+    if (r.ec == std::errc::result_out_of_range) return NumberStatus::OutOfRange;
+    if (r.ec != std::errc()) return NumberStatus::NotANumber;
+    out.negative = negative && v != 0;
+    out.magnitude = v;
+    return NumberStatus::Ok;
+}
+
 }  // namespace fsmc::sim

@@ -41,6 +41,14 @@ void createOutputDir(const std::string& dir);
 
 /// Parse the command line. nullopt: go on; otherwise the exit status to return (0 after --help or
 /// --version, 2 after one error line for a bad option).
+///
+/// Every option CLI11 reads as an integer (type INT or UINT in --help: bound to a signed or
+/// unsigned integer, alone, in std::optional or in a vector) takes a decimal whole number only,
+/// checked here after the option's own checks: "--seed -1" is "-1 is negative" (CLI11 alone
+/// would wrap it to 18446744073709551615), "--seed 99999999999999999999" is outside [0,
+/// 18446744073709551615] (CLI11 would saturate it), "0x10" and "1e3" are not whole numbers, and
+/// "010" is 10 (CLI11 would read octal 8). A value beyond a narrower type (unsigned: 4294967296)
+/// is "too large for this option".
 [[nodiscard]] std::optional<int> parseCommandLine(CLI::App& app, int argc, char** argv, std::string_view prog);
 
 /// fsmc-send's state between invocations, one file per interface and kind

@@ -28,4 +28,15 @@ enum class NumberStatus : std::uint8_t { Ok, NotANumber, OutOfRange };
 /// A whole-text decimal integer (optional sign, digits only) that fits int64_t, else nullopt.
 [[nodiscard]] std::optional<std::int64_t> parseInteger(std::string_view text) noexcept;
 
+/// A whole number as its sign and magnitude (parseWhole).
+struct WholeNumber {
+    bool negative = false;       ///< written with '-' and not zero
+    std::uint64_t magnitude = 0;
+};
+
+/// Parse all of `text`, an optional sign then decimal digits only ("007" is 7, never octal; "-0"
+/// is 0), into `out` (set only when Ok). NotANumber: anything else ("0x10", "1.0", "1e3", "");
+/// OutOfRange: the magnitude exceeds uint64_t.
+[[nodiscard]] NumberStatus parseWhole(std::string_view text, WholeNumber& out) noexcept;
+
 }  // namespace fsmc::sim
