@@ -13,6 +13,19 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# ccache (Debian's, tools/setup) in front of every compiler when it is installed: a tree built
+# before (another clone, the same sources) recompiles from the cache. FSMC_CCACHE=OFF, or a
+# launcher of your own (-DCMAKE_CXX_COMPILER_LAUNCHER=...), builds without it; ccache's own settings
+# (CCACHE_DIR, CCACHE_BASEDIR, CCACHE_DISABLE=1) apply as usual.
+option(FSMC_CCACHE "Compile through ccache when it is installed" ON)
+if(FSMC_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(FSMC_CCACHE_PROGRAM ccache)
+  if(FSMC_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${FSMC_CCACHE_PROGRAM})
+    set(CMAKE_C_COMPILER_LAUNCHER ${FSMC_CCACHE_PROGRAM})
+  endif()
+endif()
+
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 

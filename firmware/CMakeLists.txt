@@ -21,7 +21,13 @@ if(GIT_FOUND)
   endif()
 endif()
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/version.hpp @ONLY)
+configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp @ONLY)
 target_include_directories(fsmc_firmware INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# The commit in one translation unit: a new commit (or a tree turning dirty) recompiles it alone.
+add_library(fsmc_version STATIC ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp)
+target_include_directories(fsmc_version PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_options(fsmc_version PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})
+target_link_libraries(fsmc_firmware INTERFACE fsmc_version)
 
 # Explicit instantiations compiled exactly as on the board: no exceptions, no RTTI, no heap in Eigen,
 # every warning an error. A template that breaks a firmware rule fails here, on every host build.

@@ -8,6 +8,7 @@ function(fsmc_add_test name)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
   target_compile_definitions(${name} PRIVATE FSMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  set_property(GLOBAL APPEND PROPERTY FSMC_QUICK_TARGETS ${name})
 endfunction()
 
 fsmc_add_test(test_plant test_plant.cpp LIBS fsmc_sim_plant)
@@ -43,6 +44,8 @@ target_link_libraries(test_fixed_ubsan PRIVATE fsmc_firmware GTest::gtest GTest:
 target_compile_options(test_fixed_ubsan PRIVATE -fsanitize=undefined -fno-sanitize-recover=all -Wall -Wextra -Werror)
 target_link_options(test_fixed_ubsan PRIVATE -fsanitize=undefined)
 add_test(NAME ubsan.test_fixed COMMAND test_fixed_ubsan)
+# Label ubsan: a sanitizer run of a suite the quick tier already runs (test_fixed); the full tier's.
+set_tests_properties(ubsan.test_fixed PROPERTIES LABELS ubsan)
 # The unchecked Q16 operations verify themselves here (FSMC_FIXED_VERIFY_UNCHECKED): the law over
 # any input, the fuzzy fast path and the shared trigonometry bit for bit.
 fsmc_add_test(test_unchecked test_unchecked.cpp LIBS fsmc_firmware)
@@ -51,9 +54,11 @@ target_compile_definitions(test_unchecked PRIVATE FSMC_FIXED_VERIFY_UNCHECKED)
 # No floating-point operation anywhere in the Q16 path (built for a Cortex-M0 without FPU).
 find_program(FSMC_ARM_CXX arm-none-eabi-g++)
 find_program(FSMC_ARM_NM arm-none-eabi-nm)
+# Label arm: compiled with the ARM toolchain, not host code (the quick tier and the sanitizer pass leave it out).
 add_test(NAME q16.no_float_in_q16_path
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/nofloat/check_no_float.sh
                  "${FSMC_ARM_CXX}" "${FSMC_ARM_NM}" ${PROJECT_SOURCE_DIR} ${EIGEN3_INCLUDE_DIR})
+set_tests_properties(q16.no_float_in_q16_path PROPERTIES LABELS arm)
 fsmc_add_test(test_q16 test_q16.cpp LIBS fsmc_sim_formats)
 
 # The CAN protocol: end-to-end protection, the frame codecs, the DBC, the candump log format.
@@ -125,6 +130,7 @@ target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_realtime test_realtime.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_batch test_batch.cpp LIBS fsmc_sim_core)
@@ -135,7 +141,8 @@ fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sim_formats)
 
 # libFuzzer harnesses for every decoder (built with clang++ by the script), 12 s each.
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
-set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz)
+# COST: CTest starts it first (one core for ~160 s), so the other tests fill the other core meanwhile.
+set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz COST 1000)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.batch_shards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch_shards.sh ${CMAKE_BINARY_DIR}/bin)
@@ -154,3 +161,10 @@ fsmc_add_test(test_dronecan_sil test_dronecan_sil.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.dronecan_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_tools.sh ${CMAKE_BINARY_DIR}/bin)
 # fsmc-log --protocol dronecan on a candump file of the vectors: promiscuous reassembly, a row per field, refusals by reason.
 add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_log.sh ${CMAKE_BINARY_DIR}/bin)
+
+# `cmake --build --preset host --target fsmc-quick` builds what the quick tier (ctest --preset
+# quick, tools/test --quick) runs: every GoogleTest suite above (fsmc_add_test), the programs the
+# CLI scripts call, the firmware-rules check; not test_fixed_ubsan, test_socketcan, vcan_burst,
+# bench_fsmc. A suite of another kind added without its target here shows as a failed test.
+get_property(FSMC_QUICK_TARGETS GLOBAL PROPERTY FSMC_QUICK_TARGETS)
+add_custom_target(fsmc-quick DEPENDS ${FSMC_QUICK_TARGETS} fsmc-programs fsmc_firmware_check)

@@ -32,20 +32,27 @@ if [ -z "$CXX" ]; then
     exit 2
 fi
 
+# ccache in front of the compiler when it is installed (as the CMake build does); CCACHE_DISABLE=1
+# compiles without it.
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(ccache); fi
+
 OUT=$BUILD_DIR/fuzz
 mkdir -p "$OUT/obj" "$OUT/generated/fsmc"
-# fsmc/version.hpp is generated at configure time (firmware/CMakeLists.txt); make the same here
-# (written only when it changes, so the objects stay fresh).
+# fsmc/version.hpp and version.cpp are generated at configure time (firmware/CMakeLists.txt); make
+# the same here (written only when they change, so the objects stay fresh).
 version=$(sed -n 's/^project(fsmc VERSION \([0-9]*\)\.\([0-9]*\).*/\1 \2/p' "$SRC/CMakeLists.txt")
 commit=$(git -C "$SRC" rev-parse --short=8 HEAD 2>/dev/null | grep -E '^[0-9a-f]+$' || echo 00000000)
-sed -e "s/@PROJECT_VERSION_MAJOR@/${version% *}/" -e "s/@PROJECT_VERSION_MINOR@/${version#* }/" \
-    -e "s/@FSMC_VCS_COMMIT@/$commit/" -e "s/@FSMC_VCS_DIRTY@/false/" \
-    "$SRC/firmware/src/version.hpp.in" >"$OUT/generated/fsmc/version.hpp.tmp"
-if cmp -s "$OUT/generated/fsmc/version.hpp.tmp" "$OUT/generated/fsmc/version.hpp"; then
-    rm -f "$OUT/generated/fsmc/version.hpp.tmp"
-else
-    mv "$OUT/generated/fsmc/version.hpp.tmp" "$OUT/generated/fsmc/version.hpp"
-fi
+for f in fsmc/version.hpp version.cpp; do
+    sed -e "s/@PROJECT_VERSION_MAJOR@/${version% *}/" -e "s/@PROJECT_VERSION_MINOR@/${version#* }/" \
+        -e "s/@FSMC_VCS_COMMIT@/$commit/" -e "s/@FSMC_VCS_DIRTY@/false/" \
+        "$SRC/firmware/src/$(basename "$f").in" >"$OUT/generated/$f.tmp"
+    if cmp -s "$OUT/generated/$f.tmp" "$OUT/generated/$f"; then
+        rm -f "$OUT/generated/$f.tmp"
+    else
+        mv "$OUT/generated/$f.tmp" "$OUT/generated/$f"
+    fi
+done
 FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
        -I"$SRC/firmware/include" -I"$SRC/hal/include" -I"$SRC/hal/host/include"
@@ -77,7 +84,7 @@ compile() {  # compile SRC_REL OBJ
             return 0
         fi
     fi
-    "$CXX" "${FLAGS[@]}" -c "$src" -o "$obj.tmp" && mv "$obj.tmp" "$obj"
+    "${launcher[@]}" "$CXX" "${FLAGS[@]}" -c "$src" -o "$obj.tmp" && mv "$obj.tmp" "$obj"
 }
 
 # Compile every needed object in parallel, then link.
@@ -96,11 +103,18 @@ for s in "${!WANT[@]}"; do
     compile "$s" "$(objname "$s")" &
     pids+=($!)
 done
+# The commit (version.cpp, generated): linked into every harness.
+version_obj=$OUT/obj/version.o
+if [ ! -f "$version_obj" ] || [ "$OUT/generated/version.cpp" -nt "$version_obj" ]; then
+    { "${launcher[@]}" "$CXX" "${FLAGS[@]}" -c "$OUT/generated/version.cpp" -o "$version_obj.tmp" \
+        && mv "$version_obj.tmp" "$version_obj"; } &
+    pids+=($!)
+fi
 build_failed=0
 for p in "${pids[@]}"; do wait "$p" || build_failed=1; done
 if [ $build_failed -eq 0 ]; then
     for h in "${HARNESSES[@]}"; do
-        objs=("$(objname "tests/fuzz/$h.cpp")")
+        objs=("$(objname "tests/fuzz/$h.cpp")" "$version_obj")
         for s in ${DEPS[$h]:-}; do objs+=("$(objname "$s")"); done
         "$CXX" "${FLAGS[@]}" "${objs[@]}" -o "$OUT/$h" || build_failed=1
     done
