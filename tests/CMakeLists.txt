@@ -38,14 +38,17 @@ add_test(NAME cli.integer_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/i
 add_test(NAME tools.plot_paper_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_report.sh $<TARGET_FILE:fsmc-sil> ${PROJECT_SOURCE_DIR})
 
 # Q-format: the type's own suite, also built with UBSan (no overflow may wrap or be undefined).
-fsmc_add_test(test_fixed test_fixed.cpp LIBS fsmc_firmware)
-add_executable(test_fixed_ubsan test_fixed.cpp)
-target_link_libraries(test_fixed_ubsan PRIVATE fsmc_firmware GTest::gtest GTest::gtest_main)
-target_compile_options(test_fixed_ubsan PRIVATE -fsanitize=undefined -fno-sanitize-recover=all -Wall -Wextra -Werror)
-target_link_options(test_fixed_ubsan PRIVATE -fsanitize=undefined)
-add_test(NAME ubsan.test_fixed COMMAND test_fixed_ubsan)
 # Label ubsan: a sanitizer run of a suite the quick tier already runs (test_fixed); the full tier's.
-set_tests_properties(ubsan.test_fixed PROPERTIES LABELS ubsan)
+# A tree whose flags already have UBSan (host-asan) builds test_fixed itself with it: no second copy.
+fsmc_add_test(test_fixed test_fixed.cpp LIBS fsmc_firmware)
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*undefined")
+  add_executable(test_fixed_ubsan test_fixed.cpp)
+  target_link_libraries(test_fixed_ubsan PRIVATE fsmc_firmware GTest::gtest GTest::gtest_main)
+  target_compile_options(test_fixed_ubsan PRIVATE -fsanitize=undefined -fno-sanitize-recover=all -Wall -Wextra -Werror)
+  target_link_options(test_fixed_ubsan PRIVATE -fsanitize=undefined)
+  add_test(NAME ubsan.test_fixed COMMAND test_fixed_ubsan)
+  set_tests_properties(ubsan.test_fixed PROPERTIES LABELS ubsan)
+endif()
 # The unchecked Q16 operations verify themselves here (FSMC_FIXED_VERIFY_UNCHECKED): the law over
 # any input, the fuzzy fast path and the shared trigonometry bit for bit.
 fsmc_add_test(test_unchecked test_unchecked.cpp LIBS fsmc_firmware)
@@ -105,14 +108,14 @@ add_subdirectory(vcan)
 foreach(pil q16 float instructions dronecan_q16)
   add_test(NAME pil.${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
            ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f4/bin ${PROJECT_SOURCE_DIR})
-  set_tests_properties(pil.${pil} PROPERTIES LABELS pil TIMEOUT 900)
+  set_tests_properties(pil.${pil} PROPERTIES LABELS pil TIMEOUT 900 COST 100)  # COST: early, beside the fuzzers
 endforeach()
 # The same on the Cortex-M3 (build/stm32f2, QEMU netduino2): the Q16 hash, the soft-float moments,
 # the instructions.
 foreach(pil q16 float instructions)
   add_test(NAME pil.m3_${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
            ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f2/bin ${PROJECT_SOURCE_DIR} stm32f205)
-  set_tests_properties(pil.m3_${pil} PROPERTIES LABELS pil TIMEOUT 900)
+  set_tests_properties(pil.m3_${pil} PROPERTIES LABELS pil TIMEOUT 900 COST 100)
 endforeach()
 # The image starts the IWDG and reloads it from its superloop (QEMU logs the unmodelled block).
 add_test(NAME pil.watchdog_kicks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/watchdog_kicks.sh
