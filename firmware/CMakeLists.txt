@@ -21,7 +21,13 @@ if(GIT_FOUND)
   endif()
 endif()
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/version.hpp @ONLY)
+configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp @ONLY)
 target_include_directories(fsmc_firmware INTERFACE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# The commit in one translation unit: a new commit (or a tree turning dirty) recompiles it alone.
+add_library(fsmc_version STATIC ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp)
+target_include_directories(fsmc_version PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_options(fsmc_version PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})
+target_link_libraries(fsmc_firmware INTERFACE fsmc_version)
 
 # The DroneCAN data types (fsmc/dronecan/types.hpp): structs and codecs generated at build time
 # from the DSDL definitions in dsdl/ for the types dsdl/types.txt names (tools/dsdl_codegen.py,
