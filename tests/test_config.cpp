@@ -162,7 +162,56 @@ TEST(ConfigTable, EveryKeyOfTheJsonIsAFieldAndEveryFieldIsInTheJson) {
         EXPECT_FALSE(f.meaning.empty()) << f.key;
     }
     EXPECT_EQ(fromJsonKeys, fields);
-    EXPECT_EQ(fields.size(), 68u);
+    // The flight controller's live parameters are keys, each once (node::kParamSchema).
+    std::size_t live = 0;
+    for (const ConfigField& f : configFields()) {
+        if (f.live == nullptr) continue;
+        ++live;
+        EXPECT_EQ(f.key, f.live->key);
+        EXPECT_EQ(f.unit, f.live->unit) << f.key;
+        EXPECT_EQ(findConfigField(f.key), &f);
+    }
+    EXPECT_EQ(live, node::kParamSchema.size());
+}
+
+// Bus parameter i is element E of its key: a value written through the bus table is that
+// element of config.json, and read back from config.json, the bus reads it (every parameter, by
+// its index).
+TEST(ConfigTable, EachBusParameterIsItsKeysElement) {
+    const SilConfig d = defaultConfig();
+    const json defaults = toJson(d);
+    for (std::size_t i = 0; i < node::kParams.size(); ++i) {
+        const node::ParamInfo& p = node::kParams[i];
+        const node::ParamSlot at = node::paramSlot(i);
+        const node::ParamSpec& spec = node::kParamSchema[at.spec];
+        ASSERT_LT(at.element, spec.count()) << p.name;
+        EXPECT_EQ(p.name, spec.names[at.element]);
+        EXPECT_EQ(node::findParam(p.name), i) << p.name;
+        // A value the whole configuration accepts, other than the default.
+        SilConfig c = d;
+        double v = 0.0;
+        for (const double x : {p.get(d.fc) + 1.0, p.get(d.fc) * 0.5, p.get(d.fc) - 1.0}) {
+            c = d;
+            p.set(c.fc, x);
+            v = x;
+            if (x != p.get(d.fc) && p.get(c.fc) == x && errorOf(toJson(c)).empty()) break;
+        }
+        ASSERT_EQ(errorOf(toJson(c)), "") << p.name << " = " << v;
+        const json out = toJson(c);
+        const json value = spec.count() > 1 ? atKey(out, spec.key)[at.element] : atKey(out, spec.key);
+        const json before = spec.count() > 1 ? atKey(defaults, spec.key)[at.element] : atKey(defaults, spec.key);
+        if (value.is_string()) {  // a choice: the bus carries the enumeration's value
+            EXPECT_EQ(value, choiceNames(spec.key)[static_cast<std::size_t>(v)]) << p.name;
+        } else {
+            EXPECT_EQ(value.get<double>(), v) << p.name;
+        }
+        EXPECT_NE(value, before) << p.name;
+        for (const ConfigField& g : configFields()) {
+            if (g.key == spec.key) continue;
+            EXPECT_EQ(atKey(out, g.key), atKey(defaults, g.key)) << p.name << " moved " << g.key;
+        }
+        EXPECT_EQ(p.get(fromJson(out, d).fc), v) << p.name;  // and back
+    }
 }
 
 /// A valid value for each field that differs from the default (so a field that is not read or

@@ -181,8 +181,9 @@ dc::ParamGetSet::Response getSet(Rig<T, Law>& rig, std::string_view name, dc::Pa
 
 TEST(DronecanFcNode, ParamsReadWriteRefuse) {
     Rig<float> rig;
-    // Read by index (no name): index 6 is fsmc.delta.
-    auto r = getSet(rig, "", dc::ParamValue::makeEmpty(), 6);
+    // Read by index (no name).
+    const auto delta = static_cast<std::uint16_t>(*node::findParam("fsmc.delta"));
+    auto r = getSet(rig, "", dc::ParamValue::makeEmpty(), delta);
     EXPECT_EQ(dc::textView(r.name), "fsmc.delta");
     EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(0.1f));
     // Write: applied and visible in the config and the law.
@@ -243,7 +244,7 @@ TEST(DronecanFcNode, ServesThePidsParametersOnlyWhenItFliesThePid) {
     EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(5.0f));
     EXPECT_EQ(pidNode.fc.config().controller.pid.rateP[2], 5.0);
     // The FSMC's parameters stay readable on a PID node (one table, one index for every node).
-    r = getSet(pidNode, "", dc::ParamValue::makeEmpty(), 6);
+    r = getSet(pidNode, "", dc::ParamValue::makeEmpty(), static_cast<std::uint16_t>(*node::findParam("fsmc.delta")));
     EXPECT_EQ(dc::textView(r.name), "fsmc.delta");
 }
 

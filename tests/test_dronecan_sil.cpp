@@ -5,7 +5,7 @@
 #include "fsmc/sim/run_record.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 
-#include "fsmc/node/fc_params.hpp"
+#include "fsmc/sim/config_fields.hpp"
 
 #include <gtest/gtest.h>
 
@@ -155,16 +155,20 @@ std::string between(const std::string& doc, const std::string& marker) {
 }
 
 // docs/dronecan.md's bus-load tables are the code's (paste `fsmc-sil --protocol dronecan
-// [--actuators motors] --print-bus-load`), and its parameter table names every parameter.
+// [--actuators motors] --print-bus-load`), and so is its parameter table (`fsmc-sil --print-params`).
 TEST(DronecanSil, TheDocumentIsTheCode) {
     const std::string doc = docText();
     EXPECT_EQ(between(doc, "<!-- bus-load moments -->"), dronecanBusLoadMarkdown(dronecan()));
     SilConfig m = dronecan();
     m.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_EQ(between(doc, "<!-- bus-load motors -->"), dronecanBusLoadMarkdown(m));
-    for (const auto& p : fsmc::node::kParams) {
-        EXPECT_NE(doc.find("| `" + std::string(p.name) + "` |"), std::string::npos) << p.name;
-    }
+    const auto a = doc.find("<!-- live-params");
+    const auto b = doc.find("<!-- /live-params -->");
+    ASSERT_NE(a, std::string::npos);
+    ASSERT_NE(b, std::string::npos);
+    const auto table = doc.find('\n', a) + 1;
+    EXPECT_EQ(doc.substr(table, b - table), liveParamTableMarkdown())
+        << "docs/dronecan.md's parameter table differs from the code's: paste `fsmc-sil --print-params` into it";
 }
 
 }  // namespace

@@ -29,12 +29,35 @@ TEST(FcParams, NamesAreUniqueAndFitGetSet) {
         EXPECT_LE(p.name.size(), 92u) << p.name;  // GetSet's name field
         EXPECT_EQ(p.name.substr(0, 5), "fsmc.") << p.name;
     }
-    EXPECT_EQ(kParams.size(), 61u);
-    EXPECT_EQ(node::findParam("fsmc.lambda_x"), 0u);
-    EXPECT_EQ(node::findParam("fsmc.sensor_timeout_ticks"), 29u);
-    EXPECT_EQ(node::findParam("fsmc.mixer.thrust_expo"), 37u);
-    EXPECT_EQ(node::findParam("fsmc.pid.dterm_cutoff"), kParams.size() - 1);
     EXPECT_FALSE(node::findParam("fsmc.lambda"));
+}
+
+// The bus table is the schema, entry by entry and element by element: its indices are the
+// entries' places (docs/dronecan.md's index column), each parameter has its entry's type and
+// range, and a node flying another law serves the table up to the PID's (the last group).
+TEST(FcParams, TheBusTableIsTheSchemaInOrder) {
+    std::size_t index = 0;
+    for (std::size_t s = 0; s < node::kParamSchema.size(); ++s) {
+        const node::ParamSpec& spec = node::kParamSchema[s];
+        ASSERT_GE(spec.count(), 1u) << spec.key;
+        EXPECT_EQ(node::findParamSpec(spec.key), s) << spec.key;
+        for (std::size_t e = 0; e < spec.count(); ++e, ++index) {
+            ASSERT_LT(index, kParams.size());
+            EXPECT_EQ(kParams[index].name, spec.names[e]);
+            EXPECT_EQ(kParams[index].type, spec.type()) << spec.names[e];
+            EXPECT_EQ(kParams[index].range.lo, spec.range.lo) << spec.names[e];
+            EXPECT_EQ(kParams[index].range.hi, spec.range.hi) << spec.names[e];
+            EXPECT_EQ(node::findParam(spec.names[e]), index);
+            const node::ParamSlot at = node::paramSlot(index);
+            EXPECT_EQ(at.spec, s);
+            EXPECT_EQ(at.element, e);
+            EXPECT_EQ(index >= node::kPidParamsFirst, spec.laws == node::ParamLaws::Pid) << spec.names[e];
+        }
+    }
+    EXPECT_EQ(index, kParams.size());
+    EXPECT_EQ(node::kParamCount, kParams.size());
+    EXPECT_EQ(node::kServedParams<control::ControllerKind::Fsmc>.size(), node::kPidParamsFirst);
+    EXPECT_FALSE(node::findParamSpec("fuzzy"));
 }
 
 TEST(FcParams, EachEntryReadsAndWritesItsOwnMember) {

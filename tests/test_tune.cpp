@@ -2,10 +2,17 @@
 // formula, and the optimiser (NLopt) improves a controller within its budget, deterministically.
 #include "fsmc/sim/tune.hpp"
 
+#include "fsmc/sim/config_fields.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
+#include <set>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <variant>
 
 namespace {
 
@@ -79,6 +86,54 @@ TEST(Tune, ThePidsParameterSetIsEveryAxisOfEveryGain) {
     }
     EXPECT_EQ(pid[16].name, "pid.integrator_limit[pitch]");
     EXPECT_EQ(pid[11].name, "pid.rate_d[yaw]");
+}
+
+// fsmc-tune tunes exactly the keys the parameter schema marks tunable (fc_params.hpp, Tune::Yes):
+// each parameter of each set writes its key, a tunable one, and nothing else, with the key's unit;
+// and every tunable key is in some controller's set.
+TEST(Tune, TheSetsTuneTheSchemasTunableKeys) {
+    std::set<std::string> inSomeSet;
+    const SilConfig d = defaultConfig();
+    for (const ControllerKind kind : {ControllerKind::Fsmc, ControllerKind::Smc, ControllerKind::Pid}) {
+        for (const TuneParam& p : tuneParameters(kind)) {
+            const ConfigField* f = findConfigField(p.key);
+            ASSERT_NE(f, nullptr) << p.name << ": no key '" << p.key << "'";
+            EXPECT_TRUE(f->tunable()) << p.name << ": '" << p.key << "' is not marked tunable";
+            EXPECT_EQ(p.name.substr(0, p.key.size()), p.key) << p.name;
+            inSomeSet.insert(p.key);
+            // The key's unit in ASCII ("-" for none).
+            std::string unit(f->unit);
+            for (const auto& [from, to] : {std::pair<std::string, std::string>{"²", "^2"}, {"·", " "}}) {
+                for (auto at = unit.find(from); at != std::string::npos; at = unit.find(from)) unit.replace(at, from.size(), to);
+            }
+            EXPECT_EQ(p.unit, unit.empty() ? "-" : unit) << p.name;
+            // It writes its key and nothing else: with the key put back, the configuration is the default.
+            SilConfig c = d;
+            p.set(c, std::sqrt(p.lo * p.hi));
+            EXPECT_FALSE(c.fc == d.fc) << p.name;
+            std::visit(
+                [&](const auto& r) {
+                    using R = std::decay_t<decltype(r)>;
+                    if constexpr (std::is_same_v<R, field::Number> || std::is_same_v<R, field::Array3> ||
+                                  std::is_same_v<R, field::Array9>) {
+                        r.at(c) = valueAt(r.at, d);
+                    } else {
+                        ADD_FAILURE() << p.key << " is not a number or an array of numbers";
+                    }
+                },
+                f->ref);
+            EXPECT_TRUE(c.fc == d.fc) << p.name << " wrote more than '" << p.key << "'";
+        }
+    }
+    std::size_t tunable = 0;
+    for (const ConfigField& f : configFields()) {
+        if (!f.tunable()) continue;
+        ++tunable;
+        EXPECT_EQ(inSomeSet.count(std::string(f.key)), 1u) << f.key << " is marked tunable but in no controller's set";
+    }
+    EXPECT_EQ(tunable, inSomeSet.size());
+    EXPECT_EQ(tuneParameters(ControllerKind::Pid)[9].unit, "-");  // pid.rate_d[roll]: the key has no unit
+    EXPECT_EQ(tuneParameters(ControllerKind::Fsmc)[0].unit, "rad/s^2");
 }
 
 TEST(Tune, BoundHitNamesABoundThatBinds) {

@@ -140,16 +140,22 @@ int main(int argc, char** argv) {
         ->check(numberPair("T0", "T1"))->type_name("T0,T1");
     app.add_option("--fault-seed", faultSeed, "Seed of the fault decisions and the sensor noise");
     app.add_flag("--print-config", printConfig, "Print the configuration that would run, and exit");
-    bool printKeys = false, printBusLoad = false;
+    bool printKeys = false, printParams = false, printBusLoad = false;
     app.add_flag("--print-bus-load", printBusLoad,
                  "Print the worst-case bus load of the configuration in its protocol (docs/dronecan.md), and exit");
     app.add_flag("--print-keys", printKeys, "Print the table of configuration keys (docs/sil.md), and exit");
+    app.add_flag("--print-params", printParams,
+                 "Print the table of the parameters the flight controller serves live (docs/dronecan.md), and exit");
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
 
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-sil")) return *rc;
 
     if (printKeys) {
         std::cout << fsmc::sim::configKeyTableMarkdown();
+        return 0;
+    }
+    if (printParams) {
+        std::cout << fsmc::sim::liveParamTableMarkdown();
         return 0;
     }
     try {

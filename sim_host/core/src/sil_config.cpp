@@ -56,8 +56,40 @@ constexpr Interval nonNegative() { return {0.0, kInf, false, false}; }
 constexpr Interval closed(double lo, double hi) { return {lo, hi, false, false}; }
 constexpr Interval integers(double lo, double hi) { return {lo, hi, false, false, true}; }
 constexpr Interval any() { return {}; }
-/// A tunable key's range: the one the flight controller checks a parameter write with.
+/// A live parameter's range: the one the flight controller checks a parameter write with.
 constexpr Interval from(const node::ParamRange& r) { return {r.lo, r.hi, r.loOpen, r.hiOpen, r.integer}; }
+
+/// Where the live parameter S (node::kParamSchema[S]) lives in a SilConfig, in its JSON shape: a
+/// number, [3], [9], an integer, or with `names` a choice among them (the enumeration's values).
+template <std::size_t S>
+constexpr FieldRef liveRef(std::span<const std::string_view> names) {
+    constexpr node::ParamAccess at = node::kParamSchema[S].at;
+    if constexpr (at.real != nullptr) {
+        return field::Number{[](SilConfig& c) -> double& { return node::kParamSchema[S].at.real(c.fc); }};
+    } else if constexpr (at.axes != nullptr) {
+        return field::Array3{[](SilConfig& c) -> Triple& { return node::kParamSchema[S].at.axes(c.fc); }};
+    } else if constexpr (at.nine != nullptr) {
+        return field::Array9{[](SilConfig& c) -> Nine& { return node::kParamSchema[S].at.nine(c.fc); }};
+    } else {
+        if (!names.empty()) {
+            return field::Choice{
+                [](const SilConfig& c) { return static_cast<int>(node::kParamSchema[S].at.getInteger(c.fc)); },
+                [](SilConfig& c, int v) { node::kParamSchema[S].at.setInteger(c.fc, v); }, names};
+        }
+        return field::Integer{[](const SilConfig& c) { return node::kParamSchema[S].at.getInteger(c.fc); },
+                              [](SilConfig& c, std::int64_t v) { node::kParamSchema[S].at.setInteger(c.fc, v); }};
+    }
+}
+
+/// The key of the flight controller's live parameter S: the key, range, unit and member are the
+/// schema's (fc_params.hpp), the meaning (a choice's names, a range note) what only the host needs.
+template <std::size_t S>
+constexpr ConfigField liveField(std::string_view meaning, std::string_view rangeNote = {},
+                                std::span<const std::string_view> names = {}) {
+    static_assert(S < node::kParamSchema.size(), "FSMC_LIVE: no such key in node::kParamSchema (fc_params.hpp)");
+    const node::ParamSpec& s = node::kParamSchema[S];
+    return ConfigField{s.key, liveRef<S>(names), from(s.range), s.unit, meaning, rangeNote, &s};
+}
 
 // A member of SilConfig as the table's accessor type (T a type, expr a member path: neither can be
 // parenthesised).
@@ -75,6 +107,12 @@ constexpr Interval from(const node::ParamRange& r) { return {r.lo, r.hi, r.loOpe
             [](SilConfig& c, std::int64_t v) { c.expr = static_cast<Int>(v); }       \
     }
 
+// A live parameter's key (fc_params.hpp's kParamSchema): FSMC_LIVE(key, meaning[, range note]),
+// a choice FSMC_LIVE_CHOICE(key, names, meaning).
+#define FSMC_LIVE(key, ...) liveField<node::findParamSpec(key).value_or(node::kParamSchema.size())>(__VA_ARGS__)
+#define FSMC_LIVE_CHOICE(key, names, meaning) \
+    liveField<node::findParamSpec(key).value_or(node::kParamSchema.size())>(meaning, {}, names)
+
 // clang-format off
 constexpr std::array kFields{
     ConfigField{"dt", field::Number{FSMC_AT(double, fc.controller.dt)}, closed(1e-5, 0.1), "s",
@@ -89,46 +127,29 @@ constexpr std::array kFields{
                 "scalar type of the control law ([q-format.md](q-format.md))"},
     ConfigField{"inertia", field::Array3{FSMC_AT(Triple, fc.controller.inertia)}, positive(), "kg·m²",
                 "nominal Jx, Jy, Jz of the law"},
-    ConfigField{"lambda", field::Array3{FSMC_AT(Triple, fc.controller.lambda)}, from(node::range::kLambda), "1/s",
-                "sliding-surface slopes"},
-    ConfigField{"epsilon", field::Array3{FSMC_AT(Triple, fc.controller.epsilon)}, from(node::range::kEpsilon), "rad/s²",
-                "reaching margins"},
-    ConfigField{"delta", field::Number{FSMC_AT(double, fc.controller.delta)}, from(node::range::kDelta), "rad/s",
-                "tanh boundary layer"},
+    FSMC_LIVE("lambda", "sliding-surface slopes"),
+    FSMC_LIVE("epsilon", "reaching margins"),
+    FSMC_LIVE("delta", "tanh boundary layer"),
     ConfigField{"switching", FSMC_CHOICE(fc.controller.switching, Switching, kSwitchingNames), any(), "",
                 "switching function"},
-    ConfigField{"eta_const", field::Array3{FSMC_AT(Triple, fc.controller.etaConst)}, from(node::range::kEtaConst), "rad/s²",
-                "the SMC's constant bound"},
-    ConfigField{"fuzzy.s_gain", field::Array3{FSMC_AT(Triple, fc.controller.fuzzy.sGain)}, from(node::range::kFuzzyGain),
-                "1/(rad/s)", "S → universe [−8, 8]"},
-    ConfigField{"fuzzy.sdot_gain", field::Array3{FSMC_AT(Triple, fc.controller.fuzzy.sdotGain)}, from(node::range::kFuzzyGain),
-                "1/(rad/s²)", "Ṡ → universe [−8, 8]"},
-    ConfigField{"fuzzy.centres", field::Array9{FSMC_AT(Nine, fc.controller.fuzzy.centres)}, from(node::range::kFuzzyCentre), "rad/s²",
-                "output centres PH, PB, PM, PS, ZE, NS, NM, NB, NH"},
+    FSMC_LIVE("eta_const", "the SMC's constant bound"),
+    FSMC_LIVE("fuzzy.s_gain", "S → universe [−8, 8]"),
+    FSMC_LIVE("fuzzy.sdot_gain", "Ṡ → universe [−8, 8]"),
+    FSMC_LIVE("fuzzy.centres", "output centres PH, PB, PM, PS, ZE, NS, NM, NB, NH"),
     ConfigField{"fuzzy.conjunction", FSMC_CHOICE(fc.controller.fuzzy.conjunction, Conjunction, kConjunctionNames),
                 any(), "", "rule conjunction"},
-    ConfigField{"sdot_filter_tau", field::Number{FSMC_AT(double, fc.controller.sdotFilterTau)}, from(node::range::kSdotFilterTau),
-                "s", "Ṡ low-pass time constant (0: none)"},
+    FSMC_LIVE("sdot_filter_tau", "Ṡ low-pass time constant (0: none)"),
     ConfigField{"pitch_limit", field::Number{FSMC_AT(double, fc.controller.pitchLimit)},
                 {0.0, 1.5707963267948966, true, true}, "rad", "θ limit inside the law", "(0, π/2)"},
-    ConfigField{"pid.attitude_p", field::Array3{FSMC_AT(Triple, fc.controller.pid.attitudeP)}, from(node::range::kPidGain),
-                "1/s", "PID: rate setpoint per attitude error (PX4 `MC_ROLL_P`, `MC_PITCH_P`, `MC_YAW_P`); default 6.5, 6.5, 2.8"},
-    ConfigField{"pid.yaw_weight", field::Number{FSMC_AT(double, fc.controller.pid.yawWeight)}, from(node::range::kPidYawWeight),
-                "", "PID: yaw's share of the reduced attitude (`MC_YAW_WEIGHT`); default 0.4"},
-    ConfigField{"pid.rate_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateLimit)}, from(node::range::kPidRateLimit),
-                "rad/s", "PID: rate setpoint limits (`MC_*RATE_MAX`); default 220, 220, 200 deg/s"},
-    ConfigField{"pid.rate_p", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateP)}, from(node::range::kPidGain),
-                "1/s", "PID: angular acceleration per rate error; default PX4's 0.15, 0.15, 0.2 carried over on PX4's torque scale (docs/design-choices.md): 28.65, 16.24, 2.256"},
-    ConfigField{"pid.rate_i", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateI)}, from(node::range::kPidGain),
-                "1/s²", "PID: integrator gain; default (0.2, 0.2, 0.1) carried over: 38.19, 21.65, 1.128"},
-    ConfigField{"pid.rate_d", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateD)}, from(node::range::kPidGain),
-                "–", "PID: gain on the measured, filtered angular acceleration; default (0.003, 0.003, 0) carried over: 0.573, 0.325, 0"},
-    ConfigField{"pid.rate_ff", field::Array3{FSMC_AT(Triple, fc.controller.pid.rateFf)}, from(node::range::kPidGain),
-                "1/s", "PID: feed-forward of the rate setpoint; default 0 (off)"},
-    ConfigField{"pid.integrator_limit", field::Array3{FSMC_AT(Triple, fc.controller.pid.integratorLimit)}, from(node::range::kPidGain),
-                "rad/s²", "PID: \\|integrator\\| limit; default PX4's 0.3 carried over: 57.29, 32.48, 3.385"},
-    ConfigField{"pid.dterm_cutoff", field::Number{FSMC_AT(double, fc.controller.pid.dtermCutoff)}, from(node::range::kPidDtermCutoff),
-                "Hz", "PID: first-order low-pass on the angular acceleration (`IMU_DGYRO_CUTOFF`); 0: none; default 30"},
+    FSMC_LIVE("pid.attitude_p", "PID: rate setpoint per attitude error (PX4 `MC_ROLL_P`, `MC_PITCH_P`, `MC_YAW_P`); default 6.5, 6.5, 2.8"),
+    FSMC_LIVE("pid.yaw_weight", "PID: yaw's share of the reduced attitude (`MC_YAW_WEIGHT`); default 0.4"),
+    FSMC_LIVE("pid.rate_limit", "PID: rate setpoint limits (`MC_*RATE_MAX`); default 220, 220, 200 deg/s"),
+    FSMC_LIVE("pid.rate_p", "PID: angular acceleration per rate error; default PX4's 0.15, 0.15, 0.2 carried over on PX4's torque scale (docs/design-choices.md): 28.65, 16.24, 2.256"),
+    FSMC_LIVE("pid.rate_i", "PID: integrator gain; default (0.2, 0.2, 0.1) carried over: 38.19, 21.65, 1.128"),
+    FSMC_LIVE("pid.rate_d", "PID: gain on the measured, filtered angular acceleration; default (0.003, 0.003, 0) carried over: 0.573, 0.325, 0"),
+    FSMC_LIVE("pid.rate_ff", "PID: feed-forward of the rate setpoint; default 0 (off)"),
+    FSMC_LIVE("pid.integrator_limit", "PID: \\|integrator\\| limit; default PX4's 0.3 carried over: 57.29, 32.48, 3.385"),
+    FSMC_LIVE("pid.dterm_cutoff", "PID: first-order low-pass on the angular acceleration (`IMU_DGYRO_CUTOFF`); 0: none; default 30"),
     ConfigField{"plant_inertia", field::Array3{FSMC_AT(Triple, plant.inertia)}, positive(), "kg·m²",
                 "the simulated vehicle's Jx, Jy, Jz"},
     ConfigField{"plant_jxz", field::Number{FSMC_AT(double, plant.jxz)}, any(), "kg·m²",
@@ -174,18 +195,14 @@ constexpr std::array kFields{
                 "otherwise it is the command, every period)", "[0, 1/dt]"},
     ConfigField{"telemetry_hz", field::Number{FSMC_AT(double, fc.telemetryHz)}, nonNegative(), "Hz",
                 "rate of the FC's TELEM_* frames (transport `can`, `fsmc-fc`); 0 = off", "[0, 1/dt]"},
-    ConfigField{"moment_limit", field::Array3{FSMC_AT(Triple, fc.momentLimit)},
-                from(node::range::kMomentLimit), "N·m",
-                "actuator limits \\|l\\|, \\|m\\|, \\|n\\| with `actuators` `moments`: the loop clamps every law's "
-                "command to it, sets its `Sat` flag in `MOMENT_CMD`, counts it (`summary.json` "
-                "`loop.saturated_ticks_per_axis`, `FC_HEALTH.SaturatedFrames`) and flags it in `FC_STATUS`; default "
-                "3.2767, the frame's range (the paper has no actuator limit). With `airframe` or `motors` the limits are "
-                "the airframe's (`actuators`) and this key must stay unset; the limits in force: `summary.json` "
-                "`actuator_limits`, `--print-config`'s `in_force`"},
-    ConfigField{"sensor_timeout_ticks", FSMC_INTEGER(fc.sensorTimeoutTicks, std::uint32_t), from(node::range::kSensorTimeoutTicks),
-                "ticks",
-                "the FC uses a sample for this many ticks after it arrived, then commands zero moments until "
-                "a fresh one comes (`FC_STATUS` bit 0, mode failsafe); default 3"},
+    FSMC_LIVE("moment_limit", "actuator limits \\|l\\|, \\|m\\|, \\|n\\| with `actuators` `moments`: the loop clamps every law's "
+              "command to it, sets its `Sat` flag in `MOMENT_CMD`, counts it (`summary.json` "
+              "`loop.saturated_ticks_per_axis`, `FC_HEALTH.SaturatedFrames`) and flags it in `FC_STATUS`; default "
+              "3.2767, the frame's range (the paper has no actuator limit). With `airframe` or `motors` the limits are "
+              "the airframe's (`actuators`) and this key must stay unset; the limits in force: `summary.json` "
+              "`actuator_limits`, `--print-config`'s `in_force`"),
+    FSMC_LIVE("sensor_timeout_ticks", "the FC uses a sample for this many ticks after it arrived, then commands zero moments until "
+              "a fresh one comes (`FC_STATUS` bit 0, mode failsafe); default 3"),
     ConfigField{"actuators", FSMC_CHOICE(fc.actuators, node::Actuators, kActuatorsNames), any(), "",
                 "`moments`: the commanded moments act on the plant, limited only by `moment_limit` (the paper); "
                 "`airframe`: they act on the plant, each limited to what the airframe's four rotors give about that "
@@ -198,22 +215,14 @@ constexpr std::array kFields{
                 "first-order lag of each motor's thrust (0: none)"},
     ConfigField{"motors.esc_timeout", field::Number{FSMC_AT(double, motors.escTimeout)}, closed(0.0, 10.0), "s",
                 "an ESC stops its motor this long after the last command (0: never)"},
-    ConfigField{"mixer.geometry", FSMC_CHOICE(fc.mixer.geometry, control::MixerGeometry, kGeometryNames), any(),
-                "", "quad X or quad + (the FC's mixer and the simulated motors)"},
-    ConfigField{"mixer.order", FSMC_CHOICE(fc.mixer.order, control::MotorOrder, kMotorOrderNames), any(), "",
-                "motor numbering and spin directions (ArduPilot = PX4; Betaflight quad X only)"},
-    ConfigField{"mixer.arm_length", field::Number{FSMC_AT(double, fc.mixer.armLength)}, from(node::range::kArmLength),
-                "m", "centre of mass to motor axis"},
-    ConfigField{"mixer.c_t", field::Number{FSMC_AT(double, fc.mixer.thrustCoefficient)}, from(node::range::kRotorCoefficient),
-                "N/(rad/s)²", "thrust coefficient: f = c_T ω²"},
-    ConfigField{"mixer.c_q", field::Number{FSMC_AT(double, fc.mixer.torqueCoefficient)}, from(node::range::kRotorCoefficient),
-                "N·m/(rad/s)²", "drag-torque coefficient: yaw moment ±(c_Q / c_T) f", "> 0, c_Q / c_T ≤ 1 m"},
-    ConfigField{"mixer.max_thrust", field::Number{FSMC_AT(double, fc.mixer.maxThrust)},
-                from(node::range::kMaxThrust), "N", "full thrust of one motor", "(0, 1000], ≥ m·g / 4"},
-    ConfigField{"mixer.mass", field::Number{FSMC_AT(double, fc.mixer.mass)}, from(node::range::kMass), "kg",
-                "vehicle mass: the collective is m·g (hover)"},
-    ConfigField{"mixer.thrust_expo", field::Number{FSMC_AT(double, fc.mixer.thrustExpo)}, from(node::range::kThrustExpo), "",
-                "thrust curve t = (1 − e)·c + e·c² of the command c (ArduPilot's `MOT_THST_EXPO`)"},
+    FSMC_LIVE_CHOICE("mixer.geometry", kGeometryNames, "quad X or quad + (the FC's mixer and the simulated motors)"),
+    FSMC_LIVE_CHOICE("mixer.order", kMotorOrderNames, "motor numbering and spin directions (ArduPilot = PX4; Betaflight quad X only)"),
+    FSMC_LIVE("mixer.arm_length", "centre of mass to motor axis"),
+    FSMC_LIVE("mixer.c_t", "thrust coefficient: f = c_T ω²"),
+    FSMC_LIVE("mixer.c_q", "drag-torque coefficient: yaw moment ±(c_Q / c_T) f", "> 0, c_Q / c_T ≤ 1 m"),
+    FSMC_LIVE("mixer.max_thrust", "full thrust of one motor", "(0, 1000], ≥ m·g / 4"),
+    FSMC_LIVE("mixer.mass", "vehicle mass: the collective is m·g (hover)"),
+    FSMC_LIVE("mixer.thrust_expo", "thrust curve t = (1 − e)·c + e·c² of the command c (ArduPilot's `MOT_THST_EXPO`)"),
     ConfigField{"faults.loss", field::MessageTable{FSMC_AT(ProbTable, faults.loss)}, closed(0.0, 1.0), "",
                 "probability that a frame of that message (DBC name, e.g. `MOMENT_CMD`) is dropped"},
     ConfigField{"faults.delay_ticks", field::MessageTicks{FSMC_AT(TickTable, faults.delayTicks)},
@@ -243,13 +252,25 @@ constexpr std::array kFields{
 #undef FSMC_AT
 #undef FSMC_CHOICE
 #undef FSMC_INTEGER
+#undef FSMC_LIVE
+#undef FSMC_LIVE_CHOICE
 
-/// Shortest round-trip text of v, exponents without padding: 1e-5, 0.1, 3600, 3.2767.
-std::string shortNumber(double v) {
-    if (std::isinf(v)) return v > 0 ? "∞" : "−∞";
-    char buf[32];
-    const auto r = std::to_chars(buf, buf + sizeof buf, v);
-    std::string s(buf, r.ptr);
+/// The first parameter of node::kParamSchema that is not exactly one key of kFields; the schema's
+/// size when each is.
+constexpr std::size_t firstParamNotOneKey() {
+    for (std::size_t i = 0; i < node::kParamSchema.size(); ++i) {
+        int keys = 0;
+        for (const ConfigField& f : kFields) keys += f.live == &node::kParamSchema[i] ? 1 : 0;
+        if (keys != 1) return i;
+    }
+    return node::kParamSchema.size();
+}
+static_assert(firstParamNotOneKey() == node::kParamSchema.size(),
+              "every parameter the flight controller serves live (node::kParamSchema, fc_params.hpp) is one key "
+              "of kFields: FSMC_LIVE(key, meaning) where its row of docs/sil.md goes");
+
+/// s without the exponent's plus sign and leading zeros: 1e-05 -> 1e-5.
+std::string trimExponent(std::string s) {
     if (const auto e = s.find('e'); e != std::string::npos) {
         std::size_t d = e + 1;
         if (d < s.size() && (s[d] == '+' || s[d] == '-')) {
@@ -258,6 +279,21 @@ std::string shortNumber(double v) {
         while (d + 1 < s.size() && s[d] == '0') s.erase(d, 1);
     }
     return s;
+}
+
+/// Shortest round-trip text of v, exponents without padding: 1e-5, 0.1, 3600, 3.2767.
+std::string shortNumber(double v) {
+    if (std::isinf(v)) return v > 0 ? "∞" : "−∞";
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return trimExponent(std::string(buf, r.ptr));
+}
+
+/// v to six significant digits: 28.6479, 1e-5.
+std::string sixDigits(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return trimExponent(buf);
 }
 
 std::string withUnit(const std::string& s, std::string_view unit) {
@@ -451,6 +487,36 @@ std::string configKeyTableMarkdown() {
         s.append("| `").append(f.key).append("` | ").append(typeText(f.ref)).append(" | ");
         s.append(f.unit.empty() ? std::string_view("–") : f.unit).append(" | ").append(rangeText(f)).append(" | ");
         s.append(f.meaning).append(" |\n");
+    }
+    return s;
+}
+
+std::string liveParamTableMarkdown() {
+    std::string s = "| index | name | config.json key | unit | range | default |\n|---|---|---|---|---|---|\n";
+    const node::FcConfig defaults{};
+    for (std::size_t i = 0; i < node::kParams.size(); ++i) {
+        const node::ParamInfo& p = node::kParams[i];
+        const node::ParamSlot at = node::paramSlot(i);
+        const node::ParamSpec& spec = node::kParamSchema[at.spec];
+        const ConfigField& f = *findConfigField(spec.key);  // every parameter is a key (static_assert)
+        std::string key("`");
+        key.append(spec.key).append("`");
+        if (spec.count() > 1) key.append("[").append(std::to_string(at.element)).append("]");
+        const double d = p.get(defaults);
+        std::string range, value = p.type == node::ParamType::Integer ? std::to_string(static_cast<std::int64_t>(d))
+                                                                      : sixDigits(d);
+        if (const auto* ch = std::get_if<field::Choice>(&f.ref)) {
+            // The bus carries the enumeration's value.
+            for (std::size_t k = 0; k < ch->names.size(); ++k) {
+                range.append(k == 0 ? "" : ", ").append(std::to_string(k)).append(" (`").append(ch->names[k]).append("`)");
+            }
+            value.append(" (`").append(ch->names[static_cast<std::size_t>(d)]).append("`)");
+        } else {
+            range = f.rangeNote.empty() ? f.range.text() : std::string(f.rangeNote);
+        }
+        s.append("| ").append(std::to_string(i)).append(" | `").append(p.name).append("` | ").append(key).append(" | ");
+        s.append(spec.unit.empty() ? std::string_view("–") : spec.unit).append(" | ").append(range).append(" | ");
+        s.append(value).append(" |\n");
     }
     return s;
 }

@@ -1,36 +1,78 @@
 #include "fsmc/sim/tune.hpp"
 
+#include "fsmc/sim/config_fields.hpp"
+
 #include <boost/random/sobol.hpp>
 #include <boost/random/uniform_01.hpp>
 #include <nlopt.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <numeric>
 #include <stdexcept>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 namespace fsmc::sim {
 namespace {
 
-using control::ControllerConfig;
-
-/// A parameter that stands for one field of the controller's configuration.
-TuneParam scalar(std::string name, std::string unit, double lo, double hi, double ControllerConfig::*field) {
-    return {std::move(name), std::move(unit), lo, hi, true,
-            [field](const SilConfig& c) { return c.controller().*field; },
-            [field](SilConfig& c, double v) { c.controller().*field = v; }};
+/// The key `key` of the field table, which the parameter schema must mark tunable (fc_params.hpp:
+/// Tune::Yes); std::logic_error otherwise (a parameter set here that names any other key is a bug).
+const ConfigField& tunableKey(std::string_view key) {
+    const ConfigField* f = findConfigField(key);
+    if (f == nullptr || !f->tunable()) {
+        throw std::logic_error("fsmc-tune: '" + std::string(key) + "' is not a key the parameter schema marks tunable");
+    }
+    return *f;
 }
 
-/// A parameter that stands for the axes `axes` of a per-axis field (one value for all of them);
-/// arrayOf(c) is the field of a const or mutable configuration.
-template <class Get>
-TuneParam axes(std::string name, std::string unit, double lo, double hi, Get arrayOf, std::vector<std::size_t> which) {
-    return {std::move(name), std::move(unit), lo, hi, true,
-            [arrayOf, which](const SilConfig& c) { return arrayOf(c)[which.front()]; },
-            [arrayOf, which](SilConfig& c, double v) {
-                for (std::size_t i : which) arrayOf(c)[i] = v;
+/// Element i of the number, [3] or [9] field `f` of c.
+double& elementOf(const ConfigField& f, SilConfig& c, std::size_t i) {
+    return std::visit(
+        [&](const auto& r) -> double& {
+            using R = std::decay_t<decltype(r)>;
+            if constexpr (std::is_same_v<R, field::Number>) {
+                return r.at(c);
+            } else if constexpr (std::is_same_v<R, field::Array3> || std::is_same_v<R, field::Array9>) {
+                return r.at(c).at(i);
+            } else {
+                throw std::logic_error("fsmc-tune: '" + std::string(f.key) + "' is not a number or an array of numbers");
+            }
+        },
+        f.ref);
+}
+
+/// A key's unit as the tuner writes it (tune.json, its table): ASCII, "-" for none.
+std::string asciiUnit(std::string_view unit) {
+    std::string s;
+    for (std::size_t i = 0; i < unit.size(); ++i) {
+        if (unit.substr(i, 2) == "²") {
+            s += "^2";
+            ++i;
+        } else if (unit.substr(i, 2) == "·") {
+            s += ' ';
+            ++i;
+        } else {
+            s += unit[i];
+        }
+    }
+    return s.empty() ? "-" : s;
+}
+
+/// A parameter that stands for the elements `which` of the tunable key `key` (one value for all
+/// of them; element 0 of a number).
+TuneParam keyParam(std::string name, std::string_view key, double lo, double hi, std::vector<std::size_t> which = {0}) {
+    const ConfigField* f = &tunableKey(key);
+    return {std::move(name), std::string(key), asciiUnit(f->unit), lo, hi, true,
+            [f, which](const SilConfig& c) { return elementOf(*f, const_cast<SilConfig&>(c), which.front()); },
+            [f, which](SilConfig& c, double v) {
+                for (std::size_t i : which) elementOf(*f, c, i) = v;
             }};
 }
 
@@ -67,58 +109,43 @@ std::string resultName(nlopt::result r) {
 }  // namespace
 
 std::vector<TuneParam> tuneParameters(control::ControllerKind kind) {
-    auto eps = [](auto& c) -> auto& { return c.controller().epsilon; };
     switch (kind) {
         case control::ControllerKind::Fsmc: {
-            auto sGain = [](auto& c) -> auto& { return c.controller().fuzzy.sGain; };
-            auto sdotGain = [](auto& c) -> auto& { return c.controller().fuzzy.sdotGain; };
-            TuneParam centres{"fuzzy.centres (PH; the others in proportion)", "rad/s^2", 0.5, 300.0, true,
-                              [](const SilConfig& c) { return c.controller().fuzzy.centres[0]; },
-                              [](SilConfig& c, double v) {
-                                  auto& k = c.controller().fuzzy.centres;
-                                  const double ratio = v / k[0];
-                                  for (double& x : k) x *= ratio;
-                              }};
-            return {axes("epsilon[phi]", "rad/s^2", 0.01, 10.0, eps, {0}),
-                    axes("epsilon[theta]", "rad/s^2", 0.01, 10.0, eps, {1}),
-                    axes("epsilon[psi]", "rad/s^2", 0.01, 10.0, eps, {2}),
-                    scalar("delta", "rad/s", 0.005, 10.0, &ControllerConfig::delta),
-                    axes("fuzzy.s_gain (all axes)", "1/(rad/s)", 0.25, 40.0, sGain, {0, 1, 2}),
-                    axes("fuzzy.sdot_gain (all axes)", "1/(rad/s^2)", 0.005, 20.0, sdotGain, {0, 1, 2}),
+            TuneParam centres = keyParam("fuzzy.centres (PH; the others in proportion)", "fuzzy.centres", 0.5, 300.0);
+            centres.set = [](SilConfig& c, double v) {
+                auto& k = c.controller().fuzzy.centres;
+                const double ratio = v / k[0];
+                for (double& x : k) x *= ratio;
+            };
+            return {keyParam("epsilon[phi]", "epsilon", 0.01, 10.0, {0}),
+                    keyParam("epsilon[theta]", "epsilon", 0.01, 10.0, {1}),
+                    keyParam("epsilon[psi]", "epsilon", 0.01, 10.0, {2}),
+                    keyParam("delta", "delta", 0.005, 10.0),
+                    keyParam("fuzzy.s_gain (all axes)", "fuzzy.s_gain", 0.25, 40.0, {0, 1, 2}),
+                    keyParam("fuzzy.sdot_gain (all axes)", "fuzzy.sdot_gain", 0.005, 20.0, {0, 1, 2}),
                     std::move(centres)};
         }
-        case control::ControllerKind::Smc: {
-            auto eta = [](auto& c) -> auto& { return c.controller().etaConst; };
-            return {axes("eta_const (all axes)", "rad/s^2", 0.005, 20.0, eta, {0, 1, 2}),
-                    axes("epsilon (all axes)", "rad/s^2", 0.01, 10.0, eps, {0, 1, 2}),
-                    scalar("delta", "rad/s", 0.005, 10.0, &ControllerConfig::delta)};
-        }
+        case control::ControllerKind::Smc:
+            return {keyParam("eta_const (all axes)", "eta_const", 0.005, 20.0, {0, 1, 2}),
+                    keyParam("epsilon (all axes)", "epsilon", 0.01, 10.0, {0, 1, 2}),
+                    keyParam("delta", "delta", 0.005, 10.0)};
         case control::ControllerKind::Pid: {
             // The PID's natural parameter set: each axis on its own (roll and pitch have their own
             // inertia and PX4 its own MC_PITCHRATE_*), yaw D, the feed-forward and the integrator
             // limits. Not tuned: the yaw weight, the rate limits and the D filter (PX4's structure).
-            auto attP = [](auto& c) -> auto& { return c.controller().pid.attitudeP; };
-            auto rateP = [](auto& c) -> auto& { return c.controller().pid.rateP; };
-            auto rateI = [](auto& c) -> auto& { return c.controller().pid.rateI; };
-            auto rateD = [](auto& c) -> auto& { return c.controller().pid.rateD; };
-            auto rateFf = [](auto& c) -> auto& { return c.controller().pid.rateFf; };
-            auto intLim = [](auto& c) -> auto& { return c.controller().pid.integratorLimit; };
             std::vector<TuneParam> v;
             constexpr const char* kAxis[3] = {"roll", "pitch", "yaw"};
-            const auto each = [&](const std::string& key, const std::string& unit, std::array<double, 3> lo,
-                                  std::array<double, 3> hi, auto arrayOf) {
-                for (std::size_t i = 0; i < 3; ++i) {
-                    v.push_back(axes(key + "[" + kAxis[i] + "]", unit, lo[i], hi[i], arrayOf, {i}));
-                }
+            const auto each = [&](const std::string& key, std::array<double, 3> lo, std::array<double, 3> hi) {
+                for (std::size_t i = 0; i < 3; ++i) v.push_back(keyParam(key + "[" + kAxis[i] + "]", key, lo[i], hi[i], {i}));
             };
-            each("pid.attitude_p", "1/s", {0.3, 0.3, 0.1}, {60.0, 60.0, 60.0}, attP);
-            each("pid.rate_p", "1/s", {0.5, 0.5, 0.05}, {2000.0, 2000.0, 1000.0}, rateP);
-            each("pid.rate_i", "1/s^2", {1e-3, 1e-3, 1e-3}, {5000.0, 5000.0, 2000.0}, rateI);
+            each("pid.attitude_p", {0.3, 0.3, 0.1}, {60.0, 60.0, 60.0});
+            each("pid.rate_p", {0.5, 0.5, 0.05}, {2000.0, 2000.0, 1000.0});
+            each("pid.rate_i", {1e-3, 1e-3, 1e-3}, {5000.0, 5000.0, 2000.0});
             // D and the feed-forward default to 0 on some axes: a log axis starts them at its
             // lower bound, small enough to be off (1e-5 of a rad/s^2 per rad/s^2; 1e-4 1/s).
-            each("pid.rate_d", "-", {1e-5, 1e-5, 1e-5}, {20.0, 20.0, 20.0}, rateD);
-            each("pid.rate_ff", "1/s", {1e-4, 1e-4, 1e-4}, {100.0, 100.0, 100.0}, rateFf);
-            each("pid.integrator_limit", "rad/s^2", {0.01, 0.01, 0.01}, {5000.0, 5000.0, 5000.0}, intLim);
+            each("pid.rate_d", {1e-5, 1e-5, 1e-5}, {20.0, 20.0, 20.0});
+            each("pid.rate_ff", {1e-4, 1e-4, 1e-4}, {100.0, 100.0, 100.0});
+            each("pid.integrator_limit", {0.01, 0.01, 0.01}, {5000.0, 5000.0, 5000.0});
             return v;
         }
     }

@@ -1,9 +1,17 @@
-// The flight controller's tunable values as parameters: one table, by name and by index, over an
-// FcConfig, each with its unit, its default (the paper's, FcConfig{}), and its range. The range
-// constants are the ones config.json's field table checks the same keys with
-// (sim_host/core/src/sil_config.cpp uses range::k*), so a value refused in a file is refused on
-// the bus. DroneCAN's param.GetSet serves this table (dronecan_fc_node.hpp); the names are what a
-// ground station shows ("fsmc.lambda_x"; at most 92 characters).
+// The flight controller's parameter schema: one entry per parameter the flight controller serves
+// live over the bus, each the config.json key it is, with its range, its unit, whether fsmc-tune
+// may tune it, which laws it acts on, where it lives in an FcConfig and the bus parameters it is
+// (one per element, "fsmc.lambda_x" ... "fsmc.lambda_z": a ground station's names, at most 92
+// characters). Its default is the member's in FcConfig{} (the paper's). Everything else follows
+// from an entry: the bus table (kParams, by name and by index: the order here, a wire contract),
+// the parameters a node serves (kServedParams), and on the host config.json's key (the field
+// table of sim_host/core/src/sil_config.cpp takes the key, range, unit and member from here and
+// adds the meaning; a static_assert holds every entry to one key), the docs' tables (docs/sil.md,
+// docs/dronecan.md: fsmc-sil --print-keys, --print-params) and fsmc-tune's check of its sets.
+// DroneCAN's param.GetSet serves the bus table (dronecan_fc_node.hpp).
+//
+// The schema itself (keys, units, flags) is compile-time data: the board links only the bus table
+// of the law it flies (name, type, range, accessors).
 #pragma once
 
 #include "fsmc/can/protocol.hpp"
@@ -15,6 +23,7 @@
 #include <limits>
 #include <optional>
 #include <string_view>
+#include <utility>
 
 namespace fsmc::node {
 
@@ -38,7 +47,7 @@ struct ParamRange {
     }
 };
 
-/// The ranges of the tunable keys, shared with config.json's field table.
+/// The ranges of the schema's entries (below).
 namespace range {
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr ParamRange kPositive{0.0, kInf, true, false};
@@ -70,80 +79,233 @@ inline constexpr ParamRange kThrustExpo{0.0, 1.0};                         ///< 
 
 enum class ParamType : std::uint8_t { Real, Integer };
 
-/// One parameter: where it lives in an FcConfig, its range and what it is.
+/// Whether fsmc-tune may tune a parameter (sim_host/tune: some controller's set has it).
+enum class Tune : std::uint8_t { No, Yes };
+
+/// The laws a parameter acts on: a node serves it only while it flies one of them.
+enum class ParamLaws : std::uint8_t { All, Pid };
+
+/// Where a parameter lives in an FcConfig: exactly one of these is set.
+struct ParamAccess {
+    double& (*real)(FcConfig&) noexcept = nullptr;                   ///< a number
+    std::array<double, 3>& (*axes)(FcConfig&) noexcept = nullptr;    ///< [3]: x, y, z (l, m, n)
+    std::array<double, 9>& (*nine)(FcConfig&) noexcept = nullptr;    ///< [9]
+    std::int64_t (*getInteger)(const FcConfig&) noexcept = nullptr;  ///< an integer or an enumeration
+    void (*setInteger)(FcConfig&, std::int64_t) noexcept = nullptr;
+};
+
+/// One parameter of the schema: a config.json key and the bus parameters it is.
+struct ParamSpec {
+    std::string_view key;  ///< config.json key, '.' between levels: "lambda", "mixer.c_t"
+    ParamRange range;      ///< of the value, of each element
+    std::string_view unit; ///< as config.json's table writes it: "rad/s²", "N·m"; "" for none
+    std::array<std::string_view, 9> names;  ///< the bus parameters, one per element, in index order
+    ParamAccess at;
+    Tune tune = Tune::No;
+    ParamLaws laws = ParamLaws::All;
+
+    /// The number of elements: 1, 3 or 9.
+    [[nodiscard]] constexpr std::size_t count() const noexcept {
+        std::size_t n = 0;
+        while (n < names.size() && !names[n].empty()) ++n;
+        return n;
+    }
+    [[nodiscard]] constexpr ParamType type() const noexcept {
+        return at.getInteger != nullptr ? ParamType::Integer : ParamType::Real;
+    }
+};
+
+// EXPR is a member path (controller.lambda), which cannot be parenthesised.
+// NOLINTBEGIN(bugprone-macro-parentheses)
+#define FSMC_AT_REAL(EXPR) ParamAccess{.real = [](FcConfig& c) noexcept -> double& { return c.EXPR; }}
+#define FSMC_AT_AXES(EXPR) ParamAccess{.axes = [](FcConfig& c) noexcept -> std::array<double, 3>& { return c.EXPR; }}
+#define FSMC_AT_NINE(EXPR) ParamAccess{.nine = [](FcConfig& c) noexcept -> std::array<double, 9>& { return c.EXPR; }}
+#define FSMC_AT_INTEGER(EXPR, T)                                                                      \
+    ParamAccess {                                                                                     \
+        .getInteger = [](const FcConfig& c) noexcept { return static_cast<std::int64_t>(c.EXPR); },   \
+        .setInteger = [](FcConfig& c, std::int64_t v) noexcept { c.EXPR = static_cast<T>(v); }        \
+    }
+#define FSMC_XYZ(PREFIX) {PREFIX "_x", PREFIX "_y", PREFIX "_z"}
+#define FSMC_LMN(PREFIX) {PREFIX "_l", PREFIX "_m", PREFIX "_n"}
+
+// clang-format off
+/// Every parameter served live, in the bus's index order: an entry's elements take the next
+/// indices. New ones go at the end of their group (the PID's, which only a PID node serves, last).
+inline constexpr std::array kParamSchema{
+    ParamSpec{"lambda", range::kLambda, "1/s", FSMC_XYZ("fsmc.lambda"), FSMC_AT_AXES(controller.lambda)},
+    ParamSpec{"epsilon", range::kEpsilon, "rad/s²", FSMC_XYZ("fsmc.epsilon"), FSMC_AT_AXES(controller.epsilon), Tune::Yes},
+    ParamSpec{"delta", range::kDelta, "rad/s", {"fsmc.delta"}, FSMC_AT_REAL(controller.delta), Tune::Yes},
+    ParamSpec{"eta_const", range::kEtaConst, "rad/s²", FSMC_XYZ("fsmc.eta_const"), FSMC_AT_AXES(controller.etaConst), Tune::Yes},
+    ParamSpec{"fuzzy.s_gain", range::kFuzzyGain, "1/(rad/s)", FSMC_XYZ("fsmc.s_gain"), FSMC_AT_AXES(controller.fuzzy.sGain), Tune::Yes},
+    ParamSpec{"fuzzy.sdot_gain", range::kFuzzyGain, "1/(rad/s²)", FSMC_XYZ("fsmc.sdot_gain"), FSMC_AT_AXES(controller.fuzzy.sdotGain), Tune::Yes},
+    ParamSpec{"fuzzy.centres", range::kFuzzyCentre, "rad/s²",
+              {"fsmc.centre_ph", "fsmc.centre_pb", "fsmc.centre_pm", "fsmc.centre_ps", "fsmc.centre_ze",
+               "fsmc.centre_ns", "fsmc.centre_nm", "fsmc.centre_nb", "fsmc.centre_nh"},
+              FSMC_AT_NINE(controller.fuzzy.centres), Tune::Yes},
+    ParamSpec{"sdot_filter_tau", range::kSdotFilterTau, "s", {"fsmc.sdot_filter_tau"}, FSMC_AT_REAL(controller.sdotFilterTau)},
+    ParamSpec{"moment_limit", range::kMomentLimit, "N·m", FSMC_LMN("fsmc.moment_limit"), FSMC_AT_AXES(momentLimit)},
+    ParamSpec{"sensor_timeout_ticks", range::kSensorTimeoutTicks, "ticks", {"fsmc.sensor_timeout_ticks"},
+              FSMC_AT_INTEGER(sensorTimeoutTicks, std::uint32_t)},
+    ParamSpec{"mixer.geometry", range::kMixerGeometry, "", {"fsmc.mixer.geometry"}, FSMC_AT_INTEGER(mixer.geometry, control::MixerGeometry)},
+    ParamSpec{"mixer.order", range::kMotorOrder, "", {"fsmc.mixer.order"}, FSMC_AT_INTEGER(mixer.order, control::MotorOrder)},
+    ParamSpec{"mixer.arm_length", range::kArmLength, "m", {"fsmc.mixer.arm_length"}, FSMC_AT_REAL(mixer.armLength)},
+    ParamSpec{"mixer.c_t", range::kRotorCoefficient, "N/(rad/s)²", {"fsmc.mixer.thrust_coefficient"}, FSMC_AT_REAL(mixer.thrustCoefficient)},
+    ParamSpec{"mixer.c_q", range::kRotorCoefficient, "N·m/(rad/s)²", {"fsmc.mixer.torque_coefficient"}, FSMC_AT_REAL(mixer.torqueCoefficient)},
+    ParamSpec{"mixer.max_thrust", range::kMaxThrust, "N", {"fsmc.mixer.max_thrust"}, FSMC_AT_REAL(mixer.maxThrust)},
+    ParamSpec{"mixer.mass", range::kMass, "kg", {"fsmc.mixer.mass"}, FSMC_AT_REAL(mixer.mass)},
+    ParamSpec{"mixer.thrust_expo", range::kThrustExpo, "", {"fsmc.mixer.thrust_expo"}, FSMC_AT_REAL(mixer.thrustExpo)},
+    // The cascaded PID (control/cascaded_pid.hpp): they act when the law flown is the PID.
+    ParamSpec{"pid.attitude_p", range::kPidGain, "1/s", FSMC_XYZ("fsmc.pid.attitude_p"), FSMC_AT_AXES(controller.pid.attitudeP), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.yaw_weight", range::kPidYawWeight, "", {"fsmc.pid.yaw_weight"}, FSMC_AT_REAL(controller.pid.yawWeight), Tune::No, ParamLaws::Pid},
+    ParamSpec{"pid.rate_limit", range::kPidRateLimit, "rad/s", FSMC_XYZ("fsmc.pid.rate_limit"), FSMC_AT_AXES(controller.pid.rateLimit), Tune::No, ParamLaws::Pid},
+    ParamSpec{"pid.rate_p", range::kPidGain, "1/s", FSMC_XYZ("fsmc.pid.rate_p"), FSMC_AT_AXES(controller.pid.rateP), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.rate_i", range::kPidGain, "1/s²", FSMC_XYZ("fsmc.pid.rate_i"), FSMC_AT_AXES(controller.pid.rateI), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.rate_d", range::kPidGain, "", FSMC_XYZ("fsmc.pid.rate_d"), FSMC_AT_AXES(controller.pid.rateD), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.rate_ff", range::kPidGain, "1/s", FSMC_XYZ("fsmc.pid.rate_ff"), FSMC_AT_AXES(controller.pid.rateFf), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.integrator_limit", range::kPidGain, "rad/s²", FSMC_XYZ("fsmc.pid.integrator_limit"), FSMC_AT_AXES(controller.pid.integratorLimit), Tune::Yes, ParamLaws::Pid},
+    ParamSpec{"pid.dterm_cutoff", range::kPidDtermCutoff, "Hz", {"fsmc.pid.dterm_cutoff"}, FSMC_AT_REAL(controller.pid.dtermCutoff), Tune::No, ParamLaws::Pid},
+};
+// clang-format on
+#undef FSMC_LMN
+#undef FSMC_XYZ
+#undef FSMC_AT_INTEGER
+#undef FSMC_AT_NINE
+#undef FSMC_AT_AXES
+#undef FSMC_AT_REAL
+// NOLINTEND(bugprone-macro-parentheses)
+
+namespace detail {
+/// An entry is well formed: one accessor, as many names as it has elements, an integer's range
+/// in whole numbers, names of "fsmc." parameters.
+[[nodiscard]] constexpr bool wellFormed(const ParamSpec& s) noexcept {
+    const ParamAccess& a = s.at;
+    const int accessors = (a.real != nullptr) + (a.axes != nullptr) + (a.nine != nullptr) +
+                          (a.getInteger != nullptr && a.setInteger != nullptr);
+    if (accessors != 1 || ((a.getInteger == nullptr) != (a.setInteger == nullptr))) return false;
+    const std::size_t n = a.axes != nullptr ? 3 : a.nine != nullptr ? 9 : 1;
+    if (s.count() != n || s.key.empty()) return false;
+    for (std::size_t i = n; i < s.names.size(); ++i) {
+        if (!s.names[i].empty()) return false;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        if (s.names[i].substr(0, 5) != "fsmc." || s.names[i].size() > 92) return false;
+    }
+    return (s.type() == ParamType::Integer) == s.range.integer;
+}
+
+/// Every key and every bus name once; the PID's parameters last (a node flying another law
+/// serves the table up to them).
+[[nodiscard]] constexpr bool schemaWellFormed() noexcept {
+    bool pidSeen = false;
+    for (std::size_t i = 0; i < kParamSchema.size(); ++i) {
+        const ParamSpec& s = kParamSchema[i];
+        if (!wellFormed(s)) return false;
+        if (pidSeen && s.laws != ParamLaws::Pid) return false;
+        pidSeen = pidSeen || s.laws == ParamLaws::Pid;
+        for (std::size_t j = 0; j < i; ++j) {
+            const ParamSpec& o = kParamSchema[j];
+            if (o.key == s.key) return false;
+            for (std::size_t a = 0; a < o.count(); ++a) {
+                for (std::size_t b = 0; b < s.count(); ++b) {
+                    if (o.names[a] == s.names[b]) return false;
+                }
+            }
+        }
+        for (std::size_t a = 0; a < s.count(); ++a) {
+            for (std::size_t b = 0; b < a; ++b) {
+                if (s.names[a] == s.names[b]) return false;
+            }
+        }
+    }
+    return true;
+}
+}  // namespace detail
+
+static_assert(detail::schemaWellFormed(), "kParamSchema: one accessor per entry, names as its elements, "
+                                          "keys and names unique, the PID's parameters last");
+
+/// The schema entry of the config.json key `key`, or nullopt.
+[[nodiscard]] constexpr std::optional<std::size_t> findParamSpec(std::string_view key) noexcept {
+    for (std::size_t i = 0; i < kParamSchema.size(); ++i) {
+        if (kParamSchema[i].key == key) return i;
+    }
+    return std::nullopt;
+}
+
+/// The number of bus parameters: every element of every entry.
+inline constexpr std::size_t kParamCount = [] {
+    std::size_t n = 0;
+    for (const ParamSpec& s : kParamSchema) n += s.count();
+    return n;
+}();
+
+/// A bus parameter's place in the schema: its entry and the element of it.
+struct ParamSlot {
+    std::size_t spec = 0;
+    std::size_t element = 0;
+};
+
+/// The entry and element of bus parameter `index` (< kParamCount).
+[[nodiscard]] constexpr ParamSlot paramSlot(std::size_t index) noexcept {
+    std::size_t s = 0;
+    while (s + 1 < kParamSchema.size() && index >= kParamSchema[s].count()) index -= kParamSchema[s++].count();
+    return {s, index};
+}
+
+/// One bus parameter: its name, type, range and where it lives in an FcConfig.
 struct ParamInfo {
     std::string_view name;
     ParamType type;
     ParamRange range;
-    std::string_view unit;
     double (*get)(const FcConfig&) noexcept;
     void (*set)(FcConfig&, double) noexcept;
 };
 
-// EXPR is a member path (controller.lambda[0]), which cannot be parenthesised.
-// NOLINTBEGIN(bugprone-macro-parentheses)
-#define FSMC_PARAM_REAL(NAME, RANGE, UNIT, EXPR)                                          \
-    ParamInfo {                                                                            \
-        NAME, ParamType::Real, RANGE, UNIT, [](const FcConfig& c) noexcept { return c.EXPR; }, \
-            [](FcConfig& c, double v) noexcept { c.EXPR = v; }                             \
+namespace detail {
+template <std::size_t S, std::size_t E>
+[[nodiscard]] double paramGet(const FcConfig& c) noexcept {
+    constexpr ParamAccess at = kParamSchema[S].at;
+    auto& m = const_cast<FcConfig&>(c);  // NOLINT(cppcoreguidelines-pro-type-const-cast): the accessors only locate a member
+    if constexpr (at.real != nullptr) {
+        return at.real(m);
+    } else if constexpr (at.axes != nullptr) {
+        return at.axes(m)[E];
+    } else if constexpr (at.nine != nullptr) {
+        return at.nine(m)[E];
+    } else {
+        return static_cast<double>(at.getInteger(c));
     }
-#define FSMC_PARAM_AXES(PREFIX, RANGE, UNIT, EXPR)                                           \
-    FSMC_PARAM_REAL(PREFIX "_x", RANGE, UNIT, EXPR[0]), FSMC_PARAM_REAL(PREFIX "_y", RANGE, UNIT, EXPR[1]), \
-        FSMC_PARAM_REAL(PREFIX "_z", RANGE, UNIT, EXPR[2])
+}
 
-// clang-format off
-/// Every parameter, in index order (the index is the position here; new ones go at the end of
-/// their group and the table's documentation, docs/dronecan.md, follows it).
-inline constexpr std::array kParams{
-    FSMC_PARAM_AXES("fsmc.lambda", range::kLambda, "1/s", controller.lambda),
-    FSMC_PARAM_AXES("fsmc.epsilon", range::kEpsilon, "rad/s^2", controller.epsilon),
-    FSMC_PARAM_REAL("fsmc.delta", range::kDelta, "rad/s", controller.delta),
-    FSMC_PARAM_AXES("fsmc.eta_const", range::kEtaConst, "rad/s^2", controller.etaConst),
-    FSMC_PARAM_AXES("fsmc.s_gain", range::kFuzzyGain, "1/(rad/s)", controller.fuzzy.sGain),
-    FSMC_PARAM_AXES("fsmc.sdot_gain", range::kFuzzyGain, "1/(rad/s^2)", controller.fuzzy.sdotGain),
-    FSMC_PARAM_REAL("fsmc.centre_ph", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[0]),
-    FSMC_PARAM_REAL("fsmc.centre_pb", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[1]),
-    FSMC_PARAM_REAL("fsmc.centre_pm", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[2]),
-    FSMC_PARAM_REAL("fsmc.centre_ps", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[3]),
-    FSMC_PARAM_REAL("fsmc.centre_ze", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[4]),
-    FSMC_PARAM_REAL("fsmc.centre_ns", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[5]),
-    FSMC_PARAM_REAL("fsmc.centre_nm", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[6]),
-    FSMC_PARAM_REAL("fsmc.centre_nb", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[7]),
-    FSMC_PARAM_REAL("fsmc.centre_nh", range::kFuzzyCentre, "rad/s^2", controller.fuzzy.centres[8]),
-    FSMC_PARAM_REAL("fsmc.sdot_filter_tau", range::kSdotFilterTau, "s", controller.sdotFilterTau),
-    FSMC_PARAM_REAL("fsmc.moment_limit_l", range::kMomentLimit, "N m", momentLimit[0]),
-    FSMC_PARAM_REAL("fsmc.moment_limit_m", range::kMomentLimit, "N m", momentLimit[1]),
-    FSMC_PARAM_REAL("fsmc.moment_limit_n", range::kMomentLimit, "N m", momentLimit[2]),
-    ParamInfo{"fsmc.sensor_timeout_ticks", ParamType::Integer, range::kSensorTimeoutTicks, "ticks",
-              [](const FcConfig& c) noexcept { return static_cast<double>(c.sensorTimeoutTicks); },
-              [](FcConfig& c, double v) noexcept { c.sensorTimeoutTicks = static_cast<std::uint32_t>(v); }},
-    ParamInfo{"fsmc.mixer.geometry", ParamType::Integer, range::kMixerGeometry, "",
-              [](const FcConfig& c) noexcept { return static_cast<double>(c.mixer.geometry); },
-              [](FcConfig& c, double v) noexcept { c.mixer.geometry = static_cast<control::MixerGeometry>(static_cast<int>(v)); }},
-    ParamInfo{"fsmc.mixer.order", ParamType::Integer, range::kMotorOrder, "",
-              [](const FcConfig& c) noexcept { return static_cast<double>(c.mixer.order); },
-              [](FcConfig& c, double v) noexcept { c.mixer.order = static_cast<control::MotorOrder>(static_cast<int>(v)); }},
-    FSMC_PARAM_REAL("fsmc.mixer.arm_length", range::kArmLength, "m", mixer.armLength),
-    FSMC_PARAM_REAL("fsmc.mixer.thrust_coefficient", range::kRotorCoefficient, "N/(rad/s)^2", mixer.thrustCoefficient),
-    FSMC_PARAM_REAL("fsmc.mixer.torque_coefficient", range::kRotorCoefficient, "N m/(rad/s)^2", mixer.torqueCoefficient),
-    FSMC_PARAM_REAL("fsmc.mixer.max_thrust", range::kMaxThrust, "N", mixer.maxThrust),
-    FSMC_PARAM_REAL("fsmc.mixer.mass", range::kMass, "kg", mixer.mass),
-    FSMC_PARAM_REAL("fsmc.mixer.thrust_expo", range::kThrustExpo, "", mixer.thrustExpo),
-    // The cascaded PID (control/cascaded_pid.hpp): they act when the law flown is the PID.
-    FSMC_PARAM_AXES("fsmc.pid.attitude_p", range::kPidGain, "1/s", controller.pid.attitudeP),
-    FSMC_PARAM_REAL("fsmc.pid.yaw_weight", range::kPidYawWeight, "", controller.pid.yawWeight),
-    FSMC_PARAM_AXES("fsmc.pid.rate_limit", range::kPidRateLimit, "rad/s", controller.pid.rateLimit),
-    FSMC_PARAM_AXES("fsmc.pid.rate_p", range::kPidGain, "1/s", controller.pid.rateP),
-    FSMC_PARAM_AXES("fsmc.pid.rate_i", range::kPidGain, "1/s^2", controller.pid.rateI),
-    FSMC_PARAM_AXES("fsmc.pid.rate_d", range::kPidGain, "", controller.pid.rateD),
-    FSMC_PARAM_AXES("fsmc.pid.rate_ff", range::kPidGain, "1/s", controller.pid.rateFf),
-    FSMC_PARAM_AXES("fsmc.pid.integrator_limit", range::kPidGain, "rad/s^2", controller.pid.integratorLimit),
-    FSMC_PARAM_REAL("fsmc.pid.dterm_cutoff", range::kPidDtermCutoff, "Hz", controller.pid.dtermCutoff),
-};
-// clang-format on
-#undef FSMC_PARAM_AXES
-#undef FSMC_PARAM_REAL
-// NOLINTEND(bugprone-macro-parentheses)
+template <std::size_t S, std::size_t E>
+void paramSet(FcConfig& c, double v) noexcept {
+    constexpr ParamAccess at = kParamSchema[S].at;
+    if constexpr (at.real != nullptr) {
+        at.real(c) = v;
+    } else if constexpr (at.axes != nullptr) {
+        at.axes(c)[E] = v;
+    } else if constexpr (at.nine != nullptr) {
+        at.nine(c)[E] = v;
+    } else {
+        at.setInteger(c, static_cast<std::int64_t>(v));
+    }
+}
+
+template <std::size_t I>
+[[nodiscard]] constexpr ParamInfo paramInfo() noexcept {
+    constexpr ParamSlot at = paramSlot(I);
+    constexpr const ParamSpec& s = kParamSchema[at.spec];
+    return {s.names[at.element], s.type(), s.range, &paramGet<at.spec, at.element>, &paramSet<at.spec, at.element>};
+}
+
+template <std::size_t... I>
+[[nodiscard]] constexpr std::array<ParamInfo, sizeof...(I)> paramTable(std::index_sequence<I...> /*unused*/) noexcept {
+    return {paramInfo<I>()...};
+}
+}  // namespace detail
+
+/// Every bus parameter, in index order: the schema's entries element by element.
+inline constexpr std::array<ParamInfo, kParamCount> kParams = detail::paramTable(std::make_index_sequence<kParamCount>{});
 
 /// The index of the parameter `name` in `table`, or nullopt.
 template <std::size_t N>
@@ -160,8 +322,12 @@ template <std::size_t N>
     return findParamIn(kParams, name);
 }
 
-/// The first of the PID's parameters (fsmc.pid.*, the table's last group).
-inline constexpr std::size_t kPidParamsFirst = *findParam("fsmc.pid.attitude_p_x");
+/// The first of the PID's parameters (the table's last group), kParamCount without any.
+inline constexpr std::size_t kPidParamsFirst = [] {
+    std::size_t i = 0;
+    while (i < kParamCount && kParamSchema[paramSlot(i).spec].laws != ParamLaws::Pid) ++i;
+    return i;
+}();
 
 /// The table's first N entries, as a table of their own.
 template <std::size_t N>

@@ -1,11 +1,16 @@
 // The field table of SilConfig: one entry per config.json key, saying where the value lives, its
 // JSON type, its unit, its range and what it means. Everything that handles parameters by name
 // goes through it: reading and writing config.json (config_json.hpp), the allowed keys, the range
-// checks of validate(), the command-line choices, and the key table of docs/sil.md (a test holds
-// the document to configKeyTableMarkdown()). Adding a parameter is one entry here (and its member
-// in the struct that owns it).
+// checks of validate(), the command-line choices, fsmc-tune's keys, and the key table of
+// docs/sil.md (a test holds the document to configKeyTableMarkdown()). The keys the flight
+// controller serves live are built from its parameter schema (node::kParamSchema, fc_params.hpp),
+// which gives them their key, range, unit and member; the table adds their meaning (and
+// docs/dronecan.md's parameter table, liveParamTableMarkdown()). Adding a key is one entry in
+// kFields (sim_host/core/src/sil_config.cpp) and its member in the struct that owns it; a live one
+// is its entry in the schema and one FSMC_LIVE line in kFields.
 #pragma once
 
+#include "fsmc/node/fc_params.hpp"
 #include "fsmc/sim/sil_config.hpp"
 
 #include <array>
@@ -83,6 +88,12 @@ struct ConfigField {
     /// The range column of docs/sil.md when other keys limit the value too ("[0, 1/dt]"); empty:
     /// range.text() (choices: their names; windows: "0 ≤ t0 < t1").
     std::string_view rangeNote = {};
+    /// The flight controller's parameter this key is, served live over the bus (its key, range,
+    /// unit and member come from there); null: a key of config.json only.
+    const node::ParamSpec* live = nullptr;
+
+    /// fsmc-tune may tune it (the schema says so; only live parameters are tunable).
+    [[nodiscard]] constexpr bool tunable() const noexcept { return live != nullptr && live->tune == node::Tune::Yes; }
 };
 
 /// Every field, in the order of docs/sil.md.
@@ -111,5 +122,9 @@ struct ConfigField {
 
 /// The key table of docs/sil.md ("| key | type | unit | range | meaning |"), one row per field.
 [[nodiscard]] std::string configKeyTableMarkdown();
+
+/// The parameter table of docs/dronecan.md ("| index | name | config.json key | unit | range |
+/// default |"), one row per bus parameter (node::kParams), in index order.
+[[nodiscard]] std::string liveParamTableMarkdown();
 
 }  // namespace fsmc::sim

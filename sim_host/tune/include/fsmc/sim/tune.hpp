@@ -28,11 +28,14 @@
 
 namespace fsmc::sim {
 
-/// One tunable parameter: its name (the config.json key it sets, with the axes it covers), unit,
-/// bounds, whether the optimiser moves it on a log scale, and where it lives in a configuration
-/// (set() writes the value into every field it stands for; get() reads the first).
+/// One tunable parameter: its name (the config.json key it sets, with the axes it covers), the key
+/// (one the parameter schema marks tunable: ConfigField::tunable(), fc_params.hpp), its unit (the
+/// key's, in ASCII: "rad/s^2", "-" for none), the search bounds (the tuner's, inside the key's
+/// range), whether the optimiser moves it on a log scale, and where it lives in a configuration
+/// (set() writes the value into every element of the key it stands for; get() reads the first).
 struct TuneParam {
     std::string name;
+    std::string key;
     std::string unit;
     double lo = 0.0, hi = 1.0;
     bool logScale = true;
