@@ -331,7 +331,9 @@ private:
         if (which < node::kParams.size()) {
             (void)dc::assignText(q.name, node::kParams[which].name);
         } else if (which == node::kParams.size()) {
-            q.index = static_cast<std::uint16_t>((r[13] | (r[12] << 8)) & 0x1FFFu) % 40u;  // by index
+            // By index: one the node serves or one of the two past them.
+            constexpr std::size_t kIndices = node::DronecanFcNode<C>::kServed.size() + 2;
+            q.index = static_cast<std::uint16_t>(static_cast<std::size_t>((r[13] | (r[12] << 8)) & 0x1FFFu) % kIndices);
         } else if (which == node::kParams.size() + 1) {
             q.index = static_cast<std::uint16_t>((r[13] | (r[12] << 8)) & 0x1FFFu);
         } else {

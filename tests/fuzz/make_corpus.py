@@ -7,12 +7,24 @@ The config seeds include fsmc-sil --print-config when the binary is given (else 
 config_default.json is kept).
 """
 import os
+import re
 import struct
 import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 C = os.path.join(HERE, "corpus")
+
+
+def bus_params():
+    """The flight controller's bus parameters in index order: docs/dronecan.md's parameter table,
+    which is generated from the parameter schema (test_dronecan_sil holds it to node::kParams)."""
+    with open(os.path.join(HERE, "..", "..", "docs", "dronecan.md"), encoding="utf-8") as f:
+        doc = f.read()
+    table = doc[doc.index("<!-- live-params"):doc.index("<!-- /live-params -->")]
+    rows = re.findall(r"^\| (\d+) \| `([^`]+)` \|", table, re.M)
+    assert [int(i) for i, _ in rows] == list(range(len(rows))), "docs/dronecan.md: the parameter indices"
+    return [name for _, name in rows]
 
 # ---- fuzz_can_frames: opts byte + 11-byte records (see fuzz_can_frames.cpp) -----------------
 IDX = {"arm": 0, "moment": 1, "attitude": 2, "rates": 3, "setpoint": 4, "status": 5, "e2e": 6,
@@ -202,7 +214,9 @@ def dronecan_fc():
     s = "fuzz_dronecan_fc"
     Q16, ARMED, MOTORS, STATUS_EVERY_TICK, SAVE_FAILS = 0x01, 0x02, 0x04, 0x08, 0x10
     AHRS, ARMING, TARGET, NODE_INFO, RESTART, OPCODE, GETSET = range(7)
-    n_params = 38  # node::kParams.size()
+    params = bus_params()
+    n_params = len(params)  # node::kParams.size(): the harness picks parameter r6 % (n_params + 3)
+    P = {name: i for i, name in enumerate(params)}
 
     def step(kind, *r):
         return bytes([kind] + list(r)).ljust(14, b"\0")
@@ -237,8 +251,10 @@ def dronecan_fc():
     # (fsmc.epsilon_x doubled, lambda_y -inf and 40.5 refused, 2.0 taken, the sensor timeout 5
     # ticks, moment_limit_l halved.)
     session = (built(ARMING, 1) + built(TARGET, 20, 30, 0, 10) + fly(64) +
-               getset(3, 2, 0, b"\x80") + getset(1, 2, 0x80 | 18) + getset(1, 2, 0x93) + getset(1, 2, 0x80 | 14) +
-               fly(64, drift=3) + getset(29, 1, 0x80 | 5) + getset(26, 2, 0, b"\x30") + fly(32) + step(3, 0x80, 0) +
+               getset(P["fsmc.epsilon_x"], 2, 0, b"\x80") + getset(P["fsmc.lambda_y"], 2, 0x80 | 18) +
+               getset(P["fsmc.lambda_y"], 2, 0x93) + getset(P["fsmc.lambda_y"], 2, 0x80 | 14) + fly(64, drift=3) +
+               getset(P["fsmc.sensor_timeout_ticks"], 1, 0x80 | 5) + getset(P["fsmc.moment_limit_l"], 2, 0, b"\x30") +
+               fly(32) + step(3, 0x80, 0) +
                fly(16))
     write(s, "fly_float", bytes([ARMED]) + session)
     write(s, "fly_q16_motors", bytes([Q16 | MOTORS]) + session)
@@ -249,7 +265,8 @@ def dronecan_fc():
     sweep += b"".join(getset(i, 2, 0x40, struct.pack("<f", 1.5 + i)) for i in range(n_params))
     write(s, "getset_sweep", bytes([0]) + sweep + step(6))
     # Services: SAVE, a write, restart (good and bad magic), ERASE, opcode and restart as payloads.
-    write(s, "services", bytes([ARMED | SAVE_FAILS]) + getset(6, 2, 0, b"\x50") + step(7, 1) + getset(6, 2, 0, b"\x70") +
+    write(s, "services", bytes([ARMED | SAVE_FAILS]) + getset(P["fsmc.delta"], 2, 0, b"\x50") + step(7, 1) +
+          getset(P["fsmc.delta"], 2, 0, b"\x70") +
           step(7, 3) + step(7, 0) + step(7, 2) + decoded(OPCODE, h("01FEFFFFFFFFFF")) +
           decoded(RESTART, h("1E1B55CEAC")) + decoded(GETSET, h("00020000A040") + b"fsmc.lambda_x") +
           decoded(NODE_INFO, b"") + built(NODE_INFO) + fly(8))
@@ -259,8 +276,9 @@ def dronecan_fc():
           known(1, 30, 8, b"\xFF", tail_tid=3) + fly(10) + step(5, 63, 0) + step(3, 0x7F, 0xFF) + step(6) + fly(5))
     # Restart orders: SAVE, ERASE, restart (the built-in configuration again); an accepted restart
     # and a refused one in the same poll (it restarts).
-    write(s, "save_erase_restart", bytes([ARMED]) + getset(6, 2, 0, b"\x50") + step(4) + step(7, 1) + step(4) +
-          step(7, 2) + step(4) + step(7, 0) + step(4) + getset(6, 2, 0, b"\x50") + step(4) + step(7, 0) +
+    write(s, "save_erase_restart", bytes([ARMED]) + getset(P["fsmc.delta"], 2, 0, b"\x50") + step(4) + step(7, 1) +
+          step(4) + step(7, 2) + step(4) + step(7, 0) + step(4) + getset(P["fsmc.delta"], 2, 0, b"\x50") + step(4) +
+          step(7, 0) +
           step(7, 3) + step(4) + fly(4))
     write(s, "empty", b"")
 
