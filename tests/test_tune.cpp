@@ -100,6 +100,8 @@ TEST(Tune, TheSetsTuneTheSchemasTunableKeys) {
             ASSERT_NE(f, nullptr) << p.name << ": no key '" << p.key << "'";
             EXPECT_TRUE(f->tunable()) << p.name << ": '" << p.key << "' is not marked tunable";
             EXPECT_EQ(p.name.substr(0, p.key.size()), p.key) << p.name;
+            // The search bounds are the tuner's, inside the key's range.
+            EXPECT_TRUE(f->range.contains(p.lo) && f->range.contains(p.hi)) << p.name;
             inSomeSet.insert(p.key);
             // The key's unit in ASCII ("-" for none).
             std::string unit(f->unit);

@@ -1,5 +1,7 @@
 // SilConfig's field table and its validation: the one place where a parameter's key, range and
-// meaning are written, and where every check of config.json and the command line is made.
+// meaning are written (for the flight controller's live parameters the key, range, unit and member
+// are the parameter schema's, fc_params.hpp, and only the meaning is written here), and where every
+// check of config.json and the command line is made.
 #include "fsmc/sim/sil_config.hpp"
 
 #include "fsmc/can/protocol.hpp"
