@@ -33,6 +33,7 @@ unsigned_options=(
   "fsmc-tune --eval-seeds"
   "fsmc-tune --eval-first-seed"
   "fsmc-tune --threads"
+  "fsmc-tune --starts"
 )
 
 # What the programs' --help say (CLI11: "  --seed UINT  ..." or "  -s,--seed UINT:in [0, 9]  ...").
