@@ -19,14 +19,13 @@ if(FSMC_BUILD_HOST)
   target_compile_options(fsmc_hal_linux PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_HAL_FLAGS})  # hal/: the firmware rules
 endif()
 
-# STM32F4 backend (register-level drivers), built for the board; the STM32F205 uses the same drivers
-# with its own clock plan (stm32f2/). Their host tests compile the same
-# sources against register fakes (tests/stm32f4).
+# The board's drivers (board trees only): hal/<name>/CMakeLists.txt defines the library the preset
+# names, FSMC_BOARD_HAL=fsmc_hal_<name> (default fsmc_hal_stm32f4: the STM32F405's and the
+# STM32F205's).
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
-  file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stm32f4/src/*.cpp)
-  add_library(fsmc_hal_stm32f4 STATIC ${FSMC_STM32F4_SOURCES})
-  target_include_directories(fsmc_hal_stm32f4 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stm32f4/include
-                             ${CMAKE_CURRENT_SOURCE_DIR}/stm32f2/include)  # the F205's clock plan
-  target_link_libraries(fsmc_hal_stm32f4 PUBLIC fsmc_hal)
-  target_compile_options(fsmc_hal_stm32f4 PRIVATE ${FSMC_FIRMWARE_WARNINGS} -Wno-psabi)
+  string(REGEX REPLACE "^fsmc_hal_" "" _hal_dir "${FSMC_BOARD_HAL}")
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_hal_dir}/CMakeLists.txt)
+    message(FATAL_ERROR "FSMC_BOARD_HAL=${FSMC_BOARD_HAL}: no hal/${_hal_dir}/CMakeLists.txt")
+  endif()
+  add_subdirectory(${_hal_dir})
 endif()

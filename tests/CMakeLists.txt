@@ -127,18 +127,40 @@ fsmc_add_test(test_nodes test_nodes.cpp LIBS fsmc_sim_core)
 # SocketCAN integration over vcan0 (label vcan): on the host when it has vcan, else in a QEMU VM.
 add_subdirectory(vcan)
 
-# Processor-in-the-loop: the STM32F405 images (build/stm32f4) in QEMU against the simulated vehicle.
-foreach(pil q16 float instructions dronecan_q16)
-  add_test(NAME pil.${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
-           ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f4/bin ${PROJECT_SOURCE_DIR})
-  set_tests_properties(pil.${pil} PROPERTIES LABELS pil TIMEOUT 900 COST 100)  # COST: early, beside the fuzzers
-endforeach()
-# The same on the Cortex-M3 (build/stm32f2, QEMU netduino2): the Q16 hash, the soft-float moments,
-# the instructions.
-foreach(pil q16 float instructions)
-  add_test(NAME pil.m3_${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
-           ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/stm32f2/bin ${PROJECT_SOURCE_DIR} stm32f205)
-  set_tests_properties(pil.m3_${pil} PROPERTIES LABELS pil TIMEOUT 900 COST 100)
+# Processor-in-the-loop: each board's images (build/<preset>/bin; tools/boards lists the board
+# presets of CMakePresets.json) in QEMU against the simulated vehicle: the Q16 hash, the float
+# moments, the instructions, and the DroneCAN Q16 hash where the board builds that image. The
+# STM32F405's cases (stm32f4, the reference board) are pil.<case>, another board's
+# pil.<preset>_<case> (the STM32F205's: pil.stm32f2_q16 ...).
+execute_process(COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/boards OUTPUT_VARIABLE _boards
+                RESULT_VARIABLE _rc ERROR_VARIABLE _err)
+if(NOT _rc EQUAL 0)
+  message(FATAL_ERROR "tools/boards: ${_err}")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/CMakePresets.json)
+string(REPLACE ";" "," _boards "${_boards}")  # the variants: a,b (one line, one list element)
+string(REPLACE "\n" ";" _boards "${_boards}")
+foreach(_line IN LISTS _boards)
+  if(_line STREQUAL "")
+    continue()
+  endif()
+  string(REPLACE " " ";" _fields "${_line}")  # PRESET BOARD CPU VARIANTS
+  list(GET _fields 0 _preset)
+  list(GET _fields 3 _variants)
+  string(REPLACE "," ";" _variants "${_variants}")
+  set(_cases q16 float instructions)
+  if("dronecan-q16" IN_LIST _variants)
+    list(APPEND _cases dronecan_q16)
+  endif()
+  set(_prefix pil.${_preset}_)
+  if(_preset STREQUAL "stm32f4")
+    set(_prefix pil.)
+  endif()
+  foreach(pil ${_cases})
+    add_test(NAME ${_prefix}${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}
+             ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/build/${_preset}/bin ${PROJECT_SOURCE_DIR})
+    set_tests_properties(${_prefix}${pil} PROPERTIES LABELS pil TIMEOUT 900 COST 100)  # COST: early, beside the fuzzers
+  endforeach()
 endforeach()
 # The image starts the IWDG and reloads it from its superloop (QEMU logs the unmodelled block).
 add_test(NAME pil.watchdog_kicks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/watchdog_kicks.sh
@@ -155,7 +177,8 @@ target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/
                            ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
-add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
+         ${CMAKE_COMMAND})
 set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)
 fsmc_add_test(test_slcan test_slcan.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_realtime test_realtime.cpp LIBS fsmc_hal_linux)

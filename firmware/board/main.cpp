@@ -5,7 +5,8 @@
 // machine; STM32F405 Cortex-M4F, STM32F205 Cortex-M3), CMake the protocol of each image
 // (FSMC_BOARD_PROTOCOL: firmware/board/protocols/<protocol>.hpp, its configuration and its node,
 // node::FcNode for the fsmc protocol, node::DronecanFcNode for DroneCAN); this file is the same
-// for all and names neither a board nor a protocol.
+// for all and names neither a board, nor its drivers (the board header includes them:
+// hal::drivers), nor a protocol.
 //
 // Each protocol's image is built twice: FSMC_FW_Q16=0 (float: on the FPU, or soft-float on the
 // M3) and FSMC_FW_Q16=1 (Q16.16). It runs lock-step: one control tick per complete sensor sample
@@ -27,18 +28,11 @@
 #include "board_config.hpp"
 #include "board_support.hpp"
 #include "semihosting.hpp"
-#include FSMC_BOARD_TRAITS    // boards/<FSMC_BOARD>.hpp
+#include FSMC_BOARD_TRAITS    // boards/<FSMC_BOARD>.hpp: its drivers (hal::drivers), clock plan, QEMU machine
 #include FSMC_BOARD_PROTOCOL  // protocols/<protocol>.hpp
 
 #include "fsmc/can/slcan.hpp"
 #include "fsmc/control/controller_config.hpp"
-#include "fsmc/hal/stm32f4/clock.hpp"
-#include "fsmc/hal/stm32f4/board.hpp"
-#include "fsmc/hal/stm32f4/cortex_m.hpp"
-#include "fsmc/hal/stm32f4/iwdg.hpp"
-#include "fsmc/hal/stm32f4/nvic.hpp"
-#include "fsmc/hal/stm32f4/systick.hpp"
-#include "fsmc/hal/stm32f4/usart.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
@@ -64,7 +58,7 @@ namespace {
 
 using namespace fsmc;
 using namespace fsmc::board;
-namespace st = fsmc::hal::stm32f4;
+namespace st = fsmc::hal::drivers;  // the board header's HAL
 /// The law the compiled-in configuration names (its `controller.kind`): one type per image.
 using Controller = control::ControllerOf<Scalar, protocol::kFcConfig.controller.kind>;
 /// The flight node the protocol composes.

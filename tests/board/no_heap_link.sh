@@ -2,7 +2,7 @@
 # The board has no heap: an image that calls malloc or operator new must fail to link with the
 # project's linker script and start-up code, and the same image without them must link.
 set -u
-src="$1"
+src="$1"; cmake="${2:-cmake}"  # SRC [CMAKE]
 cxx=arm-none-eabi-g++
 command -v "$cxx" >/dev/null || { echo "no arm-none-eabi-g++ (run tools/setup)"; echo "0 passed, 1 failed"; exit 1; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -16,16 +16,16 @@ try() {  # try NAME EXPECT(link|fail) BODY   (with $flags of the board)
   if [ "$got" = "$2" ]; then pass=$((pass + 1)); echo "ok: $1 -> $got"; else
     fail=$((fail + 1)); echo "FAIL: $1 -> $got, expected $2"; tail -3 "$tmp/$1.log"; fi
 }
-# Each board: its core's flags and its linker script.
-for board in stm32f405 stm32f205; do
-  case "$board" in
-    stm32f405) flags=("${common[@]}" -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard) ;;
-    stm32f205) flags=("${common[@]}" -mcpu=cortex-m3 -mfloat-abi=soft) ;;
-  esac
-  flags+=(-T"$src/linker/$board.ld")
+# Each board (tools/boards: the board presets of CMakePresets.json): its core's flags (FSMC_CPU,
+# as hal/stm32f4/arm-cpu.cmake gives them to the toolchain) and its linker script.
+boards=$(/usr/bin/python3 "$src/tools/boards") || { echo "FAIL: no board list"; echo "0 passed, 1 failed"; exit 1; }
+while read -r _ board cpu _; do
+  mcu=$("$cmake" -DFSMC_CPU="$cpu" -P "$src/hal/stm32f4/arm-cpu.cmake") || { fail=$((fail + 1)); echo "FAIL: $board: no flags for FSMC_CPU=$cpu"; continue; }
+  read -r -a mcu_flags <<<"$mcu"
+  flags=("${common[@]}" "${mcu_flags[@]}" -T"$src/linker/$board.ld")
   try "$board-plain" link 'volatile int x = 1; (void)x;'
   try "$board-malloc" fail 'void* volatile p = std::malloc(16); (void)p;'
   try "$board-operator_new" fail 'int* volatile p = new int(3); (void)p;'
-done
+done <<<"$boards"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

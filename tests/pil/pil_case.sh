@@ -7,20 +7,20 @@
 #   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the four images
 #   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image's (fsmc-fw-dronecan-q16) command
 #                                          stream over 2 s without noise has the recorded SHA-256
-#   ... [BOARD]                            stm32f405 (default: build/stm32f4, QEMU netduinoplus2) or
-#                                          stm32f205 (build/stm32f2, netduino2, Cortex-M3): the images
-#                                          name their machine; BOARD sets the SysTick clock (168 or
-#                                          120 MHz) and which images must be there
+#   FW_DIR is a board tree's bin/ (build/<preset>/bin): its CMakeCache.txt names the board, its core
+#   and the images it builds (FSMC_BOARD, FSMC_CPU, FSMC_FW_VARIANTS, from the preset); each image
+#   names its QEMU machine, whose SysTick clock (netduinoplus2 168 MHz, netduino2 120 MHz) turns
+#   counts into instructions
 # Prints "N passed, M failed".
 set -u
 # --reply-timeout-ms 60000 everywhere: QEMU starved of CPU (a loaded CI machine, -icount) answers a
 # step in far more than the default 5 s; a firmware that really stops still fails the run.
-what="$1"; bin="$2"; fw="$3"; src="$4"; board="${5:-stm32f405}"
-case "$board" in
-  stm32f405) sysclk_mhz=168; images="float q16 dronecan-float dronecan-q16"; preset=stm32f4 ;;
-  stm32f205) sysclk_mhz=120; images="float q16"; preset=stm32f2 ;;
-  *) echo "pil: error: unknown board $board (stm32f405 or stm32f205)"; exit 2 ;;
-esac
+what="$1"; bin="$2"; fw="$3"; src="$4"
+tree=$(dirname "$fw"); preset=$(basename "$tree")
+cached() { sed -n "s/^$1:[A-Z]*=//p" "$tree/CMakeCache.txt" | head -n 1; }
+[ -f "$tree/CMakeCache.txt" ] || { echo "pil: error: no board tree $tree (build it: cmake --preset $preset && cmake --build --preset $preset)"; exit 1; }
+board=$(cached FSMC_BOARD); cpu=$(cached FSMC_CPU); cpu=${cpu:-cortex-m4}; images=$(cached FSMC_FW_VARIANTS | tr ';' ' ')
+[ -n "$board" ] && [ -n "$images" ] || { echo "pil: error: $tree is not a board tree (no FSMC_BOARD, FSMC_FW_VARIANTS)"; exit 2; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok: $1"; }
@@ -28,6 +28,12 @@ bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
 for img in $images; do
   [ -f "$fw/fsmc-fw-$img.elf" ] || { echo "pil: error: no $fw/fsmc-fw-$img.elf (build it: cmake --preset $preset && cmake --build --preset $preset)"; exit 1; }
 done
+machine=$(grep -aoE 'FSMC-QEMU-MACHINE=[a-z0-9_-]+' "$fw/fsmc-fw-q16.elf" | head -n 1 | cut -d= -f2)
+case "$machine" in
+  netduinoplus2) sysclk_mhz=168 ;;
+  netduino2) sysclk_mhz=120 ;;
+  *) echo "pil: error: $fw/fsmc-fw-q16.elf names the QEMU machine '$machine' (netduinoplus2 or netduino2)"; exit 2 ;;
+esac
 field() { sed -n "s/.*\"$2\": \"*\([^\",]*\)\"*,*$/\1/p" "$1" | head -n 1; }
 
 case "$what" in
@@ -35,11 +41,11 @@ case "$what" in
     # The Q16 node converts the float16 quaternion to Euler angles with integers only
     # (math::eulerFromQuaternionFixed), so the image's command stream is the host's bit for bit:
     # the recorded hash (test_dronecan_sil checks the host run against the same file).
-    [ -f "$fw/fsmc-fw-dronecan-q16.elf" ] || { echo "pil: error: no $fw/fsmc-fw-dronecan-q16.elf (build it: cmake --build --preset stm32f4)"; exit 1; }
+    [ -f "$fw/fsmc-fw-dronecan-q16.elf" ] || { echo "pil: error: no $fw/fsmc-fw-dronecan-q16.elf (build it: cmake --build --preset $preset)"; exit 1; }
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-dronecan-q16.elf" --protocol dronecan --no-noise --duration 2 --out "$tmp/pil" || bad "fsmc-pil dronecan q16"
     got=$(field "$tmp/pil/summary.json" command_stream_sha256)
     want=$(cat "$src/tests/golden/dronecan_q16_nonoise_2s.sha256")
-    if [ "$got" = "$want" ]; then ok "Cortex-M4 DroneCAN Q16 command stream = the host's recorded hash $want"; else bad "DroneCAN Q16 hash $got != $want"; fi
+    if [ "$got" = "$want" ]; then ok "$board DroneCAN Q16 command stream = the host's recorded hash $want"; else bad "DroneCAN Q16 hash $got != $want"; fi
     ;;
   q16)
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-q16.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil q16"
@@ -86,10 +92,10 @@ PY
       "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
       show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max
       law=$(count law_cycles_mean "$tmp/$img.txt")
-      if [ "$img" = float ] && [ "$board" = stm32f405 ] && [ -n "$law" ]; then
+      if [ "$img" = float ] && [ "$cpu" = cortex-m4 ] && [ -n "$law" ]; then  # the FPU core
         awk -v v="$law" -v p="$per" 'BEGIN { exit !(v / p < 2000) }' && ok "float law under 2,000 instructions per tick" || bad "float law over 2,000 instructions"
       fi
-      if [ "$img" = q16 ] && [ "$board" = stm32f205 ] && [ -n "$law" ]; then
+      if [ "$img" = q16 ] && [ "$cpu" = cortex-m3 ] && [ -n "$law" ]; then
         # The Q16 law is integer Thumb-2 code that both cores run alike: the M3's count must be the
         # M4's (which also checks the two SysTick clocks this case assumes).
         m4="$src/build/stm32f4/bin/fsmc-fw-q16.elf"

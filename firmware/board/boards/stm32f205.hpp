@@ -4,6 +4,7 @@
 #pragma once
 
 #include "fsmc/hal/stm32f2/clock_plan.hpp"
+#include "fsmc/hal/stm32f4/drivers.hpp"  // hal::drivers: the F4's
 
 namespace fsmc::board::target {
 

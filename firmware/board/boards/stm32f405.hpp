@@ -3,6 +3,7 @@
 #pragma once
 
 #include "fsmc/hal/stm32f4/clock.hpp"
+#include "fsmc/hal/stm32f4/drivers.hpp"  // hal::drivers: the F4's
 
 namespace fsmc::board::target {
 

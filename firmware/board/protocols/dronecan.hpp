@@ -8,14 +8,13 @@
 
 #include "../board_config.hpp"
 #include "../board_support.hpp"
+#include FSMC_BOARD_TRAITS  // boards/<FSMC_BOARD>.hpp: the drivers (hal::drivers)
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
-#include "fsmc/hal/stm32f4/board.hpp"
-#include "fsmc/hal/stm32f4/systick.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
 #include "fsmc/node/fc_config.hpp"
 
@@ -71,7 +70,7 @@ inline void beforeMeasuredTick() noexcept {}
 constexpr std::size_t kStatsLineBytes = 640;
 
 #if FSMC_SEMIHOSTING
-namespace st = fsmc::hal::stm32f4;
+namespace st = fsmc::hal::drivers;
 
 /// The node probe's bus: frames push()ed are received in order; what the node sends is counted
 /// and dropped (the link's cost is not the node's).
