@@ -35,6 +35,7 @@ endif()
 add_test(NAME cli.fsmc_sil_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_errors.sh $<TARGET_FILE:fsmc-sil>)
 # Every program's integer options: unsigned ones refuse negatives and values beyond 64 bits (one
 # case per option, the list checked against each --help), decimal only; tools/bench-rt's counts.
+add_test(NAME cli.boards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/boards.sh ${PROJECT_SOURCE_DIR})  # tools/boards, the board list
 add_test(NAME cli.integer_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/integer_options.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 add_test(NAME tools.plot_paper_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_report.sh $<TARGET_FILE:fsmc-sil> ${PROJECT_SOURCE_DIR})
 
