@@ -5,7 +5,11 @@ function(fsmc_add_test name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
-  target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+  # A Release tree (build/host) compiles the suites at -O1, not -O3: a third less compile time for
+  # them (most of a build from a fresh clone), and the same results, since nothing here allows the
+  # compiler to reorder floating point (the host-asan tree, -O1 too, passes the same exact-value
+  # and hash tests). The programs, libraries and benchmarks stay at -O3.
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Werror $<$<CONFIG:Release>:-O1>)
   target_compile_definitions(${name} PRIVATE FSMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   set_property(GLOBAL APPEND PROPERTY FSMC_QUICK_TARGETS ${name})

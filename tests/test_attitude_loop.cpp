@@ -152,7 +152,9 @@ TEST(AttitudeLoop, TickAllocatesNothing) {
     // The check is live: an allocation inside the counted region is seen.
     gAllocations = 0;
     gCounting = true;
-    delete new int(1);
+    // (Through a volatile pointer: a bare `delete new int(1)` may be elided, which GCC does at -O1.)
+    int* volatile probe = new int(1);
+    delete probe;
     gCounting = false;
     ASSERT_EQ(gAllocations.load(), 1);
 
