@@ -77,6 +77,19 @@ TEST(FcParams, EachEntryReadsAndWritesItsOwnMember) {
     EXPECT_TRUE(node::paramsInRange(base));
 }
 
+// Each entry sets exactly the accessor its kind names (the compile-time code reads only the kind).
+TEST(FcParams, EachEntrysKindIsItsAccessor) {
+    using K = node::ParamAccess::Kind;
+    for (const node::ParamSpec& s : node::kParamSchema) {
+        const node::ParamAccess& a = s.at;
+        EXPECT_EQ(a.real != nullptr, a.kind == K::Real) << s.key;
+        EXPECT_EQ(a.axes != nullptr, a.kind == K::Axes) << s.key;
+        EXPECT_EQ(a.nine != nullptr, a.kind == K::Nine) << s.key;
+        EXPECT_EQ(a.getInteger != nullptr, a.kind == K::Integer) << s.key;
+        EXPECT_EQ(a.setInteger != nullptr, a.kind == K::Integer) << s.key;
+    }
+}
+
 // The board refuses what config.json refuses: for every parameter, a value at or just past the
 // edge of its range passes or fails sim::validate exactly as ParamRange::contains says.
 TEST(FcParams, RangesAreTheConfigFileRanges) {

@@ -85,8 +85,12 @@ enum class Tune : std::uint8_t { No, Yes };
 /// The laws a parameter acts on: a node serves it only while it flies one of them.
 enum class ParamLaws : std::uint8_t { All, Pid };
 
-/// Where a parameter lives in an FcConfig: exactly one of these is set.
+/// Where a parameter lives in an FcConfig: `kind` says which accessor is set (the FSMC_AT_*
+/// macros set both). The compile-time code tests `kind`, never a pointer against null: GCC's
+/// UBSan (host-asan) makes such a comparison of a lambda's function pointer non-constant.
 struct ParamAccess {
+    enum class Kind : std::uint8_t { None, Real, Axes, Nine, Integer };
+    Kind kind = Kind::None;
     double& (*real)(FcConfig&) noexcept = nullptr;                   ///< a number
     std::array<double, 3>& (*axes)(FcConfig&) noexcept = nullptr;    ///< [3]: x, y, z (l, m, n)
     std::array<double, 9>& (*nine)(FcConfig&) noexcept = nullptr;    ///< [9]
@@ -111,17 +115,18 @@ struct ParamSpec {
         return n;
     }
     [[nodiscard]] constexpr ParamType type() const noexcept {
-        return at.getInteger != nullptr ? ParamType::Integer : ParamType::Real;
+        return at.kind == ParamAccess::Kind::Integer ? ParamType::Integer : ParamType::Real;
     }
 };
 
 // EXPR is a member path (controller.lambda), which cannot be parenthesised.
 // NOLINTBEGIN(bugprone-macro-parentheses)
-#define FSMC_AT_REAL(EXPR) ParamAccess{.real = [](FcConfig& c) noexcept -> double& { return c.EXPR; }}
-#define FSMC_AT_AXES(EXPR) ParamAccess{.axes = [](FcConfig& c) noexcept -> std::array<double, 3>& { return c.EXPR; }}
-#define FSMC_AT_NINE(EXPR) ParamAccess{.nine = [](FcConfig& c) noexcept -> std::array<double, 9>& { return c.EXPR; }}
+#define FSMC_AT_REAL(EXPR) ParamAccess{.kind = ParamAccess::Kind::Real, .real = [](FcConfig& c) noexcept -> double& { return c.EXPR; }}
+#define FSMC_AT_AXES(EXPR) ParamAccess{.kind = ParamAccess::Kind::Axes, .axes = [](FcConfig& c) noexcept -> std::array<double, 3>& { return c.EXPR; }}
+#define FSMC_AT_NINE(EXPR) ParamAccess{.kind = ParamAccess::Kind::Nine, .nine = [](FcConfig& c) noexcept -> std::array<double, 9>& { return c.EXPR; }}
 #define FSMC_AT_INTEGER(EXPR, T)                                                                      \
     ParamAccess {                                                                                     \
+        .kind = ParamAccess::Kind::Integer,                                                           \
         .getInteger = [](const FcConfig& c) noexcept { return static_cast<std::int64_t>(c.EXPR); },   \
         .setInteger = [](FcConfig& c, std::int64_t v) noexcept { c.EXPR = static_cast<T>(v); }        \
     }
@@ -179,10 +184,8 @@ namespace detail {
 /// in whole numbers, names of "fsmc." parameters.
 [[nodiscard]] constexpr bool wellFormed(const ParamSpec& s) noexcept {
     const ParamAccess& a = s.at;
-    const int accessors = (a.real != nullptr) + (a.axes != nullptr) + (a.nine != nullptr) +
-                          (a.getInteger != nullptr && a.setInteger != nullptr);
-    if (accessors != 1 || ((a.getInteger == nullptr) != (a.setInteger == nullptr))) return false;
-    const std::size_t n = a.axes != nullptr ? 3 : a.nine != nullptr ? 9 : 1;
+    if (a.kind == ParamAccess::Kind::None) return false;
+    const std::size_t n = a.kind == ParamAccess::Kind::Axes ? 3 : a.kind == ParamAccess::Kind::Nine ? 9 : 1;
     if (s.count() != n || s.key.empty()) return false;
     for (std::size_t i = n; i < s.names.size(); ++i) {
         if (!s.names[i].empty()) return false;
@@ -266,11 +269,11 @@ template <std::size_t S, std::size_t E>
 [[nodiscard]] double paramGet(const FcConfig& c) noexcept {
     constexpr ParamAccess at = kParamSchema[S].at;
     auto& m = const_cast<FcConfig&>(c);  // NOLINT(cppcoreguidelines-pro-type-const-cast): the accessors only locate a member
-    if constexpr (at.real != nullptr) {
+    if constexpr (at.kind == ParamAccess::Kind::Real) {
         return at.real(m);
-    } else if constexpr (at.axes != nullptr) {
+    } else if constexpr (at.kind == ParamAccess::Kind::Axes) {
         return at.axes(m)[E];
-    } else if constexpr (at.nine != nullptr) {
+    } else if constexpr (at.kind == ParamAccess::Kind::Nine) {
         return at.nine(m)[E];
     } else {
         return static_cast<double>(at.getInteger(c));
@@ -280,11 +283,11 @@ template <std::size_t S, std::size_t E>
 template <std::size_t S, std::size_t E>
 void paramSet(FcConfig& c, double v) noexcept {
     constexpr ParamAccess at = kParamSchema[S].at;
-    if constexpr (at.real != nullptr) {
+    if constexpr (at.kind == ParamAccess::Kind::Real) {
         at.real(c) = v;
-    } else if constexpr (at.axes != nullptr) {
+    } else if constexpr (at.kind == ParamAccess::Kind::Axes) {
         at.axes(c)[E] = v;
-    } else if constexpr (at.nine != nullptr) {
+    } else if constexpr (at.kind == ParamAccess::Kind::Nine) {
         at.nine(c)[E] = v;
     } else {
         at.setInteger(c, static_cast<std::int64_t>(v));
