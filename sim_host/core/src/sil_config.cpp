@@ -66,11 +66,11 @@ constexpr Interval from(const node::ParamRange& r) { return {r.lo, r.hi, r.loOpe
 template <std::size_t S>
 constexpr FieldRef liveRef(std::span<const std::string_view> names) {
     constexpr node::ParamAccess at = node::kParamSchema[S].at;
-    if constexpr (at.real != nullptr) {
+    if constexpr (at.kind == node::ParamAccess::Kind::Real) {
         return field::Number{[](SilConfig& c) -> double& { return node::kParamSchema[S].at.real(c.fc); }};
-    } else if constexpr (at.axes != nullptr) {
+    } else if constexpr (at.kind == node::ParamAccess::Kind::Axes) {
         return field::Array3{[](SilConfig& c) -> Triple& { return node::kParamSchema[S].at.axes(c.fc); }};
-    } else if constexpr (at.nine != nullptr) {
+    } else if constexpr (at.kind == node::ParamAccess::Kind::Nine) {
         return field::Array9{[](SilConfig& c) -> Nine& { return node::kParamSchema[S].at.nine(c.fc); }};
     } else {
         if (!names.empty()) {
@@ -90,7 +90,7 @@ constexpr ConfigField liveField(std::string_view meaning, std::string_view range
                                 std::span<const std::string_view> names = {}) {
     static_assert(S < node::kParamSchema.size(), "FSMC_LIVE: no such key in node::kParamSchema (fc_params.hpp)");
     const node::ParamSpec& s = node::kParamSchema[S];
-    return ConfigField{s.key, liveRef<S>(names), from(s.range), s.unit, meaning, rangeNote, &s};
+    return ConfigField{s.key, liveRef<S>(names), from(s.range), s.unit, meaning, rangeNote, &s, S};
 }
 
 // A member of SilConfig as the table's accessor type (T a type, expr a member path: neither can be
@@ -262,7 +262,7 @@ constexpr std::array kFields{
 constexpr std::size_t firstParamNotOneKey() {
     for (std::size_t i = 0; i < node::kParamSchema.size(); ++i) {
         int keys = 0;
-        for (const ConfigField& f : kFields) keys += f.live == &node::kParamSchema[i] ? 1 : 0;
+        for (const ConfigField& f : kFields) keys += f.liveIndex == i ? 1 : 0;
         if (keys != 1) return i;
     }
     return node::kParamSchema.size();

@@ -91,6 +91,10 @@ struct ConfigField {
     /// The flight controller's parameter this key is, served live over the bus (its key, range,
     /// unit and member come from there); null: a key of config.json only.
     const node::ParamSpec* live = nullptr;
+    /// Its place in node::kParamSchema (kNotLive: none), for the compile-time check that each
+    /// parameter is one key (GCC's UBSan makes a comparison of these pointers non-constant).
+    static constexpr std::size_t kNotLive = static_cast<std::size_t>(-1);
+    std::size_t liveIndex = kNotLive;
 
     /// fsmc-tune may tune it (the schema says so; only live parameters are tunable).
     [[nodiscard]] constexpr bool tunable() const noexcept { return live != nullptr && live->tune == node::Tune::Yes; }
