@@ -25,6 +25,8 @@ fsmc_add_vcan_case(lockstep_determinism cases/lockstep_determinism.sh)
 fsmc_add_vcan_case(cansend_target cases/cansend_target.sh)
 fsmc_add_vcan_case(candump_canplayer cases/candump_canplayer.sh)
 fsmc_add_vcan_case(realtime cases/realtime.sh)
+# It measures real-time deadlines: tools/test runs it last, with nothing beside it (label alone).
+set_tests_properties(vcan.realtime PROPERTIES LABELS "vcan;alone")
 fsmc_add_vcan_case(dronecan cases/dronecan.sh)
 
 # "Nothing lost": fsmc-log under a 10 s full-rate burst (9,000 frames/s) with sequence counters,
