@@ -128,10 +128,11 @@ void FsmcLogDecoder::report(std::FILE* out) const {
     for (const auto& [id, r] : rx_) {
         const auto& c = r.counters();
         const auto* info = findMessage(id);
+        const std::uint64_t frames = std::uint64_t{c.ok} + c.initial + c.okSomeLost + c.repeated + c.wrongSequence +
+                                     c.wrongCrc + c.wrongLength;
         std::fprintf(out, "  0x%03X %-11.*s frames %llu, lost (alive counter) %llu, repeated %llu, wrong crc %llu\n", id,
                      info ? static_cast<int>(info->name.size()) : 1, info ? info->name.data() : "?",
-                     static_cast<unsigned long long>(std::uint64_t{c.ok} + c.initial + c.okSomeLost + c.repeated +
-                                                     c.wrongSequence + c.wrongCrc + c.wrongLength),
+                     static_cast<unsigned long long>(frames),
                      static_cast<unsigned long long>(c.framesLost), static_cast<unsigned long long>(c.repeated),
                      static_cast<unsigned long long>(c.wrongCrc));
     }
