@@ -14,7 +14,8 @@ using fsmc::hal::IoResult;
 constexpr std::uint32_t kMaxStdId = 0x7FFu;
 constexpr std::uint32_t kCan1BankMask = (1u << BxCan::kFilterBanks) - 1u;
 
-bool waitFor(const volatile std::uint32_t& reg, std::uint32_t mask, std::uint32_t expected,
+template <class Reg>
+bool waitFor(const Reg& reg, std::uint32_t mask, std::uint32_t expected,
              std::uint32_t limit) noexcept {
     for (std::uint32_t i = 0; i < limit; ++i) {
         if ((reg & mask) == expected) return true;

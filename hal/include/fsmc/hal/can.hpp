@@ -27,6 +27,12 @@ struct CanFrame {
 /// Result of one send or receive: error < 0, would-block 0, done 1 (as ArduPilot's CANIface).
 enum class IoResult : std::int8_t { Error = -1, WouldBlock = 0, Done = 1 };
 
+/// A CAN controller's fault-confinement state (ISO 11898-1 §12.1.4): error-active below 96 on both
+/// error counters (the bxCAN's warning limit), error-warning at 96, error-passive at 128, bus-off
+/// when the transmit error counter passes 255. A bus without a controller of its own (the
+/// virtual bus, SLCAN, SocketCAN without error frames) stays Active.
+enum class BusErrorState : std::uint8_t { Active = 0, Warning = 1, Passive = 2, BusOff = 3 };
+
 /// Counters every bus keeps; nothing is dropped without being counted.
 struct BusCounters {
     std::uint64_t txFrames = 0;      ///< frames accepted for transmission
@@ -35,6 +41,11 @@ struct BusCounters {
     std::uint64_t rxFrames = 0;      ///< frames handed to the caller
     std::uint64_t rxOverflows = 0;   ///< frames lost because the RX queue was full
     std::uint64_t rxErrors = 0;      ///< receive failures
+    std::uint64_t txTimedOut = 0;    ///< accepted frames dropped unsent at their deadline (sendBy)
+    std::uint64_t busOffEntries = 0; ///< times the controller went bus-off
+    BusErrorState errorState = BusErrorState::Active;  ///< the controller's state now
+    std::uint8_t txErrorCount = 0;   ///< its transmit error counter (TEC) now, 0..255
+    std::uint8_t rxErrorCount = 0;   ///< its receive error counter (REC) now, 0..255 (127 while passive on bxCAN)
 };
 
 /// A CAN interface. Non-blocking: neither call waits.
@@ -43,6 +54,13 @@ public:
     virtual ~CanBus() = default;
     /// Queue `frame` for transmission.
     virtual IoResult send(const CanFrame& frame) noexcept = 0;
+    /// Queue `frame`, to be on the wire by `deadlineUs` (µs on the clock the bus was given, the
+    /// node's): a bus that queues frames (bxCAN) drops one still waiting then, or aborts it in its
+    /// mailbox, and counts it (BusCounters::txTimedOut). A bus that sends at once ignores it.
+    virtual IoResult sendBy(const CanFrame& frame, std::uint64_t deadlineUs) noexcept {
+        (void)deadlineUs;
+        return send(frame);
+    }
     /// Take the oldest received frame into `frame`; WouldBlock when none is waiting.
     virtual IoResult receive(CanFrame& frame) noexcept = 0;
     [[nodiscard]] virtual const BusCounters& counters() const noexcept = 0;

@@ -14,11 +14,93 @@
 namespace fsmc::hal::stm32f4 {
 
 // --- read-modify-write helpers (C++20 deprecates compound assignment on volatile) ---------------
-inline void setBits(volatile std::uint32_t& reg, std::uint32_t mask) noexcept { reg = reg | mask; }
-inline void clearBits(volatile std::uint32_t& reg, std::uint32_t mask) noexcept { reg = reg & ~mask; }
-inline void modifyBits(volatile std::uint32_t& reg, std::uint32_t clearMask, std::uint32_t setMask) noexcept {
+// Templates: a register is a volatile word, or on the host a CanReg (below).
+template <class Reg>
+inline void setBits(Reg& reg, std::uint32_t mask) noexcept { reg = reg | mask; }
+template <class Reg>
+inline void clearBits(Reg& reg, std::uint32_t mask) noexcept { reg = reg & ~mask; }
+template <class Reg>
+inline void modifyBits(Reg& reg, std::uint32_t clearMask, std::uint32_t setMask) noexcept {
     reg = (reg & ~clearMask) | setMask;
 }
+
+#if defined(__arm__)
+/// A bxCAN register on the board: a volatile word at its address.
+using CanReg = volatile std::uint32_t;
+#else
+class CanReg;
+/// Who sees the driver's writes to a bxCAN register block on the host: the register-level model
+/// of the peripheral (a plain register fake has none). `written` is called after every store
+/// with the value the register held before it; the model then gives the register the value the
+/// hardware would (rc_w1 bits cleared, TXRQ taken, RFOM releasing the output mailbox).
+class CanRegisterObserver {
+public:
+    virtual void written(CanReg& reg, std::uint32_t previous) noexcept = 0;
+
+protected:
+    ~CanRegisterObserver() = default;
+};
+
+/// The register blocks that have an observer (a model attaches its block, and detaches it when it
+/// goes): a store to a register inside [begin, end) is told to that block's observer. Host only,
+/// one thread.
+struct CanRegisterHookEntry {
+    const void* begin = nullptr;
+    const void* end = nullptr;
+    CanRegisterObserver* observer = nullptr;
+};
+struct CanRegisterHooks {
+    using Entry = CanRegisterHookEntry;
+    static constexpr int kMax = 4;
+    static inline Entry entries[kMax]{};  // NOLINT(cppcoreguidelines-avoid-c-arrays)
+    static inline int count = 0;
+
+    static bool attach(const void* begin, const void* end, CanRegisterObserver* o) noexcept {
+        if (count == kMax) return false;
+        entries[count++] = Entry{begin, end, o};
+        return true;
+    }
+    static void detach(CanRegisterObserver* o) noexcept {
+        int k = 0;
+        for (int i = 0; i < count; ++i) {
+            if (entries[i].observer != o) entries[k++] = entries[i];
+        }
+        count = k;
+    }
+    static CanRegisterObserver* find(const void* p) noexcept {
+        for (int i = 0; i < count; ++i) {
+            if (p >= entries[i].begin && p < entries[i].end) return entries[i].observer;
+        }
+        return nullptr;
+    }
+};
+
+/// A bxCAN register on the host: a 32-bit word (the layout stays RM0090's) whose stores are told
+/// to the observer of its block (CanRegisterHooks), so that a model behind the same struct reacts
+/// to the driver's writes as the peripheral does. Reads are plain (bxCAN has no read side
+/// effects). The driver's source is the same on the board and here.
+class CanReg {
+public:
+    constexpr CanReg() noexcept = default;
+    constexpr CanReg(const CanReg& other) noexcept = default;
+    CanReg& operator=(const CanReg& other) noexcept { return *this = other.value_; }  // NOLINT(cert-oop54-cpp)
+    CanReg& operator=(std::uint32_t v) noexcept {
+        const std::uint32_t previous = value_;
+        value_ = v;
+        if (CanRegisterHooks::count != 0) {
+            if (CanRegisterObserver* o = CanRegisterHooks::find(this)) o->written(*this, previous);
+        }
+        return *this;
+    }
+    constexpr operator std::uint32_t() const noexcept { return value_; }  // NOLINT(google-explicit-constructor)
+    /// The model's own store: no observer call.
+    constexpr void set(std::uint32_t v) noexcept { value_ = v; }
+
+private:
+    std::uint32_t value_ = 0;
+};
+static_assert(sizeof(CanReg) == 4);
+#endif
 
 /// Base addresses (RM0090 table 1, ARMv7-M ARM B3.2/B3.3).
 namespace addr {
@@ -195,44 +277,44 @@ static_assert(offsetof(UsartRegs, GTPR) == 0x18);
 // ------------------------------------------------------------------------------------------------
 /// bxCAN (RM0090 §32.9).
 struct CanTxMailbox {
-    volatile std::uint32_t TIR;   // identifier, IDE, RTR, TXRQ
-    volatile std::uint32_t TDTR;  // DLC, TGT, TIME
-    volatile std::uint32_t TDLR;  // data bytes 0..3 (byte 0 in bits 7:0)
-    volatile std::uint32_t TDHR;  // data bytes 4..7
+    CanReg TIR;   // identifier, IDE, RTR, TXRQ
+    CanReg TDTR;  // DLC, TGT, TIME
+    CanReg TDLR;  // data bytes 0..3 (byte 0 in bits 7:0)
+    CanReg TDHR;  // data bytes 4..7
 };
 struct CanRxFifoMailbox {
-    volatile std::uint32_t RIR;   // identifier, IDE, RTR
-    volatile std::uint32_t RDTR;  // DLC, FMI, TIME
-    volatile std::uint32_t RDLR;  // data bytes 0..3
-    volatile std::uint32_t RDHR;  // data bytes 4..7
+    CanReg RIR;   // identifier, IDE, RTR
+    CanReg RDTR;  // DLC, FMI, TIME
+    CanReg RDLR;  // data bytes 0..3
+    CanReg RDHR;  // data bytes 4..7
 };
 struct CanFilterBank {
-    volatile std::uint32_t FR1;
-    volatile std::uint32_t FR2;
+    CanReg FR1;
+    CanReg FR2;
 };
 static_assert(sizeof(CanTxMailbox) == 16 && sizeof(CanRxFifoMailbox) == 16 && sizeof(CanFilterBank) == 8);
 
 struct CanRegs {
-    volatile std::uint32_t MCR;             // 0x000
-    volatile std::uint32_t MSR;             // 0x004
-    volatile std::uint32_t TSR;             // 0x008
-    volatile std::uint32_t RF0R;            // 0x00C
-    volatile std::uint32_t RF1R;            // 0x010
-    volatile std::uint32_t IER;             // 0x014
-    volatile std::uint32_t ESR;             // 0x018
-    volatile std::uint32_t BTR;             // 0x01C
+    CanReg MCR;             // 0x000
+    CanReg MSR;             // 0x004
+    CanReg TSR;             // 0x008
+    CanReg RF0R;            // 0x00C
+    CanReg RF1R;            // 0x010
+    CanReg IER;             // 0x014
+    CanReg ESR;             // 0x018
+    CanReg BTR;             // 0x01C
     volatile std::uint32_t reserved0[88];   // 0x020..0x17F
     CanTxMailbox tx[3];                     // 0x180, 0x190, 0x1A0
     CanRxFifoMailbox rx[2];                 // 0x1B0 (FIFO0), 0x1C0 (FIFO1)
     volatile std::uint32_t reserved1[12];   // 0x1D0..0x1FF
-    volatile std::uint32_t FMR;             // 0x200
-    volatile std::uint32_t FM1R;            // 0x204
+    CanReg FMR;             // 0x200
+    CanReg FM1R;            // 0x204
     volatile std::uint32_t reserved2;       // 0x208
-    volatile std::uint32_t FS1R;            // 0x20C
+    CanReg FS1R;            // 0x20C
     volatile std::uint32_t reserved3;       // 0x210
-    volatile std::uint32_t FFA1R;           // 0x214
+    CanReg FFA1R;           // 0x214
     volatile std::uint32_t reserved4;       // 0x218
-    volatile std::uint32_t FA1R;            // 0x21C
+    CanReg FA1R;            // 0x21C
     volatile std::uint32_t reserved5[8];    // 0x220..0x23F
     CanFilterBank filter[28];               // 0x240..0x31F (shared by CAN1 and CAN2)
 
