@@ -14,6 +14,9 @@ inline FlashRegs& flash() noexcept { return *reinterpret_cast<FlashRegs*>(addr::
 inline UsartRegs& usart1() noexcept { return *reinterpret_cast<UsartRegs*>(addr::kUsart1); }
 inline UsartRegs& usart2() noexcept { return *reinterpret_cast<UsartRegs*>(addr::kUsart2); }
 inline CanRegs& can1() noexcept { return *reinterpret_cast<CanRegs*>(addr::kCan1); }
+/// CAN2: its own registers; its filter banks are CAN1's (FMR.CAN2SB splits them), so its filters are
+/// written through can1().
+inline CanRegs& can2() noexcept { return *reinterpret_cast<CanRegs*>(addr::kCan2); }
 inline IwdgRegs& iwdg() noexcept { return *reinterpret_cast<IwdgRegs*>(addr::kIwdg); }
 inline GpioRegs& gpioA() noexcept { return *reinterpret_cast<GpioRegs*>(addr::kGpioA); }
 inline GpioRegs& gpioB() noexcept { return *reinterpret_cast<GpioRegs*>(addr::kGpioB); }

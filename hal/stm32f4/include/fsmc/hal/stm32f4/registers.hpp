@@ -109,6 +109,7 @@ inline constexpr std::uintptr_t kFlash = 0x4002'3C00u;
 inline constexpr std::uintptr_t kUsart1 = 0x4001'1000u;
 inline constexpr std::uintptr_t kUsart2 = 0x4000'4400u;
 inline constexpr std::uintptr_t kCan1 = 0x4000'6400u;
+inline constexpr std::uintptr_t kCan2 = 0x4000'6800u;
 inline constexpr std::uintptr_t kIwdg = 0x4000'3000u;
 inline constexpr std::uintptr_t kGpioA = 0x4002'0000u;
 inline constexpr std::uintptr_t kGpioB = 0x4002'0400u;
@@ -193,6 +194,7 @@ struct RccRegs {
     static constexpr std::uint32_t AHB1ENR_GPIOBEN = 1u << 1;
     static constexpr std::uint32_t APB1ENR_USART2EN = 1u << 17;
     static constexpr std::uint32_t APB1ENR_CAN1EN = 1u << 25;
+    static constexpr std::uint32_t APB1ENR_CAN2EN = 1u << 26;
     static constexpr std::uint32_t APB1ENR_PWREN = 1u << 28;
     static constexpr std::uint32_t APB2ENR_USART1EN = 1u << 4;
     // CSR
@@ -336,10 +338,21 @@ struct CanRegs {
     static constexpr std::uint32_t MSR_ERRI = 1u << 2;  // rc_w1
     static constexpr std::uint32_t MSR_WKUI = 1u << 3;  // rc_w1
     static constexpr std::uint32_t MSR_SLAKI = 1u << 4; // rc_w1
+    static constexpr std::uint32_t MSR_TXM = 1u << 8;   // transmitting
+    static constexpr std::uint32_t MSR_RXM = 1u << 9;   // receiving
+    static constexpr std::uint32_t MSR_SAMP = 1u << 10; // last sample point
+    static constexpr std::uint32_t MSR_RX = 1u << 11;   // CAN RX pin level
     // TSR
     static constexpr std::uint32_t TSR_RQCP0 = 1u << 0;
     static constexpr std::uint32_t TSR_TXOK0 = 1u << 1;
+    static constexpr std::uint32_t TSR_ALST0 = 1u << 2;
     static constexpr std::uint32_t TSR_TERR0 = 1u << 3;
+    static constexpr std::uint32_t TSR_ABRQ0 = 1u << 7;
+    /// Mailbox k's RQCP/TXOK/ALST/TERR/ABRQ are mailbox 0's shifted by 8 k.
+    static constexpr unsigned TSR_MAILBOX_STRIDE = 8;
+    static constexpr unsigned TSR_CODE_Pos = 24;  // CODE[25:24]: the next empty mailbox
+    static constexpr std::uint32_t TSR_CODE_Msk = 0x3u << 24;
+    static constexpr unsigned TSR_LOW_Pos = 29;   // LOW0..2 = bits 29..31: lowest-priority mailbox
     static constexpr unsigned TSR_TME_Pos = 26;  // TME0..2 = bits 26..28
     static constexpr std::uint32_t TSR_TME0 = 1u << 26;
     static constexpr std::uint32_t TSR_TME1 = 1u << 27;
@@ -354,6 +367,9 @@ struct CanRegs {
     static constexpr std::uint32_t IER_FMPIE0 = 1u << 1;
     static constexpr std::uint32_t IER_FFIE0 = 1u << 2;
     static constexpr std::uint32_t IER_FOVIE0 = 1u << 3;
+    static constexpr std::uint32_t IER_FMPIE1 = 1u << 4;
+    static constexpr std::uint32_t IER_FFIE1 = 1u << 5;
+    static constexpr std::uint32_t IER_FOVIE1 = 1u << 6;
     static constexpr std::uint32_t IER_EWGIE = 1u << 8;
     static constexpr std::uint32_t IER_EPVIE = 1u << 9;
     static constexpr std::uint32_t IER_BOFIE = 1u << 10;
@@ -381,6 +397,8 @@ struct CanRegs {
     static constexpr unsigned IR_EXID_Pos = 3;   // 29-bit identifier in bits 31:3
     static constexpr unsigned IR_STID_Pos = 21;  // 11-bit identifier in bits 31:21
     static constexpr std::uint32_t DTR_DLC_Msk = 0xFu;
+    static constexpr unsigned RDTR_FMI_Pos = 8;  // filter match index, RDTR[15:8]
+    static constexpr std::uint32_t RDTR_FMI_Msk = 0xFFu << 8;
     // FMR
     static constexpr std::uint32_t FMR_FINIT = 1u << 0;
     static constexpr unsigned FMR_CAN2SB_Pos = 8;
@@ -492,6 +510,10 @@ inline constexpr std::uint32_t kCan1Tx = 19;
 inline constexpr std::uint32_t kCan1Rx0 = 20;
 inline constexpr std::uint32_t kCan1Rx1 = 21;
 inline constexpr std::uint32_t kCan1Sce = 22;
+inline constexpr std::uint32_t kCan2Tx = 63;
+inline constexpr std::uint32_t kCan2Rx0 = 64;
+inline constexpr std::uint32_t kCan2Rx1 = 65;
+inline constexpr std::uint32_t kCan2Sce = 66;
 inline constexpr std::uint32_t kUsart1 = 37;
 inline constexpr std::uint32_t kUsart2 = 38;
 }  // namespace irqn
