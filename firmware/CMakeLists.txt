@@ -65,9 +65,11 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no linker script ${FSMC_LINKER_SCRIPT}")
   endif()
   option(FSMC_SEMIHOSTING "Print FSMC-READY/FSMC-STATS through semihosting (QEMU, a debugger); OFF for flight" ON)
-  # fsmc-fw-<numeric>: the fsmc protocol; fsmc-fw-dronecan-<numeric>: the DroneCAN node. Each image's
-  # protocol is one header, board/protocols/<protocol>.hpp (FSMC_BOARD_PROTOCOL), as its board is
-  # boards/<board>.hpp: main.cpp names neither.
+  # An image variant is [bxcan-][dronecan-]<numeric>: fsmc-fw-<numeric> is the fsmc protocol on the
+  # SLCAN line (USART1, what QEMU runs), fsmc-fw-dronecan-<numeric> the DroneCAN node on it, and
+  # fsmc-fw-bxcan-... the same on the bxCAN controllers (a real bus; flight images, no console).
+  # Each choice is one header: board/protocols/<protocol>.hpp (FSMC_BOARD_PROTOCOL),
+  # board/links/<link>.hpp (FSMC_BOARD_LINK), as the board is boards/<board>.hpp: main.cpp names none.
   option(FSMC_BOARD_UID "DroneCAN images: read the STM32's 96-bit UID for GetNodeInfo (a real board; QEMU faults on it)" OFF)
   set(FSMC_BOARD_TRAITS ${CMAKE_CURRENT_SOURCE_DIR}/board/boards/${FSMC_BOARD}.hpp)
   if(NOT EXISTS ${FSMC_BOARD_TRAITS})
@@ -78,20 +80,40 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   # fsmc_board_protocol(VARIANT OUT): the protocol header of an image variant ("dronecan-q16": dronecan).
   function(fsmc_board_protocol variant out)
     set(protocol fsmc)
-    if(variant MATCHES "^dronecan-")
+    if(variant MATCHES "^(bxcan-)?dronecan-")
       set(protocol dronecan)
     endif()
     set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/protocols/${protocol}.hpp PARENT_SCOPE)
   endfunction()
+  # fsmc_board_link(VARIANT OUT): the link header ("bxcan-q16": bxcan; otherwise slcan).
+  function(fsmc_board_link variant out)
+    set(link slcan)
+    if(variant MATCHES "^bxcan-")
+      set(link bxcan)
+    endif()
+    set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/links/${link}.hpp PARENT_SCOPE)
+  endfunction()
   foreach(variant ${FSMC_FW_VARIANTS})
-    string(REGEX REPLACE "^dronecan-" "" numeric ${variant})
+    string(REGEX REPLACE "^bxcan-" "" numeric ${variant})
+    string(REGEX REPLACE "^dronecan-" "" numeric ${numeric})
+    if(NOT numeric MATCHES "^(float|q16)$")
+      message(FATAL_ERROR "FSMC_FW_VARIANTS: '${variant}' is not [bxcan-][dronecan-]float|q16")
+    endif()
     fsmc_board_protocol(${variant} protocol_header)
+    fsmc_board_link(${variant} link_header)
+    # The bxCAN images are flight images: no semihosting (a semihosting call without a debugger
+    # stops the core), so no FSMC-READY/FSMC-STATS and no node probe.
+    set(semihosting $<BOOL:${FSMC_SEMIHOSTING}>)
+    if(variant MATCHES "^bxcan-")
+      set(semihosting 0)
+    endif()
     set(image fsmc-fw-${variant})
     add_executable(${image} board/startup.cpp board/main.cpp)
     set_target_properties(${image} PROPERTIES SUFFIX ".elf")
     target_link_libraries(${image} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
-    target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<BOOL:${FSMC_SEMIHOSTING}>
+    target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=${semihosting}
                                FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_PROTOCOL="${protocol_header}"
+                               FSMC_BOARD_LINK="${link_header}"
                                FSMC_BOARD_UID=$<BOOL:${FSMC_BOARD_UID}> FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
     target_compile_options(${image} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS}
                            -Wno-psabi -fstack-usage -O2)
@@ -109,10 +131,12 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     foreach(check dronecan-q16 float)  # the DroneCAN node (Q16) and the fsmc node (float)
       set(target fsmc-fw-other-console-check-${check})
       fsmc_board_protocol(${check} protocol_header)
+      fsmc_board_link(${check} link_header)
       add_library(${target} OBJECT board/main.cpp)
       target_link_libraries(${target} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
       target_compile_definitions(${target} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=$<NOT:$<BOOL:${FSMC_SEMIHOSTING}>>
                                  FSMC_FW_Q16=$<STREQUAL:${check},dronecan-q16> FSMC_BOARD_PROTOCOL="${protocol_header}"
+                                 FSMC_BOARD_LINK="${link_header}"
                                  FSMC_BOARD_UID=0 FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
       target_compile_options(${target} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
     endforeach()

@@ -13,14 +13,50 @@ extern "C" std::uint32_t _sstack, _estack;
 namespace fsmc::board {
 namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
 
-/// The loop's clock: one control period per tick (the board runs lock-step on the sensor).
-class TickClock final : public hal::Clock {
+/// The SLCAN link's node clock: one control period per tick (the PIL runs lock-step on the
+/// sensor: the host's step is the board's period, whatever QEMU's speed).
+class TickClock : public hal::Clock {
 public:
     [[nodiscard]] std::uint64_t nowMicros() const noexcept override { return now_; }
     void advance(std::uint64_t us) noexcept { now_ += us; }
+    /// After each tick: the clock moves on one period.
+    void ticked(std::uint64_t periodUs) noexcept { advance(periodUs); }
 
 private:
     std::uint64_t now_ = 0;
+};
+
+/// The bxCAN link's node clock: free-running microseconds from the superloop's cycle counter
+/// (SysTickCycles), so the sensor timeout, the transfers' deadlines and the bus's time run on
+/// while no frame comes. Safe from the link's interrupts (the driver stamps and expires frames).
+template <class Cycles>
+class CycleClock : public hal::Clock {
+public:
+    CycleClock(const Cycles& cycles, std::uint32_t sysclkHz) noexcept
+        : cycles_(cycles), cyclesPerUs_(sysclkHz / 1'000'000u == 0 ? 1u : sysclkHz / 1'000'000u) {}
+    [[nodiscard]] std::uint64_t nowMicros() const noexcept override { return cycles_.cycles64() / cyclesPerUs_; }
+    /// The clock does not move with the tick.
+    void ticked(std::uint64_t /*periodUs*/) noexcept {}
+
+private:
+    const Cycles& cycles_;
+    std::uint32_t cyclesPerUs_;
+};
+
+/// When the superloop ticks: when a complete sensor sample has come, or when a control period has
+/// passed on the node's clock since the last tick without one (the tick that finds the sensor
+/// timed out and commands the fail-safe). With TickClock the clock moves only with the tick, so
+/// it ticks on samples alone (the PIL's lock-step); with CycleClock also on time.
+class TickSchedule {
+public:
+    [[nodiscard]] bool due(std::uint32_t samples, std::uint64_t nowUs, std::uint64_t periodUs) const noexcept {
+        return samples > 0 || nowUs - lastUs_ >= periodUs;
+    }
+    /// After the tick and the clock's ticked(): the time it ended.
+    void ticked(std::uint64_t nowUs) noexcept { lastUs_ = nowUs; }
+
+private:
+    std::uint64_t lastUs_ = 0;
 };
 
 struct CycleStats {

@@ -91,7 +91,12 @@ void SVC_Handler() noexcept __attribute__((weak, alias("Default_Handler")));
 void DebugMon_Handler() noexcept __attribute__((weak, alias("Default_Handler")));
 void PendSV_Handler() noexcept __attribute__((weak, alias("Default_Handler")));
 void SysTick_Handler() noexcept __attribute__((weak, alias("Default_Handler")));
+void CAN1_TX_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 void CAN1_RX0_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
+void CAN1_SCE_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
+void CAN2_TX_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
+void CAN2_RX0_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
+void CAN2_SCE_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 void USART1_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 }
 
@@ -116,9 +121,12 @@ using Vector = void (*)();
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 0-4
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 5-9
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 10-14
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 15-19
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler,                   // 15-18
+    CAN1_TX_IRQHandler,                                                                    // 19
     CAN1_RX0_IRQHandler,                                                                   // 20
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 21-25
+    Default_Handler,                                                                       // 21 CAN1_RX1
+    CAN1_SCE_IRQHandler,                                                                   // 22
+    Default_Handler, Default_Handler, Default_Handler,                                     // 23-25
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 26-30
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 31-35
     Default_Handler,                                                                       // 36
@@ -128,8 +136,12 @@ using Vector = void (*)();
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 45-49
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 50-54
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 55-59
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 60-64
-    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 65-69
+    Default_Handler, Default_Handler, Default_Handler,                                     // 60-62
+    CAN2_TX_IRQHandler,                                                                    // 63
+    CAN2_RX0_IRQHandler,                                                                   // 64
+    Default_Handler,                                                                       // 65 CAN2_RX1
+    CAN2_SCE_IRQHandler,                                                                   // 66
+    Default_Handler, Default_Handler, Default_Handler,                                     // 67-69
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 70-74
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 75-79
     Default_Handler, Default_Handler,                                                      // 80-81

@@ -12,6 +12,7 @@
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
+#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
@@ -39,6 +40,11 @@ constexpr node::FcConfig kFcConfig = [] {
 template <class Controller>
 using FcNode = node::DronecanFcNode<Controller>;
 
+/// The frames the node takes: every extended frame (the reassembler sorts them).
+inline constexpr auto& kFilters = dronecan::kDronecanFilters;
+/// DroneCAN's redundant transport: two interfaces where the link has them (bxCAN's CAN1 and CAN2).
+inline constexpr std::size_t kMaxInterfaces = 2;
+
 /// The node's unique ID for GetNodeInfo: the STM32F4's 96-bit device UID (RM0090 39.1, at
 /// 0x1FFF7A10), 12 bytes, padded with zeros to DroneCAN's 16. Only with FSMC_BOARD_UID=1 (CMake
 /// option FSMC_BOARD_UID): QEMU's netduinoplus2 maps nothing there, the read is a bus fault and
@@ -55,12 +61,17 @@ node::NodeIdentity boardIdentity() noexcept {
 /// The flight node on `bus` (built in place: `static FcNode<C> fc = makeNode(...)`), from
 /// kFcConfig (the node derives its settings itself). The board has no parameter storage: SAVE and
 /// ERASE answer ok = false (docs/dronecan.md).
-template <class Controller>
-FcNode<Controller> makeNode(const node::FcNodeConfig& /*settings*/, hal::CanBus& bus, const hal::Clock& clock,
-                            Controller& ctl) noexcept {
+template <class Controller, std::size_t Interfaces>
+FcNode<Controller> makeNode(const node::FcNodeConfig& /*settings*/, std::array<hal::CanBus*, Interfaces> buses,
+                            const hal::Clock& clock, Controller& ctl) noexcept {
+    static_assert(Interfaces == 1 || Interfaces == 2);
     static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
     static const node::NodeIdentity identity = boardIdentity();
-    return FcNode<Controller>(kFcConfig, bus, clock, ctl, hooks, identity);
+    if constexpr (Interfaces == 2) {
+        return FcNode<Controller>(kFcConfig, *buses[0], *buses[1], clock, ctl, hooks, identity);
+    } else {
+        return FcNode<Controller>(kFcConfig, *buses[0], clock, ctl, hooks, identity);
+    }
 }
 
 /// Right before the measured tick: nothing (the fsmc images need a scheduling barrier there).

@@ -10,11 +10,13 @@
 #include "../board_config.hpp"
 #include "../board_support.hpp"
 
+#include "fsmc/can/protocol.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 
+#include <array>
 #include <cstddef>
 
 /// FSMC-READY's words after the numeric: none ("FSMC-READY q16").
@@ -29,12 +31,17 @@ constexpr const node::FcConfig& kFcConfig = board::kFcConfig;
 template <class Controller>
 using FcNode = node::FcNode<Controller>;
 
-/// The flight node on `bus` (built in place: `static FcNode<C> fc = makeNode(...)`) with the
-/// settings of kFcConfig (`settings`: node::fcNodeConfig(kFcConfig), which the superloop needs too).
+/// The frames the node takes: the list every link installs (bxCAN's filter banks).
+inline constexpr auto& kFilters = can::kFcNodeFilters;
+/// One interface: the fsmc protocol has no redundant transport.
+inline constexpr std::size_t kMaxInterfaces = 1;
+
+/// The flight node on the link's bus (built in place: `static FcNode<C> fc = makeNode(...)`) with
+/// the settings of kFcConfig (`settings`: node::fcNodeConfig(kFcConfig), which the superloop needs too).
 template <class Controller>
-FcNode<Controller> makeNode(const node::FcNodeConfig& settings, hal::CanBus& bus, const hal::Clock& clock,
-                            Controller& ctl) noexcept {
-    return FcNode<Controller>(settings, bus, clock, ctl);
+FcNode<Controller> makeNode(const node::FcNodeConfig& settings, std::array<hal::CanBus*, 1> buses,
+                            const hal::Clock& clock, Controller& ctl) noexcept {
+    return FcNode<Controller>(settings, *buses[0], clock, ctl);
 }
 
 /// Right before the measured tick. No instruction: a scheduling barrier. It keeps the call's

@@ -99,6 +99,7 @@ void enableClock(RccRegs& rcc, Peripheral p) noexcept {
         case Peripheral::Usart1: reg = &rcc.APB2ENR; bit = R::APB2ENR_USART1EN; break;
         case Peripheral::Usart2: reg = &rcc.APB1ENR; bit = R::APB1ENR_USART2EN; break;
         case Peripheral::Can1: reg = &rcc.APB1ENR; bit = R::APB1ENR_CAN1EN; break;
+        case Peripheral::Can2: reg = &rcc.APB1ENR; bit = R::APB1ENR_CAN2EN; break;  // CAN2 also needs CAN1's (its filters)
     }
     if (reg == nullptr) return;
     setBits(*reg, bit);

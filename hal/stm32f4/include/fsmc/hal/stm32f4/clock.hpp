@@ -66,7 +66,7 @@ inline constexpr ClockPlan kStm32f405Plan{168'000'000, 42'000'000, 84'000'000, 3
                                           const ClockPlan& plan = kStm32f405Plan) noexcept;
 
 /// Peripheral clock gates used by this board.
-enum class Peripheral : std::uint8_t { GpioA, GpioB, Usart1, Usart2, Can1 };
+enum class Peripheral : std::uint8_t { GpioA, GpioB, Usart1, Usart2, Can1, Can2 };
 
 /// Sets the peripheral's enable bit (RMW) and reads the register back, which gives the two AHB/APB
 /// cycles RM0090 asks for before the peripheral's registers are touched.

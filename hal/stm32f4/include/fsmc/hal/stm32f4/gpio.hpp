@@ -33,6 +33,11 @@ inline void configureCan1PinsPB8PB9(GpioRegs& gpioB) noexcept {
     configureAlternateFunction(gpioB, 8, kAfCan1to2, Pull::Up);
     configureAlternateFunction(gpioB, 9, kAfCan1to2);
 }
+/// CAN2 on PB12 (RX) / PB13 (TX), AF9; RX pulled up.
+inline void configureCan2PinsPB12PB13(GpioRegs& gpioB) noexcept {
+    configureAlternateFunction(gpioB, 12, kAfCan1to2, Pull::Up);
+    configureAlternateFunction(gpioB, 13, kAfCan1to2);
+}
 /// CAN1 on PA11 (RX) / PA12 (TX), AF9 (the USB OTG FS pins: not both).
 inline void configureCan1PinsPA11PA12(GpioRegs& gpioA) noexcept {
     configureAlternateFunction(gpioA, 11, kAfCan1to2, Pull::Up);

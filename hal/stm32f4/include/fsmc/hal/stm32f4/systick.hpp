@@ -95,6 +95,20 @@ public:
         const std::uint32_t intoPeriod = value > Reload ? 0u : Reload - value;
         return before * kPeriod + intoPeriod;
     }
+    /// Cycles since start() without the 32-bit wrap (2^32 periods: 77 days at 168 MHz). The same
+    /// reads as now(): safe from thread mode and from an interrupt of lower priority than SysTick.
+    [[nodiscard]] std::uint64_t cycles64() const noexcept {
+        std::uint32_t before = 0;
+        std::uint32_t value = 0;
+        std::uint32_t after = 0;
+        do {
+            before = wraps_.load(std::memory_order_acquire);
+            value = regs_.VAL & SysTickRegs::kMaxReload;
+            after = wraps_.load(std::memory_order_acquire);
+        } while (before != after);
+        const std::uint32_t intoPeriod = value > Reload ? 0u : Reload - value;
+        return static_cast<std::uint64_t>(before) * kPeriod + intoPeriod;
+    }
 
 private:
     SysTickRegs& regs_;
