@@ -43,14 +43,15 @@ private:
     std::uint32_t cyclesPerUs_;
 };
 
-/// When the superloop ticks: when a complete sensor sample has come, or when a control period has
-/// passed on the node's clock since the last tick without one (the tick that finds the sensor
-/// timed out and commands the fail-safe). With TickClock the clock moves only with the tick, so
-/// it ticks on samples alone (the PIL's lock-step); with CycleClock also on time.
+/// When the superloop ticks: when a complete sensor sample has come, or when one and a half
+/// control periods have passed on the node's clock since the last tick without one (the ticks
+/// that find the sensor timed out and command the fail-safe; a sample late by less than half a
+/// period is ticked once, on arrival, not twice). With TickClock the clock moves only with the
+/// tick, so it ticks on samples alone (the PIL's lock-step); with CycleClock also on time.
 class TickSchedule {
 public:
     [[nodiscard]] bool due(std::uint32_t samples, std::uint64_t nowUs, std::uint64_t periodUs) const noexcept {
-        return samples > 0 || nowUs - lastUs_ >= periodUs;
+        return samples > 0 || nowUs - lastUs_ >= periodUs + periodUs / 2u;
     }
     /// After the tick and the clock's ticked(): the time it ended.
     void ticked(std::uint64_t nowUs) noexcept { lastUs_ = nowUs; }

@@ -1,0 +1,89 @@
+// The bxCAN images' composition flown on the host (sim_host/board/): the link, the protocol's
+// node and the bxCAN driver as the images build them, against the register-level model of the
+// peripheral, the vehicle on the virtual bus. QEMU has no bxCAN: these are the tests that say the
+// real-bus images work.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "fsmc/sim/board_run.hpp"
+#include "fsmc/sim/metrics.hpp"
+#include "fsmc/sim/run_record.hpp"
+#include "fsmc/sim/sil_runner.hpp"
+
+namespace {
+
+using namespace fsmc::sim;
+
+std::string golden(const std::string& name) {
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/golden/" + name);
+    std::string s;
+    f >> s;
+    return s;
+}
+
+SilConfig fsmcCan(Numeric numeric) {
+    SilConfig c = defaultConfig();
+    c.noiseDbw.reset();
+    c.numeric = numeric;
+    c.transport = Transport::Can;
+    return c;
+}
+
+SilConfig dronecanCan(Numeric numeric, double duration) {
+    SilConfig c = fsmcCan(numeric);
+    c.protocol = Protocol::Dronecan;
+    c.fc.controller.dt = 0.002;
+    c.substeps = 2;
+    c.duration = duration;
+    return c;
+}
+
+/// The board run with the command-stream digest (the recorder's taps, as runSilRecorded has them).
+BoardRunResult recorded(const SilConfig& c, const BoardRunOptions& o = {}) {
+    RunRecorder rec(RecordOptions{});
+    BoardRunResult r = runBoard(c, o, rec.taps());
+    rec.finish(r.sil);
+    return r;
+}
+
+TEST(BoardBxcan, FsmcQ16PaperScenarioIsTheRecordedCommandStream) {
+    const std::string want = golden("q16_paper_nonoise_can.sha256");
+    ASSERT_EQ(want.size(), 64u);
+    const BoardRunResult r = recorded(fsmcCan(Numeric::Q16));
+    EXPECT_EQ(r.sil.commandStreamSha256, want);
+    EXPECT_EQ(r.sampleLessTicks, 0u);
+    EXPECT_EQ(r.failsafeTicks, 0u);
+    ASSERT_EQ(r.interfaces.size(), 1u);
+    EXPECT_EQ(r.interfaces[0].driver.errorState, fsmc::hal::BusErrorState::Active);
+    EXPECT_EQ(r.interfaces[0].driver.txTimedOut, 0u);
+    EXPECT_EQ(r.interfaces[0].driver.rxOverflows, 0u);
+    // Every tick's MOMENT_CMD reached the vehicle in its own step.
+    EXPECT_EQ(r.commandsApplied, 10000u);
+}
+
+TEST(BoardBxcan, DronecanQ16IsTheRecordedCommandStream) {
+    const std::string want = golden("dronecan_q16_nonoise_2s.sha256");
+    ASSERT_EQ(want.size(), 64u);
+    const BoardRunResult r = recorded(dronecanCan(Numeric::Q16, 2.0));
+    EXPECT_EQ(r.sil.commandStreamSha256, want);
+    EXPECT_EQ(r.failsafeTicks, 0u);
+    for (const BoardInterfaceReport& i : r.interfaces) {
+        EXPECT_EQ(i.driver.rxOverflows, 0u);
+        EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
+    }
+}
+
+TEST(BoardBxcan, FloatImageFliesTheSilsTrajectory) {
+    // The same frames as the SIL's virtual bus, so the same trajectory, row for row.
+    const SilConfig c = fsmcCan(Numeric::Float);
+    const BoardRunResult b = runBoard(c);
+    const SilResult s = runSil(c);
+    ASSERT_EQ(b.sil.rows.size(), s.rows.size());
+    for (std::size_t k = 0; k < s.rows.size(); k += 101) {
+        EXPECT_EQ(b.sil.rows[k].euler, s.rows[k].euler) << k;
+    }
+}
+
+}  // namespace
