@@ -314,9 +314,9 @@ TEST(Dbc, CommentsAttributesAndValueTablesReferToExistingMessagesAndSignals) {
         }
         EXPECT_EQ(line.back(), ';') << line;
     }
-    EXPECT_EQ(valTables, 2);  // ArmRequest and Mode
+    EXPECT_EQ(valTables, 3);  // ArmRequest, Mode and BusErrorState
     EXPECT_GT(signalComments, 20);
-    EXPECT_GE(messageRefs, 9 + 9);  // a comment and a cycle-time or send-type attribute per message
+    EXPECT_GE(messageRefs, 13 + 13);  // a comment and a cycle-time or send-type attribute per message
 }
 
 TEST(Dbc, EveryDbcMessageIsDecodedWithTheSameIdDlcAndSignals) {
@@ -395,7 +395,7 @@ TEST(Dbc, RandomPayloadsDecodeToTheSamePhysicalValues) {
             }
         }
     }
-    EXPECT_EQ(compared, 5000u * 67u);  // 67 signals in the 12 messages
+    EXPECT_EQ(compared, 5000u * 75u);  // 75 signals in the 13 messages
 }
 
 TEST(Dbc, ScalesMatchTheCodecConstants) {
@@ -430,7 +430,7 @@ TEST(FrameDecoder, DecodesAProtectedFrameInSiUnits) {
     EXPECT_FALSE(sim::decodeFrame(f)->crcOk);
 
     EXPECT_EQ(sim::messageNames().front(), "ARM_CMD");
-    EXPECT_EQ(sim::messageNames().size(), 12u);
+    EXPECT_EQ(sim::messageNames().size(), 13u);
     EXPECT_EQ(sim::qualifiedSignalNames(can::kAttitudeId),
               (std::vector<std::string>{"ATTITUDE.phi", "ATTITUDE.theta", "ATTITUDE.psi",
                                         "ATTITUDE.AliveCounter", "ATTITUDE.CRC"}));

@@ -312,6 +312,83 @@ TEST(Faults, SeveralBusOffWindowsAllCount) {
     expectSettledBy(r, 8.0);
 }
 
+TEST(Faults, ABusOffWindowPutsTheBussCountersInBusOffAndCountsOneEntry) {
+    // FaultyBus's counters(): the inner bus's, with the state the windows give it.
+    SilConfig c = canConfig();
+    c.faults.busOff = {{0.0, 0.002}, {0.005, 0.007}, {0.007, 0.008}};  // the last two touch: one burst
+    fsmc::hal::host::SimClock clock;
+    fsmc::hal::host::VirtualCanNetwork net(&clock);
+    auto* port = net.attach();
+    auto* probe = net.attach();
+    FaultyBus bus(*port, c.faults, 1, c.dt());
+    using fsmc::hal::BusErrorState;
+    // Before the first beginTick the bus is at tick 0, inside the first window.
+    EXPECT_EQ(bus.counters().errorState, BusErrorState::BusOff);
+    EXPECT_EQ(bus.counters().busOffEntries, 1u);
+    const std::vector<BusErrorState> state{BusErrorState::BusOff, BusErrorState::BusOff, BusErrorState::Active,
+                                           BusErrorState::Active, BusErrorState::Active, BusErrorState::BusOff,
+                                           BusErrorState::BusOff, BusErrorState::BusOff, BusErrorState::Active,
+                                           BusErrorState::Active};
+    const std::vector<std::uint64_t> entries{1, 1, 1, 1, 1, 2, 2, 2, 2, 2};
+    for (std::int64_t k = 0; k < 10; ++k) {
+        bus.beginTick(k);
+        const auto i = static_cast<std::size_t>(k);
+        EXPECT_EQ(bus.counters().errorState, state[i]) << "k = " << k;
+        EXPECT_EQ(bus.counters().busOffEntries, entries[i]) << "k = " << k;
+        // The state and the refusal agree: a send in bus-off fails, one outside reaches the wire.
+        const auto sent = bus.send(fsmc::can::packFcStatus(fsmc::can::FcStatusRaw{}, 0));
+        EXPECT_EQ(sent == fsmc::hal::IoResult::Error, state[i] == BusErrorState::BusOff) << "k = " << k;
+    }
+    // The rest is the inner bus's own: the 5 frames it sent (and nothing else changed).
+    EXPECT_EQ(bus.counters().txFrames, 5u);
+    EXPECT_EQ(bus.counters().txFrames, port->counters().txFrames);
+    EXPECT_EQ(port->counters().busOffEntries, 0u);
+    EXPECT_EQ(port->counters().errorState, BusErrorState::Active);
+    fsmc::hal::CanFrame f;
+    std::uint64_t got = 0;
+    while (probe->receive(f) == fsmc::hal::IoResult::Done) ++got;
+    EXPECT_EQ(got, 5u);
+}
+
+TEST(Faults, FcCanAfterABusOffWindowShowsOneBusOffEntry) {
+    // The FC's bus is a FaultyBus (runCan wraps both nodes' ports), so FcNode's FC_CAN reports the
+    // window: the frames after it say one bus-off entry; none is sent during it (the bus refuses).
+    SilConfig c = canConfig();
+    c.faults.busOff = {{2.0, 2.05}};
+    std::vector<fsmc::hal::CanFrame> fcCan;
+    RunTaps taps;
+    taps.bus = [&](const fsmc::hal::CanFrame& f) {
+        if (f.id == fsmc::can::kFcCanId) fcCan.push_back(f);
+    };
+    (void)runSil(c, false, taps);
+    // One per status period (every 100 ticks, at k = 99, 199, ...): 100 in 10 s; the window
+    // (k = 2000 ... 2049) holds no status tick, so none is missing.
+    ASSERT_EQ(fcCan.size(), 100u);
+    fsmc::can::E2eReceiver rx(fsmc::can::kFcCanId, 1);
+    for (std::size_t i = 0; i < fcCan.size(); ++i) {
+        const auto st = rx.check(fcCan[i]);
+        ASSERT_TRUE(i == 0 || st == fsmc::can::E2eStatus::Ok) << i;  // good CRC, counter +1
+        const auto raw = fsmc::can::unpackFcCan(fcCan[i]);
+        ASSERT_TRUE(raw.has_value());
+        const std::int64_t k = 100 * static_cast<std::int64_t>(i + 1) - 1;
+        const std::uint8_t want = k >= 2050 ? 1 : 0;
+        EXPECT_EQ(raw->busOffEntries, want) << "k = " << k;
+        EXPECT_EQ(raw->errorState, 0u) << "k = " << k;  // active again: the window is over
+        EXPECT_EQ(raw->txErrorCount, 0u);                // the virtual bus has no error counters
+        EXPECT_EQ(raw->rxErrorCount, 0u);
+        EXPECT_EQ(raw->txTimedOut, 0u);
+        EXPECT_EQ(raw->rxFramesLost, 0u);
+    }
+    // Three windows: the last FC_CAN says three entries.
+    c.faults.busOff = {{1.0, 1.01}, {4.5, 4.53}, {7.0, 7.002}};
+    fcCan.clear();
+    (void)runSil(c, false, taps);
+    ASSERT_EQ(fcCan.size(), 100u);
+    EXPECT_EQ(fsmc::can::unpackFcCan(fcCan.back())->busOffEntries, 3u);
+    EXPECT_EQ(fsmc::can::unpackFcCan(fcCan[44])->busOffEntries, 1u);  // k = 4499, before the second
+    EXPECT_EQ(fsmc::can::unpackFcCan(fcCan[45])->busOffEntries, 2u);  // k = 4599
+}
+
 TEST(Faults, StuckSensorSendsFreshFramesWithFrozenValues) {
     // The vehicle alone, its frames read back on a second port of the bus.
     SilConfig c = canConfig();

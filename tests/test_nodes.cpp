@@ -183,13 +183,13 @@ TEST(FcNode, AnnouncesTheTargetItFliesAtStartOnEveryChangeAndWithStatus) {
     (void)b.fc.poll();
     b.fc.tick();
     EXPECT_EQ(framesSeen(*b.tool), (std::vector<std::uint32_t>{can::kMomentCommandId}));
-    // The status period (100 ticks from the start): FC_STATUS, FC_E2E, FC_HEALTH, FC_TARGET.
+    // The status period (100 ticks from the start): FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN, FC_TARGET.
     for (int k = 3; k < 99; ++k) b.fc.tick();
     (void)framesSeen(*b.tool);
     b.fc.tick();
     EXPECT_EQ(framesSeen(*b.tool), (std::vector<std::uint32_t>{can::kTelemSId, can::kTelemSdotId, can::kTelemEtaId,
                                                                can::kMomentCommandId, can::kFcStatusId, can::kFcE2eId,
-                                                               can::kFcHealthId, can::kFcTargetId}));
+                                                               can::kFcHealthId, can::kFcCanId, can::kFcTargetId}));
 }
 
 TEST(FcNode, ModeIsFailsafeWhileArmedWithoutAUsableSample) {
@@ -303,9 +303,9 @@ TEST(CanTransport, LockStepOverFramesFliesThePaperScenario) {
     EXPECT_EQ(r.vehicle.commandsApplied, 10000u);
     EXPECT_EQ(r.vehicle.stepsWithoutCommand, 0u);
     EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
-    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 4 status at 10 Hz
-    // (FC_STATUS, FC_E2E, FC_HEALTH, FC_TARGET) and the FC_TARGET of the first tick.
-    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 400u + 1u);
+    // Frames: 3 per tick (ATTITUDE, RATES, MOMENT), 3 telemetry at 100 Hz, 5 status at 10 Hz
+    // (FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN, FC_TARGET) and the FC_TARGET of the first tick.
+    EXPECT_EQ(r.framesOnWire, 30000u + 3000u + 500u + 1u);
     EXPECT_EQ(r.vehicle.targetFrames, 101u);
     // Against the HAL transport (float sensor, exact internals): the int16 sensor frames
     // (1e-4 rad, 1e-3 rad/s) change the run by little.

@@ -129,24 +129,24 @@ TEST(Profiles, TheDtReasonIsTheBusLoadTablesOwnFigure) {
 
 TEST(Profiles, TheFsmcRowsAreCanProtocolMdsTable) {
     // docs/can-protocol.md, "Bus load": 135 bits per 8-byte frame worst case; at 1 kHz with the
-    // status frames at 10 Hz, telemetry at 100 Hz and a tool at 10/s the total is 45.4 %.
+    // five status frames at 10 Hz, telemetry at 100 Hz and a tool at 10/s the total is 45.5 %.
     EXPECT_EQ(standardFrameBitsWorst(8), 135u);
     const SilConfig c = defaultConfig();
     const auto rows = FsmcProfile::busLoad(c);
-    ASSERT_EQ(rows.size(), 12u);
+    ASSERT_EQ(rows.size(), 13u);
     EXPECT_EQ(rows[2].what, "MOMENT_CMD (FC)");
     EXPECT_NEAR(rows[2].share, 0.135, 1e-12);
-    EXPECT_NEAR(totalLoad(rows), 0.4536, 1e-12);
+    EXPECT_NEAR(totalLoad(rows), 0.45495, 1e-12);
     const std::string md = busLoadMarkdown(rows, FsmcProfile::kBusLoadUnit);
     EXPECT_EQ(md.substr(0, 9), "| frame |");
-    EXPECT_NE(md.find("| **all** | | | | | **45.4 %** |"), std::string::npos) << md;
-    // Telemetry at the control rate: 81.8 % (the document's warning), no telemetry: 41.3 %.
+    EXPECT_NE(md.find("| **all** | | | | | **45.5 %** |"), std::string::npos) << md;
+    // Telemetry at the control rate: 81.9 % (the document's warning), no telemetry: 41.4 %.
     SilConfig fast = c;
     fast.fc.telemetryHz = 1000;
-    EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(fast)), 0.8181, 1e-12);
+    EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(fast)), 0.81945, 1e-12);
     SilConfig off = c;
     off.fc.telemetryHz = 0;
-    EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(off)), 0.4131, 1e-12);
+    EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(off)), 0.41445, 1e-12);
 }
 
 TEST(Profiles, EachProfilesVehicleAndNodeFlyTheSameScenario) {

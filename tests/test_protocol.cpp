@@ -82,6 +82,32 @@ TEST(ProtocolLayout, FcHealth) {
     EXPECT_FALSE(can::unpackFcHealth(can::packFcE2e(can::FcE2eRaw{}, 4)).has_value());
 }
 
+TEST(ProtocolLayout, FcCan) {
+    // error-passive, TEC 130 (0x82), REC 5, 1 bus-off entry, 7 frames timed out, 255 lost
+    const can::FcCanRaw c{2, 130, 5, 1, 7, 255};
+    const hal::CanFrame f = can::packFcCan(c, 3);
+    expectFrame(f, 0x204, Bytes{0x02, 0x82, 0x05, 0x01, 0x07, 0xFF, 0x03, 0x0F});
+    EXPECT_EQ(can::unpackFcCan(f), c);
+    EXPECT_FALSE(can::unpackFcCan(can::packFcHealth(can::FcHealthRaw{}, 3)).has_value());
+}
+
+TEST(ProtocolLayout, FcCanFromABussCountersSaturatesTheCounts) {
+    hal::BusCounters b{};
+    b.errorState = hal::BusErrorState::BusOff;
+    b.txErrorCount = 248;
+    b.rxErrorCount = 127;
+    b.busOffEntries = 300;  // beyond a byte: 255
+    b.txTimedOut = 255;
+    b.rxOverflows = 70000;
+    b.txErrors = 9;  // not in the frame
+    EXPECT_EQ(can::fcCanFromCounters(b), (can::FcCanRaw{3, 248, 127, 255, 255, 255}));
+    b.errorState = hal::BusErrorState::Warning;
+    b.busOffEntries = 2;
+    b.txTimedOut = 17;
+    b.rxOverflows = 0;
+    EXPECT_EQ(can::fcCanFromCounters(b), (can::FcCanRaw{1, 248, 127, 2, 17, 0}));
+}
+
 TEST(ProtocolLayout, TelemetrySAndEta) {
     // S = 0.001, -0.5, 10 rad/s = 1, -500 (0xFE0C), 10000
     expectFrame(can::encodeTelemS(V3f(0.001f, -0.5f, 10.0f), 7), 0x300,

@@ -343,7 +343,7 @@ int main(int argc, char** argv) {
         ->check(fsmc::sim::integerIn(1, 3600000));
     app.add_flag("--arm", arm, "Start armed (a flight controller starts disarmed)");
     app.add_option("--telemetry-hz", telemetryHz, "TELEM_S/TELEM_SDOT/TELEM_ETA rate (0: off)")->check(fsmc::sim::numberIn(0.0, 100000.0));
-    app.add_option("--status-hz", statusHz, "FC_STATUS, FC_E2E and FC_HEALTH rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
+    app.add_option("--status-hz", statusHz, "FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN and FC_TARGET rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
     app.add_option("--stats", ro.statsPath, "Write the run's counters and timing as JSON here");
     std::string protocol, paramsPath;
     app.add_option("--protocol", protocol, "fsmc (the project's frames) or dronecan (DroneCAN node, 500 Hz)")

@@ -39,9 +39,9 @@ echo "$arm" | grep -qE '^080#01000000000000[0-9A-F]{2}$' && ok || fail "fsmc-sen
 # An fsmc-sil run over CAN frames: its bus.log decodes offline with no error and no loss.
 "$bin/fsmc-sil" -q --transport can --duration 0.5 --out "$tmp/run" || fail "fsmc-sil --transport can"
 if "$bin/fsmc-log" --decode "$tmp/run/bus.log" --csv "$tmp/run/bus.csv" >"$tmp/decode.txt"; then ok; else fail "fsmc-log --decode"; fi
-# 0.5 s: 3 x 500 sensor/command frames, 3 x 50 telemetry, 4 x 5 status (FC_STATUS, FC_E2E, FC_HEALTH,
-# FC_TARGET) and the FC_TARGET of the first tick.
-grep -q "^fsmc-log: 1671 frames, 0 of unknown IDs" "$tmp/decode.txt" && ok || { fail "frame count"; cat "$tmp/decode.txt"; }
+# 0.5 s: 3 x 500 sensor/command frames, 3 x 50 telemetry, 5 x 5 status (FC_STATUS, FC_E2E, FC_HEALTH,
+# FC_CAN, FC_TARGET) and the FC_TARGET of the first tick.
+grep -q "^fsmc-log: 1676 frames, 0 of unknown IDs" "$tmp/decode.txt" && ok || { fail "frame count"; cat "$tmp/decode.txt"; }
 grep -qE "lost \(alive counter\) [1-9]|wrong crc [1-9]" "$tmp/decode.txt" && fail "losses or CRC errors in a clean log" || ok
 # CSV: a row per signal; 500 MOMENT_CMD frames x (3 moments + 3 flags + counter + CRC) rows.
 [ "$(grep -c ',MOMENT_CMD,' "$tmp/run/bus.csv")" -eq 4000 ] && ok || fail "MOMENT_CMD rows in the CSV: $(grep -c ',MOMENT_CMD,' "$tmp/run/bus.csv")"

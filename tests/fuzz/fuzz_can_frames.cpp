@@ -31,11 +31,11 @@ namespace {
 
 using namespace fsmc;
 
-constexpr std::array<std::uint32_t, 13> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
+constexpr std::array<std::uint32_t, 14> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
                                              can::kRatesId,      can::kSetpointId,      can::kFcStatusId,
                                              can::kFcE2eId,      can::kFcHealthId,      can::kTelemSId,
                                              can::kTelemEtaId,   can::kTelemSdotId,     can::kFcTargetId,
-                                             0x7FF};
+                                             can::kFcCanId,      0x7FF};
 
 [[noreturn]] void die(const char* what) {
     std::fprintf(stderr, "fuzz_can_frames: %s\n", what);
@@ -68,6 +68,7 @@ void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
     touch(can::unpackFcE2e(f));
     touch(can::unpackFcHealth(f));
     touch(can::unpackFcTarget(f));
+    touch(can::unpackFcCan(f));
     touch(rx.check(f));
     if (const auto d = sim::decodeFrame(f)) {
         if (d->count > d->signals.size()) die("decodeFrame: count > signals");
@@ -126,7 +127,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         can::E2eReceiver{kIds[0]}, can::E2eReceiver{kIds[1]}, can::E2eReceiver{kIds[2]}, can::E2eReceiver{kIds[3]},
         can::E2eReceiver{kIds[4]}, can::E2eReceiver{kIds[5]}, can::E2eReceiver{kIds[6]}, can::E2eReceiver{kIds[7]},
         can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10]},
-        can::E2eReceiver{kIds[11]}, can::E2eReceiver{kIds[12], 0}};
+        can::E2eReceiver{kIds[11]}, can::E2eReceiver{kIds[12]}, can::E2eReceiver{kIds[13], 0}};
 
     // One FC tick on what has arrived; its command must be finite, its frames well formed.
     auto tickAndCheck = [&] {

@@ -34,7 +34,8 @@ bool FaultConfig::busOffAt(std::int64_t k, double dt) const noexcept {
 }
 
 FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt)
-    : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt) {}
+    : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt), busOff_(cfg_.busOffAt(0, dt)),
+      busOffEntries_(busOff_ ? 1 : 0) {}  // tick 0 until the first beginTick
 
 bool FaultyBus::roll(const std::map<std::string, double>& table, const std::string& name) noexcept {
     const auto it = table.find(name);
@@ -44,6 +45,8 @@ bool FaultyBus::roll(const std::map<std::string, double>& table, const std::stri
 void FaultyBus::beginTick(std::int64_t k) {
     tick_ = k;
     const bool busOff = cfg_.busOffAt(k, dt_);
+    if (busOff && !busOff_) ++busOffEntries_;
+    busOff_ = busOff;
     while (!delayed_.empty() && delayed_.front().first <= k) {
         // A frame that comes due while the controller is bus-off is lost with the rest of its
         // transmit queue (as a CAN controller entering bus-off aborts its pending requests).
@@ -54,6 +57,13 @@ void FaultyBus::beginTick(std::int64_t k) {
         }
         delayed_.pop_front();
     }
+}
+
+const hal::BusCounters& FaultyBus::counters() const noexcept {
+    counters_ = inner_.counters();
+    counters_.busOffEntries += busOffEntries_;
+    if (busOff_) counters_.errorState = hal::BusErrorState::BusOff;
+    return counters_;
 }
 
 hal::IoResult FaultyBus::send(const hal::CanFrame& frame) noexcept {

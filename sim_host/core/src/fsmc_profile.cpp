@@ -103,10 +103,12 @@ std::vector<BusLoadRow> FsmcProfile::busLoad(const SilConfig& c) {
     t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
     t.push_back(row("RATES (vehicle)", 1.0 / dt));
     t.push_back(row("MOMENT_CMD (FC)", 1.0 / dt));
-    // FC_STATUS, FC_E2E, FC_HEALTH and FC_TARGET go out together at the status rate (at least
-    // every tick: fcNodeConfig's divider is never 0).
+    // FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN and FC_TARGET go out together at the status rate (at
+    // least every tick: fcNodeConfig's divider is never 0).
     const double status = 1.0 / dt / static_cast<double>(std::max(1u, node::ticksPerFrame(dt, c.fc.statusHz)));
-    for (const char* name : {"FC_STATUS (FC)", "FC_E2E (FC)", "FC_HEALTH (FC)", "FC_TARGET (FC)"}) t.push_back(row(name, status));
+    for (const char* name : {"FC_STATUS (FC)", "FC_E2E (FC)", "FC_HEALTH (FC)", "FC_CAN (FC)", "FC_TARGET (FC)"}) {
+        t.push_back(row(name, status));
+    }
     if (c.fc.telemetryHz > 0) {
         for (const char* name : {"TELEM_S (FC)", "TELEM_ETA (FC)", "TELEM_SDOT (FC)"}) t.push_back(row(name, every(c.fc.telemetryHz)));
     }

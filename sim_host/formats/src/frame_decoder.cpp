@@ -110,6 +110,18 @@ bool decodeSignals(const hal::CanFrame& f, Builder& b) {
             b.add("SaturatedFrames", static_cast<double>(r->saturatedFrames), kNone);
             return true;
         }
+        case can::kFcCanId: {
+            const auto r = can::unpackFcCan(f);
+            if (!r) return false;
+            b.d.message = "FC_CAN";
+            b.add("BusErrorState", static_cast<double>(r->errorState), kNone);
+            b.add("TxErrorCount", static_cast<double>(r->txErrorCount), kNone);
+            b.add("RxErrorCount", static_cast<double>(r->rxErrorCount), kNone);
+            b.add("BusOffEntries", static_cast<double>(r->busOffEntries), kNone);
+            b.add("TxTimedOut", static_cast<double>(r->txTimedOut), kNone);
+            b.add("RxFramesLost", static_cast<double>(r->rxFramesLost), kNone);
+            return true;
+        }
         case can::kFcTargetId: {
             const auto r = can::unpackFcTarget(f);
             if (!r) return false;

@@ -16,6 +16,9 @@
 //                                       range), non-finite ticks u8, saturated command frames u16
 //   0x203 FC_TARGET   FC -> all         phi0, theta0, psi0 int16 [1e-4 rad]: the target the FC flies
 //                                       (at start, on every accepted change, with each FC_STATUS)
+//   0x204 FC_CAN      FC -> all         the FC's CAN controller: error state u8 (0..3), TEC u8, REC u8,
+//                                       bus-off entries u8, frames timed out u8, RX frames lost u8
+//                                       (the counts saturating), right after FC_HEALTH
 //   0x300 TELEM_S     FC -> tools       S1, S2, S3 int16 [1e-3 rad/s]
 //   0x301 TELEM_ETA   FC -> tools       eta1, eta2, eta3 int16 [1e-3 rad/s^2]
 //
@@ -58,6 +61,7 @@ inline constexpr std::uint32_t kFcStatusId = 0x200;
 inline constexpr std::uint32_t kFcE2eId = 0x201;
 inline constexpr std::uint32_t kFcHealthId = 0x202;
 inline constexpr std::uint32_t kFcTargetId = 0x203;
+inline constexpr std::uint32_t kFcCanId = 0x204;
 inline constexpr std::uint32_t kTelemSId = 0x300;
 inline constexpr std::uint32_t kTelemEtaId = 0x301;
 inline constexpr std::uint32_t kTelemSdotId = 0x302;
@@ -69,7 +73,7 @@ struct FrameInfo {
     std::uint32_t id;
     std::string_view name;
 };
-inline constexpr std::array<FrameInfo, 12> kFrames{{
+inline constexpr std::array<FrameInfo, 13> kFrames{{
     {kArmCommandId, "ARM_CMD"},
     {kMomentCommandId, "MOMENT_CMD"},
     {kAttitudeId, "ATTITUDE"},
@@ -79,6 +83,7 @@ inline constexpr std::array<FrameInfo, 12> kFrames{{
     {kFcE2eId, "FC_E2E"},
     {kFcHealthId, "FC_HEALTH"},
     {kFcTargetId, "FC_TARGET"},
+    {kFcCanId, "FC_CAN"},
     {kTelemSId, "TELEM_S"},
     {kTelemEtaId, "TELEM_ETA"},
     {kTelemSdotId, "TELEM_SDOT"},
@@ -259,6 +264,24 @@ struct FcHealthRaw {
 }
 [[nodiscard]] constexpr std::uint16_t saturateToUint16(std::uint64_t v) noexcept {
     return v > 0xFFFFu ? std::uint16_t{0xFFFF} : static_cast<std::uint16_t>(v);
+}
+
+/// FC_CAN: the flight controller's own CAN controller, as its bus reports it (hal::BusCounters).
+struct FcCanRaw {
+    std::uint8_t errorState = 0;     ///< hal::BusErrorState: 0 active, 1 warning, 2 passive, 3 bus-off
+    std::uint8_t txErrorCount = 0;   ///< transmit error counter (TEC) now
+    std::uint8_t rxErrorCount = 0;   ///< receive error counter (REC) now
+    std::uint8_t busOffEntries = 0;  ///< times the controller went bus-off since start, saturating
+    std::uint8_t txTimedOut = 0;     ///< frames dropped unsent at their deadline since start, saturating
+    std::uint8_t rxFramesLost = 0;   ///< frames lost to a full receive queue since start, saturating
+    friend constexpr bool operator==(const FcCanRaw&, const FcCanRaw&) noexcept = default;
+};
+
+/// FC_CAN content from a bus's counters.
+[[nodiscard]] constexpr FcCanRaw fcCanFromCounters(const hal::BusCounters& c) noexcept {
+    return FcCanRaw{static_cast<std::uint8_t>(c.errorState), c.txErrorCount,
+                    c.rxErrorCount,                          saturateToUint8(c.busOffEntries),
+                    saturateToUint8(c.txTimedOut),           saturateToUint8(c.rxOverflows)};
 }
 
 /// FC_E2E content from receiver counts (e.g. the sum of all the FC's receivers, see accumulate()).
@@ -587,6 +610,23 @@ template <class T, std::uint32_t Id>
 [[nodiscard]] constexpr std::optional<FcHealthRaw> unpackFcHealth(const hal::CanFrame& f) noexcept {
     if (!detail::isFrame(f, kFcHealthId)) return std::nullopt;
     return FcHealthRaw{f.data[0], f.data[1], f.data[2], f.data[3], detail::getU16(f, 4)};
+}
+
+// ---- FC_CAN (0x204) --------------------------------------------------------------------------------
+[[nodiscard]] constexpr hal::CanFrame packFcCan(const FcCanRaw& raw, std::uint8_t counter) noexcept {
+    hal::CanFrame f = detail::blankFrame(kFcCanId);
+    f.data[0] = raw.errorState;
+    f.data[1] = raw.txErrorCount;
+    f.data[2] = raw.rxErrorCount;
+    f.data[3] = raw.busOffEntries;
+    f.data[4] = raw.txTimedOut;
+    f.data[5] = raw.rxFramesLost;
+    e2eProtect(f, counter);
+    return f;
+}
+[[nodiscard]] constexpr std::optional<FcCanRaw> unpackFcCan(const hal::CanFrame& f) noexcept {
+    if (!detail::isFrame(f, kFcCanId)) return std::nullopt;
+    return FcCanRaw{f.data[0], f.data[1], f.data[2], f.data[3], f.data[4], f.data[5]};
 }
 
 }  // namespace fsmc::can

@@ -44,7 +44,7 @@ enum class Actuators : std::uint8_t {
 struct FcConfig {
     control::ControllerConfig controller{};
     double telemetryHz = 100.0;  ///< TELEM_* rate [Hz], at most 1/dt; 0: off
-    double statusHz = 10.0;      ///< FC_STATUS, FC_E2E and FC_HEALTH rate [Hz], > 0
+    double statusHz = 10.0;      ///< FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN (and FC_TARGET) rate [Hz], > 0
     /// Actuator limits |l|, |m|, |n| [N m] with actuators Moments; the default is the MOMENT_CMD
     /// frame's own range. With Airframe and Motors the airframe's limits apply instead.
     std::array<double, 3> momentLimit{can::kMomentFrameHi<double>, can::kMomentFrameHi<double>,

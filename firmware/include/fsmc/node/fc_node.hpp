@@ -1,10 +1,11 @@
 // The flight controller as a CAN node: the attitude loop plus everything that arrives and leaves
 // on the bus. It takes ATTITUDE + RATES (the sensor), SETPOINT and ARM_CMD frames (the IDs of
 // can::kFcNodeFilters, which its bus should install), checks each with its end-to-end receiver,
-// acts only on good ones, and sends MOMENT_CMD every tick, FC_STATUS, FC_E2E, FC_HEALTH and
-// FC_TARGET at a lower rate (FC_TARGET also at start and whenever the target changes) and the
-// controller telemetry at a configurable rate. Firmware code: no heap, no exceptions; the same
-// class runs on the host (virtual bus, SocketCAN) and on the board (SLCAN over USART, bxCAN).
+// acts only on good ones, and sends MOMENT_CMD every tick, FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN
+// (its own bus's controller state and counts) and FC_TARGET at a lower rate (FC_TARGET also at
+// start and whenever the target changes) and the controller telemetry at a configurable rate.
+// Firmware code: no heap, no exceptions; the same class runs on the host (virtual bus, SocketCAN)
+// and on the board (SLCAN over USART, bxCAN).
 // fcNodeConfig() (fc_config.hpp) makes its settings from an FcConfig.
 #pragma once
 
@@ -29,7 +30,7 @@ namespace fault = can::fault;
 /// The node's settings in ticks; fcNodeConfig() (fc_config.hpp) derives them from an FcConfig.
 struct FcNodeConfig {
     std::uint64_t periodNs = 1'000'000;    ///< the control period the caller ticks at [ns]
-    std::uint32_t statusDivider = 100;     ///< FC_STATUS and FC_E2E every N ticks (10 Hz at 1 kHz)
+    std::uint32_t statusDivider = 100;     ///< FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN, FC_TARGET every N ticks (10 Hz at 1 kHz)
     std::uint32_t telemetryDivider = 10;   ///< TELEM_* every N ticks (100 Hz at 1 kHz); 0 = never
     bool armAtStart = false;               ///< a real FC starts disarmed
     std::uint8_t maxDeltaCounter = 2;      ///< E2E: largest counter step accepted on periodic frames
@@ -317,6 +318,7 @@ private:
         send(can::packFcStatus(st, c));
         send(can::packFcE2e(can::fcE2eFromCounters(all), c));
         send(can::packFcHealth(health(), c));
+        send(can::packFcCan(can::fcCanFromCounters(bus_.counters()), c));  // its own bus's controller
         sendTarget();
     }
 

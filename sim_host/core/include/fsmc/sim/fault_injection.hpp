@@ -1,7 +1,7 @@
 // Fault injection on the (virtual) CAN bus and the sensor: per message type random loss, delay by
 // whole ticks, duplication and corrupted payloads (one flipped bit, which the E2E CRC must catch),
-// a sensor blackout window and bursts of bus-off (every send refused with IoResult::Error). A
-// FaultyBus decorates the send path of one node's bus. The sensor's own faults (stuck values,
+// a sensor blackout window and bursts of bus-off (every send refused with IoResult::Error, and the
+// bus's counters() in state BusOff). A FaultyBus decorates the send path of one node's bus. The sensor's own faults (stuck values,
 // extra measurement noise) are applied by the sender, VehicleNode::publishSensors, since the E2E
 // protection is computed there. Every decision comes from a seeded generator, so a faulty run is
 // as reproducible as a clean one.
@@ -85,7 +85,10 @@ public:
     /// IoResult::Error during bus-off (the frame is not delivered), otherwise Done.
     hal::IoResult send(const hal::CanFrame& frame) noexcept override;
     hal::IoResult receive(hal::CanFrame& frame) noexcept override { return inner_.receive(frame); }
-    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return inner_.counters(); }
+    /// The inner bus's counters, with the controller's state as the bus-off windows make it: BusOff
+    /// (errorState) in a window, one busOffEntries per window entered (two windows that touch are
+    /// one), Active again after it (recovery takes no time here); TEC and REC are the inner bus's.
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override;
     [[nodiscard]] const FaultCounters& faults() const noexcept { return faults_; }
 
 private:
@@ -96,6 +99,9 @@ private:
     Xoshiro256ss rng_;
     double dt_;
     std::int64_t tick_ = 0;
+    bool busOff_ = false;                   ///< tick_ lies in a bus-off window
+    std::uint64_t busOffEntries_ = 0;       ///< bus-off windows entered so far
+    mutable hal::BusCounters counters_{};   ///< what counters() last returned
     std::deque<std::pair<std::int64_t, hal::CanFrame>> delayed_;
     FaultCounters faults_{};
 };
