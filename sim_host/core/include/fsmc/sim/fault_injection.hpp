@@ -1,10 +1,10 @@
 // Fault injection on the (virtual) CAN bus and the sensor: per message type random loss, delay by
 // whole ticks, duplication and corrupted payloads (one flipped bit, which the E2E CRC must catch),
 // a sensor blackout window and bursts of bus-off (every send refused with IoResult::Error, and the
-// bus's counters() in state BusOff). A FaultyBus decorates the send path of one node's bus. The sensor's own faults (stuck values,
-// extra measurement noise) are applied by the sender, VehicleNode::publishSensors, since the E2E
-// protection is computed there. Every decision comes from a seeded generator, so a faulty run is
-// as reproducible as a clean one.
+// bus's counters() in state BusOff). A FaultyBus decorates the send path of one node's bus (and
+// its counters()). The sensor's own faults (stuck values, extra measurement noise) are applied by
+// the sender, VehicleNode::publishSensors, since the E2E protection is computed there. Every
+// decision comes from a seeded generator, so a faulty run is as reproducible as a clean one.
 //
 // Time windows are [t0, t1) in seconds of simulated time; control tick k (t = k dt) lies in the
 // window when ceil(t0/dt) <= k < ceil(t1/dt) (with 1e-9 tick of slack for the rounding of t/dt).
@@ -99,9 +99,9 @@ private:
     Xoshiro256ss rng_;
     double dt_;
     std::int64_t tick_ = 0;
-    bool busOff_ = false;                   ///< tick_ lies in a bus-off window
-    std::uint64_t busOffEntries_ = 0;       ///< bus-off windows entered so far
-    mutable hal::BusCounters counters_{};   ///< what counters() last returned
+    bool busOff_ = false;                  ///< tick_ lies in a bus-off window
+    std::uint64_t busOffEntries_ = 0;      ///< bus-off windows entered so far
+    mutable hal::BusCounters counters_{};  ///< what counters() last returned
     std::deque<std::pair<std::int64_t, hal::CanFrame>> delayed_;
     FaultCounters faults_{};
 };
