@@ -14,6 +14,9 @@
 #   fsmc_sim_cli      cli/     the command-line layer: the one error line, option checks, the
 #                              progress line, stop signals, a node's SocketCAN interface, --bus
 #                              runs                                        (+ CLI11, Linux HAL)
+#   fsmc_sim_board    board/   register-level models of the board's peripherals for the host: the
+#                              bxCAN model behind the drivers' CanRegs (RM0090 §32)
+#                                                  (host HAL, hal/stm32f4's registers)
 #   fsmc_pil          pil/     processor-in-the-loop: child process, QEMU, console, SLCAN link
 #   fsmc_sim_tune     tune/    fsmc-tune's optimiser over the batch        (+ NLopt, Boost.Random's Sobol points)
 #   app/                       the eight programs, thin mains over the above
@@ -66,6 +69,14 @@ add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp cl
 target_include_directories(fsmc_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/include)
 target_link_libraries(fsmc_sim_cli PUBLIC fsmc_sim_formats fsmc_hal_linux CLI11::CLI11)
 target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
+
+# The board's peripherals as register-level models (the bxCAN model the board's CAN driver runs
+# against on the host): hal/stm32f4's register structs, the host HAL's virtual bus.
+add_library(fsmc_sim_board STATIC board/src/bxcan_model.cpp)
+target_include_directories(fsmc_sim_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/board/include
+                           ${PROJECT_SOURCE_DIR}/hal/stm32f4/include)
+target_link_libraries(fsmc_sim_board PUBLIC fsmc_hal fsmc_hal_host)
+target_compile_options(fsmc_sim_board PRIVATE ${FSMC_HOST_WARNINGS})
 
 # Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
 add_subdirectory(pil)

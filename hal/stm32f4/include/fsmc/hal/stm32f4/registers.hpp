@@ -375,6 +375,8 @@ struct CanRegs {
     static constexpr std::uint32_t IER_BOFIE = 1u << 10;
     static constexpr std::uint32_t IER_LECIE = 1u << 11;
     static constexpr std::uint32_t IER_ERRIE = 1u << 15;
+    static constexpr std::uint32_t IER_WKUIE = 1u << 16;
+    static constexpr std::uint32_t IER_SLKIE = 1u << 17;
     // ESR
     static constexpr std::uint32_t ESR_EWGF = 1u << 0;
     static constexpr std::uint32_t ESR_EPVF = 1u << 1;
