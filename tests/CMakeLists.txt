@@ -182,6 +182,9 @@ target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/
                            ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
+# The bxCAN register-level model (sim_host/board) by raw register writes against RM0090's numbers, and
+# the board's bxCAN driver source run against it across the in-process bus.
+fsmc_add_test(test_bxcan_model test_bxcan_model.cpp ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/bxcan.cpp LIBS fsmc_sim_board)
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
          ${CMAKE_COMMAND})
 set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)
