@@ -442,6 +442,7 @@ TEST(BxCanModel, FilterBanksListMaskScalesFifosAndMatchIndex) {
     EXPECT_EQ(g30a.fifo, 0);
     EXPECT_EQ(g30a.rdtr, 4u << 8);
     EXPECT_EQ(deliver(r, frame(0x055)).rdtr, 6u << 8);
+    EXPECT_EQ(deliver(r, frame(0x123)).rdtr, 4u << 8);  // bank 2's 32-bit mask over bank 0's 16-bit list
 }
 
 TEST(BxCanModel, FilterRegistersAreWritableOnlyAsRm0090Allows) {
