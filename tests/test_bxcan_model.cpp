@@ -601,6 +601,23 @@ TEST(BxCanModel, SleepingControllerWakesOnBusActivityWithAwum) {
     }
 }
 
+TEST(BxCanModel, AWireThatRefusesAFrameIsCounted) {
+    struct RefusingBus final : fsmc::hal::CanBus {
+        IoResult send(const CanFrame&) noexcept override { return IoResult::WouldBlock; }
+        IoResult receive(CanFrame&) noexcept override { return IoResult::WouldBlock; }
+        const fsmc::hal::BusCounters& counters() const noexcept override { return c; }
+        fsmc::hal::BusCounters c;
+    } bus;
+    CanRegs regs{};
+    BxCanModel model(regs, bus, kPclk1);
+    toNormal(regs);
+    load(regs, 0, 0x1);
+    model.step(1000);
+    EXPECT_EQ(regs.TSR, 0x1C00'0003u);  // the controller saw its acknowledge
+    EXPECT_EQ(model.counters().framesSent, 1u);
+    EXPECT_EQ(model.counters().wireRefused, 1u);
+}
+
 // ============================================================================ interrupt lines
 TEST(BxCanModel, InterruptLinesFollowIerAndTheFlags) {
     Rig r;

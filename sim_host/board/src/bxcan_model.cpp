@@ -514,7 +514,7 @@ void BxCanModel::finishAttempt() noexcept {
                     cf.dlc = std::min<std::uint8_t>(f.dlc, 8);
                     cf.data = f.data;
                     for (unsigned k = cf.dlc; k < 8; ++k) cf.data[k] = 0;
-                    (void)wire_.send(cf);
+                    if (wire_.send(cf) != fsmc::hal::IoResult::Done) ++counters_.wireRefused;
                 }
             }
             completeMailbox(box, C::TSR_RQCP0 | C::TSR_TXOK0);

@@ -104,6 +104,7 @@ struct BxCanModelCounters {
     std::uint64_t framesIgnored = 0;     ///< wire frames not received: not in normal mode, bus-off,
                                          ///< stuck, disconnected, loopback, filters in init
     std::uint64_t remoteNotOnWire = 0;   ///< remote frames sent but not handed to the wire
+    std::uint64_t wireRefused = 0;       ///< frames sent whose hand-over the wire refused (its send not Done)
     std::uint64_t busOffEntries = 0;     ///< times TEC passed 255
     std::uint64_t recoveries = 0;        ///< bus-off recoveries completed
     std::uint64_t busOffTimeUs = 0;      ///< time spent in bus-off [µs] (completed periods and the current one up to the last step)
@@ -127,7 +128,7 @@ public:
     /// block, or when CanRegisterHooks is full.
     BxCanModel(CanRegs& regs, fsmc::hal::CanBus& wire, std::uint32_t pclk1Hz,
                Controller controller = Controller::Can1, CanRegs* can1Regs = nullptr);
-    ~BxCanModel();
+    virtual ~BxCanModel();  // public and virtual: the observer base has a vtable
     BxCanModel(const BxCanModel&) = delete;
     BxCanModel& operator=(const BxCanModel&) = delete;
 
