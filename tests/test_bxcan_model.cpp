@@ -713,6 +713,8 @@ TEST(BxCanModel, StuckDominantBusGoesBusOffAndAbomRecovers) {
     r.stepTo(1640);
     EXPECT_EQ(r.regs.ESR, 0x00FF'0047u);  // TEC shown 255, LEC 4 (bit recessive), BOFF EPVF EWGF
     EXPECT_TRUE(r.model.pendingIrqs().sce);
+    r.regs.MSR = C::MSR_ERRI;
+    EXPECT_FALSE(r.model.pendingIrqs().sce);
     EXPECT_EQ(r.regs.TSR & C::TSR_TME0, 0u);  // still pending
     EXPECT_EQ(r.regs.MSR & (C::MSR_RX | C::MSR_SAMP), 0u);
     r.stepTo(100'000);  // no recovery while stuck, no more attempts
@@ -727,6 +729,7 @@ TEST(BxCanModel, StuckDominantBusGoesBusOffAndAbomRecovers) {
     EXPECT_EQ(r.regs.ESR & C::ESR_BOFF, C::ESR_BOFF);
     r.stepTo(100'000 + 1408);
     EXPECT_EQ(r.regs.ESR, 0x0000'0040u);  // counters 0, flags cleared, LEC kept
+    EXPECT_TRUE(r.model.pendingIrqs().sce);  // BOFF cleared: a change, ERRI again
     c = r.model.counters();
     EXPECT_EQ(c.recoveries, 1u);
     EXPECT_EQ(c.busOffTimeUs, 100'000u + 1408u - 1640u);

@@ -372,10 +372,10 @@ void BxCanModel::updateEsr(std::uint32_t lec, bool lecSet) noexcept {
     esr |= std::min(rec_, 255u) << C::ESR_REC_Pos;
     regs_.ESR.set(esr);
     const std::uint32_t ier = regs_.IER;
-    const std::uint32_t rose = esr & ~old;
-    const bool erri = ((rose & C::ESR_EWGF) != 0 && (ier & C::IER_EWGIE) != 0) ||
-                      ((rose & C::ESR_EPVF) != 0 && (ier & C::IER_EPVIE) != 0) ||
-                      ((rose & C::ESR_BOFF) != 0 && (ier & C::IER_BOFIE) != 0) ||
+    const std::uint32_t changed = esr ^ old;  // set or cleared
+    const bool erri = ((changed & C::ESR_EWGF) != 0 && (ier & C::IER_EWGIE) != 0) ||
+                      ((changed & C::ESR_EPVF) != 0 && (ier & C::IER_EPVIE) != 0) ||
+                      ((changed & C::ESR_BOFF) != 0 && (ier & C::IER_BOFIE) != 0) ||
                       (lecSet && lec != 0 && (ier & C::IER_LECIE) != 0);
     if (erri) regs_.MSR.set(regs_.MSR | C::MSR_ERRI);
 }

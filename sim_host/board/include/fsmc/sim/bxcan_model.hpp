@@ -44,9 +44,13 @@
 //    transmission; with LBKM as well nothing reaches the wire).
 //  - Interrupt lines (§32.8): `pendingIrqs()` is what IER and the flags assert: TX = TMEIE & any
 //    RQCP; RX0/RX1 = FMPIE & FMP != 0 | FFIE & FULL | FOVIE & FOVR; SCE = ERRIE & ERRI | WKUIE &
-//    WKUI | SLKIE & SLAKI. ERRI is set when EWGF, EPVF or BOFF is set (their rising edge) with
-//    EWGIE/EPVIE/BOFIE, and when LEC is set to a non-zero code with LECIE (RM0090: "set when a bit
-//    of CAN_ESR has been set on error detection and the corresponding interrupt is enabled").
+//    WKUI | SLKIE & SLAKI. ERRI is set when EWGF, EPVF or BOFF changes (set, or cleared: leaving
+//    error-warning, error-passive or bus-off interrupts too) with EWGIE/EPVIE/BOFIE, and when LEC
+//    is set to a non-zero code with LECIE. RM0090 says "set when a bit of CAN_ESR has been set on
+//    error detection and the corresponding interrupt is enabled"; its figure ORs the flags with
+//    their enables, which could be read as level-sensitive (ERRI set again at once while, say,
+//    EWGF stays set). The model takes the edges: a handler that reads ESR and clears ERRI is called
+//    once per change, not in a loop.
 //  - Fault confinement (ISO 11898-1, RM0090 §32.7.6): TEC +8 per transmit error and -1 per
 //    success, except an error-passive transmitter's acknowledge error (ISO's exception: a lone node
 //    stays error-passive at 128 and never goes bus-off); REC +1 per receive error (+8 for the
