@@ -507,6 +507,17 @@ TEST(BxCanModel, Can2UsesTheBanksFromCan2sbInCan1sBlock) {
     EXPECT_EQ(can2.rx[0].RDTR, 0u);  // CAN2's filters are numbered from its first bank
 }
 
+TEST(BxCanModel, Can2AloneResetsCan1sFilterRegisters) {
+    VirtualCanNetwork net;
+    VirtualCanPort& p2 = *net.attach();
+    CanRegs can1{}, can2{};
+    can1.FMR.set(0);
+    can1.FA1R.set(0xFF);
+    BxCanModel m2(can2, p2, kPclk1, BxCanModel::Controller::Can2, &can1);
+    EXPECT_EQ(can1.FMR, 0x2A1C'0E01u);  // CAN2SB 14 at reset
+    EXPECT_EQ(can1.FA1R, 0u);
+}
+
 TEST(BxCanModel, FifoHoldsThreeThenOverrunsByRflm) {
     for (const bool locked : {false, true}) {
         Rig r;

@@ -72,12 +72,14 @@ BxCanModel::BxCanModel(CanRegs& regs, fsmc::hal::CanBus& wire, std::uint32_t pcl
         throw std::invalid_argument("bxCAN model: a CAN2 model needs CAN1's register block (the shared filters)");
     }
     masterReset();
-    if (controller_ == Controller::Can1) {
-        regs_.FMR.set(C::FMR_RESET_VALUE);
-        regs_.FM1R.set(0);
-        regs_.FS1R.set(0);
-        regs_.FFA1R.set(0);
-        regs_.FA1R.set(0);
+    // The filters are CAN1's: its model owns them. A CAN2 model alone (no observer on CAN1's
+    // block) gives them their reset values itself and reads them as they are written.
+    if (controller_ == Controller::Can1 || fsmc::hal::stm32f4::CanRegisterHooks::find(&filters_) == nullptr) {
+        filters_.FMR.set(C::FMR_RESET_VALUE);
+        filters_.FM1R.set(0);
+        filters_.FS1R.set(0);
+        filters_.FFA1R.set(0);
+        filters_.FA1R.set(0);
     }
     if (!fsmc::hal::stm32f4::CanRegisterHooks::attach(&regs_, &regs_ + 1, this)) {
         throw std::invalid_argument("bxCAN model: CanRegisterHooks is full (at most 4 register blocks)");

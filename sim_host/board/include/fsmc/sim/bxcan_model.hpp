@@ -128,7 +128,8 @@ public:
     /// attaches to it. `wire`: where frames go and come from. `pclk1Hz`: the APB1 clock (the bit
     /// time's base), > 0. A CAN2 model needs `can1Regs`, CAN1's block, for the shared filters (FMR,
     /// FM1R, FS1R, FFA1R, FA1R, the banks); a CAN1 model owns them in `regs` and ignores
-    /// `can1Regs`. Throws std::invalid_argument for pclk1Hz = 0, a CAN2 model without CAN1's
+    /// `can1Regs`. CAN1's model (constructed first) applies RM0090's write rules to the filter
+    /// registers; a CAN2 model without one resets them itself and reads them as written. Throws std::invalid_argument for pclk1Hz = 0, a CAN2 model without CAN1's
     /// block, or when CanRegisterHooks is full.
     BxCanModel(CanRegs& regs, fsmc::hal::CanBus& wire, std::uint32_t pclk1Hz,
                Controller controller = Controller::Can1, CanRegs* can1Regs = nullptr);
