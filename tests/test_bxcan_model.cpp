@@ -105,7 +105,7 @@ struct Got {
 /// Send `f` from the other node, step, take the frame from whichever FIFO has it (RFOM).
 Got deliver(Rig& r, const CanFrame& f) {
     r.other.send(f);
-    r.stepTo(r.t + 10);
+    r.stepTo(r.t + 200);  // a frame's wire time (at most 160 us at 1 Mbit/s)
     for (unsigned q = 0; q < 2; ++q) {
         auto& rfr = q == 0 ? r.regs.RF0R : r.regs.RF1R;
         if ((rfr & C::RFR_FMP_Msk) == 0) continue;
@@ -493,8 +493,8 @@ TEST(BxCanModel, Can2UsesTheBanksFromCan2sbInCan1sBlock) {
     can1.FA1R = 0x0D;
     can1.FMR = 0x0000'0200u;
     for (std::uint32_t id : {0x100u, 0x200u, 0x300u}) other.send(frame(id));
-    m1.step(100);
-    m2.step(100);
+    m1.step(1000);  // three frames' wire time
+    m2.step(1000);
     EXPECT_EQ(can1.RF0R, 1u);
     EXPECT_EQ(can1.RF1R, 0u);
     EXPECT_EQ(can1.rx[0].RIR, 0x100u << 21);
@@ -525,7 +525,7 @@ TEST(BxCanModel, FifoHoldsThreeThenOverrunsByRflm) {
         const std::uint32_t expectRf[] = {1, 2, 0x0B, 0x1B};
         for (unsigned k = 0; k < 4; ++k) {
             r.other.send(frame(0x10 + k, false, 1, static_cast<std::uint8_t>(k)));
-            r.stepTo(r.t + 10);
+            r.stepTo(r.t + 200);
             EXPECT_EQ(r.regs.RF0R, expectRf[k]);
         }
         EXPECT_EQ(r.model.counters().fifoOverruns, 1u);
@@ -658,7 +658,7 @@ TEST(BxCanModel, InterruptLinesFollowIerAndTheFlags) {
     EXPECT_FALSE(irq.rx0);
     EXPECT_TRUE(irq.rx1);
     for (int k = 0; k < 3; ++k) r.other.send(frame(0x22));
-    r.stepTo(1300);  // FIFO 1: three, FULL, then FOVR
+    r.stepTo(1800);  // FIFO 1: three, FULL, then FOVR (one frame's wire time each)
     EXPECT_EQ(r.regs.RF1R, 0x1Bu);
     r.regs.IER = C::IER_FFIE1;
     EXPECT_TRUE(r.model.pendingIrqs().rx1);
@@ -805,7 +805,7 @@ TEST(BxCanModel, ReceiveErrorCounter) {
     r.model.injectReceiveErrors(95);
     const auto receiveOne = [&] {
         r.other.send(frame(0x33));
-        r.stepTo(r.t + 10);
+        r.stepTo(r.t + 200);
     };
     for (int k = 0; k < 95; ++k) receiveOne();
     EXPECT_EQ(r.regs.ESR, 0x5F00'0060u);  // REC 95, LEC 6 (CRC)

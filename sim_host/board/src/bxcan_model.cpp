@@ -117,20 +117,52 @@ void BxCanModel::step(std::uint64_t nowUs) noexcept {
                 continue;
             }
         }
+        if (rxOnWire_) {
+            if (rxEnd_ > target) break;
+            t_ = std::max(t_, rxEnd_);
+            wireBusyUntil_ = std::max(wireBusyUntil_, rxEnd_);
+            rxOnWire_ = false;
+            const fsmc::hal::CanFrame f = incoming_.front().frame;
+            incoming_.pop_front();
+            takeWireFrame(f);
+            continue;
+        }
         if (inFlight_ >= 0) {
             if (inFlightEnd_ > target) break;
             t_ = std::max(t_, inFlightEnd_);
+            wireBusyUntil_ = std::max(wireBusyUntil_, inFlightEnd_);
             finishAttempt();
             continue;
         }
-        if (mode_ == Mode::Normal && !busOff_ && (!silent() || loopback())) {
-            const int box = nextMailbox();
-            const std::uint64_t start = std::max(t_, wireFree_);
-            if (box >= 0 && start <= target) {
-                t_ = start;
-                startAttempt(static_cast<unsigned>(box));
+        // The next frame on the wire: another node's or ours, whichever starts first; when both
+        // start together, arbitration: the lower identifier (a standard frame before an extended
+        // one with the same 11 base bits).
+        const int box = mode_ == Mode::Normal && !busOff_ && (!silent() || loopback()) ? nextMailbox() : -1;
+        const std::uint64_t txStart = std::max({t_, wireFree_, wireBusyUntil_});
+        if (!incoming_.empty()) {
+            const fsmc::hal::CanFrame& in = incoming_.front().frame;
+            const std::uint64_t rxStart = std::max({incoming_.front().arrival, wireBusyUntil_, t_});
+            const auto key = [](std::uint32_t id, bool ext) {
+                return ext ? (static_cast<std::uint64_t>(id) << 1) | 1u : static_cast<std::uint64_t>(id) << 19;
+            };
+            bool rxFirst = box < 0 || rxStart < txStart;
+            if (box >= 0 && rxStart == txStart) {
+                const std::uint32_t tir = regs_.tx[static_cast<unsigned>(box)].TIR;
+                const bool ext = (tir & C::IR_IDE) != 0;
+                rxFirst = key(in.id, in.extended) < key(ext ? tir >> C::IR_EXID_Pos : tir >> C::IR_STID_Pos, ext);
+            }
+            if (rxFirst) {
+                if (rxStart > target) break;
+                t_ = rxStart;
+                rxOnWire_ = true;
+                rxEnd_ = rxStart + frameBits(in.id, in.extended, false, in.dlc, in.data) * bitCycles();
                 continue;
             }
+        }
+        if (box >= 0 && txStart <= target) {
+            t_ = txStart;
+            startAttempt(static_cast<unsigned>(box));
+            continue;
         }
         break;
     }
@@ -563,9 +595,19 @@ void BxCanModel::finishAttempt() noexcept {
 void BxCanModel::receiveFromWire() noexcept {
     fsmc::hal::CanFrame cf;
     while (wire_.receive(cf) == fsmc::hal::IoResult::Done) {
-        if (loopback() || !connected_ || stuck_) {  // CANRX disregarded, or nothing reaches it
+        if (!connected_ || stuck_) {  // nothing reaches it: no wire time either
             ++counters_.framesIgnored;
             continue;
+        }
+        incoming_.push_back(Incoming{cf, t_});
+    }
+}
+
+void BxCanModel::takeWireFrame(const fsmc::hal::CanFrame& cf) noexcept {
+    {
+        if (loopback() || !connected_ || stuck_) {  // CANRX disregarded, or nothing reaches it
+            ++counters_.framesIgnored;
+            return;
         }
         if (mode_ == Mode::Sleep) {
             ++counters_.framesIgnored;  // the frame that wakes the controller is lost
@@ -580,18 +622,18 @@ void BxCanModel::receiveFromWire() noexcept {
                 }
             }
             refreshMsr();
-            continue;
+            return;
         }
         if (mode_ != Mode::Normal || busOff_) {
             ++counters_.framesIgnored;
-            continue;
+            return;
         }
         if (rxErrors_ > 0) {
             --rxErrors_;
             ++counters_.rxErrors;
             rec_ = std::min(rec_ + (rxErrorKind_ == RxErrorKind::DominantAfterErrorFlag ? 8u : 1u), 255u);
             updateEsr(kLecCrc, true);
-            continue;
+            return;
         }
         WireFrame w;
         w.id = cf.id;

@@ -79,6 +79,7 @@
 
 #include <array>
 #include <cstdint>
+#include <deque>
 
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/stm32f4/registers.hpp"
@@ -212,6 +213,7 @@ private:
     void finishAttempt() noexcept;
     void completeMailbox(unsigned box, std::uint32_t statusBits) noexcept;
     void receiveFromWire() noexcept;
+    void takeWireFrame(const fsmc::hal::CanFrame& cf) noexcept;
     void receiveGood(const WireFrame& f) noexcept;
     void storeFiltered(const WireFrame& f) noexcept;
     void enterBusOff() noexcept;
@@ -236,6 +238,17 @@ private:
     std::uint64_t seq_ = 0;
     int inFlight_ = -1;  // the mailbox on the wire
     std::uint64_t inFlightEnd_ = 0;
+    /// Frames other nodes put on the wire, in order, not yet received: each takes its own bit
+    /// time on the wire (shared with ours: one frame at a time, the lower identifier first when
+    /// two start together), so a burst reaches the FIFO frame by frame, as the bus delivers it.
+    struct Incoming {
+        fsmc::hal::CanFrame frame;
+        std::uint64_t arrival = 0;  // [cycles] when it was handed to the wire
+    };
+    std::deque<Incoming> incoming_;
+    bool rxOnWire_ = false;          // incoming_.front() is being received
+    std::uint64_t rxEnd_ = 0;        // its end [cycles]
+    std::uint64_t wireBusyUntil_ = 0;  // the end of the last frame on the wire, ours or another's
     Outcome inFlightOutcome_ = Outcome::Ok;
     std::array<std::array<Stored, 3>, 2> fifo_{};
     std::array<unsigned, 2> fifoCount_{};
