@@ -180,6 +180,10 @@ file(GLOB FSMC_STM32F4_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32
 fsmc_add_test(test_board_drivers stm32f4/test_board_drivers.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal fsmc_firmware)
 target_include_directories(test_board_drivers PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include
                            ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
+# The bxCAN driver against register fakes and a small register-level model of its mailboxes.
+fsmc_add_test(test_bxcan stm32f4/test_bxcan.cpp ${FSMC_STM32F4_SOURCES} LIBS fsmc_hal fsmc_firmware)
+target_include_directories(test_bxcan PRIVATE ${PROJECT_SOURCE_DIR}/hal/stm32f4/include
+                           ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
 # The driver sources themselves are held to the firmware warnings here too (the test file is not).
 set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "${FSMC_FIRMWARE_WARNINGS}")
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
