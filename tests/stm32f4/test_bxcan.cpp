@@ -35,6 +35,9 @@ static_assert(bxcanBanksFor(fsmc::can::kFcNodeFilters) == 2);
 static_assert(bxcanBanksFor(fsmc::can::kVehicleNodeFilters) == 2);
 static_assert(bxcanBanksFor(fsmc::dronecan::kDronecanFilters) == 1);
 static_assert(bxcanBanksFor(Filters{}) == 1);
+static_assert(bxcanBanksFor(fsmc::can::kFcNodeFilters) <= bxcanCan1Banks());
+static_assert(bxcanBanksFor(fsmc::dronecan::kDronecanFilters) <= bxcanCan2Banks());
+static_assert(bxcanCan1Banks(20) == 20 && bxcanCan2Banks(20) == 8 && bxcanCan2Banks(28) == 0);
 static_assert(bxcanFiltersValid(fsmc::can::kFcNodeFilters) && bxcanFiltersValid(fsmc::dronecan::kDronecanFilters));
 
 CanRegs canAtReset() {

@@ -32,6 +32,15 @@ namespace fsmc::hal::stm32f4 {
 /// Filter banks of the two controllers together (CAN1 owns banks 0..CAN2SB-1, CAN2 the rest).
 inline constexpr std::size_t kBxCanFilterBanks = 28;
 
+/// Banks of CAN1 and of CAN2 for a given FMR.CAN2SB (reset value 14: 14 each), for a board's
+/// static_assert(bxcanBanksFor(list) <= bxcanCan1Banks()).
+[[nodiscard]] constexpr std::size_t bxcanCan1Banks(std::size_t can2StartBank = 14) noexcept {
+    return can2StartBank < kBxCanFilterBanks ? can2StartBank : kBxCanFilterBanks;
+}
+[[nodiscard]] constexpr std::size_t bxcanCan2Banks(std::size_t can2StartBank = 14) noexcept {
+    return kBxCanFilterBanks - bxcanCan1Banks(can2StartBank);
+}
+
 enum class BxCanBankMode : std::uint8_t {
     List16,  ///< FM1R = 1 (list), FS1R = 0 (dual 16-bit): four identifiers
     List32,  ///< FM1R = 1, FS1R = 1 (single 32-bit): two identifiers
