@@ -27,12 +27,12 @@ void bump(std::atomic<std::uint32_t>& counter) noexcept {
 /// Off ARM (the host tests: one thread) it does nothing.
 class IrqLock {
 public:
-    IrqLock() noexcept {
+    IrqLock() noexcept {  // NOLINT(modernize-use-equals-default): empty off ARM only
 #if defined(__arm__)
         asm volatile("mrs %0, primask\n\tcpsid i" : "=r"(primask_)::"memory");
 #endif
     }
-    ~IrqLock() {
+    ~IrqLock() {  // NOLINT(modernize-use-equals-default): empty off ARM only
 #if defined(__arm__)
         asm volatile("msr primask, %0" ::"r"(primask_) : "memory");
 #endif

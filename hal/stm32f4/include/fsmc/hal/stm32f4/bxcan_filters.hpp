@@ -164,20 +164,12 @@ struct BxCanFilterPlan {
             BxCanBank& out = plan.bank[b];
             out.mode = kModes[g];
             out.filterOfSlot = index;
-            switch (kModes[g]) {
-                case BxCanBankMode::List16:
-                    out.fr1 = (word[1] << 16) | word[0];
-                    out.fr2 = (word[3] << 16) | word[2];
-                    break;
-                case BxCanBankMode::Mask16:  // word = mask << 16 | id, one per register
-                case BxCanBankMode::List32:
-                    out.fr1 = word[0];
-                    out.fr2 = word[1];
-                    break;
-                case BxCanBankMode::Mask32:  // word[0] id, word[1] mask: both in the one slot's pair
-                    out.fr1 = word[0];
-                    out.fr2 = word[1];
-                    break;
+            if (kModes[g] == BxCanBankMode::List16) {  // two 16-bit words per register
+                out.fr1 = (word[1] << 16) | word[0];
+                out.fr2 = (word[3] << 16) | word[2];
+            } else {  // List32: one word each; Mask16: mask << 16 | id each; Mask32: id, mask
+                out.fr1 = word[0];
+                out.fr2 = word[1];
             }
             ++b;
             used = 0;
