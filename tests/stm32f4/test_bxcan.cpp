@@ -278,7 +278,7 @@ TEST(BxCanFilters, MixedListGroupsAndCountsBanks) {
     // FMI: bank 0 slots 0-3, bank 1 4-5, bank 2 6-7, bank 3 8, bank 4 9.
     const std::array<int, 11> fmiToIndex{0, 5, 5, 5, 2, 4, 3, 3, 1, 6, -1};
     for (std::uint32_t fmi = 0; fmi < fmiToIndex.size(); ++fmi) {
-        EXPECT_EQ(p.filterForFmi(fmi, list.size()), fmiToIndex[fmi]) << fmi;
+        EXPECT_EQ(p.filterForFmi(fmi), fmiToIndex[fmi]) << fmi;
     }
     // A list too long for all 28 banks: counted, only 28 filled.
     std::array<IdFilter, 200> big{};
@@ -359,7 +359,7 @@ TEST(BxCanFilters, EachNodesBanksTakeExactlyItsFramesAndFmiNamesTheFilter) {
             ASSERT_EQ(fmi.has_value(), fsmc::hal::accepted(filters, f)) << std::hex << f.id;
             if (!fmi) return;
             ++accepted;
-            const int index = plan.filterForFmi(*fmi, filters.size());
+            const int index = plan.filterForFmi(*fmi);
             ASSERT_GE(index, 0);
             EXPECT_TRUE(filters[static_cast<std::size_t>(index)].accepts(f)) << std::hex << f.id;
         };
@@ -409,6 +409,7 @@ TEST(BxCanFilters, EmptyListAcceptsEverything) {
     EXPECT_EQ(regs.FA1R, 0x1u);
     EXPECT_TRUE(hardwareMatch(regs, frame(0x7FF, 0, {})).has_value());
     EXPECT_TRUE(hardwareMatch(regs, frame(0x1FFF'FFFF, 0, {}, true)).has_value());
+    EXPECT_EQ(planBxcanFilters(Filters{}).filterForFmi(0), -1);  // no filter of a list matched
 }
 
 // ============================================================================ CAN2

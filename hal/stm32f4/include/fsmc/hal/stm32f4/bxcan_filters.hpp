@@ -119,11 +119,12 @@ inline constexpr std::uint32_t kRtr16 = 1u << 4, kIde16 = 1u << 3;  // 16-bit wo
 struct BxCanFilterPlan {
     bool valid = false;        ///< bxcanFiltersValid(list)
     std::size_t banks = 0;     ///< bxcanBanksFor(list)
+    std::size_t listSize = 0;  ///< filters in the list (0: the accept-all bank)
     std::array<BxCanBank, kBxCanFilterBanks> bank{};
 
     /// The index in the node's list of filter number `fmi` (counted from the plan's first bank);
     /// -1 if the plan has no such number. The empty list's accept-all bank maps to -1.
-    [[nodiscard]] constexpr int filterForFmi(std::uint32_t fmi, std::size_t listSize) const noexcept {
+    [[nodiscard]] constexpr int filterForFmi(std::uint32_t fmi) const noexcept {
         if (listSize == 0) return -1;
         for (std::size_t b = 0; b < banks && b < kBxCanFilterBanks; ++b) {
             const std::size_t slots = bxcanSlotsPerBank(bank[b].mode);
@@ -139,6 +140,7 @@ struct BxCanFilterPlan {
     BxCanFilterPlan plan;
     plan.valid = bxcanFiltersValid(filters);
     plan.banks = bxcanBanksFor(filters);
+    plan.listSize = filters.size();
     if (!plan.valid) return plan;
     if (filters.empty()) {
         plan.bank[0] = BxCanBank{BxCanBankMode::Mask32, 0u, 0u, {}};  // mask 0: everything
