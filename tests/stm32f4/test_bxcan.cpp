@@ -488,7 +488,7 @@ TEST(BxCanDual, BankSplitLimitsEachController) {
 
 // ============================================================================ transmit
 /// The TX side of a bxCAN as RM0090 §32.7.1 and §32.9.2 describe it, on a CanRegs block.
-class TxModel final : public CanRegisterObserver {
+class TxModel final : public CanRegisterObserver {  // NOLINT(cppcoreguidelines-virtual-class-destructor): final, never deleted through the base (its destructor is protected)
 public:
     explicit TxModel(CanRegs& regs) : regs_(regs) {
         CanRegisterHooks::attach(&regs, &regs + 1, this);

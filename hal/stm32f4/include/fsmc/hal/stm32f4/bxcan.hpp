@@ -9,9 +9,12 @@
 //  - Transmit: a software queue of kTxQueueSize frames in CAN arbitration order (identifier,
 //    standard before extended on equal 11 base bits, FIFO among equal identifiers) feeds the three
 //    mailboxes (MCR.TXFP = 0). A frame enters a mailbox only if it has strictly higher priority
-//    than every frame pending in the mailboxes, so a lower identifier never waits behind a higher
-//    one that the queue could have held back, and frames of one identifier (a DroneCAN multi-frame
-//    transfer) never overtake each other. Refilled from send()/sendBy() and from the TX interrupt.
+//    than every frame pending in the mailboxes (libuavcan's rule): the mailboxes hold decreasing
+//    priorities, the hardware sends the most urgent, a frame that becomes the most urgent takes a
+//    free mailbox at once (with all three busy it waits for the next completion, at most one frame
+//    on the wire), lower-priority frames stay in the queue instead of blocking mailboxes, and two
+//    frames of one identifier (a DroneCAN multi-frame transfer) are never pending together, so they
+//    never overtake each other. Refilled from send()/sendBy(), pollTx() and the TX interrupt.
 //  - Deadlines (sendBy): a frame still queued at its deadline is dropped, one pending in a mailbox
 //    is aborted (TSR.ABRQx); both count in BusCounters::txTimedOut. The deadline is on the clock
 //    given to the constructor; deadlines are checked whenever the driver runs (send, the TX
