@@ -842,6 +842,20 @@ TEST(BxCanTx, AbortAllFlushesTheQueueAndTheMailboxes) {
     EXPECT_EQ(model.content(0).id, 0x123u);
 }
 
+TEST(BxCanTx, ReinitForgetsTheQueueAndCountsIt) {
+    CanRegs regs = canAtReset();
+    regs.MSR = CanRegs::MSR_INAK;
+    TxModel model(regs);
+    BxCan can(regs);
+    ASSERT_EQ(can.init(fcConfig()), CanInitResult::Ok);
+    for (const std::uint32_t id : {0x100u, 0x200u, 0x300u}) ASSERT_EQ(can.send(frame(id, 0, {})), IoResult::Done);
+    EXPECT_EQ(can.txQueued(), 2u);
+    ASSERT_EQ(can.init(fcConfig()), CanInitResult::Ok);
+    EXPECT_EQ(can.txQueued(), 0u);
+    EXPECT_EQ(can.status().txAborted, 2u);
+    EXPECT_EQ(can.counters().txErrors, 2u);
+}
+
 TEST(BxCanTx, FramesRoundTripExactlyThroughTheMailboxLayout) {
     const std::array<CanFrame, 6> frames{
         frame(0x100, 8, {0x01, 0x80, 0xFF, 0x7F, 0x00, 0x55, 0xA5, 0x3C}),
