@@ -74,9 +74,36 @@ target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
 # against on the host): hal/stm32f4's register structs, the host HAL's virtual bus.
 add_library(fsmc_sim_board STATIC board/src/bxcan_model.cpp)
 target_include_directories(fsmc_sim_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/board/include
-                           ${PROJECT_SOURCE_DIR}/hal/stm32f4/include)
+                           ${PROJECT_SOURCE_DIR}/hal/stm32f4/include ${PROJECT_SOURCE_DIR}/hal/stm32f2/include)
 target_link_libraries(fsmc_sim_board PUBLIC fsmc_hal fsmc_hal_host)
 target_compile_options(fsmc_sim_board PRIVATE ${FSMC_HOST_WARNINGS})
+
+# The bxCAN images' composition on the host (board_run.hpp): the board's link and protocol
+# headers, the bxCAN driver's own sources and the node, compiled once per image with the image's
+# defines and the host board (host_board.hpp) as its board, flown against the model.
+file(GLOB FSMC_STM32F4_DRIVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
+add_library(fsmc_sim_board_run STATIC board/src/board_run.cpp ${FSMC_STM32F4_DRIVER_SOURCES})
+foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16)
+  string(REGEX MATCH "^[a-z]+" protocol ${image})
+  string(REGEX REPLACE "^[a-z]+-" "" numeric ${image})
+  string(REPLACE "-" "_" tag ${image})
+  set(fn_fsmc_float runBoardFsmcFloat)
+  set(fn_fsmc_q16 runBoardFsmcQ16)
+  set(fn_dronecan_float runBoardDronecanFloat)
+  set(fn_dronecan_q16 runBoardDronecanQ16)
+  add_library(fsmc_board_composition_${tag} OBJECT board/src/board_composition.cpp)
+  target_link_libraries(fsmc_board_composition_${tag} PRIVATE fsmc_sim_board fsmc_sim_core)
+  target_include_directories(fsmc_board_composition_${tag} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/board)
+  target_compile_definitions(fsmc_board_composition_${tag} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=0 FSMC_BOARD_UID=0
+      FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_RUN_FN=${fn_${tag}}
+      FSMC_BOARD_PROTOCOL="${PROJECT_SOURCE_DIR}/firmware/board/protocols/${protocol}.hpp"
+      FSMC_BOARD_LINK="${PROJECT_SOURCE_DIR}/firmware/board/links/bxcan.hpp"
+      FSMC_BOARD_TRAITS="${CMAKE_CURRENT_SOURCE_DIR}/board/include/fsmc/sim/host_board.hpp")
+  target_compile_options(fsmc_board_composition_${tag} PRIVATE ${FSMC_HOST_WARNINGS})
+  target_sources(fsmc_sim_board_run PRIVATE $<TARGET_OBJECTS:fsmc_board_composition_${tag}>)
+endforeach()
+target_link_libraries(fsmc_sim_board_run PUBLIC fsmc_sim_board fsmc_sim_core)
+target_compile_options(fsmc_sim_board_run PRIVATE ${FSMC_HOST_WARNINGS})
 
 # Processor-in-the-loop parts (QEMU child process, console markers, SLCAN link set-up): fsmc-pil.
 add_subdirectory(pil)

@@ -189,6 +189,7 @@ set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "
 # The bxCAN register-level model (sim_host/board) by raw register writes against RM0090's numbers, and
 # the board's bxCAN driver source run against it across the in-process bus.
 fsmc_add_test(test_bxcan_model test_bxcan_model.cpp ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/bxcan.cpp LIBS fsmc_sim_board)
+fsmc_add_test(test_board_bxcan test_board_bxcan.cpp LIBS fsmc_sim_board_run fsmc_sim_formats)
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
          ${CMAKE_COMMAND})
 set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)

@@ -87,3 +87,64 @@ TEST(BoardBxcan, FloatImageFliesTheSilsTrajectory) {
 }
 
 }  // namespace
+
+namespace {
+
+BoardRunResult withFault(BoardBusFault::Kind kind, double t0, double t1, int count = 0) {
+    BoardRunOptions o;
+    BoardBusFault f;
+    f.kind = kind;
+    f.t0 = t0;
+    f.t1 = t1;
+    f.count = count;
+    o.faults.push_back(f);
+    SilConfig c = fsmcCan(Numeric::Q16);
+    c.duration = 3.0;
+    return runBoard(c, o);
+}
+
+TEST(BoardBxcan, BitErrorsAreRetransmittedWithoutLosingACommand) {
+    // 20 bit errors in a row at t = 1 s: TEC climbs by 8 per error to 160 (error-passive from
+    // 128), each frame is sent again (NART = 0), and 1 per success brings it back to 0.
+    const BoardRunResult r = withFault(BoardBusFault::Kind::BitErrors, 1.0, 1.0, 20);
+    EXPECT_EQ(r.interfaces[0].maxTec, 160u);
+    EXPECT_EQ(r.interfaces[0].driver.txErrorCount, 0u);
+    EXPECT_EQ(r.interfaces[0].driver.errorState, fsmc::hal::BusErrorState::Active);
+    EXPECT_EQ(r.interfaces[0].busOffEntries, 0u);
+    EXPECT_EQ(r.commandsApplied, 3000u);  // every tick's command, in its own step
+    EXPECT_EQ(r.failsafeTicks, 0u);
+}
+
+TEST(BoardBxcan, StuckDominantBusGoesBusOffRecoversAndTheFcFailsSafeMeanwhile) {
+    const BoardRunResult r = withFault(BoardBusFault::Kind::StuckDominant, 1.0, 1.1);
+    const BoardInterfaceReport& i = r.interfaces[0];
+    EXPECT_EQ(i.busOffEntries, 1u);
+    EXPECT_EQ(i.driver.busOffEntries, 1u);  // the driver saw it through its status interrupt
+    EXPECT_EQ(i.recoveries, 1u);             // ABOM: 128 x 11 recessive bits after the release
+    EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
+    EXPECT_EQ(i.driver.txErrorCount, 0u);
+    // No sample for 100 ms: the timed ticks (every 1.5 periods) find the sensor timed out and
+    // command the fail-safe; the samples come back after the recovery.
+    EXPECT_GT(r.sampleLessTicks, 60u);
+    EXPECT_LT(r.sampleLessTicks, 70u);
+    EXPECT_GT(r.failsafeTicks, 55u);
+    EXPECT_LE(r.failsafeTicks, r.sampleLessTicks);
+    // The first command after the release: the recovery's 1.408 ms (1,408 bit times at 1 Mbit/s),
+    // then the next step's sample and tick; the vehicle applies it at the end of that step.
+    EXPECT_GE(r.recoverySeconds, 0.001408);
+    EXPECT_LE(r.recoverySeconds, 0.003);
+    EXPECT_GT(r.commandsApplied, 2900u);
+}
+
+TEST(BoardBxcan, DisconnectedBusStaysErrorPassiveWithoutBusOff) {
+    // Alone on a cut wire every frame misses its acknowledgement: TEC stops at 128 (ISO
+    // 11898-1's acknowledge-error exception), no bus-off, and the flight resumes on reconnection.
+    const BoardRunResult r = withFault(BoardBusFault::Kind::Disconnected, 1.0, 1.1);
+    EXPECT_EQ(r.interfaces[0].maxTec, 128u);
+    EXPECT_EQ(r.interfaces[0].busOffEntries, 0u);
+    EXPECT_GT(r.failsafeTicks, 55u);
+    EXPECT_GE(r.recoverySeconds, 0.0);
+    EXPECT_LE(r.recoverySeconds, 0.002);
+}
+
+}  // namespace

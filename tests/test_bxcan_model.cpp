@@ -834,13 +834,14 @@ public:
     explicit CurrentDriver(CanRegs& regs) : can_(regs) {}
     bool bringUp(std::span<const IdFilter> filters) {
         fsmc::hal::stm32f4::BxCanConfig cfg;  // 1 Mbit/s at 42 MHz
-        cfg.acceptFilters = filters;
+        cfg.filters = filters;
         return can_.init(cfg) == fsmc::hal::stm32f4::CanInitResult::Ok &&
                can_.start() == fsmc::hal::stm32f4::CanInitResult::Ok;
     }
     bool send(const CanFrame& f) { return can_.send(f) == IoResult::Done; }
     bool receive(CanFrame& f) { return can_.receive(f) == IoResult::Done; }
     void service(const BxCanIrqs& irq) {
+        if (irq.tx) can_.onTxInterrupt();
         if (irq.rx0) can_.onRxFifo0Interrupt();
         if (irq.sce) can_.onStatusChangeErrorInterrupt();
     }

@@ -76,7 +76,7 @@ constexpr std::uint32_t kStackPaint = 0xA5A5A5A5u;
 /// Fill the unused part of the stack with a pattern (from its bottom to just below the caller's
 /// frame), so its high-water mark can be read at the end. Call it from appMain itself: it paints
 /// up to its own frame.
-[[gnu::noinline]] void paintStack() noexcept {
+[[gnu::noinline, maybe_unused]] void paintStack() noexcept {
     std::uint32_t* p = &_sstack;
     std::uint32_t* const limit = reinterpret_cast<std::uint32_t*>(__builtin_frame_address(0)) - 64;
     while (p < limit) *p++ = kStackPaint;

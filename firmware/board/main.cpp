@@ -161,6 +161,7 @@ extern "C" int appMain() {
             watchdog.kick();
             lastKick = now;
         }
+        boardLink.service();
         const std::uint32_t samples = fc.poll();  // a complete sensor sample (and the protocol's services)
         st::maskInterrupts();
         if (!schedule.due(samples, clock.nowMicros(), periodUs)) {

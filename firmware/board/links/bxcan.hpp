@@ -17,6 +17,8 @@
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/hal/stm32f4/bxcan.hpp"
+#include "fsmc/hal/stm32f4/bxcan_filters.hpp"
+#include "fsmc/hal/stm32f4/bxcan_timing.hpp"
 
 #include <array>
 #include <cstddef>
@@ -37,11 +39,18 @@ inline constexpr std::size_t kMaxInterfaces = 2;
 
 /// The bit rate on the bus [bit/s] (the DroneCAN specification's and the fsmc protocol's 1 Mbit/s).
 inline constexpr std::uint32_t kBitRate = 1'000'000;
-/// The bit timing from the board's APB1 clock (its clock plan), checked at compile time.
-inline constexpr hal::stm32f4::BxCanBitTiming kTiming = hal::stm32f4::bxcanTiming(target::kClockPlan.pclk1Hz, kBitRate);
+/// The bit timing from the board's APB1 clock (its clock plan), checked at compile time: on the
+/// F405 (42 MHz) 14 quanta, sample point 85.7 %; on the F205 (30 MHz) 15 quanta, 86.7 % (the
+/// nearest to the DroneCAN specification's 87.5 % the clocks allow; bxcan_timing.hpp).
+inline constexpr hal::stm32f4::BxCanBitTiming kTiming = hal::stm32f4::bitTimingFor(target::kClockPlan, kBitRate);
 static_assert(kTiming.valid() && kTiming.bitRate(target::kClockPlan.pclk1Hz) == kBitRate &&
                   target::kClockPlan.pclk1Hz % (kTiming.prescaler * kTiming.quantaPerBit()) == 0,
               "the board's APB1 clock gives 1 Mbit/s exactly");
+/// The protocol's receive list fits each controller's filter banks (CAN1 0-13, CAN2 14-27).
+static_assert(hal::stm32f4::bxcanFiltersValid(protocol::kFilters) &&
+                  hal::stm32f4::bxcanBanksFor(protocol::kFilters) <= hal::stm32f4::bxcanCan1Banks() &&
+                  hal::stm32f4::bxcanBanksFor(protocol::kFilters) <= hal::stm32f4::bxcanCan2Banks(),
+              "the node's receive filters do not fit the bxCAN filter banks");
 
 /// The controllers, for the interrupt handlers (set in Link::start, before the interrupts).
 hal::stm32f4::BxCan* gCan[kMaxInterfaces] = {};  // NOLINT(cppcoreguidelines-avoid-c-arrays)
@@ -75,13 +84,13 @@ public:
         can1_.emplace(st::can1(), &clock);
         gCan[0] = &*can1_;
         if constexpr (Interfaces == 2) {
-            can2_.emplace(st::can2(), st::can1(), &clock);
+            can2_.emplace(st::can2(), &clock, &st::can1());  // CAN2's banks through CAN1's registers
             gCan[1] = &*can2_;
         }
         if (clocks.pclk1Hz != target::kClockPlan.pclk1Hz) return false;
         hal::stm32f4::BxCanConfig cfg;
         cfg.timing = kTiming;
-        cfg.acceptFilters = filters;
+        cfg.filters = filters;
         bool ok = can1_->init(cfg) == hal::stm32f4::CanInitResult::Ok &&
                   can1_->start() == hal::stm32f4::CanInitResult::Ok;
         if constexpr (Interfaces == 2) {
@@ -114,6 +123,12 @@ public:
         }
         return true;
     }
+    /// Each turn of the superloop: frames past their deadline leave the mailboxes and the queue
+    /// (the TX interrupt refills the mailboxes; a frame waiting behind a silent bus is dropped here).
+    void service() noexcept {
+        can1_->pollTx();
+        if constexpr (Interfaces == 2) can2_->pollTx();
+    }
     /// A real bus is never closed: the flight runs until reset.
     [[nodiscard]] static constexpr bool closed() noexcept { return false; }
 
@@ -122,19 +137,30 @@ private:
     std::optional<hal::stm32f4::BxCan> can2_;
 };
 
+/// The controllers' interrupt bodies (RM0090 §32.8): the driver's handlers.
+void can1Tx() noexcept { gCan[0]->onTxInterrupt(); }
+void can1Rx0() noexcept { gCan[0]->onRxFifo0Interrupt(); }
+void can1Sce() noexcept { gCan[0]->onStatusChangeErrorInterrupt(); }
+void can2Tx() noexcept {
+    if (gCan[1] != nullptr) gCan[1]->onTxInterrupt();
+}
+void can2Rx0() noexcept {
+    if (gCan[1] != nullptr) gCan[1]->onRxFifo0Interrupt();
+}
+void can2Sce() noexcept {
+    if (gCan[1] != nullptr) gCan[1]->onStatusChangeErrorInterrupt();
+}
+
 }  // namespace
 }  // namespace fsmc::board::link
 
-// The controllers' interrupts: the driver's handler bodies (RM0090 §32.8).
-extern "C" void CAN1_TX_IRQHandler() noexcept { fsmc::board::link::gCan[0]->onTxInterrupt(); }
-extern "C" void CAN1_RX0_IRQHandler() noexcept { fsmc::board::link::gCan[0]->onRxFifo0Interrupt(); }
-extern "C" void CAN1_SCE_IRQHandler() noexcept { fsmc::board::link::gCan[0]->onStatusChangeErrorInterrupt(); }
-extern "C" void CAN2_TX_IRQHandler() noexcept {
-    if (fsmc::board::link::gCan[1] != nullptr) fsmc::board::link::gCan[1]->onTxInterrupt();
-}
-extern "C" void CAN2_RX0_IRQHandler() noexcept {
-    if (fsmc::board::link::gCan[1] != nullptr) fsmc::board::link::gCan[1]->onRxFifo0Interrupt();
-}
-extern "C" void CAN2_SCE_IRQHandler() noexcept {
-    if (fsmc::board::link::gCan[1] != nullptr) fsmc::board::link::gCan[1]->onStatusChangeErrorInterrupt();
-}
+#if defined(__arm__)
+// The vector table's handlers (firmware/board/startup.cpp). On the host the board run calls the
+// bodies above when the model raises the lines.
+extern "C" void CAN1_TX_IRQHandler() noexcept { fsmc::board::link::can1Tx(); }
+extern "C" void CAN1_RX0_IRQHandler() noexcept { fsmc::board::link::can1Rx0(); }
+extern "C" void CAN1_SCE_IRQHandler() noexcept { fsmc::board::link::can1Sce(); }
+extern "C" void CAN2_TX_IRQHandler() noexcept { fsmc::board::link::can2Tx(); }
+extern "C" void CAN2_RX0_IRQHandler() noexcept { fsmc::board::link::can2Rx0(); }
+extern "C" void CAN2_SCE_IRQHandler() noexcept { fsmc::board::link::can2Sce(); }
+#endif

@@ -146,6 +146,8 @@ public:
     void enableInterrupts() noexcept { st::enableIrq(st::nvic(), st::irqn::kUsart1, 15u); }
     /// Nothing waiting: the superloop may sleep (checked with interrupts masked).
     [[nodiscard]] bool idle() const noexcept { return usart_->rxPending() == 0; }
+    /// Each turn of the superloop: nothing (a frame is written to the line when it is sent).
+    static void service() noexcept {}
     /// The host closed the channel after opening it (fsmc-pil's end of the run).
     [[nodiscard]] bool closed() const noexcept { return bus_->closedAfterOpen(); }
 

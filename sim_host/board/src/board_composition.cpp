@@ -54,17 +54,18 @@ BoardRunResult FSMC_BOARD_RUN_FN(const SilConfig& cfg, const BoardRunOptions& o,
     const auto irqs = [&](std::size_t i, std::uint32_t lines) {
         // The driver's handlers while the model's lines are pending (the NVIC's tail-chaining).
         if (i == 0) {
-            if ((lines & BxCanIrq::kTx) != 0) CAN1_TX_IRQHandler();
-            if ((lines & BxCanIrq::kRx0) != 0) CAN1_RX0_IRQHandler();
-            if ((lines & BxCanIrq::kSce) != 0) CAN1_SCE_IRQHandler();
+            if ((lines & BxCanIrq::kTx) != 0) board::link::can1Tx();
+            if ((lines & BxCanIrq::kRx0) != 0) board::link::can1Rx0();
+            if ((lines & BxCanIrq::kSce) != 0) board::link::can1Sce();
         } else {
-            if ((lines & BxCanIrq::kTx) != 0) CAN2_TX_IRQHandler();
-            if ((lines & BxCanIrq::kRx0) != 0) CAN2_RX0_IRQHandler();
-            if ((lines & BxCanIrq::kSce) != 0) CAN2_SCE_IRQHandler();
+            if ((lines & BxCanIrq::kTx) != 0) board::link::can2Tx();
+            if ((lines & BxCanIrq::kRx0) != 0) board::link::can2Rx0();
+            if ((lines & BxCanIrq::kSce) != 0) board::link::can2Sce();
         }
     };
     h.fly([&]() {
         // The superloop's turn at the step's time: poll, and tick as TickSchedule says.
+        link.service();
         const std::uint32_t samples = fc.poll();
         const std::uint64_t now = h.nodeClock().nowMicros();
         if (!schedule.due(samples, now, periodUs)) return;

@@ -90,7 +90,10 @@ struct BoardHarness::Impl {
         }
         const std::uint32_t pclk1 = hal::stm32f4::kStm32f405Plan.pclk1Hz;
         models[0] = std::make_unique<BxCanModel>(periph.can1, *boardPorts[0], pclk1);
-        if (n == 2) models[1] = std::make_unique<BxCanModel>(periph.can2, *boardPorts[1], pclk1, &periph.can1);
+        if (n == 2) {
+            models[1] = std::make_unique<BxCanModel>(periph.can2, *boardPorts[1], pclk1, BxCanModel::Controller::Can2,
+                                                     &periph.can1);
+        }
         vehicleBus = std::make_unique<BothBuses>(*vehiclePorts[0], n == 2 ? vehiclePorts[1] : nullptr);
         vehicle = std::make_unique<VehicleNode>(cfg, *vehicleBus);
         vehicle->setCommandTap([this](const hal::CanFrame& f) {
@@ -125,10 +128,12 @@ struct BoardHarness::Impl {
     void service(const Irqs& irqs) {
         for (std::size_t i = 0; i < n; ++i) {
             for (int guard = 0; guard < 16; ++guard) {
-                const std::uint32_t lines = models[i]->pendingIrqs();
-                if (lines == 0) break;
-                irqs(i, lines);
+                const BxCanIrqs p = models[i]->pendingIrqs();
+                if (!p.any()) break;
+                irqs(i, (p.tx ? BxCanIrq::kTx : 0u) | (p.rx0 ? BxCanIrq::kRx0 : 0u) | (p.rx1 ? BxCanIrq::kRx1 : 0u) |
+                            (p.sce ? BxCanIrq::kSce : 0u));
             }
+            maxTec[i] = std::max(maxTec[i], models[i]->transmitErrorCounter());
         }
     }
 
@@ -147,6 +152,7 @@ struct BoardHarness::Impl {
     std::unique_ptr<BothBuses> vehicleBus;
     std::unique_ptr<VehicleNode> vehicle;
     std::vector<bool> faultDone;
+    std::array<unsigned, 2> maxTec{};
     std::vector<std::uint64_t> commandTimesUs;
     BoardRunResult result;
     LoopStatusOf status;
@@ -212,7 +218,7 @@ BoardRunResult BoardHarness::finish() {
         rep.framesReceived = mc.framesReceived;
         rep.busOffEntries = mc.busOffEntries;
         rep.recoveries = mc.recoveries;
-        rep.maxTec = mc.maxTec;
+        rep.maxTec = static_cast<std::uint8_t>(std::min(m.maxTec[i], 255u));
         r.interfaces.push_back(rep);
     }
     double faultEnd = -1.0;

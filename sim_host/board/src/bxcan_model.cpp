@@ -750,6 +750,7 @@ void BxCanModel::recover(std::uint64_t at) noexcept {
 }
 
 void BxCanModel::setStuckDominant(bool stuck) noexcept {
+    if (stuck == stuck_) return;  // a level held: nothing changes (the recovery's count goes on)
     stuck_ = stuck;
     if (!stuck) {
         if (busOff_ && recoveryArmed_) recoveryStart_ = t_;  // 128 x 11 recessive bits from now

@@ -17,7 +17,7 @@
 
 namespace fsmc::sim::detail {
 
-/// The interrupt lines of one controller (the model's pendingIrqs()).
+/// The interrupt lines of one controller, as the composition's handlers take them.
 namespace BxCanIrq {
 inline constexpr std::uint32_t kTx = 1u << 0;
 inline constexpr std::uint32_t kRx0 = 1u << 1;
