@@ -1,8 +1,15 @@
-// A DroneCAN node's I/O on one bus: the reassembler with its type table, the transfer-ID map, and
+// A DroneCAN node's I/O on one bus or two redundant ones: the reassembler with its type table, the transfer-ID map, and
 // typed publish / request / respond over the DSDL codecs (types.hpp). The flight controller
 // (node/dronecan_fc_node.hpp), the simulated vehicle's AHRS and ESC nodes and the host tools all
 // talk DroneCAN through this one class. Firmware rules: no heap, no exceptions; every frame is
-// counted (RxCounters on receive, TxCounters on send).
+// counted (RxCounters on receive, TxCounters on send, InterfaceCounters per interface).
+//
+// Redundant interfaces (docs/dronecan.md, "Redundant interfaces"): every transfer goes out on every
+// interface not marked failed (on all of them when every one is), each frame by CanBus::sendBy
+// with the deadline the caller gives (now + its timeout; none: CanBus::send); poll() takes the
+// frames of every interface and tells the reassembler which one each came from, which keeps one
+// copy of each transfer (Reassembler: the interface rule). Which interface is failed is the
+// node's decision (markFailed / restore: the FC node watches their health).
 #pragma once
 
 #include "fsmc/dronecan/transport.hpp"
@@ -42,8 +49,27 @@ inline constexpr std::array<hal::IdFilter, 1> kDronecanFilters{{hal::IdFilter{0,
 struct TxCounters {
     std::uint64_t transfers = 0;       ///< transfers whose every frame the bus took
     std::uint64_t encodeErrors = 0;    ///< values the codec or the framing refused (an array too long, a bad node ID)
-    std::uint64_t busRefused = 0;      ///< transfers cut short because the bus refused a frame
+    std::uint64_t busRefused = 0;      ///< transfers cut short because the bus refused a frame (on every interface)
     std::uint64_t noTransferId = 0;    ///< the transfer-ID map was full
+};
+
+/// The most interfaces a node has (the board's CAN1 and CAN2).
+inline constexpr std::size_t kMaxInterfaces = 2;
+/// No deadline: the frame is sent by CanBus::send and waits in a queue as long as it takes.
+inline constexpr std::uint64_t kNoTimeout = 0;
+
+/// What one interface saw (frames, not transfers).
+struct InterfaceCounters {
+    std::uint64_t framesSent = 0;         ///< frames the bus took (send / sendBy Done)
+    std::uint64_t framesRefused = 0;      ///< frames the bus refused (Error or WouldBlock)
+    std::uint64_t framesReceived = 0;     ///< frames taken from the bus
+    std::uint64_t duplicatesDropped = 0;  ///< received frames the reassembler dropped as another interface's copy
+    std::uint64_t failures = 0;           ///< times it was marked failed
+    std::uint64_t restorations = 0;       ///< times it was taken back into use
+    std::uint64_t failedAtUs = 0;         ///< when it was last marked failed [µs, the node's clock]
+    std::uint64_t lastRxUs = 0;           ///< the poll that last took a frame from it [µs]
+    bool failed = false;                  ///< marked failed now: nothing is sent on it
+    bool everReceived = false;            ///< lastRxUs is meaningful
 };
 
 /// True when the received transfer is `Msg` (a message of its ID).
@@ -65,7 +91,10 @@ class NodeIo {
 public:
     /// `types`: every (type, kind) this node takes (must outlive the node).
     NodeIo(hal::CanBus& bus, std::uint8_t nodeId, std::span<const KnownType> types) noexcept
-        : bus_(bus), nodeId_(nodeId), rx_(nodeId), types_(types) {}
+        : buses_{&bus, nullptr}, count_(1), nodeId_(nodeId), rx_(nodeId), types_(types) {}
+    /// On two redundant buses (interface 0: `bus1`, 1: `bus2`).
+    NodeIo(hal::CanBus& bus1, hal::CanBus& bus2, std::uint8_t nodeId, std::span<const KnownType> types) noexcept
+        : buses_{&bus1, &bus2}, count_(2), nodeId_(nodeId), rx_(nodeId), types_(types) {}
 
     /// Take every waiting frame; `onTransfer(const RxTransfer&)` is called for each completed one
     /// (its payload is valid during the call; its timestampUs is `nowUs` of the poll that took its
@@ -81,14 +110,21 @@ public:
         std::uint32_t n = 0;
         hal::CanFrame f{};
         rx_.expire(nowUs);
-        while (bus_.receive(f) == hal::IoResult::Done) {
-            // The node's own clock, not the frame's receive stamp: SocketCAN stamps frames with the
-            // wall clock, and the 2 s timeout must compare times of one clock.
-            const RxResult r = rx_.feed(f, nowUs, types_);
-            onFrame(f, r);
-            if (r.complete()) {
-                ++n;
-                onTransfer(r.transfer);
+        for (std::uint8_t i = 0; i < count_; ++i) {
+            InterfaceCounters& c = ifc_[i];
+            while (buses_[i]->receive(f) == hal::IoResult::Done) {
+                ++c.framesReceived;
+                c.lastRxUs = nowUs;
+                c.everReceived = true;
+                // The node's own clock, not the frame's receive stamp: SocketCAN stamps frames with
+                // the wall clock, and the 2 s timeout must compare times of one clock.
+                const RxResult r = rx_.feed(f, nowUs, types_, i);
+                if (r.status == RxStatus::OtherInterface) ++c.duplicatesDropped;
+                onFrame(f, r);
+                if (r.complete()) {
+                    ++n;
+                    onTransfer(r.transfer);
+                }
             }
         }
         return n;
@@ -97,9 +133,10 @@ public:
     /// Broadcast `m`.
     /// `transferId`: this one instead of the map's (a tool that starts afresh each invocation and
     /// keeps its counter elsewhere).
+    /// `timeoutUs`: each frame must be on the wire by nowUs + timeoutUs (kNoTimeout: no deadline).
     template <class Msg>
     bool publish(const Msg& m, std::uint8_t priority, std::uint64_t nowUs,
-                 std::optional<std::uint8_t> transferId = std::nullopt) noexcept {
+                 std::optional<std::uint8_t> transferId = std::nullopt, std::uint64_t timeoutUs = kNoTimeout) noexcept {
         const auto tid = transferId ? transferId : ids_.next(TransferKind::Message, Msg::kDataTypeId, kBroadcastNodeId, nowUs);
         if (!tid || *tid > kTransferIdMask) {
             ++tx_.noTransferId;
@@ -111,13 +148,14 @@ public:
         t.signature = Msg::kSignature;
         t.priority = priority;
         t.transferId = *tid;
-        return send(m, t);
+        return send(m, t, deadline(nowUs, timeoutUs));
     }
 
     /// A request of service `Svc` to `destination`.
     template <class Svc>
     bool request(const typename Svc::Request& q, std::uint8_t destination, std::uint8_t priority,
-                 std::uint64_t nowUs, std::optional<std::uint8_t> transferId = std::nullopt) noexcept {
+                 std::uint64_t nowUs, std::optional<std::uint8_t> transferId = std::nullopt,
+                 std::uint64_t timeoutUs = kNoTimeout) noexcept {
         const auto tid = transferId ? transferId : ids_.next(TransferKind::Request, Svc::kDataTypeId, destination, nowUs);
         if (!tid || *tid > kTransferIdMask) {
             ++tx_.noTransferId;
@@ -130,14 +168,39 @@ public:
         t.priority = priority;
         t.destination = destination;
         t.transferId = *tid;
-        return send(q, t);
+        return send(q, t, deadline(nowUs, timeoutUs));
     }
 
     /// The response to the received request `req`.
     template <class Svc>
     bool respond(const RxTransfer& req, const typename Svc::Response& a) noexcept {
         TxTransfer t = responseTo(req, nodeId_, Svc::kSignature, {});
-        return send(a, t);
+        return send(a, t, kNoDeadline);
+    }
+    /// The response, each frame on the wire by nowUs + timeoutUs.
+    template <class Svc>
+    bool respond(const RxTransfer& req, const typename Svc::Response& a, std::uint64_t nowUs,
+                 std::uint64_t timeoutUs) noexcept {
+        TxTransfer t = responseTo(req, nodeId_, Svc::kSignature, {});
+        return send(a, t, deadline(nowUs, timeoutUs));
+    }
+
+    /// Interfaces: how many, their buses and counters; mark one failed (nothing is sent on it
+    /// while another is not failed; it is still polled) or take it back.
+    [[nodiscard]] std::uint8_t interfaceCount() const noexcept { return count_; }
+    [[nodiscard]] const hal::CanBus& bus(std::size_t i) const noexcept { return *buses_[i]; }
+    [[nodiscard]] const InterfaceCounters& interfaceCounters(std::size_t i) const noexcept { return ifc_[i]; }
+    [[nodiscard]] bool failed(std::size_t i) const noexcept { return ifc_[i].failed; }
+    void markFailed(std::size_t i, std::uint64_t nowUs) noexcept {
+        if (i >= count_ || ifc_[i].failed) return;
+        ifc_[i].failed = true;
+        ifc_[i].failedAtUs = nowUs;
+        ++ifc_[i].failures;
+    }
+    void restore(std::size_t i) noexcept {
+        if (i >= count_ || !ifc_[i].failed) return;
+        ifc_[i].failed = false;
+        ++ifc_[i].restorations;
     }
 
     [[nodiscard]] std::uint8_t nodeId() const noexcept { return nodeId_; }
@@ -145,8 +208,14 @@ public:
     [[nodiscard]] const TxCounters& txCounters() const noexcept { return tx_; }
 
 private:
+    static constexpr std::uint64_t kNoDeadline = ~std::uint64_t{0};
+    [[nodiscard]] static constexpr std::uint64_t deadline(std::uint64_t nowUs, std::uint64_t timeoutUs) noexcept {
+        return timeoutUs == kNoTimeout ? kNoDeadline : nowUs + timeoutUs;
+    }
+
+    /// The transfer on every interface in use: those not failed, or all when every one is.
     template <class V>
-    bool send(const V& v, TxTransfer& t) noexcept {
+    bool send(const V& v, TxTransfer& t, std::uint64_t deadlineUs) noexcept {
         Payload<V> p;
         if (!encode(v, p).ok()) {
             ++tx_.encodeErrors;
@@ -154,16 +223,39 @@ private:
         }
         t.source = nodeId_;
         t.payload = p.view();
-        const TxResult r = emitTransfer(t, [this](const hal::CanFrame& f) noexcept { return bus_.send(f); });
-        if (!r.ok()) {
-            ++(r.error == TxError::SinkRefused ? tx_.busRefused : tx_.encodeErrors);
+        bool anyInUse = false;
+        for (std::uint8_t i = 0; i < count_; ++i) anyInUse = anyInUse || !ifc_[i].failed;
+        bool taken = false;
+        bool refused = false;
+        for (std::uint8_t i = 0; i < count_; ++i) {
+            if (anyInUse && ifc_[i].failed) continue;
+            hal::CanBus& bus = *buses_[i];
+            InterfaceCounters& c = ifc_[i];
+            const TxResult r = emitTransfer(t, [&](const hal::CanFrame& f) noexcept {
+                const hal::IoResult x = deadlineUs == kNoDeadline ? bus.send(f) : bus.sendBy(f, deadlineUs);
+                ++(x == hal::IoResult::Done ? c.framesSent : c.framesRefused);
+                return x;
+            });
+            if (r.ok()) {
+                taken = true;
+            } else if (r.error == TxError::SinkRefused) {
+                refused = true;
+            } else {
+                ++tx_.encodeErrors;  // the framing refused it: the same on every interface
+                return false;
+            }
+        }
+        if (!taken) {
+            if (refused) ++tx_.busRefused;
             return false;
         }
         ++tx_.transfers;
         return true;
     }
 
-    hal::CanBus& bus_;
+    std::array<hal::CanBus*, kMaxInterfaces> buses_;
+    std::uint8_t count_;
+    std::array<InterfaceCounters, kMaxInterfaces> ifc_{};
     std::uint8_t nodeId_;
     Reassembler<Slots, MaxPayload> rx_;
     TypeTable types_;

@@ -46,6 +46,25 @@
 // A start frame with another transfer ID than the expected one starts a new transfer (and drops
 // one in progress: abandoned).
 //
+// Redundant interfaces (specification 4.1, "Transfer reception" over several interfaces; the rule
+// of libuavcan's TransferReceiver): feed() takes the index of the interface the frame came from
+// (0 for a node on one bus, which then behaves exactly as without it). A slot listens to one
+// interface, the one its first frame came from; a frame of the same sender and type from another
+// interface is refused (otherInterface: the copy of a transfer the slot has, or is assembling,
+// from its own interface), before any other rule of the frame's slot. The slot switches to the
+// other interface on a start frame of a new transfer from it (its transfer ID not the previous
+// one's, within half the ID space ahead of the one expected) once its own interface has been
+// silent for the switch delay: more than the slot's transfer interval since the start of its
+// current (or last) transfer. The transfer interval is the slot's estimate of the time between
+// the starts of its sender's transfers (the first measured interval, then each new one weighted
+// 1/8, within [1 ms, 2 s]); until the slot has measured one, the delay is the 2 s transfer-ID
+// timeout. A slot forgotten after that timeout listens again to whichever interface comes first.
+// So ahrs.Solution at 500 Hz switches 2 ms after its interface's last transfer began: the first
+// transfer on the other interface more than 2 ms after that one is taken (at exactly 2 ms, the
+// next period in lock-step, it is not yet: one transfer is lost). Anonymous frames and single
+// frames delivered without a slot (every slot in progress) have no interface memory: their copies
+// from two interfaces are both delivered.
+//
 // Time: the caller passes nowUs (microseconds, monotonic) with every frame; there is no clock
 // inside. The delivered payload view points into the reassembler and is valid until the next call.
 #pragma once
@@ -116,6 +135,7 @@ enum class RxStatus : std::uint8_t {
     CrcMismatch,
     Overlong,
     NoSlot,
+    OtherInterface,   ///< a copy from an interface the slot does not listen to (redundant buses)
 };
 
 /// Frame counters (each frame in exactly one) and transfer counters (not frames).
@@ -130,6 +150,7 @@ struct RxCounters {
     std::uint64_t crcMismatch = 0;
     std::uint64_t overlong = 0;
     std::uint64_t noSlot = 0;
+    std::uint64_t otherInterface = 0;  ///< copies from the interface the slot does not listen to
     // Transfers, not frames (not in total()):
     std::uint64_t transfers = 0;       ///< transfers delivered
     std::uint64_t abandoned = 0;       ///< transfers in progress dropped: timed out or superseded
@@ -137,7 +158,7 @@ struct RxCounters {
     /// Frames refused, for any reason.
     [[nodiscard]] constexpr std::uint64_t refused() const noexcept {
         return notForUs + malformed + unknownType + missingStart + badToggle + wrongTransferId + crcMismatch +
-               overlong + noSlot;
+               overlong + noSlot + otherInterface;
     }
     /// Every frame fed.
     [[nodiscard]] constexpr std::uint64_t total() const noexcept { return accepted + refused(); }
@@ -161,6 +182,9 @@ class Reassembler {
 public:
     static constexpr std::size_t kSlots = Slots;
     static constexpr std::size_t kMaxPayload = MaxPayload;
+    /// The bounds of a slot's estimated transfer interval, which is its interface-switch delay.
+    static constexpr std::uint64_t kMinTransferIntervalUs = 1'000;
+    static constexpr std::uint64_t kMaxTransferIntervalUs = kTransferIdTimeoutUs;
 
     /// `localNode` 1..127 takes messages and the service frames addressed to it; 0 (a node
     /// without an ID) takes messages only.
@@ -176,13 +200,14 @@ public:
 
     /// One received frame. `lookup(std::uint16_t dataTypeId, TransferKind kind)` returns
     /// std::optional<TypeInfo> (TypeTable is one).
+    /// `iface`: the index of the interface the frame came from (0 on one bus).
     template <class Lookup>
-    RxResult feed(const hal::CanFrame& f, std::uint64_t nowUs, Lookup&& lookup) noexcept {
+    RxResult feed(const hal::CanFrame& f, std::uint64_t nowUs, Lookup&& lookup, std::uint8_t iface = 0) noexcept {
         static_assert(std::is_convertible_v<std::invoke_result_t<Lookup&, std::uint16_t, TransferKind>,
                                             std::optional<TypeInfo>>,
                       "lookup(dataTypeId, kind) -> std::optional<TypeInfo>");
         expire(nowUs);
-        RxResult r = classify(f, nowUs, lookup);
+        RxResult r = classify(f, nowUs, lookup, iface);
         count(r.status);
         return r;
     }
@@ -202,6 +227,23 @@ public:
     [[nodiscard]] constexpr std::uint8_t localNode() const noexcept { return local_; }
     [[nodiscard]] constexpr bool isPromiscuous() const noexcept { return promiscuous_; }
     /// Slots holding a transfer in progress.
+    /// The interface-switch delay [µs] of the slot of (source, broadcast, data type ID, message),
+    /// or nullopt when there is no such slot (a bus monitor's or a test's question).
+    [[nodiscard]] std::optional<std::uint64_t> switchDelayUs(std::uint8_t source, std::uint16_t dataTypeId,
+                                                             TransferKind kind = TransferKind::Message,
+                                                             std::uint8_t destination = kBroadcastNodeId) noexcept {
+        const Slot* s = find(source, destination, dataTypeId, kind);
+        if (s == nullptr) return std::nullopt;
+        return switchDelay(*s);
+    }
+    /// The interface the slot listens to, or nullopt when there is no such slot.
+    [[nodiscard]] std::optional<std::uint8_t> listensTo(std::uint8_t source, std::uint16_t dataTypeId,
+                                                        TransferKind kind = TransferKind::Message,
+                                                        std::uint8_t destination = kBroadcastNodeId) noexcept {
+        const Slot* s = find(source, destination, dataTypeId, kind);
+        if (s == nullptr) return std::nullopt;
+        return s->iface;
+    }
     [[nodiscard]] constexpr std::size_t busySlots() const noexcept {
         std::size_t n = 0;
         for (const Slot& s : slots_) n += s.state == SlotState::InProgress ? 1u : 0u;
@@ -224,6 +266,8 @@ private:
         std::uint16_t size = 0;
         std::uint64_t signature = 0;
         std::uint64_t timestampUs = 0;  ///< first frame of the current (or last) transfer
+        std::uint64_t intervalUs = 0;   ///< estimated time between its transfers' starts; 0: not measured yet
+        std::uint8_t iface = 0;         ///< the interface it listens to
         std::array<std::uint8_t, MaxPayload> buf{};
     };
 
@@ -256,7 +300,20 @@ private:
     }
 
     template <class Lookup>
-    RxResult classify(const hal::CanFrame& f, std::uint64_t nowUs, Lookup& lookup) noexcept {
+    [[nodiscard]] static std::uint64_t switchDelay(const Slot& s) noexcept {
+        return s.intervalUs != 0 ? s.intervalUs : kTransferIdTimeoutUs;
+    }
+
+    /// A new transfer begins in `s` at `nowUs`: the interval estimate learns the time since the last one began.
+    static void noteStart(Slot& s, std::uint64_t nowUs, bool fresh) noexcept {
+        if (fresh) return;  // a slot just claimed has no previous transfer
+        std::uint64_t d = nowUs - s.timestampUs;
+        if (d < kMinTransferIntervalUs) d = kMinTransferIntervalUs;
+        if (d > kMaxTransferIntervalUs) d = kMaxTransferIntervalUs;
+        s.intervalUs = s.intervalUs == 0 ? d : (7u * s.intervalUs + d) / 8u;
+    }
+
+    RxResult classify(const hal::CanFrame& f, std::uint64_t nowUs, Lookup& lookup, std::uint8_t iface) noexcept {
         RxResult r{};
         if (!f.extended || f.dlc == 0 || f.dlc > hal::CanFrame::kMaxData || f.id > kMaxExtendedId) {
             r.status = RxStatus::Malformed;
@@ -292,6 +349,24 @@ private:
         r.transfer.transferId = tail.transferId;
         r.transfer.priority = id.priority;
 
+        if (s != nullptr && s->iface != iface) {
+            // Another interface: switch on a new transfer once the slot's own has been silent for
+            // the switch delay, else the frame is a redundant copy (or a stray) and is dropped.
+            // "New": from the ID in progress (its restart from the other interface included) or
+            // the one expected next, less than half the ID space ahead.
+            const bool newTransfer = forwardDistance(s->transferId, tail.transferId) < kTransferIdModulo / 2;
+            if (!(tail.start && !tail.toggle && newTransfer && nowUs - s->timestampUs > switchDelay(*s))) {
+                r.status = RxStatus::OtherInterface;
+                return r;
+            }
+            s->iface = iface;
+            if (s->state == SlotState::InProgress) {
+                ++counters_.abandoned;  // its own interface never finished it
+                s->state = SlotState::Idle;
+                s->transferId = tail.transferId;
+            }
+        }
+
         if (tail.start) {
             if (tail.toggle) {
                 r.status = RxStatus::BadToggle;
@@ -321,13 +396,16 @@ private:
             }
             if (single) {
                 for (std::size_t i = 0; i < n; ++i) single_[i] = f.data[i];
+                bool fresh = false;
                 if (s == nullptr && !id.anonymous()) {
                     s = allocate();
-                    if (s != nullptr) claim(*s, id);
+                    if (s != nullptr) claim(*s, id, iface);
+                    fresh = true;
                 }
                 if (s != nullptr) {
                     if (s->state == SlotState::InProgress) ++counters_.abandoned;
                     finish(*s, tail.transferId);
+                    noteStart(*s, nowUs, fresh);
                     s->timestampUs = nowUs;
                 }
                 r.transfer.timestampUs = nowUs;
@@ -335,13 +413,15 @@ private:
                 r.status = RxStatus::Complete;
                 return r;
             }
+            bool fresh = false;
             if (s == nullptr) {
                 s = allocate();
                 if (s == nullptr) {
                     r.status = RxStatus::NoSlot;
                     return r;
                 }
-                claim(*s, id);
+                claim(*s, id, iface);
+                fresh = true;
             } else if (s->state == SlotState::InProgress) {
                 ++counters_.abandoned;  // superseded by a new transfer of the same sender and type
             }
@@ -352,6 +432,7 @@ private:
             s->crc = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
             s->signature = info->signature;
             s->limit = limit;
+            noteStart(*s, nowUs, fresh);
             s->timestampUs = nowUs;
             s->size = static_cast<std::uint16_t>(payloadHere);
             for (std::size_t i = 0; i < payloadHere; ++i) s->buf[i] = f.data[kCrcBytes + i];
@@ -398,8 +479,10 @@ private:
         return r;
     }
 
-    static void claim(Slot& s, const CanId& id) noexcept {
+    static void claim(Slot& s, const CanId& id, std::uint8_t iface) noexcept {
         s.state = SlotState::Idle;
+        s.iface = iface;
+        s.intervalUs = 0;
         s.source = id.source;
         s.destination = id.isService() ? id.destination : kBroadcastNodeId;
         s.dataTypeId = id.dataTypeId;
@@ -422,6 +505,7 @@ private:
             case RxStatus::CrcMismatch: ++counters_.crcMismatch; break;
             case RxStatus::Overlong: ++counters_.overlong; break;
             case RxStatus::NoSlot: ++counters_.noSlot; break;
+            case RxStatus::OtherInterface: ++counters_.otherInterface; break;
         }
     }
 
