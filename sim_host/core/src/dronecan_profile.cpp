@@ -27,8 +27,11 @@ node::NodeIdentity hostIdentity(std::uint8_t nodeId) noexcept {
 }
 
 // ---- the vehicle -------------------------------------------------------------------------------
-DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, const SilConfig& cfg)
-    : io_(bus, cfg.vehicleDronecan.nodeId, kTypes),
+DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, const SilConfig& cfg) : DronecanVehicleIo(bus, nullptr, cfg) {}
+
+DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, hal::CanBus* bus2, const SilConfig& cfg)
+    : io_(bus2 != nullptr ? dronecan::NodeIo<4, 64>(bus, *bus2, cfg.vehicleDronecan.nodeId, kTypes)
+                          : dronecan::NodeIo<4, 64>(bus, cfg.vehicleDronecan.nodeId, kTypes)),
       dt_(cfg.dt()),
       pitchLimit_(cfg.controller().pitchLimit),
       actuatorIds_(cfg.fc.dronecan.actuatorIds),
@@ -143,7 +146,10 @@ void DronecanProfile::validate(const SilConfig& c) {
         fail("protocol \"dronecan\" needs transport \"can\": DroneCAN's transfers travel as CAN frames, transport "
              "\"hal\" has none (leave 'transport' unset: the DroneCAN profile's default is \"can\")");
     }
-    if (c.faults.any()) fail("fault injection acts on the fsmc protocol's frames: not with protocol \"dronecan\"");
+    if (c.faults.anyButBusKill()) {
+        fail("fault injection acts on the fsmc protocol's frames: not with protocol \"dronecan\" (which takes "
+             "'faults.bus_kill' only)");
+    }
     if (c.vehicleDronecan.nodeId == c.fc.dronecan.nodeId) {
         fail("'dronecan.vehicle_node_id' must differ from 'dronecan.node_id'");
     }

@@ -33,8 +33,24 @@ bool FaultConfig::busOffAt(std::int64_t k, double dt) const noexcept {
     return false;
 }
 
-FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt)
-    : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt) {}
+FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt, int busIndex)
+    : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt), busIndex_(busIndex) {
+    if (cfg_.busKill.interface == busIndex_) killTick_ = firstTickAtOrAfter(cfg_.busKill.t, dt_);
+}
+
+hal::IoResult FaultyBus::receive(hal::CanFrame& frame) noexcept {
+    if (!killed_) return inner_.receive(frame);
+    while (inner_.receive(frame) == hal::IoResult::Done) ++faults_.killedReceived;
+    return hal::IoResult::WouldBlock;
+}
+
+const hal::BusCounters& FaultyBus::counters() const noexcept {
+    if (!killed_) return inner_.counters();
+    killedCounters_ = inner_.counters();
+    killedCounters_.errorState = hal::BusErrorState::Passive;  // no acknowledgement: TEC at 128 and above
+    killedCounters_.txErrorCount = 128;
+    return killedCounters_;
+}
 
 bool FaultyBus::roll(const std::map<std::string, double>& table, const std::string& name) noexcept {
     const auto it = table.find(name);
@@ -43,6 +59,7 @@ bool FaultyBus::roll(const std::map<std::string, double>& table, const std::stri
 
 void FaultyBus::beginTick(std::int64_t k) {
     tick_ = k;
+    if (killTick_ >= 0 && k >= killTick_) killed_ = true;
     const bool busOff = cfg_.busOffAt(k, dt_);
     while (!delayed_.empty() && delayed_.front().first <= k) {
         // A frame that comes due while the controller is bus-off is lost with the rest of its
@@ -58,6 +75,10 @@ void FaultyBus::beginTick(std::int64_t k) {
 
 hal::IoResult FaultyBus::send(const hal::CanFrame& frame) noexcept {
     ++faults_.sent;
+    if (killed_) {
+        ++faults_.killedSent;
+        return hal::IoResult::Done;  // the controller takes it; no one acknowledges, it never arrives
+    }
     const std::string name = messageName(frame.id);
     if (cfg_.sensorBlackout && (frame.id == can::kAttitudeId || frame.id == can::kRatesId) &&
         tickInWindow(tick_, dt_, *cfg_.sensorBlackout)) {

@@ -189,6 +189,9 @@ constexpr std::array kFields{
                 "… of the yaw moment n", "0 … 255, the three distinct"},
     ConfigField{"dronecan.vehicle_node_id", FSMC_INTEGER(vehicleDronecan.nodeId, std::uint8_t), integers(1, 127), "",
                 "the simulated vehicle's (AHRS and ESCs) node ID", "1 … 127, ≠ `dronecan.node_id`"},
+    ConfigField{"dronecan.interfaces", FSMC_INTEGER(dronecanInterfaces, int), integers(1, 2), "",
+                "DroneCAN's redundant transport: the FC and the vehicle's nodes on 1 or 2 buses, every transfer "
+                "sent on each, one copy taken ([dronecan.md](dronecan.md)); protocol `dronecan` only; default 1"},
     ConfigField{"dronecan.ahrs_hz", field::Number{FSMC_AT(double, vehicleDronecan.ahrsHz)}, nonNegative(), "Hz",
                 "rate of the vehicle's `ahrs.Solution` (0: every period); the FC ticks every period and holds "
                 "the last sample up to `sensor_timeout_ticks`", "[0, 1/dt]"},
@@ -247,6 +250,11 @@ constexpr std::array kFields{
                 closed(0.0, 10.0), "rad/s", "σ of extra noise on the sensed P, Q, R"},
     ConfigField{"faults.sensor_noise.window", field::Window{FSMC_AT(OptWindow, faults.sensorNoise.window)}, any(),
                 "s", "the extra noise only in [t0, t1); null: the whole run"},
+    ConfigField{"faults.bus_kill.interface", FSMC_INTEGER(faults.busKill.interface, int), integers(0, 2), "",
+                "the bus killed at `faults.bus_kill.t` (1 or 2; `dronecan.interfaces` 2): from then it delivers "
+                "nothing either way and its controllers report error-passive; 0: none (default)"},
+    ConfigField{"faults.bus_kill.t", field::Number{FSMC_AT(double, faults.busKill.t)}, nonNegative(), "s",
+                "when the bus dies (its first tick at or after t)"},
     ConfigField{"faults.seed", field::Unsigned64{FSMC_AT(std::uint64_t, faults.seed)}, any(), "",
                 "seed of the fault decisions and of the sensor noise", "0 … 2⁶⁴−1"},
 };
@@ -577,6 +585,14 @@ void validate(const SilConfig& c) {
     }
     // The protocol's own rules (DroneCAN's transport, IDs and bus load), each refusal saying why.
     withProfile(c.protocol, [&]<class Profile>(Profile) { Profile::validate(c); });
+    if (c.dronecanInterfaces != 1 && c.protocol != Protocol::Dronecan) {
+        fail("'dronecan.interfaces' 2 needs protocol \"dronecan\": the fsmc protocol's nodes have one CAN "
+             "interface (its E2E receivers would refuse every frame's second copy as a repeated alive counter)");
+    }
+    if (c.faults.busKill.any() && c.dronecanInterfaces < 2) {
+        fail("'faults.bus_kill' needs 'dronecan.interfaces' 2: killing the only bus leaves nothing to fly on "
+             "('faults.bus_off' models a dead bus of one)");
+    }
     if (c.faults.any() && c.transport != Transport::Can) {
         fail("fault injection needs transport \"can\" (--transport can: the faults act on CAN frames)");
     }

@@ -153,8 +153,111 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
 /// on the in-process bus, fault injection on each node's send path (a no-op without faults). The
 /// rows show what the bus shows (as fsmc-plant's over a real interface): the command as received,
 /// the reference and telemetry as the FC sends them (DroneCAN has no S/Sdot/eta telemetry).
+/// A profile whose nodes may sit on two buses (DroneCAN's redundant transport).
+template <class Profile>
+concept RedundantProfile = requires { requires Profile::kRedundantInterfaces; };
+
+const char* failureName(node::InterfaceFailure f) {
+    switch (f) {
+        case node::InterfaceFailure::None: return "";
+        case node::InterfaceFailure::ErrorPassive: return "error_passive";
+        case node::InterfaceFailure::BusOff: return "bus_off";
+        case node::InterfaceFailure::Refused: return "refused";
+        case node::InterfaceFailure::Silent: return "silent";
+    }
+    return "";
+}
+
+/// Transport "can" on two buses (dronecan.interfaces 2): the FC and the vehicle each on both, the
+/// bus kill (faults.bus_kill) on both nodes' ports of the bus it names. The ground station and
+/// bus.log stay on bus 1.
+template <class Profile, class Controller>
+SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, const RunTaps& taps) {
+    VirtualBus bus(taps, Profile{});
+    VirtualBus bus2(RunTaps{}, Profile{});
+    FaultyBus fcBus(*bus.fc, cfg.faults, 1, cfg.dt(), 1);
+    FaultyBus vehBus(*bus.vehicle, cfg.faults, 2, cfg.dt(), 1);
+    FaultyBus fcBus2(*bus2.fc, cfg.faults, 4, cfg.dt(), 2);
+    FaultyBus vehBus2(*bus2.vehicle, cfg.faults, 5, cfg.dt(), 2);
+    SilParamHooks hooks(cfg);
+    auto fc = Profile::makeFcNode(cfg.fc, fcBus, fcBus2, bus.clock, ctl, hooks);
+    VehicleNode vehicle(cfg, vehBus, nullptr, &vehBus2);
+    vehicle.setKeepRows(keepRows);
+    if (taps.command) vehicle.setCommandTap(taps.command);
+    GroundStation<Profile> ground(bus, cfg);
+
+    const bool kill = cfg.faults.busKill.any();
+    std::optional<std::int64_t> killTick;
+    std::optional<double> failover;
+    std::uint64_t missed = 0;
+    const auto wall0 = WallClock::now();
+    (void)runSteps(
+        vehicle, tickCount(cfg),
+        [&](std::int64_t k) {
+            bus.clock.set(stepMicros(cfg, k));
+            bus2.clock.set(stepMicros(cfg, k));
+            fcBus.beginTick(k);
+            vehBus.beginTick(k);
+            fcBus2.beginTick(k);
+            vehBus2.beginTick(k);
+            if (kill && !killTick && (fcBus.killed() || fcBus2.killed())) killTick = k;
+            ground.beforeStep(k, stepMicros(cfg, k));
+        },
+        [&](std::int64_t k) {
+            const std::uint32_t got = fc.poll();
+            if (killTick && !failover) {
+                if (got > 0) {
+                    failover = static_cast<double>(stepMicros(cfg, k) - stepMicros(cfg, *killTick)) * 1e-6;
+                } else {
+                    ++missed;
+                }
+            }
+            fc.tick();
+        },
+        kNoWait);
+    SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
+    r.fcFaults = fcBus.faults();
+    r.vehicleFaults = vehBus.faults();
+    RedundancyReport rep;
+    const auto& vio = static_cast<const typename Profile::VehicleIo&>(vehicle.io());  // the profile's, as VehicleNode made it;
+    const std::array<const FaultyBus*, 2> fcs{&fcBus, &fcBus2};
+    const std::array<const FaultyBus*, 2> vehs{&vehBus, &vehBus2};
+    const std::array<const VirtualBus*, 2> nets{&bus, &bus2};
+    for (std::size_t i = 0; i < 2; ++i) {
+        const node::InterfaceStatus st = fc.interfaceStatus(i);
+        InterfaceReport ir;
+        ir.bus = static_cast<int>(i + 1);
+        ir.framesOnWire = nets[i]->net.framesOnWire();
+        ir.fcSent = st.io.framesSent;
+        ir.fcRefused = st.io.framesRefused;
+        ir.fcReceived = st.io.framesReceived;
+        ir.fcDuplicates = st.io.duplicatesDropped;
+        ir.fcFailures = st.io.failures;
+        if (st.io.failures > 0) ir.fcFailedAtS = static_cast<double>(st.io.failedAtUs) * 1e-6;
+        ir.fcLastFailure = failureName(st.lastFailure);
+        ir.fcFailedAtEnd = st.io.failed;
+        const auto& v = vio.interfaceCounters(i);
+        ir.vehicleSent = v.framesSent;
+        ir.vehicleReceived = v.framesReceived;
+        ir.vehicleDuplicates = v.duplicatesDropped;
+        if (kill && cfg.faults.busKill.interface == ir.bus && killTick) {
+            ir.killedAtS = static_cast<double>(stepMicros(cfg, *killTick)) * 1e-6;
+        }
+        ir.killedSent = fcs[i]->faults().killedSent + vehs[i]->faults().killedSent;
+        ir.killedReceived = fcs[i]->faults().killedReceived + vehs[i]->faults().killedReceived;
+        rep.interfaces.push_back(ir);
+    }
+    rep.failoverS = failover;
+    rep.samplesMissed = killTick ? missed : 0;
+    r.redundancy = rep;
+    return r;
+}
+
 template <class Profile, class Controller>
 SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const RunTaps& taps) {
+    if constexpr (RedundantProfile<Profile>) {
+        if (cfg.dronecanInterfaces == 2) return runCanRedundant<Profile>(cfg, ctl, keepRows, taps);
+    }
     VirtualBus bus(taps, Profile{});
     FaultyBus fcBus(*bus.fc, cfg.faults, 1, cfg.dt());
     FaultyBus vehBus(*bus.vehicle, cfg.faults, 2, cfg.dt());

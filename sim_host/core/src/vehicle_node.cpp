@@ -3,6 +3,7 @@
 #include "fsmc/sim/protocol_profile.hpp"
 
 #include <cmath>
+#include <type_traits>
 
 namespace fsmc::sim {
 
@@ -23,9 +24,15 @@ const SilConfig& validated(const SilConfig& c) {
 }
 
 /// The vehicle's side of `bus` in the protocol of `cfg`.
-std::unique_ptr<VehicleIo> makeVehicleIo(hal::CanBus& bus, const SilConfig& cfg) {
+/// `bus2`: the second bus of a redundant pair (a profile whose VehicleIo takes one), else null.
+std::unique_ptr<VehicleIo> makeVehicleIo(hal::CanBus& bus, hal::CanBus* bus2, const SilConfig& cfg) {
     return withProfile(cfg.protocol, [&]<class Profile>(Profile) -> std::unique_ptr<VehicleIo> {
-        return std::make_unique<typename Profile::VehicleIo>(bus, cfg);
+        using Io = typename Profile::VehicleIo;
+        if constexpr (std::is_constructible_v<Io, hal::CanBus&, hal::CanBus*, const SilConfig&>) {
+            return std::make_unique<Io>(bus, bus2, cfg);
+        } else {
+            return std::make_unique<Io>(bus, cfg);
+        }
     });
 }
 
@@ -46,9 +53,9 @@ unsigned HalSensorOutput::publish(std::int64_t /*k*/, const Eigen::Vector3d& eul
 
 VehicleNode::~VehicleNode() = default;
 
-VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor)
+VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor, hal::CanBus* bus2)
     : cfg_(validated(cfg)),
-      io_(makeVehicleIo(bus, cfg_)),
+      io_(makeVehicleIo(bus, bus2, cfg_)),
       sensor_(sensor != nullptr ? sensor : io_.get()),
       plant_(plantParams(cfg)),
       noise_(cfg.seed, cfg.noiseDbw),

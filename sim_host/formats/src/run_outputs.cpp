@@ -143,6 +143,31 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                    {"noisy_samples", r.vehicle.sensorNoisySamples},
                                    {"send_failures", r.vehicle.sendFailures}}}};
     }
+    if (r.redundancy) {
+        json ifs = json::array();
+        auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+        for (const InterfaceReport& i : r.redundancy->interfaces) {
+            ifs.push_back({{"bus", i.bus},
+                           {"frames_on_wire", i.framesOnWire},
+                           {"fc", {{"frames_sent", i.fcSent},
+                                   {"frames_refused", i.fcRefused},
+                                   {"frames_received", i.fcReceived},
+                                   {"duplicates_dropped", i.fcDuplicates},
+                                   {"failures", i.fcFailures},
+                                   {"failed_at_s", opt(i.fcFailedAtS)},
+                                   {"last_failure", i.fcLastFailure},
+                                   {"failed_at_end", i.fcFailedAtEnd}}},
+                           {"vehicle", {{"frames_sent", i.vehicleSent},
+                                        {"frames_received", i.vehicleReceived},
+                                        {"duplicates_dropped", i.vehicleDuplicates}}},
+                           {"killed_at_s", opt(i.killedAtS)},
+                           {"killed_frames_sent", i.killedSent},
+                           {"killed_frames_received", i.killedReceived}});
+        }
+        s["dronecan_interfaces"] = {{"interfaces", ifs},
+                                    {"failover_s", opt(r.redundancy->failoverS)},
+                                    {"samples_missed", r.redundancy->samplesMissed}};
+    }
     s["wall_s"] = r.wallSeconds;
     s["realtime_factor"] = r.wallSeconds > 0.0 ? json(cfg.duration / r.wallSeconds) : json(nullptr);
     return s;

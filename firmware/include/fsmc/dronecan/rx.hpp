@@ -299,7 +299,6 @@ private:
         s.toggle = false;
     }
 
-    template <class Lookup>
     [[nodiscard]] static std::uint64_t switchDelay(const Slot& s) noexcept {
         return s.intervalUs != 0 ? s.intervalUs : kTransferIdTimeoutUs;
     }
@@ -313,6 +312,7 @@ private:
         s.intervalUs = s.intervalUs == 0 ? d : (7u * s.intervalUs + d) / 8u;
     }
 
+    template <class Lookup>
     RxResult classify(const hal::CanFrame& f, std::uint64_t nowUs, Lookup& lookup, std::uint8_t iface) noexcept {
         RxResult r{};
         if (!f.extended || f.dlc == 0 || f.dlc > hal::CanFrame::kMaxData || f.id > kMaxExtendedId) {

@@ -13,6 +13,12 @@
 // Parameters are the table of fc_params.hpp; a write is checked by ParamHooks::accept (the host:
 // config.json's whole validation; the board: the table's ranges) and applied at once, between two
 // ticks (poll() runs between them): the law is retuned keeping its state, converted as at start.
+// Redundant interfaces: on two buses (the board's CAN1 and CAN2) every transfer goes out on both,
+// a transfer is taken from one of them (NodeIo, Reassembler), and the node watches each one's
+// health every tick: it marks one failed when its controller is error-passive or bus-off, when it
+// refused frames in kRefusedTicksToFail ticks in a row, or when it received nothing for
+// kSilenceToFailUs while the other received; it then sends on the other only and says so in
+// NodeStatus (health WARNING, the interface bits in vendor_specific_status_code's upper byte).
 // Firmware rules: no heap, no exceptions; every frame is counted.
 #pragma once
 
@@ -100,6 +106,27 @@ struct DronecanFcCounters {
     std::uint64_t otherTransfers = 0;      ///< transfers of types the node takes but not from this role
 };
 
+/// NodeStatus vendor_specific_status_code, upper byte: the interfaces (the lower byte is the
+/// FC_STATUS fault bits). Bit 8 + i: interface i is marked failed; bit 10 + i: its controller is
+/// error-passive or bus-off now; bit 15: the node has two interfaces.
+namespace iface_bits {
+inline constexpr std::uint16_t kFailed0 = 1u << 8;
+inline constexpr std::uint16_t kFailed1 = 1u << 9;
+inline constexpr std::uint16_t kPassive0 = 1u << 10;
+inline constexpr std::uint16_t kPassive1 = 1u << 11;
+inline constexpr std::uint16_t kRedundant = 1u << 15;
+}  // namespace iface_bits
+
+/// Why an interface was last marked failed.
+enum class InterfaceFailure : std::uint8_t { None = 0, ErrorPassive = 1, BusOff = 2, Refused = 3, Silent = 4 };
+
+/// One interface as the node reports it (FSMC-STATS, summary.json's dronecan_interfaces).
+struct InterfaceStatus {
+    dronecan::InterfaceCounters io{};   ///< frames sent, refused, received, duplicates dropped, failures
+    hal::BusErrorState errorState = hal::BusErrorState::Active;
+    InterfaceFailure lastFailure = InterfaceFailure::None;
+};
+
 /// What the FC node sends, as a receive table: a tool's or a test's node that talks to the FC
 /// takes these (the messages it publishes and the responses of its services).
 inline constexpr std::array kFcNodeSentTypes{
@@ -120,6 +147,16 @@ public:
     static constexpr const auto& kServed = kServedParams<control::kKindOf<Controller>>;
     static constexpr std::uint8_t kCommandPriority = 8;  ///< actuator and ESC commands (high)
     static constexpr std::uint8_t kStatusPriority = 16;  ///< NodeStatus (medium)
+    /// Transmit timeouts (each frame's sendBy deadline is now + this): a command is superseded by
+    /// the next period's, so it may wait one period (kDronecanPeriodS, 2 ms; the configured dt
+    /// when another); NodeStatus is superseded by the next one a second later; a service response
+    /// later than a second finds its requester gone (libuavcan's default request timeout).
+    static constexpr std::uint64_t kStatusTimeoutUs = 1'000'000;
+    static constexpr std::uint64_t kResponseTimeoutUs = 1'000'000;
+    /// Interface health: failed after this long without a frame while the other received (ten
+    /// periods of ahrs.Solution at 500 Hz), or after refused frames in this many ticks in a row.
+    static constexpr std::uint64_t kSilenceToFailUs = 20'000;
+    static constexpr std::uint32_t kRefusedTicksToFail = 3;
 
     /// `cfg`: the flight controller's configuration (fc.dronecan: node ID, actuator IDs, motors).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
@@ -134,6 +171,22 @@ public:
           io_(bus, cfg.dronecan.nodeId, kTypes),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, sensor_, bus, clock, ctl),
+          mixer_(control::makeMixer<T>(cfg.mixer)) {
+        restartState();
+    }
+    /// On two redundant buses (interface 0: `bus1`, the board's CAN1; interface 1: `bus2`, CAN2).
+    DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus& bus2, const hal::Clock& clock,
+                   Controller& ctl, ParamHooks& hooks, const NodeIdentity& identity = {}) noexcept
+        : cfg_(cfg),
+          bootCfg_(cfg),
+          startCfg_(cfg),
+          clock_(clock),
+          ctl_(ctl),
+          hooks_(hooks),
+          identity_(identity),
+          io_(bus1, bus2, cfg.dronecan.nodeId, kTypes),
+          sensor_(cfg.sensorTimeoutTicks),
+          loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
           mixer_(control::makeMixer<T>(cfg.mixer)) {
         restartState();
     }
@@ -157,6 +210,7 @@ public:
         ++ticks_;
         if (armed_) mode_ = loop_.lastTickHadSample() ? FcMode::Armed : FcMode::Failsafe;
         const std::uint64_t now = clock_.nowMicros();
+        watchInterfaces(now);
         sendCommands(now);
         sensor_.ageOneTick();
         faults_ |= faultWatch_.update(loop_.status());
@@ -198,13 +252,33 @@ public:
         if (mode_ == FcMode::Failsafe || (f & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0) {
             s.health = NodeStatus::kHealthError;
         } else if ((f & (fault::kSensorTimeout | fault::kActuatorSaturated | fault::kPitchLimited |
-                         fault::kSetpointRejected | fault::kLoopOverrun)) != 0) {
+                         fault::kSetpointRejected | fault::kLoopOverrun)) != 0 ||
+                   (interfaceBits() & 0x0F00u) != 0) {
+            // A failed or error-passive interface is a degraded link that still works (the node
+            // flies on the other): WARNING, not ERROR, which says the node cannot do its job.
             s.health = NodeStatus::kHealthWarning;
         } else {
             s.health = NodeStatus::kHealthOk;
         }
-        s.vendor_specific_status_code = static_cast<std::uint16_t>(f);
+        s.vendor_specific_status_code = static_cast<std::uint16_t>(f | interfaceBits());
         return s;
+    }
+
+    /// The upper byte of vendor_specific_status_code now (iface_bits).
+    [[nodiscard]] std::uint16_t interfaceBits() const noexcept {
+        std::uint16_t b = io_.interfaceCount() > 1 ? iface_bits::kRedundant : 0;
+        for (std::uint8_t i = 0; i < io_.interfaceCount(); ++i) {
+            if (io_.failed(i)) b = static_cast<std::uint16_t>(b | (iface_bits::kFailed0 << i));
+            if (io_.bus(i).counters().errorState >= hal::BusErrorState::Passive) {
+                b = static_cast<std::uint16_t>(b | (iface_bits::kPassive0 << i));
+            }
+        }
+        return b;
+    }
+    [[nodiscard]] std::uint8_t interfaceCount() const noexcept { return io_.interfaceCount(); }
+    /// Interface i (0 or 1): its counters, its controller's state, why it last failed.
+    [[nodiscard]] InterfaceStatus interfaceStatus(std::size_t i) const noexcept {
+        return {io_.interfaceCounters(i), io_.bus(i).counters().errorState, lastFailure_[i]};
     }
 
     void noteOverrun() noexcept { faults_ |= fault::kLoopOverrun; }
@@ -251,14 +325,14 @@ private:
                                           Convert::fromFloat(a.yaw)));
         } else if (isRequest<GetNodeInfo>(t)) {
             ++counters_.nodeInfoRequests;
-            (void)io_.template respond<GetNodeInfo>(t, nodeInfo());
+            (void)io_.template respond<GetNodeInfo>(t, nodeInfo(), clock_.nowMicros(), kResponseTimeoutUs);
         } else if (isRequest<RestartNode>(t)) {
             RestartNode::Request q{};
             if (!decoded(t, q)) return 0;
             RestartNode::Response a{};
             a.ok = q.magic_number == RestartNode::Request::kMagicNumber;
             ++(a.ok ? counters_.restarts : counters_.restartsRefused);
-            (void)io_.template respond<RestartNode>(t, a);
+            (void)io_.template respond<RestartNode>(t, a, clock_.nowMicros(), kResponseTimeoutUs);
             // After this poll, once the response is out; a refused request later in the same
             // poll does not take back the restart an earlier one was promised.
             if (a.ok) restartPending_ = true;
@@ -274,11 +348,11 @@ private:
                 a.ok = hooks_.erase();
                 if (a.ok) startCfg_ = bootCfg_;  // nothing stored: a restart returns to the built-in one
             }
-            (void)io_.template respond<ParamExecuteOpcode>(t, a);
+            (void)io_.template respond<ParamExecuteOpcode>(t, a, clock_.nowMicros(), kResponseTimeoutUs);
         } else if (isRequest<ParamGetSet>(t)) {
             ParamGetSet::Request q{};
             if (!decoded(t, q)) return 0;
-            (void)io_.template respond<ParamGetSet>(t, getSet(q));
+            (void)io_.template respond<ParamGetSet>(t, getSet(q), clock_.nowMicros(), kResponseTimeoutUs);
         } else {
             ++counters_.otherTransfers;
         }
@@ -435,7 +509,7 @@ private:
             lastMix_ = {};
             for (std::size_t i = 0; i < control::kMotorCount; ++i) (void)e.cmd.push_back(0);  // motors stopped
         }
-        (void)io_.publish(e, kCommandPriority, now);
+        (void)io_.publish(e, kCommandPriority, now, std::nullopt, commandTimeoutUs());
     }
 
     void sendArray(const math::Vec3<T>& m, std::uint64_t now) noexcept {
@@ -447,10 +521,59 @@ private:
             c.command_value = toFloat(m(static_cast<Eigen::Index>(i)));
             (void)a.commands.push_back(c);
         }
-        (void)io_.publish(a, kCommandPriority, now);
+        (void)io_.publish(a, kCommandPriority, now, std::nullopt, commandTimeoutUs());
     }
 
-    void sendStatus(std::uint64_t now) noexcept { (void)io_.publish(nodeStatus(), kStatusPriority, now); }
+    void sendStatus(std::uint64_t now) noexcept {
+        (void)io_.publish(nodeStatus(), kStatusPriority, now, std::nullopt, kStatusTimeoutUs);
+    }
+
+    /// A command's transmit timeout: one control period [µs].
+    [[nodiscard]] std::uint64_t commandTimeoutUs() const noexcept {
+        const double us = cfg_.controller.dt * 1e6;
+        return us >= 1.0 ? static_cast<std::uint64_t>(us + 0.5) : 1u;
+    }
+
+    /// Each tick, with two interfaces: mark one failed (error-passive or bus-off, frames refused
+    /// in kRefusedTicksToFail ticks in a row, or silent for kSilenceToFailUs while the other
+    /// received), never the last one in use; take a failed one back once it is error-active or
+    /// warning again and has received within kSilenceToFailUs while not refusing frames.
+    void watchInterfaces(std::uint64_t now) noexcept {
+        const std::uint8_t n = io_.interfaceCount();
+        if (n < 2) return;
+        for (std::uint8_t i = 0; i < n; ++i) {
+            const auto& c = io_.interfaceCounters(i);
+            refusedTicks_[i] = c.framesRefused != lastRefused_[i] ? refusedTicks_[i] + 1 : 0;
+            lastRefused_[i] = c.framesRefused;
+        }
+        for (std::uint8_t i = 0; i < n; ++i) {
+            const std::uint8_t other = static_cast<std::uint8_t>(1 - i);
+            const auto& c = io_.interfaceCounters(i);
+            const auto& o = io_.interfaceCounters(other);
+            const hal::BusErrorState st = io_.bus(i).counters().errorState;
+            const bool silent = o.everReceived && now - o.lastRxUs <= kSilenceToFailUs &&
+                                (!c.everReceived || now - c.lastRxUs > kSilenceToFailUs);
+            InterfaceFailure why = InterfaceFailure::None;
+            if (st == hal::BusErrorState::BusOff) {
+                why = InterfaceFailure::BusOff;
+            } else if (st == hal::BusErrorState::Passive) {
+                why = InterfaceFailure::ErrorPassive;
+            } else if (refusedTicks_[i] >= kRefusedTicksToFail) {
+                why = InterfaceFailure::Refused;
+            } else if (silent) {
+                why = InterfaceFailure::Silent;
+            }
+            if (!io_.failed(i)) {
+                if (why != InterfaceFailure::None && !io_.failed(other)) {
+                    io_.markFailed(i, now);
+                    lastFailure_[i] = why;
+                }
+            } else if (why == InterfaceFailure::None && c.everReceived && now - c.lastRxUs <= kSilenceToFailUs &&
+                       refusedTicks_[i] == 0) {
+                io_.restore(i);
+            }
+        }
+    }
 
     /// A moment on the wire (float16 through float): Q16 -> float is exact to float's 24 bits.
     static float toFloat(T v) noexcept { return static_cast<float>(v); }
@@ -498,6 +621,9 @@ private:
     std::uint32_t monitorDivider_ = 10;
     std::uint64_t ticks_ = 0;
     std::uint64_t startUs_ = 0;
+    std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
+    std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
+    std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
 };
 
 }  // namespace fsmc::node

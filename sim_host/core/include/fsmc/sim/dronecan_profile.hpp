@@ -50,6 +50,8 @@ struct VehicleDronecanCounters {
 class DronecanVehicleIo final : public VehicleIo {
 public:
     DronecanVehicleIo(hal::CanBus& bus, const SilConfig& cfg);
+    /// On `bus` and, when `bus2` is not null, the redundant `bus2` too (every transfer on both).
+    DronecanVehicleIo(hal::CanBus& bus, hal::CanBus* bus2, const SilConfig& cfg);
     unsigned publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) override;
     bool poll(std::int64_t k, VehicleInbox& in) override;
     [[nodiscard]] bool vehicleMixes() const noexcept override { return false; }
@@ -57,6 +59,10 @@ public:
     [[nodiscard]] const can::E2eCounters& commandE2e() const noexcept override { return noE2e_; }
     [[nodiscard]] const VehicleDronecanCounters& counters() const noexcept { return counters_; }
     [[nodiscard]] const dronecan::RxCounters& rxCounters() const noexcept { return io_.rxCounters(); }
+    [[nodiscard]] std::uint8_t interfaceCount() const noexcept { return io_.interfaceCount(); }
+    [[nodiscard]] const dronecan::InterfaceCounters& interfaceCounters(std::size_t i) const noexcept {
+        return io_.interfaceCounters(i);
+    }
 
 private:
     static constexpr std::array kTypes{
@@ -122,13 +128,21 @@ struct DronecanProfile {
                                          Controller& ctl, node::ParamHooks& hooks) noexcept {
         return FcNode<Controller>(fc, bus, clock, ctl, hooks, hostIdentity(fc.dronecan.nodeId));
     }
+    /// The same on two redundant buses (dronecan.interfaces 2).
+    template <class Controller>
+    static FcNode<Controller> makeFcNode(const node::FcConfig& fc, hal::CanBus& bus1, hal::CanBus& bus2,
+                                         const hal::Clock& clock, Controller& ctl, node::ParamHooks& hooks) noexcept {
+        return FcNode<Controller>(fc, bus1, bus2, clock, ctl, hooks, hostIdentity(fc.dronecan.nodeId));
+    }
+    /// DroneCAN may run on two buses (SilConfig::dronecanInterfaces).
+    static constexpr bool kRedundantInterfaces = true;
     using VehicleIo = DronecanVehicleIo;
     using GroundIo = DronecanGroundIo;
     using LogDecoder = DronecanLogDecoder;
     using SendTool = DronecanSendTool;
 
-    /// DroneCAN's rules: transport can, no fault injection (the faults name the fsmc protocol's
-    /// frames), distinct node and actuator IDs, rates within 1/dt, and the worst-case bus load
+    /// DroneCAN's rules: transport can, no fault injection but faults.bus_kill (the others name the
+    /// fsmc protocol's frames), distinct node and actuator IDs, rates within 1/dt, and the worst-case bus load
     /// within kMaxLoad. Throws std::invalid_argument with one sentence that says why.
     static void validate(const SilConfig& c);
     [[nodiscard]] static std::vector<BusLoadRow> busLoad(const SilConfig& c) { return dronecanBusLoadTable(c); }

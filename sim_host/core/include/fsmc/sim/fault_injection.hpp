@@ -37,6 +37,16 @@ struct SensorNoiseConfig {
     [[nodiscard]] bool any() const noexcept { return attitudeRad > 0.0 || ratesRadS > 0.0; }
 };
 
+/// One bus of a redundant pair killed from time t on (DroneCAN with dronecan.interfaces 2): from
+/// its first tick at or after t the bus delivers nothing either way (a cut cable: every node's
+/// sends are lost, nothing is received, and its controller, without acknowledgements, reports
+/// error-passive).
+struct BusKill {
+    int interface = 0;  ///< 1 or 2 (the FC's interface 0 or 1); 0: none
+    double t = 0.0;     ///< [s]
+    [[nodiscard]] bool any() const noexcept { return interface != 0; }
+};
+
 struct FaultConfig {
     std::map<std::string, double> loss;       ///< message name (DBC) -> probability a frame is dropped
     std::map<std::string, int> delayTicks;    ///< message name -> whole control ticks of delay
@@ -46,15 +56,22 @@ struct FaultConfig {
     std::vector<TimeWindow> busOff;            ///< [t0, t1) s windows in which every send is refused
     std::optional<TimeWindow> sensorStuck;     ///< [t0, t1) s of ATTITUDE/RATES frozen at the last sample before t0
     SensorNoiseConfig sensorNoise{};           ///< extra measurement noise (seeded from `seed`)
+    BusKill busKill{};                         ///< one bus of two killed from a time on
     std::uint64_t seed = 1;
     [[nodiscard]] bool any() const noexcept {
         return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout ||
-               !busOff.empty() || sensorStuck || sensorNoise.any();
+               !busOff.empty() || sensorStuck || sensorNoise.any() || busKill.any();
+    }
+    /// Faults other than the bus kill (DroneCAN takes the bus kill only).
+    [[nodiscard]] bool anyButBusKill() const noexcept {
+        FaultConfig c = *this;
+        c.busKill = {};
+        return c.any();
     }
     /// Faults acting on the bus (a FaultyBus); the others act in the vehicle's sensor path.
     [[nodiscard]] bool anyOnBus() const noexcept {
         return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout ||
-               !busOff.empty();
+               !busOff.empty() || busKill.any();
     }
     /// True when control tick k lies in one of the bus-off windows.
     [[nodiscard]] bool busOffAt(std::int64_t k, double dt) const noexcept;
@@ -72,20 +89,27 @@ struct FaultCounters {
     std::uint64_t sent = 0, dropped = 0, delayed = 0, duplicated = 0, corrupted = 0, blackedOut = 0;
     std::uint64_t busOffRefused = 0;  ///< sends refused with IoResult::Error during bus-off (not delivered)
     std::uint64_t busOffLost = 0;     ///< delayed frames that came due during bus-off and were lost
+    std::uint64_t killedSent = 0;     ///< frames sent on a killed bus (lost)
+    std::uint64_t killedReceived = 0; ///< frames that reached a killed bus's port and were not handed over
 };
 
 class FaultyBus final : public hal::CanBus {
 public:
-    /// `stream` separates the generators of the buses of one run.
-    FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt);
+    /// `stream` separates the generators of the buses of one run; `busIndex` is the bus it is on
+    /// (1 or 2: what faults.bus_kill names).
+    FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt, int busIndex = 1);
 
     /// The start of control tick k: frames delayed until k go out now (lost during bus-off).
     void beginTick(std::int64_t k);
 
     /// IoResult::Error during bus-off (the frame is not delivered), otherwise Done.
     hal::IoResult send(const hal::CanFrame& frame) noexcept override;
-    hal::IoResult receive(hal::CanFrame& frame) noexcept override { return inner_.receive(frame); }
-    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return inner_.counters(); }
+    /// Nothing once the bus is killed (what reached the port is taken away and counted).
+    hal::IoResult receive(hal::CanFrame& frame) noexcept override;
+    /// The inner bus's, with errorState Passive once the bus is killed.
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override;
+    /// True from the tick the bus is killed (faults.bus_kill).
+    [[nodiscard]] bool killed() const noexcept { return killed_; }
     [[nodiscard]] const FaultCounters& faults() const noexcept { return faults_; }
 
 private:
@@ -98,6 +122,10 @@ private:
     std::int64_t tick_ = 0;
     std::deque<std::pair<std::int64_t, hal::CanFrame>> delayed_;
     FaultCounters faults_{};
+    int busIndex_ = 1;
+    std::int64_t killTick_ = -1;  ///< -1: never
+    bool killed_ = false;
+    mutable hal::BusCounters killedCounters_{};
 };
 
 }  // namespace fsmc::sim

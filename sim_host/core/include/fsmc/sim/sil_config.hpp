@@ -74,6 +74,9 @@ struct SilConfig {
     Transport transport = Transport::Hal;
     Protocol protocol = Protocol::Fsmc;
     VehicleDronecanConfig vehicleDronecan{};
+    /// DroneCAN's redundant transport: the FC and the vehicle's nodes on 1 or 2 virtual buses
+    /// (docs/dronecan.md, "Redundant interfaces"); protocol dronecan only.
+    int dronecanInterfaces = 1;
     FaultConfig faults{};                  ///< fault injection (transport can only)
     MotorSettings motors{};                ///< the motors' lag and ESC timeout (actuators Motors; geometry: fc.mixer)
     /// The setpoint schedule: the target changes in flight, times strictly increasing, after the

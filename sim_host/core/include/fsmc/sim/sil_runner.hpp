@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,28 @@ private:
     std::function<bool()> erase_;
 };
 
+/// One bus of a DroneCAN run on two (dronecan.interfaces 2), as summary.json's
+/// dronecan_interfaces shows it: frames are the nodes' own counts (the FC's and the vehicle's
+/// NodeIo), duplicates the copies their reassemblers dropped (RxCounters::otherInterface).
+struct InterfaceReport {
+    int bus = 1;                       ///< 1 or 2 (the FC's interface 0 or 1)
+    std::uint64_t framesOnWire = 0;    ///< frames the virtual bus delivered
+    std::uint64_t fcSent = 0, fcRefused = 0, fcReceived = 0, fcDuplicates = 0, fcFailures = 0;
+    std::optional<double> fcFailedAtS;  ///< when the FC last marked it failed [s]; null: never
+    std::string fcLastFailure;          ///< why: "", "error_passive", "bus_off", "refused", "silent"
+    bool fcFailedAtEnd = false;
+    std::uint64_t vehicleSent = 0, vehicleReceived = 0, vehicleDuplicates = 0;
+    std::optional<double> killedAtS;    ///< faults.bus_kill: when it died [s]
+    std::uint64_t killedSent = 0, killedReceived = 0;  ///< frames lost on it once dead (both nodes)
+};
+struct RedundancyReport {
+    std::vector<InterfaceReport> interfaces;
+    /// With a bus kill: from the kill to the FC's poll that took the next ahrs.Solution [s]; null
+    /// when none came.
+    std::optional<double> failoverS;
+    std::uint64_t samplesMissed = 0;  ///< FC ticks from the kill to then without a new sample
+};
+
 struct SilResult {
     std::vector<TrajectoryRow> rows;  ///< empty when the run was asked not to keep them
     loop::LoopStatus loopStatus{};    ///< the flight controller's loop
@@ -52,6 +75,7 @@ struct SilResult {
     std::uint64_t framesOnWire = 0;
     double wallSeconds = 0.0;  ///< wall time of the simulation loop alone (no file output)
     FaultCounters fcFaults{}, vehicleFaults{};  ///< what the fault injection did to each node's frames
+    std::optional<RedundancyReport> redundancy;  ///< DroneCAN on two buses only
     /// Filled by the recording layer (run_record.hpp): SHA-256 (hex) of the command stream, bytes
     /// 0-5 (l, m, n int16 little-endian) of every MOMENT_CMD the vehicle applied, in tick order
     /// (docs/q-format.md); lines written to bus.log.

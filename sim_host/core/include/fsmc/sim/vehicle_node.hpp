@@ -48,8 +48,9 @@ class VehicleNode {
 public:
     /// The vehicle of `cfg` on `bus`, which speaks cfg.protocol (its profile's VehicleIo; the
     /// commands arrive there). `sensor`: where its sensor samples go; null: on `bus`. Throws
-    /// std::invalid_argument when `cfg` is not valid.
-    VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor = nullptr);
+    /// std::invalid_argument when `cfg` is not valid. `bus2`: the second bus of a redundant pair
+    /// (DroneCAN's dronecan.interfaces 2), null for one bus.
+    VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor = nullptr, hal::CanBus* bus2 = nullptr);
 
     /// Publish the current state as the sensor sample of this step. The sensor's own faults act
     /// here: extra Gaussian measurement noise (faults.sensor_noise) and, in faults.sensor_stuck,
