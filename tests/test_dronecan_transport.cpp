@@ -931,4 +931,155 @@ TEST(DronecanPromiscuous, KeepsTransfersToDifferentDestinationsApart) {
     EXPECT_EQ(rx.feed(a[0], 1000, kTable).status, RxStatus::WrongTransferId);
 }
 
+// ---- redundant interfaces ----------------------------------------------------------------------
+
+/// Feed `frames` from interface `iface` at `nowUs` into `rx`; appends to `out`.
+void feedFrom(Rx& rx, const std::vector<CanFrame>& frames, std::uint8_t iface, std::uint64_t nowUs, Fed& out) {
+    for (const CanFrame& f : frames) {
+        const RxResult r = rx.feed(f, nowUs, kTable, iface);
+        out.status.push_back(r.status);
+        if (r.complete()) {
+            out.done.push_back(r.transfer);
+            out.payloads.push_back(bytesOf(r.transfer.payload));
+        }
+    }
+}
+
+TEST(DronecanRedundant, DuplicatesFromTwoInterfacesGiveEachTransferOnce) {
+    // 40 ahrs.Solution (5 frames) and 40 single-frame RawCommand, every 2 ms, each on both
+    // interfaces (the copy from interface 1 a few µs later): every transfer once, through the ID's wrap.
+    Rx rx{42};
+    Fed fed;
+    std::uint64_t copies = 0;
+    for (std::uint8_t k = 0; k < 40; ++k) {
+        const auto p = pattern(29, k);
+        const auto q = pattern(7, 100u + k);
+        const TxTransfer a{TransferKind::Message, 1000, kSigAhrsSolution, 8, 20, 0, static_cast<std::uint8_t>(k & 31u), p};
+        const TxTransfer b{TransferKind::Message, 1030, kSigRawCommand, 8, 10, 0, static_cast<std::uint8_t>(k & 31u), q};
+        const std::uint64_t t = 10'000u + 2'000u * k;
+        for (const auto& frames : {emit(a), emit(b)}) {
+            feedFrom(rx, frames, 0, t, fed);
+            feedFrom(rx, frames, 1, t + 5, fed);
+            copies += frames.size();
+        }
+    }
+    ASSERT_EQ(fed.done.size(), 80u);
+    EXPECT_EQ(rx.counters().transfers, 80u);
+    EXPECT_EQ(rx.counters().otherInterface, copies);  // every copy from interface 1, 40 * (5 + 1)
+    EXPECT_EQ(copies, 240u);
+    EXPECT_EQ(rx.counters().refused(), copies);
+    EXPECT_EQ(rx.counters().total(), 2 * copies);
+    EXPECT_EQ(rx.listensTo(20, 1000), 0);
+}
+
+TEST(DronecanRedundant, InterleavedMultiFrameCopiesReassemble) {
+    // The two copies' frames alternate, the one from interface 1 first: the slot is claimed by
+    // interface 1 (the first to come), interface 0's frames are dropped, the payload is whole.
+    Rx rx{42};
+    Fed fed;
+    const auto p = pattern(60, 7);
+    const TxTransfer a{TransferKind::Message, 1000, kSigAhrsSolution, 8, 20, 0, 3, p};
+    const auto f = emit(a);
+    ASSERT_EQ(f.size(), 9u);
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        feedFrom(rx, {f[i]}, 1, 1000, fed);
+        feedFrom(rx, {f[i]}, 0, 1000, fed);
+    }
+    ASSERT_EQ(fed.done.size(), 1u);
+    EXPECT_EQ(fed.payloads[0], p);
+    EXPECT_EQ(rx.listensTo(20, 1000), 1);
+    EXPECT_EQ(rx.counters().otherInterface, 9u);
+    EXPECT_EQ(rx.counters().accepted, 9u);
+    // The next transfer comes on interface 0 first, its frames interleaved with interface 1's:
+    // still interface 1's (0 µs of silence), the payload whole again.
+    const auto p2 = pattern(60, 8);
+    const auto f2 = emit(TxTransfer{TransferKind::Message, 1000, kSigAhrsSolution, 8, 20, 0, 4, p2});
+    for (std::size_t i = 0; i < f2.size(); ++i) {
+        feedFrom(rx, {f2[i]}, 0, 3000, fed);
+        feedFrom(rx, {f2[i]}, 1, 3000, fed);
+    }
+    ASSERT_EQ(fed.done.size(), 2u);
+    EXPECT_EQ(fed.payloads[1], p2);
+    EXPECT_EQ(rx.counters().otherInterface, 18u);
+    EXPECT_EQ(rx.counters().abandoned, 0u);
+}
+
+TEST(DronecanRedundant, SwitchesWhenItsInterfaceIsSilentForTheTransferInterval) {
+    Rx rx{42};
+    Fed fed;
+    auto solution = [](std::uint8_t tid) {
+        return emit(TxTransfer{TransferKind::Message, 1000, kSigAhrsSolution, 8, 20, 0, tid, pattern(29, tid)});
+    };
+    // Ten transfers every 2 ms on both interfaces: the slot listens to 0, its interval 2 ms.
+    std::uint64_t t = 100'000;
+    std::uint8_t tid = 0;
+    for (; tid < 10; ++tid, t += 2'000) {
+        feedFrom(rx, solution(tid), 0, t, fed);
+        feedFrom(rx, solution(tid), 1, t, fed);
+    }
+    ASSERT_EQ(fed.done.size(), 10u);
+    EXPECT_EQ(rx.switchDelayUs(20, 1000), 2'000u);
+    // Interface 0 goes silent after transfer 9 (started at t - 2 ms). Transfer 10 comes on 1 only,
+    // exactly 2 ms after: not more than the delay, dropped.
+    feedFrom(rx, solution(tid), 1, t, fed);
+    EXPECT_EQ(fed.done.size(), 10u);
+    EXPECT_EQ(fed.status.back(), RxStatus::OtherInterface);
+    EXPECT_EQ(rx.listensTo(20, 1000), 0);
+    ++tid;
+    t += 2'000;
+    // Transfer 11, 4 ms after its interface's last: the slot switches to interface 1.
+    feedFrom(rx, solution(tid), 1, t, fed);
+    ASSERT_EQ(fed.done.size(), 11u);
+    EXPECT_EQ(fed.done.back().transferId, 11u);
+    EXPECT_EQ(rx.listensTo(20, 1000), 1);
+    // A late copy of 11 from interface 0, and interface 0 coming back with 12: dropped, the slot
+    // stays with 1 (which has not been silent).
+    feedFrom(rx, solution(tid), 0, t + 100, fed);
+    EXPECT_EQ(fed.status.back(), RxStatus::OtherInterface);
+    ++tid;
+    t += 2'000;
+    feedFrom(rx, solution(tid), 0, t, fed);
+    feedFrom(rx, solution(tid), 1, t + 3, fed);
+    ASSERT_EQ(fed.done.size(), 12u);
+    EXPECT_EQ(rx.listensTo(20, 1000), 1);
+    // The delay is the slot's estimate of the transfer interval: 2 ms, the 4 ms gap weighted 1/8
+    // (2250), then interface 1's 2003 us: (7 * 2250 + 2003) / 8 = 2219 us.
+    EXPECT_EQ(rx.switchDelayUs(20, 1000), 2'219u);
+}
+
+TEST(DronecanRedundant, ARepeatedTransferNeverSwitches) {
+    // Interface 0 silent for 10 ms, then interface 1 brings the copy of the last transfer again
+    // (its ID is the previous one): not a new transfer, dropped; the next ID switches.
+    Rx rx{42};
+    Fed fed;
+    auto single = [](std::uint8_t tid) {
+        return emit(TxTransfer{TransferKind::Message, 1030, kSigRawCommand, 8, 10, 0, tid, pattern(7, tid)});
+    };
+    feedFrom(rx, single(5), 0, 1'000, fed);
+    feedFrom(rx, single(6), 0, 3'000, fed);
+    feedFrom(rx, single(6), 1, 13'000, fed);
+    EXPECT_EQ(fed.done.size(), 2u);
+    EXPECT_EQ(fed.status.back(), RxStatus::OtherInterface);
+    feedFrom(rx, single(7), 1, 13'100, fed);
+    EXPECT_EQ(fed.done.size(), 3u);
+    EXPECT_EQ(rx.listensTo(10, 1030), 1);
+}
+
+TEST(DronecanRedundant, WithoutAnIntervalTheSwitchWaitsForTheTransferIdTimeout) {
+    // One transfer seen: no interval yet, the delay is the 2 s transfer-ID timeout; after it the
+    // slot is forgotten and the other interface's transfer is taken.
+    Rx rx{42};
+    Fed fed;
+    auto single = [](std::uint8_t tid) {
+        return emit(TxTransfer{TransferKind::Message, 1030, kSigRawCommand, 8, 10, 0, tid, pattern(7, tid)});
+    };
+    feedFrom(rx, single(0), 0, 1'000, fed);
+    EXPECT_EQ(rx.switchDelayUs(10, 1030), kTransferIdTimeoutUs);
+    feedFrom(rx, single(1), 1, 1'000'000, fed);
+    EXPECT_EQ(fed.status.back(), RxStatus::OtherInterface);
+    feedFrom(rx, single(2), 1, 2'001'001, fed);
+    EXPECT_EQ(fed.done.size(), 2u);
+    EXPECT_EQ(rx.listensTo(10, 1030), 1);
+}
+
 }  // namespace
