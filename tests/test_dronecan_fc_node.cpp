@@ -510,4 +510,173 @@ TEST(DronecanFcNode, CountsEveryFrame) {
     EXPECT_EQ(rig.fc.counters().nodeInfoRequests, 1u);
 }
 
+// ---- two buses ---------------------------------------------------------------------------------
+
+/// A bus whose controller state the test sets, and that records each frame's sendBy deadline.
+class StateBus final : public hal::CanBus {
+public:
+    explicit StateBus(hal::CanBus& inner) : inner_(inner) {}
+    hal::IoResult send(const hal::CanFrame& f) noexcept override {
+        deadlines.push_back(0);
+        return refuse ? hal::IoResult::Error : inner_.send(f);
+    }
+    hal::IoResult sendBy(const hal::CanFrame& f, std::uint64_t deadlineUs) noexcept override {
+        deadlines.push_back(deadlineUs);
+        return refuse ? hal::IoResult::Error : inner_.send(f);
+    }
+    hal::IoResult receive(hal::CanFrame& f) noexcept override { return inner_.receive(f); }
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override {
+        c_ = inner_.counters();
+        c_.errorState = state;
+        return c_;
+    }
+    hal::BusErrorState state = hal::BusErrorState::Active;
+    bool refuse = false;
+    std::vector<std::uint64_t> deadlines;
+
+private:
+    hal::CanBus& inner_;
+    mutable hal::BusCounters c_{};
+};
+
+/// The FC on two buses, a tool and the AHRS (node 20) on both.
+struct TwoBusRig {
+    using C = control::FuzzySmc<float>;
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net1{&clock}, net2{&clock};
+    hal::CanBus& fc1 = *net1.attach();
+    hal::CanBus& fc2 = *net2.attach();
+    hal::CanBus& tool1 = *net1.attach();
+    hal::CanBus& tool2 = *net2.attach();
+    StateBus s1{fc1}, s2{fc2};
+    node::FcConfig cfg = [] {
+        node::FcConfig c;
+        c.armAtStart = true;
+        c.controller.dt = 0.002;
+        return c;
+    }();
+    C ctl = control::makeController<C>(cfg.controller);
+    Hooks hooks;
+    node::DronecanFcNode<C> fc{cfg, s1, s2, clock, ctl, hooks};
+    dc::NodeIo<4, 400> tool{tool1, tool2, 127, node::kFcNodeSentTypes};
+    dc::NodeIo<4, 400> ahrs{tool1, tool2, 20, {}};
+    std::vector<dc::NodeStatus> status;
+    std::uint64_t arrays = 0;
+
+    void step(std::uint64_t k) {
+        clock.set(k * 2000);
+        dc::AhrsSolution s{};
+        s.orientation_xyzw = {0.0f, 0.0f, 0.0f, 1.0f};
+        (void)ahrs.publish(s, 8, clock.nowMicros());
+        fc.poll();
+        fc.tick();
+        tool.poll(clock.nowMicros(), [&](const dc::RxTransfer& t) {
+            if (dc::isMessage<dc::ActuatorArrayCommand>(t)) ++arrays;
+            dc::NodeStatus n{};
+            if (dc::isMessage<dc::NodeStatus>(t) && dc::decode(t.payload, n) == dc::Error::None) status.push_back(n);
+        });
+    }
+};
+
+TEST(DronecanFcNodeRedundant, EveryTransferOnBothBusesEachTakenOnce) {
+    TwoBusRig rig;
+    for (std::uint64_t k = 1; k <= 600; ++k) rig.step(k);  // 1.2 s
+    EXPECT_EQ(rig.fc.samples(), 600u);
+    EXPECT_EQ(rig.arrays, 600u);  // the tool takes each ArrayCommand once
+    ASSERT_EQ(rig.status.size(), 1u);
+    EXPECT_EQ(rig.status[0].health, dc::NodeStatus::kHealthOk);
+    EXPECT_EQ(rig.status[0].vendor_specific_status_code, node::iface_bits::kRedundant);
+    const auto a = rig.fc.interfaceStatus(0).io;
+    const auto b = rig.fc.interfaceStatus(1).io;
+    // 600 ArrayCommand (2 frames) and a NodeStatus on each bus.
+    EXPECT_EQ(a.framesSent, 1201u);
+    EXPECT_EQ(b.framesSent, 1201u);
+    EXPECT_EQ(a.framesReceived, 3000u);
+    EXPECT_EQ(b.framesReceived, 3000u);
+    EXPECT_EQ(a.duplicatesDropped, 0u);
+    EXPECT_EQ(b.duplicatesDropped, 3000u);  // each ahrs.Solution frame's copy
+    EXPECT_EQ(rig.fc.rxCounters().otherInterface, 3000u);
+    EXPECT_EQ(a.failures + b.failures, 0u);
+    // The deadlines: a command one period (2 ms) from now, NodeStatus a second.
+    ASSERT_FALSE(rig.s1.deadlines.empty());
+    EXPECT_EQ(rig.s1.deadlines[0], 2000u + 2000u);  // the first tick at 2 ms
+    std::uint64_t statusDeadlines = 0;
+    for (std::uint64_t d : rig.s1.deadlines) statusDeadlines += d == 1'000'000u + 1'000'000u ? 1u : 0u;
+    EXPECT_EQ(statusDeadlines, 1u);
+}
+
+TEST(DronecanFcNodeRedundant, ASilentBusIsMarkedFailedAfter20Ms) {
+    TwoBusRig rig;
+    for (std::uint64_t k = 1; k <= 100; ++k) rig.step(k);
+    // The AHRS stops sending on bus 1 (its interface 0 marked failed: it sends on bus 2 only).
+    rig.ahrs.markFailed(0, rig.clock.nowMicros());
+    const std::uint64_t silentFrom = rig.clock.nowMicros();  // the last frame on bus 1 came at 200 ms
+    for (std::uint64_t k = 101; k <= 600; ++k) rig.step(k);
+    EXPECT_EQ(rig.fc.samples(), 599u);  // one lost at the switch (2 ms of silence is not more than 2 ms)
+    const node::InterfaceStatus a = rig.fc.interfaceStatus(0);
+    EXPECT_TRUE(a.io.failed);
+    EXPECT_EQ(a.lastFailure, node::InterfaceFailure::Silent);
+    // Silent for more than 20 ms while bus 2 received: at the tick 22 ms after its last frame.
+    EXPECT_EQ(a.io.failedAtUs, silentFrom + 22'000u);
+    EXPECT_EQ(a.io.failures, 1u);
+    EXPECT_FALSE(rig.fc.interfaceStatus(1).io.failed);
+    // From then the FC sends on bus 2 only; the tool, listening to bus 1, loses one command at its
+    // own switch (the same 2 ms rule).
+    EXPECT_EQ(rig.arrays, 599u);
+    const std::uint64_t sentOn1 = a.io.framesSent;
+    rig.step(601);
+    EXPECT_EQ(rig.fc.interfaceStatus(0).io.framesSent, sentOn1);
+    ASSERT_EQ(rig.status.size(), 1u);
+    // A degraded link that works: WARNING (not ERROR), interface 0's failed bit.
+    EXPECT_EQ(rig.status[0].health, dc::NodeStatus::kHealthWarning);
+    EXPECT_EQ(rig.status[0].vendor_specific_status_code, node::iface_bits::kRedundant | node::iface_bits::kFailed0);
+    // Bus 1 comes back: taken back into use after 1 s of frames on it.
+    rig.ahrs.restore(0);
+    for (std::uint64_t k = 602; k <= 1101; ++k) rig.step(k);
+    EXPECT_TRUE(rig.fc.interfaceStatus(0).io.failed);
+    rig.step(1102);
+    EXPECT_FALSE(rig.fc.interfaceStatus(0).io.failed);
+    EXPECT_EQ(rig.fc.interfaceStatus(0).io.restorations, 1u);
+}
+
+TEST(DronecanFcNodeRedundant, ErrorPassiveOrRefusingBusIsFailedAtOnceNeverBoth) {
+    TwoBusRig rig;
+    for (std::uint64_t k = 1; k <= 10; ++k) rig.step(k);
+    rig.s2.state = hal::BusErrorState::Passive;
+    rig.step(11);
+    EXPECT_TRUE(rig.fc.interfaceStatus(1).io.failed);
+    EXPECT_EQ(rig.fc.interfaceStatus(1).io.failedAtUs, 22'000u);
+    EXPECT_EQ(rig.fc.interfaceStatus(1).lastFailure, node::InterfaceFailure::ErrorPassive);
+    EXPECT_EQ(rig.fc.nodeStatus().health, dc::NodeStatus::kHealthWarning);
+    EXPECT_EQ(rig.fc.nodeStatus().vendor_specific_status_code,
+              node::iface_bits::kRedundant | node::iface_bits::kFailed1 | node::iface_bits::kPassive1);
+    // Bus 1 then refuses frames: it is the last one in use, so it is not marked failed.
+    rig.s1.refuse = true;
+    for (std::uint64_t k = 12; k <= 20; ++k) rig.step(k);
+    EXPECT_FALSE(rig.fc.interfaceStatus(0).io.failed);
+    // Bus 2 recovers (active, receiving): taken back after 1 s of it; then bus 1, refusing
+    // frames for more than 3 ticks, fails at once.
+    rig.s2.state = hal::BusErrorState::Active;
+    rig.step(21);
+    for (std::uint64_t k = 22; k <= 520; ++k) rig.step(k);
+    EXPECT_TRUE(rig.fc.interfaceStatus(1).io.failed);  // 998 ms of health: not yet
+    rig.step(521);                                      // 1 s after tick 21
+    EXPECT_FALSE(rig.fc.interfaceStatus(1).io.failed);
+    EXPECT_EQ(rig.fc.interfaceStatus(1).io.restorations, 1u);
+    rig.step(522);
+    EXPECT_TRUE(rig.fc.interfaceStatus(0).io.failed);
+    EXPECT_EQ(rig.fc.interfaceStatus(0).lastFailure, node::InterfaceFailure::Refused);
+    EXPECT_EQ(rig.fc.interfaceStatus(0).io.failedAtUs, 522u * 2000u);
+    EXPECT_EQ(rig.fc.samples(), 522u);
+}
+
+TEST(DronecanFcNodeRedundant, OneBusNodeIsUnchanged) {
+    Rig<float> rig;
+    for (std::uint64_t k = 1; k <= 1000; ++k) rig.step(k);
+    EXPECT_EQ(rig.fc.interfaceCount(), 1u);
+    EXPECT_EQ(rig.fc.interfaceBits(), 0u);
+    EXPECT_EQ(rig.fc.interfaceStatus(0).io.framesReceived, 5000u);
+    EXPECT_EQ(rig.fc.rxCounters().otherInterface, 0u);
+}
+
 }  // namespace

@@ -157,6 +157,10 @@ public:
     /// periods of ahrs.Solution at 500 Hz), or after refused frames in this many ticks in a row.
     static constexpr std::uint64_t kSilenceToFailUs = 20'000;
     static constexpr std::uint32_t kRefusedTicksToFail = 3;
+    /// A failed interface is taken back after this long of health (error-active or warning, frames
+    /// received within kSilenceToFailUs the whole time): a bus that refuses frames shows it only
+    /// when sent on, so it fails again kRefusedTicksToFail ticks later, at most once a second.
+    static constexpr std::uint64_t kRestoreAfterUs = 1'000'000;
 
     /// `cfg`: the flight controller's configuration (fc.dronecan: node ID, actuator IDs, motors).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
@@ -536,8 +540,8 @@ private:
 
     /// Each tick, with two interfaces: mark one failed (error-passive or bus-off, frames refused
     /// in kRefusedTicksToFail ticks in a row, or silent for kSilenceToFailUs while the other
-    /// received), never the last one in use; take a failed one back once it is error-active or
-    /// warning again and has received within kSilenceToFailUs while not refusing frames.
+    /// received), never the last one in use; take a failed one back after kRestoreAfterUs of
+    /// health.
     void watchInterfaces(std::uint64_t now) noexcept {
         const std::uint8_t n = io_.interfaceCount();
         if (n < 2) return;
@@ -567,10 +571,16 @@ private:
                 if (why != InterfaceFailure::None && !io_.failed(other)) {
                     io_.markFailed(i, now);
                     lastFailure_[i] = why;
+                    healthySince_[i].reset();
                 }
-            } else if (why == InterfaceFailure::None && c.everReceived && now - c.lastRxUs <= kSilenceToFailUs &&
-                       refusedTicks_[i] == 0) {
-                io_.restore(i);
+            } else if (why == InterfaceFailure::None && c.everReceived && now - c.lastRxUs <= kSilenceToFailUs) {
+                if (!healthySince_[i]) healthySince_[i] = now;
+                if (now - *healthySince_[i] >= kRestoreAfterUs) {
+                    io_.restore(i);
+                    healthySince_[i].reset();
+                }
+            } else {
+                healthySince_[i].reset();
             }
         }
     }
@@ -624,6 +634,7 @@ private:
     std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
     std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
     std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
+    std::array<std::optional<std::uint64_t>, dronecan::kMaxInterfaces> healthySince_{};
 };
 
 }  // namespace fsmc::node
