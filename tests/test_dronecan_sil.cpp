@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -169,6 +171,112 @@ TEST(DronecanSil, TheDocumentIsTheCode) {
     const auto table = doc.find('\n', a) + 1;
     EXPECT_EQ(doc.substr(table, b - table), liveParamTableMarkdown())
         << "docs/dronecan.md's parameter table differs from the code's: paste `fsmc-sil --print-params` into it";
+}
+
+// ---- redundant interfaces ----------------------------------------------------------------------
+
+TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
+    // The paper's scenario, 3 s: on two buses every transfer travels twice and is taken once, so
+    // the command stream (its digest) and the trajectory are the one-bus run's, bit for bit.
+    SilConfig one = dronecan();
+    one.duration = 3.0;
+    SilConfig two = one;
+    two.dronecanInterfaces = 2;
+    const SilResult a = runSilRecorded(one, {}, true);
+    const SilResult b = runSilRecorded(two, {}, true);
+    EXPECT_EQ(a.commandStreamSha256, b.commandStreamSha256);
+    ASSERT_FALSE(a.commandStreamSha256.empty());
+    ASSERT_EQ(a.rows.size(), b.rows.size());
+    for (std::size_t k = 0; k < a.rows.size(); ++k) {
+        ASSERT_EQ(a.rows[k].euler, b.rows[k].euler) << k;
+        ASSERT_EQ(a.rows[k].cmd, b.rows[k].cmd) << k;
+    }
+    EXPECT_FALSE(a.redundancy);
+    ASSERT_TRUE(b.redundancy);
+    const auto& i1 = b.redundancy->interfaces[0];
+    const auto& i2 = b.redundancy->interfaces[1];
+    // 1,500 ticks: 1,500 ahrs.Solution (5 frames) + the vehicle's 2 NodeStatus on each bus; the FC's
+    // 1,500 ArrayCommand (2 frames) + 3 NodeStatus on each.
+    EXPECT_EQ(i1.framesOnWire, a.framesOnWire);
+    EXPECT_EQ(i2.framesOnWire, a.framesOnWire);
+    EXPECT_EQ(i1.fcReceived, 7502u);
+    EXPECT_EQ(i2.fcReceived, 7502u);
+    EXPECT_EQ(i1.fcDuplicates, 0u);
+    EXPECT_EQ(i2.fcDuplicates, 7500u);  // the copies of ahrs.Solution (NodeStatus is no type the FC takes)
+    EXPECT_EQ(i1.fcSent, 3003u);
+    EXPECT_EQ(i2.vehicleDuplicates, 3000u);
+    EXPECT_EQ(i1.fcFailures + i2.fcFailures, 0u);
+    EXPECT_FALSE(b.redundancy->failoverS);
+}
+
+TEST(DronecanSilRedundant, BusOneKilledMidFlightTheRunContinuesOnBusTwo) {
+    // The paper's scenario, 3 s, bus 1 (the one the FC listens to: its first frames came there)
+    // killed at 1.5 s, in the middle of the roll's settling.
+    SilConfig two = dronecan();
+    two.duration = 3.0;
+    two.dronecanInterfaces = 2;
+    SilConfig kill = two;
+    kill.faults.busKill = {1, 1.5};
+    const SilResult a = runSil(two);
+    const SilResult b = runSil(kill);
+    ASSERT_TRUE(b.redundancy);
+    const RedundancyReport& r = *b.redundancy;
+    // Failover: the ahrs.Solution of the kill's tick comes on bus 2 only, 2 ms after bus 1's last:
+    // not more than the 2 ms switch delay, so it is dropped; the next one, 4 ms after, is taken.
+    // One sample missed, the FC flying the 2 ms old one for that tick; 2 ms from the kill.
+    ASSERT_TRUE(r.failoverS);
+    EXPECT_DOUBLE_EQ(*r.failoverS, 0.002);
+    EXPECT_EQ(r.samplesMissed, 1u);
+    EXPECT_EQ(b.loopStatus.sensorMisses, 0u);  // within sensor_timeout_ticks: no failsafe
+    // The FC marks bus 1 failed on the kill's tick (its controller, unacknowledged, is error-passive).
+    const auto& i1 = r.interfaces[0];
+    ASSERT_TRUE(i1.fcFailedAtS);
+    EXPECT_DOUBLE_EQ(*i1.fcFailedAtS, 1.5);
+    EXPECT_EQ(i1.fcLastFailure, "error_passive");
+    EXPECT_TRUE(i1.fcFailedAtEnd);
+    ASSERT_TRUE(i1.killedAtS);
+    EXPECT_DOUBLE_EQ(*i1.killedAtS, 1.5);
+    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u);  // ticks 0 ... 749 and NodeStatus at 1 s: none after the kill
+    EXPECT_GT(i1.killedSent, 0u);
+    EXPECT_FALSE(r.interfaces[1].fcFailedAtS);
+    EXPECT_EQ(b.vehicle.commandsApplied, a.vehicle.commandsApplied - 1);  // the vehicle lost one too
+    // The trajectory stays within float16's resolution of the transferred attitude: the quaternion's
+    // components near 0.5 ... 1 round to half of 2^-11, 2^-12 = 2.4e-4 (dronecan.md, "What was
+    // measured"), the unit the DroneCAN run is already off the native one by. One held sample and one
+    // held command move it by far less (measured 1.7e-5 rad, psi).
+    ASSERT_EQ(a.rows.size(), b.rows.size());
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.rows.size(); ++k) {
+        for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(a.rows[k].euler(i) - b.rows[k].euler(i)));
+        if (k < 750) {
+            ASSERT_EQ(a.rows[k].euler, b.rows[k].euler) << k;  // identical until the kill
+        }
+    }
+    EXPECT_LT(worst, std::ldexp(1.0, -12));
+    EXPECT_GT(worst, 0.0);  // the kill is seen
+}
+
+TEST(DronecanSilRedundant, KeysAreRefusedWhereTheyCannotAct) {
+    SilConfig c = dronecan();
+    c.dronecanInterfaces = 2;
+    EXPECT_NO_THROW(validate(c));
+    c.faults.busKill = {2, 1.0};
+    EXPECT_NO_THROW(validate(c));
+    c.faults.busOff = {{1.0, 2.0}};  // the fsmc protocol's faults stay refused with DroneCAN
+    EXPECT_THROW(validate(c), std::invalid_argument);
+    SilConfig one = dronecan();
+    one.faults.busKill = {1, 1.0};  // the only bus
+    EXPECT_THROW(validate(one), std::invalid_argument);
+    SilConfig fsmcTwo = defaultConfig();
+    fsmcTwo.transport = Transport::Can;
+    fsmcTwo.dronecanInterfaces = 2;
+    try {
+        validate(fsmcTwo);
+        ADD_FAILURE() << "the fsmc protocol on two buses was accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("'dronecan.interfaces' 2 needs protocol \"dronecan\""), std::string::npos)
+            << e.what();
+    }
 }
 
 }  // namespace

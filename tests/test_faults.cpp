@@ -214,6 +214,58 @@ std::vector<Eigen::Vector3d> runWatchingFc(const SilConfig& cfg, SilResult& res)
     });
 }
 
+TEST(Faults, AKilledBusDeliversNothingEitherWayAndIsErrorPassive) {
+    fsmc::hal::host::VirtualCanNetwork net;
+    auto* a = net.attach();
+    auto* b = net.attach();
+    FaultConfig f;
+    f.busKill = {2, 0.01};  // bus 2 from tick 10 at 1 ms
+    FaultyBus other(*a, f, 1, 0.001, 1);  // on bus 1: never killed
+    FaultyBus killedA(*a, f, 4, 0.001, 2);
+    FaultyBus killedB(*b, f, 5, 0.001, 2);
+    fsmc::hal::CanFrame fr{};
+    fr.id = 0x123;
+    fr.dlc = 1;
+    killedA.beginTick(9);
+    killedB.beginTick(9);
+    other.beginTick(9);
+    EXPECT_EQ(killedA.send(fr), fsmc::hal::IoResult::Done);
+    fsmc::hal::CanFrame got{};
+    EXPECT_EQ(killedB.receive(got), fsmc::hal::IoResult::Done);  // tick 9: alive
+    EXPECT_EQ(killedB.counters().errorState, fsmc::hal::BusErrorState::Active);
+    killedA.beginTick(10);
+    killedB.beginTick(10);
+    EXPECT_TRUE(killedA.killed());
+    EXPECT_FALSE(other.killed());
+    EXPECT_EQ(killedA.send(fr), fsmc::hal::IoResult::Done);  // taken, never delivered
+    EXPECT_EQ(killedB.receive(got), fsmc::hal::IoResult::WouldBlock);
+    EXPECT_EQ(net.framesOnWire(), 1u);
+    (void)a->send(fr);  // a frame that reaches the dead bus's port from elsewhere is not handed over
+    EXPECT_EQ(killedB.receive(got), fsmc::hal::IoResult::WouldBlock);
+    EXPECT_EQ(killedB.faults().killedReceived, 1u);
+    EXPECT_EQ(killedA.faults().killedSent, 1u);
+    EXPECT_EQ(killedB.counters().errorState, fsmc::hal::BusErrorState::Passive);
+    EXPECT_EQ(other.counters().errorState, fsmc::hal::BusErrorState::Active);
+    // The keys: round trip, ranges.
+    SilConfig c = defaultConfig();
+    c.transport = Transport::Can;
+    c.protocol = Protocol::Dronecan;
+    c.fc.controller.dt = 0.002;
+    c.substeps = 2;
+    c.dronecanInterfaces = 2;
+    c.faults.busKill = {1, 2.5};
+    const nlohmann::json j = toJson(c);
+    EXPECT_EQ(j["dronecan"]["interfaces"], 2);
+    EXPECT_EQ(j["faults"]["bus_kill"]["interface"], 1);
+    EXPECT_EQ(j["faults"]["bus_kill"]["t"], 2.5);
+    EXPECT_EQ(toJson(fromJson(j)), j);
+    for (const char* bad : {R"({"protocol":"dronecan","transport":"can","dronecan":{"interfaces":3}})",
+                            R"({"protocol":"dronecan","transport":"can","dronecan":{"interfaces":2},"faults":{"bus_kill":{"interface":3}}})",
+                            R"({"protocol":"dronecan","transport":"can","dronecan":{"interfaces":2},"faults":{"bus_kill":{"interface":1,"t":-1}}})"}) {
+        EXPECT_THROW((void)fromJson(nlohmann::json::parse(bad)), std::invalid_argument) << bad;
+    }
+}
+
 }  // namespace
 
 TEST(Faults, FiftyMillisecondBusOffRefusesEveryFrameInTheWindowAndTheVehicleRecovers) {
