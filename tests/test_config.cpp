@@ -222,7 +222,11 @@ json otherValue(const ConfigField& f) {
         [&](const auto& r) -> json {
             using R = std::decay_t<decltype(r)>;
             if constexpr (std::is_same_v<R, field::Choice>) return std::string(r.names[1]);
-            if constexpr (std::is_same_v<R, field::Integer>) return 7;
+            if constexpr (std::is_same_v<R, field::Integer>) {
+                if (f.key == "dronecan.interfaces") return 2;
+                if (f.key == "faults.bus_kill.interface") return 1;
+                return 7;
+            }
             if constexpr (std::is_same_v<R, field::Unsigned64>) return 18446744073709551615ull;
             if constexpr (std::is_same_v<R, field::MessageTable>) return json{{"MOMENT_CMD", 0.25}};
             if constexpr (std::is_same_v<R, field::MessageTicks>) return json{{"RATES", 2}};
@@ -252,11 +256,23 @@ json otherValue(const ConfigField& f) {
         f.ref);
 }
 
+/// The redundant transport's keys act with DroneCAN only (and the bus kill on two buses): the
+/// patch of such a key gets that context, the keys it changes.
+bool needsRedundantDronecan(std::string_view key) {
+    return key == "dronecan.interfaces" || key.rfind("faults.bus_kill.", 0) == 0;
+}
+void addRedundantContext(std::string_view key, json& patch) {
+    if (!needsRedundantDronecan(key)) return;
+    patch["protocol"] = "dronecan";
+    if (key != "dronecan.interfaces") patch["dronecan"]["interfaces"] = 2;
+}
+
 TEST(ConfigTable, EveryFieldIsReadWrittenAndKeptWhereItBelongs) {
     const json defaults = toJson(defaultConfig());
     for (const ConfigField& f : configFields()) {
         json patch = patchOf(f.key, otherValue(f));
         if (f.key.rfind("faults.", 0) == 0) patch["transport"] = "can";
+        addRedundantContext(f.key, patch);
         SilConfig c;
         ASSERT_NO_THROW(c = fromJson(patch)) << f.key << ": " << patch.dump();
         const json out = toJson(c);
@@ -265,9 +281,10 @@ TEST(ConfigTable, EveryFieldIsReadWrittenAndKeptWhereItBelongs) {
         // Only that key changed (and the transport the faults need, and the keys the protocol's
         // profile gives a default: DroneCAN's transport, dt and substeps).
         std::set<std::string_view> alsoChanged{"transport"};
-        if (f.key == "protocol") {
+        if (f.key == "protocol" || needsRedundantDronecan(f.key)) {
             for (const ProfileDefault& d : DronecanProfile::kDefaults) alsoChanged.insert(d.key);
         }
+        if (needsRedundantDronecan(f.key)) alsoChanged.insert({"protocol", "dronecan.interfaces"});
         for (const ConfigField& g : configFields()) {
             if (g.key == f.key || alsoChanged.count(g.key) != 0) continue;
             EXPECT_EQ(atKey(out, g.key), atKey(defaults, g.key)) << f.key << " changed " << g.key;
@@ -293,6 +310,7 @@ TEST(ConfigTable, EachIntervalIsCheckedAtItsEndsWithTheKeyNamed) {
             json patch = patchOf(f.key, value(v));
             if (f.key.rfind("faults.", 0) == 0) patch["transport"] = "can";
             if (f.key == "dt") patch["telemetry_hz"] = 0;  // at 10 Hz (dt 0.1) the 100 Hz default is too fast
+            addRedundantContext(f.key, patch);
             const std::string e = errorOf(patch);
             if (ok) {
                 EXPECT_EQ(e, "") << f.key << " = " << v;

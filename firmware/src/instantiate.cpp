@@ -70,7 +70,7 @@ namespace fsmc::dronecan {
 // emitted to a function and encoded into an array.
 template class Reassembler<4, 400>;
 template RxResult Reassembler<4, 400>::feed<const TypeTable&>(const hal::CanFrame&, std::uint64_t,
-                                                              const TypeTable&) noexcept;
+                                                              const TypeTable&, std::uint8_t) noexcept;
 template class TransferIdMap<16>;
 using FrameSinkFn = bool (*)(const hal::CanFrame&) noexcept;
 template TxResult emitTransfer<FrameSinkFn>(const TxTransfer&, FrameSinkFn&&) noexcept;
