@@ -33,9 +33,17 @@ bool FaultConfig::busOffAt(std::int64_t k, double dt) const noexcept {
     return false;
 }
 
-FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt)
+FaultyBus::FaultyBus(hal::CanBus& inner, const FaultConfig& cfg, std::uint64_t stream, double dt, int busIndex)
     : inner_(inner), cfg_(cfg), rng_(faultStreamSeed(cfg.seed, stream)), dt_(dt), busOff_(cfg_.busOffAt(0, dt)),
-      busOffEntries_(busOff_ ? 1 : 0) {}  // tick 0 until the first beginTick
+      busOffEntries_(busOff_ ? 1 : 0), busIndex_(busIndex) {  // tick 0 until the first beginTick
+    if (cfg_.busKill.interface == busIndex_) killTick_ = firstTickAtOrAfter(cfg_.busKill.t, dt_);
+}
+
+hal::IoResult FaultyBus::receive(hal::CanFrame& frame) noexcept {
+    if (!killed_) return inner_.receive(frame);
+    while (inner_.receive(frame) == hal::IoResult::Done) ++faults_.killedReceived;
+    return hal::IoResult::WouldBlock;
+}
 
 bool FaultyBus::roll(const std::map<std::string, double>& table, const std::string& name) noexcept {
     const auto it = table.find(name);
@@ -44,6 +52,7 @@ bool FaultyBus::roll(const std::map<std::string, double>& table, const std::stri
 
 void FaultyBus::beginTick(std::int64_t k) {
     tick_ = k;
+    if (killTick_ >= 0 && k >= killTick_) killed_ = true;
     const bool busOff = cfg_.busOffAt(k, dt_);
     if (busOff && !busOff_) ++busOffEntries_;
     busOff_ = busOff;
@@ -62,12 +71,21 @@ void FaultyBus::beginTick(std::int64_t k) {
 const hal::BusCounters& FaultyBus::counters() const noexcept {
     counters_ = inner_.counters();
     counters_.busOffEntries += busOffEntries_;
-    if (busOff_) counters_.errorState = hal::BusErrorState::BusOff;
+    if (busOff_) {
+        counters_.errorState = hal::BusErrorState::BusOff;
+    } else if (killed_) {
+        counters_.errorState = hal::BusErrorState::Passive;  // no acknowledgement: TEC at 128 and above
+        counters_.txErrorCount = 128;
+    }
     return counters_;
 }
 
 hal::IoResult FaultyBus::send(const hal::CanFrame& frame) noexcept {
     ++faults_.sent;
+    if (killed_) {
+        ++faults_.killedSent;
+        return hal::IoResult::Done;  // the controller takes it; no one acknowledges, it never arrives
+    }
     const std::string name = messageName(frame.id);
     if (cfg_.sensorBlackout && (frame.id == can::kAttitudeId || frame.id == can::kRatesId) &&
         tickInWindow(tick_, dt_, *cfg_.sensorBlackout)) {
