@@ -4,6 +4,9 @@
 // real-bus images work.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <string>
 
@@ -145,6 +148,40 @@ TEST(BoardBxcan, DisconnectedBusStaysErrorPassiveWithoutBusOff) {
     EXPECT_GT(r.failsafeTicks, 55u);
     EXPECT_GE(r.recoverySeconds, 0.0);
     EXPECT_LE(r.recoverySeconds, 0.002);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(BoardBxcan, DronecanFliesOnCan2WhenCan1IsCut) {
+    // DroneCAN's redundant transport on the board's two controllers: every transfer on both, the
+    // vehicle's on both; CAN1's wire cut at 1 s for the rest of the run. The node switches to
+    // CAN2 after its interface-switch delay and the flight goes on.
+    const SilConfig c = dronecanCan(Numeric::Q16, 3.0);
+    const BoardRunResult both = runBoard(c);
+    BoardRunOptions o;
+    BoardBusFault f;
+    f.kind = BoardBusFault::Kind::Disconnected;
+    f.interface = 0;
+    f.t0 = 1.0;
+    f.t1 = 10.0;
+    o.faults.push_back(f);
+    const BoardRunResult cut = runBoard(c, o);
+    ASSERT_EQ(cut.interfaces.size(), 2u);
+    EXPECT_EQ(cut.interfaces[0].driver.errorState, fsmc::hal::BusErrorState::Passive);  // no acknowledgement
+    EXPECT_EQ(cut.interfaces[1].driver.errorState, fsmc::hal::BusErrorState::Active);
+    EXPECT_EQ(cut.failsafeTicks, 0u);
+    double worst = 0.0;
+    ASSERT_EQ(cut.sil.rows.size(), both.sil.rows.size());
+    for (std::size_t k = 0; k < both.sil.rows.size(); ++k) {
+        for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(cut.sil.rows[k].euler[i] - both.sil.rows[k].euler[i]));
+    }
+    // Measured: not one sample lost (the copy on CAN2 arrives as CAN1's 2 ms of silence end),
+    // so the same trajectory; the bound is float16's resolution of the transferred attitude.
+    EXPECT_EQ(cut.sampleLessTicks, 0u);
+    EXPECT_EQ(cut.commandsApplied, both.commandsApplied);
+    EXPECT_LE(worst, 1.0 / 4096.0);
 }
 
 }  // namespace

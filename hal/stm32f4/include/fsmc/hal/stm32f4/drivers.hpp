@@ -8,6 +8,7 @@
 #include "fsmc/hal/stm32f4/board.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/cortex_m.hpp"
+#include "fsmc/hal/stm32f4/gpio.hpp"
 #include "fsmc/hal/stm32f4/iwdg.hpp"
 #include "fsmc/hal/stm32f4/nvic.hpp"
 #include "fsmc/hal/stm32f4/systick.hpp"
