@@ -213,7 +213,6 @@ private:
         return timeoutUs == kNoTimeout ? kNoDeadline : nowUs + timeoutUs;
     }
 
-    /// The transfer on every interface in use: those not failed, or all when every one is.
     template <class V>
     bool send(const V& v, TxTransfer& t, std::uint64_t deadlineUs) noexcept {
         Payload<V> p;
@@ -223,6 +222,12 @@ private:
         }
         t.source = nodeId_;
         t.payload = p.view();
+        return emitEverywhere(t, deadlineUs);
+    }
+
+    /// The encoded transfer on every interface in use: those not failed, or all when every one is.
+    /// One function for every payload type (not inlined into each send<V>: flash on the board).
+    [[gnu::noinline]] bool emitEverywhere(const TxTransfer& t, std::uint64_t deadlineUs) noexcept {
         bool anyInUse = false;
         for (std::uint8_t i = 0; i < count_; ++i) anyInUse = anyInUse || !ifc_[i].failed;
         bool taken = false;
