@@ -55,6 +55,17 @@ expect_error fsmc-fc "a file's dt 1 ms with --protocol dronecan" "above 60 %" \
   --config "$tmp/dt1ms.json" --protocol dronecan --can vcan9
 expect_error fsmc-pil "a file's dt 1 ms with --protocol dronecan" "above 60 %" \
   --config "$tmp/dt1ms.json" --protocol dronecan --image /dev/null --out "$tmp/x5"
+# DroneCAN's redundant transport: two buses with DroneCAN only, the bus kill on two, in process only.
+printf '{"dronecan": {"interfaces": 2}}\n' >"$tmp/two.json"
+printf '{"faults": {"bus_kill": {"interface": 1, "t": 0.1}}}\n' >"$tmp/kill1.json"
+expect_error fsmc-sil "dronecan.interfaces 2 with the fsmc protocol" "'dronecan.interfaces' 2 needs protocol \"dronecan\": the fsmc protocol's nodes have one CAN interface" \
+  --config "$tmp/two.json" --transport can --out "$tmp/x6"
+expect_error fsmc-sil "faults.bus_kill on one bus" "'faults.bus_kill' needs 'dronecan.interfaces' 2: killing the only bus leaves nothing to fly on" \
+  --config "$tmp/kill1.json" --protocol dronecan --out "$tmp/x7"
+expect_error fsmc-sil "dronecan.interfaces 2 over --bus" "'dronecan.interfaces' 2 runs only in fsmc-sil's in-process run" \
+  -q --config "$tmp/two.json" --protocol dronecan --bus vcan9 --out "$tmp/x8"
+expect_error fsmc-plant "dronecan.interfaces 2 in fsmc-plant" "'dronecan.interfaces' 2 runs only in fsmc-sil's in-process run" \
+  --config "$tmp/two.json" --protocol dronecan --can vcan9 --out "$tmp/x9"
 
 # ---- each protocol's bus-load rows
 load=$("$sil" --print-bus-load | tail -n 1)

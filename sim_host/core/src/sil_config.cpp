@@ -535,6 +535,10 @@ std::string liveParamTableMarkdown() {
 SilConfig defaultConfig() { return SilConfig{}; }
 
 void requireNoSetpoints(const SilConfig& c, const std::string& where) {
+    if (c.dronecanInterfaces != 1) {
+        fail("'dronecan.interfaces' 2 runs only in fsmc-sil's in-process run (two virtual buses), not " + where +
+             ": a real node's second interface is its own (leave the key at 1)");
+    }
     if (c.setpoints.empty()) return;
     fail("'setpoints' are played only by fsmc-sil in process (transport hal or can), not " + where +
          ": send them with fsmc-send --schedule");
