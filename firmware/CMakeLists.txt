@@ -75,24 +75,25 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   if(NOT EXISTS ${FSMC_BOARD_TRAITS})
     message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no ${FSMC_BOARD_TRAITS}")
   endif()
-  # The images the preset asks for (the STM32F205 builds the two fsmc-protocol ones).
+  # The images the preset asks for (CMakePresets.json: the STM32F205 has no SLCAN DroneCAN images).
   set(FSMC_FW_VARIANTS "float;q16;dronecan-float;dronecan-q16" CACHE STRING "Firmware images to build")
-  # fsmc_board_protocol(VARIANT OUT): the protocol header of an image variant ("dronecan-q16": dronecan).
-  function(fsmc_board_protocol variant out)
-    set(protocol fsmc)
-    if(variant MATCHES "^(bxcan-)?dronecan-")
-      set(protocol dronecan)
+  # fsmc_board_header(VARIANT PATTERN DIR MATCHED OTHER OUT): one choice of an image variant as its
+  # header, board/DIR/MATCHED.hpp when the variant matches PATTERN, else board/DIR/OTHER.hpp.
+  function(fsmc_board_header variant pattern dir matched other out)
+    set(name ${other})
+    if(variant MATCHES "${pattern}")
+      set(name ${matched})
     endif()
-    set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/protocols/${protocol}.hpp PARENT_SCOPE)
+    set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/${dir}/${name}.hpp PARENT_SCOPE)
   endfunction()
-  # fsmc_board_link(VARIANT OUT): the link header ("bxcan-q16": bxcan; otherwise slcan).
-  function(fsmc_board_link variant out)
-    set(link slcan)
-    if(variant MATCHES "^bxcan-")
-      set(link bxcan)
-    endif()
-    set(${out} ${CMAKE_CURRENT_SOURCE_DIR}/board/links/${link}.hpp PARENT_SCOPE)
-  endfunction()
+  # The protocol ("dronecan-q16", "bxcan-dronecan-q16": dronecan; otherwise fsmc) and the link
+  # ("bxcan-q16": bxcan; otherwise slcan) of an image variant.
+  macro(fsmc_board_protocol variant out)
+    fsmc_board_header(${variant} "^(bxcan-)?dronecan-" protocols dronecan fsmc ${out})
+  endmacro()
+  macro(fsmc_board_link variant out)
+    fsmc_board_header(${variant} "^bxcan-" links bxcan slcan ${out})
+  endmacro()
   foreach(variant ${FSMC_FW_VARIANTS})
     string(REGEX REPLACE "^bxcan-" "" numeric ${variant})
     string(REGEX REPLACE "^dronecan-" "" numeric ${numeric})

@@ -83,18 +83,28 @@ target_compile_options(fsmc_sim_board PRIVATE ${FSMC_HOST_WARNINGS})
 # defines and the host board (host_board.hpp) as its board, flown against the model.
 file(GLOB FSMC_STM32F4_DRIVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
 add_library(fsmc_sim_board_run STATIC board/src/board_run.cpp ${FSMC_STM32F4_DRIVER_SOURCES})
-foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16)
-  string(REGEX MATCH "^[a-z]+" protocol ${image})
-  string(REGEX REPLACE "^[a-z]+-" "" numeric ${image})
+# The STM32F405's four and the STM32F205's two Q16 compositions (the same sources, its clock plan:
+# FSMC_HOST_BOARD_STM32F205).
+set(fn_fsmc_float runBoardFsmcFloat)
+set(fn_fsmc_q16 runBoardFsmcQ16)
+set(fn_dronecan_float runBoardDronecanFloat)
+set(fn_dronecan_q16 runBoardDronecanQ16)
+set(fn_f205_fsmc_q16 runBoardFsmcQ16F205)
+set(fn_f205_dronecan_q16 runBoardDronecanQ16F205)
+foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16 f205-fsmc-q16 f205-dronecan-q16)
+  set(f205 0)
+  string(REGEX REPLACE "^f205-" "" name ${image})
+  if(NOT name STREQUAL image)
+    set(f205 1)
+  endif()
+  string(REGEX MATCH "^[a-z]+" protocol ${name})
+  string(REGEX REPLACE "^[a-z]+-" "" numeric ${name})
   string(REPLACE "-" "_" tag ${image})
-  set(fn_fsmc_float runBoardFsmcFloat)
-  set(fn_fsmc_q16 runBoardFsmcQ16)
-  set(fn_dronecan_float runBoardDronecanFloat)
-  set(fn_dronecan_q16 runBoardDronecanQ16)
   add_library(fsmc_board_composition_${tag} OBJECT board/src/board_composition.cpp)
   target_link_libraries(fsmc_board_composition_${tag} PRIVATE fsmc_sim_board fsmc_sim_core)
   target_include_directories(fsmc_board_composition_${tag} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/board)
   target_compile_definitions(fsmc_board_composition_${tag} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=0 FSMC_BOARD_UID=0
+      FSMC_HOST_BOARD_STM32F205=${f205}
       FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_RUN_FN=${fn_${tag}}
       FSMC_BOARD_PROTOCOL="${PROJECT_SOURCE_DIR}/firmware/board/protocols/${protocol}.hpp"
       FSMC_BOARD_LINK="${PROJECT_SOURCE_DIR}/firmware/board/links/bxcan.hpp"

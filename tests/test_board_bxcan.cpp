@@ -136,7 +136,17 @@ TEST(BoardBxcan, StuckDominantBusGoesBusOffRecoversAndTheFcFailsSafeMeanwhile) {
     // then the next step's sample and tick; the vehicle applies it at the end of that step.
     EXPECT_GE(r.recoverySeconds, 0.001408);
     EXPECT_LE(r.recoverySeconds, 0.003);
-    EXPECT_GT(r.commandsApplied, 2900u);
+    // On the wire: the first frame after the release ends 1,408 bit times plus a frame later.
+    EXPECT_GE(r.firstFrameSeconds, 0.001408);
+    EXPECT_LE(r.firstFrameSeconds, 0.0016);
+    // No command of the stuck window reaches the vehicle after the recovery: each had a deadline
+    // of one period and was dropped or aborted in its mailbox (the fsmc node's frames use sendBy).
+    // (Measured: 88 frames timed out, the 66 timed ticks' commands and status frames; 2,898
+    // commands applied, none from 1.0 s to 1.1 s.)
+    EXPECT_GE(i.driver.txTimedOut, r.sampleLessTicks);
+    EXPECT_LE(i.driver.txTimedOut, 110u);
+    EXPECT_GE(r.commandsApplied, 2890u);
+    EXPECT_LE(r.commandsApplied, 2900u);
 }
 
 TEST(BoardBxcan, DisconnectedBusStaysErrorPassiveWithoutBusOff) {
@@ -182,6 +192,62 @@ TEST(BoardBxcan, DronecanFliesOnCan2WhenCan1IsCut) {
     EXPECT_EQ(cut.sampleLessTicks, 0u);
     EXPECT_EQ(cut.commandsApplied, both.commandsApplied);
     EXPECT_LE(worst, 1.0 / 4096.0);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(BoardBxcan, Stm32f205CompositionAtItsOwnBitTimingGivesTheSameStreams) {
+    // The F205's APB1 of 30 MHz: 15 quanta per bit (CAN_BTR 0x001B0001); the model times every
+    // bit from BTR and that clock, so a wrong timing would be another bit rate here.
+    BoardRunOptions o;
+    o.board = BoardKind::Stm32f205;
+    RunRecorder rec(RecordOptions{});
+    BoardRunResult r = runBoard(fsmcCan(Numeric::Q16), o, rec.taps());
+    rec.finish(r.sil);
+    EXPECT_EQ(r.sil.commandStreamSha256, golden("q16_paper_nonoise_can.sha256"));
+    EXPECT_EQ(r.commandsApplied, 10000u);
+    RunRecorder rec2(RecordOptions{});
+    BoardRunResult d = runBoard(dronecanCan(Numeric::Q16, 2.0), o, rec2.taps());
+    rec2.finish(d.sil);
+    EXPECT_EQ(d.sil.commandStreamSha256, golden("dronecan_q16_nonoise_2s.sha256"));
+    BoardRunOptions f = o;
+    f.faults.push_back(BoardBusFault{BoardBusFault::Kind::StuckDominant, 0, 1.0, 1.1, 0});
+    SilConfig c = fsmcCan(Numeric::Q16);
+    c.duration = 2.0;
+    const BoardRunResult s = runBoard(c, f);
+    EXPECT_EQ(s.interfaces[0].recoveries, 1u);
+    EXPECT_GE(s.firstFrameSeconds, 0.001408);  // 1,408 bit times at 1 Mbit/s, whatever the clock
+    EXPECT_LE(s.firstFrameSeconds, 0.0016);
+}
+
+TEST(BoardBxcan, DronecanKeepsFlyingOnCan1WhileCan2IsBusOffAndTakesCan2BackAfterASecond) {
+    // CAN2 stuck dominant for 100 ms: bus-off after 32 attempts, the node marks it failed
+    // (error-passive first) and sends on CAN1 alone; what was queued for CAN2 meets its deadline
+    // (a command's is one period, 2 ms) and is dropped or aborted in its mailbox. After the
+    // release CAN2 recovers (1,408 bit times) and the node takes it back after 1 s of health.
+    SilConfig c = dronecanCan(Numeric::Q16, 3.0);
+    const BoardRunResult clean = runBoard(c);
+    BoardRunOptions o;
+    o.faults.push_back(BoardBusFault{BoardBusFault::Kind::StuckDominant, 1, 1.0, 1.1, 0});
+    const BoardRunResult r = runBoard(c, o);
+    ASSERT_EQ(r.interfaces.size(), 2u);
+    const BoardInterfaceReport& can2 = r.interfaces[1];
+    EXPECT_EQ(can2.busOffEntries, 1u);
+    EXPECT_EQ(can2.recoveries, 1u);
+    EXPECT_EQ(can2.driver.busOffEntries, 1u);
+    EXPECT_GE(can2.driver.txTimedOut, 1u);
+    EXPECT_EQ(can2.driver.errorState, fsmc::hal::BusErrorState::Active);
+    EXPECT_EQ(r.interfaces[0].driver.txTimedOut, 0u);
+    EXPECT_EQ(r.failsafeTicks, 0u);
+    EXPECT_EQ(r.sampleLessTicks, 0u);
+    ASSERT_EQ(r.sil.rows.size(), clean.sil.rows.size());
+    for (std::size_t k = 0; k < r.sil.rows.size(); k += 7) EXPECT_EQ(r.sil.rows[k].euler, clean.sil.rows[k].euler) << k;
+    // CAN1 never stopped; CAN2 carries frames again once the node has taken it back.
+    EXPECT_LE(r.interfaces[0].firstFrameSeconds, 0.002);
+    EXPECT_GE(can2.firstFrameSeconds, 1.0);
+    EXPECT_LE(can2.firstFrameSeconds, 1.01);
 }
 
 }  // namespace

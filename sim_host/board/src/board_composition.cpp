@@ -38,7 +38,7 @@ using BoardLink = board::link::Link<kInterfaces>;
 
 BoardRunResult FSMC_BOARD_RUN_FN(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps) {
     requireImageConfig(cfg, board::protocol::kFcConfig, FSMC_FW_Q16 != 0);
-    BoardHarness h(cfg, o, taps, kInterfaces);
+    BoardHarness h(cfg, o, taps, kInterfaces, board::target::kClockPlan);
     // The composition, as main.cpp builds it: the link's controllers on the node's receive list,
     // the law of the compiled-in configuration, the protocol's node on the link's buses.
     BoardLink link;

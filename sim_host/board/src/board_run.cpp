@@ -51,6 +51,24 @@ private:
     hal::CanBus* b_;
 };
 
+/// The model's wire: the frames the board puts on the bus, passed on, the time of each kept.
+class TimedWire final : public hal::CanBus {
+public:
+    TimedWire(hal::CanBus& inner, const std::uint64_t& nowUs) noexcept : inner_(inner), now_(nowUs) {}
+    hal::IoResult send(const hal::CanFrame& f) noexcept override {
+        sentUs_.push_back(now_);
+        return inner_.send(f);
+    }
+    hal::IoResult receive(hal::CanFrame& f) noexcept override { return inner_.receive(f); }
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return inner_.counters(); }
+    [[nodiscard]] const std::vector<std::uint64_t>& sentUs() const noexcept { return sentUs_; }
+
+private:
+    hal::CanBus& inner_;
+    const std::uint64_t& now_;
+    std::vector<std::uint64_t> sentUs_;
+};
+
 /// The board's free-running clock: the harness's time.
 class BoardClock final : public hal::Clock {
 public:
@@ -78,8 +96,9 @@ void requireImageConfig(const SilConfig& cfg, const node::FcConfig& image, bool 
 }
 
 struct BoardHarness::Impl {
-    Impl(const SilConfig& c, const BoardRunOptions& opts, const RunTaps& t, std::size_t interfaces)
-        : cfg(c), o(opts), taps(t), n(interfaces), clock(nowUs) {
+    Impl(const SilConfig& c, const BoardRunOptions& opts, const RunTaps& t, std::size_t interfaces,
+         const hal::stm32f4::ClockPlan& p)
+        : cfg(c), o(opts), taps(t), n(interfaces), plan(p), clock(nowUs) {
         board_host::setCurrent(&periph);
         for (std::size_t i = 0; i < n; ++i) {
             nets[i] = std::make_unique<hal::host::VirtualCanNetwork>(&simClock);
@@ -88,10 +107,11 @@ struct BoardHarness::Impl {
             withProfile(cfg.protocol, [&]<class Profile>(Profile) { (void)vehiclePorts[i]->setFilters(Profile::kVehicleFilters); });
             if (i == 0 && taps.bus) nets[i]->setTap(taps.bus);
         }
-        const std::uint32_t pclk1 = hal::stm32f4::kStm32f405Plan.pclk1Hz;
-        models[0] = std::make_unique<BxCanModel>(periph.can1, *boardPorts[0], pclk1);
+        const std::uint32_t pclk1 = plan.pclk1Hz;
+        for (std::size_t i = 0; i < n; ++i) wires[i] = std::make_unique<TimedWire>(*boardPorts[i], nowUs);
+        models[0] = std::make_unique<BxCanModel>(periph.can1, *wires[0], pclk1);
         if (n == 2) {
-            models[1] = std::make_unique<BxCanModel>(periph.can2, *boardPorts[1], pclk1, BxCanModel::Controller::Can2,
+            models[1] = std::make_unique<BxCanModel>(periph.can2, *wires[1], pclk1, BxCanModel::Controller::Can2,
                                                      &periph.can1);
         }
         vehicleBus = std::make_unique<BothBuses>(*vehiclePorts[0], n == 2 ? vehiclePorts[1] : nullptr);
@@ -141,6 +161,7 @@ struct BoardHarness::Impl {
     BoardRunOptions o;
     RunTaps taps;
     std::size_t n;
+    hal::stm32f4::ClockPlan plan;
     board_host::Peripherals periph{};
     hal::host::SimClock simClock;
     std::uint64_t nowUs = 0;
@@ -148,6 +169,7 @@ struct BoardHarness::Impl {
     std::array<std::unique_ptr<hal::host::VirtualCanNetwork>, 2> nets{};
     std::array<hal::host::VirtualCanPort*, 2> vehiclePorts{};
     std::array<hal::host::VirtualCanPort*, 2> boardPorts{};
+    std::array<std::unique_ptr<TimedWire>, 2> wires{};
     std::array<std::unique_ptr<BxCanModel>, 2> models{};
     std::unique_ptr<BothBuses> vehicleBus;
     std::unique_ptr<VehicleNode> vehicle;
@@ -159,12 +181,13 @@ struct BoardHarness::Impl {
     BusCountersOf counters;
 };
 
-BoardHarness::BoardHarness(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps, std::size_t interfaces)
-    : impl_(std::make_unique<Impl>(cfg, o, taps, interfaces)) {}
+BoardHarness::BoardHarness(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps, std::size_t interfaces,
+                           const hal::stm32f4::ClockPlan& plan)
+    : impl_(std::make_unique<Impl>(cfg, o, taps, interfaces, plan)) {}
 BoardHarness::~BoardHarness() = default;
 
 hal::stm32f4::ClockResult BoardHarness::clocks() const noexcept {
-    const hal::stm32f4::ClockPlan& p = hal::stm32f4::kStm32f405Plan;
+    const hal::stm32f4::ClockPlan& p = impl_->plan;
     return hal::stm32f4::ClockResult{p.sysclkHz, p.sysclkHz, p.pclk1Hz, p.pclk2Hz, true};
 }
 const hal::Clock& BoardHarness::nodeClock() const noexcept { return impl_->clock; }
@@ -230,6 +253,14 @@ BoardRunResult BoardHarness::finish() {
         const auto endUs = static_cast<std::uint64_t>(faultEnd * 1e6 + 0.5);
         const auto it = std::lower_bound(m.commandTimesUs.begin(), m.commandTimesUs.end(), endUs);
         if (it != m.commandTimesUs.end()) r.recoverySeconds = static_cast<double>(*it - endUs) * 1e-6;
+        for (std::size_t i = 0; i < m.n; ++i) {
+            const auto& sent = m.wires[i]->sentUs();
+            const auto w = std::lower_bound(sent.begin(), sent.end(), endUs);
+            if (w == sent.end()) continue;
+            const double s = static_cast<double>(*w - endUs) * 1e-6;
+            r.interfaces[i].firstFrameSeconds = s;
+            if (r.firstFrameSeconds < 0.0 || s < r.firstFrameSeconds) r.firstFrameSeconds = s;
+        }
     }
     return r;
 }
@@ -239,6 +270,12 @@ BoardRunResult BoardHarness::finish() {
 BoardRunResult runBoard(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps) {
     validate(cfg);
     const bool q16 = cfg.numeric == Numeric::Q16;
+    if (o.board == BoardKind::Stm32f205) {
+        // The F205's composition is the F405's but for the clock plan: its Q16 images are flown.
+        if (!q16) throw std::invalid_argument("board run: the STM32F205's composition is flown in Q16 only");
+        return cfg.protocol == Protocol::Dronecan ? detail::runBoardDronecanQ16F205(cfg, o, taps)
+                                                  : detail::runBoardFsmcQ16F205(cfg, o, taps);
+    }
     if (cfg.protocol == Protocol::Dronecan) {
         return q16 ? detail::runBoardDronecanQ16(cfg, o, taps) : detail::runBoardDronecanFloat(cfg, o, taps);
     }

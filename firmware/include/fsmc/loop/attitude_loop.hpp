@@ -39,6 +39,10 @@ struct LoopConfig {
     /// MOMENT_CMD frame's own range (3.2767 N m); <= 0 holds that axis at zero.
     std::array<float, 3> momentLimit{can::kMomentFrameHi<float>, can::kMomentFrameHi<float>,
                                      can::kMomentFrameHi<float>};
+    /// MOMENT_CMD must be on the wire within this of its tick [µs] (CanBus::sendBy: a bus that
+    /// queues frames, bxCAN, drops it then, so a bus back from bus-off never carries a stale
+    /// command; the next tick's replaces it); 0: no deadline (send).
+    std::uint32_t commandDeadlineUs = 0;
 };
 
 template <class Controller>
@@ -116,7 +120,9 @@ public:
 
     /// The sending half: put the command frame of the last update() on the bus.
     void transmit() noexcept {
-        switch (bus_.send(frame_)) {
+        const hal::IoResult r =
+            cfg_.commandDeadlineUs != 0 ? bus_.sendBy(frame_, lastTickUs_ + cfg_.commandDeadlineUs) : bus_.send(frame_);
+        switch (r) {
             case hal::IoResult::Done: break;
             case hal::IoResult::WouldBlock: ++status_.txWouldBlock; break;
             case hal::IoResult::Error: ++status_.txErrors; break;

@@ -90,6 +90,8 @@ struct FcConfig {
     n.sensorTimeoutTicks = c.sensorTimeoutTicks;
     const std::array<double, 3> limit = momentLimitsInForce(c);
     for (std::size_t i = 0; i < 3; ++i) n.loop.momentLimit[i] = static_cast<float>(limit[i]);
+    n.loop.commandDeadlineUs = static_cast<std::uint32_t>(n.periodNs / 1000u);  // one period
+    n.frameDeadlineUs = static_cast<std::uint32_t>(n.periodNs / 1000u * 10u);  // ten periods
     return n;
 }
 

@@ -35,7 +35,11 @@ struct FcNodeConfig {
     bool armAtStart = false;               ///< a real FC starts disarmed
     std::uint8_t maxDeltaCounter = 2;      ///< E2E: largest counter step accepted on periodic frames
     std::uint32_t sensorTimeoutTicks = 3;  ///< a sample older than this many ticks is not used
-    loop::LoopConfig loop{};               ///< the loop's actuator limits
+    /// The status and telemetry frames must be on the wire within this of being sent [µs]
+    /// (CanBus::sendBy; fcNodeConfig: ten periods, so a queue behind a bus-off holds no more than
+    /// 10 ms of them); 0: no deadline.
+    std::uint32_t frameDeadlineUs = 0;
+    loop::LoopConfig loop{};               ///< the loop's actuator limits and command deadline
 };
 
 /// Everything the node counts (besides the loop's own LoopStatus).
@@ -122,6 +126,7 @@ public:
     FcNode(const FcNodeConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl) noexcept
         : cfg_(cfg),
           bus_(bus),
+          clock_(clock),
           ctl_(ctl),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(cfg.loop, sensor_.held(), bus, clock, ctl),
@@ -346,7 +351,9 @@ private:
         send(can::encodeTelemEta(o.eta, c));
     }
 
-    void send(const hal::CanFrame& f) noexcept { (void)bus_.send(f); }  // counted by the bus
+    void send(const hal::CanFrame& f) noexcept {  // counted by the bus
+        (void)(cfg_.frameDeadlineUs != 0 ? bus_.sendBy(f, clock_.nowMicros() + cfg_.frameDeadlineUs) : bus_.send(f));
+    }
 
     static std::uint64_t rejected(const can::E2eCounters& c) noexcept {
         return std::uint64_t{c.repeated} + c.wrongSequence + c.wrongCrc + c.wrongLength;
@@ -354,6 +361,7 @@ private:
 
     FcNodeConfig cfg_;
     hal::CanBus& bus_;
+    const hal::Clock& clock_;
     Controller& ctl_;
     Sensor sensor_;
     loop::AttitudeLoop<Controller> loop_;

@@ -36,8 +36,13 @@ struct BoardBusFault {
     int count = 0;      ///< BitErrors only
 };
 
+/// Which board's composition: its clock plan, so its bit timing (the STM32F405's APB1 42 MHz, the
+/// STM32F205's 30 MHz).
+enum class BoardKind : std::uint8_t { Stm32f405, Stm32f205 };
+
 struct BoardRunOptions {
     std::vector<BoardBusFault> faults;
+    BoardKind board = BoardKind::Stm32f405;
 };
 
 /// One interface as the run ends.
@@ -48,6 +53,9 @@ struct BoardInterfaceReport {
     std::uint64_t busOffEntries = 0;  ///< the model's count
     std::uint64_t recoveries = 0;     ///< bus-off left by the 128 x 11 recessive bits
     std::uint8_t maxTec = 0;          ///< the highest transmit error count seen
+    /// From the end of the last fault to the end of this interface's first frame on the wire
+    /// after it [s]; negative when none came (or no fault).
+    double firstFrameSeconds = -1.0;
 };
 
 struct BoardRunResult {
@@ -56,9 +64,12 @@ struct BoardRunResult {
     std::uint64_t ticks = 0;                    ///< the node's ticks
     std::uint64_t sampleLessTicks = 0;          ///< ticks without a fresh sample (TickSchedule's timed ticks)
     std::uint64_t failsafeTicks = 0;            ///< ticks the FC spent in its fail-safe mode
-    /// From the end of the last fault window (or the last bit error) to the next command the
-    /// vehicle applied [s]; negative when no command came after it.
+    /// From the end of the last fault window (or the time of the bit errors) to the next command
+    /// the vehicle applied [s] (it applies a command at the end of its step); negative when none came.
     double recoverySeconds = -1.0;
+    /// From the same instant to the end of the first frame the board put on the wire again, on any
+    /// interface [s], to the model's step (1/40 of a period); negative when none came.
+    double firstFrameSeconds = -1.0;
     std::uint64_t commandsApplied = 0;
 };
 

@@ -30,7 +30,8 @@ void requireImageConfig(const SilConfig& cfg, const node::FcConfig& image, bool 
 
 class BoardHarness {
 public:
-    BoardHarness(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps, std::size_t interfaces);
+    BoardHarness(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps, std::size_t interfaces,
+                 const hal::stm32f4::ClockPlan& plan);
     ~BoardHarness();
     BoardHarness(const BoardHarness&) = delete;
     BoardHarness& operator=(const BoardHarness&) = delete;
@@ -61,5 +62,7 @@ BoardRunResult runBoardFsmcFloat(const SilConfig& cfg, const BoardRunOptions& o,
 BoardRunResult runBoardFsmcQ16(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 BoardRunResult runBoardDronecanFloat(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 BoardRunResult runBoardDronecanQ16(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
+BoardRunResult runBoardFsmcQ16F205(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
+BoardRunResult runBoardDronecanQ16F205(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 
 }  // namespace fsmc::sim::detail

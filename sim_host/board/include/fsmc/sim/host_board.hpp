@@ -5,6 +5,7 @@
 // it unchanged: it is FSMC_BOARD_TRAITS of the host's board runs (board_composition.cpp).
 #pragma once
 
+#include "fsmc/hal/stm32f2/clock_plan.hpp"
 #include "fsmc/hal/stm32f4/bxcan.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/hal/stm32f4/gpio.hpp"
@@ -49,9 +50,18 @@ namespace drivers = host_board_drivers;
 }  // namespace fsmc::hal
 
 namespace fsmc::board::target {
+// Internal linkage: the compositions of both boards are linked into one program, each with its own.
+namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces)
+#if FSMC_HOST_BOARD_STM32F205
+inline constexpr const char* kName = "stm32f205 (host, bxCAN model)";
+/// The STM32F205's clock plan: APB1 30 MHz, the bit timing the F205 images have.
+inline constexpr hal::stm32f4::ClockPlan kClockPlan = hal::stm32f2::kStm32f205Plan;
+#else
 inline constexpr const char* kName = "stm32f405 (host, bxCAN model)";
-/// The STM32F405's clock plan: APB1 42 MHz, the bit timing the F405 image has.
+/// The STM32F405's clock plan: APB1 42 MHz, the bit timing the F405 images have.
 inline constexpr hal::stm32f4::ClockPlan kClockPlan = hal::stm32f4::kStm32f405Plan;
+#endif
+}  // namespace
 }  // namespace fsmc::board::target
 
 #define FSMC_BOARD_QEMU_MACHINE "none"
