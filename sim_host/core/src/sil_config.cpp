@@ -240,7 +240,8 @@ constexpr std::array kFields{
                 "no ATTITUDE/RATES frames in [t0, t1)"},
     ConfigField{"faults.bus_off", field::WindowList{FSMC_AT(Windows, faults.busOff)}, any(), "s",
                 "bursts of bus-off: in each window every send on every node returns `IoResult::Error` and the "
-                "frame is not delivered"},
+                "frame is not delivered; the node's bus reports BusOff (errorState) and one bus-off entry per "
+                "window (FC_CAN)"},
     ConfigField{"faults.sensor_stuck", field::Window{FSMC_AT(OptWindow, faults.sensorStuck)}, any(), "s",
                 "ATTITUDE/RATES keep coming (fresh alive counters, valid CRCs) with the values of the last "
                 "sample before t0"},
