@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -250,7 +251,7 @@ BoardRunResult BoardHarness::finish() {
     }
     r.commandsApplied = m.commandTimesUs.size();
     if (faultEnd >= 0.0) {
-        const auto endUs = static_cast<std::uint64_t>(faultEnd * 1e6 + 0.5);
+        const auto endUs = static_cast<std::uint64_t>(std::llround(faultEnd * 1e6));
         const auto it = std::lower_bound(m.commandTimesUs.begin(), m.commandTimesUs.end(), endUs);
         if (it != m.commandTimesUs.end()) r.recoverySeconds = static_cast<double>(*it - endUs) * 1e-6;
         for (std::size_t i = 0; i < m.n; ++i) {

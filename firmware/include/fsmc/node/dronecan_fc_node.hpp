@@ -535,7 +535,7 @@ private:
     /// A command's transmit timeout: one control period [µs].
     [[nodiscard]] std::uint64_t commandTimeoutUs() const noexcept {
         const double us = cfg_.controller.dt * 1e6;
-        return us >= 1.0 ? static_cast<std::uint64_t>(us + 0.5) : 1u;
+        return us >= 1.0 ? static_cast<std::uint64_t>(std::llround(us)) : 1u;
     }
 
     /// Each tick, with two interfaces: mark one failed (error-passive or bus-off, frames refused
