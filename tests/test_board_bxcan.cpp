@@ -187,10 +187,12 @@ TEST(BoardBxcan, DronecanFliesOnCan2WhenCan1IsCut) {
     for (std::size_t k = 0; k < both.sil.rows.size(); ++k) {
         for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(cut.sil.rows[k].euler[i] - both.sil.rows[k].euler[i]));
     }
-    // Measured: not one sample lost (the copy on CAN2 arrives as CAN1's 2 ms of silence end),
-    // so the same trajectory; the bound is float16's resolution of the transferred attitude.
+    // Measured: the FC loses no sample (the copy on CAN2 arrives as CAN1's 2 ms of silence end);
+    // the vehicle's ESC side, listening to CAN1 as well, switches after its own 2 ms and misses
+    // one ArrayCommand (two frames): the plant holds the previous one for a period. The bound is
+    // float16's resolution of the transferred attitude.
     EXPECT_EQ(cut.sampleLessTicks, 0u);
-    EXPECT_EQ(cut.commandsApplied, both.commandsApplied);
+    EXPECT_EQ(cut.commandsApplied, both.commandsApplied - 2u);
     EXPECT_LE(worst, 1.0 / 4096.0);
 }
 

@@ -30,28 +30,6 @@ void setCurrent(Peripherals* p) noexcept { gCurrent = p; }
 namespace detail {
 namespace {
 
-/// The vehicle's side of two interfaces: every frame it sends goes out on both buses (its nodes
-/// publish on every interface, as the redundant transport asks), what comes from either is
-/// taken (its reassembler drops the second copy of a transfer).
-class BothBuses final : public hal::CanBus {
-public:
-    BothBuses(hal::CanBus& a, hal::CanBus* b) noexcept : a_(a), b_(b) {}
-    hal::IoResult send(const hal::CanFrame& f) noexcept override {
-        const hal::IoResult r = a_.send(f);
-        if (b_ != nullptr) (void)b_->send(f);
-        return r;
-    }
-    hal::IoResult receive(hal::CanFrame& f) noexcept override {
-        if (a_.receive(f) == hal::IoResult::Done) return hal::IoResult::Done;
-        return b_ != nullptr ? b_->receive(f) : hal::IoResult::WouldBlock;
-    }
-    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return a_.counters(); }
-
-private:
-    hal::CanBus& a_;
-    hal::CanBus* b_;
-};
-
 /// The model's wire: the frames the board puts on the bus, passed on, the time of each kept.
 class TimedWire final : public hal::CanBus {
 public:
@@ -115,8 +93,9 @@ struct BoardHarness::Impl {
             models[1] = std::make_unique<BxCanModel>(periph.can2, *wires[1], pclk1, BxCanModel::Controller::Can2,
                                                      &periph.can1);
         }
-        vehicleBus = std::make_unique<BothBuses>(*vehiclePorts[0], n == 2 ? vehiclePorts[1] : nullptr);
-        vehicle = std::make_unique<VehicleNode>(cfg, *vehicleBus);
+        // Two interfaces: the vehicle's nodes on both buses, as the redundant transport has them
+        // (every transfer on both, each received once: DronecanVehicleIo over two buses).
+        vehicle = std::make_unique<VehicleNode>(cfg, *vehiclePorts[0], nullptr, n == 2 ? vehiclePorts[1] : nullptr);
         vehicle->setCommandTap([this](const hal::CanFrame& f) {
             commandTimesUs.push_back(nowUs);
             if (taps.command) taps.command(f);
@@ -172,7 +151,6 @@ struct BoardHarness::Impl {
     std::array<hal::host::VirtualCanPort*, 2> boardPorts{};
     std::array<std::unique_ptr<TimedWire>, 2> wires{};
     std::array<std::unique_ptr<BxCanModel>, 2> models{};
-    std::unique_ptr<BothBuses> vehicleBus;
     std::unique_ptr<VehicleNode> vehicle;
     std::vector<bool> faultDone;
     std::array<unsigned, 2> maxTec{};
