@@ -253,3 +253,20 @@ TEST(BoardBxcan, DronecanKeepsFlyingOnCan1WhileCan2IsBusOffAndTakesCan2BackAfter
 }
 
 }  // namespace
+
+namespace {
+
+TEST(BoardBxcan, DronecanFloatImageFliesThePapersTenSecondsAsTheSilOnTwoBuses) {
+    // The whole paper scenario in DroneCAN through the model, on CAN1 and CAN2: the SIL's
+    // trajectory on two virtual buses, row for row (the same transfers, each taken once).
+    SilConfig c = dronecanCan(Numeric::Float, 10.0);
+    const BoardRunResult b = runBoard(c);
+    c.dronecanInterfaces = 2;
+    const SilResult s = runSil(c);
+    ASSERT_EQ(b.sil.rows.size(), s.rows.size());
+    for (std::size_t k = 0; k < s.rows.size(); k += 53) EXPECT_EQ(b.sil.rows[k].euler, s.rows[k].euler) << k;
+    EXPECT_EQ(b.failsafeTicks, 0u);
+    EXPECT_EQ(b.commandsApplied, 10000u);  // 5,000 ticks, an ArrayCommand of two frames each
+}
+
+}  // namespace

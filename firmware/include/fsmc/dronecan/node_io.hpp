@@ -91,10 +91,13 @@ class NodeIo {
 public:
     /// `types`: every (type, kind) this node takes (must outlive the node).
     NodeIo(hal::CanBus& bus, std::uint8_t nodeId, std::span<const KnownType> types) noexcept
-        : buses_{&bus, nullptr}, count_(1), nodeId_(nodeId), rx_(nodeId), types_(types) {}
+        : NodeIo(bus, nullptr, nodeId, types) {}
     /// On two redundant buses (interface 0: `bus1`, 1: `bus2`).
     NodeIo(hal::CanBus& bus1, hal::CanBus& bus2, std::uint8_t nodeId, std::span<const KnownType> types) noexcept
-        : buses_{&bus1, &bus2}, count_(2), nodeId_(nodeId), rx_(nodeId), types_(types) {}
+        : NodeIo(bus1, &bus2, nodeId, types) {}
+    /// On `bus1`, and on `bus2` too when it is not null.
+    NodeIo(hal::CanBus& bus1, hal::CanBus* bus2, std::uint8_t nodeId, std::span<const KnownType> types) noexcept
+        : buses_{&bus1, bus2}, count_(bus2 != nullptr ? 2 : 1), nodeId_(nodeId), rx_(nodeId), types_(types) {}
 
     /// Take every waiting frame; `onTransfer(const RxTransfer&)` is called for each completed one
     /// (its payload is valid during the call; its timestampUs is `nowUs` of the poll that took its

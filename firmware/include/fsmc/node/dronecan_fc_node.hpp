@@ -165,35 +165,11 @@ public:
     /// `cfg`: the flight controller's configuration (fc.dronecan: node ID, actuator IDs, motors).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
                    ParamHooks& hooks, const NodeIdentity& identity = {}) noexcept
-        : cfg_(cfg),
-          bootCfg_(cfg),
-          startCfg_(cfg),
-          clock_(clock),
-          ctl_(ctl),
-          hooks_(hooks),
-          identity_(identity),
-          io_(bus, cfg.dronecan.nodeId, kTypes),
-          sensor_(cfg.sensorTimeoutTicks),
-          loop_(fcNodeConfig(cfg).loop, sensor_, bus, clock, ctl),
-          mixer_(control::makeMixer<T>(cfg.mixer)) {
-        restartState();
-    }
+        : DronecanFcNode(cfg, bus, nullptr, clock, ctl, hooks, identity) {}
     /// On two redundant buses (interface 0: `bus1`, the board's CAN1; interface 1: `bus2`, CAN2).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus& bus2, const hal::Clock& clock,
                    Controller& ctl, ParamHooks& hooks, const NodeIdentity& identity = {}) noexcept
-        : cfg_(cfg),
-          bootCfg_(cfg),
-          startCfg_(cfg),
-          clock_(clock),
-          ctl_(ctl),
-          hooks_(hooks),
-          identity_(identity),
-          io_(bus1, bus2, cfg.dronecan.nodeId, kTypes),
-          sensor_(cfg.sensorTimeoutTicks),
-          loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
-          mixer_(control::makeMixer<T>(cfg.mixer)) {
-        restartState();
-    }
+        : DronecanFcNode(cfg, bus1, &bus2, clock, ctl, hooks, identity) {}
 
     /// Take every waiting frame and serve what it asks. Returns how many new samples arrived.
     std::uint32_t poll() noexcept {
@@ -299,6 +275,24 @@ public:
     [[nodiscard]] std::uint64_t lastSampleStampUs() const noexcept { return sensor_.stampUs(); }
 
 private:
+    /// On `bus1`, and on `bus2` too when it is not null (the node sends the commands itself; the
+    /// loop, which never transmits here, is handed `bus1`).
+    DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,
+                   Controller& ctl, ParamHooks& hooks, const NodeIdentity& identity) noexcept
+        : cfg_(cfg),
+          bootCfg_(cfg),
+          startCfg_(cfg),
+          clock_(clock),
+          ctl_(ctl),
+          hooks_(hooks),
+          identity_(identity),
+          io_(bus1, bus2, cfg.dronecan.nodeId, kTypes),
+          sensor_(cfg.sensorTimeoutTicks),
+          loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
+          mixer_(control::makeMixer<T>(cfg.mixer)) {
+        restartState();
+    }
+
     static constexpr std::array kTypes{
         dronecan::messageType<dronecan::AhrsSolution>(),
         dronecan::messageType<dronecan::SafetyArmingStatus>(),
