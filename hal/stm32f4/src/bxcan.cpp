@@ -98,9 +98,7 @@ CanInitResult BxCan::init(const BxCanConfig& config) noexcept {
 
     {  // a re-init forgets what was queued (counted as flushed)
         const IrqLock lock;
-        txAborted_ += static_cast<std::uint32_t>(txCount_);
-        counters_.txErrors += txCount_;
-        txCount_ = 0;
+        flushQueueLocked();
         mailbox_ = {};
     }
 
@@ -277,12 +275,16 @@ void BxCan::refillLocked() noexcept {
     }
 }
 
-void BxCan::abortAll() noexcept {
-    const IrqLock lock;
-    handleCompletionsLocked();
+void BxCan::flushQueueLocked() noexcept {
     txAborted_ += static_cast<std::uint32_t>(txCount_);
     counters_.txErrors += txCount_;
     txCount_ = 0;
+}
+
+void BxCan::abortAll() noexcept {
+    const IrqLock lock;
+    handleCompletionsLocked();
+    flushQueueLocked();
     const std::uint32_t tsr = regs_.TSR;
     std::uint32_t abort = 0;
     for (std::size_t box = 0; box < kMailboxes; ++box) {

@@ -142,14 +142,10 @@ void BxCanModel::step(std::uint64_t nowUs) noexcept {
         if (!incoming_.empty()) {
             const fsmc::hal::CanFrame& in = incoming_.front().frame;
             const std::uint64_t rxStart = std::max({incoming_.front().arrival, wireBusyUntil_, t_});
-            const auto key = [](std::uint32_t id, bool ext) {
-                return ext ? (static_cast<std::uint64_t>(id) << 1) | 1u : static_cast<std::uint64_t>(id) << 19;
-            };
             bool rxFirst = box < 0 || rxStart < txStart;
-            if (box >= 0 && rxStart == txStart) {
-                const std::uint32_t tir = regs_.tx[static_cast<unsigned>(box)].TIR;
-                const bool ext = (tir & C::IR_IDE) != 0;
-                rxFirst = key(in.id, in.extended) < key(ext ? tir >> C::IR_EXID_Pos : tir >> C::IR_STID_Pos, ext);
+            if (box >= 0 && rxStart == txStart) {  // the incoming frame's identifier as a TIR word
+                const std::uint32_t inTir = in.extended ? (in.id << C::IR_EXID_Pos) | C::IR_IDE : in.id << C::IR_STID_Pos;
+                rxFirst = arbitrationKey(inTir) < arbitrationKey(regs_.tx[static_cast<unsigned>(box)].TIR);
             }
             if (rxFirst) {
                 if (rxStart > target) break;

@@ -177,8 +177,7 @@ public:
     /// The response to the received request `req`.
     template <class Svc>
     bool respond(const RxTransfer& req, const typename Svc::Response& a) noexcept {
-        TxTransfer t = responseTo(req, nodeId_, Svc::kSignature, {});
-        return send(a, t, kNoDeadline);
+        return respond<Svc>(req, a, 0, kNoTimeout);
     }
     /// The response, each frame on the wire by nowUs + timeoutUs.
     template <class Svc>

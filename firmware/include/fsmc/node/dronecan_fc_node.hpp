@@ -37,7 +37,6 @@
 #include "fsmc/version.hpp"
 
 #include <array>
-#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -526,11 +525,9 @@ private:
         (void)io_.publish(nodeStatus(), kStatusPriority, now, std::nullopt, kStatusTimeoutUs);
     }
 
-    /// A command's transmit timeout: one control period [µs].
-    [[nodiscard]] std::uint64_t commandTimeoutUs() const noexcept {
-        const double us = cfg_.controller.dt * 1e6;
-        return us >= 1.0 ? static_cast<std::uint64_t>(std::llround(us)) : 1u;
-    }
+    /// A command's transmit timeout: one control period [µs], the loop's command deadline
+    /// (fcNodeConfig: set with the configuration, not computed per command).
+    [[nodiscard]] std::uint64_t commandTimeoutUs() const noexcept { return loop_.config().commandDeadlineUs; }
 
     /// Each tick, with two interfaces: mark one failed (error-passive or bus-off, frames refused
     /// in kRefusedTicksToFail ticks in a row, or silent for kSilenceToFailUs while the other

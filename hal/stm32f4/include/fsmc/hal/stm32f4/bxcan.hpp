@@ -193,6 +193,8 @@ private:
     void handleCompletionsLocked() noexcept;
     void expireLocked(std::uint64_t now) noexcept;
     void refillLocked() noexcept;
+    /// The software queue dropped unsent (a re-init, abortAll): counted as aborted and as errors.
+    void flushQueueLocked() noexcept;
     [[nodiscard]] std::uint64_t now() const noexcept;
     [[nodiscard]] bool mailboxPending(std::uint32_t tsr, std::size_t box) const noexcept;
 
