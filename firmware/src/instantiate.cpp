@@ -4,6 +4,7 @@
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/dronecan/dna_client.hpp"
 #include "fsmc/dronecan/dsdl.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
@@ -98,6 +99,11 @@ template std::string_view textView<80>(const BoundedArray<std::uint8_t, 80>&) no
 template std::string_view textView<92>(const BoundedArray<std::uint8_t, 92>&) noexcept;
 template std::string_view textView<128>(const BoundedArray<std::uint8_t, 128>&) noexcept;
 template std::string_view textView<255>(const BoundedArray<std::uint8_t, 255>&) noexcept;
+// Dynamic node IDs (the allocatee over a node's I/O, its anonymous requests).
+template class NodeIo<4, 400, 16>;
+template bool NodeIo<4, 400, 16>::publishAnonymous<DynamicNodeIdAllocation>(const DynamicNodeIdAllocation&, std::uint8_t,
+                                                                           std::uint16_t, std::uint64_t) noexcept;
+template void DnaClient::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint64_t) noexcept;
 }  // namespace fsmc::dronecan
 namespace fsmc::control {
 // The motor mixer and its factory under firmware rules.

@@ -154,6 +154,38 @@ public:
         return send(m, t, deadline(nowUs, timeoutUs));
     }
 
+    /// Broadcast `m` as an anonymous message (specification 4.1, "Anonymous message transfers"):
+    /// source 0, one frame, the identifier carrying `discriminator` (bits 23..10, 0..0x3FFF) and
+    /// the data type ID's 2 low bits (9..8): a node without a node ID requesting one
+    /// (dynamic_node_id.Allocation, DnaClient). A payload over 7 bytes, a data type ID above 3 or a
+    /// discriminator above 14 bits is refused (TxCounters::encodeErrors) and nothing is sent. The
+    /// transfer ID is the map's for (message, Msg); no deadline (kNoTimeout).
+    template <class Msg>
+    bool publishAnonymous(const Msg& m, std::uint8_t priority, std::uint16_t discriminator, std::uint64_t nowUs) noexcept {
+        Payload<Msg> p;
+        if (!encode(m, p).ok() || p.size > kFramePayload || Msg::kDataTypeId > kMaxAnonymousDataTypeId ||
+            discriminator > kMaxDiscriminator) {
+            ++tx_.encodeErrors;
+            return false;
+        }
+        const auto tid = ids_.next(TransferKind::Message, Msg::kDataTypeId, kBroadcastNodeId, nowUs);
+        if (!tid) {
+            ++tx_.noTransferId;
+            return false;
+        }
+        TxTransfer t{};
+        t.kind = TransferKind::Message;
+        t.dataTypeId = Msg::kDataTypeId;
+        t.signature = Msg::kSignature;
+        t.priority = priority;
+        t.transferId = *tid;
+        t.source = kAnonymousNodeId;
+        t.anonymous = true;
+        t.discriminator = discriminator;
+        t.payload = p.view();
+        return emitEverywhere(t, kNoDeadline);
+    }
+
     /// A request of service `Svc` to `destination`.
     template <class Svc>
     bool request(const typename Svc::Request& q, std::uint8_t destination, std::uint8_t priority,
@@ -206,6 +238,12 @@ public:
     }
 
     [[nodiscard]] std::uint8_t nodeId() const noexcept { return nodeId_; }
+    /// The node ID from now on, the reassembler's local node too (a node that started with 0 and
+    /// was allocated one: DnaClient::allocated()). 0 makes it anonymous again: messages only.
+    void setNodeId(std::uint8_t id) noexcept {
+        nodeId_ = id;
+        rx_.setLocalNode(id);
+    }
     [[nodiscard]] const RxCounters& rxCounters() const noexcept { return rx_.counters(); }
     [[nodiscard]] const TxCounters& txCounters() const noexcept { return tx_; }
 

@@ -225,6 +225,9 @@ public:
 
     [[nodiscard]] constexpr const RxCounters& counters() const noexcept { return counters_; }
     [[nodiscard]] constexpr std::uint8_t localNode() const noexcept { return local_; }
+    /// The local node from now on (a node whose ID was allocated dynamically: 0 until then, taking
+    /// messages only; then the service frames addressed to `localNode` too). Slots are kept.
+    constexpr void setLocalNode(std::uint8_t localNode) noexcept { local_ = localNode; }
     [[nodiscard]] constexpr bool isPromiscuous() const noexcept { return promiscuous_; }
     /// Slots holding a transfer in progress.
     /// The interface-switch delay [µs] of the slot of (source, broadcast, data type ID, message),

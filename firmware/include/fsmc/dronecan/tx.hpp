@@ -4,6 +4,10 @@
 //   payload <= 7 bytes: one frame, payload + tail 0xC0 | transfer ID, no CRC
 //   payload  > 7 bytes: CRC (little-endian) + payload cut into 7-byte pieces, every frame but the
 //                       last full (DLC 8); tail: start on the first, end on the last, toggle 0, 1, ...
+//   anonymous message:  (TxTransfer::anonymous, source 0) one frame only, its ID carrying the
+//                       discriminator (bits 23..10) and the data type ID's low 2 bits (9..8): the
+//                       specification's "Anonymous message transfers" (4.1), used by a node without
+//                       a node ID for dynamic_node_id.Allocation requests
 //
 // Nothing is allocated: frames go one by one to a caller's sink (a callable taking
 // `const hal::CanFrame&`, returning void, bool or hal::IoResult), or into a caller's span.
@@ -32,7 +36,15 @@ struct TxTransfer {
     std::uint8_t destination = 0;         ///< services: 1..127; ignored for messages
     std::uint8_t transferId = 0;          ///< 0..31
     std::span<const std::uint8_t> payload{};
+    /// An anonymous message (source 0): single frame only, a data type ID of 0..3 (the ID holds its
+    /// 2 low bits), `discriminator` 0..0x3FFF in the ID's bits 23..10.
+    bool anonymous = false;
+    std::uint16_t discriminator = 0;
 };
+
+/// Anonymous messages: the data type IDs their identifier can carry (2 bits) and the discriminator's range.
+inline constexpr std::uint16_t kMaxAnonymousDataTypeId = 3;
+inline constexpr std::uint16_t kMaxDiscriminator = 0x3FFF;
 
 enum class TxError : std::uint8_t {
     None = 0,
@@ -42,6 +54,8 @@ enum class TxError : std::uint8_t {
     BadTransferId,    ///< transfer ID > 31
     BufferTooSmall,   ///< encodeTransfer: the span has fewer than frameCount() frames
     SinkRefused,      ///< the sink refused a frame: the frames before it were sent
+    NotSingleFrame,   ///< an anonymous transfer whose payload exceeds one frame (7 bytes)
+    BadDiscriminator, ///< an anonymous transfer's discriminator above 14 bits
 };
 
 struct TxResult {
@@ -54,6 +68,13 @@ struct TxResult {
 [[nodiscard]] constexpr TxError validate(const TxTransfer& t) noexcept {
     if (t.priority > kMaxPriority) return TxError::BadPriority;
     if (t.transferId > kTransferIdMask) return TxError::BadTransferId;
+    if (t.anonymous) {
+        if (t.kind != TransferKind::Message || t.source != kAnonymousNodeId) return TxError::BadNodeId;
+        if (t.dataTypeId > kMaxAnonymousDataTypeId) return TxError::BadDataTypeId;
+        if (t.discriminator > kMaxDiscriminator) return TxError::BadDiscriminator;
+        if (t.payload.size() > kFramePayload) return TxError::NotSingleFrame;
+        return TxError::None;
+    }
     if (t.source < kMinNodeId || t.source > kMaxNodeId) return TxError::BadNodeId;
     if (t.kind != TransferKind::Message) {
         if (t.dataTypeId > kMaxServiceTypeId) return TxError::BadDataTypeId;
@@ -64,6 +85,14 @@ struct TxResult {
 
 /// The 29-bit identifier every frame of `t` carries.
 [[nodiscard]] constexpr std::uint32_t canIdOf(const TxTransfer& t) noexcept {
+    if (t.anonymous) {
+        CanId id{};
+        id.priority = t.priority;
+        id.source = kAnonymousNodeId;
+        id.dataTypeId = t.dataTypeId;
+        id.discriminator = t.discriminator;
+        return composeId(id);
+    }
     if (t.kind == TransferKind::Message) return composeMessageId(t.priority, t.dataTypeId, t.source);
     return composeServiceId(t.priority, static_cast<std::uint8_t>(t.dataTypeId), t.kind == TransferKind::Request,
                             t.destination, t.source);
