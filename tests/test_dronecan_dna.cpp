@@ -4,6 +4,7 @@
 // node ID allocation", "Example": unique ID 44 C0 8B 63 5E 05 F4 BC 10 96 DF 11 A8 BA 54 47, no
 // preference, node ID 125 granted) is replayed from both ends.
 #include "fsmc/dronecan/dna_client.hpp"
+#include "fsmc/dronecan/dna_server.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
@@ -527,6 +528,333 @@ TEST(DnaClient, ARefusedRequestIsCountedAndTheTimerRetries) {
 TEST(DnaClient, APreferenceAbove127IsNoPreference) {
     DnaClient c(kSpecUid, 200, 1);
     EXPECT_EQ(c.preferredNodeId(), 0);
+}
+
+// ---- DnaServer --------------------------------------------------------------------------------
+
+constexpr std::array<KnownType, 3> kServerTypes{{messageType<DynamicNodeIdAllocation>(), messageType<NodeStatus>(),
+                                                 responseType<GetNodeInfo>()}};
+
+/// An allocator (node 1) on a virtual bus, the test at port `peer`.
+template <std::size_t N = 32>
+struct ServerRig {
+    hal::host::VirtualCanNetwork net{};
+    hal::host::VirtualCanPort* node = net.attach();
+    hal::host::VirtualCanPort* peer = net.attach();
+    NodeIo<4, 400, 16> io{*node, 1, kServerTypes};
+    RamDnaStorage<N> storage{};
+    DnaServer<N> server;
+    explicit ServerRig(std::uint8_t own = 1) : server(own, storage) {}
+    std::vector<CanFrame> tick(std::uint64_t nowUs) {
+        io.poll(nowUs, [&](const RxTransfer& t) { server.handle(t, nowUs); });
+        server.poll(io, nowUs);
+        return drain(*peer);
+    }
+    std::vector<CanFrame> request(std::string_view frame, std::uint64_t nowUs) {
+        EXPECT_EQ(peer->send(cansend(frame)), hal::IoResult::Done);
+        return tick(nowUs);
+    }
+};
+
+std::vector<std::string> shown(const std::vector<CanFrame>& fs) {
+    std::vector<std::string> out;
+    for (const auto& f : fs) out.push_back(show(f));
+    return out;
+}
+std::vector<std::string> strings(const std::vector<std::string_view>& v) { return {v.begin(), v.end()}; }
+
+/// An anonymous request frame (discriminator 0x0123, transfer ID `tid`).
+CanFrame requestFrame(const UniqueId& uid, std::size_t offset, std::size_t n, bool first, std::uint8_t preferred,
+                      std::uint8_t tid) {
+    CanFrame f{};
+    f.extended = true;
+    f.id = (30u << 24) | (0x0123u << 10) | (1u << 8);
+    f.data[0] = static_cast<std::uint8_t>((preferred << 1) | (first ? 1 : 0));
+    for (std::size_t i = 0; i < n; ++i) f.data[1 + i] = uid[offset + i];
+    f.data[1 + n] = static_cast<std::uint8_t>(0xC0u | tid);
+    f.dlc = static_cast<std::uint8_t>(n + 2);
+    return f;
+}
+
+RxTransfer nodeInfoTransfer(std::uint8_t source, const UniqueId& uid, Payload<GetNodeInfo::Response>& p) {
+    GetNodeInfo::Response r{};
+    r.hardware_version.unique_id = uid;
+    EXPECT_TRUE(assignText(r.name, "org.test.node"));
+    EXPECT_TRUE(encode(r, p).ok());
+    RxTransfer t{};
+    t.kind = TransferKind::Response;
+    t.dataTypeId = GetNodeInfo::kDataTypeId;
+    t.source = source;
+    t.destination = 1;
+    t.payload = p.view();
+    return t;
+}
+
+RxTransfer nodeStatusTransfer(std::uint8_t source, Payload<NodeStatus>& p, std::uint32_t uptime = 1) {
+    NodeStatus s{};
+    s.uptime_sec = uptime;
+    EXPECT_TRUE(encode(s, p).ok());
+    RxTransfer t{};
+    t.dataTypeId = NodeStatus::kDataTypeId;
+    t.source = source;
+    t.payload = p.view();
+    return t;
+}
+
+TEST(DnaServer, AnswersTheSpecificationsExampleFrameForFrame) {
+    ServerRig<> r;
+    EXPECT_EQ(shown(r.request("1EEE8100#0144C08B635E05C0", 1'117'000)), strings(kSpecAnswer1));
+    EXPECT_EQ(r.server.receivedBytes(), 6u);
+    EXPECT_EQ(shown(r.request("1EEBE500#00F4BC1096DF11C1", 1'406'000)), strings(kSpecAnswer2));
+    EXPECT_EQ(r.server.receivedBytes(), 12u);
+    EXPECT_EQ(shown(r.request("1E41E100#00A8BA5447C2", 1'485'000)), strings(kSpecAnswer3));
+    EXPECT_EQ(r.server.receivedBytes(), 0u);
+    ASSERT_EQ(r.server.entries().size(), 1u);
+    EXPECT_EQ(r.server.entries()[0], (DnaEntry{kSpecUid, 125}));
+    EXPECT_EQ(r.storage.saves(), 1u);
+    ASSERT_EQ(r.storage.entries().size(), 1u);
+    EXPECT_EQ(r.storage.entries()[0].nodeId, 125);
+    const DnaServerCounters& c = r.server.counters();
+    EXPECT_EQ(c.requests, 3u);
+    EXPECT_EQ(c.accepted, 3u);
+    EXPECT_EQ(c.allocations, 1u);
+    EXPECT_EQ(c.newEntries, 1u);
+    EXPECT_EQ(c.answersSent, 3u);
+    EXPECT_EQ(c.malformed + c.stageMismatch + c.timeouts + c.answersRefused, 0u);
+    // The same node asking again (after a restart) gets the same ID; the table does not grow.
+    r.request("1EEE8100#0144C08B635E05C3", 9'000'000);
+    r.request("1EEBE500#00F4BC1096DF11C4", 9'100'000);
+    const auto f = r.request("1E41E100#00A8BA5447C5", 9'200'000);
+    ASSERT_EQ(f.size(), 3u);
+    EXPECT_EQ(dataHex(f[0]).substr(4, 2), "FA");  // node_id 125 << 1
+    EXPECT_EQ(r.server.entries().size(), 1u);
+    EXPECT_EQ(r.storage.saves(), 1u);
+}
+
+TEST(DnaServer, ForgetsAnExchangeWhoseNextStageIsLaterThan500Ms) {
+    ServerRig<> r;
+    const UniqueId uid{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 0, 6, true, 0, 0)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(1'000'000).size(), 1u);
+    // Exactly 500 ms later: still taken.
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 6, 6, false, 0, 1)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(1'500'000).size(), 3u);  // 12 bytes: a multi-frame answer
+    // 500.001 ms after that: the state is reset, stage 3 is not the stage 1 expected.
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 12, 4, false, 0, 2)), hal::IoResult::Done);
+    EXPECT_TRUE(r.tick(2'000'001).empty());
+    const DnaServerCounters& c = r.server.counters();
+    EXPECT_EQ(c.timeouts, 1u);
+    EXPECT_EQ(c.stageMismatch, 1u);
+    EXPECT_EQ(c.accepted, 2u);
+    EXPECT_EQ(r.server.entries().size(), 0u);
+}
+
+TEST(DnaServer, IgnoresMalformedAndOutOfOrderStagesWithoutLosingTheExchange) {
+    ServerRig<> r;
+    const UniqueId uid{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 0, 6, true, 0, 0)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(100).size(), 1u);
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 6, 5, false, 0, 1)), hal::IoResult::Done);  // 5 bytes: no stage
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 12, 4, false, 0, 2)), hal::IoResult::Done);  // stage 3 before 2
+    EXPECT_TRUE(r.tick(200).empty());
+    EXPECT_EQ(r.server.receivedBytes(), 6u);
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 6, 6, false, 0, 3)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(300).size(), 3u);
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 12, 4, false, 0, 4)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(400).size(), 3u);
+    EXPECT_EQ(r.server.nodeIdOf(uid), std::optional<std::uint8_t>(125));
+    const DnaServerCounters& c = r.server.counters();
+    EXPECT_EQ(c.malformed, 1u);
+    EXPECT_EQ(c.stageMismatch, 1u);
+    EXPECT_EQ(c.accepted, 3u);
+    EXPECT_EQ(c.requests, 5u);
+}
+
+/// The allocation of `uid` with `preferred` through the three stages, on a server of `r`.
+template <std::size_t N>
+std::optional<std::uint8_t> allocateThrough(ServerRig<N>& r, const UniqueId& uid, std::uint8_t preferred,
+                                            std::uint64_t& t) {
+    static std::uint8_t tid = 0;
+    std::vector<CanFrame> last;
+    for (int s = 0; s < 3; ++s) {
+        const std::size_t offset = 6u * static_cast<std::size_t>(s);
+        EXPECT_EQ(r.peer->send(requestFrame(uid, offset, s == 2 ? 4 : 6, s == 0, preferred, tid)), hal::IoResult::Done);
+        tid = static_cast<std::uint8_t>((tid + 1) & 31);
+        t += 10'000;
+        last = r.tick(t);
+    }
+    if (last.size() != 3) return std::nullopt;
+    return static_cast<std::uint8_t>(last[0].data[2] >> 1);  // after the 2 CRC bytes: node_id << 1
+}
+
+UniqueId uidOf(std::uint8_t k) {
+    UniqueId u{};
+    for (std::size_t i = 0; i < u.size(); ++i) u[i] = static_cast<std::uint8_t>(k * 17 + i);
+    return u;
+}
+
+TEST(DnaServer, SearchesFromThePreferenceUpThenDownSkippingOccupiedIds) {
+    ServerRig<> r(10);  // the server is node 10
+    std::uint64_t t = 0;
+    Payload<NodeStatus> ns;
+    r.server.handle(nodeStatusTransfer(125, ns), t);  // a static node 125 on the bus
+    r.server.handle(nodeStatusTransfer(43, ns), t);
+    EXPECT_EQ(allocateThrough(r, uidOf(1), 0, t), std::optional<std::uint8_t>(124));  // 125 seen: down
+    EXPECT_EQ(allocateThrough(r, uidOf(2), 42, t), std::optional<std::uint8_t>(42));
+    EXPECT_EQ(allocateThrough(r, uidOf(3), 42, t), std::optional<std::uint8_t>(44));   // 42 taken, 43 seen: up
+    EXPECT_EQ(allocateThrough(r, uidOf(4), 10, t), std::optional<std::uint8_t>(11));   // its own ID: up
+    EXPECT_EQ(allocateThrough(r, uidOf(5), 127, t), std::optional<std::uint8_t>(123)); // tools' IDs: from 125 down
+    EXPECT_EQ(allocateThrough(r, uidOf(6), 124, t), std::optional<std::uint8_t>(122)); // 124, 125 taken: down
+    EXPECT_EQ(allocateThrough(r, uidOf(2), 0, t), std::optional<std::uint8_t>(42));    // known: its ID again
+    EXPECT_EQ(r.server.entries().size(), 6u);
+    EXPECT_EQ(r.server.counters().allocations, 7u);
+    EXPECT_EQ(r.server.counters().nodeStatus, 2u);
+}
+
+TEST(DnaServer, NoFreeIdAndAFullTableGiveNoAnswer) {
+    ServerRig<2> r;
+    std::uint64_t t = 0;
+    EXPECT_EQ(allocateThrough(r, uidOf(1), 0, t), std::optional<std::uint8_t>(125));
+    EXPECT_EQ(allocateThrough(r, uidOf(2), 0, t), std::optional<std::uint8_t>(124));
+    EXPECT_EQ(allocateThrough(r, uidOf(3), 0, t), std::nullopt);
+    EXPECT_EQ(r.server.counters().tableFull, 1u);
+    EXPECT_EQ(allocateThrough(r, uidOf(1), 0, t), std::optional<std::uint8_t>(125));  // known ones still served
+
+    ServerRig<> full;
+    Payload<NodeStatus> ns;
+    for (std::uint8_t id = 2; id <= 125; ++id) full.server.handle(nodeStatusTransfer(id, ns), 0);
+    t = 0;
+    EXPECT_EQ(allocateThrough(full, uidOf(1), 0, t), std::nullopt);
+    EXPECT_EQ(full.server.counters().noFreeId, 1u);
+}
+
+TEST(DnaServer, KeepsItsTableThroughTheStorage) {
+    RamDnaStorage<8> storage;
+    const std::array<DnaEntry, 4> stored{{{uidOf(1), 77}, {uidOf(2), 0}, {uidOf(3), 77}, {uidOf(4), 60}}};
+    ASSERT_TRUE(storage.save(stored));
+    DnaServer<8> server(1, storage);
+    EXPECT_EQ(server.counters().storedRejected, 2u);  // node ID 0; 77 twice
+    ASSERT_EQ(server.entries().size(), 2u);
+    EXPECT_EQ(server.nodeIdOf(uidOf(1)), std::optional<std::uint8_t>(77));
+    EXPECT_EQ(server.nodeIdOf(uidOf(4)), std::optional<std::uint8_t>(60));
+    EXPECT_TRUE(server.occupied(60));
+    EXPECT_FALSE(server.occupied(61));
+}
+
+TEST(DnaServer, ANodeAnsweringWithAnotherUniqueIdThanItsEntryIsADuplicate) {
+    RamDnaStorage<8> storage;
+    const std::array<DnaEntry, 1> stored{{{uidOf(1), 50}}};
+    ASSERT_TRUE(storage.save(stored));
+    DnaServer<8> server(1, storage);
+    Payload<GetNodeInfo::Response> p;
+    server.handle(nodeInfoTransfer(50, uidOf(1), p), 0);  // the right node
+    EXPECT_FALSE(server.duplicateDetected());
+    server.handle(nodeInfoTransfer(50, uidOf(9), p), 10);  // another node claims 50
+    EXPECT_TRUE(server.duplicateDetected());
+    EXPECT_EQ(server.duplicateNodeId(), std::optional<std::uint8_t>(50));
+    // A static node 60 not in the table is entered with its unique ID; a second unique ID for 60 is a duplicate.
+    server.handle(nodeInfoTransfer(60, uidOf(6), p), 20);
+    EXPECT_EQ(server.nodeIdOf(uidOf(6)), std::optional<std::uint8_t>(60));
+    server.handle(nodeInfoTransfer(60, uidOf(7), p), 30);
+    EXPECT_EQ(server.duplicateNodeId(), std::optional<std::uint8_t>(60));
+    EXPECT_EQ(server.counters().duplicates, 2u);
+    // A node that never answered: a mock entry (zero unique ID), replaced when it answers after all.
+    server.noteNodeInfoFailed(70);
+    ASSERT_EQ(server.entries().size(), 3u);
+    EXPECT_TRUE(server.entries()[2].mock());
+    EXPECT_TRUE(server.occupied(70));
+    server.handle(nodeInfoTransfer(70, uidOf(8), p), 40);
+    EXPECT_EQ(server.nodeIdOf(uidOf(8)), std::optional<std::uint8_t>(70));
+    EXPECT_EQ(server.counters().duplicates, 2u);
+    EXPECT_EQ(server.counters().nodeInfo, 5u);
+    EXPECT_EQ(storage.entries().size(), 3u);
+    // Other transfers are not taken, and counted.
+    RxTransfer other{};
+    other.dataTypeId = 1030;
+    other.source = 5;
+    EXPECT_FALSE(server.handle(other, 50));
+    EXPECT_EQ(server.counters().notTaken, 1u);
+}
+
+TEST(DnaServer, TheHostFileFormatIsOneLinePerEntry) {
+    std::array<char, kDnaLineChars> buf{};
+    const std::size_t n = formatDnaEntry(DnaEntry{kSpecUid, 125}, buf);
+    EXPECT_EQ(std::string_view(buf.data(), n), "44c08b635e05f4bc1096df11a8ba5447 125");
+    EXPECT_EQ(formatDnaEntry(DnaEntry{UniqueId{}, 7}, buf), 34u);
+    EXPECT_EQ(std::string_view(buf.data(), 34), "00000000000000000000000000000000 7");
+    std::array<char, 35> shortBuf{};
+    EXPECT_EQ(formatDnaEntry(DnaEntry{kSpecUid, 125}, shortBuf), 0u);
+    EXPECT_EQ(parseDnaEntry("44C08B635E05F4BC1096DF11A8BA5447 125\r"), (DnaEntry{kSpecUid, 125}));
+    EXPECT_EQ(parseDnaEntry("44c08b635e05f4bc1096df11a8ba5447 0"), std::nullopt);
+    EXPECT_EQ(parseDnaEntry("44c08b635e05f4bc1096df11a8ba5447 128"), std::nullopt);
+    EXPECT_EQ(parseDnaEntry("44c08b635e05f4bc1096df11a8ba544 125"), std::nullopt);
+    EXPECT_EQ(parseDnaEntry("44c08b635e05f4bc1096df11a8ba544g 125"), std::nullopt);
+    EXPECT_EQ(parseDnaEntry("44c08b635e05f4bc1096df11a8ba5447 12x"), std::nullopt);
+    EXPECT_TRUE(dnaLineIsComment("# fsmc allocation table"));
+    EXPECT_TRUE(dnaLineIsComment(""));
+    EXPECT_FALSE(dnaLineIsComment("44c08b635e05f4bc1096df11a8ba5447 125"));
+}
+
+// ---- client and server on one bus --------------------------------------------------------------
+
+TEST(Dna, ThreeAllocateesAndAnAllocatorOnOneBus) {
+    hal::host::VirtualCanNetwork net;
+    auto* serverPort = net.attach();
+    NodeIo<4, 400, 16> serverIo{*serverPort, 1, kServerTypes};
+    RamDnaStorage<32> storage;
+    DnaServer<32> server(1, storage);
+    struct Node {
+        NodeIo<4, 400, 16> io;
+        DnaClient client;
+        std::uint64_t allocatedAtUs = 0;
+    };
+    std::array<hal::host::VirtualCanPort*, 3> ports{net.attach(), net.attach(), net.attach()};
+    std::array<Node, 3> nodes{{{NodeIo<4, 400, 16>{*ports[0], 0, kClientTypes}, DnaClient(uidOf(1), 0, 101), 0},
+                               {NodeIo<4, 400, 16>{*ports[1], 0, kClientTypes}, DnaClient(uidOf(2), 42, 102), 0},
+                               {NodeIo<4, 400, 16>{*ports[2], 0, kClientTypes}, DnaClient(uidOf(3), 1, 103), 0}}};
+    for (std::uint64_t t = 0; t <= 10'000'000; t += 1'000) {
+        serverIo.poll(t, [&](const RxTransfer& x) { server.handle(x, t); });
+        server.poll(serverIo, t);
+        for (Node& n : nodes) {
+            n.io.poll(t, [&](const RxTransfer& x) { n.client.handle(x, t); });
+            n.client.poll(n.io, t);
+            if (n.client.allocated() && n.allocatedAtUs == 0) {
+                n.allocatedAtUs = t;
+                n.io.setNodeId(*n.client.allocated());
+            }
+        }
+    }
+    ASSERT_TRUE(nodes[0].client.allocated() && nodes[1].client.allocated() && nodes[2].client.allocated());
+    EXPECT_EQ(*nodes[0].client.allocated(), 125);
+    EXPECT_EQ(*nodes[1].client.allocated(), 42);
+    EXPECT_EQ(*nodes[2].client.allocated(), 2);  // 1 is the server's
+    // Each exchange takes one request and two follow-ups; the others' requests restart a client's
+    // timer (rule C), so the three exchanges do not overlap (seeds 101..103: measured).
+    const std::array<std::uint64_t, 3> at{3'676'000, 1'002'000, 2'378'000};
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+        EXPECT_EQ(nodes[i].allocatedAtUs, at[i]);
+        EXPECT_EQ(nodes[i].client.counters().requests, 1u);
+        EXPECT_EQ(nodes[i].client.counters().followups, 2u);
+        // Every Allocation on the bus reached every client: 9 answers (decoded) + the 6 requests of the others.
+        EXPECT_EQ(nodes[i].client.counters().responsesSeen + nodes[i].client.counters().ignored, 15u);
+    }
+    EXPECT_EQ(server.counters().requests, 9u);
+    EXPECT_EQ(server.counters().accepted, 9u);
+    EXPECT_EQ(server.counters().answersSent, 9u);
+    // The first node restarts (a new client, another seed): it is given 125 again.
+    hal::host::VirtualCanPort* again = net.attach();
+    NodeIo<4, 400, 16> io{*again, 0, kClientTypes};
+    DnaClient restarted(uidOf(1), 0, 999);
+    for (std::uint64_t t = 10'001'000; t <= 13'000'000 && !restarted.allocated(); t += 1'000) {
+        serverIo.poll(t, [&](const RxTransfer& x) { server.handle(x, t); });
+        server.poll(serverIo, t);
+        io.poll(t, [&](const RxTransfer& x) { restarted.handle(x, t); });
+        restarted.poll(io, t);
+    }
+    EXPECT_EQ(restarted.allocated(), std::optional<std::uint8_t>(125));
+    EXPECT_EQ(server.entries().size(), 3u);
+    EXPECT_EQ(server.counters().allocations, 4u);  // the restarted node's too: the same entry
+    EXPECT_EQ(server.counters().newEntries, 3u);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/dronecan/dna_client.hpp"
+#include "fsmc/dronecan/dna_server.hpp"
 #include "fsmc/dronecan/dsdl.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
@@ -104,6 +105,9 @@ template class NodeIo<4, 400, 16>;
 template bool NodeIo<4, 400, 16>::publishAnonymous<DynamicNodeIdAllocation>(const DynamicNodeIdAllocation&, std::uint8_t,
                                                                            std::uint16_t, std::uint64_t) noexcept;
 template void DnaClient::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint64_t) noexcept;
+template class DnaServer<32, 4>;
+template void DnaServer<32, 4>::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint64_t) noexcept;
+template class RamDnaStorage<32>;
 }  // namespace fsmc::dronecan
 namespace fsmc::control {
 // The motor mixer and its factory under firmware rules.
