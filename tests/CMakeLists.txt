@@ -227,6 +227,8 @@ fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Dynamic node ID allocation (client and server) and the anonymous transfers it needs.
 fsmc_add_test(test_dronecan_dna test_dronecan_dna.cpp LIBS fsmc_firmware fsmc_hal_host)
+# Node monitoring (NodeStatus, GetNodeInfo, required nodes) and the ESC telemetry monitor.
+fsmc_add_test(test_node_monitor test_node_monitor.cpp LIBS fsmc_firmware fsmc_hal_host)
 # The paper's scenario with the FC and the vehicle as DroneCAN nodes, in one process.
 fsmc_add_test(test_dronecan_sil test_dronecan_sil.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.dronecan_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_tools.sh ${CMAKE_BINARY_DIR}/bin)

@@ -7,6 +7,8 @@
 #include "fsmc/dronecan/dna_client.hpp"
 #include "fsmc/dronecan/dna_server.hpp"
 #include "fsmc/dronecan/dsdl.hpp"
+#include "fsmc/dronecan/esc_monitor.hpp"
+#include "fsmc/dronecan/node_monitor.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
@@ -108,6 +110,9 @@ template void DnaClient::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint
 template class DnaServer<32, 4>;
 template void DnaServer<32, 4>::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint64_t) noexcept;
 template class RamDnaStorage<32>;
+// Node monitoring and the ESCs' telemetry.
+template class NodeMonitor<16>;
+template void NodeMonitor<16>::poll<NodeIo<4, 400, 16>>(NodeIo<4, 400, 16>&, std::uint64_t) noexcept;
 }  // namespace fsmc::dronecan
 namespace fsmc::control {
 // The motor mixer and its factory under firmware rules.
