@@ -776,6 +776,37 @@ TEST(DnaServer, ANodeAnsweringWithAnotherUniqueIdThanItsEntryIsADuplicate) {
     EXPECT_EQ(server.counters().notTaken, 1u);
 }
 
+// Two findings of fuzz_dronecan_dna, pinned.
+TEST(DnaServer, AFirstStageOfFourBytesIsMalformed) {
+    ServerRig<> r;
+    const UniqueId uid{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    // 4 bytes with the flag: the pseudocode's stage 1, after which no stage fits: refused.
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 0, 4, true, 0, 0)), hal::IoResult::Done);
+    EXPECT_TRUE(r.tick(100).empty());
+    EXPECT_EQ(r.server.counters().malformed, 1u);
+    EXPECT_EQ(r.server.receivedBytes(), 0u);
+    ASSERT_EQ(r.peer->send(requestFrame(uid, 0, 6, true, 0, 1)), hal::IoResult::Done);
+    EXPECT_EQ(r.tick(200).size(), 1u);
+    EXPECT_EQ(r.server.receivedBytes(), 6u);
+}
+
+TEST(DnaServer, NeverGrantsItsOwnOrAToolsIdFromTheTable) {
+    ServerRig<> r(10);
+    Payload<GetNodeInfo::Response> p;
+    // A node answering GetNodeInfo as node 10, the server's own ID: a duplicate, not an entry.
+    r.server.handle(nodeInfoTransfer(10, uidOf(1), p), 0);
+    EXPECT_TRUE(r.server.duplicateDetected());
+    EXPECT_EQ(r.server.duplicateNodeId(), std::optional<std::uint8_t>(10));
+    EXPECT_EQ(r.server.entries().size(), 0u);
+    // A static tool at 126 is entered; asking for a dynamic ID later, it gets none rather than 126.
+    r.server.handle(nodeInfoTransfer(126, uidOf(2), p), 0);
+    EXPECT_EQ(r.server.nodeIdOf(uidOf(2)), std::optional<std::uint8_t>(126));
+    std::uint64_t t = 0;
+    EXPECT_EQ(allocateThrough(r, uidOf(2), 0, t), std::nullopt);
+    EXPECT_EQ(r.server.counters().noFreeId, 1u);
+    EXPECT_EQ(allocateThrough(r, uidOf(1), 0, t), std::optional<std::uint8_t>(125));
+}
+
 TEST(DnaServer, TheHostFileFormatIsOneLinePerEntry) {
     std::array<char, kDnaLineChars> buf{};
     const std::size_t n = formatDnaEntry(DnaEntry{kSpecUid, 125}, buf);

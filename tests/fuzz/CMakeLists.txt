@@ -59,7 +59,7 @@ target_compile_features(fsmc_fuzz_deps PUBLIC cxx_std_20)
 # -fsanitize=fuzzer-no-link: coverage for the library, libFuzzer's main only in the harnesses.
 target_compile_options(fsmc_fuzz_deps PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -g -O1)
 
-foreach(h fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc)
+foreach(h fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna)
   add_executable(${h} ${h}.cpp)
   target_link_libraries(${h} PRIVATE fsmc_fuzz_deps)
   target_compile_options(${h} PRIVATE ${FSMC_FUZZ_SANITIZERS} -g -O1)

@@ -283,6 +283,44 @@ def dronecan_fc():
     write(s, "empty", b"")
 
 
+# ---- fuzz_dronecan_dna: own-ID byte + 14-byte records (see fuzz_dronecan_dna.cpp) --------------
+def dronecan_dna():
+    s = "fuzz_dronecan_dna"
+    POLL = 0x40
+
+    def frame(line, step=0, flags=POLL):  # a cansend line "IIIIIIII#DATA" as a raw record
+        can_id, d = line.split("#")
+        data = bytes.fromhex(d)
+        return bytes([flags | (step & 0x0F)]) + int(can_id, 16).to_bytes(4, "big") + bytes([len(data)]) + data.ljust(8, b"\0")
+
+    def built(case, *fields, step=0, flags=POLL):
+        return (bytes([flags | 0x10 | (step & 0x0F), case]) + bytes(fields)).ljust(14, b"\0")
+
+    def tick(step=2):
+        return bytes([POLL | 0x20 | step]) + b"\0" * 13
+
+    # The specification's example: the allocatee's three requests to allocator 1.
+    write(s, "spec_exchange", bytes([1]) + frame("1EEE8100#0144C08B635E05C0") +
+          frame("1EEBE500#00F4BC1096DF11C1", step=5) + frame("1E41E100#00A8BA5447C2", step=2) + tick())
+    # A valid transfer of every type taken: Allocation stages 1, 2, 3 (unique ID 2), an allocator's
+    # answer (6 bytes of unique ID 0), NodeStatus of the AHRS (20) and an ESC node (30), GetNodeInfo
+    # responses (unique ID 2; raw bytes), esc.Status, commands; then time for retries and timeouts.
+    write(s, "every_type", bytes([10]) +
+          built(0, 1, 6, 0, 2, 0, 0) + built(0, 0, 6, 0, 2, 6, 1, step=2) + built(0, 0, 4, 0, 2, 12, 2, step=2) +
+          built(1, 5, 6, 0, 0, 0, 3) +
+          built(2, 20, 5, 0, 0, 0, 0, 0, 0) + built(2, 30, 5, 0, 0, 0, 2, 0, 0x12, 0x34) +
+          built(3, 20, 13, 0, 2) + built(3, 30, 20, 0, 0x80, 9, 8, 7, 6, 5, 4, 3, 2) +
+          built(4, 30, 1, 0, 0x13, 0x88, 64, 4, 60, 45, 3) +
+          bytes([0x30, 1, 0x10, 0x00]).ljust(14, b"\0") + bytes([0x30, 9, 0x10, 0x00]).ljust(14, b"\0") +
+          b"".join(tick(15) for _ in range(8)))
+    # The allocatee alone with the allocator: its requests looped back, answered, followed up.
+    write(s, "client_allocates", bytes([10]) + b"".join(tick(2) for _ in range(60)))
+    # Malformed payloads of each type.
+    write(s, "refusals", bytes([10]) + built(5, 0, 3, 20) + built(5, 1, 2, 20) + built(5, 2, 40, 20) +
+          built(5, 3, 1, 20) + frame("1E000100#01020304050607C0") + frame("1EEE8100#C0", flags=0))
+    write(s, "empty", b"")
+
+
 if __name__ == "__main__":
     can_frames()
     slcan()
@@ -292,3 +330,4 @@ if __name__ == "__main__":
     dronecan_rx()
     dronecan_dsdl()
     dronecan_fc()
+    dronecan_dna()

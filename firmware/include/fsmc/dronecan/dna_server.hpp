@@ -8,7 +8,8 @@
 //     FOLLOWUP_TIMEOUT_MS (500 ms) after the last one taken;
 //   - a request's stage follows from its unique_id length and first_part_of_unique_id: 6 bytes
 //     (MAX_LENGTH_OF_UNIQUE_ID_IN_REQUEST) with the flag: stage 1; 6 without: stage 2; 4 (16 - 2 x 6):
-//     stage 3 (16, one CAN FD frame with the flag, is stage 1 and complete); another length is
+//     stage 3 (16, one CAN FD frame with the flag, is stage 1 and complete); another length, or 4
+//     with the flag (which the pseudocode would take as a stage 1 that no stage can follow), is
 //     malformed and ignored without a reset; a stage other than the expected one (1 with nothing
 //     received, 2 after 6 bytes, 3 after 12) is ignored;
 //   - short of 16 bytes, the answer (a broadcast Allocation, node_id 0) carries the unique ID
@@ -337,7 +338,9 @@ private:
         const std::size_t n = m.unique_id.size;
         constexpr std::size_t kLast = kUniqueIdBytes - 2 * kDnaBytesPerRequest;
         if (n != kDnaBytesPerRequest && n != kLast && n != kUniqueIdBytes) return 0;
-        if (m.first_part_of_unique_id) return 1;
+        // The pseudocode takes any of the three lengths with the flag as stage 1; 4 bytes with it
+        // would leave a state no stage follows (4 is neither 6 nor 12): refused here as malformed.
+        if (m.first_part_of_unique_id) return n == kLast ? 0 : 1;
         if (n == kDnaBytesPerRequest) return 2;
         if (n < kDnaBytesPerRequest) return 3;
         return 0;
@@ -350,7 +353,13 @@ private:
     }
 
     [[nodiscard]] std::optional<std::uint8_t> allocate(const UniqueId& uid, std::uint8_t preferred) noexcept {
-        if (const DnaEntry* e = findByUid(uid)) return e->nodeId;
+        if (const DnaEntry* e = findByUid(uid)) {
+            // Its ID again; but never the server's own nor a tools' ID (a static node's entry made
+            // from GetNodeInfo): such a node gets none (counted) rather than one it must not have.
+            if (e->nodeId != own_ && e->nodeId <= kDnaMaxAllocatedNodeId) return e->nodeId;
+            ++counters_.noFreeId;
+            return std::nullopt;
+        }
         if (size_ >= N) {
             ++counters_.tableFull;
             return std::nullopt;
@@ -384,6 +393,11 @@ private:
         }
         seen_[t.source] = true;
         const UniqueId& uid = r.hardware_version.unique_id;
+        if (t.source == own_) {  // another node answers with the server's own ID
+            ++counters_.duplicates;
+            duplicate_ = t.source;
+            return;
+        }
         if (DnaEntry* e = findById(t.source)) {
             if (e->mock()) {
                 bool zero = true;
