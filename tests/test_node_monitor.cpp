@@ -403,6 +403,8 @@ TEST(EscMonitor, CountsEveryTransferAndCommand) {
     EXPECT_EQ(k.commands, 1u);
     EXPECT_EQ(k.badCommandIndex, 1u);
     EXPECT_EQ(m.faults(1'000'000).rpm, 0);  // 0 rpm at full command, but the check is off
+    EXPECT_FALSE(m.esc(7).reported);  // not watched: an empty record, not another ESC's
+    EXPECT_FALSE(m.esc(200).reported);
     EscMonitorConfig many = escConfig();
     many.escCount = 12;
     EXPECT_EQ(EscMonitor(many).escCount(), 8);

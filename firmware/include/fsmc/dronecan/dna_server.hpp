@@ -75,6 +75,7 @@ struct DnaEntry {
 /// Where the allocation table is kept: the whole table is read once and written after each change.
 class DnaStorage {
 public:
+    virtual ~DnaStorage() = default;
     /// Copies the stored table into `out` (at most out.size() entries); returns how many.
     virtual std::size_t load(std::span<DnaEntry> out) noexcept = 0;
     /// Replaces the stored table by `entries`; false when it could not be stored.
@@ -84,7 +85,6 @@ protected:
     DnaStorage() = default;
     DnaStorage(const DnaStorage&) = default;
     DnaStorage& operator=(const DnaStorage&) = default;
-    ~DnaStorage() = default;
 };
 
 /// The board's storage: RAM. The table is lost at reset and rebuilt from the nodes' requests (a

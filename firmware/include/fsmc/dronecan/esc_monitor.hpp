@@ -155,12 +155,17 @@ public:
         return f;
     }
 
-    [[nodiscard]] const EscRecord& esc(std::size_t index) const noexcept { return escs_[index < kMaxEscs ? index : 0]; }
+    /// ESC `index`'s record; an index not watched (>= escCount) gives an empty one (never reported).
+    [[nodiscard]] const EscRecord& esc(std::size_t index) const noexcept {
+        if (index >= cfg_.escCount) return kNoEsc;
+        return escs_[index];
+    }
     [[nodiscard]] std::uint8_t escCount() const noexcept { return cfg_.escCount; }
     [[nodiscard]] const EscMonitorConfig& config() const noexcept { return cfg_; }
     [[nodiscard]] const EscMonitorCounters& counters() const noexcept { return counters_; }
 
 private:
+    static constexpr EscRecord kNoEsc{};
     EscMonitorConfig cfg_;
     std::array<EscRecord, kMaxEscs> escs_{};
     EscMonitorCounters counters_{};
