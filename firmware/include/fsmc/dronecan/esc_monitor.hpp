@@ -13,7 +13,8 @@
 // Status's age) are kept for telemetry.
 //
 // Pure: no I/O, no clock (every call takes nowUs), float only (the M3 board has no FPU: a Status
-// costs one multiplication, a subtraction and a comparison), no heap, noexcept. Every transfer
+// costs one multiplication, a subtraction and two comparisons; the division is the constructor's),
+// no heap, noexcept. Every transfer
 // handed to handle() is counted once: statusMessages + notTaken.
 #pragma once
 
@@ -85,6 +86,7 @@ public:
     explicit EscMonitor(const EscMonitorConfig& cfg) noexcept : cfg_(cfg) {
         if (cfg_.escCount > kMaxEscs) cfg_.escCount = kMaxEscs;
         if (cfg_.rpmTolerance <= 0.0f) cfg_.rpmTolerance = 0.15f * cfg_.rpmAtFull;
+        rpmPerRaw_ = cfg_.rpmAtFull / static_cast<float>(kRawCommandFull);  // the one division
     }
 
     /// Every received transfer; returns whether it was an esc.Status.
@@ -115,7 +117,7 @@ public:
         e.lastStatusUs = nowUs;
         ++e.statusCount;
         if (cfg_.rpmAtFull > 0.0f && e.commanded) {
-            e.expectedRpm = cfg_.rpmAtFull * static_cast<float>(e.raw) / static_cast<float>(kRawCommandFull);
+            e.expectedRpm = rpmPerRaw_ * static_cast<float>(e.raw);
             const float d = static_cast<float>(e.rpm) - e.expectedRpm;
             const bool beyond = d > cfg_.rpmTolerance || d < -cfg_.rpmTolerance;
             if (beyond && !e.deviating) e.deviatingSinceUs = nowUs;
@@ -167,6 +169,7 @@ public:
 private:
     static constexpr EscRecord kNoEsc{};
     EscMonitorConfig cfg_;
+    float rpmPerRaw_ = 0.0f;  ///< rpmAtFull / 8191
     std::array<EscRecord, kMaxEscs> escs_{};
     EscMonitorCounters counters_{};
 };
