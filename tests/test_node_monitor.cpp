@@ -287,6 +287,39 @@ TEST(NodeMonitor, CountsEveryTransferAndAFullTable) {
     EXPECT_EQ(k.newNodes, 2u);
 }
 
+TEST(NodeMonitor, TwoNodesSharingAnIdShowAsRestartsAndTheAllocatorFindsTheDuplicate) {
+    // Nodes A and B both use ID 30 (uptimes 100 s and 5 s): their NodeStatus interleave, the
+    // uptime goes backwards (a "restart"), the monitor asks again, and the second unique ID
+    // answering for 30 differs from the entry the first answer made.
+    NodeMonitor<8> mon;
+    FakeIo io;
+    RamDnaStorage<8> storage;
+    DnaServer<8> server(10, storage);
+    const UniqueId uidA{0xA}, uidB{0xB};
+    auto both = [&](const RxTransfer& t, std::uint64_t now) {
+        mon.handle(t, now);
+        server.handle(t, now);
+    };
+    const Held a1 = status(30, 100);
+    both(a1.t, 0);
+    mon.poll(io, 0);
+    const Held infoA = nodeInfo(30, uidA, "node.a");
+    both(infoA.t, 5'000);
+    EXPECT_EQ(server.nodeIdOf(uidA), std::optional<std::uint8_t>(30));
+    EXPECT_FALSE(server.duplicateDetected());
+    const Held b1 = status(30, 5);
+    both(b1.t, 500'000);
+    EXPECT_EQ(mon.find(30)->restarts, 1u);
+    mon.poll(io, 500'000);
+    ASSERT_EQ(io.sent.size(), 2u);
+    const Held infoB = nodeInfo(30, uidB, "node.b");
+    both(infoB.t, 505'000);
+    EXPECT_TRUE(server.duplicateDetected());
+    EXPECT_EQ(server.duplicateNodeId(), std::optional<std::uint8_t>(30));
+    EXPECT_EQ(server.counters().duplicates, 1u);
+    EXPECT_EQ(textView(mon.find(30)->name), "node.b");
+}
+
 // ---- EscMonitor -------------------------------------------------------------------------------
 
 Held escStatus(std::uint8_t index, std::int32_t rpm, std::uint8_t source = 20) {
