@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -304,6 +306,7 @@ TEST(DronecanFcNode, ArmingVectorAndMotors) {
     Rig<float> rig;
     rig.cfg.armAtStart = false;
     rig.cfg.actuators = fsmc::node::Actuators::Motors;
+    rig.cfg.dronecan.commandSources = {127, 30, 0, 0};  // the vector's sender is a command source here
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(rig.cfg.controller);
     node::DronecanFcNode<control::FuzzySmc<float>> fc(rig.cfg, rig.fcPort, rig.clock, ctl, rig.hooks);
     EXPECT_EQ(fc.mode(), node::FcMode::Disarmed);
@@ -344,7 +347,7 @@ TEST(DronecanFcNode, NodeStatusOnceASecondWithHealth) {
     const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
     ASSERT_EQ(s.size(), 2u);  // at 1 s and 2 s
     EXPECT_EQ(s[0].mode, dc::NodeStatus::kModeOperational);
-    EXPECT_EQ(s[0].sub_mode, static_cast<std::uint8_t>(node::FcMode::Armed));
+    EXPECT_EQ(s[0].sub_mode, 0);  // the DSDL's zero; arming is the ArmingStatus's
     EXPECT_EQ(s[1].uptime_sec, 2u);
     // The roll moment is clamped: a warning, the saturation bit in the vendor code.
     EXPECT_EQ(s[0].health, dc::NodeStatus::kHealthWarning);
@@ -362,8 +365,9 @@ TEST(DronecanFcNode, NodeStatusOnceASecondWithHealth) {
     ASSERT_EQ(f.size(), 1u);
     EXPECT_EQ(f[0].health, dc::NodeStatus::kHealthError);
     EXPECT_NE(f[0].vendor_specific_status_code & can::fault::kSensorTimeout, 0);
-    // Transfers sent: an ArrayCommand a tick, three NodeStatus, the GetSet response.
-    EXPECT_EQ(rig.fc.txCounters().transfers, 3000u + 3u + 1u);
+    // Transfers sent: an ArrayCommand a tick, three NodeStatus, six SafetyState and ArmingStatus
+    // (2 Hz), the GetSet response, and the LogMessages of the faults' appearances and clearings.
+    EXPECT_EQ(rig.fc.txCounters().transfers, 3000u + 3u + 12u + 1u + rig.fc.counters().logMessages);
 }
 
 TEST(DronecanFcNode, SaveAndRestart) {
@@ -510,6 +514,343 @@ TEST(DronecanFcNode, CountsEveryFrame) {
     EXPECT_EQ(rig.fc.counters().nodeInfoRequests, 1u);
 }
 
+// ---- the node on a shared bus ------------------------------------------------------------------
+
+/// `m` framed as a message of data type `id` from node `source` (a vendor type at another ID).
+template <class Msg>
+void sendAs(hal::CanBus& bus, const Msg& m, std::uint16_t id, std::uint8_t source, std::uint8_t tid) {
+    dc::Payload<Msg> p;
+    ASSERT_TRUE(dc::encode(m, p).ok());
+    dc::TxTransfer t{};
+    t.dataTypeId = id;
+    t.signature = Msg::kSignature;
+    t.priority = 16;
+    t.source = source;
+    t.transferId = tid;
+    t.payload = p.view();
+    std::array<hal::CanFrame, 8> frames{};
+    const auto r = dc::encodeTransfer(t, frames);
+    ASSERT_TRUE(r.ok());
+    for (std::size_t i = 0; i < r.frames; ++i) ASSERT_EQ(bus.send(frames[i]), hal::IoResult::Done);
+}
+
+/// The frames a port saw, as "IIIIIIII#DD..." (cansend syntax).
+std::vector<std::string> framesOn(hal::CanBus& port) {
+    std::vector<std::string> out;
+    hal::CanFrame f{};
+    while (port.receive(f) == hal::IoResult::Done) {
+        char buf[40];
+        int n = std::snprintf(buf, sizeof buf, "%08X#", f.id);
+        for (std::size_t i = 0; i < f.dlc; ++i) n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), "%02X", f.data[i]);
+        out.emplace_back(buf);
+    }
+    return out;
+}
+
+// Task: NodeStatus on its own timer. Polled for 5 s without an ahrs.Solution (and without a tick):
+// exactly five NodeStatus, at 1.0 s ... 5.0 s, uptime 1 ... 5, INITIALIZATION, sub_mode 0.
+TEST(DronecanFcNodeShared, NodeStatusOnItsOwnTimerWithoutAhrs) {
+    Rig<float> rig;
+    std::vector<std::uint64_t> at;
+    for (std::uint64_t k = 1; k <= 5000; ++k) {
+        rig.clock.set(k * 1000);
+        rig.fc.poll();
+        const std::size_t before = rig.tool.got.size();
+        rig.tool.drain(rig.clock.nowMicros());
+        for (std::size_t i = before; i < rig.tool.got.size(); ++i) {
+            if (rig.tool.got[i].dataTypeId == dc::NodeStatus::kDataTypeId) at.push_back(rig.clock.nowMicros());
+        }
+    }
+    const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 5u);
+    ASSERT_EQ(at.size(), 5u);
+    for (std::size_t i = 0; i < 5; ++i) {
+        EXPECT_EQ(at[i], (i + 1) * 1'000'000u) << i;
+        EXPECT_EQ(s[i].uptime_sec, i + 1) << i;
+        EXPECT_EQ(s[i].mode, dc::NodeStatus::kModeInitialization) << i;
+        EXPECT_EQ(s[i].sub_mode, 0) << i;
+        EXPECT_EQ(s[i].health, dc::NodeStatus::kHealthOk) << i;
+    }
+    // SafetyState and ArmingStatus at 2 Hz on their own timer: 0.5 s ... 5.0 s (armed at start).
+    const auto safety = rig.tool.all<dc::IndicationSafetyState>(dc::IndicationSafetyState::kDataTypeId, dc::TransferKind::Message);
+    const auto arming = rig.tool.all<dc::SafetyArmingStatus>(dc::SafetyArmingStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(safety.size(), 10u);
+    ASSERT_EQ(arming.size(), 10u);
+    EXPECT_EQ(safety[0].status, 255);
+    EXPECT_EQ(arming[9].status, 255);
+    EXPECT_EQ(rig.fc.txCounters().transfers, 25u);
+    EXPECT_EQ(rig.fc.loop().status().ticks, 0u);
+}
+
+// The due time is last + period, not the poll's time: polls every 3 ms reach 1.0 s at 1.002 s, the
+// next due stays at 2.0 s (2.001 s is the first poll after it), not 2.002 s.
+TEST(DronecanFcNodeShared, NodeStatusDueTimesDoNotDrift) {
+    Rig<float> rig;
+    std::vector<std::uint64_t> at;
+    for (std::uint64_t k = 1; k <= 1001; ++k) {
+        rig.clock.set(k * 3000);
+        const std::size_t before = rig.tool.got.size();
+        rig.fc.poll();
+        rig.tool.drain(rig.clock.nowMicros());
+        for (std::size_t i = before; i < rig.tool.got.size(); ++i) {
+            if (rig.tool.got[i].dataTypeId == dc::NodeStatus::kDataTypeId) at.push_back(rig.clock.nowMicros());
+        }
+    }
+    ASSERT_EQ(at.size(), 3u);  // 3.003 s of polls
+    EXPECT_EQ(at[0], 1'002'000u);
+    EXPECT_EQ(at[1], 2'001'000u);
+    EXPECT_EQ(at[2], 3'000'000u);
+}
+
+// OPERATIONAL from the first sample; a restart goes back to INITIALIZATION, uptime from 0.
+TEST(DronecanFcNodeShared, RestartGoesBackToInitialization) {
+    Rig<float> rig;
+    for (std::uint64_t k = 1; k <= 1000; ++k) rig.step(k);
+    auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 1u);
+    EXPECT_EQ(s[0].mode, dc::NodeStatus::kModeOperational);
+    dc::RestartNode::Request good{};
+    good.magic_number = dc::RestartNode::Request::kMagicNumber;
+    ASSERT_TRUE(rig.tool.io.request<dc::RestartNode>(good, 10, 24, rig.clock.nowMicros()));
+    rig.clock.set(1'000'500);
+    rig.fc.poll();  // restarted at 1.0005 s
+    rig.tool.clear();
+    for (std::uint64_t k = 1001; k <= 2000; ++k) {  // polls without a sample
+        rig.clock.set(k * 1000 + 500);
+        rig.fc.poll();
+        rig.tool.drain(rig.clock.nowMicros());
+    }
+    s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 1u);  // at 2.0005 s, a second after the restart
+    EXPECT_EQ(s[0].mode, dc::NodeStatus::kModeInitialization);
+    EXPECT_EQ(s[0].uptime_sec, 1u);
+}
+
+// Arming and setpoints only from the command sources (default: node 127); the FC's ArmingStatus
+// and SafetyState say what it is: 0 / SAFETY_ON (0) disarmed, 255 / SAFETY_OFF (255) armed.
+TEST(DronecanFcNodeShared, ArmingAndSetpointsOnlyFromCommandSources) {
+    Rig<float> rig;
+    rig.cfg.armAtStart = false;
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(rig.cfg.controller);
+    node::DronecanFcNode<control::FuzzySmc<float>> fc(rig.cfg, rig.fcPort, rig.clock, ctl, rig.hooks);
+    hal::CanBus& spy = *rig.net.attach();
+    rig.tool.raw("10044C1E#FFC0");  // dronecan.md: ArmingStatus FULLY_ARMED from node 30: refused
+    rig.clock.set(500'000);
+    fc.poll();
+    EXPECT_EQ(fc.mode(), node::FcMode::Disarmed);
+    EXPECT_EQ(fc.counters().armRefused, 1u);
+    EXPECT_EQ(fc.counters().armCommands, 0u);
+    // At 0.5 s: SafetyState SAFETY_ON (20000 from node 10, priority 16), ArmingStatus DISARMED.
+    auto frames = framesOn(spy);
+    ASSERT_EQ(frames.size(), 3u);  // the refused request's own frame, then the FC's two
+    EXPECT_EQ(frames[1], "104E200A#00C0");
+    EXPECT_EQ(frames[2], "10044C0A#00C0");
+    // From node 127 (the tool): armed.
+    dc::SafetyArmingStatus arm{};
+    arm.status = dc::SafetyArmingStatus::kStatusFullyArmed;
+    ASSERT_TRUE(rig.tool.io.publish(arm, 16, rig.clock.nowMicros()));
+    rig.clock.set(1'000'000);
+    fc.poll();
+    EXPECT_EQ(fc.mode(), node::FcMode::Armed);
+    EXPECT_EQ(fc.counters().armCommands, 1u);
+    frames = framesOn(spy);
+    ASSERT_EQ(frames.size(), 4u);  // the tool's ArmingStatus, NodeStatus, SafetyState, ArmingStatus
+    EXPECT_EQ(frames[2], "104E200A#FFC1");
+    EXPECT_EQ(frames[3], "10044C0A#FFC1");
+    // A setpoint from node 20 (the AHRS) is refused; from node 127 taken.
+    dc::AttitudeTarget a{};
+    a.roll = 0.1f;
+    sendAs(rig.toolPort, a, dc::AttitudeTarget::kDataTypeId, 20, 0);
+    fc.poll();
+    EXPECT_EQ(fc.counters().setpointsRefusedSource, 1u);
+    EXPECT_EQ(fc.counters().setpointsAccepted, 0u);
+    sendAs(rig.toolPort, a, dc::AttitudeTarget::kDataTypeId, 127, 0);
+    fc.poll();
+    EXPECT_EQ(fc.counters().setpointsAccepted, 1u);
+    EXPECT_EQ(ctl.target()(0), 0.1f);
+}
+
+// The vendor ID of fsmc.AttitudeTarget is a parameter: a write moves the receive table's row at once.
+TEST(DronecanFcNodeShared, AttitudeTargetTypeIdIsAParameter) {
+    Rig<float> rig;
+    constexpr std::string_view name = "uavcan.dtid-fsmc.AttitudeTarget";
+    auto r = getSet(rig, name, dc::ParamValue::makeEmpty());
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(dc::AttitudeTarget::kDataTypeId));
+    EXPECT_EQ(r.default_value, dc::ParamValue::makeIntegerValue(dc::AttitudeTarget::kDataTypeId));
+    EXPECT_EQ(r.min_value, dc::ParamNumericValue::makeIntegerValue(20000));
+    EXPECT_EQ(r.max_value, dc::ParamNumericValue::makeIntegerValue(20999));
+    r = getSet(rig, name, dc::ParamValue::makeIntegerValue(21000));  // outside the vendor range
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(dc::AttitudeTarget::kDataTypeId));
+    r = getSet(rig, name, dc::ParamValue::makeIntegerValue(20123));
+    EXPECT_EQ(r.value, dc::ParamValue::makeIntegerValue(20123));
+    EXPECT_EQ(r.default_value, dc::ParamValue::makeIntegerValue(dc::AttitudeTarget::kDataTypeId));
+    EXPECT_EQ(rig.fc.attitudeTargetTypeId(), 20123);
+    EXPECT_EQ(rig.fc.config().dronecan.attitudeTargetTypeId, 20123);
+    dc::AttitudeTarget a{};
+    a.pitch = 0.2f;
+    const std::uint64_t unknownBefore = rig.fc.rxCounters().unknownType;
+    sendAs(rig.toolPort, a, dc::AttitudeTarget::kDataTypeId == 20123 ? 20124 : dc::AttitudeTarget::kDataTypeId, 127, 1);
+    rig.fc.poll();
+    EXPECT_EQ(rig.fc.counters().setpointsAccepted, 0u);
+    EXPECT_EQ(rig.fc.rxCounters().unknownType, unknownBefore + 2u);  // both frames of the old ID
+    sendAs(rig.toolPort, a, 20123, 127, 2);
+    rig.fc.poll();
+    EXPECT_EQ(rig.fc.counters().setpointsAccepted, 1u);
+    EXPECT_EQ(rig.ctl.target()(1), 0.2f);
+}
+
+// ArrayCommand as ArduPilot's servos read it: actuator IDs 1, 2, 3, UNITLESS, moment / its limit,
+// clamped to -1 .. 1.
+TEST(DronecanFcNodeShared, UnitlessArrayCommand) {
+    Rig<float> rig;
+    rig.cfg.dronecan.arrayMode = node::ArrayMode::Unitless;
+    rig.cfg.momentLimit = {0.001, 2.0, 3.0};
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(rig.cfg.controller);
+    node::DronecanFcNode<control::FuzzySmc<float>> fc(rig.cfg, rig.fcPort, rig.clock, ctl, rig.hooks);
+    rig.clock.set(1000);
+    rig.sendSolution(0.1, -0.2, 0.3, 0.5, -0.25, 1.0);
+    ASSERT_EQ(fc.poll(), 1u);
+    fc.tick();
+    rig.tool.drain(1000);
+    const auto a = rig.tool.all<dc::ActuatorArrayCommand>(dc::ActuatorArrayCommand::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(a.size(), 1u);
+    ASSERT_EQ(a[0].commands.size, 3u);
+    const auto& m = fc.loop().lastCommand();
+    for (std::size_t i = 0; i < 3; ++i) {
+        EXPECT_EQ(a[0].commands.items[i].actuator_id, i + 1);
+        EXPECT_EQ(a[0].commands.items[i].command_type, dc::ActuatorCommand::kCommandTypeUnitless);
+    }
+    // Roll clamped at 0.001 N m: exactly +-1 (the limit over itself).
+    EXPECT_EQ(std::abs(a[0].commands.items[0].command_value), 1.0f);
+    EXPECT_EQ(a[0].commands.items[0].command_value, m(0) > 0 ? 1.0f : -1.0f);
+    for (std::size_t i = 1; i < 3; ++i) {
+        const float want = m(static_cast<Eigen::Index>(i)) / static_cast<float>(rig.cfg.momentLimit[i]);
+        ASSERT_LT(std::abs(want), 1.0f);
+        ASSERT_GT(std::abs(want), 0.01f);
+        EXPECT_NEAR(a[0].commands.items[i].command_value, want, 1e-3f * std::abs(want)) << i;  // float16
+    }
+}
+
+class DefaultsHooks final : public node::ParamHooks {
+public:
+    explicit DefaultsHooks(node::FcConfig d) : d_(d) {}
+    bool accept(const node::FcConfig& c) noexcept override { return node::paramsInRange(c); }
+    bool save(const node::FcConfig&) noexcept override { return true; }
+    bool erase() noexcept override { return true; }
+    node::FcConfig defaults(const node::FcConfig&) const noexcept override { return d_; }
+
+private:
+    node::FcConfig d_;
+};
+
+// The specification's parameter rules: GetSet's default_value is the default whatever was written;
+// ERASE then RestartNode returns to the defaults, not to the saved values the node started with.
+TEST(DronecanFcNodeShared, EraseThenRestartReturnsToTheDefaults) {
+    Rig<float> rig;
+    node::FcConfig defaults = rig.cfg;
+    defaults.controller.delta = 0.15;  // config.json's (without the saved parameters)
+    node::FcConfig started = rig.cfg;
+    started.controller.delta = 0.25;   // with the saved ones: what this start read
+    DefaultsHooks hooks(defaults);
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(started.controller);
+    node::DronecanFcNode<control::FuzzySmc<float>> fc(started, rig.fcPort, rig.clock, ctl, hooks);
+    auto getSetOn = [&](dc::ParamValue v) {
+        dc::ParamGetSet::Request q{};
+        q.value = v;
+        (void)dc::assignText(q.name, "fsmc.delta");
+        rig.tool.clear();
+        EXPECT_TRUE(rig.tool.io.request<dc::ParamGetSet>(q, 10, 24, 0));
+        fc.poll();
+        rig.tool.drain(0);
+        const auto r = rig.tool.all<dc::ParamGetSet::Response>(dc::ParamGetSet::kDataTypeId, dc::TransferKind::Response);
+        EXPECT_EQ(r.size(), 1u);
+        return r.empty() ? dc::ParamGetSet::Response{} : r[0];
+    };
+    auto r = getSetOn(dc::ParamValue::makeEmpty());
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(0.25f));
+    EXPECT_EQ(r.default_value, dc::ParamValue::makeRealValue(0.15f));
+    r = getSetOn(dc::ParamValue::makeRealValue(0.4f));  // a value other than the default
+    EXPECT_EQ(r.value, dc::ParamValue::makeRealValue(0.4f));
+    EXPECT_EQ(r.default_value, dc::ParamValue::makeRealValue(0.15f));
+    dc::ParamExecuteOpcode::Request erase{};
+    erase.opcode = dc::ParamExecuteOpcode::Request::kOpcodeErase;
+    ASSERT_TRUE(rig.tool.io.request<dc::ParamExecuteOpcode>(erase, 10, 24, 0));
+    fc.poll();
+    EXPECT_EQ(fc.config().controller.delta, static_cast<double>(0.4f));  // flying it until the restart
+    dc::RestartNode::Request good{};
+    good.magic_number = dc::RestartNode::Request::kMagicNumber;
+    ASSERT_TRUE(rig.tool.io.request<dc::RestartNode>(good, 10, 24, 0));
+    fc.poll();
+    EXPECT_EQ(fc.config().controller.delta, 0.15);
+}
+
+// debug.LogMessage when a fault appears or clears: source "fsmc.fc", WARNING/ERROR by fault, INFO
+// when it clears (100 ms unseen); a burst of three, then one per 100 ms; the rest counted.
+TEST(DronecanFcNodeShared, LogMessagesOnFaultTransitionsRateLimited) {
+    Rig<float> rig;
+    (void)getSet(rig, "fsmc.moment_limit_l", dc::ParamValue::makeRealValue(0.001f));  // clamped from tick 1
+    rig.tool.clear();
+    EXPECT_EQ(rig.fc.setTarget(math::Vec3<float>(0.0f, 1.5f, 0.0f)), control::TargetCheck::PitchAtLimit);
+    rig.fc.noteOverrun();
+    std::vector<std::pair<std::uint64_t, dc::DebugLogMessage>> logs;
+    auto collect = [&] {
+        const auto l = rig.tool.all<dc::DebugLogMessage>(dc::DebugLogMessage::kDataTypeId, dc::TransferKind::Message);
+        for (const auto& m : l) logs.emplace_back(rig.clock.nowMicros(), m);
+        rig.tool.clear();
+    };
+    for (std::uint64_t k = 1; k <= 250; ++k) {
+        if (k <= 40) {
+            rig.step(k);  // samples until 40 ms: the roll moment clamped every tick
+        } else {
+            rig.clock.set(k * 1000);  // then none: the sensor times out
+            rig.fc.poll();
+            rig.fc.tick();
+            rig.tool.drain(rig.clock.nowMicros());
+        }
+        collect();
+    }
+    auto text = [](const dc::DebugLogMessage& m) { return std::string(dc::textView(m.text)); };
+    ASSERT_GE(logs.size(), 4u);
+    // Tick 1 (1 ms): three faults appear, a burst of three (bit order).
+    EXPECT_EQ(logs[0].first, 1000u);
+    EXPECT_EQ(text(logs[0].second), "setpoint refused appeared");
+    EXPECT_EQ(logs[0].second.level.value, dc::DebugLogLevel::kWarning);
+    EXPECT_EQ(dc::textView(logs[0].second.source), "fsmc.fc");
+    EXPECT_EQ(text(logs[1].second), "moment clamped appeared");
+    EXPECT_EQ(text(logs[2].second), "loop overrun appeared");
+    EXPECT_EQ(logs[2].first, 1000u);
+    // The sensor times out at 44 ms (the 40 ms sample held three ticks): no token left, counted.
+    // At 101 ms one token: the setpoint refusal, unseen for 100 ms, clears (INFO); the overrun's
+    // clearing in the same tick finds none; the clamp (last at 43 ms) clears at 143 ms, before the
+    // next token (201 ms): counted too. Nothing else changes until 250 ms.
+    EXPECT_EQ(logs[3].first, 101'000u);
+    EXPECT_EQ(text(logs[3].second), "setpoint refused cleared");
+    EXPECT_EQ(logs[3].second.level.value, dc::DebugLogLevel::kInfo);
+    EXPECT_EQ(logs.size(), 4u);
+    EXPECT_EQ(rig.fc.counters().logMessages, 4u);
+    EXPECT_EQ(rig.fc.counters().logSuppressed, 3u);
+}
+
+// GlobalTimeSync from a master on the bus: the FC's bus time is its clock plus the offset.
+TEST(DronecanFcNodeShared, FollowsGlobalTimeSync) {
+    Rig<float> rig;
+    dc::NodeIo<4, 400> master{rig.toolPort, 7, {}};
+    dc::GlobalTimeSync m{};
+    rig.clock.set(100'000);
+    ASSERT_TRUE(master.publish(m, 0, rig.clock.nowMicros()));  // transfer ID 0, no previous: 0
+    rig.fc.poll();                                            // taken at 100 ms
+    EXPECT_EQ(rig.fc.busTimeUs(), 100'000u);                   // no offset yet: the node's clock
+    m.previous_transmission_timestamp_usec = 7'000'000'000u;  // the master's time of the first
+    rig.clock.set(200'000);
+    ASSERT_TRUE(master.publish(m, 0, rig.clock.nowMicros()));  // transfer ID 1
+    rig.fc.poll();
+    ASSERT_TRUE(rig.fc.timeSync().offsetUs().has_value());
+    EXPECT_EQ(*rig.fc.timeSync().offsetUs(), 7'000'000'000 - 100'000);
+    EXPECT_EQ(rig.fc.busTimeUs(), 7'000'100'000u);
+    EXPECT_EQ(rig.fc.timeSync().masterNodeId(), 7);
+    EXPECT_EQ(rig.fc.counters().timeSyncs, 2u);
+}
+
 // ---- two buses ---------------------------------------------------------------------------------
 
 /// A bus whose controller state the test sets, and that records each frame's sendBy deadline.
@@ -588,9 +929,9 @@ TEST(DronecanFcNodeRedundant, EveryTransferOnBothBusesEachTakenOnce) {
     EXPECT_EQ(rig.status[0].vendor_specific_status_code, node::iface_bits::kRedundant);
     const auto a = rig.fc.interfaceStatus(0).io;
     const auto b = rig.fc.interfaceStatus(1).io;
-    // 600 ArrayCommand (2 frames) and a NodeStatus on each bus.
-    EXPECT_EQ(a.framesSent, 1201u);
-    EXPECT_EQ(b.framesSent, 1201u);
+    // 600 ArrayCommand (2 frames), a NodeStatus, two SafetyState and two ArmingStatus on each bus.
+    EXPECT_EQ(a.framesSent, 1205u);
+    EXPECT_EQ(b.framesSent, 1205u);
     EXPECT_EQ(a.framesReceived, 3000u);
     EXPECT_EQ(b.framesReceived, 3000u);
     EXPECT_EQ(a.duplicatesDropped, 0u);

@@ -3,11 +3,15 @@
 //
 // Takes:   uavcan.equipment.ahrs.Solution (1000)   the attitude sample: quaternion -> Euler
 //                                                   (math/quaternion.hpp), angular velocity
-//          uavcan.equipment.safety.ArmingStatus (1100)  255 arms, 0 disarms
-//          fsmc.AttitudeTarget (20000, dsdl/fsmc/)  the target attitude, checked as SETPOINT is
+//          uavcan.equipment.safety.ArmingStatus (1100)  255 arms, 0 disarms (from a command source)
+//          fsmc.AttitudeTarget (vendor ID, dsdl/fsmc/)  the target attitude, checked as SETPOINT is
+//                                                   (from a command source)
+//          uavcan.protocol.GlobalTimeSync (4)       followed as a slave (dronecan/time_sync.hpp)
 //          services: GetNodeInfo (1), RestartNode (5), param.ExecuteOpcode (10), param.GetSet (11)
-// Sends:   uavcan.protocol.NodeStatus (341)         once a second
-//          uavcan.equipment.actuator.ArrayCommand (1010)  the moments, FORCE [N m], every tick
+// Sends:   uavcan.protocol.NodeStatus (341)         once a second, on its own timer
+//          ardupilot.indication.SafetyState, uavcan.equipment.safety.ArmingStatus  2 Hz, own timer
+//          uavcan.protocol.debug.LogMessage (16383) on a fault's appearance and clearing, rate-limited
+//          uavcan.equipment.actuator.ArrayCommand (1010)  the moments, FORCE [N m] or UNITLESS, every tick
 //          uavcan.equipment.esc.RawCommand (1030)   when motors are configured: the moments and the
 //                                                   hover collective through the mixer, every tick
 // Parameters are the table of fc_params.hpp; a write is checked by ParamHooks::accept (the host:
@@ -25,6 +29,7 @@
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/dronecan/node_io.hpp"
+#include "fsmc/dronecan/time_sync.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
@@ -60,6 +65,11 @@ public:
     virtual bool save(const FcConfig& c) noexcept = 0;
     /// param.ExecuteOpcode ERASE: forget what SAVE stored (the next start uses the defaults).
     virtual bool erase() noexcept = 0;
+    /// The configuration a start reads when nothing is stored: what ERASE then RestartNode return
+    /// to, and GetSet's default_value. `built`: the configuration the node was built with (the
+    /// board's compiled-in one: its own defaults). The host's start reads config.json and then the
+    /// saved parameters: its defaults are config.json's without them.
+    [[nodiscard]] virtual FcConfig defaults(const FcConfig& built) const noexcept { return built; }
 
 protected:
     ParamHooks() = default;
@@ -92,8 +102,13 @@ struct DronecanFcCounters {
     std::uint64_t decodeErrors = 0;        ///< transfers whose payload the codec refused
     std::uint64_t armCommands = 0;         ///< ArmingStatus taken (0 or 255)
     std::uint64_t armIgnored = 0;          ///< ArmingStatus with another value
+    std::uint64_t armRefused = 0;          ///< ArmingStatus from a node that is no command source
     std::uint64_t setpointsAccepted = 0;
     std::uint64_t setpointsRejected = 0;   ///< refused by the law's target check
+    std::uint64_t setpointsRefusedSource = 0;  ///< AttitudeTarget from a node that is no command source
+    std::uint64_t timeSyncs = 0;           ///< GlobalTimeSync taken (the slave's own counters: timeSync())
+    std::uint64_t logMessages = 0;         ///< debug.LogMessage sent (a fault appeared or cleared)
+    std::uint64_t logSuppressed = 0;       ///< ... not sent: over the rate limit
     std::uint64_t paramReads = 0;          ///< GetSet without a value
     std::uint64_t paramWrites = 0;         ///< GetSet writes applied
     std::uint64_t paramWritesRefused = 0;  ///< GetSet writes refused (range, type, validation)
@@ -132,6 +147,9 @@ inline constexpr std::array kFcNodeSentTypes{
     dronecan::messageType<dronecan::NodeStatus>(),
     dronecan::messageType<dronecan::ActuatorArrayCommand>(),
     dronecan::messageType<dronecan::EscRawCommand>(),
+    dronecan::messageType<dronecan::SafetyArmingStatus>(),
+    dronecan::messageType<dronecan::IndicationSafetyState>(),
+    dronecan::messageType<dronecan::DebugLogMessage>(),
     dronecan::responseType<dronecan::GetNodeInfo>(),
     dronecan::responseType<dronecan::ParamGetSet>(),
     dronecan::responseType<dronecan::ParamExecuteOpcode>(),
@@ -160,6 +178,14 @@ public:
     /// received within kSilenceToFailUs the whole time): a bus that refuses frames shows it only
     /// when sent on, so it fails again kRefusedTicksToFail ticks later, at most once a second.
     static constexpr std::uint64_t kRestoreAfterUs = 1'000'000;
+    /// debug.LogMessage: a fault is "cleared" once not seen for kFaultClearUs; messages are
+    /// rate-limited by a bucket of kLogBurst, refilled one per kLogIntervalUs (at most 10 a second
+    /// in the long run, a burst of 3 for faults that appear together); the rest are counted.
+    static constexpr std::uint64_t kFaultClearUs = 100'000;
+    static constexpr std::uint64_t kLogIntervalUs = 100'000;
+    static constexpr std::uint32_t kLogBurst = 3;
+    static constexpr std::uint8_t kLogPriority = 24;  ///< low, below the status messages
+    static constexpr std::string_view kLogSource = "fsmc.fc";
 
     /// `cfg`: the flight controller's configuration (fc.dronecan: node ID, actuator IDs, motors).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
@@ -180,6 +206,7 @@ public:
             restart();
         }
         counters_.samples += samples;
+        serviceTimers(clock_.nowMicros());
         return samples;
     }
 
@@ -192,12 +219,11 @@ public:
         watchInterfaces(now);
         sendCommands(now);
         sensor_.ageOneTick();
-        faults_ |= faultWatch_.update(loop_.status());
-        if (statusDivider_ != 0 && ticks_ % statusDivider_ == 0) {
-            sendStatus(now);
-            faultsShown_ = faults_;
-            faults_ = 0;
-        }
+        const std::uint8_t f = faultWatch_.update(loop_.status());
+        faults_ |= f;
+        tickFaults_ |= f;
+        logFaultTransitions(now);
+        serviceTimers(now);
     }
 
     void setArmed(bool armed) noexcept {
@@ -215,6 +241,7 @@ public:
         } else {
             ++counters_.setpointsRejected;
             faults_ |= fault::kSetpointRejected;
+            tickFaults_ |= fault::kSetpointRejected;
         }
         return v;
     }
@@ -226,7 +253,9 @@ public:
         s.uptime_sec = static_cast<std::uint32_t>((clock_.nowMicros() - startUs_) / 1'000'000u);
         // INITIALIZATION until the first attitude sample: the FC cannot fly without one.
         s.mode = haveSample_ ? NodeStatus::kModeOperational : NodeStatus::kModeInitialization;
-        s.sub_mode = static_cast<std::uint8_t>(mode_);
+        // sub_mode 0, as the DSDL asks ("should be zero unless specified otherwise"): the FC's
+        // arming is its ArmingStatus, its failsafe the health ERROR.
+        s.sub_mode = 0;
         const std::uint8_t f = faults_ | faultsShown_;
         if (mode_ == FcMode::Failsafe || (f & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0) {
             s.health = NodeStatus::kHealthError;
@@ -260,7 +289,33 @@ public:
         return {io_.interfaceCounters(i), io_.bus(i).counters().errorState, lastFailure_[i]};
     }
 
-    void noteOverrun() noexcept { faults_ |= fault::kLoopOverrun; }
+    void noteOverrun() noexcept {
+        faults_ |= fault::kLoopOverrun;
+        tickFaults_ |= fault::kLoopOverrun;
+    }
+
+    /// The safety.ArmingStatus and ardupilot.indication.SafetyState this node sends now: armed,
+    /// FULLY_ARMED (255) and SAFETY_OFF (255); disarmed, DISARMED (0) and SAFETY_ON (0). The FC
+    /// has no safety switch: its safety is off exactly while it is armed, so an AP_Periph ESC or
+    /// servo (which holds its output until SAFETY_OFF) drives its output only then.
+    [[nodiscard]] dronecan::SafetyArmingStatus armingStatus() const noexcept {
+        dronecan::SafetyArmingStatus a{};
+        a.status = armed_ ? dronecan::SafetyArmingStatus::kStatusFullyArmed : dronecan::SafetyArmingStatus::kStatusDisarmed;
+        return a;
+    }
+    [[nodiscard]] dronecan::IndicationSafetyState safetyState() const noexcept {
+        dronecan::IndicationSafetyState s{};
+        s.status = armed_ ? dronecan::IndicationSafetyState::kStatusSafetyOff : dronecan::IndicationSafetyState::kStatusSafetyOn;
+        return s;
+    }
+
+    /// GlobalTimeSync as this node follows it (the master, the offset, its counters).
+    [[nodiscard]] const dronecan::TimeSyncSlave& timeSync() const noexcept { return timeSync_; }
+    /// The bus's time now [µs]: the node's clock plus the time master's offset; the node's clock
+    /// while no offset was measured.
+    [[nodiscard]] std::uint64_t busTimeUs() const noexcept { return timeSync_.busTimeUs(clock_.nowMicros()); }
+    /// fsmc.AttitudeTarget's data type ID now (the configuration's, a GetSet write's).
+    [[nodiscard]] std::uint16_t attitudeTargetTypeId() const noexcept { return attitudeTargetId_; }
 
     [[nodiscard]] FcMode mode() const noexcept { return mode_; }
     [[nodiscard]] const FcConfig& config() const noexcept { return cfg_; }
@@ -281,31 +336,47 @@ private:
         : cfg_(cfg),
           bootCfg_(cfg),
           startCfg_(cfg),
+          defaultsCfg_(hooks.defaults(cfg)),
           clock_(clock),
           ctl_(ctl),
           hooks_(hooks),
           identity_(identity),
-          io_(bus1, bus2, cfg.dronecan.nodeId, kTypes),
+          rxTypes_(receiveTable(cfg.dronecan.attitudeTargetTypeId)),
+          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId),
+          io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
           mixer_(control::makeMixer<T>(cfg.mixer)) {
+        setUnitlessScale();
         restartState();
     }
 
-    static constexpr std::array kTypes{
-        dronecan::messageType<dronecan::AhrsSolution>(),
-        dronecan::messageType<dronecan::SafetyArmingStatus>(),
-        dronecan::messageType<dronecan::AttitudeTarget>(),
-        dronecan::requestType<dronecan::GetNodeInfo>(),
-        dronecan::requestType<dronecan::RestartNode>(),
-        dronecan::requestType<dronecan::ParamExecuteOpcode>(),
-        dronecan::requestType<dronecan::ParamGetSet>(),
-    };
+    /// The receive table: what the node takes. AttitudeTarget's row (kAttitudeTargetRow) carries
+    /// the configured vendor ID and follows a GetSet write of it at once (apply()).
+    static constexpr std::size_t kAttitudeTargetRow = 2;
+    static constexpr std::array<dronecan::KnownType, 8> receiveTable(std::uint16_t attitudeTargetId) noexcept {
+        std::array<dronecan::KnownType, 8> t{
+            dronecan::messageType<dronecan::AhrsSolution>(),
+            dronecan::messageType<dronecan::SafetyArmingStatus>(),
+            dronecan::messageType<dronecan::AttitudeTarget>(),
+            dronecan::messageType<dronecan::GlobalTimeSync>(),
+            dronecan::requestType<dronecan::GetNodeInfo>(),
+            dronecan::requestType<dronecan::RestartNode>(),
+            dronecan::requestType<dronecan::ParamExecuteOpcode>(),
+            dronecan::requestType<dronecan::ParamGetSet>(),
+        };
+        t[kAttitudeTargetRow].dataTypeId = attitudeTargetId;
+        return t;
+    }
 
     std::uint32_t dispatch(const dronecan::RxTransfer& t) noexcept {
         using namespace dronecan;
         if (isMessage<AhrsSolution>(t)) return takeSolution(t);
         if (isMessage<SafetyArmingStatus>(t)) {
+            if (!cfg_.dronecan.isCommandSource(t.source)) {
+                ++counters_.armRefused;
+                return 0;
+            }
             SafetyArmingStatus a{};
             if (!decoded(t, a)) return 0;
             if (a.status == SafetyArmingStatus::kStatusFullyArmed || a.status == SafetyArmingStatus::kStatusDisarmed) {
@@ -314,12 +385,23 @@ private:
             } else {
                 ++counters_.armIgnored;
             }
-        } else if (isMessage<AttitudeTarget>(t)) {
+        } else if (t.kind == TransferKind::Message && t.dataTypeId == attitudeTargetId_) {  // fsmc.AttitudeTarget
+            if (!cfg_.dronecan.isCommandSource(t.source)) {
+                ++counters_.setpointsRefusedSource;
+                return 0;
+            }
             AttitudeTarget a{};
             if (!decoded(t, a)) return 0;
             using Convert = math::ScalarConvert<T>;
             (void)setTarget(math::Vec3<T>(Convert::fromFloat(a.roll), Convert::fromFloat(a.pitch),
                                           Convert::fromFloat(a.yaw)));
+        } else if (isMessage<GlobalTimeSync>(t)) {
+            GlobalTimeSync m{};
+            if (t.source == 0 || !decoded(t, m)) return 0;
+            ++counters_.timeSyncs;
+            // One interface: the reassembler takes each sender's transfers from one interface and
+            // switches only after silence, which the slave sees as a broken pair at worst.
+            timeSync_.take(t.source, t.transferId, 0, t.timestampUs, m.previous_transmission_timestamp_usec);
         } else if (isRequest<GetNodeInfo>(t)) {
             ++counters_.nodeInfoRequests;
             (void)io_.template respond<GetNodeInfo>(t, nodeInfo(), clock_.nowMicros(), kResponseTimeoutUs);
@@ -343,7 +425,9 @@ private:
                 if (a.ok) startCfg_ = cfg_;  // what a restart returns to
             } else if (q.opcode == ParamExecuteOpcode::Request::kOpcodeErase) {
                 a.ok = hooks_.erase();
-                if (a.ok) startCfg_ = bootCfg_;  // nothing stored: a restart returns to the built-in one
+                // Nothing stored: a restart returns to the defaults (Specification 6, "Node
+                // configuration": ERASE resets the configuration to the default settings).
+                if (a.ok) startCfg_ = defaultsCfg_;
             }
             (void)io_.template respond<ParamExecuteOpcode>(t, a, clock_.nowMicros(), kResponseTimeoutUs);
         } else if (isRequest<ParamGetSet>(t)) {
@@ -473,9 +557,8 @@ private:
                 ++counters_.paramWritesRefused;  // the response carries the unchanged value
             }
         }
-        static constexpr FcConfig kDefaults{};
         r.value = wireValue(p, p.get(cfg_));
-        r.default_value = wireValue(p, p.get(kDefaults));
+        r.default_value = wireValue(p, p.get(defaultsCfg_));  // what ERASE and a restart give
         r.min_value = wireBound(p, p.range.lo);
         r.max_value = wireBound(p, p.range.hi);
         (void)dronecan::assignText(r.name, p.name);
@@ -490,6 +573,15 @@ private:
         loop_.setConfig(fcNodeConfig(cfg_).loop);
         sensor_.setTimeout(cfg_.sensorTimeoutTicks);
         mixer_ = control::makeMixer<T>(cfg_.mixer);
+        attitudeTargetId_ = cfg_.dronecan.attitudeTargetTypeId;
+        rxTypes_[kAttitudeTargetRow].dataTypeId = attitudeTargetId_;  // NodeIo's table: at once
+        setUnitlessScale();
+    }
+
+    /// 1 / each moment's limit in force, for ArrayMode::Unitless.
+    void setUnitlessScale() noexcept {
+        const std::array<double, 3> lim = momentLimitsInForce(cfg_);
+        for (std::size_t i = 0; i < 3; ++i) unitScale_[i] = lim[i] > 0.0 ? static_cast<float>(1.0 / lim[i]) : 0.0f;
     }
 
     void sendCommands(std::uint64_t now) noexcept {
@@ -511,11 +603,21 @@ private:
 
     void sendArray(const math::Vec3<T>& m, std::uint64_t now) noexcept {
         dronecan::ActuatorArrayCommand a{};
+        const bool unitless = cfg_.dronecan.arrayMode == ArrayMode::Unitless;
         for (std::size_t i = 0; i < 3; ++i) {
             dronecan::ActuatorCommand c{};
-            c.actuator_id = cfg_.dronecan.actuatorIds[i];
-            c.command_type = dronecan::ActuatorCommand::kCommandTypeForce;
-            c.command_value = toFloat(m(static_cast<Eigen::Index>(i)));
+            const float v = toFloat(m(static_cast<Eigen::Index>(i)));
+            if (unitless) {
+                // ArduPilot's servo output: actuator_id = servo index + 1, UNITLESS in -1 .. 1.
+                c.actuator_id = cfg_.dronecan.servoIds[i];
+                c.command_type = dronecan::ActuatorCommand::kCommandTypeUnitless;
+                const float u = v * unitScale_[i];
+                c.command_value = u > 1.0f ? 1.0f : u < -1.0f ? -1.0f : u;
+            } else {
+                c.actuator_id = cfg_.dronecan.actuatorIds[i];
+                c.command_type = dronecan::ActuatorCommand::kCommandTypeForce;
+                c.command_value = v;
+            }
             (void)a.commands.push_back(c);
         }
         (void)io_.publish(a, kCommandPriority, now, std::nullopt, commandTimeoutUs());
@@ -523,6 +625,100 @@ private:
 
     void sendStatus(std::uint64_t now) noexcept {
         (void)io_.publish(nodeStatus(), kStatusPriority, now, std::nullopt, kStatusTimeoutUs);
+    }
+
+    /// A rate's period [µs]: 0 (never) for hz <= 0.
+    static std::uint64_t periodUsOf(double hz) noexcept {
+        if (!(hz > 0.0)) return 0;
+        const double us = std::round(1e6 / hz);
+        return us < 1.0 ? 1u : static_cast<std::uint64_t>(us);
+    }
+
+    /// The periodic messages, each on its own due time from the node's clock (next = last +
+    /// period: no drift; a node more than a period late sends once and takes the next due time
+    /// from now), checked in poll() and tick(): a node polled without ticks (no AHRS) still
+    /// publishes NodeStatus, ArmingStatus and SafetyState.
+    void serviceTimers(std::uint64_t now) noexcept {
+        if (statusPeriodUs_ != 0 && now >= nextStatusUs_) {
+            sendStatus(now);
+            faultsShown_ = faults_;
+            faults_ = 0;
+            nextStatusUs_ = nextDue(nextStatusUs_, statusPeriodUs_, now);
+        }
+        if (armingPeriodUs_ != 0 && now >= nextArmingUs_) {
+            // ArduPilot's order: SafetyState, then ArmingStatus.
+            (void)io_.publish(safetyState(), kStatusPriority, now, std::nullopt, armingPeriodUs_);
+            (void)io_.publish(armingStatus(), kStatusPriority, now, std::nullopt, armingPeriodUs_);
+            nextArmingUs_ = nextDue(nextArmingUs_, armingPeriodUs_, now);
+        }
+    }
+    static std::uint64_t nextDue(std::uint64_t due, std::uint64_t period, std::uint64_t now) noexcept {
+        const std::uint64_t next = due + period;
+        return next > now ? next : now + period;
+    }
+
+    /// The name of fault bit `bit` in a LogMessage.
+    static std::string_view faultName(std::uint8_t bit) noexcept {
+        switch (bit) {
+            case fault::kSensorTimeout: return "sensor timeout";
+            case fault::kSetpointRejected: return "setpoint refused";
+            case fault::kArithmeticOverflow: return "arithmetic overflow";
+            case fault::kActuatorSaturated: return "moment clamped";
+            case fault::kPitchLimited: return "pitch limited";
+            case fault::kLoopOverrun: return "loop overrun";
+            case fault::kNonFinite: return "non-finite value";
+            default: return "fault";
+        }
+    }
+
+    /// After each tick: a LogMessage for each fault that appeared (seen this tick, not active) and
+    /// each that cleared (active, not seen for kFaultClearUs). Level ERROR for a non-finite value
+    /// and an arithmetic overflow (health ERROR), WARNING for the others; a clearing is INFO.
+    void logFaultTransitions(std::uint64_t now) noexcept {
+        const std::uint8_t seen = tickFaults_;
+        tickFaults_ = 0;
+        for (std::uint8_t i = 0; i < 7; ++i) {
+            const auto bit = static_cast<std::uint8_t>(1u << i);
+            if ((seen & bit) != 0) {
+                faultSeenUs_[i] = now;
+                if ((activeFaults_ & bit) == 0) {
+                    activeFaults_ = static_cast<std::uint8_t>(activeFaults_ | bit);
+                    const bool error = (bit & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0;
+                    sendLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning, bit,
+                            " appeared");
+                }
+            } else if ((activeFaults_ & bit) != 0 && now - faultSeenUs_[i] >= kFaultClearUs) {
+                activeFaults_ = static_cast<std::uint8_t>(activeFaults_ & ~bit);
+                sendLog(now, dronecan::DebugLogLevel::kInfo, bit, " cleared");
+            }
+        }
+    }
+
+    void sendLog(std::uint64_t now, std::uint8_t level, std::uint8_t bit, std::string_view what) noexcept {
+        // The bucket: one token per kLogIntervalUs since the last refill, at most kLogBurst.
+        if (logTokens_ < kLogBurst) {
+            const std::uint64_t add = (now - logRefillUs_) / kLogIntervalUs;
+            if (add > 0) {
+                logTokens_ = static_cast<std::uint32_t>(add >= kLogBurst - logTokens_ ? kLogBurst : logTokens_ + add);
+                logRefillUs_ = logTokens_ == kLogBurst ? now : logRefillUs_ + add * kLogIntervalUs;
+            }
+        } else {
+            logRefillUs_ = now;
+        }
+        if (logTokens_ == 0) {
+            ++counters_.logSuppressed;
+            return;
+        }
+        --logTokens_;
+        dronecan::DebugLogMessage m{};
+        m.level.value = level;
+        (void)dronecan::assignText(m.source, kLogSource);
+        char text[48];
+        std::size_t n = 0;
+        for (char c : faultName(bit)) text[n++] = c;
+        for (char c : what) text[n++] = c;
+        (void)dronecan::assignText(m.text, std::string_view(text, n));
+        if (io_.publish(m, kLogPriority, now, std::nullopt, kStatusTimeoutUs)) ++counters_.logMessages;
     }
 
     /// A command's transmit timeout: one control period [µs], the loop's command deadline
@@ -583,9 +779,16 @@ private:
     /// cleared, the configured arming, uptime from now.
     void restartState() noexcept {
         startUs_ = clock_.nowMicros();
-        statusDivider_ = ticksPerFrame(cfg_.controller.dt, cfg_.dronecan.nodeStatusHz);
+        statusPeriodUs_ = periodUsOf(cfg_.dronecan.nodeStatusHz);
+        nextStatusUs_ = startUs_ + statusPeriodUs_;
+        armingPeriodUs_ = periodUsOf(cfg_.dronecan.armingStatusHz);
+        nextArmingUs_ = startUs_ + armingPeriodUs_;
         monitorDivider_ = ticksPerFrame(cfg_.controller.dt, cfg_.dronecan.monitorHz);
         haveSample_ = false;
+        activeFaults_ = tickFaults_ = 0;
+        logTokens_ = kLogBurst;
+        logRefillUs_ = startUs_;
+        timeSync_.reset();
         setArmed(cfg_.armAtStart);
     }
     void restart() noexcept {
@@ -601,10 +804,13 @@ private:
     FcConfig cfg_;
     FcConfig bootCfg_;   ///< the configuration the node was built with (the compiled-in / config.json one)
     FcConfig startCfg_;  ///< what a restart returns to: the last SAVE, else bootCfg_
+    FcConfig defaultsCfg_;  ///< the defaults (ParamHooks::defaults): after ERASE, GetSet's default_value
     const hal::Clock& clock_;
     Controller& ctl_;
     ParamHooks& hooks_;
     NodeIdentity identity_;
+    std::array<dronecan::KnownType, 8> rxTypes_;  ///< before io_, which keeps a view of it
+    std::uint16_t attitudeTargetId_;
     dronecan::NodeIo<4, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it
     loop::AttitudeLoop<Controller> loop_;
@@ -618,8 +824,16 @@ private:
     bool haveSample_ = false;
     std::uint8_t faults_ = 0;       ///< since the last NodeStatus
     std::uint8_t faultsShown_ = 0;  ///< what the last NodeStatus said
-    std::uint32_t statusDivider_ = 1000;
     std::uint32_t monitorDivider_ = 10;
+    std::uint64_t statusPeriodUs_ = 0, nextStatusUs_ = 0;
+    std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
+    std::array<float, 3> unitScale_{};
+    dronecan::TimeSyncSlave timeSync_{};
+    std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
+    std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
+    std::array<std::uint64_t, 7> faultSeenUs_{};
+    std::uint32_t logTokens_ = kLogBurst;
+    std::uint64_t logRefillUs_ = 0;
     std::uint64_t ticks_ = 0;
     std::uint64_t startUs_ = 0;
     std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};

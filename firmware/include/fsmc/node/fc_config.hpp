@@ -7,24 +7,62 @@
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
+#include "fsmc/dronecan/types.hpp"
 #include "fsmc/node/fc_node.hpp"
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 namespace fsmc::node {
 
+/// How the flight controller's actuator.ArrayCommand carries the moments (dronecan.array_mode).
+enum class ArrayMode : std::uint8_t {
+    /// command_type FORCE, the moments l, m, n in N m, actuator IDs `actuatorIds` (0, 1, 2).
+    Force,
+    /// ArduPilot's servo convention (AP_DroneCAN's servo output: actuator_id = servo index + 1,
+    /// command_type UNITLESS, value in -1 .. 1): actuator IDs `servoIds` (1, 2, 3), each moment
+    /// divided by its limit in force (momentLimitsInForce), clamped to -1 .. 1.
+    Unitless,
+};
+
+/// The most ground stations / tools the FC takes commands from (dronecan.command_sources).
+inline constexpr std::size_t kMaxCommandSources = 4;
+
 /// The flight controller as a DroneCAN node (node/dronecan_fc_node.hpp, docs/dronecan.md).
 struct DronecanConfig {
     std::uint8_t nodeId = 10;                          ///< 1..127; ArduPilot's FC default
-    std::array<std::uint8_t, 3> actuatorIds{0, 1, 2};  ///< ArrayCommand IDs of l, m, n
+    std::array<std::uint8_t, 3> actuatorIds{0, 1, 2};  ///< ArrayCommand IDs of l, m, n (ArrayMode::Force)
+    std::array<std::uint8_t, 3> servoIds{1, 2, 3};     ///< ArrayCommand IDs of l, m, n (ArrayMode::Unitless)
+    ArrayMode arrayMode = ArrayMode::Force;
     double nodeStatusHz = 1.0;  ///< NodeStatus rate [Hz]; the specification asks at least 1 Hz
+    /// safety.ArmingStatus and ardupilot.indication.SafetyState rate [Hz] (ArduPilot's 2 Hz).
+    double armingStatusHz = 2.0;
     /// ArrayCommand rate [Hz] when the motors are driven (esc.RawCommand every tick): the moments
     /// are then only reported; without motors the ArrayCommand is the command, every tick.
     double monitorHz = 100.0;
+    /// The nodes whose safety.ArmingStatus and fsmc.AttitudeTarget the FC obeys (1..127; 0: an
+    /// unused slot): the ground station's 127 by default. Others are refused and counted.
+    std::array<std::uint8_t, kMaxCommandSources> commandSources{127, 0, 0, 0};
+    /// fsmc.AttitudeTarget's data type ID (a vendor ID, 20000..20999; parameter
+    /// uavcan.dtid-fsmc.AttitudeTarget, the specification's name for it).
+    std::uint16_t attitudeTargetTypeId = dronecan::AttitudeTarget::kDataTypeId;
     friend constexpr bool operator==(const DronecanConfig&, const DronecanConfig&) noexcept = default;
+
+    /// `node` may command the FC (arming, setpoints).
+    [[nodiscard]] constexpr bool isCommandSource(std::uint8_t node) const noexcept {
+        if (node == 0) return false;
+        for (std::uint8_t s : commandSources) {
+            if (s == node) return true;
+        }
+        return false;
+    }
 };
+
+/// The vendor data type ID range of the specification (Specification 2, "Data type ID").
+inline constexpr std::uint16_t kVendorTypeIdLo = 20000;
+inline constexpr std::uint16_t kVendorTypeIdHi = 20999;
 
 /// What the flight controller's moments act on, and so which actuator limits the loop enforces
 /// after every law (momentLimitsInForce).

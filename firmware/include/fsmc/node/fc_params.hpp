@@ -75,6 +75,8 @@ inline constexpr ParamRange kRotorCoefficient = kPositive;                 ///< 
 inline constexpr ParamRange kMaxThrust{0.0, 1000.0, true, false};          ///< [N] per motor
 inline constexpr ParamRange kMass = kPositive;                             ///< [kg]
 inline constexpr ParamRange kThrustExpo{0.0, 1.0};                         ///< MOT_THST_EXPO
+/// A vendor data type ID (Specification 2: 20000 .. 20999 are the vendors').
+inline constexpr ParamRange kVendorTypeId{kVendorTypeIdLo, kVendorTypeIdHi, false, false, true};
 }  // namespace range
 
 enum class ParamType : std::uint8_t { Real, Integer };
@@ -159,6 +161,10 @@ inline constexpr std::array kParamSchema{
     ParamSpec{"mixer.max_thrust", range::kMaxThrust, "N", {"fsmc.mixer.max_thrust"}, FSMC_AT_REAL(mixer.maxThrust)},
     ParamSpec{"mixer.mass", range::kMass, "kg", {"fsmc.mixer.mass"}, FSMC_AT_REAL(mixer.mass)},
     ParamSpec{"mixer.thrust_expo", range::kThrustExpo, "", {"fsmc.mixer.thrust_expo"}, FSMC_AT_REAL(mixer.thrustExpo)},
+    // The specification's name for a data type ID parameter (6, "Standard configuration
+    // parameters": uavcan.dtid-X, X the full type name); 31 characters of GetSet's 92.
+    ParamSpec{"dronecan.type_id.attitude_target", range::kVendorTypeId, "", {"uavcan.dtid-fsmc.AttitudeTarget"},
+              FSMC_AT_INTEGER(dronecan.attitudeTargetTypeId, std::uint16_t)},
     // The cascaded PID (control/cascaded_pid.hpp): they act when the law flown is the PID.
     ParamSpec{"pid.attitude_p", range::kPidGain, "1/s", FSMC_XYZ("fsmc.pid.attitude_p"), FSMC_AT_AXES(controller.pid.attitudeP), Tune::Yes, ParamLaws::Pid},
     ParamSpec{"pid.yaw_weight", range::kPidYawWeight, "", {"fsmc.pid.yaw_weight"}, FSMC_AT_REAL(controller.pid.yawWeight), Tune::No, ParamLaws::Pid},
@@ -181,7 +187,7 @@ inline constexpr std::array kParamSchema{
 
 namespace detail {
 /// An entry is well formed: one accessor, as many names as it has elements, an integer's range
-/// in whole numbers, names of "fsmc." parameters.
+/// in whole numbers, names of "fsmc." parameters (or the specification's "uavcan." ones).
 [[nodiscard]] constexpr bool wellFormed(const ParamSpec& s) noexcept {
     const ParamAccess& a = s.at;
     if (a.kind == ParamAccess::Kind::None) return false;
@@ -191,7 +197,9 @@ namespace detail {
         if (!s.names[i].empty()) return false;
     }
     for (std::size_t i = 0; i < n; ++i) {
-        if (s.names[i].substr(0, 5) != "fsmc." || s.names[i].size() > 92) return false;
+        if ((s.names[i].substr(0, 5) != "fsmc." && s.names[i].substr(0, 7) != "uavcan.") || s.names[i].size() > 92) {
+            return false;
+        }
     }
     return (s.type() == ParamType::Integer) == s.range.integer;
 }
