@@ -225,6 +225,7 @@ json otherValue(const ConfigField& f) {
             if constexpr (std::is_same_v<R, field::Integer>) {
                 if (f.key == "dronecan.interfaces") return 2;
                 if (f.key == "faults.bus_kill.interface") return 1;
+                if (f.key == "dronecan.type_id.attitude_target") return 20123;  // a vendor ID
                 return 7;
             }
             if constexpr (std::is_same_v<R, field::Unsigned64>) return 18446744073709551615ull;
@@ -233,6 +234,7 @@ json otherValue(const ConfigField& f) {
             if constexpr (std::is_same_v<R, field::Window>) return json::array({0.5, 1.5});
             if constexpr (std::is_same_v<R, field::WindowList>) return json::parse("[[0.5, 1.5], [2, 2.25]]");
             if constexpr (std::is_same_v<R, field::TargetList>) return json::parse("[[1, 0.1, -0.2, 0.3], [2.5, 0, 0, -3]]");
+            if constexpr (std::is_same_v<R, field::NodeIdList>) return json::array({30, 127});
             if constexpr (std::is_same_v<R, field::Array9>) return json::parse("[7, 5, 3, 1.5, 0, -1.5, -3, -5, -7]");
             if constexpr (std::is_same_v<R, field::OptionalNumber>) return -3.5;
             if constexpr (std::is_same_v<R, field::Array3>) {

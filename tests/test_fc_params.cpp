@@ -27,7 +27,8 @@ TEST(FcParams, NamesAreUniqueAndFitGetSet) {
     for (const node::ParamInfo& p : kParams) {
         EXPECT_TRUE(names.insert(p.name).second) << p.name;
         EXPECT_LE(p.name.size(), 92u) << p.name;  // GetSet's name field
-        EXPECT_EQ(p.name.substr(0, 5), "fsmc.") << p.name;
+        // fsmc's own, or the specification's standard ones (uavcan.dtid-X: a data type ID).
+        EXPECT_TRUE(p.name.substr(0, 5) == "fsmc." || p.name.substr(0, 12) == "uavcan.dtid-") << p.name;
     }
     EXPECT_FALSE(node::findParam("fsmc.lambda"));
 }

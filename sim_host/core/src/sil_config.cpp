@@ -39,6 +39,9 @@ constexpr std::array<std::string_view, 3> kControllerNames{"fsmc", "smc", "pid"}
 constexpr std::array<std::string_view, 2> kNumericNames{"float", "q16"};
 constexpr std::array<std::string_view, 2> kTransportNames{"hal", "can"};
 constexpr std::array<std::string_view, 2> kProtocolNames{FsmcProfile::kName, DronecanProfile::kName};
+constexpr std::array<std::string_view, 2> kArrayModeNames{"force", "unitless"};
+static_assert(static_cast<int>(node::ArrayMode::Force) == 0 && static_cast<int>(node::ArrayMode::Unitless) == 1);
+using NodeIds = std::array<std::uint8_t, node::kMaxCommandSources>;
 constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
 constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
 constexpr std::array<std::string_view, 3> kActuatorsNames{"moments", "airframe", "motors"};
@@ -187,6 +190,24 @@ constexpr std::array kFields{
                 "… of the pitch moment m"},
     ConfigField{"dronecan.actuator_id_n", FSMC_INTEGER(fc.dronecan.actuatorIds[2], std::uint8_t), integers(0, 255), "",
                 "… of the yaw moment n", "0 … 255, the three distinct"},
+    ConfigField{"dronecan.servo_id_l", FSMC_INTEGER(fc.dronecan.servoIds[0], std::uint8_t), integers(1, 255), "",
+                "`actuator.ArrayCommand` ID of the roll moment l with `dronecan.array_mode` `unitless` "
+                "(ArduPilot: servo output n is actuator ID n)"},
+    ConfigField{"dronecan.servo_id_m", FSMC_INTEGER(fc.dronecan.servoIds[1], std::uint8_t), integers(1, 255), "",
+                "… of the pitch moment m"},
+    ConfigField{"dronecan.servo_id_n", FSMC_INTEGER(fc.dronecan.servoIds[2], std::uint8_t), integers(1, 255), "",
+                "… of the yaw moment n", "1 … 255, the three distinct"},
+    ConfigField{"dronecan.array_mode", FSMC_CHOICE(fc.dronecan.arrayMode, node::ArrayMode, kArrayModeNames), any(), "",
+                "how `actuator.ArrayCommand` carries the moments: `force` (FORCE [N·m], IDs `dronecan.actuator_id_*`) "
+                "or `unitless` (ArduPilot's servo convention: UNITLESS, moment / its limit in force clamped to "
+                "−1 … 1, IDs `dronecan.servo_id_*`); default `force`"},
+    ConfigField{"dronecan.command_sources", field::NodeIdList{FSMC_AT(NodeIds, fc.dronecan.commandSources)},
+                integers(1, 127), "",
+                "the nodes whose `safety.ArmingStatus` and `fsmc.AttitudeTarget` the FC obeys (others refused and "
+                "counted); default [127], the ground station", "1 to 4 of 1 … 127, distinct"},
+    FSMC_LIVE("dronecan.type_id.attitude_target",
+              "`fsmc.AttitudeTarget`'s data type ID, a vendor ID (parameter `uavcan.dtid-fsmc.AttitudeTarget`); "
+              "the FC's receive table follows a write at once"),
     ConfigField{"dronecan.vehicle_node_id", FSMC_INTEGER(vehicleDronecan.nodeId, std::uint8_t), integers(1, 127), "",
                 "the simulated vehicle's (AHRS and ESCs) node ID", "1 … 127, ≠ `dronecan.node_id`"},
     ConfigField{"dronecan.interfaces", FSMC_INTEGER(dronecanInterfaces, int), integers(1, 2), "",
@@ -374,6 +395,18 @@ void checkField(const ConfigField& f, const SilConfig& c) {
                     }
                     if (i > 0 && !(ts[i].t > ts[i - 1].t)) fail(what + " must come after the setpoint before it");
                 }
+            } else if constexpr (std::is_same_v<R, field::NodeIdList>) {
+                const auto& ids = valueAt(ref.at, c);
+                std::size_t n = 0;
+                for (std::size_t i = 0; i < ids.size(); ++i) {
+                    if (ids[i] == 0) continue;
+                    ++n;
+                    checkInterval(f, static_cast<double>(ids[i]), "every element of " + quoted);
+                    for (std::size_t j = 0; j < i; ++j) {
+                        if (ids[j] == ids[i]) fail(quoted + " names node " + std::to_string(ids[i]) + " twice");
+                    }
+                }
+                if (n == 0) fail(quoted + " must name at least one node");
             } else {
                 static_assert(std::is_same_v<R, field::Unsigned64>, "every field type is checked");
             }
@@ -396,6 +429,7 @@ std::string typeText(const FieldRef& ref) {
             if constexpr (std::is_same_v<R, field::Window>) return "[t0, t1] or null";
             if constexpr (std::is_same_v<R, field::WindowList>) return "[[t0, t1], …]";
             if constexpr (std::is_same_v<R, field::TargetList>) return "[[t, φ0, θ0, ψ0], …]";
+            if constexpr (std::is_same_v<R, field::NodeIdList>) return "[node ID, …]";
         },
         ref);
 }

@@ -106,6 +106,20 @@ void readField(const ConfigField& f, const json& v, SilConfig& c) {
                     const auto w = numbers<2>(v[i], key + "[" + std::to_string(i) + "]");
                     list.emplace_back(w[0], w[1]);
                 }
+            } else if constexpr (std::is_same_v<R, field::NodeIdList>) {
+                auto& ids = ref.at(c);
+                const std::string what = "'" + key + "' must be a list of 1 to " + std::to_string(ids.size()) +
+                                         " node IDs, each " + f.range.requirement();
+                if (!v.is_array() || v.empty() || v.size() > ids.size()) fail(what);
+                ids.fill(0);
+                for (std::size_t i = 0; i < v.size(); ++i) {
+                    const std::int64_t x = integer(v[i], key + "[" + std::to_string(i) + "]");
+                    if (!f.range.contains(static_cast<double>(x))) fail(what + ", not " + std::to_string(x));
+                    for (std::size_t j = 0; j < i; ++j) {
+                        if (ids[j] == x) fail("'" + key + "' names node " + std::to_string(x) + " twice");
+                    }
+                    ids[i] = static_cast<std::uint8_t>(x);
+                }
             } else if constexpr (std::is_same_v<R, field::TargetList>) {
                 if (!v.is_array()) fail("'" + key + "' must be a list of [t, phi, theta, psi] setpoints");
                 auto& list = ref.at(c);
@@ -136,6 +150,12 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
             } else if constexpr (std::is_same_v<R, field::WindowList>) {
                 json list = json::array();
                 for (const TimeWindow& w : valueAt(ref.at, c)) list.push_back(json::array({w.first, w.second}));
+                return list;
+            } else if constexpr (std::is_same_v<R, field::NodeIdList>) {
+                json list = json::array();
+                for (const std::uint8_t id : valueAt(ref.at, c)) {
+                    if (id != 0) list.push_back(id);
+                }
                 return list;
             } else if constexpr (std::is_same_v<R, field::TargetList>) {
                 json list = json::array();

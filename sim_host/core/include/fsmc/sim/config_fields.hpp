@@ -73,11 +73,14 @@ struct MessageTicks { Member<std::map<std::string, int>> at; };     ///< {messag
 struct Window { Member<std::optional<TimeWindow>> at; };            ///< [t0, t1] or null
 struct WindowList { Member<std::vector<TimeWindow>> at; };          ///< [[t0, t1], ...]
 struct TargetList { Member<std::vector<TimedTarget>> at; };         ///< [[t, phi, theta, psi], ...]
+/// [node IDs]: 1 to N of them, each in the field's range, none twice; 0 marks an unused slot.
+struct NodeIdList { Member<std::array<std::uint8_t, node::kMaxCommandSources>> at; };
 }  // namespace field
 
 using FieldRef = std::variant<field::Number, field::OptionalNumber, field::Integer, field::Unsigned64,
                               field::Array3, field::Array9, field::Choice, field::MessageTable,
-                              field::MessageTicks, field::Window, field::WindowList, field::TargetList>;
+                              field::MessageTicks, field::Window, field::WindowList, field::TargetList,
+                              field::NodeIdList>;
 
 struct ConfigField {
     std::string_view key;   ///< config.json path, '.' between levels: "fuzzy.s_gain"
