@@ -259,12 +259,29 @@ void printNode(const fsmc::node::DronecanFcNode<Controller>& node, const RunOpti
     printJitter(ro, jit);
 }
 
+/// fsmc-fc's parameter hooks: SilParamHooks (config.json's validation, SAVE into --params, ERASE
+/// removes it) and the defaults a start without saved parameters reads (config.json and the
+/// command line without --params' file): what ERASE then RestartNode return to, and GetSet's
+/// default_value.
+class FcParamHooks final : public fsmc::node::ParamHooks {
+public:
+    FcParamHooks(fsmc::sim::SilParamHooks& inner, const fsmc::node::FcConfig& defaults) : inner_(inner), defaults_(defaults) {}
+    bool accept(const fsmc::node::FcConfig& c) noexcept override { return inner_.accept(c); }
+    bool save(const fsmc::node::FcConfig& c) noexcept override { return inner_.save(c); }
+    bool erase() noexcept override { return inner_.erase(); }
+    [[nodiscard]] fsmc::node::FcConfig defaults(const fsmc::node::FcConfig& /*built*/) const noexcept override { return defaults_; }
+
+private:
+    fsmc::sim::SilParamHooks& inner_;
+    fsmc::node::FcConfig defaults_;
+};
+
 /// The flight controller of `cfg` in the protocol of `Profile` on `link`, until driveNode stops;
 /// then its stats (--stats) and summary. A node with parameter services (DroneCAN's) writes SAVE's
 /// configuration to `paramsPath` (the next start with --params reads it).
 template <class Profile, class Controller>
-int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::string& paramsPath,
-            fsmc::sim::NodeLink& link, Controller& ctl) {
+int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::node::FcConfig& defaults,
+            const std::string& paramsPath, fsmc::sim::NodeLink& link, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -279,7 +296,8 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::st
         std::error_code ec;
         return !paramsPath.empty() && (std::filesystem::remove(paramsPath, ec) || !ec);
     };
-    fsmc::sim::SilParamHooks hooks(cfg, save, erase);
+    fsmc::sim::SilParamHooks silHooks(cfg, save, erase);
+    FcParamHooks hooks(silHooks, defaults);
     auto node = Profile::makeFcNode(cfg.fc, link.bus(), clock, ctl, hooks);
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
@@ -354,14 +372,17 @@ int main(int argc, char** argv) {
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
     if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
     try {
-        fsmc::sim::ConfigLayers layers;
-        if (!configPath.empty()) layers.addFile(configPath);
-        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) layers.addFile(paramsPath);
         nlohmann::json patch = nlohmann::json::object();
         if (!protocol.empty()) patch["protocol"] = protocol;
         if (!controller.empty()) patch["controller"] = controller;
         if (!numeric.empty()) patch["numeric"] = numeric;
         patch["telemetry_hz"] = telemetryHz;
+        fsmc::sim::ConfigLayers layers;
+        if (!configPath.empty()) layers.addFile(configPath);
+        // The defaults: the same layers without the saved parameters (ERASE's and GetSet's).
+        fsmc::sim::ConfigLayers defaultLayers = layers;
+        fsmc::sim::SilConfig defaults = defaultLayers.add(patch).resolve();
+        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) layers.addFile(paramsPath);
         // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
         fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
         const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
@@ -378,6 +399,8 @@ int main(int argc, char** argv) {
         // rate and arming.
         cfg.fc.statusHz = statusHz;
         cfg.fc.armAtStart = arm;
+        defaults.fc.statusHz = statusHz;
+        defaults.fc.armAtStart = arm;
         fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
         return fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
             fsmc::sim::NodeLink link(linkOpts, Profile::kFcFilters);
@@ -386,7 +409,7 @@ int main(int argc, char** argv) {
                 std::printf("fsmc-fc: %s\n", profileNote.c_str());
                 (void)std::fflush(stdout);
             }
-            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, paramsPath, link, ctl); });
+            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, link, ctl); });
         });
     } catch (const std::exception& e) {
         return fail(e.what());

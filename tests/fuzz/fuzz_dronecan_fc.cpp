@@ -3,7 +3,9 @@
 // steps: raw extended frames, whole transfers from a tool node, clock steps, polls and ticks.
 //
 // Input layout: byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
-// (esc.RawCommand through the mixer); bit 3: NodeStatus every tick; bit 4: the hooks' SAVE fails),
+// (esc.RawCommand through the mixer); bit 3: NodeStatus, SafetyState and ArmingStatus every tick;
+// bit 4: the hooks' SAVE fails; bit 5: ArrayCommand UNITLESS; bit 6: node 20 a command source too;
+// bit 7: the hooks' defaults differ from the start configuration),
 // then steps of 14 bytes (a short last step is zero-padded), r0 bits 0-2 the kind:
 //   0, 1  one frame from the tool's port: r0 bit 3 standard (11-bit) instead of extended (the FC's
 //         filter drops it); r1 bit 7: the identifier from the table kRows (r1 & 0x0F: the node's own
@@ -13,16 +15,17 @@
 //         (start, end, transfer ID r5 >> 5) in the last byte, bit 5 (without 4): a start-of-transfer
 //         tail. r6..r13 data.
 //   2     a whole transfer from the tool (node 127, or node 20 with r2 bit 0) through NodeIo, of the
-//         type r1 % 7 (ahrs.Solution, ArmingStatus, AttitudeTarget, GetNodeInfo, RestartNode,
-//         param.ExecuteOpcode, param.GetSet), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
+//         type r1 % 11 (ahrs.Solution, ArmingStatus, AttitudeTarget, GetNodeInfo, RestartNode,
+//         param.ExecuteOpcode, param.GetSet, GlobalTimeSync, NodeStatus, esc.Status,
+//         dynamic_node_id.Allocation), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
 //         from the next r5 input bytes (consumed after the step; a payload the codec refuses sends
 //         nothing), set: built from r6..r13 (Solution: Euler angles and rates; GetSet: a parameter
 //         of the table by r6 (or none / an index / a bad name), a value of tag r7 % 5 from a table of
 //         edge values or raw bits; the others: their fields).
 //   3     advance the clock by ((r1 << 8) | r2) * 64 us (0 .. 4.2 s: transfer timeouts)
 //   4     fc.poll()
-//   5     1 + (r1 & 0x3F) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8 that
-//         drifts each period, poll, tick
+//   5     1 + (r1 & 0x0F) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8 that
+//         drifts each period, poll, tick (at most kMaxTicks ticks an input: the rest are skipped)
 //   6     poll and tick once (no clock step)
 //   7     a service shortcut from the tool: RestartNode with the magic (r1 % 4 == 0), SAVE (1),
 //         ERASE (2), RestartNode with a wrong magic (3)
@@ -30,10 +33,14 @@
 // Checks (abort on failure): the FC's reassembler counted every frame its port handed over
 // (rxCounters().total() == the port's rxFrames); every ArrayCommand decodes, has three finite
 // FORCE values within the moment limit of the configuration flown (and 3.2767 N m) plus float16
-// rounding; NodeStatus, esc.RawCommand and every response decode; the configuration flown always
-// passes node::paramsInRange and the hooks' accept; a restart returns to what a start reads (the
-// last SAVE the hooks stored, the configuration the node was built with after ERASE); the loop's
-// command is never NaN or Inf.
+// rounding (UNITLESS: within -1 .. 1, IDs servoIds); NodeStatus, esc.RawCommand, SafetyState,
+// ArmingStatus (both 255 exactly while armed, else 0), LogMessage (source "fsmc.fc") and every
+// response decode; the configuration flown always passes node::paramsInRange and the hooks'
+// accept; a restart returns to what a start reads (the last SAVE the hooks stored, the hooks'
+// defaults after ERASE); the loop's command is never NaN or Inf.
+//
+// Speed: one Run per input (the node is a few kB, built in place), at most kMaxTicks control
+// periods per input, the drain and checks after each step.
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/dronecan/frame.hpp"
 #include "fsmc/dronecan/node_io.hpp"
@@ -83,9 +90,9 @@ constexpr std::array<Row, 16> kRows{{
     {true, dc::RestartNode::kDataTypeId, true},
     {true, dc::ParamExecuteOpcode::kDataTypeId, true},
     {true, dc::ParamGetSet::kDataTypeId, true},
-    {false, dc::AhrsSolution::kDataTypeId, false},
+    {false, dc::GlobalTimeSync::kDataTypeId, false},
     {true, dc::ParamGetSet::kDataTypeId, true},
-    {false, dc::SafetyArmingStatus::kDataTypeId, false},
+    {false, dc::EscStatus::kDataTypeId, false},
     {true, dc::RestartNode::kDataTypeId, true},
     // Types the FC does not take (or not in this direction).
     {false, dc::NodeStatus::kDataTypeId, false},
@@ -107,13 +114,17 @@ public:
         return saveOk;
     }
     bool erase() noexcept override {
-        start = boot;
+        start = defaultsCfg;
         return true;
     }
+    node::FcConfig defaults(const node::FcConfig& /*built*/) const noexcept override { return defaultsCfg; }
     bool saveOk = true;
-    node::FcConfig boot{};   ///< what the node was built with: a start without storage
-    node::FcConfig start{};  ///< what the next start reads: the last SAVE, boot after ERASE
+    node::FcConfig defaultsCfg{};  ///< a start without storage (ERASE's, GetSet's default_value)
+    node::FcConfig start{};        ///< what the next start reads: the last SAVE, the defaults after ERASE
 };
+
+/// At most this many control periods (ticks) per input: an input is a few milliseconds at most.
+constexpr unsigned kMaxTicks = 512;
 
 
 constexpr std::array<float, 20> kReals{0.0f,    -0.0f,   1.0f,      -1.0f,  0.5f,   4.5f,   40.0f,
@@ -139,7 +150,9 @@ public:
     explicit Run(std::uint8_t opts)
         : cfg_(configOf(opts)), ctl_(control::makeController<C>(cfg_.controller)) {
         hooks_.saveOk = (opts & 0x10u) == 0;
-        hooks_.boot = hooks_.start = cfg_;
+        hooks_.start = cfg_;
+        hooks_.defaultsCfg = cfg_;
+        if ((opts & 0x80u) != 0) hooks_.defaultsCfg.controller.delta = 0.2;  // config.json's, say
         fc_.emplace(cfg_, *fcPort_, clock_, ctl_, hooks_);
         checked_ = fc_->config();
         if (!Hooks::rule(checked_)) die("the start configuration fails the hooks");
@@ -154,8 +167,8 @@ public:
             case 3: advance(((static_cast<std::uint64_t>(r[1]) << 8) | r[2]) * 64u); break;
             case 4: poll(); break;
             case 5: {
-                const unsigned n = 1u + (r[1] & 0x3Fu);
-                for (unsigned k = 0; k < n; ++k) {
+                const unsigned n = 1u + (r[1] & 0x0Fu);
+                for (unsigned k = 0; k < n && ticks_ < kMaxTicks; ++k) {
                     advance(periodUs_);
                     if ((r[2] & 1u) != 0) solution(r, k);
                     poll();
@@ -166,7 +179,7 @@ public:
             }
             case 6:
                 poll();
-                tick();
+                if (ticks_ < kMaxTicks) tick();
                 break;
             default: shortcut(r); break;
         }
@@ -186,7 +199,9 @@ private:
         node::FcConfig c{};
         c.armAtStart = (opts & 0x02u) != 0;
         c.actuators = (opts & 0x04u) != 0 ? fsmc::node::Actuators::Motors : fsmc::node::Actuators::Moments;
-        if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = 1.0 / c.controller.dt;
+        if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = c.dronecan.armingStatusHz = 1.0 / c.controller.dt;
+        if ((opts & 0x20u) != 0) c.dronecan.arrayMode = node::ArrayMode::Unitless;
+        if ((opts & 0x40u) != 0) c.dronecan.commandSources = {kToolNode, kPeerNode, 0, 0};
         return c;
     }
 
@@ -205,6 +220,7 @@ private:
     }
 
     void tick() {
+        ++ticks_;
         fc_->tick();
         const auto& cmd = fc_->loop().lastCommand();
         for (int i = 0; i < 3; ++i) {
@@ -266,7 +282,7 @@ private:
         const std::size_t n = built ? 0 : (r[5] < tail.size() ? r[5] : tail.size());
         const std::span<const std::uint8_t> bytes = tail.first(n);
         const std::uint64_t t = now_;
-        switch (r[1] % 7u) {
+        switch (r[1] % 11u) {
             case 0: {
                 if (built) {
                     solution(r, 0, &io, prio);
@@ -314,10 +330,48 @@ private:
                 }
                 break;
             }
-            default: {
+            case 6: {
                 dc::ParamGetSet::Request q{};
                 if (built) q = getSetOf(r);
                 if (built || decodeFrom(bytes, q)) (void)io.template request<dc::ParamGetSet>(q, kFcNode, prio, t);
+                break;
+            }
+            case 7: {  // a time master: the previous transmission's time, or 0
+                dc::GlobalTimeSync m{};
+                if (built) m.previous_transmission_timestamp_usec = (r[6] & 1u) != 0 ? 0u : (std::uint64_t{le32(&r[7])} << 8) | r[11];
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            case 8: {  // another node's NodeStatus
+                dc::NodeStatus m{};
+                if (built) {
+                    m.uptime_sec = le32(&r[6]);
+                    m.health = static_cast<std::uint8_t>(r[10] & 3u);
+                    m.mode = static_cast<std::uint8_t>((r[10] >> 2) & 7u);
+                    m.vendor_specific_status_code = static_cast<std::uint16_t>(r[11] | (r[12] << 8));
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            case 9: {  // an ESC's telemetry
+                dc::EscStatus m{};
+                if (built) {
+                    m.error_count = le32(&r[6]);
+                    m.rpm = static_cast<std::int32_t>(static_cast<std::int16_t>(r[10] | (r[11] << 8)));
+                    m.esc_index = static_cast<std::uint8_t>(r[12] & 0x1Fu);
+                    m.voltage = kReals[r[13] % kReals.size()];
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            default: {  // dynamic node ID allocation (from a node with an ID: the allocator's answer)
+                dc::DynamicNodeIdAllocation m{};
+                if (built) {
+                    m.node_id = static_cast<std::uint8_t>(r[6] & 0x7Fu);
+                    m.first_part_of_unique_id = (r[7] & 1u) != 0;
+                    for (std::size_t i = 0; i < (r[7] >> 4) && i < 6; ++i) (void)m.unique_id.push_back(r[8 + i]);
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
                 break;
             }
         }
@@ -420,6 +474,17 @@ private:
                 const auto e = mustDecode<dc::EscRawCommand>(t, "esc.RawCommand does not decode");
                 if (!fsmc::node::drivesMotors(fc_->config())) die("esc.RawCommand without motors");
                 if (e.cmd.size != control::kMotorCount) die("esc.RawCommand: not one value per motor");
+            } else if (dc::isMessage<dc::IndicationSafetyState>(t)) {
+                const auto m = mustDecode<dc::IndicationSafetyState>(t, "SafetyState does not decode");
+                const bool armed = fc_->mode() == node::FcMode::Armed || fc_->mode() == node::FcMode::Failsafe;
+                if (m.status != (armed ? 255 : 0)) die("SafetyState is not SAFETY_OFF exactly while armed");
+            } else if (dc::isMessage<dc::SafetyArmingStatus>(t)) {
+                const auto m = mustDecode<dc::SafetyArmingStatus>(t, "ArmingStatus does not decode");
+                const bool armed = fc_->mode() == node::FcMode::Armed || fc_->mode() == node::FcMode::Failsafe;
+                if (m.status != (armed ? 255 : 0)) die("ArmingStatus is not FULLY_ARMED exactly while armed");
+            } else if (dc::isMessage<dc::DebugLogMessage>(t)) {
+                const auto m = mustDecode<dc::DebugLogMessage>(t, "LogMessage does not decode");
+                if (dc::textView(m.source) != "fsmc.fc" || m.text.empty() || m.level.value > 3) die("LogMessage malformed");
             } else if (dc::isResponse<dc::GetNodeInfo>(t)) {
                 (void)mustDecode<dc::GetNodeInfo::Response>(t, "GetNodeInfo response does not decode");
             } else if (dc::isResponse<dc::ParamGetSet>(t)) {
@@ -442,10 +507,16 @@ private:
         if (a.commands.size != 3) die("ArrayCommand: not three commands");
         for (std::size_t i = 0; i < 3; ++i) {
             const auto& c = a.commands.items[i];
-            if (c.command_type != dc::ActuatorCommand::kCommandTypeForce) die("ArrayCommand: not FORCE");
-            if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             const float v = c.command_value;
             if (!std::isfinite(v)) die("ArrayCommand: non-finite value");
+            if (fc_->config().dronecan.arrayMode == node::ArrayMode::Unitless) {
+                if (c.command_type != dc::ActuatorCommand::kCommandTypeUnitless) die("ArrayCommand: not UNITLESS");
+                if (c.actuator_id != fc_->config().dronecan.servoIds[i]) die("ArrayCommand: wrong servo ID");
+                if (std::fabs(v) > 1.0f) die("ArrayCommand: UNITLESS beyond -1 .. 1");
+                continue;
+            }
+            if (c.command_type != dc::ActuatorCommand::kCommandTypeForce) die("ArrayCommand: not FORCE");
+            if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             // float16 rounds to 11 significant bits (half an ulp: 2^-11 relative), its subnormals to
             // 2^-25; Q16 adds half of 2^-16 to the limit.
             const double lim = std::fmin(fc_->config().momentLimit[i], can::kMomentFrameHi<double>);
@@ -469,6 +540,7 @@ private:
     node::FcConfig checked_{};  ///< the last configuration checked
     std::uint64_t restarts_ = 0;
     std::uint64_t now_ = 0;
+    unsigned ticks_ = 0;
     std::uint64_t periodUs_ = static_cast<std::uint64_t>(std::llround(cfg_.controller.dt * 1e6));
 };
 
