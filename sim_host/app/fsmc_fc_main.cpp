@@ -115,7 +115,10 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
             }
             const std::uint64_t now = RtPacer::nowNs();
             if (sawSample && now - lastSampleNs > static_cast<std::uint64_t>(ro.idleExitMs) * 1'000'000u) break;
-            (void)link.waitReadable(50);
+            // At least every 10 ms without frames: a DroneCAN node's timers (NodeStatus 1 Hz,
+            // ArmingStatus 2 Hz) run in poll(), so they keep their due times within 10 ms with
+            // no AHRS on the bus.
+            (void)link.waitReadable(10);
         }
     } else if (arrivalMode(ro)) {
         fsmc::hal::linux_can::ArrivalPacer pacer(periodNs, static_cast<std::uint64_t>(ro.deadlineMarginUs * 1000.0));
@@ -218,6 +221,15 @@ void nodeJson(nlohmann::json& j, const fsmc::node::DronecanFcNode<Controller>& n
                    {"unknown", c.paramUnknown}, {"opcodes", c.opcodes}};
     j["node_info_requests"] = c.nodeInfoRequests;
     j["restarts"] = c.restarts;
+    j["arming"] = {{"commands", c.armCommands}, {"ignored", c.armIgnored}, {"refused_source", c.armRefused},
+                   {"armed", node.mode() == fsmc::node::FcMode::Armed || node.mode() == fsmc::node::FcMode::Failsafe}};
+    j["setpoints"] = {{"accepted", c.setpointsAccepted}, {"rejected", c.setpointsRejected},
+                      {"refused_source", c.setpointsRefusedSource}};
+    j["log_messages"] = {{"sent", c.logMessages}, {"suppressed", c.logSuppressed}};
+    const auto& ts = node.timeSync();
+    j["time_sync"] = {{"messages", ts.counters().messages}, {"adjustments", ts.counters().adjustments},
+                      {"master", ts.masterNodeId()},
+                      {"offset_us", ts.offsetUs() ? nlohmann::json(*ts.offsetUs()) : nlohmann::json(nullptr)}};
     j["rx_frames"] = {{"accepted", rx.accepted},       {"not_for_us", rx.notForUs},   {"malformed", rx.malformed},
                       {"unknown_type", rx.unknownType}, {"missing_start", rx.missingStart},
                       {"bad_toggle", rx.badToggle},     {"wrong_transfer_id", rx.wrongTransferId},

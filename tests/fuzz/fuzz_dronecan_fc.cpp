@@ -2,7 +2,7 @@
 // (firmware/include/fsmc/node/dronecan_fc_node.hpp) on the in-process bus, driven by a sequence of
 // steps: raw extended frames, whole transfers from a tool node, clock steps, polls and ticks.
 //
-// Input layout: byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
+// Input layout (at most kMaxSteps steps are read): byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
 // (esc.RawCommand through the mixer); bit 3: NodeStatus, SafetyState and ArmingStatus every tick;
 // bit 4: the hooks' SAVE fails; bit 5: ArrayCommand UNITLESS; bit 6: node 20 a command source too;
 // bit 7: the hooks' defaults differ from the start configuration),
@@ -24,8 +24,9 @@
 //         edge values or raw bits; the others: their fields).
 //   3     advance the clock by ((r1 << 8) | r2) * 64 us (0 .. 4.2 s: transfer timeouts)
 //   4     fc.poll()
-//   5     1 + (r1 & 0x0F) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8 that
-//         drifts each period, poll, tick (at most kMaxTicks ticks an input: the rest are skipped)
+//   5     1 + (r1 & 0x07) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8
+//         (encoded once per step, each period's copy with the next transfer ID), poll, tick (at
+//         most kMaxTicks ticks an input: the rest are skipped)
 //   6     poll and tick once (no clock step)
 //   7     a service shortcut from the tool: RestartNode with the magic (r1 % 4 == 0), SAVE (1),
 //         ERASE (2), RestartNode with a wrong magic (3)
@@ -39,8 +40,10 @@
 // accept; a restart returns to what a start reads (the last SAVE the hooks stored, the hooks'
 // defaults after ERASE); the loop's command is never NaN or Inf.
 //
-// Speed: one Run per input (the node is a few kB, built in place), at most kMaxTicks control
-// periods per input, the drain and checks after each step.
+// Speed: at most kMaxTicks control periods per input and the
+// flight step's ahrs.Solution encoded once per step, so an input is well under a millisecond;
+// time-driven behaviour (NodeStatus, transfer timeouts, the sensor timeout, LogMessage's rate
+// limit) is reached by clock steps (kind 3), not by ticking through it.
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/dronecan/frame.hpp"
 #include "fsmc/dronecan/node_io.hpp"
@@ -59,6 +62,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <span>
 
@@ -123,8 +127,10 @@ public:
     node::FcConfig start{};        ///< what the next start reads: the last SAVE, the defaults after ERASE
 };
 
-/// At most this many control periods (ticks) per input: an input is a few milliseconds at most.
-constexpr unsigned kMaxTicks = 512;
+/// At most this many control periods (ticks) and steps per input (the rest is ignored): an input
+/// stays well under a millisecond, so the fuzzer explores by many short inputs.
+constexpr unsigned kMaxTicks = 32;
+constexpr unsigned kMaxSteps = 96;
 
 
 constexpr std::array<float, 20> kReals{0.0f,    -0.0f,   1.0f,      -1.0f,  0.5f,   4.5f,   40.0f,
@@ -167,10 +173,17 @@ public:
             case 3: advance(((static_cast<std::uint64_t>(r[1]) << 8) | r[2]) * 64u); break;
             case 4: poll(); break;
             case 5: {
-                const unsigned n = 1u + (r[1] & 0x0Fu);
+                const unsigned n = 1u + (r[1] & 0x07u);
+                std::size_t frames = 0;
+                if ((r[2] & 1u) != 0) frames = solutionFrames(r);
                 for (unsigned k = 0; k < n && ticks_ < kMaxTicks; ++k) {
                     advance(periodUs_);
-                    if ((r[2] & 1u) != 0) solution(r, k);
+                    for (std::size_t i = 0; i < frames; ++i) {
+                        hal::CanFrame f = solution_[i];
+                        f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (solutionTid_ & 0x1Fu));
+                        (void)tool_.send(f);
+                    }
+                    if (frames > 0) ++solutionTid_;
                     poll();
                     tick();
                     drain();
@@ -232,7 +245,10 @@ private:
         if (fc_->rxCounters().total() != fcPort_->counters().rxFrames) {
             die("rxCounters().total() != frames the FC port received");
         }
-        if (fc_->config() == checked_) return;  // only a poll changes it: check each new one once
+        // Only a poll changes it: check each new one once. (A byte compare: operator== under the
+        // fuzzer's comparison tracing was a tenth of the run; padding that differs only costs a
+        // check more.)
+        if (std::memcmp(&fc_->config(), &checked_, sizeof(node::FcConfig)) == 0) return;
         checked_ = fc_->config();
         if (!node::paramsInRange(checked_)) die("the node flies a configuration out of range");
         if (!Hooks::rule(checked_)) die("the node flies a configuration the hooks refuse");
@@ -436,6 +452,28 @@ private:
         (void)(io != nullptr ? io : &peer_)->publish(s, prio, now_);
     }
 
+    /// solution()'s ahrs.Solution from node 20 framed once into solution_; returns its frame count.
+    std::size_t solutionFrames(const std::array<std::uint8_t, 14>& r) {
+        const auto s8 = [&](std::size_t i) { return static_cast<float>(static_cast<std::int8_t>(r[i])); };
+        const auto q = math::quaternionFromEuler<float>(
+            math::EulerAngles<float>{s8(3) * (3.1415927f / 128.0f), s8(4) * (1.5f / 128.0f), s8(5) * (3.1415927f / 128.0f)});
+        dc::AhrsSolution s{};
+        s.timestamp.usec = now_;
+        s.orientation_xyzw = {q.x, q.y, q.z, q.w};
+        if ((r[10] & 0x80u) != 0) s.orientation_xyzw[r[10] & 3u] = kReals[r[11] % kReals.size()];  // a bad one
+        s.angular_velocity = {s8(6) * 0.05f, s8(7) * 0.05f, s8(8) * 0.05f};
+        dc::Payload<dc::AhrsSolution> p;
+        if (!dc::encode(s, p).ok()) return 0;
+        dc::TxTransfer t{};
+        t.dataTypeId = dc::AhrsSolution::kDataTypeId;
+        t.signature = dc::AhrsSolution::kSignature;
+        t.priority = 8;
+        t.source = kPeerNode;
+        t.payload = p.view();
+        const auto res = dc::encodeTransfer(t, solution_);
+        return res.ok() ? res.frames : 0;
+    }
+
     void shortcut(const std::array<std::uint8_t, 14>& r) {
         switch (r[1] % 4u) {
             case 0:
@@ -541,6 +579,8 @@ private:
     std::uint64_t restarts_ = 0;
     std::uint64_t now_ = 0;
     unsigned ticks_ = 0;
+    std::array<hal::CanFrame, 8> solution_{};  ///< the flight step's ahrs.Solution, framed
+    std::uint8_t solutionTid_ = 0;
     std::uint64_t periodUs_ = static_cast<std::uint64_t>(std::llround(cfg_.controller.dt * 1e6));
 };
 
@@ -549,7 +589,7 @@ void fuzz(std::uint8_t opts, const std::uint8_t* data, std::size_t size) {
     Run<T> run{opts};
     constexpr std::size_t kStep = 14;
     std::size_t at = 0;
-    while (at < size) {
+    for (unsigned steps = 0; at < size && steps < kMaxSteps; ++steps) {
         std::array<std::uint8_t, kStep> r{};
         for (std::size_t i = 0; i < kStep && at + i < size; ++i) r[i] = data[at + i];
         at = at + kStep < size ? at + kStep : size;

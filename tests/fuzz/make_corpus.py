@@ -213,7 +213,8 @@ def dronecan_dsdl():
 def dronecan_fc():
     s = "fuzz_dronecan_fc"
     Q16, ARMED, MOTORS, STATUS_EVERY_TICK, SAVE_FAILS = 0x01, 0x02, 0x04, 0x08, 0x10
-    AHRS, ARMING, TARGET, NODE_INFO, RESTART, OPCODE, GETSET = range(7)
+    UNITLESS, PEER_COMMANDS, OWN_DEFAULTS = 0x20, 0x40, 0x80
+    AHRS, ARMING, TARGET, NODE_INFO, RESTART, OPCODE, GETSET, TIME_SYNC, NODE_STATUS, ESC_STATUS, ALLOCATION = range(11)
     params = bus_params()
     n_params = len(params)  # node::kParams.size(): the harness picks parameter r6 % (n_params + 3)
     P = {name: i for i, name in enumerate(params)}
@@ -237,7 +238,12 @@ def dronecan_fc():
         return step(2, kind, 0, prio, 0, len(payload)) + payload
 
     def fly(n, euler=(10, -8, 30), rates=(4, -2, 6), drift=0):  # n periods with an ahrs.Solution each
-        return step(5, (n - 1) & 0x3F, 1, *[v & 0xFF for v in euler + rates], drift & 0xFF)
+        out = b""
+        while n > 0:  # at most 8 periods a step
+            k = min(n, 8)
+            out += step(5, k - 1, 1, *[v & 0xFF for v in euler + rates], drift & 0xFF)
+            n -= k
+        return out
 
     def getset(param, tag, v8=0, raw4=b"\0\0\0\0"):
         return built(GETSET, param, tag, v8, *raw4)
@@ -250,20 +256,24 @@ def dronecan_fc():
     # Arm, target, fly, retune while flying, a refused write, fly on; float and Q16 (with motors).
     # (fsmc.epsilon_x doubled, lambda_y -inf and 40.5 refused, 2.0 taken, the sensor timeout 5
     # ticks, moment_limit_l halved.)
-    session = (built(ARMING, 1) + built(TARGET, 20, 30, 0, 10) + fly(64) +
+    # (The harness ticks at most 32 periods an input.)
+    session = (built(ARMING, 1) + built(TARGET, 20, 30, 0, 10) + fly(8) +
                getset(P["fsmc.epsilon_x"], 2, 0, b"\x80") + getset(P["fsmc.lambda_y"], 2, 0x80 | 18) +
-               getset(P["fsmc.lambda_y"], 2, 0x93) + getset(P["fsmc.lambda_y"], 2, 0x80 | 14) + fly(64, drift=3) +
+               getset(P["fsmc.lambda_y"], 2, 0x93) + getset(P["fsmc.lambda_y"], 2, 0x80 | 14) + fly(8, drift=3) +
                getset(P["fsmc.sensor_timeout_ticks"], 1, 0x80 | 5) + getset(P["fsmc.moment_limit_l"], 2, 0, b"\x30") +
-               fly(32) + step(3, 0x80, 0) +
-               fly(16))
+               fly(8) + step(3, 0x80, 0) +
+               fly(8))
     write(s, "fly_float", bytes([ARMED]) + session)
     write(s, "fly_q16_motors", bytes([Q16 | MOTORS]) + session)
-    # Every parameter read by name, then written with each value kind.
-    sweep = b"".join(getset(i, 0) for i in range(n_params + 3))
-    sweep += b"".join(getset(i, 1, 0x80 | (i % 16)) for i in range(n_params + 3))  # the edge integers
-    sweep += b"".join(getset(i, 2 + (i % 3), 0x80 | (i % 20)) for i in range(n_params + 3))  # edge reals, others
-    sweep += b"".join(getset(i, 2, 0x40, struct.pack("<f", 1.5 + i)) for i in range(n_params))
-    write(s, "getset_sweep", bytes([0]) + sweep + step(6))
+    # Every parameter read by name, then written with each value kind (four seeds: the harness
+    # takes at most 96 steps an input).
+    write(s, "getset_sweep", bytes([0]) + b"".join(getset(i, 0) for i in range(n_params + 3)) + step(6))
+    write(s, "getset_sweep_integers",  # the edge integers
+          bytes([0]) + b"".join(getset(i, 1, 0x80 | (i % 16)) for i in range(n_params + 3)) + step(6))
+    write(s, "getset_sweep_reals",  # edge reals, booleans, strings
+          bytes([0]) + b"".join(getset(i, 2 + (i % 3), 0x80 | (i % 20)) for i in range(n_params + 3)) + step(6))
+    write(s, "getset_sweep_bits",
+          bytes([0]) + b"".join(getset(i, 2, 0x40, struct.pack("<f", 1.5 + i)) for i in range(n_params)) + step(6))
     # Services: SAVE, a write, restart (good and bad magic), ERASE, opcode and restart as payloads.
     write(s, "services", bytes([ARMED | SAVE_FAILS]) + getset(P["fsmc.delta"], 2, 0, b"\x50") + step(7, 1) +
           getset(P["fsmc.delta"], 2, 0, b"\x70") +
@@ -280,6 +290,22 @@ def dronecan_fc():
           step(4) + step(7, 2) + step(4) + step(7, 0) + step(4) + getset(P["fsmc.delta"], 2, 0, b"\x50") + step(4) +
           step(7, 0) +
           step(7, 3) + step(4) + fly(4))
+    # The node on a shared bus: a time master (two consecutive GlobalTimeSync, then one with 0),
+    # another node's NodeStatus, an ESC's esc.Status, a dynamic node ID allocation; arming and a
+    # setpoint from node 20 (a command source with PEER_COMMANDS) and from 127; UNITLESS commands;
+    # half a second for SafetyState/ArmingStatus and NodeStatus; the vendor ID moved by GetSet;
+    # ERASE and a restart to the hooks' own defaults.
+    dtid = P["uavcan.dtid-fsmc.AttitudeTarget"]
+    shared = (built(TIME_SYNC, 1) + step(4) + built(TIME_SYNC, 0, 0x10, 0, 0, 0, 0x20) + step(4) +
+              built(TIME_SYNC, 0, 0x11, 0, 0, 0, 0x40) + step(4) +
+              built(NODE_STATUS, 5, 0, 0, 0, 0x04, 0x34, 0x12) + built(ESC_STATUS, 1, 0, 0, 0, 0x10, 0x27, 2, 5) +
+              built(ALLOCATION, 42, 0x31, 1, 2, 3) + step(4) +
+              built(ARMING, 1, prio=16, peer=True) + built(TARGET, 20, 30, 0, 10, peer=True) + fly(8) +
+              built(ARMING, 0, 0, prio=16) + step(3, 0x1E, 0x84) + step(6) +  # 0.5 s later
+              getset(dtid, 1, 0, (20123).to_bytes(4, "little")) + built(TARGET, 10, 0, 0, 0) + fly(4) +
+              getset(P["fsmc.delta"], 2, 0, b"\x50") + step(7, 2) + step(7, 0) + step(4) + fly(2))
+    write(s, "shared_bus", bytes([ARMED | UNITLESS | PEER_COMMANDS | OWN_DEFAULTS]) + shared)
+    write(s, "shared_bus_q16", bytes([Q16 | MOTORS | STATUS_EVERY_TICK]) + shared)
     write(s, "empty", b"")
 
 
