@@ -2,8 +2,10 @@
 // (firmware/include/fsmc/node/dronecan_fc_node.hpp) on the in-process bus, driven by a sequence of
 // steps: raw extended frames, whole transfers from a tool node, clock steps, polls and ticks.
 //
-// Input layout: byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
-// (esc.RawCommand through the mixer); bit 3: NodeStatus every tick; bit 4: the hooks' SAVE fails),
+// Input layout (at most kMaxSteps steps are read): byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
+// (esc.RawCommand through the mixer); bit 3: NodeStatus, SafetyState and ArmingStatus every tick;
+// bit 4: the hooks' SAVE fails; bit 5: ArrayCommand UNITLESS; bit 6: node 20 a command source too;
+// bit 7: the hooks' defaults differ from the start configuration),
 // then steps of 14 bytes (a short last step is zero-padded), r0 bits 0-2 the kind:
 //   0, 1  one frame from the tool's port: r0 bit 3 standard (11-bit) instead of extended (the FC's
 //         filter drops it); r1 bit 7: the identifier from the table kRows (r1 & 0x0F: the node's own
@@ -13,16 +15,18 @@
 //         (start, end, transfer ID r5 >> 5) in the last byte, bit 5 (without 4): a start-of-transfer
 //         tail. r6..r13 data.
 //   2     a whole transfer from the tool (node 127, or node 20 with r2 bit 0) through NodeIo, of the
-//         type r1 % 7 (ahrs.Solution, ArmingStatus, AttitudeTarget, GetNodeInfo, RestartNode,
-//         param.ExecuteOpcode, param.GetSet), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
+//         type r1 % 11 (ahrs.Solution, ArmingStatus, AttitudeTarget, GetNodeInfo, RestartNode,
+//         param.ExecuteOpcode, param.GetSet, GlobalTimeSync, NodeStatus, esc.Status,
+//         dynamic_node_id.Allocation), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
 //         from the next r5 input bytes (consumed after the step; a payload the codec refuses sends
 //         nothing), set: built from r6..r13 (Solution: Euler angles and rates; GetSet: a parameter
 //         of the table by r6 (or none / an index / a bad name), a value of tag r7 % 5 from a table of
 //         edge values or raw bits; the others: their fields).
 //   3     advance the clock by ((r1 << 8) | r2) * 64 us (0 .. 4.2 s: transfer timeouts)
 //   4     fc.poll()
-//   5     1 + (r1 & 0x3F) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8 that
-//         drifts each period, poll, tick
+//   5     1 + (r1 & 0x07) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8
+//         (encoded once per step, each period's copy with the next transfer ID), poll, tick (at
+//         most kMaxTicks ticks an input: the rest are skipped)
 //   6     poll and tick once (no clock step)
 //   7     a service shortcut from the tool: RestartNode with the magic (r1 % 4 == 0), SAVE (1),
 //         ERASE (2), RestartNode with a wrong magic (3)
@@ -30,10 +34,16 @@
 // Checks (abort on failure): the FC's reassembler counted every frame its port handed over
 // (rxCounters().total() == the port's rxFrames); every ArrayCommand decodes, has three finite
 // FORCE values within the moment limit of the configuration flown (and 3.2767 N m) plus float16
-// rounding; NodeStatus, esc.RawCommand and every response decode; the configuration flown always
-// passes node::paramsInRange and the hooks' accept; a restart returns to what a start reads (the
-// last SAVE the hooks stored, the configuration the node was built with after ERASE); the loop's
-// command is never NaN or Inf.
+// rounding (UNITLESS: within -1 .. 1, IDs servoIds); NodeStatus, esc.RawCommand, SafetyState,
+// ArmingStatus (both 255 exactly while armed, else 0), LogMessage (source "fsmc.fc") and every
+// response decode; the configuration flown always passes node::paramsInRange and the hooks'
+// accept; a restart returns to what a start reads (the last SAVE the hooks stored, the hooks'
+// defaults after ERASE); the loop's command is never NaN or Inf.
+//
+// Speed: at most kMaxTicks control periods per input and the
+// flight step's ahrs.Solution encoded once per step, so an input is well under a millisecond;
+// time-driven behaviour (NodeStatus, transfer timeouts, the sensor timeout, LogMessage's rate
+// limit) is reached by clock steps (kind 3), not by ticking through it.
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/dronecan/frame.hpp"
 #include "fsmc/dronecan/node_io.hpp"
@@ -52,6 +62,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <span>
 
@@ -83,9 +94,9 @@ constexpr std::array<Row, 16> kRows{{
     {true, dc::RestartNode::kDataTypeId, true},
     {true, dc::ParamExecuteOpcode::kDataTypeId, true},
     {true, dc::ParamGetSet::kDataTypeId, true},
-    {false, dc::AhrsSolution::kDataTypeId, false},
+    {false, dc::GlobalTimeSync::kDataTypeId, false},
     {true, dc::ParamGetSet::kDataTypeId, true},
-    {false, dc::SafetyArmingStatus::kDataTypeId, false},
+    {false, dc::EscStatus::kDataTypeId, false},
     {true, dc::RestartNode::kDataTypeId, true},
     // Types the FC does not take (or not in this direction).
     {false, dc::NodeStatus::kDataTypeId, false},
@@ -107,13 +118,19 @@ public:
         return saveOk;
     }
     bool erase() noexcept override {
-        start = boot;
+        start = defaultsCfg;
         return true;
     }
+    node::FcConfig defaults(const node::FcConfig& /*built*/) const noexcept override { return defaultsCfg; }
     bool saveOk = true;
-    node::FcConfig boot{};   ///< what the node was built with: a start without storage
-    node::FcConfig start{};  ///< what the next start reads: the last SAVE, boot after ERASE
+    node::FcConfig defaultsCfg{};  ///< a start without storage (ERASE's, GetSet's default_value)
+    node::FcConfig start{};        ///< what the next start reads: the last SAVE, the defaults after ERASE
 };
+
+/// At most this many control periods (ticks) and steps per input (the rest is ignored): an input
+/// stays well under a millisecond, so the fuzzer explores by many short inputs.
+constexpr unsigned kMaxTicks = 32;
+constexpr unsigned kMaxSteps = 96;
 
 
 constexpr std::array<float, 20> kReals{0.0f,    -0.0f,   1.0f,      -1.0f,  0.5f,   4.5f,   40.0f,
@@ -139,7 +156,9 @@ public:
     explicit Run(std::uint8_t opts)
         : cfg_(configOf(opts)), ctl_(control::makeController<C>(cfg_.controller)) {
         hooks_.saveOk = (opts & 0x10u) == 0;
-        hooks_.boot = hooks_.start = cfg_;
+        hooks_.start = cfg_;
+        hooks_.defaultsCfg = cfg_;
+        if ((opts & 0x80u) != 0) hooks_.defaultsCfg.controller.delta = 0.2;  // config.json's, say
         fc_.emplace(cfg_, *fcPort_, clock_, ctl_, hooks_);
         checked_ = fc_->config();
         if (!Hooks::rule(checked_)) die("the start configuration fails the hooks");
@@ -154,10 +173,17 @@ public:
             case 3: advance(((static_cast<std::uint64_t>(r[1]) << 8) | r[2]) * 64u); break;
             case 4: poll(); break;
             case 5: {
-                const unsigned n = 1u + (r[1] & 0x3Fu);
-                for (unsigned k = 0; k < n; ++k) {
+                const unsigned n = 1u + (r[1] & 0x07u);
+                std::size_t frames = 0;
+                if ((r[2] & 1u) != 0) frames = solutionFrames(r);
+                for (unsigned k = 0; k < n && ticks_ < kMaxTicks; ++k) {
                     advance(periodUs_);
-                    if ((r[2] & 1u) != 0) solution(r, k);
+                    for (std::size_t i = 0; i < frames; ++i) {
+                        hal::CanFrame f = solution_[i];
+                        f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (solutionTid_ & 0x1Fu));
+                        (void)tool_.send(f);
+                    }
+                    if (frames > 0) ++solutionTid_;
                     poll();
                     tick();
                     drain();
@@ -166,7 +192,7 @@ public:
             }
             case 6:
                 poll();
-                tick();
+                if (ticks_ < kMaxTicks) tick();
                 break;
             default: shortcut(r); break;
         }
@@ -186,7 +212,9 @@ private:
         node::FcConfig c{};
         c.armAtStart = (opts & 0x02u) != 0;
         c.actuators = (opts & 0x04u) != 0 ? fsmc::node::Actuators::Motors : fsmc::node::Actuators::Moments;
-        if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = 1.0 / c.controller.dt;
+        if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = c.dronecan.armingStatusHz = 1.0 / c.controller.dt;
+        if ((opts & 0x20u) != 0) c.dronecan.arrayMode = node::ArrayMode::Unitless;
+        if ((opts & 0x40u) != 0) c.dronecan.commandSources = {kToolNode, kPeerNode, 0, 0};
         return c;
     }
 
@@ -205,6 +233,7 @@ private:
     }
 
     void tick() {
+        ++ticks_;
         fc_->tick();
         const auto& cmd = fc_->loop().lastCommand();
         for (int i = 0; i < 3; ++i) {
@@ -216,7 +245,10 @@ private:
         if (fc_->rxCounters().total() != fcPort_->counters().rxFrames) {
             die("rxCounters().total() != frames the FC port received");
         }
-        if (fc_->config() == checked_) return;  // only a poll changes it: check each new one once
+        // Only a poll changes it: check each new one once. (A byte compare: operator== under the
+        // fuzzer's comparison tracing was a tenth of the run; padding that differs only costs a
+        // check more.)
+        if (std::memcmp(&fc_->config(), &checked_, sizeof(node::FcConfig)) == 0) return;
         checked_ = fc_->config();
         if (!node::paramsInRange(checked_)) die("the node flies a configuration out of range");
         if (!Hooks::rule(checked_)) die("the node flies a configuration the hooks refuse");
@@ -266,7 +298,7 @@ private:
         const std::size_t n = built ? 0 : (r[5] < tail.size() ? r[5] : tail.size());
         const std::span<const std::uint8_t> bytes = tail.first(n);
         const std::uint64_t t = now_;
-        switch (r[1] % 7u) {
+        switch (r[1] % 11u) {
             case 0: {
                 if (built) {
                     solution(r, 0, &io, prio);
@@ -314,10 +346,48 @@ private:
                 }
                 break;
             }
-            default: {
+            case 6: {
                 dc::ParamGetSet::Request q{};
                 if (built) q = getSetOf(r);
                 if (built || decodeFrom(bytes, q)) (void)io.template request<dc::ParamGetSet>(q, kFcNode, prio, t);
+                break;
+            }
+            case 7: {  // a time master: the previous transmission's time, or 0
+                dc::GlobalTimeSync m{};
+                if (built) m.previous_transmission_timestamp_usec = (r[6] & 1u) != 0 ? 0u : (std::uint64_t{le32(&r[7])} << 8) | r[11];
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            case 8: {  // another node's NodeStatus
+                dc::NodeStatus m{};
+                if (built) {
+                    m.uptime_sec = le32(&r[6]);
+                    m.health = static_cast<std::uint8_t>(r[10] & 3u);
+                    m.mode = static_cast<std::uint8_t>((r[10] >> 2) & 7u);
+                    m.vendor_specific_status_code = static_cast<std::uint16_t>(r[11] | (r[12] << 8));
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            case 9: {  // an ESC's telemetry
+                dc::EscStatus m{};
+                if (built) {
+                    m.error_count = le32(&r[6]);
+                    m.rpm = static_cast<std::int32_t>(static_cast<std::int16_t>(r[10] | (r[11] << 8)));
+                    m.esc_index = static_cast<std::uint8_t>(r[12] & 0x1Fu);
+                    m.voltage = kReals[r[13] % kReals.size()];
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
+                break;
+            }
+            default: {  // dynamic node ID allocation (from a node with an ID: the allocator's answer)
+                dc::DynamicNodeIdAllocation m{};
+                if (built) {
+                    m.node_id = static_cast<std::uint8_t>(r[6] & 0x7Fu);
+                    m.first_part_of_unique_id = (r[7] & 1u) != 0;
+                    for (std::size_t i = 0; i < (r[7] >> 4) && i < 6; ++i) (void)m.unique_id.push_back(r[8 + i]);
+                }
+                if (built || decodeFrom(bytes, m)) (void)io.publish(m, prio, t);
                 break;
             }
         }
@@ -382,6 +452,28 @@ private:
         (void)(io != nullptr ? io : &peer_)->publish(s, prio, now_);
     }
 
+    /// solution()'s ahrs.Solution from node 20 framed once into solution_; returns its frame count.
+    std::size_t solutionFrames(const std::array<std::uint8_t, 14>& r) {
+        const auto s8 = [&](std::size_t i) { return static_cast<float>(static_cast<std::int8_t>(r[i])); };
+        const auto q = math::quaternionFromEuler<float>(
+            math::EulerAngles<float>{s8(3) * (3.1415927f / 128.0f), s8(4) * (1.5f / 128.0f), s8(5) * (3.1415927f / 128.0f)});
+        dc::AhrsSolution s{};
+        s.timestamp.usec = now_;
+        s.orientation_xyzw = {q.x, q.y, q.z, q.w};
+        if ((r[10] & 0x80u) != 0) s.orientation_xyzw[r[10] & 3u] = kReals[r[11] % kReals.size()];  // a bad one
+        s.angular_velocity = {s8(6) * 0.05f, s8(7) * 0.05f, s8(8) * 0.05f};
+        dc::Payload<dc::AhrsSolution> p;
+        if (!dc::encode(s, p).ok()) return 0;
+        dc::TxTransfer t{};
+        t.dataTypeId = dc::AhrsSolution::kDataTypeId;
+        t.signature = dc::AhrsSolution::kSignature;
+        t.priority = 8;
+        t.source = kPeerNode;
+        t.payload = p.view();
+        const auto res = dc::encodeTransfer(t, solution_);
+        return res.ok() ? res.frames : 0;
+    }
+
     void shortcut(const std::array<std::uint8_t, 14>& r) {
         switch (r[1] % 4u) {
             case 0:
@@ -420,6 +512,17 @@ private:
                 const auto e = mustDecode<dc::EscRawCommand>(t, "esc.RawCommand does not decode");
                 if (!fsmc::node::drivesMotors(fc_->config())) die("esc.RawCommand without motors");
                 if (e.cmd.size != control::kMotorCount) die("esc.RawCommand: not one value per motor");
+            } else if (dc::isMessage<dc::IndicationSafetyState>(t)) {
+                const auto m = mustDecode<dc::IndicationSafetyState>(t, "SafetyState does not decode");
+                const bool armed = fc_->mode() == node::FcMode::Armed || fc_->mode() == node::FcMode::Failsafe;
+                if (m.status != (armed ? 255 : 0)) die("SafetyState is not SAFETY_OFF exactly while armed");
+            } else if (dc::isMessage<dc::SafetyArmingStatus>(t)) {
+                const auto m = mustDecode<dc::SafetyArmingStatus>(t, "ArmingStatus does not decode");
+                const bool armed = fc_->mode() == node::FcMode::Armed || fc_->mode() == node::FcMode::Failsafe;
+                if (m.status != (armed ? 255 : 0)) die("ArmingStatus is not FULLY_ARMED exactly while armed");
+            } else if (dc::isMessage<dc::DebugLogMessage>(t)) {
+                const auto m = mustDecode<dc::DebugLogMessage>(t, "LogMessage does not decode");
+                if (dc::textView(m.source) != "fsmc.fc" || m.text.empty() || m.level.value > 3) die("LogMessage malformed");
             } else if (dc::isResponse<dc::GetNodeInfo>(t)) {
                 (void)mustDecode<dc::GetNodeInfo::Response>(t, "GetNodeInfo response does not decode");
             } else if (dc::isResponse<dc::ParamGetSet>(t)) {
@@ -442,10 +545,16 @@ private:
         if (a.commands.size != 3) die("ArrayCommand: not three commands");
         for (std::size_t i = 0; i < 3; ++i) {
             const auto& c = a.commands.items[i];
-            if (c.command_type != dc::ActuatorCommand::kCommandTypeForce) die("ArrayCommand: not FORCE");
-            if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             const float v = c.command_value;
             if (!std::isfinite(v)) die("ArrayCommand: non-finite value");
+            if (fc_->config().dronecan.arrayMode == node::ArrayMode::Unitless) {
+                if (c.command_type != dc::ActuatorCommand::kCommandTypeUnitless) die("ArrayCommand: not UNITLESS");
+                if (c.actuator_id != fc_->config().dronecan.servoIds[i]) die("ArrayCommand: wrong servo ID");
+                if (std::fabs(v) > 1.0f) die("ArrayCommand: UNITLESS beyond -1 .. 1");
+                continue;
+            }
+            if (c.command_type != dc::ActuatorCommand::kCommandTypeForce) die("ArrayCommand: not FORCE");
+            if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             // float16 rounds to 11 significant bits (half an ulp: 2^-11 relative), its subnormals to
             // 2^-25; Q16 adds half of 2^-16 to the limit.
             const double lim = std::fmin(fc_->config().momentLimit[i], can::kMomentFrameHi<double>);
@@ -469,6 +578,9 @@ private:
     node::FcConfig checked_{};  ///< the last configuration checked
     std::uint64_t restarts_ = 0;
     std::uint64_t now_ = 0;
+    unsigned ticks_ = 0;
+    std::array<hal::CanFrame, 8> solution_{};  ///< the flight step's ahrs.Solution, framed
+    std::uint8_t solutionTid_ = 0;
     std::uint64_t periodUs_ = static_cast<std::uint64_t>(std::llround(cfg_.controller.dt * 1e6));
 };
 
@@ -477,7 +589,7 @@ void fuzz(std::uint8_t opts, const std::uint8_t* data, std::size_t size) {
     Run<T> run{opts};
     constexpr std::size_t kStep = 14;
     std::size_t at = 0;
-    while (at < size) {
+    for (unsigned steps = 0; at < size && steps < kMaxSteps; ++steps) {
         std::array<std::uint8_t, kStep> r{};
         for (std::size_t i = 0; i < kStep && at + i < size; ++i) r[i] = data[at + i];
         at = at + kStep < size ? at + kStep : size;
