@@ -90,6 +90,9 @@ set(FSMC_DSDL_TOOL ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py 
 add_test(NAME dsdl.self_test COMMAND ${FSMC_DSDL_TOOL} --self-test)
 add_test(NAME dsdl.signatures COMMAND ${FSMC_DSDL_TOOL} --check ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/signatures.txt)
 add_test(NAME dsdl.tool_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/tool_errors.sh ${PROJECT_SOURCE_DIR})
+# No default data type ID of dsdl/ taken by a public definition (dsdl/public_ids.txt), and cases
+# that show the check fails where a DroneCAN stack would refuse the namespaces.
+add_test(NAME dsdl.ids COMMAND ${FSMC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/test_dsdl_ids.py)
 
 # The code generator (tools/dsdl_codegen.py, which writes fsmc/dronecan/types.hpp) on the hand-made
 # types of tests/dsdl/codegen/, every DSDL rule once: the header it writes compiled under the

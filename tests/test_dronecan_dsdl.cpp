@@ -910,7 +910,7 @@ TEST(DronecanTypes, Constants) {
     EXPECT_EQ(EscRawCommand::kMaxBytes, 36u);
     EXPECT_EQ(SafetyArmingStatus::kMaxBytes, 1u);
     EXPECT_EQ(NodeStatus::kMaxBytes, 7u);
-    EXPECT_EQ(AttitudeTarget::kDataTypeId, 20000);
+    EXPECT_EQ(AttitudeTarget::kDataTypeId, 20720);  // dsdl/fsmc/20720.AttitudeTarget.uavcan, clear of dsdl/public_ids.txt
     EXPECT_EQ(AttitudeTarget::kMaxBytes, 12u);
     EXPECT_EQ(RestartNode::Request::kMaxBytes, 5u);
     EXPECT_EQ(ParamExecuteOpcode::Response::kMaxBytes, 7u);

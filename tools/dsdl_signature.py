@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Data type signatures of DroneCAN (UAVCAN v0) DSDL definitions, by the specification's rules.
 
-    tools/dsdl_signature.py --root dsdl fsmc.AttitudeTarget     -> fsmc.AttitudeTarget 20000 0x...
+    tools/dsdl_signature.py --root dsdl fsmc.AttitudeTarget     -> fsmc.AttitudeTarget 20720 0x...
     tools/dsdl_signature.py --root dsdl --all                   every type under the root(s)
     tools/dsdl_signature.py --root dsdl --check TABLE           compare with a table, exit 1 on a difference
     tools/dsdl_signature.py --self-test                         CRC-64-WE check value, the spec's normalisation examples
+    tools/dsdl_signature.py --root dsdl --check-ids dsdl/public_ids.txt
+                                                                no default ID of ours taken by a public type
+    tools/dsdl_signature.py --list-ids --root DIR               NAME KIND ID of every fixed-ID file under DIR
 
 Options: --normalized (print the normalised definition of each type too), --sizes (append the
 maximum payload in bytes: "N" for a message, "REQ/RESP" for a service).
@@ -659,6 +662,117 @@ class Registry:
 
 
 # ---------------------------------------------------------------------------------------------
+# Default data type IDs: the rule a DroneCAN stack applies when it loads several namespaces
+
+
+ID_FILE_RE = re.compile(r"^([0-9]+)\.([^.]+)\.(?:uavcan|dronecan)$")
+KINDS = ("message", "service")
+MAX_ID = {"message": 65535, "service": 255}
+
+
+def file_kind(path):
+    """'service' when the definition has a '---' line (comments aside), else 'message'."""
+    for line in read_text(path).splitlines():
+        if strip_comment(line).strip() == "---":
+            return "service"
+    return "message"
+
+
+def list_ids(roots):
+    """(full name, kind, ID) of every file <ID>.<Name>.uavcan (or .dronecan) under the roots, sorted
+    by kind and ID: only the file names and the '---' line are read, so definitions this parser would
+    refuse (other directives, other vendors' conventions) are listed too."""
+    rows = []
+    for root in roots:
+        if not os.path.isdir(root):
+            raise DsdlError("root directory %s not found" % root)
+        for dirpath, dirnames, filenames in os.walk(root):
+            dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
+            rel = os.path.relpath(dirpath, root)
+            for f in sorted(filenames):
+                m = ID_FILE_RE.match(f)
+                if not m or rel == "." or " " in m.group(2):
+                    continue
+                rows.append((".".join(rel.split(os.sep) + [m.group(2)]), file_kind(os.path.join(dirpath, f)),
+                             int(m.group(1))))
+    return sorted(set(rows), key=lambda r: (KINDS.index(r[1]), r[2], r[0]))
+
+
+def read_id_list(path):
+    """Rows NAME KIND ID of a list such as dsdl/public_ids.txt ('#' starts a comment)."""
+    rows = []
+    for lineno, raw in enumerate(read_text(path).splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        cols = line.split()
+        if len(cols) != 3 or cols[1] not in KINDS or not cols[2].isdigit():
+            raise DsdlError("%s:%d: want NAME KIND ID (KIND message or service), got '%s'" % (path, lineno, line))
+        check_full_name(cols[0])
+        dtid = int(cols[2])
+        if dtid > MAX_ID[cols[1]]:
+            raise DsdlError("%s:%d: %s ID %d beyond %d" % (path, lineno, cols[1], dtid, MAX_ID[cols[1]]))
+        rows.append((cols[0], cols[1], dtid))
+    if not rows:
+        raise DsdlError("%s: no rows" % path)
+    return rows
+
+
+def id_collisions(ours, public):
+    """The problems a DroneCAN stack loading our namespaces beside the public ones meets:
+    - one of our types sharing (kind, default ID) with another type, ours or public
+      ("Redefinition of data type ID"), unless the other is the same full name (a standard type
+      copied into dsdl/ is that type, and the public definitions' own duplicates are not ours);
+    - one of our copies of a public type with another kind or ID than the public one.
+    ours, public: lists of (full name, kind, ID). Returns (problems, public-only duplicates)."""
+    problems = []
+    public_names = {}
+    by_key = {}
+    for name, kind, dtid in public:
+        public_names.setdefault(name, set()).add((kind, dtid))
+        by_key.setdefault((kind, dtid), set()).add(name)
+    for name, kind, dtid in ours:
+        if name in public_names and (kind, dtid) not in public_names[name]:
+            problems.append("%s is %s %d here but %s in the public definitions" % (
+                name, kind, dtid, ", ".join("%s %d" % k for k in sorted(public_names[name]))))
+    own = {}
+    for name, kind, dtid in ours:
+        own.setdefault((kind, dtid), set()).add(name)
+    for key in sorted(own, key=lambda k: (KINDS.index(k[0]), k[1])):
+        names = own[key]
+        if len(names) > 1:
+            problems.append("%s ID %d defined twice in our namespaces: %s" % (key[0], key[1], ", ".join(sorted(names))))
+        for name in sorted(names):
+            if name in public_names:
+                continue  # a copy of a public type: its ID's other users are the public list's own affair
+            others = sorted(by_key.get(key, set()) - {name})
+            if others:
+                problems.append("%s ID %d of %s is taken by the public %s" % (key[0], key[1], name, ", ".join(others)))
+    duplicates = sorted((k, sorted(v)) for k, v in by_key.items() if len(v) > 1)
+    return problems, duplicates
+
+
+def check_ids(registry, public_path):
+    public = read_id_list(public_path)
+    ours = []
+    for name in registry.all_names():
+        t = registry.get(name)
+        if t.default_id is not None:
+            ours.append((t.full_name, t.kind, t.default_id))
+    problems, duplicates = id_collisions(ours, public)
+    for (kind, dtid), names in duplicates:
+        print("note: public %s ID %d is used by %s (not ours)" % (kind, dtid, ", ".join(names)))
+    for name, kind, dtid in ours:
+        print("%s %s %s %d" % ("ok" if not any(name in p for p in problems) else "COLLISION", name, kind, dtid))
+    for p in problems:
+        print("COLLISION %s" % p)
+    if problems:
+        raise DsdlError("%d data type ID collision(s) with %s: a DroneCAN stack loading both refuses "
+                        "\"Redefinition of data type ID\"" % (len(problems), public_path))
+    print("no ID collision: %d fixed-ID types of ours against %d public definitions" % (len(ours), len(public)))
+
+
+# ---------------------------------------------------------------------------------------------
 # Output and tables
 
 
@@ -808,11 +922,15 @@ def main(argv=None):
     ap.add_argument("--all", action="store_true", help="every type under the root(s)")
     ap.add_argument("--check", metavar="TABLE", help="compare with TABLE (NAME ID SIGNATURE [MAX_PAYLOAD])")
     ap.add_argument("--self-test", action="store_true", help="CRC check value and the spec's examples")
+    ap.add_argument("--check-ids", metavar="LIST", help="fail when a default ID of ours is a public type's "
+                    "(LIST: NAME KIND ID lines, e.g. dsdl/public_ids.txt)")
+    ap.add_argument("--list-ids", action="store_true", help="print NAME KIND ID of every <ID>.<Name> file "
+                    "under the root(s) (the public list's rows)")
     ap.add_argument("--normalized", action="store_true", help="also print each normalised definition")
     ap.add_argument("--sizes", action="store_true", help="append the maximum payload in bytes")
     args = ap.parse_args(argv)
-    if not (args.types or args.all or args.check or args.self_test):
-        ap.error("give TYPE..., --all, --check or --self-test")
+    if not (args.types or args.all or args.check or args.self_test or args.check_ids or args.list_ids):
+        ap.error("give TYPE..., --all, --check, --check-ids, --list-ids or --self-test")
     try:
         if args.self_test:
             self_test()
@@ -820,7 +938,12 @@ def main(argv=None):
         for r in roots:
             if not os.path.isdir(r):
                 raise DsdlError("root directory %s not found" % r)
+        if args.list_ids:
+            for name, kind, dtid in list_ids(roots):
+                print("%-55s %-8s %d" % (name, kind, dtid))
         registry = Registry(roots)
+        if args.check_ids:
+            check_ids(registry, args.check_ids)
         names = list(args.types)
         if args.all:
             names += registry.all_names()

@@ -24,7 +24,7 @@ expect_frames "GetSet read by index 6" "180B8AFF#0600C3" --param '#6' --transfer
 got=$("$send" --protocol dronecan --print --target 0.3 0.7 1.2 --transfer-id 0 | wc -l)
 [ "$got" = 2 ] && ok "AttitudeTarget is two frames" || fail "AttitudeTarget frames: $got"
 first=$("$send" --protocol dronecan --print --target 0.3 0.7 1.2 --transfer-id 0 | head -n 1)
-case "$first" in 104E207F#????9A99993E33??) ok "AttitudeTarget ID 20000 from node 127, float32 0.3 after the CRC ($first)" ;;
+case "$first" in 1050F07F#????9A99993E33??) ok "AttitudeTarget ID 20720 from node 127, float32 0.3 after the CRC ($first)" ;;
   *) fail "AttitudeTarget first frame $first" ;; esac
 
 expect_error fsmc-send "dronecan with nothing to send" "nothing to send" --protocol dronecan --print

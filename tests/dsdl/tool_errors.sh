@@ -96,7 +96,7 @@ edited() {
 }
 ns=uavcan/protocol/341.NodeStatus.uavcan
 gni=uavcan/protocol/1.GetNodeInfo.uavcan
-att=fsmc/20000.AttitudeTarget.uavcan
+att=fsmc/20720.AttitudeTarget.uavcan
 check_table "$src/dsdl" "the table as committed" pass
 edited "comments and blank lines" pass "$ns" 's/^uint32 uptime_sec$/\n   # note\nuint32 uptime_sec   # s/'
 edited "whitespace" pass "$ns" 's/^uint2 health$/  uint2\t   health   /'
