@@ -1,6 +1,7 @@
 // The DroneCAN transport layer (firmware/include/fsmc/dronecan/transport.hpp): identifiers, tail
 // byte, CRC, transmit and reassembly, against the vectors of an independent implementation
 // (docs/dronecan.md, "Test vectors").
+#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
 
@@ -10,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <deque>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -329,7 +331,8 @@ TEST(DronecanVectors, ReassembleWithCrcAccepted) {
 }
 
 TEST(DronecanVectors, AllThroughOneReceiver) {
-    Rx rx{10};
+    // The vectors are 7 (sender, type, kind) pairs within 2 s: a slot each, none evicted.
+    Reassembler<7, 400> rx{10};
     std::size_t frames = 0;
     for (const Vector& v : vectors()) {
         const Fed fed = feedAll(rx, framesOf(v));
@@ -400,11 +403,11 @@ TEST(DronecanTransport, VendorAttitudeTargetRoundTrip) {
     using T = AttitudeTarget;
     constexpr std::array<KnownType, 1> table{{{T::kDataTypeId, TransferKind::Message,
                                                {T::kSignature, static_cast<std::uint16_t>(T::kMaxBytes)}}}};
-    const auto payload = pattern(T::kMaxBytes, 20000);
+    const auto payload = pattern(T::kMaxBytes, 20720);
     const TxTransfer t{TransferKind::Message, T::kDataTypeId, T::kSignature, 16, 10, 0, 0, payload};
     const auto frames = emit(t);
     ASSERT_EQ(frames.size(), 2u);
-    EXPECT_EQ(frames[0].id, composeMessageId(16, 20000, 10));
+    EXPECT_EQ(frames[0].id, composeMessageId(16, 20720, 10));  // the default ID, clear of dsdl/public_ids.txt
     Rx rx{42};
     const Fed fed = feedAll(rx, frames, 1000, TypeTable{table});
     ASSERT_EQ(fed.done.size(), 1u);
@@ -598,10 +601,89 @@ TEST(DronecanRx, AllSlotsBusyIsNoSlot) {
         EXPECT_EQ(rx.feed(senders[2][i], 1000, kTable).status, RxStatus::MissingStart);
     }
     EXPECT_EQ(done, 2);
-    // Now idle, the slots are taken again.
     EXPECT_EQ(rx.busySlots(), 0u);
-    EXPECT_TRUE(feedAll(rx, senders[2]).done.size() == 1u);
-    EXPECT_EQ(rx.counters().total(), 1u + 1u + 1u + 1u + 3u * 4u + 5u);
+    EXPECT_EQ(rx.counters().total(), 1u + 1u + 1u + 1u + 3u * 4u);
+}
+
+// The specification keeps a receiver state until its transfer-ID timeout: a full table refuses a
+// new sender's multi-frame transfer (tableFull) instead of evicting an idle state, and delivers
+// its single frames without a state (stateless).
+TEST(DronecanRx, FullTableRefusesNewTransfersUntilTheTimeout) {
+    Reassembler<2, 400> rx{42};
+    std::vector<std::vector<CanFrame>> senders;
+    for (std::uint8_t src : {20, 21, 22}) {
+        const auto payload = hex(vectors()[4].payload);
+        TxTransfer t = txOf(vectors()[4], payload);
+        t.source = src;
+        senders.push_back(emit(t));
+    }
+    ASSERT_EQ(senders[0].size(), 5u);
+    EXPECT_EQ(feedAll(rx, senders[0], 1000).done.size(), 1u);
+    EXPECT_EQ(feedAll(rx, senders[1], 1500).done.size(), 1u);
+    EXPECT_EQ(rx.busySlots(), 0u);
+    EXPECT_EQ(rx.usedSlots(), 2u);  // both idle, each keeping its sender's next transfer ID
+    // Sender 22 at 1 s: no free slot, and the idle ones are not evicted.
+    const Fed third = feedAll(rx, senders[2], 1'000'000);
+    EXPECT_TRUE(third.done.empty());
+    EXPECT_EQ(third.status[0], RxStatus::TableFull);
+    for (std::size_t i = 1; i < 5; ++i) EXPECT_EQ(third.status[i], RxStatus::MissingStart);
+    EXPECT_EQ(rx.counters().tableFull, 1u);
+    EXPECT_EQ(rx.counters().noSlot, 0u);
+    EXPECT_EQ(rx.counters().missingStart, 4u);
+    // The kept state still refuses sender 20's repeat (the reason it is kept).
+    EXPECT_EQ(rx.feed(senders[0][0], 1'000'000, kTable).status, RxStatus::WrongTransferId);
+    // A single frame of a new sender (NodeStatus, node 10) is delivered without a state: its
+    // repeat is delivered again, and both are counted.
+    const CanFrame ns = cansend(vectors()[0].frames[0]);
+    EXPECT_EQ(rx.feed(ns, 1'000'000, kTable).status, RxStatus::Complete);
+    EXPECT_EQ(rx.feed(ns, 1'000'001, kTable).status, RxStatus::Complete);
+    EXPECT_EQ(rx.counters().stateless, 2u);
+    EXPECT_EQ(rx.counters().transfers, 4u);
+    // At exactly 2 s after sender 20's transfer began its state is still kept; 1 µs later it is
+    // forgotten (the timeout is "more than 2 s") and sender 22 takes its slot.
+    EXPECT_EQ(rx.feed(senders[2][0], 1000 + kTransferIdTimeoutUs, kTable).status, RxStatus::TableFull);
+    const Fed later = feedAll(rx, senders[2], 1001 + kTransferIdTimeoutUs);
+    EXPECT_EQ(later.done.size(), 1u);
+    EXPECT_EQ(later.done[0].source, 22u);
+    EXPECT_EQ(rx.counters().tableFull, 2u);
+    EXPECT_EQ(rx.counters().abandoned, 0u);  // nothing was in progress when it was refused
+    EXPECT_EQ(rx.usedSlots(), 2u);           // sender 21's (1500 µs) and now 22's
+    EXPECT_EQ(rx.counters().total(), 5u + 5u + 5u + 1u + 2u + 1u + 5u);
+}
+
+// The node's type table is a span over rows it owns: it may move a type to another ID between two
+// frames (the FC when its parameter is written). Frames are looked up on arrival: the new ID is
+// taken from the next frame on, frames of the old one are unknownType, and a transfer in progress
+// under the old ID is dropped at its timeout and counted (abandoned).
+TEST(DronecanRx, TableRowChangedBetweenPolls) {
+    std::array<KnownType, 1> rows{{{1000, TransferKind::Message, {kSigAhrsSolution, 84}}}};
+    const TypeTable table{rows};
+    Reassembler<2, 400> rx{42};
+    const auto payload = hex(vectors()[4].payload);
+    const auto oldFrames = emit(txOf(vectors()[4], payload));  // ID 1000
+    TxTransfer moved = txOf(vectors()[4], payload);
+    moved.dataTypeId = 20720;
+    const auto newFrames = emit(moved);
+    // Two frames under the old ID, then the row moves.
+    EXPECT_EQ(rx.feed(oldFrames[0], 1000, table).status, RxStatus::InProgress);
+    EXPECT_EQ(rx.feed(oldFrames[1], 1000, table).status, RxStatus::InProgress);
+    rows[0].dataTypeId = 20720;
+    for (std::size_t i = 2; i < 5; ++i) EXPECT_EQ(rx.feed(oldFrames[i], 2000, table).status, RxStatus::UnknownType);
+    const Fed got = feedAll(rx, newFrames, 3000, table);
+    ASSERT_EQ(got.done.size(), 1u);
+    EXPECT_EQ(got.done[0].dataTypeId, 20720u);
+    EXPECT_EQ(got.payloads[0], payload);
+    EXPECT_TRUE(isMessageId(got.done[0], 20720));
+    EXPECT_FALSE(isMessageId(got.done[0], 1000));
+    EXPECT_EQ(rx.busySlots(), 1u);  // the old ID's transfer, waiting for frames that are refused
+    rx.expire(1000 + kTransferIdTimeoutUs);
+    EXPECT_EQ(rx.counters().abandoned, 0u);
+    rx.expire(1001 + kTransferIdTimeoutUs);
+    EXPECT_EQ(rx.counters().abandoned, 1u);
+    EXPECT_EQ(rx.busySlots(), 0u);
+    EXPECT_EQ(rx.counters().unknownType, 3u);
+    EXPECT_EQ(rx.counters().accepted, 2u + 5u);
+    EXPECT_EQ(rx.counters().total(), 10u);
 }
 
 TEST(DronecanRx, NotForUsAndMalformed) {
@@ -853,6 +935,8 @@ TEST(DronecanRx, EveryFrameCountedOnce) {
     EXPECT_EQ(c.crcMismatch, byStatus[8]);
     EXPECT_EQ(c.overlong, byStatus[9]);
     EXPECT_EQ(c.noSlot, byStatus[10]);
+    EXPECT_EQ(c.tableFull, byStatus[11]);
+    EXPECT_EQ(c.otherInterface, byStatus[12]);
     // The stream is hostile enough to reach every outcome but noSlot (3 slots, few senders).
     for (std::size_t s = 0; s < 10; ++s) EXPECT_GT(byStatus[s], 0u) << "status " << s;
     EXPECT_GT(completes, 100u);
@@ -861,7 +945,7 @@ TEST(DronecanRx, EveryFrameCountedOnce) {
 // ---- promiscuous reception (a bus monitor: fsmc-log --protocol dronecan) ------------------------
 
 TEST(DronecanPromiscuous, TakesServiceFramesBetweenAnyNodes) {
-    auto rx = Rx::promiscuous();
+    auto rx = Reassembler<7, 400>::promiscuous();  // a slot per (sender, destination, type, kind)
     EXPECT_TRUE(rx.isPromiscuous());
     EXPECT_EQ(rx.localNode(), 0u);
     std::vector<CanFrame> all;
@@ -1083,3 +1167,159 @@ TEST(DronecanRedundant, WithoutAnIntervalTheSwitchWaitsForTheTransferIdTimeout) 
 }
 
 }  // namespace
+
+// ---- NodeIo: configured IDs, deadlines, refused frames (a fake bus) -----------------------------
+
+namespace {
+
+/// A bus that records what it is given, refuses the frames it is told to, and hands back frames
+/// queued for receive.
+class FakeBus : public hal::CanBus {
+public:
+    hal::IoResult send(const CanFrame& f) noexcept override { return take(f, 0); }
+    hal::IoResult sendBy(const CanFrame& f, std::uint64_t deadlineUs) noexcept override { return take(f, deadlineUs); }
+    hal::IoResult receive(CanFrame& f) noexcept override {
+        if (rx.empty()) return hal::IoResult::WouldBlock;
+        f = rx.front();
+        rx.pop_front();
+        return hal::IoResult::Done;
+    }
+    [[nodiscard]] const hal::BusCounters& counters() const noexcept override { return c; }
+
+    std::vector<CanFrame> sent;
+    std::vector<std::uint64_t> deadlines;  ///< 0: send() (no deadline)
+    std::size_t refuseFrom = ~std::size_t{0};  ///< refuse the frame with this index and every later one
+    hal::IoResult refusal = hal::IoResult::WouldBlock;
+    std::deque<CanFrame> rx;
+    hal::BusCounters c{};
+
+private:
+    hal::IoResult take(const CanFrame& f, std::uint64_t deadlineUs) noexcept {
+        if (offered++ >= refuseFrom) return refusal;
+        sent.push_back(f);
+        deadlines.push_back(deadlineUs);
+        ++c.txFrames;
+        return hal::IoResult::Done;
+    }
+    std::size_t offered = 0;
+};
+
+constexpr std::array<KnownType, 1> kAttitudeRow{{messageType<AttitudeTarget>()}};
+
+}  // namespace
+
+TEST(DronecanNodeIo, PublishAsSendsAtTheConfiguredIdAndIsMessageIdTellsIt) {
+    FakeBus bus;
+    NodeIo<> io(bus, 127, kAttitudeRow);
+    const AttitudeTarget m{0.3f, 0.7f, 1.2f};
+    ASSERT_TRUE(io.publish(m, 16, 1000));           // 20720, the map's transfer ID 0
+    ASSERT_TRUE(io.publishAs(m, 20555, 16, 1000));  // 20555: its own transfer ID 0
+    ASSERT_TRUE(io.publishAs(m, 20555, 16, 2000));  // 20555: 1
+    ASSERT_TRUE(io.publish(m, 16, 3000));           // 20720: 1
+    ASSERT_EQ(bus.sent.size(), 8u);  // 12 bytes + CRC: two frames each
+    EXPECT_EQ(bus.sent[0].id, 0x1050F07Fu);  // priority 16, ID 20720 (the default) = 0x50F0, node 127
+    EXPECT_EQ(bus.sent[2].id, 0x10504B7Fu);  // ID 20555 = 0x504B
+    EXPECT_EQ(show(bus.sent[0]).substr(13, 10), "9A99993E33");  // float32 0.3 after the CRC
+    // The same payload and CRC (the signature is the type's, not the ID's): only the ID differs.
+    for (std::size_t k = 0; k < 2; ++k) EXPECT_EQ(show(bus.sent[k]).substr(9), show(bus.sent[k + 2]).substr(9));
+    // The transfer-ID map counts per data type ID, as the specification keys transfer IDs.
+    EXPECT_EQ(bus.sent[1].data[7], 0x60);  // the last frame's tail: end | toggle 1 | transfer ID 0
+    EXPECT_EQ(bus.sent[3].data[7] & 0x1F, 0);
+    EXPECT_EQ(bus.sent[5].data[7] & 0x1F, 1);
+    EXPECT_EQ(bus.sent[7].data[7] & 0x1F, 1);
+    EXPECT_EQ(bus.sent[7].id, 0x1050F07Fu);
+    EXPECT_EQ(io.txCounters().transfers, 4u);
+
+    // A receiver whose row was moved to 20555 between two polls takes the moved frames only.
+    std::array<KnownType, 1> rows{messageType<AttitudeTarget>()};
+    FakeBus rxBus;
+    NodeIo<> node(rxBus, 10, rows);
+    for (std::size_t k = 0; k < 4; ++k) rxBus.rx.push_back(bus.sent[k]);
+    std::vector<RxTransfer> got;
+    node.poll(5000, [&](const RxTransfer& t) { got.push_back(t); });
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_TRUE(isMessageId(got[0], 20720));
+    EXPECT_TRUE(isMessage<AttitudeTarget>(got[0]));
+    rows[0].dataTypeId = 20555;
+    for (std::size_t k = 2; k < 4; ++k) rxBus.rx.push_back(bus.sent[k]);  // 20555 again (its transfer ID 0)
+    for (std::size_t k = 4; k < 6; ++k) rxBus.rx.push_back(bus.sent[k]);  // 20555, transfer ID 1
+    got.clear();
+    node.poll(6000, [&](const RxTransfer& t) { got.push_back(t); });
+    ASSERT_EQ(got.size(), 2u);  // transfer IDs 0 and 1 at 20555, first seen now
+    EXPECT_TRUE(isMessageId(got[0], 20555));
+    EXPECT_FALSE(isMessage<AttitudeTarget>(got[0]));
+    EXPECT_EQ(got[1].transferId, 1u);
+    EXPECT_EQ(node.rxCounters().unknownType, 2u);  // the 20555 frames of the first poll
+    EXPECT_EQ(node.rxCounters().total(), 8u);
+}
+
+TEST(DronecanNodeIo, ADeadlineAlreadyPassedSendsNothingAndIsCounted) {
+    FakeBus bus;
+    NodeIo<> io(bus, 10, kAttitudeRow);
+    const AttitudeTarget m{0.1f, 0.2f, 0.3f};
+    EXPECT_FALSE(io.publishBy(m, 20720, 8, 5000, 5000));  // due now: cannot be on the wire by then
+    EXPECT_FALSE(io.publishBy(m, 20720, 8, 5000, 4000));
+    EXPECT_TRUE(bus.sent.empty());
+    EXPECT_EQ(io.txCounters().deadlineMissed, 2u);
+    EXPECT_EQ(io.txCounters().busRefused, 0u);
+    EXPECT_EQ(io.txCounters().transfers, 0u);
+    EXPECT_EQ(io.interfaceCounters(0).framesSent, 0u);
+    EXPECT_EQ(io.interfaceCounters(0).framesRefused, 0u);
+    // 1 µs of slack is enough to hand it over: each frame by CanBus::sendBy with that deadline.
+    EXPECT_TRUE(io.publishBy(m, 20720, 8, 5000, 5001));
+    ASSERT_EQ(bus.deadlines.size(), 2u);
+    EXPECT_EQ(bus.deadlines[0], 5001u);
+    EXPECT_EQ(bus.deadlines[1], 5001u);
+    // The relative form: now + timeout, never passed; kNoTimeout goes by send().
+    EXPECT_TRUE(io.publishAs(m, 20720, 8, 7000, std::nullopt, 2000));
+    EXPECT_EQ(bus.deadlines[2], 9000u);
+    EXPECT_TRUE(io.publish(m, 8, 7000));
+    EXPECT_EQ(bus.deadlines[4], 0u);
+    // A timeout that would overflow the clock saturates instead of wrapping into the past.
+    EXPECT_TRUE(io.publishAs(m, 20720, 8, ~std::uint64_t{0} - 10, std::nullopt, 100));
+    EXPECT_EQ(io.txCounters().deadlineMissed, 2u);
+    EXPECT_EQ(io.txCounters().transfers, 4u);
+    // The missed transfers used up their IDs (0, 1): the first sent one is 2.
+    EXPECT_EQ(bus.sent[0].data[7] & 0x1F, 2);
+}
+
+TEST(DronecanNodeIo, ARefusedFrameAbortsTheTransferAndIsCountedApartFromDeadlines) {
+    FakeBus bus;
+    NodeIo<> io(bus, 20, kAttitudeRow);
+    AhrsSolution a{};
+    a.timestamp.usec = 1000;
+    a.orientation_xyzw = {0.1f, 0.2f, 0.3f, 0.927f};
+    a.angular_velocity = {0.5f, -0.25f, 1.0f};
+    a.linear_acceleration = {0.0f, 0.0f, -9.81f};
+    bus.refuseFrom = 2;  // the third of its five frames
+    EXPECT_FALSE(io.publish(a, 8, 1000, std::nullopt, 2000));
+    EXPECT_EQ(bus.sent.size(), 2u);  // frames 4 and 5 were not offered
+    EXPECT_EQ(io.txCounters().busRefused, 1u);
+    EXPECT_EQ(io.txCounters().deadlineMissed, 0u);
+    EXPECT_EQ(io.interfaceCounters(0).framesSent, 2u);
+    EXPECT_EQ(io.interfaceCounters(0).framesRefused, 1u);
+    // An error (not a full queue) is the same abort.
+    bus.refusal = hal::IoResult::Error;
+    EXPECT_FALSE(io.publish(a, 8, 2000, std::nullopt, 2000));
+    EXPECT_EQ(io.txCounters().busRefused, 2u);
+    EXPECT_EQ(io.interfaceCounters(0).framesRefused, 2u);
+    EXPECT_EQ(io.txCounters().transfers, 0u);
+}
+
+TEST(DronecanNodeIo, OnTwoBusesOneRefusingTheOtherCarriesTheTransfer) {
+    FakeBus bus1;
+    FakeBus bus2;
+    NodeIo<> io(bus1, bus2, 10, kAttitudeRow);
+    const AttitudeTarget m{0.1f, 0.2f, 0.3f};
+    bus1.refuseFrom = 1;  // its second frame
+    EXPECT_TRUE(io.publishAs(m, 20720, 8, 1000, std::nullopt, 2000));
+    EXPECT_EQ(bus1.sent.size(), 1u);
+    EXPECT_EQ(bus2.sent.size(), 2u);
+    EXPECT_EQ(io.txCounters().transfers, 1u);
+    EXPECT_EQ(io.txCounters().busRefused, 0u);  // one interface took it whole
+    EXPECT_EQ(io.interfaceCounters(0).framesRefused, 1u);
+    // A passed deadline is refused before either bus sees a frame.
+    EXPECT_FALSE(io.publishBy(m, 20720, 8, 3000, 2999));
+    EXPECT_EQ(bus1.sent.size() + bus2.sent.size(), 3u);
+    EXPECT_EQ(io.txCounters().deadlineMissed, 1u);
+}

@@ -10,6 +10,20 @@
 // frames of every interface and tells the reassembler which one each came from, which keeps one
 // copy of each transfer (Reassembler: the interface rule). Which interface is failed is the
 // node's decision (markFailed / restore: the FC node watches their health).
+//
+// Deadlines: a transfer handed over with a deadline that has already passed (deadlineUs <= nowUs:
+// publishBy with a deadline the caller computed earlier, e.g. from its tick's start) is not sent at
+// all and counted (TxCounters::deadlineMissed); its transfer ID is used up, which receivers take as
+// any forward step. A transfer of which a bus refused a frame (send/sendBy not Done: a full queue,
+// a bus-off controller) is aborted on that interface, its remaining frames not sent, and counted
+// (TxCounters::busRefused when no interface took it whole). A frame a bus accepted and then dropped
+// unsent at its deadline is the bus's count (BusCounters::txTimedOut), not the node's.
+//
+// Data type IDs at run time: publishAs sends a message at the ID the node is configured with
+// (publish uses Msg::kDataTypeId, the default of its DSDL file); isMessageId tells a received
+// message's ID. The receive table is a span of KnownType the node owns: it may change a row's
+// dataTypeId between two polls (rx.hpp, "The type table": frames of the old ID are then refused
+// as unknownType, a transfer in progress under it is dropped at its timeout, counted abandoned).
 #pragma once
 
 #include "fsmc/dronecan/transport.hpp"
@@ -51,6 +65,7 @@ struct TxCounters {
     std::uint64_t encodeErrors = 0;    ///< values the codec or the framing refused (an array too long, a bad node ID)
     std::uint64_t busRefused = 0;      ///< transfers cut short because the bus refused a frame (on every interface)
     std::uint64_t noTransferId = 0;    ///< the transfer-ID map was full
+    std::uint64_t deadlineMissed = 0;  ///< transfers not sent: their deadline had passed when handed over
 };
 
 /// The most interfaces a node has (the board's CAN1 and CAN2).
@@ -72,10 +87,15 @@ struct InterfaceCounters {
     bool everReceived = false;            ///< lastRxUs is meaningful
 };
 
-/// True when the received transfer is `Msg` (a message of its ID).
+/// True when the received transfer is a message of data type ID `dataTypeId` (a type the node
+/// takes at a configured ID, not necessarily its default).
+[[nodiscard]] constexpr bool isMessageId(const RxTransfer& t, std::uint16_t dataTypeId) noexcept {
+    return t.kind == TransferKind::Message && t.dataTypeId == dataTypeId;
+}
+/// True when the received transfer is `Msg` (a message of its default ID).
 template <class Msg>
 [[nodiscard]] constexpr bool isMessage(const RxTransfer& t) noexcept {
-    return t.kind == TransferKind::Message && t.dataTypeId == Msg::kDataTypeId;
+    return isMessageId(t, Msg::kDataTypeId);
 }
 template <class Svc>
 [[nodiscard]] constexpr bool isRequest(const RxTransfer& t) noexcept {
@@ -133,25 +153,40 @@ public:
         return n;
     }
 
-    /// Broadcast `m`.
+    /// Broadcast `m` at its default data type ID (Msg::kDataTypeId).
     /// `transferId`: this one instead of the map's (a tool that starts afresh each invocation and
     /// keeps its counter elsewhere).
     /// `timeoutUs`: each frame must be on the wire by nowUs + timeoutUs (kNoTimeout: no deadline).
     template <class Msg>
     bool publish(const Msg& m, std::uint8_t priority, std::uint64_t nowUs,
                  std::optional<std::uint8_t> transferId = std::nullopt, std::uint64_t timeoutUs = kNoTimeout) noexcept {
-        const auto tid = transferId ? transferId : ids_.next(TransferKind::Message, Msg::kDataTypeId, kBroadcastNodeId, nowUs);
+        return publishAs(m, Msg::kDataTypeId, priority, nowUs, transferId, timeoutUs);
+    }
+    /// Broadcast `m` at data type ID `dataTypeId` (a vendor type's configured ID; Msg's signature
+    /// and codec). Its transfer IDs are counted per ID, as the specification keys them.
+    template <class Msg>
+    bool publishAs(const Msg& m, std::uint16_t dataTypeId, std::uint8_t priority, std::uint64_t nowUs,
+                   std::optional<std::uint8_t> transferId = std::nullopt,
+                   std::uint64_t timeoutUs = kNoTimeout) noexcept {
+        return publishBy(m, dataTypeId, priority, nowUs, deadline(nowUs, timeoutUs), transferId);
+    }
+    /// As publishAs, with an absolute deadline [µs, the node's clock] (kNoDeadline: none): each frame
+    /// on the wire by then; a deadline at or before nowUs sends nothing (deadlineMissed).
+    template <class Msg>
+    bool publishBy(const Msg& m, std::uint16_t dataTypeId, std::uint8_t priority, std::uint64_t nowUs,
+                   std::uint64_t deadlineUs, std::optional<std::uint8_t> transferId = std::nullopt) noexcept {
+        const auto tid = transferId ? transferId : ids_.next(TransferKind::Message, dataTypeId, kBroadcastNodeId, nowUs);
         if (!tid || *tid > kTransferIdMask) {
             ++tx_.noTransferId;
             return false;
         }
         TxTransfer t{};
         t.kind = TransferKind::Message;
-        t.dataTypeId = Msg::kDataTypeId;
+        t.dataTypeId = dataTypeId;
         t.signature = Msg::kSignature;
         t.priority = priority;
         t.transferId = *tid;
-        return send(m, t, deadline(nowUs, timeoutUs));
+        return send(m, t, nowUs, deadlineUs);
     }
 
     /// A request of service `Svc` to `destination`.
@@ -171,7 +206,7 @@ public:
         t.priority = priority;
         t.destination = destination;
         t.transferId = *tid;
-        return send(q, t, deadline(nowUs, timeoutUs));
+        return send(q, t, nowUs, deadline(nowUs, timeoutUs));
     }
 
     /// The response to the received request `req`.
@@ -184,7 +219,7 @@ public:
     bool respond(const RxTransfer& req, const typename Svc::Response& a, std::uint64_t nowUs,
                  std::uint64_t timeoutUs) noexcept {
         TxTransfer t = responseTo(req, nodeId_, Svc::kSignature, {});
-        return send(a, t, deadline(nowUs, timeoutUs));
+        return send(a, t, nowUs, deadline(nowUs, timeoutUs));
     }
 
     /// Interfaces: how many, their buses and counters; mark one failed (nothing is sent on it
@@ -209,14 +244,21 @@ public:
     [[nodiscard]] const RxCounters& rxCounters() const noexcept { return rx_.counters(); }
     [[nodiscard]] const TxCounters& txCounters() const noexcept { return tx_; }
 
-private:
+    /// No deadline (publishBy): the frames are sent by CanBus::send.
     static constexpr std::uint64_t kNoDeadline = ~std::uint64_t{0};
+
+private:
     [[nodiscard]] static constexpr std::uint64_t deadline(std::uint64_t nowUs, std::uint64_t timeoutUs) noexcept {
-        return timeoutUs == kNoTimeout ? kNoDeadline : nowUs + timeoutUs;
+        if (timeoutUs == kNoTimeout) return kNoDeadline;
+        return timeoutUs >= kNoDeadline - nowUs ? kNoDeadline - 1 : nowUs + timeoutUs;
     }
 
     template <class V>
-    bool send(const V& v, TxTransfer& t, std::uint64_t deadlineUs) noexcept {
+    bool send(const V& v, TxTransfer& t, std::uint64_t nowUs, std::uint64_t deadlineUs) noexcept {
+        if (deadlineUs != kNoDeadline && deadlineUs <= nowUs) {
+            ++tx_.deadlineMissed;  // it could only be dropped by the bus, after taking its time
+            return false;
+        }
         Payload<V> p;
         if (!encode(v, p).ok()) {
             ++tx_.encodeErrors;

@@ -17,11 +17,27 @@
 //   - idle: it only remembers the transfer ID expected next, so that a repeated frame of the last
 //     transfer is refused (the specification's "not previous transfer ID" rule);
 //   - free.
-// A slot is forgotten 2 s after the first frame of its last transfer (an incomplete transfer is
-// dropped then: RxCounters::abandoned). A new multi-frame transfer takes a free slot, else the
-// idle slot with the oldest transfer; when every slot is in progress its start frame is refused
-// (noSlot). Single-frame transfers need no buffer: they are delivered even when every slot is
-// busy (their transfer-ID memory is then just not kept).
+// A slot is forgotten 2 s after the first frame of its last transfer (the transfer-ID timeout;
+// an incomplete transfer is dropped then: RxCounters::abandoned), and not before: the
+// specification (4.1, "Reception", "State variables") lets a receiver remove a receiver state
+// only once it has reached the transfer-ID timeout, since the state is what refuses a repeat of
+// the sender's last transfer. So a new multi-frame transfer takes a free slot, and when there is
+// none it is refused, never given another sender's slot: noSlot when every slot is in progress,
+// tableFull when some are idle (their senders' states kept until their timeout). Size Slots for
+// the (sender, type) pairs a node hears within 2 s.
+// Single-frame transfers without a slot (none free) are delivered, without a state kept, and
+// counted (RxCounters::stateless, transfers): the specification's receiver takes any first frame
+// into a state it has just created (uninitialized: "need restart"), so the transfer itself is
+// what a fresh state would accept; what is lost is the refusal of its repeat (the next copy of
+// the same transfer is delivered again, as from a second interface). Refusing it instead would
+// drop a NodeStatus or an ArmingStatus of a new sender for as long as the table is full.
+//
+// The type table (the lookup) is the caller's: a node may change a row between two feed() calls
+// (the FC moves fsmc.AttitudeTarget to the ID its parameter names). A frame is looked up when it
+// arrives, so the new ID is taken from the next frame on, and frames of the old ID are refused
+// (unknownType). A transfer in progress under the old ID gets no more frames (each is refused):
+// its slot stays until the transfer-ID timeout, 2 s after its first frame, and is then dropped
+// and counted (abandoned); an idle slot of the old ID is forgotten at its timeout as any other.
 //
 // Rules, per frame, in this order (the first that applies is the frame's count):
 //   malformed       not extended, DLC 0 or > 8, a frame that is not the last of its transfer with
@@ -34,7 +50,9 @@
 //     badToggle       toggle set, or a start frame repeating the transfer in progress
 //     wrongTransferId the transfer ID of the sender's previous transfer (a repeat)
 //     overlong        the payload exceeds min(the type's max payload, MaxPayload)
-//     noSlot          a multi-frame start while every slot is in progress
+//     noSlot          a multi-frame start of a new sender and type while every slot is in progress
+//     tableFull       a multi-frame start of a new sender and type while no slot is free but some
+//                     are idle (kept until their transfer-ID timeout, never evicted)
 //   continuation frame:
 //     missingStart    no transfer of this sender and type in progress (its start was lost or
 //                     refused, or it was dropped)
@@ -62,7 +80,7 @@
 // So ahrs.Solution at 500 Hz switches 2 ms after its interface's last transfer began: the first
 // transfer on the other interface more than 2 ms after that one is taken (at exactly 2 ms, the
 // next period in lock-step, it is not yet: one transfer is lost). Anonymous frames and single
-// frames delivered without a slot (every slot in progress) have no interface memory: their copies
+// frames delivered without a slot (no slot free) have no interface memory: their copies
 // from two interfaces are both delivered.
 //
 // Time: the caller passes nowUs (microseconds, monotonic) with every frame; there is no clock
@@ -135,6 +153,7 @@ enum class RxStatus : std::uint8_t {
     CrcMismatch,
     Overlong,
     NoSlot,
+    TableFull,        ///< a new multi-frame transfer while no slot is free (some idle, kept to their timeout)
     OtherInterface,   ///< a copy from an interface the slot does not listen to (redundant buses)
 };
 
@@ -149,16 +168,18 @@ struct RxCounters {
     std::uint64_t wrongTransferId = 0;
     std::uint64_t crcMismatch = 0;
     std::uint64_t overlong = 0;
-    std::uint64_t noSlot = 0;
+    std::uint64_t noSlot = 0;          ///< a new multi-frame transfer while every slot is in progress
+    std::uint64_t tableFull = 0;       ///< a new multi-frame transfer while no slot is free, some idle
     std::uint64_t otherInterface = 0;  ///< copies from the interface the slot does not listen to
     // Transfers, not frames (not in total()):
     std::uint64_t transfers = 0;       ///< transfers delivered
     std::uint64_t abandoned = 0;       ///< transfers in progress dropped: timed out or superseded
+    std::uint64_t stateless = 0;       ///< single-frame transfers delivered without a slot (none free)
 
     /// Frames refused, for any reason.
     [[nodiscard]] constexpr std::uint64_t refused() const noexcept {
         return notForUs + malformed + unknownType + missingStart + badToggle + wrongTransferId + crcMismatch +
-               overlong + noSlot + otherInterface;
+               overlong + noSlot + tableFull + otherInterface;
     }
     /// Every frame fed.
     [[nodiscard]] constexpr std::uint64_t total() const noexcept { return accepted + refused(); }
@@ -226,7 +247,6 @@ public:
     [[nodiscard]] constexpr const RxCounters& counters() const noexcept { return counters_; }
     [[nodiscard]] constexpr std::uint8_t localNode() const noexcept { return local_; }
     [[nodiscard]] constexpr bool isPromiscuous() const noexcept { return promiscuous_; }
-    /// Slots holding a transfer in progress.
     /// The interface-switch delay [µs] of the slot of (source, broadcast, data type ID, message),
     /// or nullopt when there is no such slot (a bus monitor's or a test's question).
     [[nodiscard]] std::optional<std::uint64_t> switchDelayUs(std::uint8_t source, std::uint16_t dataTypeId,
@@ -244,9 +264,16 @@ public:
         if (s == nullptr) return std::nullopt;
         return s->iface;
     }
+    /// Slots holding a transfer in progress.
     [[nodiscard]] constexpr std::size_t busySlots() const noexcept {
         std::size_t n = 0;
         for (const Slot& s : slots_) n += s.state == SlotState::InProgress ? 1u : 0u;
+        return n;
+    }
+    /// Slots holding a sender's state (in progress or idle): the table's occupancy.
+    [[nodiscard]] constexpr std::size_t usedSlots() const noexcept {
+        std::size_t n = 0;
+        for (const Slot& s : slots_) n += s.state != SlotState::Free ? 1u : 0u;
         return n;
     }
 
@@ -282,14 +309,12 @@ private:
         return nullptr;
     }
 
-    /// A free slot, else the idle one with the oldest transfer; nullptr when all are in progress.
+    /// A free slot; nullptr when none is (a slot is freed only at its transfer-ID timeout).
     [[nodiscard]] Slot* allocate() noexcept {
-        Slot* idle = nullptr;
         for (Slot& s : slots_) {
             if (s.state == SlotState::Free) return &s;
-            if (s.state == SlotState::Idle && (idle == nullptr || s.timestampUs < idle->timestampUs)) idle = &s;
         }
-        return idle;
+        return nullptr;
     }
 
     /// Leave `s` idle after transfer `transferId` (expecting the next ID), dropping one in progress.
@@ -407,6 +432,8 @@ private:
                     finish(*s, tail.transferId);
                     noteStart(*s, nowUs, fresh);
                     s->timestampUs = nowUs;
+                } else if (!id.anonymous()) {
+                    ++counters_.stateless;
                 }
                 r.transfer.timestampUs = nowUs;
                 r.transfer.payload = std::span<const std::uint8_t>(single_.data(), n);
@@ -417,7 +444,7 @@ private:
             if (s == nullptr) {
                 s = allocate();
                 if (s == nullptr) {
-                    r.status = RxStatus::NoSlot;
+                    r.status = busySlots() == Slots ? RxStatus::NoSlot : RxStatus::TableFull;
                     return r;
                 }
                 claim(*s, id, iface);
@@ -505,6 +532,7 @@ private:
             case RxStatus::CrcMismatch: ++counters_.crcMismatch; break;
             case RxStatus::Overlong: ++counters_.overlong; break;
             case RxStatus::NoSlot: ++counters_.noSlot; break;
+            case RxStatus::TableFull: ++counters_.tableFull; break;
             case RxStatus::OtherInterface: ++counters_.otherInterface; break;
         }
     }
