@@ -14,10 +14,14 @@
 //   whole transfer (bit 5): type row r1, source r2, destination r3 (bit 7: the local node),
 //       priority r4, payload length r5 (0..255) of bytes r6 + 7k, transfer ID r7: its frames go
 //       into the shared reassemblers (as any frames) and into a fresh one that must deliver the
-//       same payload when the type takes it and it is addressed to the node.
+//       same payload when the type takes it and it is addressed to the node; and into a one-slot
+//       reassembler whose slot another sender's NodeStatus holds (idle, within its transfer-ID
+//       timeout), which must refuse a multi-frame transfer (tableFull, never evicting the state) and
+//       deliver a single-frame one without a state (stateless).
 // Checks (abort on failure): counters().total() == frames fed, after every frame, in every
 // reassembler; a delivered payload never exceeds the type's maximum nor the buffer, and its type is
-// known; the fresh round trip delivers exactly what was sent.
+// known; NoSlot only with every slot in progress, TableFull only with no slot free and one idle;
+// the fresh round trip delivers exactly what was sent; the full table never evicts.
 #include "fsmc/dronecan/transport.hpp"
 
 #include <array>
@@ -60,6 +64,10 @@ struct Checked {
         ++fed;
         if (rx.counters().total() != fed) die("counters().total() != frames fed");
         if (rx.counters().accepted < rx.counters().transfers) die("more transfers than accepted frames");
+        if (r.status == RxStatus::NoSlot && rx.busySlots() != R::kSlots) die("noSlot with a slot not in progress");
+        if (r.status == RxStatus::TableFull && (rx.usedSlots() != R::kSlots || rx.busySlots() == R::kSlots)) {
+            die("tableFull with a slot free, or with none idle");
+        }
         if (r.complete()) {
             const auto info = kTable(r.transfer.dataTypeId, r.transfer.kind);
             if (!info) die("delivered a transfer of an unknown type");
@@ -108,6 +116,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             t.transferId = r[7] & kTransferIdMask;
             t.payload = std::span<const std::uint8_t>(payload.data(), r[5]);
             Checked<Reassembler<1, 400>> fresh{local};
+            // The full table: its one slot holds another sender's NodeStatus state (idle).
+            Checked<Reassembler<1, 400>> full{local};
+            const std::uint8_t occupant = t.source == 5 ? 6 : 5;
+            hal::CanFrame ns{};
+            ns.extended = true;
+            ns.id = composeMessageId(16, 341, occupant);
+            ns.dlc = 8;
+            ns.data[7] = 0xC0;  // single frame, transfer ID 0
+            if (!full.feed(ns, now).complete() || full.rx.usedSlots() != 1) die("full table: the occupant not taken");
+            std::size_t fullDelivered = 0;
             std::size_t frames = 0;
             std::size_t delivered = 0;
             const TxResult tx = emitTransfer(t, [&](const hal::CanFrame& f) {
@@ -115,6 +133,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                 ++frames;
                 (void)big.feed(f, now);
                 (void)tiny.feed(f, now);
+                fullDelivered += full.feed(f, now).complete() ? 1u : 0u;
                 const RxResult got = fresh.feed(f, now);
                 if (got.complete()) {
                     ++delivered;
@@ -134,6 +153,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                 const bool fits = t.payload.size() <= row.info.maxPayload;
                 if (addressed && fits && delivered != 1) die("round trip: a valid transfer was not delivered");
                 if (!(addressed && fits) && delivered != 0) die("round trip: delivered what it must refuse");
+                if (addressed && fits && t.source != 0) {
+                    const RxCounters& c = full.rx.counters();
+                    if (frames == 1 && (fullDelivered != 1 || c.stateless != 1)) {
+                        die("full table: a single frame not delivered without a state");
+                    }
+                    if (frames > 1 && (fullDelivered != 0 || c.tableFull != 1)) {
+                        die("full table: a new multi-frame transfer not refused as tableFull");
+                    }
+                    // The occupant's state was kept: its repeat is still refused.
+                    if (full.feed(ns, now).status != RxStatus::WrongTransferId) die("full table: the idle state was evicted");
+                }
             } else if (frames != 0) {
                 die("an invalid transfer emitted frames");
             }

@@ -181,6 +181,10 @@ def dronecan_rx():
           bytes([0x80, 1, 20, 0, 8, 8]) + bytes.fromhex("0000662E6632CD21") +
           bytes([0x80, 3, 0, 0x2A, 0xBC, 6]) + bytes.fromhex("0102030405C00000") +
           bytes([0x90, 0, 0, 0, 0, 8]) + b"\xC0" * 8 + bytes([0x00, 0x08, 0x01, 0x55, 0x0A, 12]) + b"\xC3" * 8)
+    # A full table: four senders' ahrs.Solution within 2 s against the 3-slot reassembler (the
+    # fourth refused as tableFull, its states never evicted), then 2.25 s later the fourth again.
+    write(s, "table_full", bytes([10]) + b"".join(transfer(1, src, 0, 8, 29, src, 0) for src in (20, 21, 22, 23)) +
+          transfer(0, 24, 0, 16, 7, 0, 0) + transfer(1, 23, 0, 8, 29, 23, 1, step=9))
     write(s, "empty", b"")
 # ---- fuzz_dronecan_dsdl: selector byte (type: the index in dsdl/types.txt's payload order, see
 # fuzz_dronecan_dsdl.cpp) + payload ----------------------------------------------------------------
