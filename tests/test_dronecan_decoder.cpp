@@ -4,12 +4,18 @@
 // the stated values, field by field.
 #include "fsmc/sim/dronecan_decoder.hpp"
 
+#include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/rx.hpp"
+#include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
+#include "fsmc/sim/log_decoders.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <string_view>
@@ -212,6 +218,240 @@ TEST(DronecanDecoder, UnknownTypeAndBadPayload) {
     ASSERT_TRUE(d.has_value());
     EXPECT_EQ(d->error, "truncated");
     EXPECT_TRUE(d->fields.empty());
+}
+
+/// The fields of one payload decoded as (data type ID, message), by name.
+template <class T>
+std::map<std::string, std::string> fieldsOf(const T& v, const fsmc::sim::DronecanDecodeContext& ctx = {},
+                                            std::uint16_t id = T::kDataTypeId, const fsmc::sim::DronecanTypeIds& ids = {}) {
+    Payload<T> p;
+    EXPECT_EQ(encode(v, p).error, Error::None);
+    const auto d = decodeDronecanTransfer(id, TransferKind::Message, p.view(), ids, ctx);
+    EXPECT_TRUE(d.has_value());
+    std::map<std::string, std::string> f;
+    if (!d) return f;
+    EXPECT_EQ(d->error, "");
+    EXPECT_EQ(d->typeName, T::kFullName);
+    for (const auto& x : d->fields) f[x.name] = x.value;
+    return f;
+}
+
+TEST(DronecanDecoder, EscStatusOneFieldSetPerEscIndex) {
+    EscStatus e{};
+    e.error_count = 7;
+    e.voltage = 16.5f;       // float16 exact
+    e.current = -2.25f;      // regenerative braking
+    e.temperature = 313.15f; // K; float16 has 0.25 K steps here: 313.25
+    e.rpm = -12345;
+    e.power_rating_pct = 42;
+    e.esc_index = 3;
+    const auto f = fieldsOf(e);
+    EXPECT_EQ(f.size(), 8u);
+    EXPECT_EQ(f.at("esc_index"), "3");
+    EXPECT_EQ(f.at("esc3.error_count"), "7");
+    EXPECT_EQ(f.at("esc3.voltage"), "16.5");
+    EXPECT_EQ(f.at("esc3.current"), "-2.25");
+    EXPECT_EQ(f.at("esc3.temperature"), "313.25");
+    EXPECT_EQ(f.at("esc3.temperature_c"), "40.1");
+    EXPECT_EQ(f.at("esc3.rpm"), "-12345");
+    EXPECT_EQ(f.at("esc3.power_rating_pct"), "42");
+    e.esc_index = 0;
+    e.rpm = 131071;  // int18's largest
+    const auto g = fieldsOf(e);
+    EXPECT_EQ(g.at("esc0.rpm"), "131071");
+    EXPECT_EQ(g.count("esc3.rpm"), 0u);
+}
+
+TEST(DronecanDecoder, ArmingSafetyLogAndTimeSync) {
+    EXPECT_EQ(fieldsOf(SafetyArmingStatus{255}).at("status_name"), "FULLY_ARMED");
+    EXPECT_EQ(fieldsOf(SafetyArmingStatus{0}).at("status_name"), "DISARMED");
+    EXPECT_EQ(fieldsOf(SafetyArmingStatus{7}).at("status_name"), "other");
+    const auto s = fieldsOf(IndicationSafetyState{255});
+    EXPECT_EQ(s.at("status"), "255");
+    EXPECT_EQ(s.at("status_name"), "SAFETY_OFF");
+    EXPECT_EQ(fieldsOf(IndicationSafetyState{0}).at("status_name"), "SAFETY_ON");
+
+    DebugLogMessage m{};
+    m.level.value = DebugLogLevel::kWarning;
+    assignText(m.source, "fsmc.fc");
+    assignText(m.text, "setpoint refused: pitch 1.5 rad");
+    const auto l = fieldsOf(m);
+    EXPECT_EQ(l.at("level"), "2");
+    EXPECT_EQ(l.at("level_name"), "WARNING");
+    EXPECT_EQ(l.at("source"), "fsmc.fc");
+    EXPECT_EQ(l.at("text"), "setpoint refused: pitch 1.5 rad");
+
+    GlobalTimeSync ts{};
+    ts.previous_transmission_timestamp_usec = 72057594037927935ull;  // uint56's largest
+    EXPECT_EQ(fieldsOf(ts).at("previous_transmission_timestamp_usec"), "72057594037927935");
+}
+
+TEST(DronecanDecoder, AllocationRequestStagesAndTheAllocatorsAnswer) {
+    DynamicNodeIdAllocation a{};
+    a.node_id = 42;  // preferred
+    a.first_part_of_unique_id = true;
+    for (std::uint8_t b : {0x01, 0x23, 0x45, 0x67, 0x89, 0xAB}) a.unique_id.items[a.unique_id.size++] = b;
+    fsmc::sim::DronecanDecodeContext anon;
+    anon.anonymous = true;
+    auto f = fieldsOf(a, anon);
+    EXPECT_EQ(f.at("role"), "request");
+    EXPECT_EQ(f.at("stage"), "1");
+    EXPECT_EQ(f.at("preferred_node_id"), "42");
+    EXPECT_EQ(f.at("first_part_of_unique_id"), "1");
+    EXPECT_EQ(f.at("unique_id"), "0123456789ab");
+    // Follow-ups: the stage from the allocator's last answer (6 bytes echoed: 2; 12: 3).
+    a.first_part_of_unique_id = false;
+    anon.allocatorUidBytes = 6;
+    EXPECT_EQ(fieldsOf(a, anon).at("stage"), "2");
+    anon.allocatorUidBytes = 12;
+    EXPECT_EQ(fieldsOf(a, anon).at("stage"), "3");
+    // From the allocator (a node): the allocated ID (0 while it still collects) and the bytes so far.
+    a.node_id = 0;
+    f = fieldsOf(a);
+    EXPECT_EQ(f.at("role"), "allocator");
+    EXPECT_EQ(f.at("allocated_node_id"), "0");
+    EXPECT_EQ(f.at("unique_id_bytes"), "6");
+    EXPECT_EQ(f.count("stage"), 0u);
+}
+
+TEST(DronecanDecoder, TheVendorTypeAtItsConfiguredId) {
+    using fsmc::sim::DronecanTypeIds;
+    DronecanTypeIds ids;
+    EXPECT_EQ(ids.attitudeTarget, 20720u);
+    std::string err;
+    ASSERT_TRUE(fsmc::sim::parseDronecanTypeId("fsmc.AttitudeTarget=20780", ids, err)) << err;
+    EXPECT_EQ(ids.attitudeTarget, 20780u);
+    const AttitudeTarget t{0.25f, -0.5f, 1.0f};
+    EXPECT_EQ(fieldsOf(t, {}, 20780, ids).at("pitch"), "-0.5");
+    Payload<AttitudeTarget> p;
+    ASSERT_EQ(encode(t, p).error, Error::None);
+    EXPECT_FALSE(decodeDronecanTransfer(20720, TransferKind::Message, p.view(), ids).has_value());
+    const auto rows = fsmc::sim::dronecanLogTypes(ids);
+    std::size_t at = 0;
+    for (const auto& r : rows) at += r.dataTypeId == 20780 && r.kind == TransferKind::Message ? 1u : 0u;
+    EXPECT_EQ(at, 1u);
+    for (const auto& r : rows) EXPECT_NE(r.dataTypeId, 20720u);
+
+    DronecanTypeIds keep;
+    EXPECT_FALSE(fsmc::sim::parseDronecanTypeId("fsmc.AttitudeTarget=1034", keep, err));
+    EXPECT_EQ(err, "--dronecan-type-id 'fsmc.AttitudeTarget=1034': 1034 is uavcan.equipment.esc.Status's ID");
+    EXPECT_FALSE(fsmc::sim::parseDronecanTypeId("fsmc.AttitudeTarget=-1", keep, err));
+    EXPECT_EQ(err, "--dronecan-type-id 'fsmc.AttitudeTarget=-1': the ID must be a message data type ID 0..65535");
+    EXPECT_FALSE(fsmc::sim::parseDronecanTypeId("fsmc.AttitudeTarget", keep, err));
+    EXPECT_EQ(keep.attitudeTarget, 20720u);  // untouched by the refusals
+    // A service ID is another space: 11 is param.GetSet's service ID, free as a message ID.
+    EXPECT_TRUE(fsmc::sim::parseDronecanTypeId("fsmc.AttitudeTarget=11", keep, err));
+}
+
+/// A transfer's frames from node `source`.
+template <class T>
+std::vector<CanFrame> framesOf(const T& v, TransferKind kind, std::uint16_t id, std::uint64_t signature,
+                               std::uint8_t source, std::uint8_t destination, std::uint8_t tid) {
+    Payload<T> p;
+    EXPECT_EQ(encode(v, p).error, Error::None);
+    TxTransfer t{kind, id, signature, 16, source, destination, tid, p.view()};
+    std::vector<CanFrame> out;
+    const auto r = emitTransfer(t, [&](const CanFrame& f) {
+        out.push_back(f);
+        return fsmc::hal::IoResult::Done;
+    });
+    EXPECT_TRUE(r.ok());
+    return out;
+}
+
+TEST(DronecanLogDecoder, NodeTableFromNodeStatusAndGetNodeInfo) {
+    fsmc::sim::DronecanLogDecoder dec;
+    const std::string csv = (std::filesystem::temp_directory_path() / "fsmc_dronecan_log_decoder_test.csv").string();
+    std::string err;
+    ASSERT_TRUE(dec.openCsv(csv, err)) << err;
+    NodeStatus ns{};
+    ns.uptime_sec = 100;
+    ns.health = NodeStatus::kHealthWarning;
+    ns.mode = NodeStatus::kModeOperational;
+    ns.sub_mode = 2;
+    ns.vendor_specific_status_code = 0x8001;
+    GetNodeInfo::Response info{};
+    assignText(info.name, "org.fsmc.fc");
+    for (std::uint8_t k = 0; k < 16; ++k) info.hardware_version.unique_id[k] = static_cast<std::uint8_t>(0xA0 + k);
+    info.status = ns;
+    std::uint8_t tid = 0;
+    // NodeStatus from node 10 every second for 3 s, then a 3.5 s gap, then one more; GetNodeInfo's
+    // response (to node 127) at 2.5 s; node 20 until 9 s.
+    for (std::uint64_t at : {1'000'000ull, 2'000'000ull, 3'000'000ull, 6'500'000ull}) {
+        if (at == 3'000'000) {
+            const auto resp = framesOf(info, TransferKind::Response, 1, GetNodeInfo::kSignature, 10, 127, 9);
+            EXPECT_EQ(resp.size(), 8u);  // 52 B (name 11 B, tail array) + the CRC: 54 B, 7 a frame
+            for (const auto& f : resp) ASSERT_TRUE(dec.take(f, "vcan0", 2'500'000));
+        }
+        for (const auto& f : framesOf(ns, TransferKind::Message, 341, NodeStatus::kSignature, 10, 0, tid++)) {
+            ASSERT_TRUE(dec.take(f, "vcan0", at));
+        }
+    }
+    NodeStatus other{};
+    other.uptime_sec = 5;
+    for (const auto& f : framesOf(other, TransferKind::Message, 341, NodeStatus::kSignature, 20, 0, 0)) {
+        ASSERT_TRUE(dec.take(f, "vcan0", 9'600'000));
+    }
+    // An anonymous Allocation request (single frame, source 0): no node; stage 1 in the CSV.
+    DynamicNodeIdAllocation a{};
+    a.first_part_of_unique_id = true;
+    for (std::uint8_t b : {1, 2, 3, 4, 5, 6}) a.unique_id.items[a.unique_id.size++] = b;
+    Payload<DynamicNodeIdAllocation> ap;
+    ASSERT_EQ(encode(a, ap).error, Error::None);
+    ASSERT_EQ(ap.view().size(), 7u);
+    CanId anon{};
+    anon.priority = 30;
+    anon.dataTypeId = 1;
+    anon.source = 0;
+    anon.discriminator = 0x1234;
+    CanFrame af{};
+    af.extended = true;
+    af.id = composeId(anon);
+    af.dlc = 8;
+    for (std::size_t k = 0; k < 7; ++k) af.data[k] = ap.view()[k];
+    af.data[7] = 0xC0;
+    ASSERT_TRUE(dec.take(af, "vcan0", 9'700'000));
+    ASSERT_TRUE(dec.closeCsv(err)) << err;
+
+    const auto& nodes = dec.nodes();
+    ASSERT_EQ(nodes.size(), 2u);
+    const auto& n = nodes.at(10);
+    EXPECT_EQ(n.firstUs, 1'000'000u);
+    EXPECT_EQ(n.lastUs, 6'500'000u);
+    EXPECT_EQ(n.statusCount, 4u);
+    EXPECT_EQ(n.silences, 1u);  // 3 s -> 6.5 s
+    EXPECT_EQ(n.longestGapUs, 3'500'000u);
+    EXPECT_EQ(n.uptimeSec, 100u);
+    EXPECT_EQ(n.health, NodeStatus::kHealthWarning);
+    EXPECT_EQ(n.subMode, 2u);
+    EXPECT_EQ(n.vendorStatus, 0x8001u);
+    EXPECT_EQ(n.name, "org.fsmc.fc");
+    EXPECT_EQ(n.uniqueId, "a0a1a2a3a4a5a6a7a8a9aaabacadaeaf");
+    EXPECT_EQ(n.frames, 4u + 8u);  // 4 NodeStatus, GetNodeInfo's response
+    EXPECT_EQ(nodes.at(20).statusCount, 1u);
+    EXPECT_EQ(dec.rxCounters().transfers, 7u);
+
+    std::FILE* out = std::tmpfile();
+    ASSERT_NE(out, nullptr);
+    dec.reportNodes(out);
+    std::rewind(out);
+    std::string text;
+    for (int c = std::fgetc(out); c != EOF; c = std::fgetc(out)) text += static_cast<char>(c);
+    std::fclose(out);
+    EXPECT_NE(text.find("  node  10: frames 12, first 1.000000 s, last 6.500000 s; NodeStatus 4: health WARNING, mode "
+                        "OPERATIONAL, sub_mode 2, uptime 100 s, vendor code 0x8001; silent > 3 s 1 times (longest gap "
+                        "3.500000 s), offline at the end (silent 3.200000 s); name org.fsmc.fc, unique_id "
+                        "a0a1a2a3a4a5a6a7a8a9aaabacadaeaf\n"),
+              std::string::npos)
+        << text;
+
+    std::ifstream in(csv);
+    std::string line, all;
+    while (std::getline(in, line)) all += line + "\n";
+    EXPECT_NE(all.find("9.700000,vcan0,0,0,message,uavcan.protocol.dynamic_node_id.Allocation,0,stage,1\n"), std::string::npos)
+        << all.substr(0, 400);
+    EXPECT_NE(all.find(",uavcan.protocol.dynamic_node_id.Allocation,0,unique_id,010203040506\n"), std::string::npos);
+    std::filesystem::remove(csv);
 }
 
 }  // namespace

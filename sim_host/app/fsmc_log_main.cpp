@@ -7,7 +7,10 @@
 // --protocol dronecan: the bus carries DroneCAN; a promiscuous reassembler (every source, messages
 // and the service transfers between any two nodes) rebuilds the transfers and the CSV holds one
 // row per decoded field (docs/dronecan.md, "Logging"); the summary counts the refused frames by
-// reason (the reassembler's RxCounters).
+// reason (the reassembler's RxCounters), and a table of the nodes seen (NodeStatus health, mode and
+// uptime, GetNodeInfo's name and unique ID, first/last seen, silences over 3 s).
+// --dronecan-type-id fsmc.AttitudeTarget=ID decodes the vendor setpoint at the ID the bus uses
+// (default 20720, its DSDL file's).
 //
 // Exit status: 0 (also after SIGINT/SIGTERM); 1 an error, e.g. a failed write of the log or the
 // CSV ("fsmc-log: error: cannot write candump log 'PATH': No space left on device"; the files are
@@ -17,9 +20,11 @@
 //   fsmc-log --can vcan0 --out bus.log --csv bus.csv
 //   fsmc-log --decode bus.log --csv bus.csv
 //   fsmc-log --protocol dronecan --can vcan0 --out bus.log --csv transfers.csv
+//   fsmc-log --protocol dronecan --decode bus.log --dronecan-type-id fsmc.AttitudeTarget=20721
 #include "fsmc/hal/linux/socketcan_bus.hpp"
 #include "fsmc/sim/candump_log.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/dronecan_decoder.hpp"
 #include "fsmc/sim/log_decoders.hpp"
 #include "fsmc/sim/protocol_profile.hpp"
 
@@ -31,6 +36,7 @@
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -41,6 +47,7 @@ struct LogArgs {
     std::string iface, outLog, csvPath, decodePath;
     double duration = 0;
     bool quiet = false;
+    fsmc::sim::DronecanTypeIds dronecanIds{};
 };
 
 /// Record (or decode) with the protocol profile's decoder (log_decoders.hpp).
@@ -52,6 +59,7 @@ int logWith(Decoder& dec, const LogArgs& a) {
     const std::string& decodePath = a.decodePath;
     const double duration = a.duration;
     const bool quiet = a.quiet;
+    if constexpr (requires { dec.setTypeIds(a.dronecanIds); }) dec.setTypeIds(a.dronecanIds);
     std::string err;
     if (!dec.openCsv(csvPath, err)) return fail(err);
 
@@ -155,6 +163,7 @@ int main(int argc, char** argv) {
     std::string iface, outLog, csvPath, decodePath, protocol = "fsmc";
     double duration = 0;
     bool quiet = false;
+    std::vector<std::string> typeIds;
     auto* canOpt = app.add_option("--can", iface, "CAN interface to record, e.g. vcan0");
     app.add_option("--out", outLog, "candump-format log to write (with --can)");
     app.add_option("--csv", csvPath,
@@ -170,14 +179,24 @@ int main(int argc, char** argv) {
                        ->check(CLI::ExistingFile);
     app.add_option("--duration", duration, "Stop recording after this many seconds (0: until SIGINT/SIGTERM)")
         ->check(fsmc::sim::numberIn(0.0, 1e7));
-    app.add_flag("-q,--quiet", quiet, "No summary");
+    app.add_option("--dronecan-type-id", typeIds,
+                   "With --protocol dronecan: decode a vendor type at the ID the bus uses, TYPE=ID (repeatable; "
+                   "fsmc.AttitudeTarget=ID, default 20720, a message ID 0..65535 no other decoded type has)");
+    app.add_flag("-q,--quiet", quiet, "No summary (nor the node table)");
     canOpt->excludes(decOpt);
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-log")) return *rc;
     if (iface.empty() && decodePath.empty()) return fail("give --can IF (record) or --decode FILE", 2);
     if (!iface.empty() && outLog.empty() && csvPath.empty()) return fail("--can needs --out FILE and/or --csv FILE", 2);
 
+    fsmc::sim::DronecanTypeIds ids;
+    if (!typeIds.empty() && protocol != "dronecan") return fail("--dronecan-type-id needs --protocol dronecan", 2);
+    for (const auto& a : typeIds) {
+        std::string err;
+        if (!fsmc::sim::parseDronecanTypeId(a, ids, err)) return fail(err, 2);
+    }
+
     // The protocol's profile names the decoder (fsmc-log's CSV and summary).
-    const LogArgs args{iface, outLog, csvPath, decodePath, duration, quiet};
+    const LogArgs args{iface, outLog, csvPath, decodePath, duration, quiet, ids};
     return fsmc::sim::withProfile(fsmc::sim::parseProtocol(protocol), [&]<class Profile>(Profile) {
         typename Profile::LogDecoder dec;
         return logWith(dec, args);

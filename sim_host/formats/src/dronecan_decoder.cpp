@@ -5,6 +5,7 @@
 #include "fsmc/dronecan/types.hpp"
 
 #include <array>
+#include <charconv>
 #include <cinttypes>
 #include <cstdio>
 
@@ -14,7 +15,9 @@ namespace dc = fsmc::dronecan;
 
 namespace {
 
-constexpr std::array kLogTypes{
+/// The receive table; row 13 is fsmc.AttitudeTarget, whose ID is configurable.
+constexpr std::size_t kAttitudeTargetRow = 13;
+constexpr std::array<dc::KnownType, kDronecanLogTypeCount> kLogTypes{
     dc::messageType<dc::NodeStatus>(),
     dc::requestType<dc::GetNodeInfo>(),
     dc::responseType<dc::GetNodeInfo>(),
@@ -29,7 +32,13 @@ constexpr std::array kLogTypes{
     dc::messageType<dc::EscRawCommand>(),
     dc::messageType<dc::SafetyArmingStatus>(),
     dc::messageType<dc::AttitudeTarget>(),
+    dc::messageType<dc::EscStatus>(),
+    dc::messageType<dc::IndicationSafetyState>(),
+    dc::messageType<dc::DynamicNodeIdAllocation>(),
+    dc::messageType<dc::DebugLogMessage>(),
+    dc::messageType<dc::GlobalTimeSync>(),
 };
+static_assert(kLogTypes[kAttitudeTargetRow].dataTypeId == dc::AttitudeTarget::kDataTypeId);
 
 class Fields {
 public:
@@ -189,16 +198,104 @@ void fieldsOf(Fields& o, const dc::EscRawCommand& v) {
     }
 }
 
-void fieldsOf(Fields& o, const dc::SafetyArmingStatus& v) { o.u("status", v.status); }
-
 void fieldsOf(Fields& o, const dc::AttitudeTarget& v) {
     o.f("roll", v.roll);
     o.f("pitch", v.pitch);
     o.f("yaw", v.yaw);
 }
 
+std::string hexBytes(const dc::BoundedArray<std::uint8_t, 16>& a) {
+    std::string out;
+    char buf[4];
+    for (std::size_t k = 0; k < a.size && k < 16; ++k) {
+        std::snprintf(buf, sizeof buf, "%02x", unsigned{a.items[k]});
+        out += buf;
+    }
+    return out;
+}
+
+// esc.Status: one field set per ESC, named by its index ("esc3.rpm"), so that a table of the CSV
+// by field has the columns of each ESC side by side, as cmd0..cmdN are for RawCommand.
+void fieldsOf(Fields& o, const dc::EscStatus& v, const DronecanDecodeContext&) {
+    const std::string p = "esc" + std::to_string(unsigned{v.esc_index}) + ".";
+    o.u("esc_index", v.esc_index);
+    o.u(p + "error_count", v.error_count);
+    o.f(p + "voltage", v.voltage);                     // V
+    o.f(p + "current", v.current);                     // A
+    o.f(p + "temperature", v.temperature);             // K, as sent
+    o.f(p + "temperature_c", double{v.temperature} - 273.15);  // °C
+    o.i(p + "rpm", v.rpm);
+    o.u(p + "power_rating_pct", v.power_rating_pct);
+}
+
+std::string_view armingName(std::uint8_t s) {
+    if (s == dc::SafetyArmingStatus::kStatusDisarmed) return "DISARMED";
+    if (s == dc::SafetyArmingStatus::kStatusFullyArmed) return "FULLY_ARMED";
+    return "other";
+}
+
+void fieldsOf(Fields& o, const dc::SafetyArmingStatus& v, const DronecanDecodeContext&) {
+    o.u("status", v.status);
+    o.s("status_name", std::string(armingName(v.status)));
+}
+
+void fieldsOf(Fields& o, const dc::IndicationSafetyState& v, const DronecanDecodeContext&) {
+    o.u("status", v.status);
+    o.s("status_name", v.status == dc::IndicationSafetyState::kStatusSafetyOn    ? "SAFETY_ON"
+                       : v.status == dc::IndicationSafetyState::kStatusSafetyOff ? "SAFETY_OFF"
+                                                                                 : "other");
+}
+
+// dynamic_node_id.Allocation (specification 6, "Dynamic node ID allocation"): an anonymous one is
+// a node's request (node_id its preferred ID, 0 none; stage 1 with first_part_of_unique_id, else
+// the follow-up after the allocator echoed 6 (stage 2) or 12 (stage 3) bytes); one from a node is
+// the allocator's answer (node_id the allocated ID, 0 until the whole unique ID has been received;
+// unique_id the bytes received so far).
+void fieldsOf(Fields& o, const dc::DynamicNodeIdAllocation& v, const DronecanDecodeContext& ctx) {
+    if (ctx.anonymous) {
+        const unsigned stage = v.first_part_of_unique_id ? 1u : (ctx.allocatorUidBytes >= 12 ? 3u : 2u);
+        o.s("role", "request");
+        o.u("stage", stage);
+        o.u("preferred_node_id", v.node_id);
+        o.u("first_part_of_unique_id", v.first_part_of_unique_id ? 1 : 0);
+        o.s("unique_id", hexBytes(v.unique_id));
+    } else {
+        o.s("role", "allocator");
+        o.u("allocated_node_id", v.node_id);
+        o.s("unique_id", hexBytes(v.unique_id));
+        o.u("unique_id_bytes", v.unique_id.size);
+    }
+}
+
+std::string_view levelName(std::uint8_t v) {
+    switch (v) {
+        case dc::DebugLogLevel::kDebug: return "DEBUG";
+        case dc::DebugLogLevel::kInfo: return "INFO";
+        case dc::DebugLogLevel::kWarning: return "WARNING";
+        case dc::DebugLogLevel::kError: return "ERROR";
+        default: return "other";
+    }
+}
+
+void fieldsOf(Fields& o, const dc::DebugLogMessage& v, const DronecanDecodeContext&) {
+    o.u("level", v.level.value);
+    o.s("level_name", std::string(levelName(v.level.value)));
+    o.s("source", text(v.source));
+    o.s("text", text(v.text));
+}
+
+void fieldsOf(Fields& o, const dc::GlobalTimeSync& v, const DronecanDecodeContext&) {
+    o.u("previous_transmission_timestamp_usec", v.previous_transmission_timestamp_usec);
+}
+
+/// The types whose fields need no context.
 template <class T>
-DronecanDecoded run(std::string_view name, std::span<const std::uint8_t> payload) {
+void fieldsOf(Fields& o, const T& v, const DronecanDecodeContext&) {
+    fieldsOf(o, v);
+}
+
+template <class T>
+DronecanDecoded run(std::string_view name, std::span<const std::uint8_t> payload, const DronecanDecodeContext& ctx) {
     DronecanDecoded d;
     d.typeName = name;
     T value{};
@@ -208,15 +305,27 @@ DronecanDecoded run(std::string_view name, std::span<const std::uint8_t> payload
         return d;
     }
     Fields o(d.fields);
-    fieldsOf(o, value);
+    fieldsOf(o, value, ctx);
     return d;
 }
 
 /// Calls `fn.template operator()<T>(name)` for the codec type of (data type ID, kind).
 template <class Fn>
-auto dispatch(std::uint16_t id, dc::TransferKind kind, Fn&& fn) -> std::optional<decltype(fn.template operator()<dc::NodeStatus>(std::string_view{}))> {
+auto dispatch(std::uint16_t id, dc::TransferKind kind, const DronecanTypeIds& ids, Fn&& fn)
+    -> std::optional<decltype(fn.template operator()<dc::NodeStatus>(std::string_view{}))> {
     using K = dc::TransferKind;
     const bool req = kind == K::Request, resp = kind == K::Response, msg = kind == K::Message;
+    // The configurable type first: a configured ID is refused when it is another decoded type's.
+    if (msg && id == ids.attitudeTarget) return fn.template operator()<dc::AttitudeTarget>(dc::AttitudeTarget::kFullName);
+    if (msg && id == dc::EscStatus::kDataTypeId) return fn.template operator()<dc::EscStatus>(dc::EscStatus::kFullName);
+    if (msg && id == dc::IndicationSafetyState::kDataTypeId) {
+        return fn.template operator()<dc::IndicationSafetyState>(dc::IndicationSafetyState::kFullName);
+    }
+    if (msg && id == dc::DynamicNodeIdAllocation::kDataTypeId) {
+        return fn.template operator()<dc::DynamicNodeIdAllocation>(dc::DynamicNodeIdAllocation::kFullName);
+    }
+    if (msg && id == dc::DebugLogMessage::kDataTypeId) return fn.template operator()<dc::DebugLogMessage>(dc::DebugLogMessage::kFullName);
+    if (msg && id == dc::GlobalTimeSync::kDataTypeId) return fn.template operator()<dc::GlobalTimeSync>(dc::GlobalTimeSync::kFullName);
     if (msg && id == dc::NodeStatus::kDataTypeId) return fn.template operator()<dc::NodeStatus>(dc::NodeStatus::kFullName);
     if (msg && id == dc::AhrsSolution::kDataTypeId) return fn.template operator()<dc::AhrsSolution>(dc::AhrsSolution::kFullName);
     if (msg && id == dc::ActuatorArrayCommand::kDataTypeId) {
@@ -224,9 +333,6 @@ auto dispatch(std::uint16_t id, dc::TransferKind kind, Fn&& fn) -> std::optional
     }
     if (msg && id == dc::EscRawCommand::kDataTypeId) return fn.template operator()<dc::EscRawCommand>(dc::EscRawCommand::kFullName);
     if (msg && id == dc::SafetyArmingStatus::kDataTypeId) return fn.template operator()<dc::SafetyArmingStatus>(dc::SafetyArmingStatus::kFullName);
-    if (msg && id == dc::AttitudeTarget::kDataTypeId) {
-        return fn.template operator()<dc::AttitudeTarget>(dc::AttitudeTarget::kFullName);
-    }
     if (req && id == dc::GetNodeInfo::kDataTypeId) return fn.template operator()<dc::GetNodeInfo::Request>(dc::GetNodeInfo::kFullName);
     if (resp && id == dc::GetNodeInfo::kDataTypeId) return fn.template operator()<dc::GetNodeInfo::Response>(dc::GetNodeInfo::kFullName);
     if (req && id == dc::RestartNode::kDataTypeId) return fn.template operator()<dc::RestartNode::Request>(dc::RestartNode::kFullName);
@@ -244,15 +350,54 @@ auto dispatch(std::uint16_t id, dc::TransferKind kind, Fn&& fn) -> std::optional
 
 }  // namespace
 
-std::span<const dc::KnownType> dronecanLogTypes() noexcept { return kLogTypes; }
+DronecanTypeIds::DronecanTypeIds() noexcept : attitudeTarget(dc::AttitudeTarget::kDataTypeId) {}
 
-std::optional<std::string_view> dronecanTypeName(std::uint16_t dataTypeId, dc::TransferKind kind) {
-    return dispatch(dataTypeId, kind, []<class T>(std::string_view name) { return name; });
+bool parseDronecanTypeId(const std::string& assignment, DronecanTypeIds& ids, std::string& error) {
+    const auto eq = assignment.find('=');
+    const std::string name = assignment.substr(0, eq);
+    if (eq == std::string::npos || name != dc::AttitudeTarget::kFullName) {
+        error = "--dronecan-type-id '" + assignment + "': want fsmc.AttitudeTarget=ID (the one configurable type)";
+        return false;
+    }
+    const std::string num = assignment.substr(eq + 1);
+    unsigned long v = 0;
+    const auto [end, ec] = std::from_chars(num.data(), num.data() + num.size(), v);
+    if (num.empty() || ec != std::errc{} || end != num.data() + num.size() || v > 65535) {
+        error = "--dronecan-type-id '" + assignment + "': the ID must be a message data type ID 0..65535";
+        return false;
+    }
+    const auto id = static_cast<std::uint16_t>(v);
+    for (std::size_t k = 0; k < kLogTypes.size(); ++k) {
+        const dc::KnownType& r = kLogTypes[k];
+        if (k != kAttitudeTargetRow && r.kind == dc::TransferKind::Message && r.dataTypeId == id) {
+            DronecanTypeIds defaults;
+            error = "--dronecan-type-id '" + assignment + "': " + std::to_string(id) + " is " +
+                    std::string(*dronecanTypeName(id, dc::TransferKind::Message, defaults)) + "'s ID";
+            return false;
+        }
+    }
+    ids.attitudeTarget = id;
+    return true;
+}
+
+std::array<dc::KnownType, kDronecanLogTypeCount> dronecanLogTypes(const DronecanTypeIds& ids) {
+    auto rows = kLogTypes;
+    rows[kAttitudeTargetRow].dataTypeId = ids.attitudeTarget;
+    return rows;
+}
+
+dc::TypeTable dronecanLogTable() noexcept { return dc::TypeTable{kLogTypes}; }
+
+std::optional<std::string_view> dronecanTypeName(std::uint16_t dataTypeId, dc::TransferKind kind,
+                                                 const DronecanTypeIds& ids) {
+    return dispatch(dataTypeId, kind, ids, []<class T>(std::string_view name) { return name; });
 }
 
 std::optional<DronecanDecoded> decodeDronecanTransfer(std::uint16_t dataTypeId, dc::TransferKind kind,
-                                                      std::span<const std::uint8_t> payload) {
-    return dispatch(dataTypeId, kind, [payload]<class T>(std::string_view name) { return run<T>(name, payload); });
+                                                      std::span<const std::uint8_t> payload,
+                                                      const DronecanTypeIds& ids, const DronecanDecodeContext& ctx) {
+    return dispatch(dataTypeId, kind, ids,
+                    [payload, &ctx]<class T>(std::string_view name) { return run<T>(name, payload, ctx); });
 }
 
 std::string_view transferKindName(dc::TransferKind kind) noexcept {

@@ -3,8 +3,10 @@
 #include "fsmc/sim/dronecan_decoder.hpp"
 #include "fsmc/sim/frame_decoder.hpp"
 
+#include <array>
 #include <cerrno>
 #include <cstring>
+#include <string_view>
 
 namespace fsmc::sim {
 
@@ -144,19 +146,75 @@ void FsmcLogDecoder::reportDrops(std::FILE* out, std::uint64_t socketDrops) cons
 }
 
 // ---- DroneCAN ----------------------------------------------------------------------------------
-DronecanLogDecoder::DronecanLogDecoder() : rx_(Rx::promiscuous()) {}
+DronecanLogDecoder::DronecanLogDecoder() : rx_(Rx::promiscuous()), types_(dronecanLogTypes()) {}
+
+void DronecanLogDecoder::setTypeIds(const DronecanTypeIds& ids) {
+    ids_ = ids;
+    types_ = dronecanLogTypes(ids);
+}
 
 bool DronecanLogDecoder::openCsv(const std::string& path, std::string& error) {
     return csv_.open(path, "t,interface,source,destination,kind,type,transfer_id,field,value\n", error);
 }
 
+namespace {
+
+std::string fieldValue(const DronecanDecoded& d, std::string_view name) {
+    for (const auto& f : d.fields) {
+        if (f.name == name) return f.value;
+    }
+    return {};
+}
+
+}  // namespace
+
+void DronecanLogDecoder::noteTransfer(const dronecan::RxTransfer& t, const DronecanDecoded* d) {
+    if (d == nullptr || !d->error.empty() || t.source == 0) return;
+    DronecanNodeSeen& n = nodes_[t.source];
+    using K = dronecan::TransferKind;
+    if (t.kind == K::Message && d->typeName == "uavcan.protocol.NodeStatus") {
+        if (n.haveStatus) {
+            const std::uint64_t gap = t.timestampUs - n.lastStatusUs;
+            if (gap > kOfflineTimeoutUs) ++n.silences;
+            if (gap > n.longestGapUs) n.longestGapUs = gap;
+        }
+        n.haveStatus = true;
+        ++n.statusCount;
+        n.lastStatusUs = t.timestampUs;
+        n.uptimeSec = static_cast<std::uint32_t>(std::stoul(fieldValue(*d, "uptime_sec")));
+        n.health = static_cast<std::uint8_t>(std::stoul(fieldValue(*d, "health")));
+        n.mode = static_cast<std::uint8_t>(std::stoul(fieldValue(*d, "mode")));
+        n.subMode = static_cast<std::uint8_t>(std::stoul(fieldValue(*d, "sub_mode")));
+        n.vendorStatus = static_cast<std::uint16_t>(std::stoul(fieldValue(*d, "vendor_specific_status_code")));
+    } else if (t.kind == K::Response && d->typeName == "uavcan.protocol.GetNodeInfo") {
+        n.name = fieldValue(*d, "name");
+        n.uniqueId = fieldValue(*d, "unique_id");
+    } else if (t.kind == K::Message && d->typeName == "uavcan.protocol.dynamic_node_id.Allocation") {
+        allocatorUidBytes_ = std::stoul(fieldValue(*d, "unique_id_bytes"));
+    }
+}
+
 bool DronecanLogDecoder::take(const hal::CanFrame& f, const std::string& iface, std::uint64_t tUs) {
     ++frames_;
-    static const dronecan::TypeTable table = dronecanLogTable();
+    lastFrameUs_ = tUs;
+    const dronecan::TypeTable table{types_};
     const dronecan::RxResult r = rx_.feed(f, tUs, table);
+    if (r.status != dronecan::RxStatus::Malformed) {
+        const auto source = static_cast<std::uint8_t>(f.id & 0x7Fu);
+        if (source != 0) {
+            DronecanNodeSeen& n = nodes_[source];
+            if (n.frames == 0) n.firstUs = tUs;
+            n.lastUs = tUs;
+            ++n.frames;
+        }
+    }
     if (!r.complete()) return csv_.ok();
     const dronecan::RxTransfer& t = r.transfer;
-    const auto d = decodeDronecanTransfer(t.dataTypeId, t.kind, t.payload);
+    DronecanDecodeContext ctx;
+    ctx.anonymous = t.source == 0;
+    ctx.allocatorUidBytes = allocatorUidBytes_;
+    const auto d = decodeDronecanTransfer(t.dataTypeId, t.kind, t.payload, ids_, ctx);
+    noteTransfer(t, d ? &*d : nullptr);
     const std::string kind(transferKindName(t.kind));
     // The table holds only decodable types, so d is always set; guard anyway.
     const std::string type = d ? std::string(d->typeName) : std::to_string(t.dataTypeId);
@@ -197,16 +255,65 @@ void DronecanLogDecoder::report(std::FILE* out) const {
                  static_cast<unsigned long long>(decodeErrors_));
     std::fprintf(out,
                  "  refused: malformed %llu, unknown type %llu, missing start %llu, bad toggle %llu, wrong transfer id %llu, "
-                 "crc mismatch %llu, overlong %llu, no slot %llu, not for us %llu\n",
+                 "crc mismatch %llu, overlong %llu, no slot %llu, table full %llu, not for us %llu\n",
                  static_cast<unsigned long long>(c.malformed), static_cast<unsigned long long>(c.unknownType),
                  static_cast<unsigned long long>(c.missingStart), static_cast<unsigned long long>(c.badToggle),
                  static_cast<unsigned long long>(c.wrongTransferId), static_cast<unsigned long long>(c.crcMismatch),
                  static_cast<unsigned long long>(c.overlong), static_cast<unsigned long long>(c.noSlot),
-                 static_cast<unsigned long long>(c.notForUs));
-    std::fprintf(out, "  abandoned transfers %llu, in progress at the end %zu\n", static_cast<unsigned long long>(c.abandoned),
-                 rx_.busySlots());
+                 static_cast<unsigned long long>(c.tableFull), static_cast<unsigned long long>(c.notForUs));
+    std::fprintf(out, "  abandoned transfers %llu, in progress at the end %zu, single frames without a slot %llu\n",
+                 static_cast<unsigned long long>(c.abandoned), rx_.busySlots(),
+                 static_cast<unsigned long long>(c.stateless));
+    if (ids_.attitudeTarget != DronecanTypeIds{}.attitudeTarget) {
+        std::fprintf(out, "  fsmc.AttitudeTarget decoded at data type ID %u\n", unsigned{ids_.attitudeTarget});
+    }
     for (const auto& [name, n] : transfersByType_) {
         std::fprintf(out, "  %-48s transfers %llu\n", name.c_str(), static_cast<unsigned long long>(n));
+    }
+    reportNodes(out);
+}
+
+namespace {
+
+const char* healthName(unsigned h) {
+    static constexpr std::array<const char*, 4> kNames{"OK", "WARNING", "ERROR", "CRITICAL"};
+    return h < kNames.size() ? kNames[h] : "?";
+}
+const char* modeName(unsigned m) {
+    static constexpr std::array<const char*, 8> kNames{"OPERATIONAL", "INITIALIZATION",  "MAINTENANCE", "SOFTWARE_UPDATE",
+                                                       "mode 4",      "mode 5",          "mode 6",      "OFFLINE"};
+    return m < kNames.size() ? kNames[m] : "?";
+}
+std::string seconds(std::uint64_t us) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%llu.%06llu", static_cast<unsigned long long>(us / 1000000),
+                  static_cast<unsigned long long>(us % 1000000));
+    return buf;
+}
+
+}  // namespace
+
+void DronecanLogDecoder::reportNodes(std::FILE* out) const {
+    std::fprintf(out, "  nodes seen: %zu (offline: no NodeStatus for more than 3 s)\n", nodes_.size());
+    for (const auto& [id, n] : nodes_) {
+        std::fprintf(out, "  node %3u: frames %llu, first %s s, last %s s", unsigned{id},
+                     static_cast<unsigned long long>(n.frames), seconds(n.firstUs).c_str(), seconds(n.lastUs).c_str());
+        if (n.haveStatus) {
+            const std::uint64_t sinceLast = lastFrameUs_ - n.lastStatusUs;
+            std::fprintf(out, "; NodeStatus %llu: health %s, mode %s, sub_mode %u, uptime %lu s, vendor code 0x%04X; "
+                              "silent > 3 s %llu times (longest gap %s s)%s",
+                         static_cast<unsigned long long>(n.statusCount), healthName(n.health), modeName(n.mode),
+                         unsigned{n.subMode}, static_cast<unsigned long>(n.uptimeSec), unsigned{n.vendorStatus},
+                         static_cast<unsigned long long>(n.silences), seconds(n.longestGapUs).c_str(),
+                         sinceLast > kOfflineTimeoutUs ? (", offline at the end (silent " + seconds(sinceLast) + " s)").c_str()
+                                                       : "");
+        } else {
+            std::fprintf(out, "; no NodeStatus");
+        }
+        if (!n.name.empty() || !n.uniqueId.empty()) {
+            std::fprintf(out, "; name %s, unique_id %s", n.name.c_str(), n.uniqueId.c_str());
+        }
+        std::fprintf(out, "\n");
     }
 }
 

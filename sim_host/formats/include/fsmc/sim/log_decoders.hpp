@@ -4,13 +4,16 @@
 //                       counter and CRC checked (per ID), lost frames counted
 //   DronecanLogDecoder  DroneCAN: a promiscuous reassembler (every source, messages and the
 //                       service transfers between any two nodes), one row per decoded field,
-//                       refused frames counted by reason (docs/dronecan.md, "Logging")
+//                       refused frames counted by reason, and the table of the nodes seen
+//                       (NodeStatus, GetNodeInfo's name and unique ID, first/last seen, 3 s
+//                       silences) (docs/dronecan.md, "Logging")
 // Both keep the CSV's first write error and report it at closeCsv(), so a program can still close
 // what it holds and say what it kept.
 #pragma once
 
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/dronecan/rx.hpp"
+#include "fsmc/sim/dronecan_decoder.hpp"
 #include "fsmc/hal/can.hpp"
 
 #include <cstdint>
@@ -70,9 +73,31 @@ private:
     std::uint64_t frames_ = 0, unknown_ = 0;
 };
 
+/// What fsmc-log knows of one node of a DroneCAN bus (its node ID is the key).
+struct DronecanNodeSeen {
+    std::uint64_t firstUs = 0, lastUs = 0;  ///< its first and last frame (well-formed ID) [µs, the log's clock]
+    std::uint64_t frames = 0;
+    bool haveStatus = false;                ///< a NodeStatus was seen; the four below are the last one's
+    std::uint32_t uptimeSec = 0;
+    std::uint8_t health = 0, mode = 0, subMode = 0;
+    std::uint16_t vendorStatus = 0;
+    std::uint64_t statusCount = 0, lastStatusUs = 0;
+    std::uint64_t silences = 0;             ///< gaps of more than 3 s between two of its NodeStatus
+    std::uint64_t longestGapUs = 0;         ///< its longest gap between two NodeStatus
+    std::string name, uniqueId;             ///< from a GetNodeInfo response it sent (empty: none seen)
+};
+
 class DronecanLogDecoder {
 public:
+    /// A node silent (no NodeStatus) for longer than this is offline (specification 5,
+    /// "Node status reporting": NodeStatus at least once a second, offline after 3 s).
+    static constexpr std::uint64_t kOfflineTimeoutUs = 3'000'000;
+
     DronecanLogDecoder();
+    DronecanLogDecoder(const DronecanLogDecoder&) = delete;
+    DronecanLogDecoder& operator=(const DronecanLogDecoder&) = delete;
+    /// Decode the configurable types at these IDs (before the first take()).
+    void setTypeIds(const DronecanTypeIds& ids);
     /// `t,interface,source,destination,kind,type,transfer_id,field,value`
     bool openCsv(const std::string& path, std::string& error);
     /// Feed one frame; a completed transfer writes its rows. False once writing the CSV has failed.
@@ -83,11 +108,21 @@ public:
     void report(std::FILE* out) const;
     /// The recording's last line: the socket's drops.
     void reportDrops(std::FILE* out, std::uint64_t socketDrops) const;
+    /// The node table (report() prints it): every node that sent a well-formed frame.
+    void reportNodes(std::FILE* out) const;
+    [[nodiscard]] const std::map<std::uint8_t, DronecanNodeSeen>& nodes() const noexcept { return nodes_; }
+    [[nodiscard]] const dronecan::RxCounters& rxCounters() const noexcept { return rx_.counters(); }
 
 private:
     using Rx = dronecan::Reassembler<32, 400>;
+    void noteTransfer(const dronecan::RxTransfer& t, const DronecanDecoded* d);
     CsvSink csv_;
     Rx rx_;
+    DronecanTypeIds ids_{};
+    std::array<dronecan::KnownType, kDronecanLogTypeCount> types_{};
+    std::map<std::uint8_t, DronecanNodeSeen> nodes_;
+    std::uint64_t lastFrameUs_ = 0;
+    std::size_t allocatorUidBytes_ = 0;
     std::map<std::string, std::uint64_t> transfersByType_;  ///< "kind type" -> transfers
     std::uint64_t frames_ = 0, decodeErrors_ = 0;
 };
