@@ -275,14 +275,24 @@ void DronecanLogDecoder::report(std::FILE* out) const {
 
 namespace {
 
-const char* healthName(unsigned h) {
-    static constexpr std::array<const char*, 4> kNames{"OK", "WARNING", "ERROR", "CRITICAL"};
-    return h < kNames.size() ? kNames[h] : "?";
+std::string healthName(unsigned h) {
+    switch (h) {
+        case 0: return "OK";
+        case 1: return "WARNING";
+        case 2: return "ERROR";
+        case 3: return "CRITICAL";
+        default: return "health " + std::to_string(h);
+    }
 }
-const char* modeName(unsigned m) {
-    static constexpr std::array<const char*, 8> kNames{"OPERATIONAL", "INITIALIZATION",  "MAINTENANCE", "SOFTWARE_UPDATE",
-                                                       "mode 4",      "mode 5",          "mode 6",      "OFFLINE"};
-    return m < kNames.size() ? kNames[m] : "?";
+std::string modeName(unsigned m) {
+    switch (m) {
+        case 0: return "OPERATIONAL";
+        case 1: return "INITIALIZATION";
+        case 2: return "MAINTENANCE";
+        case 3: return "SOFTWARE_UPDATE";
+        case 7: return "OFFLINE";
+        default: return "mode " + std::to_string(m);
+    }
 }
 std::string seconds(std::uint64_t us) {
     char buf[32];
@@ -302,7 +312,8 @@ void DronecanLogDecoder::reportNodes(std::FILE* out) const {
             const std::uint64_t sinceLast = lastFrameUs_ - n.lastStatusUs;
             std::fprintf(out, "; NodeStatus %llu: health %s, mode %s, sub_mode %u, uptime %lu s, vendor code 0x%04X; "
                               "silent > 3 s %llu times (longest gap %s s)%s",
-                         static_cast<unsigned long long>(n.statusCount), healthName(n.health), modeName(n.mode),
+                         static_cast<unsigned long long>(n.statusCount), healthName(n.health).c_str(),
+                         modeName(n.mode).c_str(),
                          unsigned{n.subMode}, static_cast<unsigned long>(n.uptimeSec), unsigned{n.vendorStatus},
                          static_cast<unsigned long long>(n.silences), seconds(n.longestGapUs).c_str(),
                          sinceLast > kOfflineTimeoutUs ? (", offline at the end (silent " + seconds(sinceLast) + " s)").c_str()
