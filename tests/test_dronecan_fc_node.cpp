@@ -499,7 +499,7 @@ TEST(DronecanFcNode, LiveWriteQ16) { liveWriteCase<Q16>(); }
 
 TEST(DronecanFcNode, CountsEveryFrame) {
     Rig<float> rig;
-    rig.tool.raw("0801550A#0C000000003412C3");  // a NodeStatus: a type the FC does not take
+    rig.tool.raw("0801550A#0C000000003412C3");  // a NodeStatus: the node monitor takes it
     rig.tool.raw("180B8AFF#4066736D632E6C22");  // a GetSet middle frame without its start
     rig.tool.raw("18018AFE#C9");                // GetNodeInfo request to node 10 from node 126
     rig.tool.raw("18018A7F#C9");                // bit 7 clear: message 394 from 127, unknown
@@ -507,11 +507,13 @@ TEST(DronecanFcNode, CountsEveryFrame) {
     rig.fc.poll();
     const auto& c = rig.fc.rxCounters();
     EXPECT_EQ(c.total(), 5u);
-    EXPECT_EQ(c.unknownType, 2u);
+    EXPECT_EQ(c.unknownType, 1u);
     EXPECT_EQ(c.missingStart, 1u);
     EXPECT_EQ(c.notForUs, 1u);
-    EXPECT_EQ(c.accepted, 1u);
+    EXPECT_EQ(c.accepted, 2u);
     EXPECT_EQ(rig.fc.counters().nodeInfoRequests, 1u);
+    EXPECT_EQ(rig.fc.counters().nodeTransfers, 1u);
+    EXPECT_EQ(rig.fc.nodeMonitor().counters().statusMessages, 1u);
 }
 
 // ---- the node on a shared bus ------------------------------------------------------------------

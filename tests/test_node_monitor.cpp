@@ -225,6 +225,25 @@ TEST(NodeMonitor, UptimeGoingBackwardsIsARestart) {
     EXPECT_EQ(mon.find(50)->lastSeenUs, 2'000'000u);
 }
 
+TEST(NodeMonitor, ARequiredNodeNotSeenYetHasThreeSecondsFromBeingRequired) {
+    NodeMonitor<8> mon;
+    ASSERT_TRUE(mon.require(20, NodeRole::Ahrs, 5'000'000));
+    EXPECT_EQ(mon.faults(5'000'000).bits, 0);
+    EXPECT_EQ(mon.faults(8'000'000).bits, 0);  // 3 s exactly: not yet
+    NodeFaults f = mon.faults(8'000'001);
+    EXPECT_EQ(f.bits, node_faults::kRequiredOffline | node_faults::kAhrs);
+    EXPECT_TRUE(f.failsafe);
+    // A second require() does not move the grace.
+    ASSERT_TRUE(mon.require(20, NodeRole::Ahrs, 7'000'000));
+    EXPECT_TRUE(mon.faults(8'000'001).failsafe);
+    // Its NodeStatus: online from then on, judged by the last NodeStatus.
+    const Held a = status(20, 1);
+    mon.handle(a.t, 8'500'000);
+    EXPECT_EQ(mon.faults(8'500'000).bits, 0);
+    EXPECT_EQ(mon.faults(11'500'000).bits, 0);
+    EXPECT_TRUE(mon.faults(11'500'001).failsafe);
+}
+
 TEST(NodeMonitor, RequiredNodesLostOrInErrorNeedTheFailsafe) {
     NodeMonitor<8> mon;
     ASSERT_TRUE(mon.require(20, NodeRole::Ahrs));

@@ -50,6 +50,11 @@ struct NodeRecord {
     std::uint8_t nodeId = 0;
     NodeRole role = NodeRole::None;
     bool required = false;
+    /// require(id, role, now): a required node not seen yet counts as offline only once
+    /// kNodeOfflineTimeoutUs have passed since then (a node publishes NodeStatus at least once a
+    /// second: one that sent another message first has 3 s to show its NodeStatus).
+    bool requiredGrace = false;
+    std::uint64_t requiredSinceUs = 0;
     bool seen = false;            ///< a NodeStatus came (first/last seen, the status fields meaningful)
     bool online = false;          ///< as of the last handle()/poll(); faults(now) judges by time itself
     std::uint8_t health = 0;
@@ -72,6 +77,11 @@ struct NodeRecord {
     /// Online at `nowUs` by the 3 s rule (and not in mode OFFLINE).
     [[nodiscard]] constexpr bool onlineAt(std::uint64_t nowUs) const noexcept {
         return seen && mode != NodeStatus::kModeOffline && nowUs - lastSeenUs <= kNodeOfflineTimeoutUs;
+    }
+    /// Lost for the flight at `nowUs`: offline, or never seen past its grace (requiredSinceUs).
+    [[nodiscard]] constexpr bool lostAt(std::uint64_t nowUs) const noexcept {
+        if (!seen && requiredGrace) return nowUs - requiredSinceUs > kNodeOfflineTimeoutUs;
+        return !onlineAt(nowUs);
     }
     [[nodiscard]] constexpr bool unhealthy() const noexcept { return seen && health >= NodeStatus::kHealthError; }
 };
@@ -171,12 +181,24 @@ public:
         }
     }
 
-    /// Marks `nodeId` required in `role`; false for an ID outside 1..127 or a full table.
+    /// Marks `nodeId` required in `role`; false for an ID outside 1..127 or a full table. Not
+    /// seen yet, it is offline at once.
     bool require(std::uint8_t nodeId, NodeRole role) noexcept {
         NodeRecord* r = findOrAdd(nodeId);
         if (r == nullptr) return false;
         r->required = true;
         r->role = role;
+        return true;
+    }
+    /// The same at `nowUs`: not seen yet, it is offline only kNodeOfflineTimeoutUs later (the FC
+    /// requires the node whose ahrs.Solution it takes, which may come before its NodeStatus).
+    bool require(std::uint8_t nodeId, NodeRole role, std::uint64_t nowUs) noexcept {
+        if (!require(nodeId, role)) return false;
+        NodeRecord* r = findOrAdd(nodeId);
+        if (!r->requiredGrace) {
+            r->requiredGrace = true;
+            r->requiredSinceUs = nowUs;
+        }
         return true;
     }
 
@@ -187,7 +209,7 @@ public:
             const NodeRecord& r = records_[i];
             if (r.unhealthy()) f.bits |= node_faults::kAnyNodeError;
             if (!r.required) continue;
-            const bool lost = !r.onlineAt(nowUs);
+            const bool lost = r.lostAt(nowUs);
             const bool bad = !lost && r.unhealthy();
             if (lost) f.bits |= node_faults::kRequiredOffline;
             if (bad) f.bits |= node_faults::kRequiredUnhealthy;

@@ -7,6 +7,11 @@
 //          fsmc.AttitudeTarget (vendor ID, dsdl/fsmc/)  the target attitude, checked as SETPOINT is
 //                                                   (from a command source)
 //          uavcan.protocol.GlobalTimeSync (4)       followed as a slave (dronecan/time_sync.hpp)
+//          uavcan.protocol.dynamic_node_id.Allocation (1)  the allocator's requests (dronecan/dna_server.hpp)
+//          uavcan.protocol.NodeStatus (341), GetNodeInfo responses  every node watched
+//                                                   (dronecan/node_monitor.hpp)
+//          uavcan.equipment.esc.Status (1034)       with motors: the ESCs' telemetry against their
+//                                                   commands (dronecan/esc_monitor.hpp)
 //          services: GetNodeInfo (1), RestartNode (5), param.ExecuteOpcode (10), param.GetSet (11)
 // Sends:   uavcan.protocol.NodeStatus (341)         once a second, on its own timer
 //          ardupilot.indication.SafetyState, uavcan.equipment.safety.ArmingStatus  2 Hz, own timer
@@ -23,12 +28,22 @@
 // refused frames in kRefusedTicksToFail ticks in a row, or when it received nothing for
 // kSilenceToFailUs while the other received; it then sends on the other only and says so in
 // NodeStatus (health WARNING, the interface bits in vendor_specific_status_code's upper byte).
+// Nodes on the bus: the node allocates node IDs to anonymous nodes (dronecan.allocator), watches
+// every node's NodeStatus and asks each new node's GetNodeInfo once; the node it takes
+// ahrs.Solution from is required as the AHRS and the node that reports esc.Status as the ESCs: a
+// required node silent for 3 s or in health ERROR puts the armed FC in the fail-safe (zero
+// moments, as without a sample) and its NodeStatus in ERROR; an ESC that stops reporting or whose
+// rpm does not follow its command, a second node on one node ID and any node in ERROR are
+// faults (health WARNING, node_bits in vendor_specific_status_code, a LogMessage).
 // Firmware rules: no heap, no exceptions; every frame is counted.
 #pragma once
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
+#include "fsmc/dronecan/dna_server.hpp"
+#include "fsmc/dronecan/esc_monitor.hpp"
 #include "fsmc/dronecan/node_io.hpp"
+#include "fsmc/dronecan/node_monitor.hpp"
 #include "fsmc/dronecan/time_sync.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
@@ -70,6 +85,10 @@ public:
     /// board's compiled-in one: its own defaults). The host's start reads config.json and then the
     /// saved parameters: its defaults are config.json's without them.
     [[nodiscard]] virtual FcConfig defaults(const FcConfig& built) const noexcept { return built; }
+    /// Where the node ID allocator keeps its table (dronecan::DnaStorage): kept where the
+    /// parameters are (the host: a file beside the saved parameters); nullptr: in the node's RAM,
+    /// lost at a reset and rebuilt from the nodes' requests (the board).
+    [[nodiscard]] virtual dronecan::DnaStorage* nodeTable() noexcept { return nullptr; }
 
 protected:
     ParamHooks() = default;
@@ -118,6 +137,7 @@ struct DronecanFcCounters {
     std::uint64_t restarts = 0;            ///< RestartNode requests obeyed
     std::uint64_t restartsRefused = 0;     ///< RestartNode with a wrong magic number
     std::uint64_t otherTransfers = 0;      ///< transfers of types the node takes but not from this role
+    std::uint64_t nodeTransfers = 0;       ///< NodeStatus, Allocation, GetNodeInfo responses, esc.Status taken
 };
 
 /// NodeStatus vendor_specific_status_code, upper byte: the interfaces (the lower byte is the
@@ -129,6 +149,14 @@ inline constexpr std::uint16_t kFailed1 = 1u << 9;
 inline constexpr std::uint16_t kPassive0 = 1u << 10;
 inline constexpr std::uint16_t kPassive1 = 1u << 11;
 inline constexpr std::uint16_t kRedundant = 1u << 15;
+}  // namespace iface_bits
+
+/// NodeStatus vendor_specific_status_code bits 12..14: the nodes on the bus (node_monitor.hpp,
+/// esc_monitor.hpp, dna_server.hpp).
+namespace node_bits {
+inline constexpr std::uint16_t kRequiredNodeLost = 1u << 12;  ///< a required node offline or in ERROR: fail-safe
+inline constexpr std::uint16_t kEscFault = 1u << 13;          ///< an ESC silent or not following its command
+inline constexpr std::uint16_t kDuplicateNodeId = 1u << 14;   ///< two nodes answered for one node ID
 }  // namespace iface_bits
 
 /// Why an interface was last marked failed.
@@ -186,6 +214,22 @@ public:
     static constexpr std::uint32_t kLogBurst = 3;
     static constexpr std::uint8_t kLogPriority = 24;  ///< low, below the status messages
     static constexpr std::string_view kLogSource = "fsmc.fc";
+    /// Receiver states (sender, type, kind): the AHRS's Solution, a tool's or ground station's
+    /// setpoints, parameters and arming, GetNodeInfo answers and the ESCs' Status, each kept to its
+    /// 2 s timeout (a full table refuses a new transfer).
+    static constexpr std::size_t kRxSlots = 8;
+    static constexpr std::size_t kAllocatorEntries = 32;  ///< node IDs the allocator remembers
+    static constexpr std::size_t kMonitoredNodes = 16;    ///< nodes the monitor watches
+
+    /// The ESC monitor's settings: the motors of the mixer, and the rpm a full command gives
+    /// (full thrust f_max = c_T w^2: w = sqrt(f_max / c_T)); the other figures esc_monitor.hpp's.
+    static dronecan::EscMonitorConfig escMonitorConfig(const FcConfig& c) noexcept {
+        dronecan::EscMonitorConfig e{};
+        e.escCount = static_cast<std::uint8_t>(control::kMotorCount);
+        constexpr double kRadPerSecToRpm = 60.0 / (2.0 * 3.14159265358979323846);
+        e.rpmAtFull = static_cast<float>(std::sqrt(c.mixer.maxThrust / c.mixer.thrustCoefficient) * kRadPerSecToRpm);
+        return e;
+    }
 
     /// `cfg`: the flight controller's configuration (fc.dronecan: node ID, actuator IDs, motors).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
@@ -212,10 +256,13 @@ public:
 
     /// One control period: the law, the commands, NodeStatus when due.
     void tick() noexcept {
+        const std::uint64_t now = clock_.nowMicros();
+        judgeNodes(now);
+        // A required node lost: the law runs, the actuators get zero moments (as without a sample).
+        loop_.setArmed(armed_ && !nodeFailsafe_);
         loop_.update();
         ++ticks_;
-        if (armed_) mode_ = loop_.lastTickHadSample() ? FcMode::Armed : FcMode::Failsafe;
-        const std::uint64_t now = clock_.nowMicros();
+        if (armed_) mode_ = loop_.lastTickHadSample() && !nodeFailsafe_ ? FcMode::Armed : FcMode::Failsafe;
         watchInterfaces(now);
         sendCommands(now);
         sensor_.ageOneTick();
@@ -227,7 +274,7 @@ public:
     }
 
     void setArmed(bool armed) noexcept {
-        loop_.setArmed(armed);
+        loop_.setArmed(armed && !nodeFailsafe_);
         armed_ = armed;
         mode_ = armed ? FcMode::Armed : FcMode::Disarmed;
     }
@@ -261,14 +308,14 @@ public:
             s.health = NodeStatus::kHealthError;
         } else if ((f & (fault::kSensorTimeout | fault::kActuatorSaturated | fault::kPitchLimited |
                          fault::kSetpointRejected | fault::kLoopOverrun)) != 0 ||
-                   (interfaceBits() & 0x0F00u) != 0) {
+                   (interfaceBits() & 0x0F00u) != 0 || nodeBits_ != 0 || anyNodeError_) {
             // A failed or error-passive interface is a degraded link that still works (the node
             // flies on the other): WARNING, not ERROR, which says the node cannot do its job.
             s.health = NodeStatus::kHealthWarning;
         } else {
             s.health = NodeStatus::kHealthOk;
         }
-        s.vendor_specific_status_code = static_cast<std::uint16_t>(f | interfaceBits());
+        s.vendor_specific_status_code = static_cast<std::uint16_t>(f | interfaceBits() | nodeBits_);
         return s;
     }
 
@@ -314,6 +361,12 @@ public:
     /// The bus's time now [µs]: the node's clock plus the time master's offset; the node's clock
     /// while no offset was measured.
     [[nodiscard]] std::uint64_t busTimeUs() const noexcept { return timeSync_.busTimeUs(clock_.nowMicros()); }
+    /// The nodes on the bus: the node monitor's table, the allocator's, the ESCs' telemetry.
+    [[nodiscard]] const dronecan::NodeMonitor<kMonitoredNodes>& nodeMonitor() const noexcept { return nodes_; }
+    [[nodiscard]] const dronecan::DnaServer<kAllocatorEntries>& allocator() const noexcept { return dna_; }
+    [[nodiscard]] const dronecan::EscMonitor& escMonitor() const noexcept { return escs_; }
+    /// node_bits:: now (NodeStatus vendor code bits 12..14).
+    [[nodiscard]] std::uint16_t nodeBits() const noexcept { return nodeBits_; }
     /// fsmc.AttitudeTarget's data type ID now (the configuration's, a GetSet write's).
     [[nodiscard]] std::uint16_t attitudeTargetTypeId() const noexcept { return attitudeTargetId_; }
 
@@ -346,7 +399,10 @@ private:
           io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
-          mixer_(control::makeMixer<T>(cfg.mixer)) {
+          mixer_(control::makeMixer<T>(cfg.mixer)),
+          dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
+          dna_(cfg.dronecan.nodeId, *dnaStorage_),
+          escs_(escMonitorConfig(cfg)) {
         setUnitlessScale();
         restartState();
     }
@@ -354,8 +410,8 @@ private:
     /// The receive table: what the node takes. AttitudeTarget's row (kAttitudeTargetRow) carries
     /// the configured vendor ID and follows a GetSet write of it at once (apply()).
     static constexpr std::size_t kAttitudeTargetRow = 2;
-    static constexpr std::array<dronecan::KnownType, 8> receiveTable(std::uint16_t attitudeTargetId) noexcept {
-        std::array<dronecan::KnownType, 8> t{
+    static constexpr std::array<dronecan::KnownType, 12> receiveTable(std::uint16_t attitudeTargetId) noexcept {
+        std::array<dronecan::KnownType, 12> t{
             dronecan::messageType<dronecan::AhrsSolution>(),
             dronecan::messageType<dronecan::SafetyArmingStatus>(),
             dronecan::messageType<dronecan::AttitudeTarget>(),
@@ -364,14 +420,26 @@ private:
             dronecan::requestType<dronecan::RestartNode>(),
             dronecan::requestType<dronecan::ParamExecuteOpcode>(),
             dronecan::requestType<dronecan::ParamGetSet>(),
+            // The nodes on the bus: the allocator's requests, every node's NodeStatus, the
+            // GetNodeInfo answers the node monitor asks for, the ESCs' telemetry.
+            dronecan::messageType<dronecan::DynamicNodeIdAllocation>(),
+            dronecan::messageType<dronecan::NodeStatus>(),
+            dronecan::responseType<dronecan::GetNodeInfo>(),
+            dronecan::messageType<dronecan::EscStatus>(),
         };
         t[kAttitudeTargetRow].dataTypeId = attitudeTargetId;
         return t;
     }
+    static constexpr std::size_t kRxTypes = 12;
 
     std::uint32_t dispatch(const dronecan::RxTransfer& t) noexcept {
         using namespace dronecan;
         if (isMessage<AhrsSolution>(t)) return takeSolution(t);
+        if (isMessage<DynamicNodeIdAllocation>(t) || isMessage<NodeStatus>(t) || isResponse<GetNodeInfo>(t) ||
+            isMessage<EscStatus>(t)) {
+            takeNodeTransfer(t);
+            return 0;
+        }
         if (isMessage<SafetyArmingStatus>(t)) {
             if (!cfg_.dronecan.isCommandSource(t.source)) {
                 ++counters_.armRefused;
@@ -381,7 +449,11 @@ private:
             if (!decoded(t, a)) return 0;
             if (a.status == SafetyArmingStatus::kStatusFullyArmed || a.status == SafetyArmingStatus::kStatusDisarmed) {
                 ++counters_.armCommands;
-                setArmed(a.status == SafetyArmingStatus::kStatusFullyArmed);
+                const bool arm = a.status == SafetyArmingStatus::kStatusFullyArmed;
+                // A change is published at this poll's timer check, not up to half a second
+                // later: an ESC node (AP_Periph) holds its outputs until SafetyState says SAFETY_OFF.
+                if (arm != armed_) nextArmingUs_ = clock_.nowMicros();
+                setArmed(arm);
             } else {
                 ++counters_.armIgnored;
             }
@@ -440,6 +512,64 @@ private:
         return 0;
     }
 
+    /// The nodes' transfers: the allocator, the node monitor and (with motors) the ESC monitor
+    /// each see what they take; the node that reports esc.Status is required as the ESCs.
+    void takeNodeTransfer(const dronecan::RxTransfer& t) noexcept {
+        using namespace dronecan;
+        ++counters_.nodeTransfers;
+        const std::uint64_t now = t.timestampUs;
+        if (cfg_.dronecan.allocator) (void)dna_.handle(t, now);
+        (void)nodes_.handle(t, now);
+        if (isMessage<EscStatus>(t) && drivesMotors(cfg_)) {
+            if (escs_.handle(t, now) && t.source != escNode_ && t.source != kAnonymousNodeId &&
+                nodes_.require(t.source, NodeRole::Esc, now)) {
+                escNode_ = t.source;
+            }
+        }
+    }
+
+    /// Before each tick: the monitors' verdicts as the fail-safe, the vendor code's node bits and
+    /// a LogMessage for each change.
+    void judgeNodes(std::uint64_t now) noexcept {
+        const dronecan::NodeFaults nf = nodes_.faults(now);
+        const dronecan::EscFaults ef = drivesMotors(cfg_) ? escs_.faults(now) : dronecan::EscFaults{};
+        nodeFailsafe_ = nf.failsafe;
+        std::uint16_t b = 0;
+        if (nf.failsafe) b |= node_bits::kRequiredNodeLost;
+        if (ef.any()) b |= node_bits::kEscFault;
+        if (cfg_.dronecan.allocator && dna_.duplicateDetected()) b |= node_bits::kDuplicateNodeId;
+        const std::uint16_t appeared = static_cast<std::uint16_t>(b & ~nodeBits_);
+        const std::uint16_t cleared = static_cast<std::uint16_t>(nodeBits_ & ~b);
+        anyNodeError_ = (nf.bits & dronecan::node_faults::kAnyNodeError) != 0;
+        nodeBits_ = b;
+        if ((appeared & node_bits::kRequiredNodeLost) != 0) {
+            logNode(now, dronecan::DebugLogLevel::kError, (nf.bits & dronecan::node_faults::kAhrs) != 0 ? "AHRS node " : "ESC node ", nf.nodeId, " lost: fail-safe");
+        }
+        if ((cleared & node_bits::kRequiredNodeLost) != 0) logNode(now, dronecan::DebugLogLevel::kInfo, "required nodes", 0, " back");
+        if ((appeared & node_bits::kEscFault) != 0) {
+            logNode(now, dronecan::DebugLogLevel::kWarning, ef.silent != 0 ? "ESC silent, mask " : "ESC rpm off command, mask ",
+                    static_cast<std::uint8_t>(ef.silent != 0 ? ef.silent : ef.rpm), "");
+        }
+        if ((cleared & node_bits::kEscFault) != 0) logNode(now, dronecan::DebugLogLevel::kInfo, "ESC telemetry", 0, " back");
+        if ((appeared & node_bits::kDuplicateNodeId) != 0) {
+            logNode(now, dronecan::DebugLogLevel::kError, "duplicate node ID ", dna_.duplicateNodeId().value_or(0), "");
+        }
+    }
+
+    /// A LogMessage "<what><n><tail>" (n omitted when 0), through sendLog's rate limit.
+    void logNode(std::uint64_t now, std::uint8_t level, std::string_view what, std::uint8_t n, std::string_view tail) noexcept {
+        char text[64];
+        std::size_t k = 0;
+        for (char c : what) text[k++] = c;
+        if (n != 0) {
+            if (n >= 100) text[k++] = static_cast<char>('0' + n / 100);
+            if (n >= 10) text[k++] = static_cast<char>('0' + (n / 10) % 10);
+            text[k++] = static_cast<char>('0' + n % 10);
+        }
+        for (char c : tail) text[k++] = c;
+        sendLogText(now, level, std::string_view(text, k));
+    }
+
     template <class V>
     bool decoded(const dronecan::RxTransfer& t, V& v) noexcept {
         if (dronecan::decode(t.payload, v) == dronecan::Error::None) return true;
@@ -468,6 +598,9 @@ private:
         x.stampUs = t.timestampUs;
         sensor_.take(x);
         haveSample_ = true;
+        if (t.source != ahrsNode_ && t.source != dronecan::kAnonymousNodeId && nodes_.require(t.source, dronecan::NodeRole::Ahrs, t.timestampUs)) {
+            ahrsNode_ = t.source;  // the node the flight needs for its attitude
+        }
         return 1;
     }
 
@@ -594,6 +727,11 @@ private:
         if (armed_) {
             lastMix_ = mixer_.mix(m);
             for (std::int16_t v : lastMix_.command) (void)e.cmd.push_back(v);
+            // What each motor should do, for the ESC monitor (armed only: a disarmed FC's zeros
+            // are what an ESC with safety on does anyway, and need no telemetry to be checked).
+            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+                escs_.noteCommand(static_cast<std::uint8_t>(i), lastMix_.command[i], now);
+            }
         } else {
             lastMix_ = {};
             for (std::size_t i = 0; i < control::kMotorCount; ++i) (void)e.cmd.push_back(0);  // motors stopped
@@ -639,6 +777,10 @@ private:
     /// from now), checked in poll() and tick(): a node polled without ticks (no AHRS) still
     /// publishes NodeStatus, ArmingStatus and SafetyState.
     void serviceTimers(std::uint64_t now) noexcept {
+        // The node monitor's GetNodeInfo requests (a node that never answers is entered in the
+        // allocator's table as taken) and the allocator's answers.
+        nodes_.poll(io_, now, [this](std::uint8_t id) noexcept { dna_.noteNodeInfoFailed(id); });
+        if (cfg_.dronecan.allocator) dna_.poll(io_, now);
         if (statusPeriodUs_ != 0 && now >= nextStatusUs_) {
             sendStatus(now);
             faultsShown_ = faults_;
@@ -695,6 +837,14 @@ private:
     }
 
     void sendLog(std::uint64_t now, std::uint8_t level, std::uint8_t bit, std::string_view what) noexcept {
+        char text[48];
+        std::size_t n = 0;
+        for (char c : faultName(bit)) text[n++] = c;
+        for (char c : what) text[n++] = c;
+        sendLogText(now, level, std::string_view(text, n));
+    }
+
+    void sendLogText(std::uint64_t now, std::uint8_t level, std::string_view text) noexcept {
         // The bucket: one token per kLogIntervalUs since the last refill, at most kLogBurst.
         if (logTokens_ < kLogBurst) {
             const std::uint64_t add = (now - logRefillUs_) / kLogIntervalUs;
@@ -713,11 +863,7 @@ private:
         dronecan::DebugLogMessage m{};
         m.level.value = level;
         (void)dronecan::assignText(m.source, kLogSource);
-        char text[48];
-        std::size_t n = 0;
-        for (char c : faultName(bit)) text[n++] = c;
-        for (char c : what) text[n++] = c;
-        (void)dronecan::assignText(m.text, std::string_view(text, n));
+        (void)dronecan::assignText(m.text, text);
         if (io_.publish(m, kLogPriority, now, std::nullopt, kStatusTimeoutUs)) ++counters_.logMessages;
     }
 
@@ -792,6 +938,13 @@ private:
         setArmed(cfg_.armAtStart);
     }
     void restart() noexcept {
+        // As at power-on: no node known (the allocator's table is reloaded from its storage).
+        nodes_ = dronecan::NodeMonitor<kMonitoredNodes>{};
+        escs_ = dronecan::EscMonitor(escMonitorConfig(startCfg_));
+        dna_ = dronecan::DnaServer<kAllocatorEntries>(startCfg_.dronecan.nodeId, *dnaStorage_);
+        ahrsNode_ = escNode_ = 0;
+        nodeFailsafe_ = anyNodeError_ = false;
+        nodeBits_ = 0;
         apply(startCfg_);
         ctl_.reset();
         (void)ctl_.setTarget(control::toVec3<T>(cfg_.controller.target));
@@ -809,9 +962,9 @@ private:
     Controller& ctl_;
     ParamHooks& hooks_;
     NodeIdentity identity_;
-    std::array<dronecan::KnownType, 8> rxTypes_;  ///< before io_, which keeps a view of it
+    std::array<dronecan::KnownType, kRxTypes> rxTypes_;  ///< before io_, which keeps a view of it
     std::uint16_t attitudeTargetId_;
-    dronecan::NodeIo<4, dronecan::ParamGetSet::Request::kMaxBytes> io_;
+    dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it
     loop::AttitudeLoop<Controller> loop_;
     control::Mixer<T> mixer_;
@@ -829,6 +982,16 @@ private:
     std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
     std::array<float, 3> unitScale_{};
     dronecan::TimeSyncSlave timeSync_{};
+    dronecan::RamDnaStorage<kAllocatorEntries> ramTable_{};  ///< the table when the hooks keep none
+    dronecan::DnaStorage* dnaStorage_;
+    dronecan::DnaServer<kAllocatorEntries> dna_;
+    dronecan::NodeMonitor<kMonitoredNodes> nodes_{};
+    dronecan::EscMonitor escs_;
+    std::uint8_t ahrsNode_ = 0;  ///< the required AHRS (0: none yet)
+    std::uint8_t escNode_ = 0;   ///< the required ESC node (0: none yet)
+    bool nodeFailsafe_ = false;  ///< a required node lost or in ERROR
+    bool anyNodeError_ = false;  ///< some node reports ERROR or CRITICAL
+    std::uint16_t nodeBits_ = 0;  ///< node_bits:: now
     std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
     std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
     std::array<std::uint64_t, 7> faultSeenUs_{};

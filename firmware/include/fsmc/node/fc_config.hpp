@@ -48,6 +48,9 @@ struct DronecanConfig {
     /// fsmc.AttitudeTarget's data type ID (a vendor ID, 20000..20999; parameter
     /// uavcan.dtid-fsmc.AttitudeTarget, the specification's name for it).
     std::uint16_t attitudeTargetTypeId = dronecan::AttitudeTarget::kDataTypeId;
+    /// The FC allocates node IDs to nodes that start anonymous (dynamic node ID allocation, a
+    /// non-redundant allocator as ArduPilot's and PX4's FC run by default).
+    bool allocator = true;
     friend constexpr bool operator==(const DronecanConfig&, const DronecanConfig&) noexcept = default;
 
     /// `node` may command the FC (arming, setpoints).
