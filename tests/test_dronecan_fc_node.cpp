@@ -3,6 +3,7 @@
 // moments go out as ArrayCommand (and esc.RawCommand through the mixer), parameters are read and
 // written by name and by index with refusals, NodeStatus reports mode and health.
 #include "fsmc/control/controller_config.hpp"
+#include "fsmc/dronecan/dna_client.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
@@ -36,10 +37,11 @@ hal::CanFrame frameOf(const std::string& line) {  // "IIIIIIII#DDDD"
     return f;
 }
 
-/// A tool on the bus (node 127) that sends raw frames and reassembles what the FC sends.
+/// A tool on the bus (node 127) that sends raw frames and reassembles what the FC sends (one
+/// receiver state for each of the FC's message types: the states are kept to their 2 s timeout).
 struct Tool {
     hal::CanBus& bus;
-    dc::NodeIo<4, 400> io;
+    dc::NodeIo<8, 400> io;
     std::vector<dc::RxTransfer> got;
     std::vector<std::vector<std::uint8_t>> payloads;
     explicit Tool(hal::CanBus& b) : bus(b), io(b, 127, node::kFcNodeSentTypes) {}
@@ -1020,6 +1022,163 @@ TEST(DronecanFcNodeRedundant, OneBusNodeIsUnchanged) {
     EXPECT_EQ(rig.fc.interfaceBits(), 0u);
     EXPECT_EQ(rig.fc.interfaceStatus(0).io.framesReceived, 5000u);
     EXPECT_EQ(rig.fc.rxCounters().otherInterface, 0u);
+}
+
+// ---- the nodes on the bus: allocation, monitoring, ESC telemetry --------------------------------
+
+/// Every LogMessage text the tool received.
+std::vector<std::string> logTexts(const Tool& t) {
+    std::vector<std::string> out;
+    for (const auto& m : t.all<dc::DebugLogMessage>(dc::DebugLogMessage::kDataTypeId, dc::TransferKind::Message)) {
+        out.emplace_back(dc::textView(m.text));
+    }
+    return out;
+}
+
+TEST(DronecanFcNodeNodes, AllocatesAnAnonymousNodeItsPreferredId) {
+    Rig<float> rig;
+    static constexpr std::array kTypes{dc::messageType<dc::DynamicNodeIdAllocation>()};
+    dc::NodeIo<1, 64> io(rig.toolPort, 0, kTypes);
+    const std::array<std::uint8_t, 16> uid{0xA1, 0xA2, 0xA3, 0xA4, 0xA5, 0xA6, 0xA7, 0xA8,
+                                           0xA9, 0xAA, 0xAB, 0xAC, 0xAD, 0xAE, 0xAF, 0xB0};
+    dc::DnaClient client(uid, 42, 7);
+    std::uint64_t at = 0;
+    for (std::uint64_t k = 1; k <= 5000 && !client.allocated(); ++k) {
+        rig.clock.set(k * 1000);
+        rig.fc.poll();
+        io.poll(k * 1000, [&](const dc::RxTransfer& t) { client.handle(t, k * 1000); });
+        client.poll(io, k * 1000);
+        if (client.allocated()) at = k * 1000;
+    }
+    ASSERT_TRUE(client.allocated());
+    EXPECT_EQ(*client.allocated(), 42);
+    // The first request at the client's random period (600..1000 ms), the two follow-ups within
+    // 400 ms each: three requests answered three times.
+    EXPECT_GE(at, 600'000u);
+    EXPECT_LE(at, 1'000'000u + 2 * 400'000u + 3'000u);
+    EXPECT_EQ(client.counters().requests + client.counters().followups, 3u);
+    EXPECT_EQ(rig.fc.allocator().counters().answersSent, 3u);
+    ASSERT_EQ(rig.fc.allocator().entries().size(), 1u);
+    EXPECT_EQ(rig.fc.allocator().entries()[0].nodeId, 42);
+    EXPECT_EQ(rig.fc.allocator().entries()[0].uniqueId, uid);
+}
+
+TEST(DronecanFcNodeNodes, WithoutTheAllocatorNoAnswer) {
+    Rig<float> rig;
+    rig.cfg.dronecan.allocator = false;
+    node::DronecanFcNode<Rig<float>::C> fc(rig.cfg, rig.fcPort, rig.clock, rig.ctl, rig.hooks);
+    static constexpr std::array kTypes{dc::messageType<dc::DynamicNodeIdAllocation>()};
+    dc::NodeIo<1, 64> io(rig.toolPort, 0, kTypes);
+    dc::DnaClient client(std::array<std::uint8_t, 16>{1, 2, 3}, 42, 7);
+    for (std::uint64_t k = 1; k <= 5000; ++k) {
+        rig.clock.set(k * 1000);
+        fc.poll();
+        io.poll(k * 1000, [&](const dc::RxTransfer& t) { client.handle(t, k * 1000); });
+        client.poll(io, k * 1000);
+    }
+    EXPECT_FALSE(client.allocated());
+    EXPECT_GE(client.counters().requests, 5u);  // one every 0.6..1 s
+    EXPECT_EQ(fc.allocator().counters().answersSent, 0u);
+}
+
+TEST(DronecanFcNodeNodes, TheAhrsNodeSilentThreeSecondsIsTheFailsafe) {
+    Rig<float> rig;
+    dc::NodeStatus st{};
+    std::uint32_t zeroCommands = 0, lastTickWithCommand = 0;
+    for (std::uint32_t k = 1; k <= 6000; ++k) {  // 1 kHz, 6 s
+        rig.clock.set(static_cast<std::uint64_t>(k) * 1000);
+        // The AHRS (node 20): its NodeStatus each second until 2.0 s, its Solution throughout.
+        if (k % 1000 == 0 && k <= 2000) {
+            st.uptime_sec = k / 1000;
+            ASSERT_TRUE(rig.ahrs.publish(st, 16, rig.clock.nowMicros()));
+        }
+        rig.sendSolution(0.1, 0.0, 0.0, 0.0, 0.0, 0.0);
+        rig.fc.poll();
+        rig.fc.tick();
+        rig.tool.drain(rig.clock.nowMicros());
+        const float l = static_cast<float>(rig.fc.loop().lastCommand()(0));
+        if (l != 0.0f) lastTickWithCommand = k;
+        if (l == 0.0f) ++zeroCommands;
+    }
+    rig.tool.drain(rig.clock.nowMicros());
+    // Offline 3 s after its last NodeStatus (2.0 s): the commands stop at 5.0 s, the fail-safe.
+    EXPECT_EQ(lastTickWithCommand, 5000u);
+    EXPECT_EQ(zeroCommands, 1000u);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Failsafe);
+    EXPECT_EQ(rig.fc.nodeBits(), node::node_bits::kRequiredNodeLost);
+    const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 6u);
+    EXPECT_EQ(s[4].health, dc::NodeStatus::kHealthOk);     // 5.0 s: sent before the tick judged
+    EXPECT_EQ(s[5].health, dc::NodeStatus::kHealthError);  // 6.0 s
+    EXPECT_EQ(s[5].vendor_specific_status_code & node::node_bits::kRequiredNodeLost, node::node_bits::kRequiredNodeLost);
+    const auto logs = logTexts(rig.tool);
+    EXPECT_EQ(rig.fc.counters().logMessages, 1u);
+    EXPECT_EQ(rig.fc.counters().logSuppressed, 0u);
+    // The rest: the FC's GetNodeInfo requests to the AHRS, which never answers (3 attempts).
+    EXPECT_EQ(rig.tool.io.rxCounters().notForUs, 3u);
+    EXPECT_EQ(rig.tool.io.rxCounters().total(), rig.tool.io.rxCounters().accepted + 3u);
+    EXPECT_EQ(rig.fc.nodeMonitor().counters().infoRequests, 3u);
+    ASSERT_FALSE(logs.empty());
+    EXPECT_EQ(logs.back(), "AHRS node 20 lost: fail-safe");
+    const auto* r = rig.fc.nodeMonitor().find(20);
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->role, dc::NodeRole::Ahrs);
+    EXPECT_TRUE(r->required);
+    EXPECT_EQ(r->lastSeenUs, 2'000'000u);
+}
+
+TEST(DronecanFcNodeNodes, AnEscThatStopsReportingIsAFaultNotTheFailsafe) {
+    Rig<float> rig;
+    rig.cfg.actuators = fsmc::node::Actuators::Motors;
+    node::DronecanFcNode<Rig<float>::C> fc(rig.cfg, rig.fcPort, rig.clock, rig.ctl, rig.hooks);
+    dc::NodeIo<4, 400> esc(rig.toolPort, 30, {});
+    const float rpmAtFull = static_cast<float>(std::sqrt(rig.cfg.mixer.maxThrust / rig.cfg.mixer.thrustCoefficient) *
+                                               60.0 / (2.0 * 3.14159265358979323846));
+    EXPECT_NEAR(fc.escMonitor().config().rpmAtFull, rpmAtFull, 1e-3f);
+    EXPECT_NEAR(rpmAtFull, 7081.9f, 0.1f);  // sqrt(5.5 N / 1e-5 N s^2) = 741.6 rad/s
+    for (std::uint32_t k = 1; k <= 2000; ++k) {
+        const std::uint64_t now = static_cast<std::uint64_t>(k) * 1000;
+        rig.clock.set(now);
+        if (k % 1000 == 0) {
+            dc::NodeStatus st{};
+            st.uptime_sec = k / 1000;
+            ASSERT_TRUE(esc.publish(st, 16, now));
+        }
+        // The ESCs report at 50 Hz what they were commanded, until 1.0 s.
+        if (k % 20 == 0 && k <= 1000) {
+            for (std::uint8_t i = 0; i < 4; ++i) {
+                dc::EscStatus e{};
+                e.esc_index = i;
+                e.rpm = static_cast<std::int32_t>(std::lround(fc.lastMix().command[i] * rpmAtFull / 8191.0f));
+                e.voltage = 16.0f;
+                ASSERT_TRUE(esc.publish(e, 16, now));
+            }
+        }
+        rig.sendSolution(0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        fc.poll();
+        fc.tick();
+        rig.tool.drain(now);
+        if (k == 1400) {
+            EXPECT_EQ(fc.nodeBits(), 0u) << "0.4 s after the last Status: within the 0.5 s timeout";
+        }
+        if (k == 1600) {
+            EXPECT_EQ(fc.nodeBits(), node::node_bits::kEscFault);
+        }
+    }
+    EXPECT_EQ(fc.mode(), node::FcMode::Armed);  // the ESC node is online: no fail-safe
+    EXPECT_EQ(fc.escMonitor().faults(rig.clock.nowMicros()).silent, 0x0F);
+    EXPECT_EQ(fc.escMonitor().esc(2).statusCount, 50u);
+    EXPECT_FLOAT_EQ(fc.escMonitor().esc(2).voltage, 16.0f);
+    const auto* r = fc.nodeMonitor().find(30);
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->role, dc::NodeRole::Esc);
+    rig.tool.drain(rig.clock.nowMicros());
+    const auto logs = logTexts(rig.tool);
+    ASSERT_FALSE(logs.empty());
+    EXPECT_EQ(logs.back(), "ESC silent, mask 15");
+    const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 2u);
+    EXPECT_EQ(s[1].health, dc::NodeStatus::kHealthWarning);
 }
 
 }  // namespace
