@@ -59,7 +59,8 @@ add_library(fsmc_sim_formats STATIC
     formats/src/dronecan_decoder.cpp
     formats/src/log_decoders.cpp
     formats/src/schedule.cpp
-    formats/src/batch_outputs.cpp)
+    formats/src/batch_outputs.cpp
+    formats/src/node_table_file.cpp)
 target_include_directories(fsmc_sim_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/formats/include)
 target_link_libraries(fsmc_sim_formats PUBLIC fsmc_sim_core nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 target_compile_options(fsmc_sim_formats PRIVATE ${FSMC_HOST_WARNINGS})

@@ -79,6 +79,8 @@ fsmc_add_test(test_dronecan_decoder test_dronecan_decoder.cpp LIBS fsmc_sim_form
 fsmc_add_test(test_dronecan_dsdl test_dronecan_dsdl.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_dbc test_dbc.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_candump_log test_candump_log.cpp LIBS fsmc_sim_formats)
+# The host's node ID allocation table file.
+fsmc_add_test(test_node_table_file test_node_table_file.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.python_can_reads_sample_log
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_can_reads_log.sh --sample)
 
