@@ -226,6 +226,7 @@ fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
 # The flight controller as a DroneCAN node on the in-process bus.
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_time_sync test_time_sync.cpp LIBS fsmc_firmware)
+fsmc_add_test(test_board_clock test_board_clock.cpp LIBS fsmc_firmware)
 # The paper's scenario with the FC and the vehicle as DroneCAN nodes, in one process.
 fsmc_add_test(test_dronecan_sil test_dronecan_sil.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.dronecan_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_tools.sh ${CMAKE_BINARY_DIR}/bin)

@@ -21,9 +21,48 @@ public:
     void advance(std::uint64_t us) noexcept { now_ += us; }
     /// After each tick: the clock moves on one period.
     void ticked(std::uint64_t periodUs) noexcept { advance(periodUs); }
+    /// The superloop's schedule (TickSchedule) reads this: the same clock.
+    [[nodiscard]] std::uint64_t scheduleMicros() const noexcept { return now_; }
 
 private:
     std::uint64_t now_ = 0;
+};
+
+/// The SLCAN link's node clock for a protocol whose node must run without sensor traffic
+/// (DroneCAN: NodeStatus, SafetyState and ArmingStatus on their timers, the transfer-ID timeout):
+/// while samples come, one control period per tick, exactly as TickClock (the PIL's lock-step, so
+/// the Q16 image's command stream keeps its bits); after kSilenceUs of the cycle counter
+/// (SysTickCycles) without a tick it follows the cycle counter, and the next tick carries on from
+/// the time it reached. The superloop's schedule reads scheduleMicros(), the lock-step time alone:
+/// the line still ticks only on samples (no fail-safe ticks of its own, as with TickClock), while
+/// the node's poll() sees its time go on. The first kSilenceUs of a silence are not counted (the
+/// clock lags the cycle counter by that much after one): a PIL host slower than that between two
+/// steps would otherwise move the node's clock, which the lock-step must not see.
+template <class Cycles>
+class SilenceClock : public hal::Clock {
+public:
+    static constexpr std::uint64_t kSilenceUs = 500'000;
+
+    SilenceClock(const Cycles& cycles, std::uint32_t sysclkHz) noexcept
+        : cycles_(cycles), cyclesPerUs_(sysclkHz / 1'000'000u == 0 ? 1u : sysclkHz / 1'000'000u) {}
+    [[nodiscard]] std::uint64_t nowMicros() const noexcept override {
+        const std::uint64_t idle = freeUs() - lastTickFreeUs_;
+        return tickUs_ + (idle > kSilenceUs ? idle - kSilenceUs : 0u);
+    }
+    /// After each tick: one period on from now (the silence, if any, kept).
+    void ticked(std::uint64_t periodUs) noexcept {
+        tickUs_ = nowMicros() + periodUs;
+        lastTickFreeUs_ = freeUs();
+    }
+    [[nodiscard]] std::uint64_t scheduleMicros() const noexcept { return tickUs_; }
+
+private:
+    [[nodiscard]] std::uint64_t freeUs() const noexcept { return cycles_.cycles64() / cyclesPerUs_; }
+
+    const Cycles& cycles_;
+    std::uint32_t cyclesPerUs_;
+    std::uint64_t tickUs_ = 0;
+    std::uint64_t lastTickFreeUs_ = 0;  ///< the cycle counter's time of the last tick [µs]
 };
 
 /// The bxCAN link's node clock: free-running microseconds from the superloop's cycle counter
@@ -37,6 +76,8 @@ public:
     [[nodiscard]] std::uint64_t nowMicros() const noexcept override { return cycles_.cycles64() / cyclesPerUs_; }
     /// The clock does not move with the tick.
     void ticked(std::uint64_t /*periodUs*/) noexcept {}
+    /// The superloop's schedule (TickSchedule) reads this: the same clock.
+    [[nodiscard]] std::uint64_t scheduleMicros() const noexcept { return nowMicros(); }
 
 private:
     const Cycles& cycles_;

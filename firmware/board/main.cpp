@@ -152,7 +152,7 @@ extern "C" int appMain() {
     std::uint32_t lastKick = loopCycles.now();
     const std::uint64_t periodUs = nodeConfig.periodNs / 1000u;
     TickSchedule schedule;
-    schedule.ticked(clock.nowMicros());
+    schedule.ticked(clock.scheduleMicros());
     st::maskInterrupts();
     while (!boardLink.closed()) {
         st::unmaskInterrupts();
@@ -164,7 +164,7 @@ extern "C" int appMain() {
         boardLink.service();
         const std::uint32_t samples = fc.poll();  // a complete sensor sample (and the protocol's services)
         st::maskInterrupts();
-        if (!schedule.due(samples, clock.nowMicros(), periodUs)) {
+        if (!schedule.due(samples, clock.scheduleMicros(), periodUs)) {
             // Nothing to do: sleep. With PRIMASK set the check and the WFI are one step: a byte
             // or frame that comes in between ends the WFI at once; its interrupt is taken at the unmask.
             if (boardLink.idle()) st::waitForInterrupt();
@@ -176,7 +176,7 @@ extern "C" int appMain() {
         const std::uint32_t t1 = st::sysTickNow(st::sysTick());
         tick.add(st::elapsedTicks(t0, t1, LoopCycles::kReload));
         clock.ticked(periodUs);  // SLCAN: one control period per tick
-        schedule.ticked(clock.nowMicros());
+        schedule.ticked(clock.scheduleMicros());
     }
     st::unmaskInterrupts();
 

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <type_traits>
 
 namespace fsmc::board::link {
 namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
@@ -120,10 +121,15 @@ st::Usart* gUsart = nullptr;
 
 /// The node's clock on this link: one period per tick (lock-step on the sensor, as the PIL runs).
 template <class Cycles>
-class NodeClock final : public TickClock {
+class LockstepClock final : public TickClock {
 public:
-    NodeClock(const Cycles& /*cycles*/, std::uint32_t /*sysclkHz*/) noexcept {}
+    LockstepClock(const Cycles& /*cycles*/, std::uint32_t /*sysclkHz*/) noexcept {}
 };
+/// A protocol whose node must run without sensor traffic (protocol::kClockRunsWhileSilent:
+/// DroneCAN's) gets the lock-step clock that follows the cycle counter in a silence (SilenceClock);
+/// the others the bare lock-step one.
+template <class Cycles>
+using NodeClock = std::conditional_t<protocol::kClockRunsWhileSilent, SilenceClock<Cycles>, LockstepClock<Cycles>>;
 
 template <std::size_t Interfaces>
 class Link {

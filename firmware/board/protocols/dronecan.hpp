@@ -44,6 +44,10 @@ using FcNode = node::DronecanFcNode<Controller>;
 inline constexpr auto& kFilters = dronecan::kDronecanFilters;
 /// DroneCAN's redundant transport: two interfaces where the link has them (bxCAN's CAN1 and CAN2).
 inline constexpr std::size_t kMaxInterfaces = 2;
+/// The node's clock runs while no ahrs.Solution comes (NodeStatus, SafetyState and ArmingStatus on
+/// their timers, the transfer-ID timeout): the bxCAN link's clock is free-running anyway; the
+/// SLCAN line's follows the cycle counter after half a second of silence (SilenceClock).
+inline constexpr bool kClockRunsWhileSilent = true;
 
 /// The node's unique ID for GetNodeInfo: the STM32F4's 96-bit device UID (RM0090 39.1, at
 /// 0x1FFF7A10), 12 bytes, padded with zeros to DroneCAN's 16. Only with FSMC_BOARD_UID=1 (CMake

@@ -34,6 +34,9 @@ using FcNode = node::FcNode<Controller>;
 /// The frames the node takes: the list every link installs (bxCAN's filter banks).
 inline constexpr auto& kFilters = can::kFcNodeFilters;
 /// One interface: the fsmc protocol has no redundant transport.
+/// The SLCAN line's clock moves one period per tick only (TickClock): the fsmc node has no
+/// timer of its own (its status frames go out with the ticks).
+inline constexpr bool kClockRunsWhileSilent = false;
 inline constexpr std::size_t kMaxInterfaces = 1;
 
 /// The flight node on the link's bus (built in place: `static FcNode<C> fc = makeNode(...)`) with

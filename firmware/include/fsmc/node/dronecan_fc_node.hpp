@@ -334,7 +334,6 @@ private:
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,
                    Controller& ctl, ParamHooks& hooks, const NodeIdentity& identity) noexcept
         : cfg_(cfg),
-          bootCfg_(cfg),
           startCfg_(cfg),
           defaultsCfg_(hooks.defaults(cfg)),
           clock_(clock),
@@ -802,8 +801,7 @@ private:
     }
 
     FcConfig cfg_;
-    FcConfig bootCfg_;   ///< the configuration the node was built with (the compiled-in / config.json one)
-    FcConfig startCfg_;  ///< what a restart returns to: the last SAVE, else bootCfg_
+    FcConfig startCfg_;  ///< what a restart returns to: the last SAVE, the defaults after ERASE, else the one built with
     FcConfig defaultsCfg_;  ///< the defaults (ParamHooks::defaults): after ERASE, GetSet's default_value
     const hal::Clock& clock_;
     Controller& ctl_;
