@@ -46,9 +46,10 @@ TEST(DronecanSil, PaperScenarioSettlesAsNativeAtTheSameRate) {
             EXPECT_NEAR(*m.axes[i].settlingTime, *a.axes[i].settlingTime, 0.0045) << i;
             EXPECT_LT(m.axes[i].rmsErrorAfter6s, 1.2e-3) << i;
         }
-        // 5,000 ticks: an ahrs.Solution (5 frames) and an ArrayCommand (2 frames) each, and the
-        // two nodes' NodeStatus once a second (the FC's at 1 ... 10 s, the vehicle's at 1 ... 9 s).
-        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 10u + 9u);
+        // 5,000 ticks (0 ... 9.998 s): an ahrs.Solution (5 frames) and an ArrayCommand (2 frames)
+        // each, the two nodes' NodeStatus once a second (each at 1 ... 9 s: the FC's on its own
+        // timer), the FC's SafetyState and ArmingStatus at 2 Hz (0.5 ... 9.5 s).
+        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 9u + 9u + 2u * 19u);
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
         EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     }
@@ -104,7 +105,7 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
         const SilResult r = runSil(c);
         EXPECT_TRUE(computeMetrics(r.rows).allSettledBy6s) << tau;
         // Every tick an esc.RawCommand (one frame), the ArrayCommand report at 100 Hz (2 frames).
-        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 10u + 9u) << tau;
+        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 9u + 9u + 2u * 19u) << tau;
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
     }
     // At 0.11 s the roll no longer holds its band by 6 s (settles at 8.39 s; docs/dronecan.md).
@@ -196,14 +197,17 @@ TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
     const auto& i1 = b.redundancy->interfaces[0];
     const auto& i2 = b.redundancy->interfaces[1];
     // 1,500 ticks: 1,500 ahrs.Solution (5 frames) + the vehicle's 2 NodeStatus on each bus; the FC's
-    // 1,500 ArrayCommand (2 frames) + 3 NodeStatus on each.
+    // 1,500 ArrayCommand (2 frames) + 2 NodeStatus (1, 2 s) + 5 SafetyState and 5 ArmingStatus
+    // (0.5 ... 2.5 s) on each.
     EXPECT_EQ(i1.framesOnWire, a.framesOnWire);
     EXPECT_EQ(i2.framesOnWire, a.framesOnWire);
     EXPECT_EQ(i1.fcReceived, 7502u);
     EXPECT_EQ(i2.fcReceived, 7502u);
     EXPECT_EQ(i1.fcDuplicates, 0u);
     EXPECT_EQ(i2.fcDuplicates, 7500u);  // the copies of ahrs.Solution (NodeStatus is no type the FC takes)
-    EXPECT_EQ(i1.fcSent, 3003u);
+    EXPECT_EQ(i1.fcSent, 3012u);
+    // The copies of the FC's ArrayCommand. (3005 while fsmc.AttitudeTarget, which the vehicle takes,
+    // shares ID 20000 with the FC's SafetyState: the vehicle then also drops SafetyState's copies.)
     EXPECT_EQ(i2.vehicleDuplicates, 3000u);
     EXPECT_EQ(i1.fcFailures + i2.fcFailures, 0u);
     EXPECT_FALSE(b.redundancy->failoverS);
@@ -236,7 +240,9 @@ TEST(DronecanSilRedundant, BusOneKilledMidFlightTheRunContinuesOnBusTwo) {
     EXPECT_TRUE(i1.fcFailedAtEnd);
     ASSERT_TRUE(i1.killedAtS);
     EXPECT_DOUBLE_EQ(*i1.killedAtS, 1.5);
-    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u);  // ticks 0 ... 749 and NodeStatus at 1 s: none after the kill
+    // Ticks 0 ... 749, NodeStatus at 1 s, SafetyState and ArmingStatus at 0.5, 1.0 and 1.5 s (the
+    // kill's poll, before its tick marks bus 1 failed): none after the kill.
+    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u + 6u);
     EXPECT_GT(i1.killedSent, 0u);
     EXPECT_FALSE(r.interfaces[1].fcFailedAtS);
     EXPECT_EQ(b.vehicle.commandsApplied, a.vehicle.commandsApplied - 1);  // the vehicle lost one too
