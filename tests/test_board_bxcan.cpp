@@ -232,7 +232,10 @@ TEST(BoardBxcan, DronecanKeepsFlyingOnCan1WhileCan2IsBusOffAndTakesCan2BackAfter
     SilConfig c = dronecanCan(Numeric::Q16, 3.0);
     const BoardRunResult clean = runBoard(c);
     BoardRunOptions o;
-    o.faults.push_back(BoardBusFault{BoardBusFault::Kind::StuckDominant, 1, 1.0, 1.1, 0});
+    // From 1.05 s: clear of the node's timers at 1.0 s (NodeStatus, SafetyState, ArmingStatus, whose
+    // deadlines of 1 and 0.5 s would let the frames queued for CAN2 at 1.000 s wait out the fault in
+    // its mailboxes and leave after the recovery, before the node takes CAN2 back).
+    o.faults.push_back(BoardBusFault{BoardBusFault::Kind::StuckDominant, 1, 1.05, 1.15, 0});
     const BoardRunResult r = runBoard(c, o);
     ASSERT_EQ(r.interfaces.size(), 2u);
     const BoardInterfaceReport& can2 = r.interfaces[1];
