@@ -557,7 +557,7 @@ private:
             if (c.actuator_id != fc_->config().dronecan.actuatorIds[i]) die("ArrayCommand: wrong actuator ID");
             // float16 rounds to 11 significant bits (half an ulp: 2^-11 relative), its subnormals to
             // 2^-25; Q16 adds half of 2^-16 to the limit.
-            const double lim = std::fmin(fc_->config().momentLimit[i], can::kMomentFrameHi<double>);
+            const double lim = std::fmin(node::momentLimitsInForce(fc_->config())[i], can::kMomentFrameHi<double>);
             const double slack = lim * 0x1p-11 + 0x1p-17 + 0x1p-24;
             if (std::fabs(static_cast<double>(v)) > lim + slack) die("ArrayCommand: beyond the moment limit");
             if (std::fabs(v) > 3.2767f * (1.0f + 0x1p-11f)) die("ArrayCommand: beyond 3.2767 N m");
