@@ -2,7 +2,9 @@
 # AHRS: candump sees NodeStatus at 1 Hz (INITIALIZATION, uptime 1, 2, 3), SafetyState and
 # ArmingStatus at 2 Hz; an ArmingStatus FULLY_ARMED from node 30 (not a command source) is refused
 # (the FC's ArmingStatus stays 0), the same from node 127 (the ground station) arms it (ArmingStatus
-# 255, SafetyState SAFETY_OFF 255). POSIX sh (busybox in the VM). Prints "N passed, M failed" last.
+# 255, SafetyState SAFETY_OFF 255). Then the parameter rules: with a saved fsmc.lambda_x of 6
+# (--params), GetSet says value 6, default 5; ERASE and RestartNode (cansend) return it to 5 and
+# remove the file. POSIX sh (busybox in the VM). Prints "N passed, M failed" last.
 set -u
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok: $1"; }
@@ -70,6 +72,28 @@ na=$(grep -c ' 10044C0A#' "$work/dump.txt")
 [ "$na" -ge 6 ] && [ "$na" -le 7 ] && ok "$na ArmingStatus in 3.4 s (2 Hz)" || bad "$na ArmingStatus in 3.4 s (want 6)"
 tr -d ' \n' <"$work/fc.json" | grep -q '"refused_source":1' && ok "the FC counted one refused ArmingStatus" \
   || bad "stats: $(tr -d ' \n' <"$work/fc.json" | sed 's/.*"arming":\({[^}]*}\).*/\1/')"
+
+# The defaults: a saved value is the value, not the default; ERASE then RestartNode return to the default.
+printf '{"lambda": [6, 5, 5]}\n' >"$work/params.json"
+fsmc-fc --can vcan0 --protocol dronecan --params "$work/params.json" --duration 2.5 -q &
+fc=$!
+sleep 0.5
+got=$(fsmc-send --protocol dronecan --can vcan0 --param fsmc.lambda_x 2>&1)
+case "$got" in
+  *"fsmc.lambda_x = 6 (default 5,"*) ok "saved value 6, default 5: $got" ;;
+  *) bad "read with a saved value: $got" ;;
+esac
+cansend vcan0 180A8AFF#01000000000000C0  # param.ExecuteOpcode ERASE, 127 -> 10
+sleep 0.2
+cansend vcan0 18058AFF#1E1B55CEACC0      # RestartNode with the magic number, 127 -> 10
+sleep 0.3
+got=$(fsmc-send --protocol dronecan --can vcan0 --param fsmc.lambda_x 2>&1)
+case "$got" in
+  *"fsmc.lambda_x = 5 (default 5,"*) ok "after ERASE and RestartNode: $got" ;;
+  *) bad "after ERASE and RestartNode: $got" ;;
+esac
+[ -f "$work/params.json" ] && bad "ERASE left the saved parameters" || ok "ERASE removed the saved parameters"
+wait "$fc" || bad "fsmc-fc (--params) exit status"
 
 rm -rf "$work"
 echo "$pass passed, $fail failed"
