@@ -33,7 +33,7 @@
 // After every step the tool drains and checks what the FC sent.
 // Checks (abort on failure): the FC's reassembler counted every frame its port handed over
 // (rxCounters().total() == the port's rxFrames); every ArrayCommand decodes, has three finite
-// FORCE values within the moment limit of the configuration flown (and 3.2767 N m) plus float16
+// FORCE values within the limits in force of the configuration flown (momentLimitsInForce; and 3.2767 N m) plus float16
 // rounding (UNITLESS: within -1 .. 1, IDs servoIds); NodeStatus, esc.RawCommand, SafetyState,
 // ArmingStatus (both 255 exactly while armed, else 0), LogMessage (source "fsmc.fc") and every
 // response decode; the configuration flown always passes node::paramsInRange and the hooks'
