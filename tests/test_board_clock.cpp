@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdint>
 
 namespace {
@@ -24,7 +25,7 @@ TEST(BoardClock, SilenceClockIsLockstepWhileSamplesCome) {
     SilenceClock<FakeCycles> clock(cyc, 168'000'000u);
     EXPECT_EQ(clock.nowMicros(), 0u);
     // Ticks 2 ms apart in lock-step time, however long the host takes between them (up to 0.5 s).
-    const std::uint64_t gaps[] = {2000, 300'000, 500'000, 10, 2000};
+    const std::array<std::uint64_t, 5> gaps{2000, 300'000, 500'000, 10, 2000};
     std::uint64_t k = 0;
     for (std::uint64_t g : gaps) {
         cyc.advanceUs(g);

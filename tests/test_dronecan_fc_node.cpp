@@ -539,10 +539,12 @@ std::vector<std::string> framesOn(hal::CanBus& port) {
     std::vector<std::string> out;
     hal::CanFrame f{};
     while (port.receive(f) == hal::IoResult::Done) {
-        char buf[40];
-        int n = std::snprintf(buf, sizeof buf, "%08X#", f.id);
-        for (std::size_t i = 0; i < f.dlc; ++i) n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), "%02X", f.data[i]);
-        out.emplace_back(buf);
+        std::array<char, 40> buf{};
+        int n = std::snprintf(buf.data(), buf.size(), "%08X#", f.id);
+        for (std::size_t i = 0; i < f.dlc; ++i) {
+            n += std::snprintf(buf.data() + n, buf.size() - static_cast<std::size_t>(n), "%02X", f.data[i]);
+        }
+        out.emplace_back(buf.data());
     }
     return out;
 }

@@ -341,11 +341,11 @@ private:
           hooks_(hooks),
           identity_(identity),
           rxTypes_(receiveTable(cfg.dronecan.attitudeTargetTypeId)),
-          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId),
           io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
-          mixer_(control::makeMixer<T>(cfg.mixer)) {
+          mixer_(control::makeMixer<T>(cfg.mixer)),
+          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId) {
         setUnitlessScale();
         restartState();
     }
@@ -712,11 +712,11 @@ private:
         dronecan::DebugLogMessage m{};
         m.level.value = level;
         (void)dronecan::assignText(m.source, kLogSource);
-        char text[48];
+        std::array<char, 48> text{};  // the longest: "arithmetic overflow appeared", 28
         std::size_t n = 0;
         for (char c : faultName(bit)) text[n++] = c;
         for (char c : what) text[n++] = c;
-        (void)dronecan::assignText(m.text, std::string_view(text, n));
+        (void)dronecan::assignText(m.text, std::string_view(text.data(), n));
         if (io_.publish(m, kLogPriority, now, std::nullopt, kStatusTimeoutUs)) ++counters_.logMessages;
     }
 
@@ -808,7 +808,6 @@ private:
     ParamHooks& hooks_;
     NodeIdentity identity_;
     std::array<dronecan::KnownType, 8> rxTypes_;  ///< before io_, which keeps a view of it
-    std::uint16_t attitudeTargetId_;
     dronecan::NodeIo<4, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it
     loop::AttitudeLoop<Controller> loop_;
@@ -816,28 +815,29 @@ private:
     control::MixerOutput<T> lastMix_{};
     DronecanFcCounters counters_{};
     LoopFaultWatch faultWatch_{};
+    dronecan::TimeSyncSlave timeSync_{};
+    std::uint64_t statusPeriodUs_ = 0, nextStatusUs_ = 0;
+    std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
+    std::uint64_t logRefillUs_ = 0;
+    std::uint64_t ticks_ = 0;
+    std::uint64_t startUs_ = 0;
+    std::array<std::uint64_t, 7> faultSeenUs_{};
+    std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
+    std::array<std::optional<std::uint64_t>, dronecan::kMaxInterfaces> healthySince_{};
+    std::array<float, 3> unitScale_{};
+    std::uint32_t monitorDivider_ = 10;
+    std::uint32_t logTokens_ = kLogBurst;
+    std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
+    std::uint16_t attitudeTargetId_;
     FcMode mode_ = FcMode::Init;
     bool armed_ = false;
     bool restartPending_ = false;
     bool haveSample_ = false;
-    std::uint8_t faults_ = 0;       ///< since the last NodeStatus
-    std::uint8_t faultsShown_ = 0;  ///< what the last NodeStatus said
-    std::uint32_t monitorDivider_ = 10;
-    std::uint64_t statusPeriodUs_ = 0, nextStatusUs_ = 0;
-    std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
-    std::array<float, 3> unitScale_{};
-    dronecan::TimeSyncSlave timeSync_{};
+    std::uint8_t faults_ = 0;        ///< since the last NodeStatus
+    std::uint8_t faultsShown_ = 0;   ///< what the last NodeStatus said
     std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
     std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
-    std::array<std::uint64_t, 7> faultSeenUs_{};
-    std::uint32_t logTokens_ = kLogBurst;
-    std::uint64_t logRefillUs_ = 0;
-    std::uint64_t ticks_ = 0;
-    std::uint64_t startUs_ = 0;
-    std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
-    std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
     std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
-    std::array<std::optional<std::uint64_t>, dronecan::kMaxInterfaces> healthySince_{};
 };
 
 }  // namespace fsmc::node
