@@ -195,6 +195,7 @@ public:
     bool require(std::uint8_t nodeId, NodeRole role, std::uint64_t nowUs) noexcept {
         if (!require(nodeId, role)) return false;
         NodeRecord* r = findOrAdd(nodeId);
+        if (r == nullptr) return false;  // cannot happen: require() found or added it
         if (!r->requiredGrace) {
             r->requiredGrace = true;
             r->requiredSinceUs = nowUs;

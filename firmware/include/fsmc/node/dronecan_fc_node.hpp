@@ -387,7 +387,6 @@ private:
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,
                    Controller& ctl, ParamHooks& hooks, const NodeIdentity& identity) noexcept
         : cfg_(cfg),
-          bootCfg_(cfg),
           startCfg_(cfg),
           defaultsCfg_(hooks.defaults(cfg)),
           clock_(clock),
@@ -395,14 +394,14 @@ private:
           hooks_(hooks),
           identity_(identity),
           rxTypes_(receiveTable(cfg.dronecan.attitudeTargetTypeId)),
-          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId),
           io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
           mixer_(control::makeMixer<T>(cfg.mixer)),
           dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
           dna_(cfg.dronecan.nodeId, *dnaStorage_),
-          escs_(escMonitorConfig(cfg)) {
+          escs_(escMonitorConfig(cfg)),
+          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId) {
         setUnitlessScale();
         restartState();
     }
@@ -457,7 +456,7 @@ private:
             } else {
                 ++counters_.armIgnored;
             }
-        } else if (t.kind == TransferKind::Message && t.dataTypeId == attitudeTargetId_) {  // fsmc.AttitudeTarget
+        } else if (isMessageId(t, attitudeTargetId_)) {  // fsmc.AttitudeTarget
             if (!cfg_.dronecan.isCommandSource(t.source)) {
                 ++counters_.setpointsRefusedSource;
                 return 0;
@@ -955,15 +954,13 @@ private:
     }
 
     FcConfig cfg_;
-    FcConfig bootCfg_;   ///< the configuration the node was built with (the compiled-in / config.json one)
-    FcConfig startCfg_;  ///< what a restart returns to: the last SAVE, else bootCfg_
+    FcConfig startCfg_;  ///< what a restart returns to: the last SAVE, the defaults after ERASE, else the one built with
     FcConfig defaultsCfg_;  ///< the defaults (ParamHooks::defaults): after ERASE, GetSet's default_value
     const hal::Clock& clock_;
     Controller& ctl_;
     ParamHooks& hooks_;
     NodeIdentity identity_;
     std::array<dronecan::KnownType, kRxTypes> rxTypes_;  ///< before io_, which keeps a view of it
-    std::uint16_t attitudeTargetId_;
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it
     loop::AttitudeLoop<Controller> loop_;
@@ -971,38 +968,39 @@ private:
     control::MixerOutput<T> lastMix_{};
     DronecanFcCounters counters_{};
     LoopFaultWatch faultWatch_{};
-    FcMode mode_ = FcMode::Init;
-    bool armed_ = false;
-    bool restartPending_ = false;
-    bool haveSample_ = false;
-    std::uint8_t faults_ = 0;       ///< since the last NodeStatus
-    std::uint8_t faultsShown_ = 0;  ///< what the last NodeStatus said
-    std::uint32_t monitorDivider_ = 10;
-    std::uint64_t statusPeriodUs_ = 0, nextStatusUs_ = 0;
-    std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
-    std::array<float, 3> unitScale_{};
     dronecan::TimeSyncSlave timeSync_{};
     dronecan::RamDnaStorage<kAllocatorEntries> ramTable_{};  ///< the table when the hooks keep none
     dronecan::DnaStorage* dnaStorage_;
     dronecan::DnaServer<kAllocatorEntries> dna_;
     dronecan::NodeMonitor<kMonitoredNodes> nodes_{};
     dronecan::EscMonitor escs_;
-    std::uint8_t ahrsNode_ = 0;  ///< the required AHRS (0: none yet)
-    std::uint8_t escNode_ = 0;   ///< the required ESC node (0: none yet)
-    bool nodeFailsafe_ = false;  ///< a required node lost or in ERROR
-    bool anyNodeError_ = false;  ///< some node reports ERROR or CRITICAL
-    std::uint16_t nodeBits_ = 0;  ///< node_bits:: now
-    std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
-    std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
-    std::array<std::uint64_t, 7> faultSeenUs_{};
-    std::uint32_t logTokens_ = kLogBurst;
+    std::uint64_t statusPeriodUs_ = 0, nextStatusUs_ = 0;
+    std::uint64_t armingPeriodUs_ = 0, nextArmingUs_ = 0;
     std::uint64_t logRefillUs_ = 0;
     std::uint64_t ticks_ = 0;
     std::uint64_t startUs_ = 0;
+    std::array<std::uint64_t, 7> faultSeenUs_{};
     std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
-    std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
-    std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
     std::array<std::optional<std::uint64_t>, dronecan::kMaxInterfaces> healthySince_{};
+    std::array<float, 3> unitScale_{};
+    std::uint32_t monitorDivider_ = 10;
+    std::uint32_t logTokens_ = kLogBurst;
+    std::array<std::uint32_t, dronecan::kMaxInterfaces> refusedTicks_{};
+    std::uint16_t attitudeTargetId_;
+    std::uint16_t nodeBits_ = 0;  ///< node_bits:: now
+    FcMode mode_ = FcMode::Init;
+    std::uint8_t ahrsNode_ = 0;   ///< the required AHRS (0: none yet)
+    std::uint8_t escNode_ = 0;    ///< the required ESC node (0: none yet)
+    bool nodeFailsafe_ = false;   ///< a required node lost or in ERROR
+    bool anyNodeError_ = false;   ///< some node reports ERROR or CRITICAL
+    bool armed_ = false;
+    bool restartPending_ = false;
+    bool haveSample_ = false;
+    std::uint8_t faults_ = 0;        ///< since the last NodeStatus
+    std::uint8_t faultsShown_ = 0;   ///< what the last NodeStatus said
+    std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
+    std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
+    std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
 };
 
 }  // namespace fsmc::node
