@@ -228,6 +228,7 @@ json otherValue(const ConfigField& f) {
                 return 7;
             }
             if constexpr (std::is_same_v<R, field::Unsigned64>) return 18446744073709551615ull;
+            if constexpr (std::is_same_v<R, field::Boolean>) return !valueAt(r.at, defaultConfig());
             if constexpr (std::is_same_v<R, field::MessageTable>) return json{{"MOMENT_CMD", 0.25}};
             if constexpr (std::is_same_v<R, field::MessageTicks>) return json{{"RATES", 2}};
             if constexpr (std::is_same_v<R, field::Window>) return json::array({0.5, 1.5});

@@ -3,6 +3,7 @@
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/math/quaternion.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -26,49 +27,242 @@ node::NodeIdentity hostIdentity(std::uint8_t nodeId) noexcept {
     return id;
 }
 
+// ---- a wire shared by the vehicle's nodes -----------------------------------------------------
+hal::CanBus& SharedBus::addPort() {
+    ports_.push_back(std::make_unique<Port>(*this));
+    return *ports_.back();
+}
+
+void SharedBus::pump() noexcept {
+    hal::CanFrame f{};
+    while (wire_.receive(f) == hal::IoResult::Done) {
+        for (auto& p : ports_) p->queue_.push_back(f);
+    }
+}
+
+hal::IoResult SharedBus::sendFrom(Port& from, const hal::CanFrame& f, const std::uint64_t* deadlineUs) noexcept {
+    const hal::IoResult r = deadlineUs != nullptr ? wire_.sendBy(f, *deadlineUs) : wire_.send(f);
+    if (r == hal::IoResult::Done) {
+        ++from.counters_.txFrames;
+        // The other controllers on the wire hear it.
+        for (auto& p : ports_) {
+            if (p.get() != &from) p->queue_.push_back(f);
+        }
+    } else if (r == hal::IoResult::WouldBlock) {
+        ++from.counters_.txWouldBlock;
+    } else {
+        ++from.counters_.txErrors;
+    }
+    return r;
+}
+
+hal::IoResult SharedBus::Port::receive(hal::CanFrame& f) noexcept {
+    owner_.pump();
+    if (queue_.empty()) return hal::IoResult::WouldBlock;
+    f = queue_.front();
+    queue_.pop_front();
+    ++counters_.rxFrames;
+    return hal::IoResult::Done;
+}
+
+const hal::BusCounters& SharedBus::Port::counters() const noexcept {
+    // The wire's controller state is every port's (one transceiver's view of the bus).
+    const hal::BusCounters& w = owner_.wire_.counters();
+    counters_.errorState = w.errorState;
+    counters_.txErrorCount = w.txErrorCount;
+    counters_.rxErrorCount = w.rxErrorCount;
+    counters_.busOffEntries = w.busOffEntries;
+    return counters_;
+}
+
+// ---- a simulated node --------------------------------------------------------------------------
+SimNode::SimNode(std::string_view name, std::uint8_t configuredId, bool dynamic, hal::CanBus& bus1, hal::CanBus* bus2,
+                 std::span<const dronecan::KnownType> types)
+    : name_(name), identity_(hostIdentity(configuredId)), bus1_(&bus1), bus2_(bus2), types_(types) {
+    identity_.name = name_;
+    report_.name = name_;
+    report_.uniqueId = identity_.uniqueId;
+    report_.preferredId = configuredId;
+    report_.dynamic = dynamic;
+    const std::uint8_t id = dynamic ? 0 : configuredId;
+    io_.emplace(*bus1_, bus2_, id, types_);
+    report_.nodeId = id;
+}
+
+void SimNode::setNodeId(std::uint8_t id, std::uint64_t nowUs) {
+    // A new NodeIo with the ID: the anonymous one's transfer-ID map and reassembler start afresh.
+    io_.emplace(*bus1_, bus2_, id, types_);
+    report_.nodeId = id;
+    report_.allocatedAtS = static_cast<double>(nowUs) * 1e-6;
+    nextStatusUs_ = nowUs + 1'000'000;
+}
+
+void SimNode::onAllocation(const dronecan::RxTransfer& /*t*/, std::uint64_t /*nowUs*/) {
+    // The DNA client's (dronecan/dna_client.hpp) turn once merged; a static node ignores them.
+}
+
+dronecan::NodeStatus SimNode::status(std::uint64_t nowUs) const noexcept {
+    dronecan::NodeStatus st{};
+    st.uptime_sec = static_cast<std::uint32_t>(nowUs / 1'000'000u);
+    st.health = dronecan::NodeStatus::kHealthOk;
+    st.mode = dronecan::NodeStatus::kModeOperational;
+    return st;
+}
+
+void SimNode::service(std::uint64_t nowUs) {
+    if (!hasId() || nowUs < nextStatusUs_) return;
+    nextStatusUs_ += 1'000'000;
+    if (publish(status(nowUs), 16, nowUs)) ++report_.nodeStatus;
+}
+
+void SimNode::answerNodeInfo(const dronecan::RxTransfer& t, std::uint64_t nowUs) {
+    if (!canSend()) {
+        ++report_.silenced;
+        return;
+    }
+    dronecan::GetNodeInfo::Response r{};
+    r.status = status(nowUs);
+    r.software_version.major = 0;
+    r.software_version.minor = 1;
+    r.hardware_version.unique_id = identity_.uniqueId;
+    (void)dronecan::assignText(r.name, name_);
+    if (io_->respond<dronecan::GetNodeInfo>(t, r)) {
+        ++report_.nodeInfo;
+        ++report_.transfers;
+    }
+}
+
 // ---- the vehicle -------------------------------------------------------------------------------
+namespace {
+hal::CanBus& portOf(SharedBus& b) { return b.addPort(); }
+hal::CanBus* portOf(std::optional<SharedBus>& b) { return b ? &b->addPort() : nullptr; }
+}  // namespace
+
 DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, const SilConfig& cfg) : DronecanVehicleIo(bus, nullptr, cfg) {}
 
+DronecanVehicleIo::~DronecanVehicleIo() = default;
+
 DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, hal::CanBus* bus2, const SilConfig& cfg)
-    : io_(bus2 != nullptr ? dronecan::NodeIo<4, 64>(bus, *bus2, cfg.vehicleDronecan.nodeId, kTypes)
-                          : dronecan::NodeIo<4, 64>(bus, cfg.vehicleDronecan.nodeId, kTypes)),
+    : cfg_(cfg),
+      share1_(bus),
+      share2_(bus2 != nullptr ? std::optional<SharedBus>(std::in_place, *bus2) : std::nullopt),
+      ahrs_("org.fsmc.sim.ahrs", cfg.vehicleDronecan.nodeId, cfg.vehicleDronecan.dynamicIds, portOf(share1_),
+            portOf(share2_), kAhrsTypes),
+      escNode_("org.fsmc.sim.esc", cfg.vehicleDronecan.escNodeId, cfg.vehicleDronecan.dynamicIds, portOf(share1_),
+               portOf(share2_), kEscTypes),
       dt_(cfg.dt()),
       pitchLimit_(cfg.controller().pitchLimit),
       actuatorIds_(cfg.fc.dronecan.actuatorIds),
+      momentLimits_(node::momentLimitsInForce(cfg.fc)),
       divider_(node::ticksPerFrame(cfg.dt(), cfg.vehicleDronecan.ahrsHz > 0 ? cfg.vehicleDronecan.ahrsHz : 1.0 / cfg.dt())),
-      statusDivider_(node::ticksPerFrame(cfg.dt(), 1.0)) {}
+      escDivider_(cfg.vehicleDronecan.escStatusHz > 0 ? node::ticksPerFrame(cfg.dt(), cfg.vehicleDronecan.escStatusHz) : 0),
+      safetyOff_(!cfg.vehicleDronecan.escWaitSafety) {
+    if (cfg.vehicleDronecan.timeMasterNodeId != 0) {
+        time_.emplace("org.fsmc.sim.time", cfg.vehicleDronecan.timeMasterNodeId, false, portOf(share1_),
+                      portOf(share2_), kTimeTypes);
+    }
+}
 
 std::uint64_t DronecanVehicleIo::micros(std::int64_t k) const noexcept {
-    return static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * dt_ * 1e6));
+    return startUs_ + static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * dt_ * 1e6));
+}
+
+void DronecanVehicleIo::setSilence(std::int64_t k) noexcept {
+    const NodeSilence& s = cfg_.faults.nodeSilence;
+    ahrs_.setSilent(s.silentAt(SilentNode::Ahrs, k, dt_));
+    escNode_.setSilent(s.silentAt(SilentNode::Esc, k, dt_));
+}
+
+void DronecanVehicleIo::serviceTimeMaster(std::uint64_t now) {
+    if (!time_) return;
+    time_->service(now);
+    if (now < nextSyncUs_) return;
+    nextSyncUs_ += 1'000'000;
+    // The master rule (Specification, "Time synchronization"): each message carries the time the
+    // previous one was transmitted (0 in the first); the in-process bus transmits at once, so the
+    // transmission time is the master's clock at the send.
+    const std::uint64_t masterUs = now + static_cast<std::uint64_t>(cfg_.vehicleDronecan.timeMasterOffsetUs);
+    dronecan::GlobalTimeSync m{};
+    m.previous_transmission_timestamp_usec = previousSyncUs_.value_or(0);
+    if (time_->publish(m, 1, now)) {
+        previousSyncUs_ = masterUs;
+    } else {
+        previousSyncUs_.reset();  // not transmitted: the next one starts the sequence again (0)
+    }
+}
+
+void DronecanVehicleIo::preflight(std::uint64_t nowUs) {
+    auto none = [](const dronecan::RxTransfer&) {};
+    auto noFrame = [](const hal::CanFrame&, const dronecan::RxResult&) {};
+    ahrs_.poll(nowUs, none, noFrame);
+    escNode_.poll(nowUs, none, noFrame);
+    if (time_) time_->poll(nowUs, none, noFrame);
+    ahrs_.service(nowUs);
+    escNode_.service(nowUs);
+    serviceTimeMaster(nowUs);
 }
 
 unsigned DronecanVehicleIo::publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) {
-    // ahrs.Solution of step k (every divider_ steps), NodeStatus once a second.
+    // ahrs.Solution of step k (every divider_ steps), each node's NodeStatus once a second.
     const std::uint64_t now = micros(k);
+    setSilence(k);
     unsigned failures = 0;
-    if (divider_ != 0 && k % static_cast<std::int64_t>(divider_) == 0) {
+    if (divider_ != 0 && k % static_cast<std::int64_t>(divider_) == 0 && ahrs_.hasId()) {
         const auto q = math::quaternionFromEuler<double>({euler(0), euler(1), euler(2)});
         dronecan::AhrsSolution s{};
         s.timestamp.usec = now;
         s.orientation_xyzw = {static_cast<float>(q.x), static_cast<float>(q.y), static_cast<float>(q.z),
                               static_cast<float>(q.w)};
         s.angular_velocity = {static_cast<float>(rates(0)), static_cast<float>(rates(1)), static_cast<float>(rates(2))};
-        if (io_.publish(s, 8, now)) {
+        if (ahrs_.publish(s, 8, now)) {
             ++counters_.solutions;
-        } else {
+        } else if (!ahrs_.silent()) {
             ++failures;
         }
     }
-    if (statusDivider_ != 0 && k > 0 && k % static_cast<std::int64_t>(statusDivider_) == 0) {
-        dronecan::NodeStatus st{};
-        st.uptime_sec = static_cast<std::uint32_t>(now / 1'000'000u);
-        if (!io_.publish(st, 16, now)) ++failures;
-    }
+    ahrs_.service(now);
+    escNode_.service(now);
+    serviceTimeMaster(now);
     return failures;
+}
+
+void DronecanVehicleIo::escOutputs(VehicleInbox& in, bool zero) {
+    if (in.motors == nullptr) return;
+    if (zero) outputs_.fill(0);
+    in.motors->command(outputs_);
+}
+
+void DronecanVehicleIo::publishEscStatus(std::uint64_t now, const MotorModel& motors) {
+    for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+        const EscReading r = escModel_.reading(motors, i);
+        dronecan::EscStatus st{};
+        st.error_count = r.errorCount;
+        st.voltage = static_cast<float>(r.voltage);
+        st.current = static_cast<float>(r.current);
+        st.temperature = static_cast<float>(r.temperature);
+        st.rpm = static_cast<std::int32_t>(std::lround(r.rpm));
+        st.power_rating_pct = static_cast<std::uint8_t>(std::clamp<long>(std::lround(r.powerPct), 0, 127));
+        st.esc_index = static_cast<std::uint8_t>(i);
+        if (!escNode_.publish(st, 16, now)) continue;
+        ++esc_.escStatusSent;
+        // What went out, as a receiver decodes it (float16 fields rounded).
+        dronecan::Payload<dronecan::EscStatus> p;
+        dronecan::EscStatus back{};
+        if (dronecan::encode(st, p).ok() && dronecan::decode(p.view(), back) == dronecan::Error::None) {
+            escSent_[i] = {static_cast<double>(back.rpm), back.voltage, back.current, back.temperature};
+            escSentAny_ = true;
+        }
+    }
+}
+
+const std::array<std::array<double, 4>, 4>* DronecanVehicleIo::escTelemetry() const noexcept {
+    return escSentAny_ ? &escSent_ : nullptr;
 }
 
 bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
     bool got = false;
+    const std::uint64_t now = micros(k);
+    setSilence(k);
     // The command digest sees every accepted frame of the command the vehicle flies on.
     const std::uint16_t commandType = in.motors != nullptr ? dronecan::EscRawCommand::kDataTypeId
                                                            : dronecan::ActuatorArrayCommand::kDataTypeId;
@@ -78,7 +272,24 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
             tapCommand(f);
         }
     };
-    (void)io_.poll(micros(k), [&](const dronecan::RxTransfer& t) {
+    auto noFrame = [](const hal::CanFrame&, const dronecan::RxResult&) {};
+    ahrs_.poll(now, [&](const dronecan::RxTransfer& t) {
+        using namespace dronecan;
+        if (isMessage<AttitudeTarget>(t)) {
+            AttitudeTarget a{};
+            if (decode(t.payload, a) != Error::None) {
+                ++counters_.decodeErrors;
+                return;
+            }
+            // The FC takes a target its law's check accepts; so does the row's reference.
+            const Eigen::Vector3d v(a.roll, a.pitch, a.yaw);
+            if (control::checkTarget<double>(v, pitchLimit_) == control::TargetCheck::Accepted) {
+                in.view.ref = v;
+                ++counters_.targets;
+            }
+        }
+    }, noFrame);
+    escNode_.poll(now, [&](const dronecan::RxTransfer& t) {
         using namespace dronecan;
         if (isMessage<ActuatorArrayCommand>(t)) {
             ActuatorArrayCommand a{};
@@ -88,9 +299,16 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
             }
             ++counters_.arrayCommands;
             for (const ActuatorCommand& c : a.commands) {
-                if (c.command_type != ActuatorCommand::kCommandTypeForce) continue;
                 for (std::size_t i = 0; i < 3; ++i) {
-                    if (c.actuator_id == actuatorIds_[i]) in.applied(static_cast<Eigen::Index>(i)) = c.command_value;
+                    if (c.command_type == ActuatorCommand::kCommandTypeForce && c.actuator_id == actuatorIds_[i]) {
+                        // FORCE: the configured IDs, the moment in N m.
+                        in.applied(static_cast<Eigen::Index>(i)) = c.command_value;
+                    } else if (c.command_type == ActuatorCommand::kCommandTypeUnitless && c.actuator_id == i + 1) {
+                        // UNITLESS: IDs 1, 2, 3 (l, m, n), the share -1 .. 1 of the moment limit in force.
+                        const double share = std::clamp(static_cast<double>(c.command_value), -1.0, 1.0);
+                        in.applied(static_cast<Eigen::Index>(i)) = share * momentLimits_[i];
+                        ++esc_.unitlessCommands;
+                    }
                 }
             }
             if (in.motors == nullptr) {  // the moments are the command
@@ -104,28 +322,100 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
                 return;
             }
             ++counters_.rawCommands;
-            if (in.motors != nullptr && e.cmd.size >= control::kMotorCount) {
-                std::array<std::int16_t, control::kMotorCount> raw{};
-                for (std::size_t i = 0; i < raw.size(); ++i) raw[i] = e.cmd.items[i];
-                in.motors->command(raw);  // the ESCs take it as it is: the FC mixed
-                ++in.counters.commandsApplied;
-                got = true;
+            if (in.motors == nullptr) return;
+            // AP_Periph: the first values drive its ESCs, negative ones as 0 (no reversal); values
+            // beyond its ESCs are ignored; a shorter command leaves the others as they were.
+            const std::size_t n = std::min<std::size_t>(e.cmd.size, control::kMotorCount);
+            if (e.cmd.size > control::kMotorCount) esc_.ignoredIndices += e.cmd.size - control::kMotorCount;
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::int16_t v = e.cmd.items[i];
+                if (v < 0) ++esc_.clampedValues;
+                outputs_[i] = v < 0 ? std::int16_t{0} : v;
             }
-        } else if (isMessage<AttitudeTarget>(t)) {
-            AttitudeTarget a{};
-            if (decode(t.payload, a) != Error::None) {
+            commandSeen_ = true;
+            timedOut_ = false;
+            lastCommandUs_ = now;
+            if (!safetyOff_) ++esc_.gatedCommands;
+            escOutputs(in, !safetyOff_);  // safety on: the outputs stay off
+            ++in.counters.commandsApplied;
+            got = true;
+        } else if (isMessage<IndicationSafetyState>(t)) {
+            IndicationSafetyState st{};
+            if (decode(t.payload, st) != Error::None) {
                 ++counters_.decodeErrors;
                 return;
             }
-            // The FC takes a target its law's check accepts; so does the row's reference.
-            const Eigen::Vector3d v(a.roll, a.pitch, a.yaw);
-            if (control::checkTarget<double>(v, pitchLimit_) == control::TargetCheck::Accepted) {
-                in.view.ref = v;
-                ++counters_.targets;
+            ++esc_.safetyStates;
+            if (!cfg_.vehicleDronecan.escWaitSafety) return;
+            // AP_Periph: 255 turns the safety off (outputs live), any other value on (outputs off at once).
+            const bool off = st.status == IndicationSafetyState::kStatusSafetyOff;
+            if (off) ++esc_.safetyOffSeen;
+            if (safetyOff_ && !off) escOutputs(in, true);
+            safetyOff_ = off;
+        } else if (isMessage<SafetyArmingStatus>(t)) {
+            // AP_Periph only notes it (its soft-armed flag); its outputs follow the safety state.
+            SafetyArmingStatus st{};
+            if (decode(t.payload, st) == Error::None) {
+                ++esc_.armingStatuses;
+            } else {
+                ++counters_.decodeErrors;
             }
         }
     }, tap);
+    if (time_) time_->poll(now, [](const dronecan::RxTransfer&) {}, noFrame);
+    if (in.motors != nullptr && k != lastEscStepK_) {  // once a step, however often it is polled
+        lastEscStepK_ = k;
+        // AP_Periph's command timeout: the outputs go to 0 once no RawCommand came for it.
+        const double timeout = cfg_.vehicleDronecan.escCommandTimeout;
+        if (commandSeen_ && !timedOut_ && timeout > 0 &&
+            static_cast<double>(now - lastCommandUs_) >= timeout * 1e6 - 0.5) {
+            timedOut_ = true;
+            ++esc_.commandTimeouts;
+            escOutputs(in, true);
+        }
+        if (k > 0) escModel_.step(*in.motors, dt_);
+        if (escDivider_ != 0 && k % static_cast<std::int64_t>(escDivider_) == 0) publishEscStatus(now, *in.motors);
+    }
     return got;
+}
+
+std::vector<SimNodeReport> DronecanVehicleIo::nodeReports() const {
+    std::vector<SimNodeReport> r{ahrs_.report(), escNode_.report()};
+    if (time_) r.push_back(time_->report());
+    return r;
+}
+
+dronecan::RxCounters DronecanVehicleIo::rxCounters() const noexcept {
+    dronecan::RxCounters a = ahrs_.io().rxCounters();
+    const dronecan::RxCounters& b = escNode_.io().rxCounters();
+    a.accepted += b.accepted;
+    a.notForUs += b.notForUs;
+    a.malformed += b.malformed;
+    a.unknownType += b.unknownType;
+    a.missingStart += b.missingStart;
+    a.badToggle += b.badToggle;
+    a.wrongTransferId += b.wrongTransferId;
+    a.crcMismatch += b.crcMismatch;
+    a.overlong += b.overlong;
+    a.noSlot += b.noSlot;
+    a.otherInterface += b.otherInterface;
+    a.transfers += b.transfers;
+    a.abandoned += b.abandoned;
+    return a;
+}
+
+dronecan::InterfaceCounters DronecanVehicleIo::interfaceCounters(std::size_t i) const noexcept {
+    dronecan::InterfaceCounters c = ahrs_.io().interfaceCounters(i);
+    auto add = [&](const SimNode& n) {
+        const dronecan::InterfaceCounters& x = n.io().interfaceCounters(i);
+        c.framesSent += x.framesSent;
+        c.framesRefused += x.framesRefused;
+        c.framesReceived += x.framesReceived;
+        c.duplicatesDropped += x.duplicatesDropped;
+    };
+    add(escNode_);
+    if (time_) add(*time_);
+    return c;
 }
 
 // ---- a ground station --------------------------------------------------------------------------
@@ -146,9 +436,9 @@ void DronecanProfile::validate(const SilConfig& c) {
         fail("protocol \"dronecan\" needs transport \"can\": DroneCAN's transfers travel as CAN frames, transport "
              "\"hal\" has none (leave 'transport' unset: the DroneCAN profile's default is \"can\")");
     }
-    if (c.faults.anyButBusKill()) {
+    if (c.faults.anyButDronecan()) {
         fail("fault injection acts on the fsmc protocol's frames: not with protocol \"dronecan\" (which takes "
-             "'faults.bus_kill' only)");
+             "'faults.bus_kill' and 'faults.node_silence' only)");
     }
     if (c.vehicleDronecan.nodeId == c.fc.dronecan.nodeId) {
         fail("'dronecan.vehicle_node_id' must differ from 'dronecan.node_id'");

@@ -120,4 +120,8 @@ hal::IoResult FaultyBus::send(const hal::CanFrame& frame) noexcept {
     return hal::IoResult::Done;
 }
 
+bool NodeSilence::silentAt(SilentNode n, std::int64_t k, double dt) const noexcept {
+    return any() && n == node && tickInWindow(k, dt, TimeWindow{start, start + duration});
+}
+
 }  // namespace fsmc::sim

@@ -44,6 +44,7 @@ void MotorModel::reset() noexcept {
     active_.fill(0);
     age_.fill(0.0);
     timedOut_.fill(true);
+    escTimeouts_.fill(0);
 }
 
 void MotorModel::command(const std::array<std::int16_t, control::kMotorCount>& raw) noexcept {
@@ -76,6 +77,7 @@ void MotorModel::step(double dt) noexcept {
             timedOut_[i] = true;
             active_[i] = 0;
             ++timeouts_;
+            ++escTimeouts_[i];
         }
         const double target = timedOut_[i] ? 0.0 : targetThrust(active_[i]);
         mean_[i] = std::clamp(target + meanGain * (thrust_[i] - target), 0.0, config_.mixer.maxThrust);
@@ -93,6 +95,53 @@ Eigen::Vector3d MotorModel::moments() const noexcept {
 Eigen::Vector3d MotorModel::meanMoments() const noexcept {
     const Eigen::Vector4d f(mean_[0], mean_[1], mean_[2], mean_[3]);
     return (allocation_ * f).head<3>();
+}
+
+double MotorModel::rotorSpeed(std::size_t i) const noexcept {
+    return std::sqrt(std::max(thrust_[i], 0.0) / config_.mixer.thrustCoefficient);
+}
+
+EscTelemetryModel::EscTelemetryModel(const EscTelemetrySettings& s) noexcept : s_(s) { temperature_.fill(s.ambientK); }
+
+void EscTelemetryModel::electrical(const MotorModel& motors, std::array<double, control::kMotorCount>& shaft,
+                                   std::array<double, control::kMotorCount>& elec, double& voltage) const noexcept {
+    const double cq = motors.config().mixer.torqueCoefficient;
+    double total = 0.0;
+    for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+        const double w = motors.rotorSpeed(i);
+        shaft[i] = cq * w * w * w;
+        elec[i] = shaft[i] / s_.efficiency;
+        total += elec[i];
+    }
+    const double v0 = s_.batteryVoltage;
+    const double disc = v0 * v0 - 4.0 * s_.batteryResistance * total;
+    voltage = disc > 0.0 ? 0.5 * (v0 + std::sqrt(disc)) : 0.5 * v0;
+}
+
+void EscTelemetryModel::step(const MotorModel& motors, double dt) noexcept {
+    if (!(dt > 0.0)) return;
+    std::array<double, control::kMotorCount> shaft{}, elec{};
+    double v = 0.0;
+    electrical(motors, shaft, elec, v);
+    const double alpha = s_.thermalTau > 0.0 ? -std::expm1(-dt / s_.thermalTau) : 1.0;
+    for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+        const double steady = s_.ambientK + s_.thermalResistance * (elec[i] - shaft[i]);
+        temperature_[i] += alpha * (steady - temperature_[i]);
+    }
+}
+
+EscReading EscTelemetryModel::reading(const MotorModel& motors, std::size_t i) const noexcept {
+    std::array<double, control::kMotorCount> shaft{}, elec{};
+    double v = 0.0;
+    electrical(motors, shaft, elec, v);
+    EscReading r;
+    r.rpm = motors.rotorSpeed(i) * 60.0 / (2.0 * 3.14159265358979323846);
+    r.voltage = v;
+    r.current = elec[i] / v;
+    r.temperature = temperature_[i];
+    r.powerPct = 100.0 * static_cast<double>(motors.activeCommand()[i]) / static_cast<double>(control::kEscRawMax);
+    r.errorCount = motors.escTimeouts()[i];
+    return r;
 }
 
 double MotorModel::totalThrust() const noexcept {

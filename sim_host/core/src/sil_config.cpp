@@ -42,6 +42,7 @@ constexpr std::array<std::string_view, 2> kProtocolNames{FsmcProfile::kName, Dro
 constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
 constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
 constexpr std::array<std::string_view, 3> kActuatorsNames{"moments", "airframe", "motors"};
+constexpr std::array<std::string_view, 3> kSilentNodeNames{"none", "ahrs", "esc"};
 constexpr std::array<std::string_view, 2> kGeometryNames{"x", "plus"};
 constexpr std::array<std::string_view, 3> kMotorOrderNames{"ardupilot", "px4", "betaflight"};
 static_assert(static_cast<int>(ControllerKind::Smc) == 1 && static_cast<int>(ControllerKind::Pid) == 2 && static_cast<int>(Numeric::Q16) == 1 &&
@@ -198,6 +199,29 @@ constexpr std::array kFields{
     ConfigField{"dronecan.monitor_hz", field::Number{FSMC_AT(double, fc.dronecan.monitorHz)}, nonNegative(), "Hz",
                 "rate of the FC's `actuator.ArrayCommand` when `actuators` is `motors` (then it only reports; "
                 "otherwise it is the command, every period)", "[0, 1/dt]"},
+    ConfigField{"dronecan.esc_node_id", FSMC_INTEGER(vehicleDronecan.escNodeId, std::uint8_t), integers(1, 127), "",
+                "the simulated ESC node's ID (AP_Periph-like: takes `esc.RawCommand`, or the moments' "
+                "`actuator.ArrayCommand` without motors; `esc.Status` per ESC); the preferred ID with "
+                "`dronecan.dynamic_ids`", "1 … 127, ≠ the other nodes'"},
+    ConfigField{"dronecan.esc_status_hz", field::Number{FSMC_AT(double, vehicleDronecan.escStatusHz)}, nonNegative(),
+                "Hz", "rate of the ESC node's `esc.Status`, each of the four ESCs, with `actuators` `motors`; default "
+                "50 (AP_Periph's `ESC_TELEM_RATE`); 0: none", "[0, 1/dt]"},
+    ConfigField{"dronecan.esc_command_timeout", field::Number{FSMC_AT(double, vehicleDronecan.escCommandTimeout)},
+                closed(0.0, 10.0), "s", "the ESC node zeroes its outputs this long after the last `esc.RawCommand`; "
+                "default 0.2 (AP_Periph's `ESC_CMD_TIMO`, 200 ms); 0: never"},
+    ConfigField{"dronecan.esc_wait_safety", field::Boolean{FSMC_AT(bool, vehicleDronecan.escWaitSafety)}, any(), "",
+                "the ESC node's outputs stay off (motors commanded 0) until it hears `ardupilot.indication.SafetyState` "
+                "255 (SAFETY_OFF), and go off again at any other status, as AP_Periph's; false: on from the start; "
+                "default true", "`true`, `false`"},
+    ConfigField{"dronecan.dynamic_ids", field::Boolean{FSMC_AT(bool, vehicleDronecan.dynamicIds)}, any(), "",
+                "the AHRS and ESC nodes start anonymous (node ID 0) and ask the FC's allocator for an ID "
+                "(`dronecan.vehicle_node_id`, `dronecan.esc_node_id` preferred); the flight starts when the AHRS "
+                "has one; default false", "`true`, `false`"},
+    ConfigField{"dronecan.time_master_node_id", FSMC_INTEGER(vehicleDronecan.timeMasterNodeId, std::uint8_t),
+                integers(0, 127), "", "a simulated `uavcan.protocol.GlobalTimeSync` master (every 1 s, with "
+                "NodeStatus); 0: none (default)", "0 … 127, ≠ the other nodes'"},
+    ConfigField{"dronecan.time_master_offset_us", FSMC_INTEGER(vehicleDronecan.timeMasterOffsetUs, std::int64_t),
+                integers(0, 1e15), "µs", "the time master's clock: the simulation's time plus this; default 0"},
     ConfigField{"telemetry_hz", field::Number{FSMC_AT(double, fc.telemetryHz)}, nonNegative(), "Hz",
                 "rate of the FC's TELEM_* frames (transport `can`, `fsmc-fc`); 0 = off", "[0, 1/dt]"},
     FSMC_LIVE("moment_limit", "actuator limits \\|l\\|, \\|m\\|, \\|n\\| with `actuators` `moments`: the loop clamps every law's "
@@ -256,6 +280,13 @@ constexpr std::array kFields{
                 "nothing either way and its controllers report error-passive; 0: none (default)"},
     ConfigField{"faults.bus_kill.t", field::Number{FSMC_AT(double, faults.busKill.t)}, nonNegative(), "s",
                 "when the bus dies (its first tick at or after t)"},
+    ConfigField{"faults.node_silence.node", FSMC_CHOICE(faults.nodeSilence.node, SilentNode, kSilentNodeNames), any(), "",
+                "DroneCAN: the simulated node that falls silent: `ahrs` or `esc` (`none`: no fault, the default); "
+                "in the window it sends nothing (NodeStatus too), it still receives"},
+    ConfigField{"faults.node_silence.start", field::Number{FSMC_AT(double, faults.nodeSilence.start)}, nonNegative(),
+                "s", "when the node falls silent (its first tick at or after it)"},
+    ConfigField{"faults.node_silence.duration", field::Number{FSMC_AT(double, faults.nodeSilence.duration)},
+                nonNegative(), "s", "how long it stays silent"},
     ConfigField{"faults.seed", field::Unsigned64{FSMC_AT(std::uint64_t, faults.seed)}, any(), "",
                 "seed of the fault decisions and of the sensor noise", "0 … 2⁶⁴−1"},
 };
@@ -375,7 +406,8 @@ void checkField(const ConfigField& f, const SilConfig& c) {
                     if (i > 0 && !(ts[i].t > ts[i - 1].t)) fail(what + " must come after the setpoint before it");
                 }
             } else {
-                static_assert(std::is_same_v<R, field::Unsigned64>, "every field type is checked");
+                static_assert(std::is_same_v<R, field::Unsigned64> || std::is_same_v<R, field::Boolean>,
+                              "every field type is checked");
             }
         },
         f.ref);
@@ -388,6 +420,7 @@ std::string typeText(const FieldRef& ref) {
             if constexpr (std::is_same_v<R, field::Number>) return "number";
             if constexpr (std::is_same_v<R, field::OptionalNumber>) return "number or null";
             if constexpr (std::is_same_v<R, field::Integer> || std::is_same_v<R, field::Unsigned64>) return "integer";
+            if constexpr (std::is_same_v<R, field::Boolean>) return "boolean";
             if constexpr (std::is_same_v<R, field::Array3>) return "[3]";
             if constexpr (std::is_same_v<R, field::Array9>) return "[9]";
             if constexpr (std::is_same_v<R, field::Choice>) return "string";
@@ -587,6 +620,10 @@ void validate(const SilConfig& c) {
         fail(std::string("'moment_limit' applies with 'actuators' \"moments\" only: with \"") +
              std::string(kActuatorsNames[static_cast<std::size_t>(c.fc.actuators)]) +
              "\" the limits are the airframe's at hover, from 'mixer.*' (" + buf + ")");
+    }
+    if (c.faults.nodeSilence.node != SilentNode::None && c.protocol != Protocol::Dronecan) {
+        fail("'faults.node_silence' needs protocol \"dronecan\": it silences one of the simulated DroneCAN nodes "
+             "(the AHRS or the ESC node)");
     }
     // The protocol's own rules (DroneCAN's transport, IDs and bus load), each refusal saying why.
     withProfile(c.protocol, [&]<class Profile>(Profile) { Profile::validate(c); });

@@ -70,6 +70,9 @@ void readField(const ConfigField& f, const json& v, SilConfig& c) {
                 const std::int64_t x = integer(v, key);
                 if (!f.range.contains(static_cast<double>(x))) fail("'" + key + "' must be " + f.range.requirement());
                 ref.set(c, x);
+            } else if constexpr (std::is_same_v<R, field::Boolean>) {
+                if (!v.is_boolean()) fail("'" + key + "' must be true or false");
+                ref.at(c) = v.template get<bool>();
             } else if constexpr (std::is_same_v<R, field::Unsigned64>) {
                 if (!v.is_number_unsigned()) fail("'" + key + "' must be a non-negative integer");
                 ref.at(c) = v.template get<std::uint64_t>();
@@ -128,6 +131,8 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
                 return v ? json(*v) : json(nullptr);
             } else if constexpr (std::is_same_v<R, field::Integer>) {
                 return ref.get(c);
+            } else if constexpr (std::is_same_v<R, field::Boolean>) {
+                return valueAt(ref.at, c);
             } else if constexpr (std::is_same_v<R, field::Choice>) {
                 return std::string(ref.names[static_cast<std::size_t>(ref.get(c))]);
             } else if constexpr (std::is_same_v<R, field::Window>) {

@@ -61,6 +61,7 @@ struct Integer {                                              ///< integer
     void (*set)(SilConfig&, std::int64_t);
 };
 struct Unsigned64 { Member<std::uint64_t> at; };              ///< integer 0 ... 2^64-1
+struct Boolean { Member<bool> at; };                          ///< true or false
 struct Array3 { Member<Triple> at; };                         ///< [3] numbers
 struct Array9 { Member<std::array<double, 9>> at; };          ///< [9] numbers
 struct Choice {                                               ///< one of a few names (an enum)
@@ -75,7 +76,7 @@ struct WindowList { Member<std::vector<TimeWindow>> at; };          ///< [[t0, t
 struct TargetList { Member<std::vector<TimedTarget>> at; };         ///< [[t, phi, theta, psi], ...]
 }  // namespace field
 
-using FieldRef = std::variant<field::Number, field::OptionalNumber, field::Integer, field::Unsigned64,
+using FieldRef = std::variant<field::Number, field::OptionalNumber, field::Integer, field::Unsigned64, field::Boolean,
                               field::Array3, field::Array9, field::Choice, field::MessageTable,
                               field::MessageTicks, field::Window, field::WindowList, field::TargetList>;
 

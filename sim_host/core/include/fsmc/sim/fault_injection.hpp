@@ -47,6 +47,22 @@ struct BusKill {
     [[nodiscard]] bool any() const noexcept { return interface != 0; }
 };
 
+/// Which simulated DroneCAN node falls silent (faults.node_silence).
+enum class SilentNode : std::uint8_t { None, Ahrs, Esc };
+
+/// A simulated DroneCAN node that sends nothing for a while (DroneCAN only): in [start,
+/// start + duration) s the node named puts no frame on the bus, its NodeStatus included; it still
+/// receives (an ESC node keeps driving its motors on the commands it hears), a node whose transmitter
+/// has failed.
+struct NodeSilence {
+    SilentNode node = SilentNode::None;
+    double start = 0.0;     ///< [s]
+    double duration = 0.0;  ///< [s]
+    [[nodiscard]] bool any() const noexcept { return node != SilentNode::None && duration > 0.0; }
+    /// True when control tick k (t = k dt) is silent: ceil(start/dt) <= k < ceil((start+duration)/dt).
+    [[nodiscard]] bool silentAt(SilentNode n, std::int64_t k, double dt) const noexcept;
+};
+
 struct FaultConfig {
     std::map<std::string, double> loss;       ///< message name (DBC) -> probability a frame is dropped
     std::map<std::string, int> delayTicks;    ///< message name -> whole control ticks of delay
@@ -57,15 +73,17 @@ struct FaultConfig {
     std::optional<TimeWindow> sensorStuck;     ///< [t0, t1) s of ATTITUDE/RATES frozen at the last sample before t0
     SensorNoiseConfig sensorNoise{};           ///< extra measurement noise (seeded from `seed`)
     BusKill busKill{};                         ///< one bus of two killed from a time on
+    NodeSilence nodeSilence{};                 ///< a simulated DroneCAN node silent for a while
     std::uint64_t seed = 1;
     [[nodiscard]] bool any() const noexcept {
         return !loss.empty() || !delayTicks.empty() || !duplicate.empty() || !corrupt.empty() || sensorBlackout ||
-               !busOff.empty() || sensorStuck || sensorNoise.any() || busKill.any();
+               !busOff.empty() || sensorStuck || sensorNoise.any() || busKill.any() || nodeSilence.any();
     }
-    /// Faults other than the bus kill (DroneCAN takes the bus kill only).
-    [[nodiscard]] bool anyButBusKill() const noexcept {
+    /// Faults other than DroneCAN's own (the bus kill and the node silence: DroneCAN takes these only).
+    [[nodiscard]] bool anyButDronecan() const noexcept {
         FaultConfig c = *this;
         c.busKill = {};
+        c.nodeSilence = {};
         return c.any();
     }
     /// Faults acting on the bus (a FaultyBus); the others act in the vehicle's sensor path.

@@ -71,6 +71,10 @@ public:
     [[nodiscard]] const std::array<double, control::kMotorCount>& commandAge() const noexcept { return age_; }
     /// How many times an ESC stopped its motor for want of a command.
     [[nodiscard]] std::uint32_t timeouts() const noexcept { return timeouts_; }
+    /// ... per ESC.
+    [[nodiscard]] const std::array<std::uint32_t, control::kMotorCount>& escTimeouts() const noexcept { return escTimeouts_; }
+    /// Rotor speed of motor i now [rad/s]: from its thrust, f = c_T w^2.
+    [[nodiscard]] double rotorSpeed(std::size_t i) const noexcept;
 
     /// (Mx, My, Mz) [N m] of the current thrusts: rows 0..2 of B f.
     [[nodiscard]] Eigen::Vector3d moments() const noexcept;
@@ -91,6 +95,51 @@ private:
     std::array<double, control::kMotorCount> age_{};
     std::array<bool, control::kMotorCount> timedOut_{};
     std::uint32_t timeouts_ = 0;
+    std::array<std::uint32_t, control::kMotorCount> escTimeouts_{};
+};
+
+/// What an ESC's telemetry (uavcan.equipment.esc.Status) reports, from the motor model and a
+/// battery and thermal model (EscTelemetryModel).
+struct EscReading {
+    double rpm = 0.0;           ///< rotor speed [1/min]
+    double voltage = 0.0;       ///< the battery's terminal voltage [V]
+    double current = 0.0;       ///< this ESC's input current [A]
+    double temperature = 0.0;   ///< this ESC's temperature [K]
+    double powerPct = 0.0;      ///< the command's share of full scale, 0 .. 100 [%]
+    std::uint32_t errorCount = 0;  ///< times the ESC stopped its motor for want of a command
+};
+
+/// The figures of EscTelemetryModel (docs/dronecan.md, "The simulated nodes").
+struct EscTelemetrySettings {
+    double batteryVoltage = 14.8;     ///< open-circuit voltage [V]: a 4S LiPo at its nominal 3.7 V a cell
+    double batteryResistance = 0.05;  ///< the pack's internal resistance [ohm]
+    double efficiency = 0.7;          ///< shaft power / electrical power of motor and ESC
+    double ambientK = 298.15;         ///< 25 degC [K]
+    double thermalResistance = 2.0;   ///< steady rise per watt of loss [K/W]
+    double thermalTau = 60.0;         ///< thermal time constant [s]
+};
+
+/// Battery and ESC temperatures around the four motors. Each motor's shaft power is
+/// P = Q w = c_Q w^3 (w from its thrust), its electrical power P / efficiency; the battery's
+/// terminal voltage V solves V = V0 - R I with I = (sum of the electrical powers) / V, i.e.
+/// V = (V0 + sqrt(V0^2 - 4 R P_total)) / 2 (V0 / 2 when the pack cannot deliver the power); each
+/// ESC's current is its electrical power / V. Each ESC's temperature rises first-order towards
+/// ambient + thermalResistance * loss (loss = electrical - shaft power), discretised exactly:
+/// T <- T + (T_ss - T)(1 - exp(-dt / tau)).
+class EscTelemetryModel {
+public:
+    explicit EscTelemetryModel(const EscTelemetrySettings& s = {}) noexcept;
+    /// Advance by dt [s] with the motors as they are now.
+    void step(const MotorModel& motors, double dt) noexcept;
+    /// ESC i as it would report now (after the last step).
+    [[nodiscard]] EscReading reading(const MotorModel& motors, std::size_t i) const noexcept;
+    [[nodiscard]] const EscTelemetrySettings& settings() const noexcept { return s_; }
+
+private:
+    void electrical(const MotorModel& motors, std::array<double, control::kMotorCount>& shaft,
+                    std::array<double, control::kMotorCount>& elec, double& voltage) const noexcept;
+    EscTelemetrySettings s_;
+    std::array<double, control::kMotorCount> temperature_{};
 };
 
 }  // namespace fsmc::sim

@@ -35,10 +35,27 @@ enum class Protocol : std::uint8_t {
     Dronecan,  ///< DroneCAN (UAVCAN v0): the FC as node fc.dronecan.nodeId, the vehicle as AHRS/ESC node
 };
 
-/// The simulated vehicle as a DroneCAN node (protocol dronecan).
+/// The simulated vehicle as DroneCAN nodes (protocol dronecan): an AHRS node and an ESC node
+/// (AP_Periph-like), and an optional GlobalTimeSync master (docs/dronecan.md, "The simulated nodes").
 struct VehicleDronecanConfig {
-    std::uint8_t nodeId = 20;   ///< its AHRS and ESCs' node ID, 1..127
+    std::uint8_t nodeId = 20;   ///< the AHRS node's ID, 1..127 (its preferred ID with dynamicIds)
     double ahrsHz = 0.0;        ///< ahrs.Solution rate [Hz]; 0: every period (1/dt)
+    std::uint8_t escNodeId = 21;  ///< the ESC node's ID, 1..127 (its preferred ID with dynamicIds)
+    /// esc.Status rate per ESC [Hz] with actuators motors; AP_Periph's ESC_TELEM_RATE default; 0: none.
+    double escStatusHz = 50.0;
+    /// The ESC node zeroes its outputs this long after the last esc.RawCommand [s]; AP_Periph's
+    /// ESC_CMD_TIMO default, 200 ms; 0: never.
+    double escCommandTimeout = 0.2;
+    /// The ESC node's outputs stay off until it hears ardupilot.indication.SafetyState 255
+    /// (AP_Periph starts with safety on); false: on from the start.
+    bool escWaitSafety = true;
+    /// The AHRS and ESC nodes start anonymous (node ID 0) and ask the FC's allocator for their IDs
+    /// (nodeId, escNodeId preferred); the flight starts when the AHRS has its ID.
+    bool dynamicIds = false;
+    /// A GlobalTimeSync master's node ID (uavcan.protocol.GlobalTimeSync every 1 s); 0: none.
+    std::uint8_t timeMasterNodeId = 0;
+    /// The master's clock: the simulation's time plus this [us].
+    std::int64_t timeMasterOffsetUs = 0;
     friend constexpr bool operator==(const VehicleDronecanConfig&, const VehicleDronecanConfig&) noexcept = default;
 };
 

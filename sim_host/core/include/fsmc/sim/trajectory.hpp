@@ -3,6 +3,8 @@
 
 #include <Eigen/Core>
 
+#include <array>
+
 namespace fsmc::sim {
 
 /// One control tick, SI units. The state is the one at t, before the tick's command acts;
@@ -11,6 +13,10 @@ namespace fsmc::sim {
 struct TrajectoryRow {
     double t = 0.0;
     Eigen::Vector3d euler, rates, ref, s, sdot, eta, cmd, applied, d;
+    /// DroneCAN with actuators motors (hasEsc): what the ESC node last sent in esc.Status per ESC
+    /// 0..3, as on the wire: rpm [1/min], voltage [V], current [A], temperature [K].
+    std::array<std::array<double, 4>, 4> esc{};
+    bool hasEsc = false;
 };
 
 }  // namespace fsmc::sim

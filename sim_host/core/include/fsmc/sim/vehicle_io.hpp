@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstdint>
 #include <functional>
 
@@ -73,6 +74,9 @@ public:
     [[nodiscard]] virtual bool vehicleMixes() const noexcept = 0;
     /// The end-to-end check of the command frames (zeros where the protocol has none).
     [[nodiscard]] virtual const can::E2eCounters& commandE2e() const noexcept = 0;
+    /// What the ESC node last sent in esc.Status per ESC 0..3 (rpm [1/min], voltage [V], current [A],
+    /// temperature [K]), for the rows; null where the protocol has no ESC telemetry or none was sent.
+    [[nodiscard]] virtual const std::array<std::array<double, 4>, 4>* escTelemetry() const noexcept { return nullptr; }
     /// Called with every frame of the command the vehicle flies on, in order (the command-stream digest).
     void setCommandTap(std::function<void(const hal::CanFrame&)> tap) { commandTap_ = std::move(tap); }
 
