@@ -47,8 +47,8 @@ TEST(DronecanSil, PaperScenarioSettlesAsNativeAtTheSameRate) {
             EXPECT_LT(m.axes[i].rmsErrorAfter6s, 1.2e-3) << i;
         }
         // 5,000 ticks: an ahrs.Solution (5 frames) and an ArrayCommand (2 frames) each, and the
-        // two nodes' NodeStatus once a second (the FC's at 1 ... 10 s, the vehicle's at 1 ... 9 s).
-        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 10u + 9u);
+        // three nodes' NodeStatus once a second (the FC's at 1 ... 10 s, the AHRS and ESC nodes' at 1 ... 9 s).
+        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 10u + 9u + 9u);
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
         EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     }
@@ -100,11 +100,13 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
     for (double tau : {0.0, 0.04}) {
         SilConfig c = dronecan();
         c.fc.actuators = fsmc::node::Actuators::Motors;
+        c.vehicleDronecan.escWaitSafety = false;  // the FC on this branch sends no SafetyState yet
         c.motors.tau = tau;
         const SilResult r = runSil(c);
         EXPECT_TRUE(computeMetrics(r.rows).allSettledBy6s) << tau;
-        // Every tick an esc.RawCommand (one frame), the ArrayCommand report at 100 Hz (2 frames).
-        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 10u + 9u) << tau;
+        // Every tick an esc.RawCommand (one frame), the ArrayCommand report at 100 Hz (2 frames),
+        // esc.Status of four ESCs at 25 Hz (3 frames each: 250 x 12).
+        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 10u + 9u + 9u + 250u * 12u) << tau;
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
     }
     // At 0.11 s the roll no longer holds its band by 6 s (settles at 8.39 s; docs/dronecan.md).
@@ -112,6 +114,7 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
     SilConfig slow = dronecan();
     slow.fc.actuators = fsmc::node::Actuators::Motors;
     slow.motors.tau = 0.11;
+    slow.vehicleDronecan.escWaitSafety = false;
     EXPECT_FALSE(computeMetrics(runSil(slow).rows).allSettledBy6s);
 }
 
@@ -131,6 +134,34 @@ TEST(DronecanSil, BusLoad) {
     SilConfig m = c;
     m.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_LT(dronecanBusLoad(m), 0.6);
+    // The rows of the shared bus, exact: esc.Status x4 at 25 Hz, 3 frames (8, 8, 3 bytes) each.
+    EXPECT_EQ(transferFrameBytes(14), (std::vector<std::size_t>{8, 8, 3}));
+    const auto tm = dronecanBusLoadTable(m);
+    const auto find = [&](const std::vector<BusLoadRow>& rows, const std::string& what) {
+        for (const auto& r : rows) if (r.what == what) return r;
+        ADD_FAILURE() << what;
+        return BusLoadRow{};
+    };
+    const BusLoadRow st = find(tm, "esc.Status x4 (ESC node)");
+    EXPECT_EQ(st.frames, 3u);
+    EXPECT_EQ(st.bits, 2u * 160u + extendedFrameBitsWorst(3));
+    EXPECT_DOUBLE_EQ(st.hz, 100.0);
+    EXPECT_NEAR(st.share, 100.0 * static_cast<double>(st.bits) / 1e6, 1e-15);
+    EXPECT_NEAR(st.share, 0.043, 1e-15);
+    EXPECT_NEAR(find(tm, "safety.ArmingStatus (FC)").share, 2.0 * extendedFrameBitsWorst(2) / 1e6, 1e-15);
+    EXPECT_NEAR(find(tm, "ardupilot SafetyState (FC)").share, 2.0 * extendedFrameBitsWorst(2) / 1e6, 1e-15);
+    // 1 + 7 + 48 = 56 bytes of LogMessage and the CRC: 58 bytes, 9 frames (eight of 7, one of 2).
+    EXPECT_EQ(find(tm, "debug.LogMessage (FC, <= 10/s)").payload, 56u);
+    EXPECT_EQ(find(tm, "debug.LogMessage (FC, <= 10/s)").frames, 9u);
+    SilConfig tt = m;
+    tt.vehicleDronecan.timeMasterNodeId = 30;
+    tt.vehicleDronecan.dynamicIds = true;
+    // GlobalTimeSync and the master's NodeStatus (one frame each, 1 Hz); during the start ten
+    // single-frame requests a second and ten answers of 19 bytes with the CRC (frames of 8, 8, 6).
+    EXPECT_NEAR(dronecanBusLoad(tt) - dronecanBusLoad(m),
+                (160.0 + 160.0 + 10.0 * 160.0 + 10.0 * (2.0 * 160.0 + extendedFrameBitsWorst(6))) / 1e6, 1e-12);
+    EXPECT_NEAR(dronecanBusLoad(m), 0.57438, 1e-12);  // 57.4 %
+    EXPECT_NEAR(dronecanBusLoad(c), 0.57938, 1e-12);  // 57.9 %
     // At 1 kHz the ahrs.Solution alone fills three quarters of the bus: refused.
     SilConfig fast = c;
     fast.fc.controller.dt = 0.001;
@@ -199,8 +230,8 @@ TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
     // 1,500 ArrayCommand (2 frames) + 3 NodeStatus on each.
     EXPECT_EQ(i1.framesOnWire, a.framesOnWire);
     EXPECT_EQ(i2.framesOnWire, a.framesOnWire);
-    EXPECT_EQ(i1.fcReceived, 7502u);
-    EXPECT_EQ(i2.fcReceived, 7502u);
+    EXPECT_EQ(i1.fcReceived, 7504u);  // and the ESC node's 2 NodeStatus
+    EXPECT_EQ(i2.fcReceived, 7504u);
     EXPECT_EQ(i1.fcDuplicates, 0u);
     EXPECT_EQ(i2.fcDuplicates, 7500u);  // the copies of ahrs.Solution (NodeStatus is no type the FC takes)
     EXPECT_EQ(i1.fcSent, 3003u);

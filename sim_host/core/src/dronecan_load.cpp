@@ -67,7 +67,20 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
         t.push_back(row("actuator.ArrayCommand (FC)", 1.0 / dt, payloadOf(a)));
     }
     t.push_back(row("NodeStatus (FC)", c.fc.dronecan.nodeStatusHz, payloadOf(dc::NodeStatus{})));
-    t.push_back(row("NodeStatus (vehicle)", 1.0, payloadOf(dc::NodeStatus{})));
+    // The FC's arming and safety state at 2 Hz (ArduPilot's rate): single frames.
+    t.push_back(row("safety.ArmingStatus (FC)", 2.0, payloadOf(dc::SafetyArmingStatus{})));
+    t.push_back(row("ardupilot SafetyState (FC)", 2.0, payloadOf(dc::IndicationSafetyState{})));
+    t.push_back(row("NodeStatus (AHRS node)", 1.0, payloadOf(dc::NodeStatus{})));
+    t.push_back(row("NodeStatus (ESC node)", 1.0, payloadOf(dc::NodeStatus{})));
+    const auto& v = c.vehicleDronecan;
+    if (node::drivesMotors(c.fc) && v.escStatusHz > 0) {
+        // One esc.Status per ESC (14 bytes: 3 frames each), four ESCs, at the ESC node's rate.
+        t.push_back(row("esc.Status x4 (ESC node)", 4.0 * std::min(v.escStatusHz, 1.0 / dt), payloadOf(dc::EscStatus{})));
+    }
+    if (v.timeMasterNodeId != 0) {
+        t.push_back(row("GlobalTimeSync (time master)", 1.0, payloadOf(dc::GlobalTimeSync{})));
+        t.push_back(row("NodeStatus (time master)", 1.0, payloadOf(dc::NodeStatus{})));
+    }
     // A ground station reading or writing one parameter every 100 ms, the longest name.
     std::size_t longest = 0;
     for (const auto& p : node::kParams) longest = std::max(longest, p.name.size());
@@ -81,6 +94,23 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     t.push_back(row("param.GetSet request (tool, 10/s)", 10.0, payloadOf(q)));
     t.push_back(row("param.GetSet response (FC, 10/s)", 10.0, payloadOf(r)));
     t.push_back(row("fsmc.AttitudeTarget (tool, 10/s)", 10.0, payloadOf(dc::AttitudeTarget{})));
+    // The FC's debug.LogMessage (a fault appearing or clearing): at most 10 a second in the long run
+    // (its token bucket), source "fsmc.fc" (7 bytes) and a text of at most 48 characters.
+    dc::DebugLogMessage log{};
+    log.source.size = kFcLogSourceBytes;
+    log.text.size = kFcLogTextBytes;
+    t.push_back(row("debug.LogMessage (FC, <= 10/s)", kFcLogHz, payloadOf(log)));
+    if (v.dynamicIds) {
+        // During the start only (the flight begins once the AHRS node has its ID): two allocatees,
+        // each request a single anonymous frame at most every 600 ms with its two follow-ups, and the
+        // allocator's three answers (the longest with all 16 bytes of unique ID).
+        dc::DynamicNodeIdAllocation request{};
+        request.unique_id.size = 6;
+        dc::DynamicNodeIdAllocation answer{};
+        answer.unique_id.size = 16;
+        t.push_back(row("dynamic_node_id.Allocation requests (start, 2 nodes)", 2.0 * 3.0 / 0.6, payloadOf(request)));
+        t.push_back(row("dynamic_node_id.Allocation answers (start, FC)", 2.0 * 3.0 / 0.6, payloadOf(answer)));
+    }
     return t;
 }
 

@@ -87,18 +87,21 @@ SimNode::SimNode(std::string_view name, std::uint8_t configuredId, bool dynamic,
     const std::uint8_t id = dynamic ? 0 : configuredId;
     io_.emplace(*bus1_, bus2_, id, types_);
     report_.nodeId = id;
+    // The configured ID is the preferred one; the PRNG's seed from it (distinct nodes, a reproducible run).
+    if (dynamic) dna_.emplace(identity_.uniqueId, configuredId, 0x5EED0000u + configuredId);
 }
 
 void SimNode::setNodeId(std::uint8_t id, std::uint64_t nowUs) {
-    // A new NodeIo with the ID: the anonymous one's transfer-ID map and reassembler start afresh.
-    io_.emplace(*bus1_, bus2_, id, types_);
+    io_->setNodeId(id);
     report_.nodeId = id;
     report_.allocatedAtS = static_cast<double>(nowUs) * 1e-6;
     nextStatusUs_ = nowUs + 1'000'000;
 }
 
-void SimNode::onAllocation(const dronecan::RxTransfer& /*t*/, std::uint64_t /*nowUs*/) {
-    // The DNA client's (dronecan/dna_client.hpp) turn once merged; a static node ignores them.
+void SimNode::onAllocation(const dronecan::RxTransfer& t, std::uint64_t nowUs) {
+    if (!dna_ || hasId()) return;  // a node with an ID takes no Allocation
+    dna_->handle(t, nowUs);
+    if (const auto id = dna_->allocated()) setNodeId(*id, nowUs);
 }
 
 dronecan::NodeStatus SimNode::status(std::uint64_t nowUs) const noexcept {
@@ -110,6 +113,12 @@ dronecan::NodeStatus SimNode::status(std::uint64_t nowUs) const noexcept {
 }
 
 void SimNode::service(std::uint64_t nowUs) {
+    if (dna_ && !hasId()) {
+        if (silent_) return;  // a silent node's requests are not sent either
+        dna_->poll(*io_, nowUs);
+        report_.requests = dna_->counters().requests + dna_->counters().followups;
+        return;
+    }
     if (!hasId() || nowUs < nextStatusUs_) return;
     nextStatusUs_ += 1'000'000;
     if (publish(status(nowUs), 16, nowUs)) ++report_.nodeStatus;

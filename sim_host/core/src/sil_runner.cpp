@@ -13,6 +13,8 @@
 #include <cmath>
 #include <optional>
 #include <span>
+#include <stdexcept>
+#include <type_traits>
 
 namespace fsmc::sim {
 
@@ -168,6 +170,53 @@ const char* failureName(node::InterfaceFailure f) {
     return "";
 }
 
+/// The longest the nodes may take to get their IDs before the flight [s]: the allocator answers a
+/// request at once, a request goes out every 0.6 .. 1 s, three of them make an allocation.
+constexpr double kMaxAllocationS = 10.0;
+
+/// DroneCAN with dronecan.dynamic_ids: before the flight, the FC is polled (its allocator answers)
+/// and the vehicle's nodes run their DNA clients, one period at a time from t = 0 on the bus clock,
+/// until the AHRS node has its ID. Returns the flight's start on the bus clock [µs] (0 without).
+/// Throws std::runtime_error when no ID came in kMaxAllocationS.
+template <class Profile, class Fc, class Clocks>
+std::uint64_t preflight(const SilConfig& cfg, Fc& fc, VehicleNode& vehicle, Clocks&& setClocks) {
+    if constexpr (std::is_same_v<typename Profile::VehicleIo, DronecanVehicleIo>) {
+        if (!cfg.vehicleDronecan.dynamicIds) return 0;
+        auto& io = static_cast<DronecanVehicleIo&>(vehicle.io());
+        const std::int64_t limit = static_cast<std::int64_t>(std::ceil(kMaxAllocationS / cfg.dt()));
+        for (std::int64_t k = 0; k <= limit; ++k) {
+            const std::uint64_t now = stepMicros(cfg, k);
+            setClocks(now);
+            io.preflight(now);
+            (void)fc.poll();
+            io.preflight(now);  // the allocator's answer of this period
+            if (io.ahrsReady()) {
+                const std::uint64_t start = stepMicros(cfg, k + 1);
+                io.setFlightStartUs(start);
+                return start;
+            }
+        }
+        throw std::runtime_error("DroneCAN: the AHRS node got no node ID within 10 s of requests "
+                                 "(dronecan.dynamic_ids: no allocator answered; set 'dronecan.dynamic_ids' false for static IDs)");
+    } else {
+        (void)cfg, (void)fc, (void)vehicle, (void)setClocks;
+        return 0;
+    }
+}
+
+/// The DroneCAN nodes' reports into `r`.
+template <class Profile>
+void takeNodeReports(VehicleNode& vehicle, SilResult& r, std::uint64_t startUs) {
+    if constexpr (std::is_same_v<typename Profile::VehicleIo, DronecanVehicleIo>) {
+        const auto& io = static_cast<const DronecanVehicleIo&>(vehicle.io());
+        r.dronecanNodes = io.nodeReports();
+        r.escNode = io.escCounters();
+        r.flightStartS = static_cast<double>(startUs) * 1e-6;
+    } else {
+        (void)vehicle, (void)r, (void)startUs;
+    }
+}
+
 /// Transport "can" on two buses (dronecan.interfaces 2): the FC and the vehicle each on both, the
 /// bus kill (faults.bus_kill) on both nodes' ports of the bus it names. The ground station and
 /// bus.log stay on bus 1.
@@ -191,17 +240,21 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
     std::optional<double> failover;
     std::uint64_t missed = 0;
     const auto wall0 = WallClock::now();
+    const std::uint64_t start = preflight<Profile>(cfg, fc, vehicle, [&](std::uint64_t now) {
+        bus.clock.set(now);
+        bus2.clock.set(now);
+    });
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
-            bus.clock.set(stepMicros(cfg, k));
-            bus2.clock.set(stepMicros(cfg, k));
+            bus.clock.set(start + stepMicros(cfg, k));
+            bus2.clock.set(start + stepMicros(cfg, k));
             fcBus.beginTick(k);
             vehBus.beginTick(k);
             fcBus2.beginTick(k);
             vehBus2.beginTick(k);
             if (kill && !killTick && (fcBus.killed() || fcBus2.killed())) killTick = k;
-            ground.beforeStep(k, stepMicros(cfg, k));
+            ground.beforeStep(k, start + stepMicros(cfg, k));
         },
         [&](std::int64_t k) {
             const std::uint32_t got = fc.poll();
@@ -216,6 +269,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
         },
         kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
+    takeNodeReports<Profile>(vehicle, r, start);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     RedundancyReport rep;
@@ -236,7 +290,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
         if (st.io.failures > 0) ir.fcFailedAtS = static_cast<double>(st.io.failedAtUs) * 1e-6;
         ir.fcLastFailure = failureName(st.lastFailure);
         ir.fcFailedAtEnd = st.io.failed;
-        const auto& v = vio.interfaceCounters(i);
+        const dronecan::InterfaceCounters v = vio.interfaceCounters(i);
         ir.vehicleSent = v.framesSent;
         ir.vehicleReceived = v.framesReceived;
         ir.vehicleDuplicates = v.duplicatesDropped;
@@ -269,16 +323,18 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     GroundStation<Profile> ground(bus, cfg);
 
     const auto wall0 = WallClock::now();
+    const std::uint64_t start = preflight<Profile>(cfg, fc, vehicle, [&](std::uint64_t now) { bus.clock.set(now); });
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
-            bus.clock.set(stepMicros(cfg, k));
+            bus.clock.set(start + stepMicros(cfg, k));
             fcBus.beginTick(k);
             vehBus.beginTick(k);
-            ground.beforeStep(k, stepMicros(cfg, k));
+            ground.beforeStep(k, start + stepMicros(cfg, k));
         },
         pollAndTick(fc), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
+    takeNodeReports<Profile>(vehicle, r, start);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     return r;

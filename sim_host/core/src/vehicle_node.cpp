@@ -135,6 +135,10 @@ void VehicleNode::step() {
         row.cmd = v.cmd;
         row.applied = u;
         row.d = d;
+        if (const auto* esc = io_->escTelemetry()) {
+            row.esc = *esc;
+            row.hasEsc = true;
+        }
         if (rows_.capacity() == 0) rows_.reserve(static_cast<std::size_t>(tickCount(cfg_)));
         rows_.push_back(row);
     }

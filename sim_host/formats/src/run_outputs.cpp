@@ -4,7 +4,9 @@
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/metrics.hpp"
 
+#include <array>
 #include <charconv>
+#include <cstdio>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -57,6 +59,10 @@ void writeTextFile(const std::filesystem::path& p, const std::string& text) {
 const char* trajectoryCsvHeader() noexcept {
     return "t,phi,theta,psi,p,q,r,phi_ref,theta_ref,psi_ref,s1,s2,s3,sdot1,sdot2,sdot3,eta1,eta2,"
            "eta3,l_cmd,m_cmd,n_cmd,l,m,n,d1,d2,d3";
+}
+
+bool hasEscColumns(const SilConfig& cfg) noexcept {
+    return cfg.protocol == Protocol::Dronecan && node::drivesMotors(cfg.fc) && cfg.vehicleDronecan.escStatusHz > 0;
 }
 
 nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
@@ -143,6 +149,34 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                    {"noisy_samples", r.vehicle.sensorNoisySamples},
                                    {"send_failures", r.vehicle.sendFailures}}}};
     }
+    if (!r.dronecanNodes.empty()) {
+        json nodes = json::array();
+        for (const SimNodeReport& n : r.dronecanNodes) {
+            char uid[33];
+            for (std::size_t i = 0; i < 16; ++i) std::snprintf(uid + 2 * i, 3, "%02x", n.uniqueId[i]);
+            nodes.push_back({{"name", n.name},
+                             {"unique_id", std::string(uid, 32)},
+                             {"preferred_id", n.preferredId},
+                             {"node_id", n.nodeId},
+                             {"dynamic", n.dynamic},
+                             {"allocated_at_s", optionalJson(n.allocatedAtS)},
+                             {"requests", n.requests},
+                             {"transfers", n.transfers},
+                             {"node_status", n.nodeStatus},
+                             {"node_info", n.nodeInfo},
+                             {"silenced", n.silenced}});
+        }
+        s["dronecan_nodes"] = nodes;
+        s["flight_start_s"] = r.flightStartS;
+    }
+    if (r.escNode) {
+        const EscNodeCounters& e = *r.escNode;
+        s["esc_node"] = {{"gated_commands", e.gatedCommands},     {"clamped_values", e.clampedValues},
+                         {"ignored_indices", e.ignoredIndices},   {"command_timeouts", e.commandTimeouts},
+                         {"safety_states", e.safetyStates},       {"safety_off_seen", e.safetyOffSeen},
+                         {"arming_statuses", e.armingStatuses},   {"esc_status_sent", e.escStatusSent},
+                         {"unitless_commands", e.unitlessCommands}};
+    }
     if (r.redundancy) {
         json ifs = json::array();
         auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
@@ -182,8 +216,15 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
     writeTextFile(dir / "config.json", toJson(cfg).dump(2) + "\n");
 
     std::string csv;
-    csv.reserve(r.rows.size() * 28 * 24 + 256);
+    const bool esc = hasEscColumns(cfg);
+    csv.reserve(r.rows.size() * (esc ? 44 : 28) * 24 + 512);
     csv += trajectoryCsvHeader();
+    if (esc) {
+        static constexpr std::array<const char*, 4> kWhat{"rpm", "voltage", "current", "temperature"};
+        for (int i = 0; i < 4; ++i) {
+            for (const char* w : kWhat) csv += ",esc" + std::to_string(i) + "_" + w;
+        }
+    }
     csv += '\n';
     for (const TrajectoryRow& row : r.rows) {
         appendDouble(csv, row.t);
@@ -196,6 +237,14 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
         appendVec(csv, row.cmd);
         appendVec(csv, row.applied);
         appendVec(csv, row.d);
+        if (esc) {
+            for (const auto& e : row.esc) {
+                for (const double v : e) {
+                    csv.push_back(',');
+                    if (row.hasEsc) appendDouble(csv, v);  // empty before the ESC node's first esc.Status
+                }
+            }
+        }
         csv += '\n';
     }
     writeTextFile(dir / "trajectory.csv", csv);

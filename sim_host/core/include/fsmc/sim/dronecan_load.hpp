@@ -16,6 +16,11 @@ namespace fsmc::sim {
 
 inline constexpr double kDronecanBitRate = kBusBitRate;  ///< [bit/s]
 inline constexpr double kDronecanMaxLoad = 0.60;
+/// The FC's debug.LogMessage as the table bounds it: its source "fsmc.fc", its longest text, its
+/// long-run rate (one token every 100 ms).
+inline constexpr std::size_t kFcLogSourceBytes = 7;
+inline constexpr std::size_t kFcLogTextBytes = 48;
+inline constexpr double kFcLogHz = 10.0;
 
 /// The data bytes of each frame of a transfer of `payload` bytes (tail bytes and CRC included).
 [[nodiscard]] std::vector<std::size_t> transferFrameBytes(std::size_t payload);

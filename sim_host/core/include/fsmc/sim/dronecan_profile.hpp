@@ -5,6 +5,7 @@
 // what a profile carries and is the one place that picks one.
 #pragma once
 
+#include "fsmc/dronecan/dna_client.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/hal/can.hpp"
@@ -148,7 +149,7 @@ public:
         if (ok) ++report_.transfers;
         return ok;
     }
-    /// Its ID from now on (the allocator's answer): NodeStatus from 1 s after.
+    /// Its ID from now on (the allocator's answer, which the DNA client hands it): NodeStatus from 1 s after.
     void setNodeId(std::uint8_t id, std::uint64_t nowUs);
     void setSilent(bool silent) noexcept { silent_ = silent; }
     [[nodiscard]] bool silent() const noexcept { return silent_; }
@@ -169,6 +170,7 @@ private:
     hal::CanBus* bus2_;
     std::span<const dronecan::KnownType> types_;
     std::optional<Io> io_;
+    std::optional<dronecan::DnaClient> dna_;  ///< a dynamic node until allocated
     std::uint64_t nextStatusUs_ = 1'000'000;
     bool silent_ = false;
     SimNodeReport report_{};

@@ -14,6 +14,7 @@
 #include "fsmc/hal/can.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
+#include "fsmc/sim/dronecan_profile.hpp"
 #include "fsmc/sim/fault_injection.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/trajectory.hpp"
@@ -76,6 +77,12 @@ struct SilResult {
     double wallSeconds = 0.0;  ///< wall time of the simulation loop alone (no file output)
     FaultCounters fcFaults{}, vehicleFaults{};  ///< what the fault injection did to each node's frames
     std::optional<RedundancyReport> redundancy;  ///< DroneCAN on two buses only
+    /// DroneCAN: the simulated nodes (AHRS, ESC, the time master) as they saw themselves.
+    std::vector<SimNodeReport> dronecanNodes;
+    /// DroneCAN: what the ESC node counted.
+    std::optional<EscNodeCounters> escNode;
+    /// The flight's t = 0 on the bus clock [s]: the end of the nodes' allocation (dronecan.dynamic_ids), else 0.
+    double flightStartS = 0.0;
     /// Filled by the recording layer (run_record.hpp): SHA-256 (hex) of the command stream, bytes
     /// 0-5 (l, m, n int16 little-endian) of every MOMENT_CMD the vehicle applied, in tick order
     /// (docs/q-format.md); lines written to bus.log.

@@ -83,6 +83,7 @@ public:
     void setKeepRows(bool keep) noexcept { keepRows_ = keep; }
     /// Its bus, in its protocol.
     [[nodiscard]] const VehicleIo& io() const noexcept { return *io_; }
+    [[nodiscard]] VehicleIo& io() noexcept { return *io_; }
     ~VehicleNode();
     VehicleNode(const VehicleNode&) = delete;
     VehicleNode& operator=(const VehicleNode&) = delete;

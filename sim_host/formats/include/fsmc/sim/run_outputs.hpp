@@ -27,5 +27,8 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
 
 /// The CSV header of trajectory.csv.
 [[nodiscard]] const char* trajectoryCsvHeader() noexcept;
+/// trajectory.csv has the ESC node's columns (esc<i>_rpm, _voltage, _current, _temperature, i 0..3
+/// after d3): DroneCAN with actuators motors and dronecan.esc_status_hz > 0.
+[[nodiscard]] bool hasEscColumns(const SilConfig& cfg) noexcept;
 
 }  // namespace fsmc::sim
