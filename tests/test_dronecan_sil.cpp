@@ -6,6 +6,14 @@
 #include "fsmc/sim/sil_runner.hpp"
 
 #include "fsmc/sim/config_fields.hpp"
+#include "fsmc/sim/lockstep.hpp"
+#include "fsmc/sim/motor_model.hpp"
+#include "fsmc/sim/run_outputs.hpp"
+#include "fsmc/hal/host/virtual_can_bus.hpp"
+
+#include <filesystem>
+#include <map>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -308,6 +316,408 @@ TEST(DronecanSilRedundant, KeysAreRefusedWhereTheyCannotAct) {
         EXPECT_NE(std::string(e.what()).find("'dronecan.interfaces' 2 needs protocol \"dronecan\""), std::string::npos)
             << e.what();
     }
+}
+
+
+// ---- the simulated nodes (docs/dronecan.md, "The simulated nodes") ---------------------------------
+
+namespace dc = fsmc::dronecan;
+namespace hal = fsmc::hal;
+
+/// The vehicle's nodes on a virtual bus with a tool node (ID 10, where the FC sits) that sends
+/// what a test asks and keeps every transfer it receives.
+struct Bench {
+    struct Got {
+        std::int64_t k;
+        dc::TransferKind kind;
+        std::uint16_t type;
+        std::uint8_t source;
+        std::vector<std::uint8_t> payload;
+    };
+    static constexpr std::array kToolTypes{
+        dc::messageType<dc::NodeStatus>(),       dc::responseType<dc::GetNodeInfo>(),
+        dc::messageType<dc::EscStatus>(),        dc::messageType<dc::GlobalTimeSync>(),
+        dc::messageType<dc::AhrsSolution>(),
+    };
+    SilConfig cfg;
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    hal::host::VirtualCanPort* veh = net.attach();
+    hal::host::VirtualCanPort* toolPort = net.attach();
+    VehicleNode vehicle;
+    dc::NodeIo<4, 64> tool;
+    std::vector<Got> got;
+    std::vector<std::pair<std::int64_t, hal::CanFrame>> wire;
+    std::int64_t k = 0;
+    explicit Bench(const SilConfig& c) : cfg(c), vehicle(cfg, *veh), tool(*toolPort, 10, kToolTypes) {
+        net.setTap([this](const hal::CanFrame& f) { wire.emplace_back(k, f); });
+    }
+    [[nodiscard]] const DronecanVehicleIo& io() const { return static_cast<const DronecanVehicleIo&>(vehicle.io()); }
+    /// One step; `send` runs before the vehicle takes its frames.
+    template <class F>
+    void step(F&& send) {
+        clock.set(stepMicros(cfg, k));
+        vehicle.publishSensors();
+        send(k);
+        (void)vehicle.poll();
+        (void)tool.poll(stepMicros(cfg, k), [&](const dc::RxTransfer& t) {
+            got.push_back({k, t.kind, t.dataTypeId, t.source, {t.payload.begin(), t.payload.end()}});
+        });
+        vehicle.step();
+        ++k;
+    }
+    void step() {
+        step([](std::int64_t) {});
+    }
+    template <class Msg>
+    [[nodiscard]] std::vector<std::pair<Got, Msg>> messages(std::uint8_t source) const {
+        std::vector<std::pair<Got, Msg>> out;
+        for (const Got& g : got) {
+            if (g.kind != dc::TransferKind::Message || g.type != Msg::kDataTypeId || g.source != source) continue;
+            Msg m{};
+            EXPECT_EQ(dc::decode(std::span<const std::uint8_t>(g.payload), m), dc::Error::None);
+            out.emplace_back(g, m);
+        }
+        return out;
+    }
+};
+
+SilConfig withMotors() {
+    SilConfig c = dronecan();
+    c.fc.actuators = fsmc::node::Actuators::Motors;
+    c.noiseDbw.reset();
+    c.motors.escTimeout = 0.0;  // the motor model's own timeout off: the ESC node's is the one tested
+    return c;
+}
+
+TEST(DronecanSimNodes, TwoNodesEachWithItsNodeStatusAndIdentity) {
+    SilConfig c = dronecan();
+    c.duration = 3.0;
+    Bench b(c);
+    for (int i = 0; i < 1250; ++i) {
+        b.step([&](std::int64_t k) {
+            if (k == 100) {
+                ASSERT_TRUE(b.tool.request<dc::GetNodeInfo>({}, 20, 24, stepMicros(c, k)));
+                ASSERT_TRUE(b.tool.request<dc::GetNodeInfo>({}, 21, 24, stepMicros(c, k)));
+            }
+        });
+    }
+    for (std::uint8_t id : {std::uint8_t{20}, std::uint8_t{21}}) {
+        const auto st = b.messages<dc::NodeStatus>(id);
+        ASSERT_EQ(st.size(), 2u) << int(id);  // at 1 s and 2 s
+        EXPECT_EQ(st[0].first.k, 500);
+        EXPECT_EQ(st[1].first.k, 1000);
+        EXPECT_EQ(st[1].second.uptime_sec, 2u);
+        EXPECT_EQ(st[1].second.mode, dc::NodeStatus::kModeOperational);
+    }
+    std::map<std::uint8_t, dc::GetNodeInfo::Response> info;
+    for (const auto& g : b.got) {
+        if (g.kind != dc::TransferKind::Response || g.type != dc::GetNodeInfo::kDataTypeId) continue;
+        dc::GetNodeInfo::Response r{};
+        ASSERT_EQ(dc::decode(std::span<const std::uint8_t>(g.payload), r), dc::Error::None);
+        EXPECT_EQ(g.k, 100);
+        info[g.source] = r;
+    }
+    ASSERT_EQ(info.size(), 2u);
+    EXPECT_EQ(dc::textView(info[20].name), "org.fsmc.sim.ahrs");
+    EXPECT_EQ(dc::textView(info[21].name), "org.fsmc.sim.esc");
+    EXPECT_EQ(info[20].hardware_version.unique_id, hostIdentity(20).uniqueId);
+    EXPECT_EQ(info[21].hardware_version.unique_id, hostIdentity(21).uniqueId);
+    EXPECT_NE(info[20].hardware_version.unique_id, info[21].hardware_version.unique_id);
+    // Only the AHRS node sends ahrs.Solution, every tick.
+    EXPECT_EQ(b.messages<dc::AhrsSolution>(20).size(), 1250u);
+    EXPECT_EQ(b.messages<dc::AhrsSolution>(21).size(), 0u);
+    const auto reports = b.io().nodeReports();
+    ASSERT_EQ(reports.size(), 2u);
+    EXPECT_EQ(reports[0].nodeInfo, 1u);
+    EXPECT_EQ(reports[1].nodeInfo, 1u);
+    EXPECT_EQ(reports[1].nodeStatus, 2u);
+}
+
+TEST(DronecanSimNodes, TheEscNodeBehavesAsApPeriph) {
+    SilConfig c = withMotors();
+    Bench b(c);
+    const MotorModel& m = *b.vehicle.motors();
+    using Cmd = std::array<std::int16_t, 4>;
+    auto raw = [&](std::initializer_list<std::int16_t> v, std::int64_t k) {
+        dc::EscRawCommand e{};
+        for (std::int16_t x : v) ASSERT_TRUE(e.cmd.push_back(x));
+        ASSERT_TRUE(b.tool.publish(e, 8, stepMicros(c, k)));
+    };
+    auto safety = [&](std::uint8_t s, std::int64_t k) {
+        dc::IndicationSafetyState st{};
+        st.status = s;
+        ASSERT_TRUE(b.tool.publish(st, 16, stepMicros(c, k)));
+    };
+    // Safety on (no SafetyState yet): commands are taken and the outputs stay 0.
+    for (int i = 0; i < 10; ++i) b.step([&](std::int64_t k) { raw({4000, 4000, 4000, 4000}, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 0, 0, 0}));
+    EXPECT_EQ(b.io().escCounters().gatedCommands, 10u);
+    // SAFETY_OFF: the next command drives them.
+    b.step([&](std::int64_t k) {
+        safety(255, k);
+        raw({4000, 4100, 4200, 4300}, k);
+    });
+    EXPECT_EQ(m.activeCommand(), (Cmd{4000, 4100, 4200, 4300}));
+    // Negative values as 0, values beyond its four ESCs ignored.
+    b.step([&](std::int64_t k) { raw({-100, 5000, 6000, 7000, 8000, 1}, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 5000, 6000, 7000}));
+    EXPECT_EQ(b.io().escCounters().clampedValues, 1u);
+    EXPECT_EQ(b.io().escCounters().ignoredIndices, 2u);
+    // A shorter command sets its first ESCs only.
+    b.step([&](std::int64_t k) { raw({1000, 2000}, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{1000, 2000, 6000, 7000}));
+    // The last command at step 12 (t = 24 ms): 200 ms later, step 112, the outputs go to 0.
+    while (b.k < 112) b.step();
+    EXPECT_EQ(m.activeCommand(), (Cmd{1000, 2000, 6000, 7000}));
+    EXPECT_EQ(b.io().escCounters().commandTimeouts, 0u);
+    b.step();
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 0, 0, 0}));
+    EXPECT_EQ(b.io().escCounters().commandTimeouts, 1u);
+    // Commands again, then SAFETY_ON: off at once, and gated from then on.
+    b.step([&](std::int64_t k) { raw({3000, 3000, 3000, 3000}, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{3000, 3000, 3000, 3000}));
+    b.step([&](std::int64_t k) { safety(0, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 0, 0, 0}));
+    b.step([&](std::int64_t k) { raw({3000, 3000, 3000, 3000}, k); });
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 0, 0, 0}));
+    EXPECT_EQ(b.io().escCounters().gatedCommands, 11u);
+    EXPECT_EQ(b.io().escCounters().safetyStates, 2u);
+    EXPECT_EQ(b.io().escCounters().safetyOffSeen, 1u);
+    // ArmingStatus is noted only (AP_Periph's soft-armed flag): the outputs follow the safety.
+    b.step([&](std::int64_t k) {
+        dc::SafetyArmingStatus a{};
+        a.status = 255;
+        ASSERT_TRUE(b.tool.publish(a, 16, stepMicros(c, k)));
+        raw({3000, 3000, 3000, 3000}, k);
+    });
+    EXPECT_EQ(m.activeCommand(), (Cmd{0, 0, 0, 0}));
+    EXPECT_EQ(b.io().escCounters().armingStatuses, 1u);
+}
+
+TEST(DronecanSimNodes, ArrayCommandInBothModes) {
+    SilConfig c = dronecan();
+    Bench b(c);
+    dc::ActuatorArrayCommand a{};
+    // FORCE on the configured IDs 0, 1, 2 in N m; UNITLESS on IDs 1, 2, 3 as shares of the limit.
+    (void)a.commands.push_back({0, dc::ActuatorCommand::kCommandTypeForce, 0.5f});
+    b.step([&](std::int64_t k) { ASSERT_TRUE(b.tool.publish(a, 8, stepMicros(c, k))); });
+    EXPECT_DOUBLE_EQ(b.vehicle.rows().back().cmd(0), 0.5);
+    a.commands.size = 0;
+    (void)a.commands.push_back({1, dc::ActuatorCommand::kCommandTypeUnitless, 0.5f});
+    (void)a.commands.push_back({3, dc::ActuatorCommand::kCommandTypeUnitless, -2.0f});  // clamped to -1
+    b.step([&](std::int64_t k) { ASSERT_TRUE(b.tool.publish(a, 8, stepMicros(c, k))); });
+    const auto lim = fsmc::node::momentLimitsInForce(c.fc);
+    EXPECT_DOUBLE_EQ(b.vehicle.rows().back().cmd(0), 0.5 * lim[0]);
+    EXPECT_DOUBLE_EQ(b.vehicle.rows().back().cmd(2), -lim[2]);
+    EXPECT_EQ(b.io().escCounters().unitlessCommands, 2u);
+}
+
+TEST(DronecanSimNodes, EscStatusPerEscFromTheMotorModel) {
+    SilConfig c = withMotors();
+    c.vehicleDronecan.escWaitSafety = false;
+    Bench b(c);
+    for (int i = 0; i < 500; ++i) b.step();  // 1 s, no command: the motors hold their hover thrust
+    const auto st = b.messages<dc::EscStatus>(21);
+    ASSERT_EQ(st.size(), 100u);  // 25 Hz x 4 ESCs: every 20 ticks from tick 0
+    EXPECT_EQ(st[0].first.k, 0);
+    EXPECT_EQ(st[99].first.k, 480);
+    const MotorModel& m = *b.vehicle.motors();
+    const auto& mix = c.fc.mixer;
+    double power = 0;  // electrical, all four
+    std::array<double, 4> loss{};
+    for (std::size_t i = 0; i < 4; ++i) {
+        const double w = std::sqrt(m.thrust()[i] / mix.thrustCoefficient);
+        const double shaft = mix.torqueCoefficient * w * w * w;
+        power += shaft / 0.7;
+        loss[i] = shaft / 0.7 - shaft;
+    }
+    const double v = 0.5 * (14.8 + std::sqrt(14.8 * 14.8 - 4 * 0.05 * power));
+    for (std::size_t i = 0; i < 4; ++i) {
+        const dc::EscStatus& s = st[96 + i].second;
+        EXPECT_EQ(s.esc_index, i);
+        const double w = std::sqrt(m.thrust()[i] / mix.thrustCoefficient);
+        EXPECT_EQ(s.rpm, std::lround(w * 60 / (2 * M_PI))) << i;
+        EXPECT_NEAR(s.voltage, v, 0.008);  // float16 at 14 V: steps of 1/128
+        EXPECT_NEAR(s.current, mix.torqueCoefficient * w * w * w / 0.7 / v, 0.001);
+        // 480 steps (0.96 s) of the loss towards 2 K/W above 25 degC, time constant 60 s; float16
+        // at 298 K: steps of 1/4 K.
+        EXPECT_NEAR(s.temperature, 298.15 + 2.0 * loss[i] * -std::expm1(-0.96 / 60.0), 0.125) << i;
+        EXPECT_GT(s.temperature, 298.15);
+        EXPECT_EQ(s.power_rating_pct, std::lround(100.0 * m.activeCommand()[i] / 8191.0));
+        EXPECT_EQ(s.error_count, 0u);
+    }
+    // The default airframe's hover: 1 kg on four rotors, about 4,730 rpm, 14.415 V, 1.9 A and
+    // 8.3 W of loss each.
+    EXPECT_NEAR(st[96].second.rpm, 4730, 30);
+    EXPECT_NEAR(v, 14.415, 0.001);
+    EXPECT_NEAR(st[96].second.current, 1.93, 0.02);
+    EXPECT_NEAR(loss[0], 8.3, 0.1);
+    // The rows carry what was sent, held between the sends.
+    const auto& row = b.vehicle.rows().back();
+    ASSERT_TRUE(row.hasEsc);
+    EXPECT_EQ(row.esc[2][0], static_cast<double>(st[98].second.rpm));
+    EXPECT_EQ(row.esc[2][1], static_cast<double>(st[98].second.voltage));
+}
+
+TEST(DronecanSimNodes, TimeMasterSendsThePreviousTransmissionTime) {
+    SilConfig c = dronecan();
+    c.vehicleDronecan.timeMasterNodeId = 30;
+    c.vehicleDronecan.timeMasterOffsetUs = 5'000'000;
+    Bench b(c);
+    for (int i = 0; i < 1501; ++i) b.step();
+    const auto ts = b.messages<dc::GlobalTimeSync>(30);
+    ASSERT_EQ(ts.size(), 4u);  // at 0, 1, 2, 3 s
+    EXPECT_EQ(ts[0].first.k, 0);
+    EXPECT_EQ(ts[3].first.k, 1500);
+    EXPECT_EQ(ts[0].second.previous_transmission_timestamp_usec, 0u);  // the first
+    EXPECT_EQ(ts[1].second.previous_transmission_timestamp_usec, 5'000'000u);
+    EXPECT_EQ(ts[2].second.previous_transmission_timestamp_usec, 6'000'000u);
+    EXPECT_EQ(ts[3].second.previous_transmission_timestamp_usec, 7'000'000u);
+    EXPECT_EQ(b.messages<dc::NodeStatus>(30).size(), 3u);
+    // Priority 1 (high, below the highest): the identifier's top five bits.
+    for (const auto& [k, f] : b.wire) {
+        if (dc::parseId(f.id).dataTypeId == dc::GlobalTimeSync::kDataTypeId) { EXPECT_EQ(f.id >> 24, 1u); }
+    }
+}
+
+/// A minimal allocator for the test (the FC's is h-net's DnaServer): it answers every anonymous
+/// Allocation with the unique ID received so far and, at 16 bytes, the preferred node ID.
+struct FakeAllocator {
+    std::vector<std::uint8_t> uid;
+    int answers = 0;
+    std::map<std::uint8_t, std::int64_t> allocatedAt;
+    template <class Io>
+    void take(Io& io, const dc::RxTransfer& t, std::uint64_t nowUs, std::int64_t k) {
+        if (t.source != 0 || !dc::isMessage<dc::DynamicNodeIdAllocation>(t)) return;
+        dc::DynamicNodeIdAllocation q{};
+        ASSERT_EQ(dc::decode(t.payload, q), dc::Error::None);
+        if (q.first_part_of_unique_id) uid.clear();
+        for (std::size_t i = 0; i < q.unique_id.size; ++i) uid.push_back(q.unique_id.items[i]);
+        dc::DynamicNodeIdAllocation a{};
+        for (std::uint8_t x : uid) (void)a.unique_id.push_back(x);
+        if (uid.size() == 16) {
+            a.node_id = q.node_id;
+            allocatedAt[q.node_id] = k;
+        }
+        ASSERT_TRUE(io.publish(a, 30, nowUs));
+        ++answers;
+        if (uid.size() == 16) uid.clear();
+    }
+};
+
+TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
+    SilConfig c = dronecan();
+    c.vehicleDronecan.dynamicIds = true;
+    c.duration = 6.0;
+    Bench b(c);
+    static constexpr std::array kAlloc{dc::messageType<dc::DynamicNodeIdAllocation>()};
+    auto* allocPort = b.net.attach();
+    dc::NodeIo<4, 64> allocIo(*allocPort, 10, kAlloc);
+    FakeAllocator alloc;
+    for (int i = 0; i < 2500; ++i) {
+        b.step([&](std::int64_t k) {
+            (void)allocIo.poll(stepMicros(c, k), [&](const dc::RxTransfer& t) { alloc.take(allocIo, t, stepMicros(c, k), k); });
+        });
+        // The vehicle io's pre-flight is the runner's; here the steps' publish/poll drive the clients.
+    }
+    const auto reports = b.io().nodeReports();
+    ASSERT_EQ(reports.size(), 2u);
+    for (const SimNodeReport& r : reports) {
+        EXPECT_TRUE(r.dynamic);
+        EXPECT_EQ(r.nodeId, r.preferredId) << r.name;  // the preferred ID was free
+        ASSERT_TRUE(r.allocatedAtS) << r.name;
+        EXPECT_GE(r.requests, 3u) << r.name;  // a first stage and two follow-ups at least
+        const std::int64_t kAlloc = alloc.allocatedAt.at(r.preferredId);
+        // Nothing from the node's ID before its allocation, then its NodeStatus 1 s after it.
+        for (const auto& [k, f] : b.wire) {
+            if (dc::parseId(f.id).source == r.preferredId) { EXPECT_GT(k, kAlloc) << r.name; }
+        }
+        const auto st = b.messages<dc::NodeStatus>(r.preferredId);
+        ASSERT_FALSE(st.empty()) << r.name;
+        EXPECT_EQ(st[0].first.k, kAlloc + 500) << r.name;  // due 1 s after the allocation's step
+    }
+    // The AHRS's first ahrs.Solution comes the step after its allocation (the step's publish).
+    const auto sol = b.messages<dc::AhrsSolution>(20);
+    ASSERT_FALSE(sol.empty());
+    EXPECT_EQ(sol[0].first.k, alloc.allocatedAt.at(20) + 1);
+    // Without an allocator the run says so, one line.
+    try {
+        (void)runSil(c);
+        ADD_FAILURE() << "no error";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("no node ID within 10 s"), std::string::npos) << e.what();
+    }
+}
+
+TEST(DronecanSimNodes, NodeSilence) {
+    SilConfig c = dronecan();
+    c.faults.nodeSilence = {SilentNode::Ahrs, 2.0, 0.5};
+    const SilResult r = runSil(c);
+    // 250 ahrs.Solution (ticks 1000 ... 1249) and the NodeStatus of 2 s not sent.
+    ASSERT_EQ(r.dronecanNodes.size(), 2u);
+    EXPECT_EQ(r.dronecanNodes[0].silenced, 251u);
+    EXPECT_EQ(r.dronecanNodes[1].silenced, 0u);
+    // The FC flies the last sample 3 ticks (sensor_timeout_ticks), then 247 ticks without one.
+    EXPECT_EQ(r.loopStatus.sensorMisses, 247u);
+    const SilResult clean = runSil(dronecan());
+    EXPECT_EQ(clean.framesOnWire - r.framesOnWire, 250u * 5u + 1u);
+
+    SilConfig m = withMotors();
+    m.vehicleDronecan.escWaitSafety = false;
+    m.faults.nodeSilence = {SilentNode::Esc, 2.0, 0.5};
+    const SilResult e = runSil(m);
+    // 13 periods of esc.Status (ticks 1000, 1020, ..., 1240) x 4 and the NodeStatus of 2 s; the
+    // ESC node still takes the commands.
+    EXPECT_EQ(e.dronecanNodes[1].silenced, 13u * 4u + 1u);
+    EXPECT_EQ(e.escNode->escStatusSent, 250u * 4u - 52u);
+    EXPECT_EQ(e.vehicle.commandsApplied, 5000u);
+    // Refused with the fsmc protocol.
+    SilConfig f = defaultConfig();
+    f.transport = Transport::Can;
+    f.faults.nodeSilence = {SilentNode::Ahrs, 1.0, 1.0};
+    EXPECT_THROW(validate(f), std::invalid_argument);
+}
+
+TEST(DronecanSimNodes, TrajectoryCsvHasTheEscColumns) {
+    SilConfig c = withMotors();
+    c.vehicleDronecan.escWaitSafety = false;
+    c.duration = 0.1;
+    const SilResult r = runSil(c);
+    const auto dir = std::filesystem::temp_directory_path() / "fsmc-test-esc-columns";
+    writeRunOutputs(dir, c, r);
+    std::ifstream f(dir / "trajectory.csv");
+    std::string header, first;
+    std::getline(f, header);
+    std::getline(f, first);
+    EXPECT_NE(header.find(",d3,esc0_rpm,esc0_voltage,esc0_current,esc0_temperature,esc1_rpm,"), std::string::npos);
+    EXPECT_EQ(header.substr(header.size() - 16), "esc3_temperature");
+    EXPECT_EQ(std::count(header.begin(), header.end(), ','), 27 + 16);
+    std::stringstream row(first);
+    std::string cell;
+    for (int i = 0; i < 29; ++i) std::getline(row, cell, ',');
+    EXPECT_EQ(std::stod(cell), r.rows[0].esc[0][0]);  // esc0_rpm of the first row
+    std::ifstream sj(dir / "summary.json");
+    const std::string summary((std::istreambuf_iterator<char>(sj)), std::istreambuf_iterator<char>());
+    EXPECT_NE(summary.find("\"dronecan_nodes\""), std::string::npos);
+    EXPECT_NE(summary.find("\"org.fsmc.sim.esc\""), std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(DronecanSimNodes, DistinctIdsAndRatesAreRequired) {
+    SilConfig c = dronecan();
+    c.vehicleDronecan.escNodeId = c.vehicleDronecan.nodeId;
+    EXPECT_THROW(validate(c), std::invalid_argument);
+    c = dronecan();
+    c.vehicleDronecan.timeMasterNodeId = c.fc.dronecan.nodeId;
+    EXPECT_THROW(validate(c), std::invalid_argument);
+    c = dronecan();
+    c.vehicleDronecan.escStatusHz = 501;
+    EXPECT_THROW(validate(c), std::invalid_argument);
+    c = dronecan();
+    c.vehicleDronecan.dynamicIds = true;
+    c.vehicleDronecan.escNodeId = 126;
+    EXPECT_THROW(validate(c), std::invalid_argument);
 }
 
 }  // namespace

@@ -452,9 +452,25 @@ void DronecanProfile::validate(const SilConfig& c) {
     if (c.vehicleDronecan.nodeId == c.fc.dronecan.nodeId) {
         fail("'dronecan.vehicle_node_id' must differ from 'dronecan.node_id'");
     }
-    if (!c.setpoints.empty() && (c.fc.dronecan.nodeId == kGroundNodeId || c.vehicleDronecan.nodeId == kGroundNodeId)) {
-        fail("'setpoints' come from DroneCAN node 127 (the ground station): 'dronecan.node_id' and "
-             "'dronecan.vehicle_node_id' must not be 127");
+    const auto& v = c.vehicleDronecan;
+    if (v.escNodeId == c.fc.dronecan.nodeId || v.escNodeId == v.nodeId) {
+        fail("'dronecan.esc_node_id' must differ from 'dronecan.node_id' and 'dronecan.vehicle_node_id'");
+    }
+    if (v.timeMasterNodeId != 0 && (v.timeMasterNodeId == c.fc.dronecan.nodeId || v.timeMasterNodeId == v.nodeId ||
+                                    v.timeMasterNodeId == v.escNodeId)) {
+        fail("'dronecan.time_master_node_id' must differ from the other nodes' IDs ('dronecan.node_id', "
+             "'dronecan.vehicle_node_id', 'dronecan.esc_node_id')");
+    }
+    if (!(v.escStatusHz <= 1.0 / c.dt() + 1e-9)) fail("'dronecan.esc_status_hz' must be in [0, 1/dt] Hz");
+    if (v.dynamicIds && (v.nodeId > 125 || v.escNodeId > 125)) {
+        fail("with 'dronecan.dynamic_ids' the preferred IDs 'dronecan.vehicle_node_id' and 'dronecan.esc_node_id' "
+             "must be 1 … 125 (126 and 127 are not allocated: the specification keeps them for tools)");
+    }
+    if (!c.setpoints.empty() &&
+        (c.fc.dronecan.nodeId == kGroundNodeId || c.vehicleDronecan.nodeId == kGroundNodeId ||
+         c.vehicleDronecan.escNodeId == kGroundNodeId || c.vehicleDronecan.timeMasterNodeId == kGroundNodeId)) {
+        fail("'setpoints' come from DroneCAN node 127 (the ground station): 'dronecan.node_id', "
+             "'dronecan.vehicle_node_id', 'dronecan.esc_node_id' and 'dronecan.time_master_node_id' must not be 127");
     }
     const auto& ids = c.fc.dronecan.actuatorIds;
     if (ids[0] == ids[1] || ids[1] == ids[2] || ids[0] == ids[2]) fail("the three 'dronecan.actuator_id_*' must differ");
