@@ -269,4 +269,57 @@ TEST(VehicleWithMotors, ZeroLagMotorsApplyTheMixedCommand) {
     EXPECT_GT(compared, 100);
 }
 
+
+// The ESC telemetry's figures: rotor speed from thrust, shaft power c_Q w^3, the battery's sag, the
+// first-order temperature (docs/dronecan.md, "The simulated nodes").
+TEST(EscTelemetry, RpmPowerVoltageAndTemperature) {
+    MotorModelConfig cfg{};
+    cfg.tau = 0;
+    cfg.escTimeout = 0;
+    MotorModel m(cfg);
+    // Full command on ESC 0 only: f = 5.5 N, w = sqrt(5.5 / 1e-5) = 741.62 rad/s, 7,082 rpm.
+    m.settle(Raw{kEscRawMax, 0, 0, 0});
+    EXPECT_NEAR(m.rotorSpeed(0), std::sqrt(5.5e5), 1e-9);
+    EXPECT_EQ(m.rotorSpeed(1), 0.0);
+    fsmc::sim::EscTelemetryModel t;
+    const auto r0 = t.reading(m, 0);
+    EXPECT_NEAR(r0.rpm, std::sqrt(5.5e5) * 60 / (2 * M_PI), 1e-9);
+    EXPECT_NEAR(r0.rpm, 7082.0, 1.0);
+    // Shaft 1.6e-7 w^3 = 65.26 W, electrical 93.23 W at 0.7; V = (14.8 + sqrt(14.8^2 - 0.2 P)) / 2.
+    const double shaft = 1.6e-7 * std::pow(std::sqrt(5.5e5), 3);
+    const double elec = shaft / 0.7;
+    const double v = 0.5 * (14.8 + std::sqrt(14.8 * 14.8 - 4 * 0.05 * elec));
+    EXPECT_NEAR(v, 14.48, 0.01);
+    EXPECT_DOUBLE_EQ(r0.voltage, v);
+    EXPECT_DOUBLE_EQ(r0.current, elec / v);
+    EXPECT_DOUBLE_EQ(t.reading(m, 1).current, 0.0);
+    EXPECT_DOUBLE_EQ(t.reading(m, 1).voltage, v);  // one battery for all four
+    EXPECT_DOUBLE_EQ(r0.powerPct, 100.0);
+    EXPECT_DOUBLE_EQ(r0.temperature, 298.15);
+    // One step of one time constant: 1 - 1/e of the steady rise, 2 K/W of the loss.
+    t.step(m, 60.0);
+    EXPECT_NEAR(t.reading(m, 0).temperature, 298.15 + 2.0 * (elec - shaft) * (1 - std::exp(-1.0)), 1e-9);
+    EXPECT_DOUBLE_EQ(t.reading(m, 1).temperature, 298.15);
+    for (int i = 0; i < 100; ++i) t.step(m, 60.0);
+    EXPECT_NEAR(t.reading(m, 0).temperature, 298.15 + 2.0 * (elec - shaft), 1e-9);
+    // More power than the pack can deliver: half its voltage, no NaN.
+    fsmc::sim::EscTelemetrySettings weak;
+    weak.batteryResistance = 10.0;
+    EXPECT_DOUBLE_EQ(fsmc::sim::EscTelemetryModel(weak).reading(m, 0).voltage, 7.4);
+}
+
+TEST(EscTelemetry, ErrorCountIsTheEscsTimeouts) {
+    MotorModelConfig cfg{};
+    cfg.escTimeout = 0.1;
+    MotorModel m(cfg);
+    m.command(Raw{4000, 4000, 4000, 4000});
+    for (int i = 0; i < 60; ++i) m.step(0.002);  // 0.12 s: each ESC timed out once
+    fsmc::sim::EscTelemetryModel t;
+    EXPECT_EQ(t.reading(m, 3).errorCount, 1u);
+    m.command(Raw{4000, 4000, 4000, 4000});
+    for (int i = 0; i < 60; ++i) m.step(0.002);
+    EXPECT_EQ(t.reading(m, 0).errorCount, 2u);
+    EXPECT_EQ(m.timeouts(), 8u);
+}
+
 }  // namespace

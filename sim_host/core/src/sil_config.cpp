@@ -573,6 +573,10 @@ void requireNoSetpoints(const SilConfig& c, const std::string& where) {
         fail("'dronecan.interfaces' 2 runs only in fsmc-sil's in-process run (two virtual buses), not " + where +
              ": a real node's second interface is its own (leave the key at 1)");
     }
+    if (c.vehicleDronecan.dynamicIds) {
+        fail("'dronecan.dynamic_ids' runs only in fsmc-sil's in-process run (its flight starts once the AHRS node "
+             "has its ID), not " + where + ": leave the key false for static IDs");
+    }
     if (c.setpoints.empty()) return;
     fail("'setpoints' are played only by fsmc-sil in process (transport hal or can), not " + where +
          ": send them with fsmc-send --schedule");

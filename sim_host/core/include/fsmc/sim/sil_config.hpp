@@ -117,7 +117,8 @@ void validate(const SilConfig& c);
 /// Throws std::invalid_argument (one sentence naming `where`) when `c` has a setpoint schedule:
 /// only fsmc-sil's in-process runs play it; over a real bus or the board a tool sends the
 /// setpoints (fsmc-send --schedule), and a program that would ignore them refuses them instead.
-/// The same for DroneCAN on two buses (dronecan.interfaces 2), which only the in-process run builds.
+/// The same for DroneCAN on two buses (dronecan.interfaces 2), which only the in-process run builds,
+/// and for the anonymous start (dronecan.dynamic_ids), whose pre-flight only the in-process run has.
 void requireNoSetpoints(const SilConfig& c, const std::string& where);
 
 /// Number of control ticks of a run: round(duration / dt).
