@@ -262,7 +262,12 @@ json otherValue(const ConfigField& f) {
 bool needsRedundantDronecan(std::string_view key) {
     return key == "dronecan.interfaces" || key.rfind("faults.bus_kill.", 0) == 0;
 }
+/// The node silence acts on DroneCAN's simulated nodes only.
+bool needsDronecan(std::string_view key) {
+    return needsRedundantDronecan(key) || key.rfind("faults.node_silence.", 0) == 0;
+}
 void addRedundantContext(std::string_view key, json& patch) {
+    if (needsDronecan(key)) patch["protocol"] = "dronecan";
     if (!needsRedundantDronecan(key)) return;
     patch["protocol"] = "dronecan";
     if (key != "dronecan.interfaces") patch["dronecan"]["interfaces"] = 2;
@@ -282,9 +287,10 @@ TEST(ConfigTable, EveryFieldIsReadWrittenAndKeptWhereItBelongs) {
         // Only that key changed (and the transport the faults need, and the keys the protocol's
         // profile gives a default: DroneCAN's transport, dt and substeps).
         std::set<std::string_view> alsoChanged{"transport"};
-        if (f.key == "protocol" || needsRedundantDronecan(f.key)) {
+        if (f.key == "protocol" || needsDronecan(f.key)) {
             for (const ProfileDefault& d : DronecanProfile::kDefaults) alsoChanged.insert(d.key);
         }
+        if (needsDronecan(f.key)) alsoChanged.insert("protocol");
         if (needsRedundantDronecan(f.key)) alsoChanged.insert({"protocol", "dronecan.interfaces"});
         for (const ConfigField& g : configFields()) {
             if (g.key == f.key || alsoChanged.count(g.key) != 0) continue;

@@ -84,7 +84,7 @@ TEST(Profiles, AValueThatBreaksTheProfilesRuleIsRefusedWithItsReason) {
     ConfigLayers b;
     b.add(fsmcRun).add(json::parse(R"({"protocol": "dronecan", "transport": "can"})"));
     EXPECT_EQ(errorOf(b),
-              "config: DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 110 % in the worst case "
+              "config: DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 112 % in the worst case "
               "(docs/dronecan.md), above 60 %: lengthen 'dt' (the DroneCAN profile's default 0.002 s fits) or lower "
               "the rates");
     // The same keys left unset take the defaults, and fit.

@@ -41,7 +41,7 @@ printf '{"transport": "hal"}\n' >"$tmp/hal.json"
 printf '{"dt": 0.001}\n' >"$tmp/dt1ms.json"
 expect_error fsmc-sil "a file's transport hal with --protocol dronecan" 'needs transport "can": DroneCAN'"'"'s transfers travel as CAN frames' \
   --config "$tmp/hal.json" --protocol dronecan --out "$tmp/x1"
-expect_error fsmc-sil "a file's dt 1 ms with --protocol dronecan" "DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 110 %" \
+expect_error fsmc-sil "a file's dt 1 ms with --protocol dronecan" "DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 112 %" \
   --config "$tmp/dt1ms.json" --protocol dronecan --out "$tmp/x2"
 # (that run had transport can: its dt 1 ms is the first key DroneCAN refuses)
 expect_error fsmc-sil "an fsmc run's config.json with --protocol dronecan" "DroneCAN at 'dt' 0.001 s" \

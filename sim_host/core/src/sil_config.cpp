@@ -189,7 +189,8 @@ constexpr std::array kFields{
     ConfigField{"dronecan.actuator_id_n", FSMC_INTEGER(fc.dronecan.actuatorIds[2], std::uint8_t), integers(0, 255), "",
                 "… of the yaw moment n", "0 … 255, the three distinct"},
     ConfigField{"dronecan.vehicle_node_id", FSMC_INTEGER(vehicleDronecan.nodeId, std::uint8_t), integers(1, 127), "",
-                "the simulated vehicle's (AHRS and ESCs) node ID", "1 … 127, ≠ `dronecan.node_id`"},
+                "the simulated AHRS node's ID (`ahrs.Solution`; the preferred ID with `dronecan.dynamic_ids`)",
+                "1 … 127, ≠ `dronecan.node_id`"},
     ConfigField{"dronecan.interfaces", FSMC_INTEGER(dronecanInterfaces, int), integers(1, 2), "",
                 "DroneCAN's redundant transport: the FC and the vehicle's nodes on 1 or 2 buses, every transfer "
                 "sent on each, one copy taken ([dronecan.md](dronecan.md)); protocol `dronecan` only; default 1"},
