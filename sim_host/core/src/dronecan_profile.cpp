@@ -187,16 +187,21 @@ void DronecanVehicleIo::serviceTimeMaster(std::uint64_t now) {
     time_->service(now);
     if (now < nextSyncUs_) return;
     nextSyncUs_ += 1'000'000;
-    // The master rule (Specification, "Time synchronization"): each message carries the time the
-    // previous one was transmitted (0 in the first); the in-process bus transmits at once, so the
-    // transmission time is the master's clock at the send.
+    // The master rule (Specification, 6. Application level functions, "Time synchronization"): each
+    // message carries the time the previous one was transmitted, 0 in the first and when that was
+    // more than MAX_BROADCASTING_PERIOD_MS (1.1 s) ago or was not transmitted; the in-process bus
+    // transmits at once (on both interfaces alike), so the transmission time is the master's clock
+    // at the send.
     const std::uint64_t masterUs = now + static_cast<std::uint64_t>(cfg_.vehicleDronecan.timeMasterOffsetUs);
+    if (previousSyncUs_ && masterUs - *previousSyncUs_ > dronecan::GlobalTimeSync::kMaxBroadcastingPeriodMs * 1000u) {
+        previousSyncUs_.reset();
+    }
     dronecan::GlobalTimeSync m{};
     m.previous_transmission_timestamp_usec = previousSyncUs_.value_or(0);
     if (time_->publish(m, 1, now)) {
         previousSyncUs_ = masterUs;
     } else {
-        previousSyncUs_.reset();  // not transmitted: the next one starts the sequence again (0)
+        previousSyncUs_.reset();  // not transmitted: the next one carries 0
     }
 }
 
