@@ -650,6 +650,24 @@ TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
     }
 }
 
+TEST(DronecanSimNodes, ThePreflightHearsTheSafetyState) {
+    SilConfig c = withMotors();
+    c.vehicleDronecan.dynamicIds = true;
+    Bench b(c);
+    auto& io = static_cast<DronecanVehicleIo&>(b.vehicle.io());
+    EXPECT_FALSE(io.escSafetyOff());
+    EXPECT_FALSE(io.ahrsReady());
+    dc::IndicationSafetyState st{};
+    st.status = 255;
+    ASSERT_TRUE(b.tool.publish(st, 16, 1000));
+    io.preflight(2000);
+    EXPECT_TRUE(io.escSafetyOff());
+    EXPECT_EQ(io.escCounters().safetyOffSeen, 1u);
+    // Anonymous until allocated: the first poll only starts the request timer (rule A), and none
+    // of the nodes' frames went out.
+    EXPECT_EQ(b.wire.size(), 1u);  // the tool's SafetyState
+}
+
 TEST(DronecanSimNodes, NodeSilence) {
     SilConfig c = dronecan();
     c.faults.nodeSilence = {SilentNode::Ahrs, 2.0, 0.5};

@@ -209,7 +209,9 @@ void DronecanVehicleIo::preflight(std::uint64_t nowUs) {
     auto none = [](const dronecan::RxTransfer&) {};
     auto noFrame = [](const hal::CanFrame&, const dronecan::RxResult&) {};
     ahrs_.poll(nowUs, none, noFrame);
-    escNode_.poll(nowUs, none, noFrame);
+    // The ESC node hears the FC's SafetyState and ArmingStatus before the flight too (no command
+    // comes yet: the FC does not tick before it has a sample).
+    escNode_.poll(nowUs, [&](const dronecan::RxTransfer& t) { (void)takeSafety(t, nullptr); }, noFrame);
     if (time_) time_->poll(nowUs, none, noFrame);
     ahrs_.service(nowUs);
     escNode_.service(nowUs);
@@ -271,6 +273,36 @@ void DronecanVehicleIo::publishEscStatus(std::uint64_t now, const MotorModel& mo
 
 const std::array<std::array<double, 4>, 4>* DronecanVehicleIo::escTelemetry() const noexcept {
     return escSentAny_ ? &escSent_ : nullptr;
+}
+
+bool DronecanVehicleIo::takeSafety(const dronecan::RxTransfer& t, VehicleInbox* in) {
+    using namespace dronecan;
+    if (isMessage<IndicationSafetyState>(t)) {
+        IndicationSafetyState st{};
+        if (decode(t.payload, st) != Error::None) {
+            ++counters_.decodeErrors;
+            return true;
+        }
+        ++esc_.safetyStates;
+        if (!cfg_.vehicleDronecan.escWaitSafety) return true;
+        // AP_Periph: 255 turns the safety off (outputs live), any other value on (outputs off at once).
+        const bool off = st.status == IndicationSafetyState::kStatusSafetyOff;
+        if (off) ++esc_.safetyOffSeen;
+        if (safetyOff_ && !off && in != nullptr) escOutputs(*in, true);
+        safetyOff_ = off;
+        return true;
+    }
+    if (isMessage<SafetyArmingStatus>(t)) {
+        // AP_Periph only notes it (its soft-armed flag); its outputs follow the safety state.
+        SafetyArmingStatus st{};
+        if (decode(t.payload, st) == Error::None) {
+            ++esc_.armingStatuses;
+        } else {
+            ++counters_.decodeErrors;
+        }
+        return true;
+    }
+    return false;
 }
 
 bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
@@ -353,27 +385,8 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
             escOutputs(in, !safetyOff_);  // safety on: the outputs stay off
             ++in.counters.commandsApplied;
             got = true;
-        } else if (isMessage<IndicationSafetyState>(t)) {
-            IndicationSafetyState st{};
-            if (decode(t.payload, st) != Error::None) {
-                ++counters_.decodeErrors;
-                return;
-            }
-            ++esc_.safetyStates;
-            if (!cfg_.vehicleDronecan.escWaitSafety) return;
-            // AP_Periph: 255 turns the safety off (outputs live), any other value on (outputs off at once).
-            const bool off = st.status == IndicationSafetyState::kStatusSafetyOff;
-            if (off) ++esc_.safetyOffSeen;
-            if (safetyOff_ && !off) escOutputs(in, true);
-            safetyOff_ = off;
-        } else if (isMessage<SafetyArmingStatus>(t)) {
-            // AP_Periph only notes it (its soft-armed flag); its outputs follow the safety state.
-            SafetyArmingStatus st{};
-            if (decode(t.payload, st) == Error::None) {
-                ++esc_.armingStatuses;
-            } else {
-                ++counters_.decodeErrors;
-            }
+        } else {
+            (void)takeSafety(t, &in);
         }
     }, tap);
     if (time_) time_->poll(now, [](const dronecan::RxTransfer&) {}, noFrame);

@@ -204,18 +204,8 @@ std::uint64_t preflight(const SilConfig& cfg, Fc& fc, VehicleNode& vehicle, Cloc
     }
 }
 
-/// The DroneCAN nodes' reports into `r`.
-template <class Profile>
-void takeNodeReports(VehicleNode& vehicle, SilResult& r, std::uint64_t startUs) {
-    if constexpr (std::is_same_v<typename Profile::VehicleIo, DronecanVehicleIo>) {
-        const auto& io = static_cast<const DronecanVehicleIo&>(vehicle.io());
-        r.dronecanNodes = io.nodeReports();
-        r.escNode = io.escCounters();
-        r.flightStartS = static_cast<double>(startUs) * 1e-6;
-    } else {
-        (void)vehicle, (void)r, (void)startUs;
-    }
-}
+/// The flight's start on the bus clock into `r` (DroneCAN's pre-flight).
+void takeFlightStart(SilResult& r, std::uint64_t startUs) { r.flightStartS = static_cast<double>(startUs) * 1e-6; }
 
 /// Transport "can" on two buses (dronecan.interfaces 2): the FC and the vehicle each on both, the
 /// bus kill (faults.bus_kill) on both nodes' ports of the bus it names. The ground station and
@@ -269,7 +259,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
         },
         kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
-    takeNodeReports<Profile>(vehicle, r, start);
+    takeFlightStart(r, start);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     RedundancyReport rep;
@@ -334,7 +324,7 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
         },
         pollAndTick(fc), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
-    takeNodeReports<Profile>(vehicle, r, start);
+    takeFlightStart(r, start);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     return r;
@@ -378,6 +368,11 @@ std::uint64_t stepMicros(const SilConfig& cfg, std::int64_t k) noexcept {
 void takeVehicleResults(VehicleNode& vehicle, SilResult& r, bool keepRows) {
     r.vehicle = vehicle.counters();
     r.commandE2e = vehicle.commandE2e();
+    // DroneCAN's simulated nodes, as they saw themselves (every runner and program that flies the vehicle).
+    if (const auto* io = dynamic_cast<const DronecanVehicleIo*>(&vehicle.io())) {
+        r.dronecanNodes = io->nodeReports();
+        r.escNode = io->escCounters();
+    }
     if (keepRows) r.rows = vehicle.takeRows();
 }
 

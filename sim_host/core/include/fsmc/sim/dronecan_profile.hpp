@@ -243,6 +243,9 @@ private:
     [[nodiscard]] std::uint64_t micros(std::int64_t k) const noexcept;
     void setSilence(std::int64_t k) noexcept;
     void escOutputs(VehicleInbox& in, bool zero);
+    /// SafetyState and ArmingStatus as the ESC node takes them (`in` null before the flight);
+    /// false for another type.
+    bool takeSafety(const dronecan::RxTransfer& t, VehicleInbox* in);
     void publishEscStatus(std::uint64_t now, const MotorModel& motors);
     void serviceTimeMaster(std::uint64_t now);
 
