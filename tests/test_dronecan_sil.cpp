@@ -6,6 +6,7 @@
 #include "fsmc/sim/sil_runner.hpp"
 
 #include "fsmc/sim/config_fields.hpp"
+#include "fsmc/dronecan/dna_server.hpp"
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/motor_model.hpp"
 #include "fsmc/sim/run_outputs.hpp"
@@ -581,45 +582,27 @@ TEST(DronecanSimNodes, TimeMasterSendsThePreviousTransmissionTime) {
     }
 }
 
-/// A minimal allocator for the test (the FC's is h-net's DnaServer): it answers every anonymous
-/// Allocation with the unique ID received so far and, at 16 bytes, the preferred node ID.
-struct FakeAllocator {
-    std::vector<std::uint8_t> uid;
-    int answers = 0;
-    std::map<std::uint8_t, std::int64_t> allocatedAt;
-    template <class Io>
-    void take(Io& io, const dc::RxTransfer& t, std::uint64_t nowUs, std::int64_t k) {
-        if (t.source != 0 || !dc::isMessage<dc::DynamicNodeIdAllocation>(t)) return;
-        dc::DynamicNodeIdAllocation q{};
-        ASSERT_EQ(dc::decode(t.payload, q), dc::Error::None);
-        if (q.first_part_of_unique_id) uid.clear();
-        for (std::size_t i = 0; i < q.unique_id.size; ++i) uid.push_back(q.unique_id.items[i]);
-        dc::DynamicNodeIdAllocation a{};
-        for (std::uint8_t x : uid) (void)a.unique_id.push_back(x);
-        if (uid.size() == 16) {
-            a.node_id = q.node_id;
-            allocatedAt[q.node_id] = k;
-        }
-        ASSERT_TRUE(io.publish(a, 30, nowUs));
-        ++answers;
-        if (uid.size() == 16) uid.clear();
-    }
-};
-
 TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
     SilConfig c = dronecan();
     c.vehicleDronecan.dynamicIds = true;
     c.duration = 6.0;
     Bench b(c);
-    static constexpr std::array kAlloc{dc::messageType<dc::DynamicNodeIdAllocation>()};
+    // The allocator: h-net's DnaServer on a node of its own (ID 10, where the FC will host it).
+    static constexpr std::array kAlloc{dc::messageType<dc::DynamicNodeIdAllocation>(), dc::messageType<dc::NodeStatus>()};
     auto* allocPort = b.net.attach();
     dc::NodeIo<4, 64> allocIo(*allocPort, 10, kAlloc);
-    FakeAllocator alloc;
+    dc::RamDnaStorage<8> storage;
+    dc::DnaServer<8> server(10, storage);
+    std::map<std::uint8_t, std::int64_t> allocatedAt;
     for (int i = 0; i < 2500; ++i) {
         b.step([&](std::int64_t k) {
-            (void)allocIo.poll(stepMicros(c, k), [&](const dc::RxTransfer& t) { alloc.take(allocIo, t, stepMicros(c, k), k); });
+            const std::uint64_t now = stepMicros(c, k);
+            (void)allocIo.poll(now, [&](const dc::RxTransfer& t) { (void)server.handle(t, now); });
+            server.poll(allocIo, now);
         });
-        // The vehicle io's pre-flight is the runner's; here the steps' publish/poll drive the clients.
+        for (const SimNodeReport& r : b.io().nodeReports()) {
+            if (r.nodeId != 0 && allocatedAt.count(r.nodeId) == 0) allocatedAt[r.nodeId] = b.k - 1;
+        }
     }
     const auto reports = b.io().nodeReports();
     ASSERT_EQ(reports.size(), 2u);
@@ -628,7 +611,8 @@ TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
         EXPECT_EQ(r.nodeId, r.preferredId) << r.name;  // the preferred ID was free
         ASSERT_TRUE(r.allocatedAtS) << r.name;
         EXPECT_GE(r.requests, 3u) << r.name;  // a first stage and two follow-ups at least
-        const std::int64_t kAlloc = alloc.allocatedAt.at(r.preferredId);
+        const std::int64_t kAlloc = allocatedAt.at(r.preferredId);
+        EXPECT_DOUBLE_EQ(*r.allocatedAtS, static_cast<double>(kAlloc) * 0.002) << r.name;
         // Nothing from the node's ID before its allocation, then its NodeStatus 1 s after it.
         for (const auto& [k, f] : b.wire) {
             if (dc::parseId(f.id).source == r.preferredId) { EXPECT_GT(k, kAlloc) << r.name; }
@@ -640,7 +624,13 @@ TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
     // The AHRS's first ahrs.Solution comes the step after its allocation (the step's publish).
     const auto sol = b.messages<dc::AhrsSolution>(20);
     ASSERT_FALSE(sol.empty());
-    EXPECT_EQ(sol[0].first.k, alloc.allocatedAt.at(20) + 1);
+    EXPECT_EQ(sol[0].first.k, allocatedAt.at(20) + 1);
+    // A first stage and its two follow-ups each; the times are the clients' seeded request timers
+    // (the server answers in the step of each request): docs/dronecan.md's figures.
+    EXPECT_EQ(reports[0].requests, 3u);
+    EXPECT_EQ(reports[1].requests, 3u);
+    EXPECT_DOUBLE_EQ(*reports[0].allocatedAtS, 1.824);
+    EXPECT_DOUBLE_EQ(*reports[1].allocatedAtS, 0.846);
     // Without an allocator the run says so, one line.
     try {
         (void)runSil(c);
