@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -135,7 +136,7 @@ EscReading EscTelemetryModel::reading(const MotorModel& motors, std::size_t i) c
     double v = 0.0;
     electrical(motors, shaft, elec, v);
     EscReading r;
-    r.rpm = motors.rotorSpeed(i) * 60.0 / (2.0 * 3.14159265358979323846);
+    r.rpm = motors.rotorSpeed(i) * 60.0 / (2.0 * std::numbers::pi);
     r.voltage = v;
     r.current = elec[i] / v;
     r.temperature = temperature_[i];

@@ -182,7 +182,9 @@ template <class Profile, class Fc, class Clocks>
 std::uint64_t preflight(const SilConfig& cfg, Fc& fc, VehicleNode& vehicle, Clocks&& setClocks) {
     if constexpr (std::is_same_v<typename Profile::VehicleIo, DronecanVehicleIo>) {
         if (!cfg.vehicleDronecan.dynamicIds) return 0;
-        auto& io = static_cast<DronecanVehicleIo&>(vehicle.io());
+        auto* vio = dynamic_cast<DronecanVehicleIo*>(&vehicle.io());  // the profile's, as VehicleNode made it
+        if (vio == nullptr) return 0;
+        DronecanVehicleIo& io = *vio;
         const std::int64_t limit = static_cast<std::int64_t>(std::ceil(kMaxAllocationS / cfg.dt()));
         for (std::int64_t k = 0; k <= limit; ++k) {
             const std::uint64_t now = stepMicros(cfg, k);
