@@ -73,6 +73,17 @@ CLI::Validator numberPair(const char* a, const char* b) {
         },
         "");
 }
+/// "NODE,T0,T1" with T0 < T1 (the node's name is checked with the configuration: ahrs, esc).
+CLI::Validator silentNode() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            const auto comma = s.find(',');
+            const auto w = comma == std::string::npos || comma == 0 ? std::nullopt : parsePair(s.substr(comma + 1));
+            if (w && w->first < w->second) return {};
+            return "'" + s + "' is not NODE,T0,T1 with T0 < T1 (e.g. ahrs,2,2.5)";
+        },
+        "");
+}
 CLI::Validator wholeTicks() {
     return CLI::Validator(
         [](std::string& s) -> std::string {
@@ -94,7 +105,7 @@ int main(int argc, char** argv) {
     std::vector<double> target;
     bool printConfig = false, quiet = false;
     std::vector<std::string> faultLoss, faultDelay, faultDuplicate, faultCorrupt, faultBusOff;
-    std::string faultBlackout, faultStuck, faultNoise, faultNoiseWindow;
+    std::string faultBlackout, faultStuck, faultNoise, faultNoiseWindow, faultSilentNode, faultSilence;
     std::optional<std::uint64_t> faultSeed;
 
     app.add_option("--config", configPath, "JSON file with any parameters (see docs/sil.md)")
@@ -138,6 +149,9 @@ int main(int argc, char** argv) {
         ->check(numberPair("ATT_RAD", "RATES_RAD_S"))->type_name("ATT_RAD,RATES_RAD_S");
     app.add_option("--fault-sensor-noise-window", faultNoiseWindow, "The extra sensor noise only in [T0, T1) s")
         ->check(numberPair("T0", "T1"))->type_name("T0,T1");
+    app.add_option("--fault-node-silence", faultSilence,
+                   "DroneCAN: the simulated node NODE (ahrs or esc) sends nothing in [T0, T1) s")
+        ->check(silentNode())->type_name("NODE,T0,T1");
     app.add_option("--fault-seed", faultSeed, "Seed of the fault decisions and the sensor noise");
     app.add_flag("--print-config", printConfig, "Print the configuration that would run, and exit");
     bool printKeys = false, printParams = false, printBusLoad = false;
@@ -218,6 +232,12 @@ int main(int argc, char** argv) {
             patch["faults"]["sensor_noise"]["rates_rad_s"] = p.second;
         }
         if (!faultNoiseWindow.empty()) patch["faults"]["sensor_noise"]["window"] = window(faultNoiseWindow);
+        if (!faultSilence.empty()) {
+            const auto comma = faultSilence.find(',');
+            const auto w = *parsePair(faultSilence.substr(comma + 1));  // checked by silentNode()
+            patch["faults"]["node_silence"] = {
+                {"node", faultSilence.substr(0, comma)}, {"start", w.first}, {"duration", w.second - w.first}};
+        }
         if (faultSeed) patch["faults"]["seed"] = *faultSeed;
         layers.add(patch);
         // The keys neither the file nor the command line set take the protocol profile's defaults

@@ -87,4 +87,16 @@ sil_error    "bad window in config.json"  "'faults.bus_off[0]'"       --config "
 printf '{"transport":"can","faults":{"sensor_noise":{"attitude":0.1}}}' >"$tmp/badkey.json"
 sil_error    "unknown sensor_noise key"   "'attitude'"                --config "$tmp/badkey.json" --out "$tmp/x"
 
+# 5. DroneCAN's node silence: the option is the config's faults.node_silence, byte for byte.
+printf '{"faults":{"node_silence":{"node":"ahrs","start":2.0,"duration":0.5}}}' >"$tmp/silence.json"
+"$sil" -q --protocol dronecan --duration 3 --config "$tmp/silence.json" --out "$tmp/sfile" || fail "node silence from config.json"
+"$sil" -q --protocol dronecan --duration 3 --fault-node-silence ahrs,2,2.5 --out "$tmp/scli" || fail "--fault-node-silence"
+cmp -s "$tmp/sfile/trajectory.csv" "$tmp/scli/trajectory.csv" && ok "--fault-node-silence = config.json" \
+  || fail "--fault-node-silence differs from config.json"
+[ "$(json_get "$tmp/scli/summary.json" dronecan_nodes.0.silenced)" = "251" ] && ok "250 ahrs.Solution and a NodeStatus silenced" \
+  || fail "silenced: $(json_get "$tmp/scli/summary.json" dronecan_nodes.0.silenced)"
+sil_error    "node silence t1 <= t0"      "--fault-node-silence"      --protocol dronecan --out "$tmp/x" --fault-node-silence esc,2,1
+sil_error    "unknown silent node"        "'faults.node_silence.node'" --protocol dronecan --out "$tmp/x" --fault-node-silence gps,1,2
+sil_error    "node silence needs DroneCAN" "'faults.node_silence' needs protocol" "${c[@]}" --fault-node-silence ahrs,1,2
+
 cli_summary

@@ -131,8 +131,6 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
                 return v ? json(*v) : json(nullptr);
             } else if constexpr (std::is_same_v<R, field::Integer>) {
                 return ref.get(c);
-            } else if constexpr (std::is_same_v<R, field::Boolean>) {
-                return valueAt(ref.at, c);
             } else if constexpr (std::is_same_v<R, field::Choice>) {
                 return std::string(ref.names[static_cast<std::size_t>(ref.get(c))]);
             } else if constexpr (std::is_same_v<R, field::Window>) {
@@ -153,7 +151,7 @@ json fieldJson(const ConfigField& f, const SilConfig& c) {
                 for (const auto& [name, v] : valueAt(ref.at, c)) t[name] = v;
                 return t;
             } else {
-                return valueAt(ref.at, c);
+                return valueAt(ref.at, c);  // a number, an integer 0 .. 2^64-1, [3], [9], a boolean
             }
         },
         f.ref);
