@@ -79,6 +79,8 @@ fsmc_add_test(test_dronecan_decoder test_dronecan_decoder.cpp LIBS fsmc_sim_form
 fsmc_add_test(test_dronecan_dsdl test_dronecan_dsdl.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_dbc test_dbc.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_candump_log test_candump_log.cpp LIBS fsmc_sim_formats)
+# The host's node ID allocation table file.
+fsmc_add_test(test_node_table_file test_node_table_file.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.python_can_reads_sample_log
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/python_can_reads_log.sh --sample)
 
@@ -90,6 +92,9 @@ set(FSMC_DSDL_TOOL ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/dsdl_signature.py 
 add_test(NAME dsdl.self_test COMMAND ${FSMC_DSDL_TOOL} --self-test)
 add_test(NAME dsdl.signatures COMMAND ${FSMC_DSDL_TOOL} --check ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/signatures.txt)
 add_test(NAME dsdl.tool_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/tool_errors.sh ${PROJECT_SOURCE_DIR})
+# No default data type ID of dsdl/ taken by a public definition (dsdl/public_ids.txt), and cases
+# that show the check fails where a DroneCAN stack would refuse the namespaces.
+add_test(NAME dsdl.ids COMMAND ${FSMC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/dsdl/test_dsdl_ids.py)
 
 # The code generator (tools/dsdl_codegen.py, which writes fsmc/dronecan/types.hpp) on the hand-made
 # types of tests/dsdl/codegen/, every DSDL rule once: the header it writes compiled under the
@@ -229,6 +234,8 @@ fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware
 fsmc_add_test(test_dronecan_dna test_dronecan_dna.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Node monitoring (NodeStatus, GetNodeInfo, required nodes) and the ESC telemetry monitor.
 fsmc_add_test(test_node_monitor test_node_monitor.cpp LIBS fsmc_firmware fsmc_hal_host)
+# The GlobalTimeSync slave.
+fsmc_add_test(test_time_sync test_time_sync.cpp LIBS fsmc_firmware)
 # The paper's scenario with the FC and the vehicle as DroneCAN nodes, in one process.
 fsmc_add_test(test_dronecan_sil test_dronecan_sil.cpp LIBS fsmc_sim_formats)
 add_test(NAME cli.dronecan_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_tools.sh ${CMAKE_BINARY_DIR}/bin)

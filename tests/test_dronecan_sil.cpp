@@ -55,9 +55,11 @@ TEST(DronecanSil, PaperScenarioSettlesAsNativeAtTheSameRate) {
             EXPECT_NEAR(*m.axes[i].settlingTime, *a.axes[i].settlingTime, 0.0045) << i;
             EXPECT_LT(m.axes[i].rmsErrorAfter6s, 1.2e-3) << i;
         }
-        // 5,000 ticks: an ahrs.Solution (5 frames) and an ArrayCommand (2 frames) each, and the
-        // three nodes' NodeStatus once a second (the FC's at 1 ... 10 s, the AHRS and ESC nodes' at 1 ... 9 s).
-        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 10u + 9u + 9u);
+        // 5,000 ticks: an ahrs.Solution (5 frames) and an ArrayCommand (2 frames) each; the three
+        // nodes' NodeStatus once a second (1 ... 9 s); the FC's SafetyState and ArmingStatus at
+        // 2 Hz (0.5 ... 9.5 s); its GetNodeInfo request to each of the two nodes (one frame) and
+        // their answers (9 frames each).
+        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 3u * 9u + 2u * 19u + 2u * (1u + 9u));
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
         EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     }
@@ -115,7 +117,8 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
         EXPECT_TRUE(computeMetrics(r.rows).allSettledBy6s) << tau;
         // Every tick an esc.RawCommand (one frame), the ArrayCommand report at 100 Hz (2 frames),
         // esc.Status of four ESCs at 25 Hz (3 frames each: 250 x 12).
-        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 10u + 9u + 9u + 250u * 12u) << tau;
+        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 3u * 9u + 2u * 19u + 2u * (1u + 9u) + 250u * 12u)
+            << tau;
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
     }
     // At 0.11 s the roll no longer holds its band by 6 s (settles at 8.39 s; docs/dronecan.md).
@@ -169,8 +172,8 @@ TEST(DronecanSil, BusLoad) {
     // single-frame requests a second and ten answers of 19 bytes with the CRC (frames of 8, 8, 6).
     EXPECT_NEAR(dronecanBusLoad(tt) - dronecanBusLoad(m),
                 (160.0 + 160.0 + 10.0 * 160.0 + 10.0 * (2.0 * 160.0 + extendedFrameBitsWorst(6))) / 1e6, 1e-12);
-    EXPECT_NEAR(dronecanBusLoad(m), 0.57438, 1e-12);  // 57.4 %
-    EXPECT_NEAR(dronecanBusLoad(c), 0.57938, 1e-12);  // 57.9 %
+    EXPECT_NEAR(dronecanBusLoad(m), 0.57478, 1e-12);  // 57.5 %
+    EXPECT_NEAR(dronecanBusLoad(c), 0.57978, 1e-12);  // 58.0 %
     // At 1 kHz the ahrs.Solution alone fills three quarters of the bus: refused.
     SilConfig fast = c;
     fast.fc.controller.dt = 0.001;
@@ -235,16 +238,20 @@ TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
     ASSERT_TRUE(b.redundancy);
     const auto& i1 = b.redundancy->interfaces[0];
     const auto& i2 = b.redundancy->interfaces[1];
-    // 1,500 ticks: 1,500 ahrs.Solution (5 frames) + the vehicle's 2 NodeStatus on each bus; the FC's
-    // 1,500 ArrayCommand (2 frames) + 3 NodeStatus on each.
+    // 1,500 ticks (3 s) on each bus: the vehicle's 1,500 ahrs.Solution (5 frames), the AHRS and ESC
+    // nodes' 2 NodeStatus each and their answers to the FC's GetNodeInfo (9 frames each); the FC's
+    // 1,500 ArrayCommand (2 frames), 2 NodeStatus, 5 SafetyState and 5 ArmingStatus (0.5 ... 2.5 s)
+    // and its 2 GetNodeInfo requests.
     EXPECT_EQ(i1.framesOnWire, a.framesOnWire);
     EXPECT_EQ(i2.framesOnWire, a.framesOnWire);
-    EXPECT_EQ(i1.fcReceived, 7504u);  // and the ESC node's 2 NodeStatus
-    EXPECT_EQ(i2.fcReceived, 7504u);
+    EXPECT_EQ(i1.fcReceived, 7500u + 4u + 18u);
+    EXPECT_EQ(i2.fcReceived, 7500u + 4u + 18u);
     EXPECT_EQ(i1.fcDuplicates, 0u);
-    EXPECT_EQ(i2.fcDuplicates, 7500u);  // the copies of ahrs.Solution (NodeStatus is no type the FC takes)
-    EXPECT_EQ(i1.fcSent, 3003u);
-    EXPECT_EQ(i2.vehicleDuplicates, 3000u);
+    EXPECT_EQ(i2.fcDuplicates, 7500u + 4u + 18u);  // every copy of bus 2: the FC takes all of them on bus 1
+    EXPECT_EQ(i1.fcSent, 3000u + 2u + 10u + 2u);
+    // The copies the vehicle's nodes dropped: the ESC node's ArrayCommand, SafetyState and
+    // ArmingStatus, each node's GetNodeInfo request.
+    EXPECT_EQ(i2.vehicleDuplicates, 3000u + 10u + 2u);
     EXPECT_EQ(i1.fcFailures + i2.fcFailures, 0u);
     EXPECT_FALSE(b.redundancy->failoverS);
 }
@@ -276,7 +283,9 @@ TEST(DronecanSilRedundant, BusOneKilledMidFlightTheRunContinuesOnBusTwo) {
     EXPECT_TRUE(i1.fcFailedAtEnd);
     ASSERT_TRUE(i1.killedAtS);
     EXPECT_DOUBLE_EQ(*i1.killedAtS, 1.5);
-    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u);  // ticks 0 ... 749 and NodeStatus at 1 s: none after the kill
+    // Ticks 0 ... 749, NodeStatus at 1 s, SafetyState and ArmingStatus at 0.5, 1 s (the one of
+    // 1.5 s is sent before the kill's tick), the two GetNodeInfo requests: none after the kill.
+    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u + 2u * 3u + 2u);
     EXPECT_GT(i1.killedSent, 0u);
     EXPECT_FALSE(r.interfaces[1].fcFailedAtS);
     EXPECT_EQ(b.vehicle.commandsApplied, a.vehicle.commandsApplied - 1);  // the vehicle lost one too
@@ -631,9 +640,25 @@ TEST(DronecanSimNodes, AnonymousStartUntilAllocated) {
     EXPECT_EQ(reports[1].requests, 3u);
     EXPECT_DOUBLE_EQ(*reports[0].allocatedAtS, 1.824);
     EXPECT_DOUBLE_EQ(*reports[1].allocatedAtS, 0.846);
+    // The same in a run, against the FC's allocator: the pre-flight ends the period after the AHRS
+    // node's allocation, the flight (and its rows) from there, as with static IDs.
+    SilConfig run = dronecan();
+    run.vehicleDronecan.dynamicIds = true;
+    const SilResult r = runSil(run);
+    ASSERT_EQ(r.dronecanNodes.size(), 2u);
+    EXPECT_EQ(r.dronecanNodes[0].nodeId, 20u);
+    EXPECT_EQ(r.dronecanNodes[1].nodeId, 21u);
+    EXPECT_DOUBLE_EQ(*r.dronecanNodes[0].allocatedAtS, 1.824);
+    EXPECT_DOUBLE_EQ(*r.dronecanNodes[1].allocatedAtS, 0.846);
+    EXPECT_DOUBLE_EQ(r.flightStartS, 1.826);
+    const SilResult fixed = runSil(dronecan());
+    ASSERT_EQ(r.rows.size(), fixed.rows.size());
+    EXPECT_EQ(r.rows.back().euler, fixed.rows.back().euler);  // the same flight
+    EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     // Without an allocator the run says so, one line.
+    run.fc.dronecan.allocator = false;
     try {
-        (void)runSil(c);
+        (void)runSil(run);
         ADD_FAILURE() << "no error";
     } catch (const std::runtime_error& e) {
         EXPECT_NE(std::string(e.what()).find("no node ID within 10 s"), std::string::npos) << e.what();
@@ -669,7 +694,8 @@ TEST(DronecanSimNodes, NodeSilence) {
     // The FC flies the last sample 3 ticks (sensor_timeout_ticks), then 247 ticks without one.
     EXPECT_EQ(r.loopStatus.sensorMisses, 247u);
     const SilResult clean = runSil(dronecan());
-    EXPECT_EQ(clean.framesOnWire - r.framesOnWire, 250u * 5u + 1u);
+    // What was not sent, less the FC's LogMessages on the sensor timeout appearing and clearing (10 frames).
+    EXPECT_EQ(clean.framesOnWire - r.framesOnWire, 250u * 5u + 1u - 10u);
 
     SilConfig m = withMotors();
     m.vehicleDronecan.escWaitSafety = false;

@@ -115,7 +115,10 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
             }
             const std::uint64_t now = RtPacer::nowNs();
             if (sawSample && now - lastSampleNs > static_cast<std::uint64_t>(ro.idleExitMs) * 1'000'000u) break;
-            (void)link.waitReadable(50);
+            // At least every 10 ms without frames: a DroneCAN node's timers (NodeStatus 1 Hz,
+            // ArmingStatus 2 Hz) run in poll(), so they keep their due times within 10 ms with
+            // no AHRS on the bus.
+            (void)link.waitReadable(10);
         }
     } else if (arrivalMode(ro)) {
         fsmc::hal::linux_can::ArrivalPacer pacer(periodNs, static_cast<std::uint64_t>(ro.deadlineMarginUs * 1000.0));
@@ -218,6 +221,15 @@ void nodeJson(nlohmann::json& j, const fsmc::node::DronecanFcNode<Controller>& n
                    {"unknown", c.paramUnknown}, {"opcodes", c.opcodes}};
     j["node_info_requests"] = c.nodeInfoRequests;
     j["restarts"] = c.restarts;
+    j["arming"] = {{"commands", c.armCommands}, {"ignored", c.armIgnored}, {"refused_source", c.armRefused},
+                   {"armed", node.mode() == fsmc::node::FcMode::Armed || node.mode() == fsmc::node::FcMode::Failsafe}};
+    j["setpoints"] = {{"accepted", c.setpointsAccepted}, {"rejected", c.setpointsRejected},
+                      {"refused_source", c.setpointsRefusedSource}};
+    j["log_messages"] = {{"sent", c.logMessages}, {"suppressed", c.logSuppressed}};
+    const auto& ts = node.timeSync();
+    j["time_sync"] = {{"messages", ts.counters().messages}, {"adjustments", ts.counters().adjustments},
+                      {"master", ts.masterNodeId()},
+                      {"offset_us", ts.offsetUs() ? nlohmann::json(*ts.offsetUs()) : nlohmann::json(nullptr)}};
     j["rx_frames"] = {{"accepted", rx.accepted},       {"not_for_us", rx.notForUs},   {"malformed", rx.malformed},
                       {"unknown_type", rx.unknownType}, {"missing_start", rx.missingStart},
                       {"bad_toggle", rx.badToggle},     {"wrong_transfer_id", rx.wrongTransferId},
@@ -259,12 +271,29 @@ void printNode(const fsmc::node::DronecanFcNode<Controller>& node, const RunOpti
     printJitter(ro, jit);
 }
 
+/// fsmc-fc's parameter hooks: SilParamHooks (config.json's validation, SAVE into --params, ERASE
+/// removes it) and the defaults a start without saved parameters reads (config.json and the
+/// command line without --params' file): what ERASE then RestartNode return to, and GetSet's
+/// default_value.
+class FcParamHooks final : public fsmc::node::ParamHooks {
+public:
+    FcParamHooks(fsmc::sim::SilParamHooks& inner, const fsmc::node::FcConfig& defaults) : inner_(inner), defaults_(defaults) {}
+    bool accept(const fsmc::node::FcConfig& c) noexcept override { return inner_.accept(c); }
+    bool save(const fsmc::node::FcConfig& c) noexcept override { return inner_.save(c); }
+    bool erase() noexcept override { return inner_.erase(); }
+    [[nodiscard]] fsmc::node::FcConfig defaults(const fsmc::node::FcConfig& /*built*/) const noexcept override { return defaults_; }
+
+private:
+    fsmc::sim::SilParamHooks& inner_;
+    fsmc::node::FcConfig defaults_;
+};
+
 /// The flight controller of `cfg` in the protocol of `Profile` on `link`, until driveNode stops;
 /// then its stats (--stats) and summary. A node with parameter services (DroneCAN's) writes SAVE's
 /// configuration to `paramsPath` (the next start with --params reads it).
 template <class Profile, class Controller>
-int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::string& paramsPath,
-            fsmc::sim::NodeLink& link, Controller& ctl) {
+int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::node::FcConfig& defaults,
+            const std::string& paramsPath, fsmc::sim::NodeLink& link, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -279,7 +308,8 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const std::st
         std::error_code ec;
         return !paramsPath.empty() && (std::filesystem::remove(paramsPath, ec) || !ec);
     };
-    fsmc::sim::SilParamHooks hooks(cfg, save, erase);
+    fsmc::sim::SilParamHooks silHooks(cfg, save, erase);
+    FcParamHooks hooks(silHooks, defaults);
     auto node = Profile::makeFcNode(cfg.fc, link.bus(), clock, ctl, hooks);
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
@@ -354,14 +384,17 @@ int main(int argc, char** argv) {
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
     if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
     try {
-        fsmc::sim::ConfigLayers layers;
-        if (!configPath.empty()) layers.addFile(configPath);
-        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) layers.addFile(paramsPath);
         nlohmann::json patch = nlohmann::json::object();
         if (!protocol.empty()) patch["protocol"] = protocol;
         if (!controller.empty()) patch["controller"] = controller;
         if (!numeric.empty()) patch["numeric"] = numeric;
         patch["telemetry_hz"] = telemetryHz;
+        fsmc::sim::ConfigLayers layers;
+        if (!configPath.empty()) layers.addFile(configPath);
+        // The defaults: the same layers without the saved parameters (ERASE's and GetSet's).
+        fsmc::sim::ConfigLayers defaultLayers = layers;
+        fsmc::sim::SilConfig defaults = defaultLayers.add(patch).resolve();
+        if (!paramsPath.empty() && std::filesystem::exists(paramsPath)) layers.addFile(paramsPath);
         // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
         fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
         const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
@@ -378,6 +411,8 @@ int main(int argc, char** argv) {
         // rate and arming.
         cfg.fc.statusHz = statusHz;
         cfg.fc.armAtStart = arm;
+        defaults.fc.statusHz = statusHz;
+        defaults.fc.armAtStart = arm;
         fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
         return fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
             fsmc::sim::NodeLink link(linkOpts, Profile::kFcFilters);
@@ -386,7 +421,7 @@ int main(int argc, char** argv) {
                 std::printf("fsmc-fc: %s\n", profileNote.c_str());
                 (void)std::fflush(stdout);
             }
-            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, paramsPath, link, ctl); });
+            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, link, ctl); });
         });
     } catch (const std::exception& e) {
         return fail(e.what());

@@ -119,7 +119,11 @@ struct SimNodeReport {
 /// requests until it has an ID (setNodeId). Host code.
 class SimNode {
 public:
-    using Io = dronecan::NodeIo<4, 64>;
+    /// Eight receive slots: the reassembler keeps a sender's state per type to its 2 s timeout, and
+    /// the ESC node hears up to seven (source, type) pairs of the FC at once (RawCommand,
+    /// ArrayCommand, SafetyState, ArmingStatus, Allocation, GetNodeInfo, a tool's): with four, the
+    /// FC's Allocation answers kept the ArrayCommand out for 2 s after the allocation.
+    using Io = dronecan::NodeIo<8, 64>;
     SimNode(std::string_view name, std::uint8_t configuredId, bool dynamic, hal::CanBus& bus1, hal::CanBus* bus2,
             std::span<const dronecan::KnownType> types);
     /// Take every waiting frame: GetNodeInfo is answered here, every other transfer goes to
