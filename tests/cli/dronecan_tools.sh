@@ -36,7 +36,7 @@ expect_error fsmc-send "dronecan --schedule" "one --target" --protocol dronecan 
 expect_error fsmc-send "a transfer ID past 31" "" --protocol dronecan --print --arm --transfer-id 32
 
 load=$("$CLI_BIN/fsmc-sil" --protocol dronecan --print-bus-load | tail -n 1)
-case "$load" in *"57.9 %"*) ok "bus load of the default DroneCAN run: $load" ;; *) fail "bus load line: $load" ;; esac
+case "$load" in *"58.0 %"*) ok "bus load of the default DroneCAN run: $load" ;; *) fail "bus load line: $load" ;; esac
 expect_error fsmc-sil "DroneCAN at 1 kHz" "above 60 %" --protocol dronecan --dt 0.001 --out "$tmp/x"
 expect_error fsmc-sil "DroneCAN on transport hal" "transport" --protocol dronecan --transport hal --out "$tmp/x"
 cli_summary

@@ -72,5 +72,5 @@ load=$("$sil" --print-bus-load | tail -n 1)
 case "$load" in "| **all** | | | | | **45.5 %** |") ok ;; *) fail "fsmc protocol's bus load: $load" ;; esac
 case "$("$sil" --print-bus-load | head -n 1)" in "| frame |"*) ok ;; *) fail "fsmc bus-load header" ;; esac
 load=$("$sil" --print-bus-load --protocol dronecan | tail -n 1)
-case "$load" in *"**57.9 %**"*) ok ;; *) fail "DroneCAN's bus load: $load" ;; esac
+case "$load" in *"**58.0 %**"*) ok ;; *) fail "DroneCAN's bus load: $load" ;; esac
 cli_summary

@@ -227,7 +227,7 @@ constexpr std::array kFields{
                 "`dronecan.dynamic_ids`", "1 … 127, ≠ the other nodes'"},
     ConfigField{"dronecan.esc_status_hz", field::Number{FSMC_AT(double, vehicleDronecan.escStatusHz)}, nonNegative(),
                 "Hz", "rate of the ESC node's `esc.Status`, each of the four ESCs, with `actuators` `motors`; default "
-                "25 (AP_Periph's `ESC_TELEM_RATE` 50 would load the bus to 61.7 % in the worst case, above the 60 % "
+                "25 (AP_Periph's `ESC_TELEM_RATE` 50 would load the bus to 61.8 % in the worst case, above the 60 % "
                 "rule); 0: none", "[0, 1/dt]"},
     ConfigField{"dronecan.esc_command_timeout", field::Number{FSMC_AT(double, vehicleDronecan.escCommandTimeout)},
                 closed(0.0, 10.0), "s", "the ESC node zeroes its outputs this long after the last `esc.RawCommand`; "

@@ -42,7 +42,7 @@ struct VehicleDronecanConfig {
     double ahrsHz = 0.0;        ///< ahrs.Solution rate [Hz]; 0: every period (1/dt)
     std::uint8_t escNodeId = 21;  ///< the ESC node's ID, 1..127 (its preferred ID with dynamicIds)
     /// esc.Status rate per ESC [Hz] with actuators motors; 0: none. AP_Periph's ESC_TELEM_RATE default
-    /// is 50 Hz, which puts the motors configuration above the 60 % bus-load rule (61.7 %): 25 Hz.
+    /// is 50 Hz, which puts the motors configuration above the 60 % bus-load rule (61.8 %): 25 Hz.
     double escStatusHz = 25.0;
     /// The ESC node zeroes its outputs this long after the last esc.RawCommand [s]; AP_Periph's
     /// ESC_CMD_TIMO default, 200 ms; 0: never.
