@@ -521,6 +521,13 @@ TEST(DronecanSimNodes, ArrayCommandInBothModes) {
     EXPECT_DOUBLE_EQ(b.vehicle.rows().back().cmd(0), 0.5 * lim[0]);
     EXPECT_DOUBLE_EQ(b.vehicle.rows().back().cmd(2), -lim[2]);
     EXPECT_EQ(b.io().escCounters().unitlessCommands, 2u);
+    // The FC's own UNITLESS stream (dronecan.array_mode unitless) flies as the FORCE one.
+    SilConfig u = dronecan();
+    u.fc.dronecan.arrayMode = fsmc::node::ArrayMode::Unitless;
+    const SilResult ru = runSil(u);
+    EXPECT_TRUE(computeMetrics(ru.rows).allSettledBy6s);
+    EXPECT_EQ(ru.vehicle.commandsApplied, 5000u);
+    EXPECT_EQ(ru.escNode->unitlessCommands, 5000u * 3u);
 }
 
 TEST(DronecanSimNodes, EscStatusPerEscFromTheMotorModel) {

@@ -162,6 +162,7 @@ DronecanVehicleIo::DronecanVehicleIo(hal::CanBus& bus, hal::CanBus* bus2, const 
       dt_(cfg.dt()),
       pitchLimit_(cfg.controller().pitchLimit),
       actuatorIds_(cfg.fc.dronecan.actuatorIds),
+      servoIds_(cfg.fc.dronecan.servoIds),
       momentLimits_(node::momentLimitsInForce(cfg.fc)),
       divider_(node::ticksPerFrame(cfg.dt(), cfg.vehicleDronecan.ahrsHz > 0 ? cfg.vehicleDronecan.ahrsHz : 1.0 / cfg.dt())),
       escDivider_(cfg.vehicleDronecan.escStatusHz > 0 ? node::ticksPerFrame(cfg.dt(), cfg.vehicleDronecan.escStatusHz) : 0),
@@ -349,8 +350,8 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
                     if (c.command_type == ActuatorCommand::kCommandTypeForce && c.actuator_id == actuatorIds_[i]) {
                         // FORCE: the configured IDs, the moment in N m.
                         in.applied(static_cast<Eigen::Index>(i)) = c.command_value;
-                    } else if (c.command_type == ActuatorCommand::kCommandTypeUnitless && c.actuator_id == i + 1) {
-                        // UNITLESS: IDs 1, 2, 3 (l, m, n), the share -1 .. 1 of the moment limit in force.
+                    } else if (c.command_type == ActuatorCommand::kCommandTypeUnitless && c.actuator_id == servoIds_[i]) {
+                        // UNITLESS: the servo IDs (1, 2, 3), the share -1 .. 1 of the moment limit in force.
                         const double share = std::clamp(static_cast<double>(c.command_value), -1.0, 1.0);
                         in.applied(static_cast<Eigen::Index>(i)) = share * momentLimits_[i];
                         ++esc_.unitlessCommands;

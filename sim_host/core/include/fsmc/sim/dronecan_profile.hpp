@@ -261,7 +261,8 @@ private:
     std::optional<SimNode> time_;
     double dt_;
     double pitchLimit_;
-    std::array<std::uint8_t, 3> actuatorIds_;
+    std::array<std::uint8_t, 3> actuatorIds_;  ///< FORCE (dronecan.actuator_id_*)
+    std::array<std::uint8_t, 3> servoIds_;     ///< UNITLESS (dronecan.servo_id_*)
     std::array<double, 3> momentLimits_;
     std::uint32_t divider_;
     std::uint32_t escDivider_;
