@@ -239,7 +239,8 @@ constexpr std::array kFields{
     ConfigField{"dronecan.dynamic_ids", field::Boolean{FSMC_AT(bool, vehicleDronecan.dynamicIds)}, any(), "",
                 "the AHRS and ESC nodes start anonymous (node ID 0) and ask the FC's allocator for an ID "
                 "(`dronecan.vehicle_node_id`, `dronecan.esc_node_id` preferred); the flight starts when the AHRS "
-                "has one; default false", "`true`, `false`"},
+                "has one (fsmc-sil in process only: fsmc-plant, fsmc-pil and `--bus` refuse it); default false",
+                "`true`, `false`"},
     ConfigField{"dronecan.time_master_node_id", FSMC_INTEGER(vehicleDronecan.timeMasterNodeId, std::uint8_t),
                 integers(0, 127), "", "a simulated `uavcan.protocol.GlobalTimeSync` master (every 1 s, with "
                 "NodeStatus); 0: none (default)", "0 … 127, ≠ the other nodes'"},
