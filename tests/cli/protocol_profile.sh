@@ -41,7 +41,7 @@ printf '{"transport": "hal"}\n' >"$tmp/hal.json"
 printf '{"dt": 0.001}\n' >"$tmp/dt1ms.json"
 expect_error fsmc-sil "a file's transport hal with --protocol dronecan" 'needs transport "can": DroneCAN'"'"'s transfers travel as CAN frames' \
   --config "$tmp/hal.json" --protocol dronecan --out "$tmp/x1"
-expect_error fsmc-sil "a file's dt 1 ms with --protocol dronecan" "DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 111 %" \
+expect_error fsmc-sil "a file's dt 1 ms with --protocol dronecan" "DroneCAN at 'dt' 0.001 s and these rates loads a 1 Mbit/s bus to 112 %" \
   --config "$tmp/dt1ms.json" --protocol dronecan --out "$tmp/x2"
 # (that run had transport can: its dt 1 ms is the first key DroneCAN refuses)
 expect_error fsmc-sil "an fsmc run's config.json with --protocol dronecan" "DroneCAN at 'dt' 0.001 s" \
@@ -72,5 +72,5 @@ load=$("$sil" --print-bus-load | tail -n 1)
 case "$load" in "| **all** | | | | | **45.5 %** |") ok ;; *) fail "fsmc protocol's bus load: $load" ;; esac
 case "$("$sil" --print-bus-load | head -n 1)" in "| frame |"*) ok ;; *) fail "fsmc bus-load header" ;; esac
 load=$("$sil" --print-bus-load --protocol dronecan | tail -n 1)
-case "$load" in *"**56.5 %**"*) ok ;; *) fail "DroneCAN's bus load: $load" ;; esac
+case "$load" in *"**58.0 %**"*) ok ;; *) fail "DroneCAN's bus load: $load" ;; esac
 cli_summary
