@@ -543,6 +543,28 @@ TEST(BxCanModel, FifoHoldsThreeThenOverrunsByRflm) {
     }
 }
 
+TEST(BxCanModel, OtherNodesFramesWaitingForTheWireArbitrate) {
+    Rig r;
+    toNormal(r.regs);
+    // A long frame on the wire (0x300, 8 bytes), then three frames waiting behind it: a low-priority
+    // extended one first, a higher-priority standard one, and one more of 0x300's node: when the
+    // wire frees, the lowest identifier wins; equal ones keep their order.
+    r.other.send(frame(0x300, false, 8, 1));
+    r.stepTo(r.t + 1);
+    r.other.send(frame(0x18000000, true, 1, 2));
+    r.other.send(frame(0x100, false, 1, 3));
+    r.other.send(frame(0x300, false, 1, 4));
+    std::vector<std::uint32_t> ids;
+    for (int k = 0; k < 4; ++k) {
+        r.stepTo(r.t + 200);
+        ASSERT_NE(r.regs.RF0R & C::RFR_FMP_Msk, 0u) << k;
+        const std::uint32_t rir = r.regs.rx[0].RIR;
+        ids.push_back((rir & C::IR_IDE) != 0 ? rir >> C::IR_EXID_Pos : rir >> C::IR_STID_Pos);
+        r.regs.RF0R = C::RFR_RFOM;
+    }
+    EXPECT_EQ(ids, (std::vector<std::uint32_t>{0x300, 0x100, 0x300, 0x18000000}));
+}
+
 TEST(BxCanModel, LoopbackAndSilentModes) {
     {
         Rig r;

@@ -140,6 +140,7 @@ void BxCanModel::step(std::uint64_t nowUs) noexcept {
         const int box = mode_ == Mode::Normal && !busOff_ && (!silent() || loopback()) ? nextMailbox() : -1;
         const std::uint64_t txStart = std::max({t_, wireFree_, wireBusyUntil_});
         if (!incoming_.empty()) {
+            arbitrateIncoming();
             const fsmc::hal::CanFrame& in = incoming_.front().frame;
             const std::uint64_t rxStart = std::max({incoming_.front().arrival, wireBusyUntil_, t_});
             bool rxFirst = box < 0 || rxStart < txStart;
@@ -597,6 +598,25 @@ void BxCanModel::receiveFromWire() noexcept {
         }
         incoming_.push_back(Incoming{cf, t_});
     }
+}
+
+/// The other nodes' arbitration: of the frames waiting when the wire frees (arrived by the time
+/// the first waiting one could start), the lowest identifier goes first; among equal ones the
+/// first to arrive (a node's frames of one transfer keep their order).
+void BxCanModel::arbitrateIncoming() noexcept {
+    const std::uint64_t start = std::max({incoming_.front().arrival, wireBusyUntil_, t_});
+    auto keyOf = [](const fsmc::hal::CanFrame& f) noexcept {
+        return arbitrationKey(f.extended ? (f.id << C::IR_EXID_Pos) | C::IR_IDE : f.id << C::IR_STID_Pos);
+    };
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < incoming_.size() && incoming_[i].arrival <= start; ++i) {
+        if (keyOf(incoming_[i].frame) < keyOf(incoming_[best].frame)) best = i;
+    }
+    if (best == 0) return;
+    Incoming winner = incoming_[best];
+    incoming_.erase(incoming_.begin() + static_cast<std::ptrdiff_t>(best));
+    winner.arrival = std::min(winner.arrival, incoming_.front().arrival);
+    incoming_.push_front(winner);
 }
 
 void BxCanModel::takeWireFrame(const fsmc::hal::CanFrame& cf) noexcept {

@@ -213,6 +213,7 @@ private:
     void finishAttempt() noexcept;
     void completeMailbox(unsigned box, std::uint32_t statusBits) noexcept;
     void receiveFromWire() noexcept;
+    void arbitrateIncoming() noexcept;
     void takeWireFrame(const fsmc::hal::CanFrame& cf) noexcept;
     void receiveGood(const WireFrame& f) noexcept;
     void storeFiltered(const WireFrame& f) noexcept;
