@@ -298,8 +298,13 @@ TEST(DronecanFcNode, AttitudeInCommandsOut) {
         EXPECT_NEAR(a[0].commands.items[i].command_value, want, 2e-3f * std::max(1.0f, std::abs(want))) << i;
         EXPECT_NE(a[0].commands.items[i].command_value, 0.0f);
     }
-    EXPECT_EQ(rig.tool.got[0].source, 10);
-    EXPECT_EQ(rig.tool.got[0].priority, 8);
+    // First SafetyState and ArmingStatus (at start, priority 16), then the ArrayCommand (8).
+    ASSERT_EQ(rig.tool.got.size(), 3u);
+    EXPECT_EQ(rig.tool.got[0].dataTypeId, dc::IndicationSafetyState::kDataTypeId);
+    EXPECT_EQ(rig.tool.got[0].priority, 16);
+    EXPECT_EQ(rig.tool.got[2].dataTypeId, dc::ActuatorArrayCommand::kDataTypeId);
+    EXPECT_EQ(rig.tool.got[2].source, 10);
+    EXPECT_EQ(rig.tool.got[2].priority, 8);
     // No motors configured: no esc.RawCommand.
     EXPECT_TRUE(rig.tool.all<dc::EscRawCommand>(dc::EscRawCommand::kDataTypeId, dc::TransferKind::Message).empty());
 }
@@ -367,9 +372,9 @@ TEST(DronecanFcNode, NodeStatusOnceASecondWithHealth) {
     ASSERT_EQ(f.size(), 1u);
     EXPECT_EQ(f[0].health, dc::NodeStatus::kHealthError);
     EXPECT_NE(f[0].vendor_specific_status_code & can::fault::kSensorTimeout, 0);
-    // Transfers sent: an ArrayCommand a tick, three NodeStatus, six SafetyState and ArmingStatus
-    // (2 Hz), the GetSet response, and the LogMessages of the faults' appearances and clearings.
-    EXPECT_EQ(rig.fc.txCounters().transfers, 3000u + 3u + 12u + 1u + rig.fc.counters().logMessages);
+    // Transfers sent: an ArrayCommand a tick, three NodeStatus, seven SafetyState and ArmingStatus
+    // (2 Hz from 0 s), the GetSet response, and the LogMessages of the faults' appearances and clearings.
+    EXPECT_EQ(rig.fc.txCounters().transfers, 3000u + 3u + 14u + 1u + rig.fc.counters().logMessages);
 }
 
 TEST(DronecanFcNode, SaveAndRestart) {
@@ -577,14 +582,14 @@ TEST(DronecanFcNodeShared, NodeStatusOnItsOwnTimerWithoutAhrs) {
         EXPECT_EQ(s[i].sub_mode, 0) << i;
         EXPECT_EQ(s[i].health, dc::NodeStatus::kHealthOk) << i;
     }
-    // SafetyState and ArmingStatus at 2 Hz on their own timer: 0.5 s ... 5.0 s (armed at start).
+    // SafetyState and ArmingStatus at 2 Hz on their own timer: 0 s, 0.5 s ... 5.0 s (armed at start).
     const auto safety = rig.tool.all<dc::IndicationSafetyState>(dc::IndicationSafetyState::kDataTypeId, dc::TransferKind::Message);
     const auto arming = rig.tool.all<dc::SafetyArmingStatus>(dc::SafetyArmingStatus::kDataTypeId, dc::TransferKind::Message);
-    ASSERT_EQ(safety.size(), 10u);
-    ASSERT_EQ(arming.size(), 10u);
+    ASSERT_EQ(safety.size(), 11u);
+    ASSERT_EQ(arming.size(), 11u);
     EXPECT_EQ(safety[0].status, 255);
-    EXPECT_EQ(arming[9].status, 255);
-    EXPECT_EQ(rig.fc.txCounters().transfers, 25u);
+    EXPECT_EQ(arming[10].status, 255);
+    EXPECT_EQ(rig.fc.txCounters().transfers, 27u);
     EXPECT_EQ(rig.fc.loop().status().ticks, 0u);
 }
 
@@ -935,9 +940,10 @@ TEST(DronecanFcNodeRedundant, EveryTransferOnBothBusesEachTakenOnce) {
     EXPECT_EQ(rig.status[0].vendor_specific_status_code, node::iface_bits::kRedundant);
     const auto a = rig.fc.interfaceStatus(0).io;
     const auto b = rig.fc.interfaceStatus(1).io;
-    // 600 ArrayCommand (2 frames), a NodeStatus, two SafetyState and two ArmingStatus on each bus.
-    EXPECT_EQ(a.framesSent, 1205u);
-    EXPECT_EQ(b.framesSent, 1205u);
+    // 600 ArrayCommand (2 frames), a NodeStatus, three SafetyState and three ArmingStatus (0, 0.5,
+    // 1.0 s) on each bus.
+    EXPECT_EQ(a.framesSent, 1207u);
+    EXPECT_EQ(b.framesSent, 1207u);
     EXPECT_EQ(a.framesReceived, 3000u);
     EXPECT_EQ(b.framesReceived, 3000u);
     EXPECT_EQ(a.duplicatesDropped, 0u);
@@ -946,7 +952,8 @@ TEST(DronecanFcNodeRedundant, EveryTransferOnBothBusesEachTakenOnce) {
     EXPECT_EQ(a.failures + b.failures, 0u);
     // The deadlines: a command one period (2 ms) from now, NodeStatus a second.
     ASSERT_FALSE(rig.s1.deadlines.empty());
-    EXPECT_EQ(rig.s1.deadlines[0], 2000u + 2000u);  // the first tick at 2 ms
+    EXPECT_EQ(rig.s1.deadlines[0], 2000u + 500'000u);  // SafetyState at the first poll (2 ms): half a second
+    EXPECT_EQ(rig.s1.deadlines[2], 2000u + 2000u);     // the first tick's command at 2 ms
     std::uint64_t statusDeadlines = 0;
     for (std::uint64_t d : rig.s1.deadlines) statusDeadlines += d == 1'000'000u + 1'000'000u ? 1u : 0u;
     EXPECT_EQ(statusDeadlines, 1u);

@@ -57,9 +57,9 @@ TEST(DronecanSil, PaperScenarioSettlesAsNativeAtTheSameRate) {
         }
         // 5,000 ticks: an ahrs.Solution (5 frames) and an ArrayCommand (2 frames) each; the three
         // nodes' NodeStatus once a second (1 ... 9 s); the FC's SafetyState and ArmingStatus at
-        // 2 Hz (0.5 ... 9.5 s); its GetNodeInfo request to each of the two nodes (one frame) and
+        // 2 Hz (0 ... 9.5 s); its GetNodeInfo request to each of the two nodes (one frame) and
         // their answers (9 frames each).
-        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 3u * 9u + 2u * 19u + 2u * (1u + 9u));
+        EXPECT_EQ(r.framesOnWire, 5000u * 7u + 3u * 9u + 2u * 20u + 2u * (1u + 9u));
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
         EXPECT_EQ(r.loopStatus.sensorMisses, 0u);
     }
@@ -117,7 +117,7 @@ TEST(DronecanSil, MotorsThroughTheFcsMixer) {
         EXPECT_TRUE(computeMetrics(r.rows).allSettledBy6s) << tau;
         // Every tick an esc.RawCommand (one frame), the ArrayCommand report at 100 Hz (2 frames),
         // esc.Status of four ESCs at 25 Hz (3 frames each: 250 x 12).
-        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 3u * 9u + 2u * 19u + 2u * (1u + 9u) + 250u * 12u)
+        EXPECT_EQ(r.framesOnWire, 5000u * (5u + 1u) + 1000u * 2u + 3u * 9u + 2u * 20u + 2u * (1u + 9u) + 250u * 12u)
             << tau;
         EXPECT_EQ(r.vehicle.commandsApplied, 5000u);
     }
@@ -240,7 +240,7 @@ TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
     const auto& i2 = b.redundancy->interfaces[1];
     // 1,500 ticks (3 s) on each bus: the vehicle's 1,500 ahrs.Solution (5 frames), the AHRS and ESC
     // nodes' 2 NodeStatus each and their answers to the FC's GetNodeInfo (9 frames each); the FC's
-    // 1,500 ArrayCommand (2 frames), 2 NodeStatus, 5 SafetyState and 5 ArmingStatus (0.5 ... 2.5 s)
+    // 1,500 ArrayCommand (2 frames), 2 NodeStatus, 6 SafetyState and 6 ArmingStatus (0 ... 2.5 s)
     // and its 2 GetNodeInfo requests.
     EXPECT_EQ(i1.framesOnWire, a.framesOnWire);
     EXPECT_EQ(i2.framesOnWire, a.framesOnWire);
@@ -248,10 +248,10 @@ TEST(DronecanSilRedundant, TwoBusesWithoutAKillFlyAsOne) {
     EXPECT_EQ(i2.fcReceived, 7500u + 4u + 18u);
     EXPECT_EQ(i1.fcDuplicates, 0u);
     EXPECT_EQ(i2.fcDuplicates, 7500u + 4u + 18u);  // every copy of bus 2: the FC takes all of them on bus 1
-    EXPECT_EQ(i1.fcSent, 3000u + 2u + 10u + 2u);
+    EXPECT_EQ(i1.fcSent, 3000u + 2u + 12u + 2u);
     // The copies the vehicle's nodes dropped: the ESC node's ArrayCommand, SafetyState and
     // ArmingStatus, each node's GetNodeInfo request.
-    EXPECT_EQ(i2.vehicleDuplicates, 3000u + 10u + 2u);
+    EXPECT_EQ(i2.vehicleDuplicates, 3000u + 12u + 2u);
     EXPECT_EQ(i1.fcFailures + i2.fcFailures, 0u);
     EXPECT_FALSE(b.redundancy->failoverS);
 }
@@ -283,9 +283,9 @@ TEST(DronecanSilRedundant, BusOneKilledMidFlightTheRunContinuesOnBusTwo) {
     EXPECT_TRUE(i1.fcFailedAtEnd);
     ASSERT_TRUE(i1.killedAtS);
     EXPECT_DOUBLE_EQ(*i1.killedAtS, 1.5);
-    // Ticks 0 ... 749, NodeStatus at 1 s, SafetyState and ArmingStatus at 0.5, 1 s (the one of
+    // Ticks 0 ... 749, NodeStatus at 1 s, SafetyState and ArmingStatus at 0, 0.5, 1 s (the one of
     // 1.5 s is sent before the kill's tick), the two GetNodeInfo requests: none after the kill.
-    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u + 2u * 3u + 2u);
+    EXPECT_EQ(i1.fcSent, 750u * 2u + 1u + 2u * 4u + 2u);
     EXPECT_GT(i1.killedSent, 0u);
     EXPECT_FALSE(r.interfaces[1].fcFailedAtS);
     EXPECT_EQ(b.vehicle.commandsApplied, a.vehicle.commandsApplied - 1);  // the vehicle lost one too

@@ -927,7 +927,9 @@ private:
         statusPeriodUs_ = periodUsOf(cfg_.dronecan.nodeStatusHz);
         nextStatusUs_ = startUs_ + statusPeriodUs_;
         armingPeriodUs_ = periodUsOf(cfg_.dronecan.armingStatusHz);
-        nextArmingUs_ = startUs_ + armingPeriodUs_;
+        // SafetyState and ArmingStatus at once, then every period: an ESC node (AP_Periph) keeps
+        // its outputs off until it hears SAFETY_OFF, so an FC armed at start must say so at start.
+        nextArmingUs_ = startUs_;
         monitorDivider_ = ticksPerFrame(cfg_.controller.dt, cfg_.dronecan.monitorHz);
         haveSample_ = false;
         activeFaults_ = tickFaults_ = 0;
