@@ -46,7 +46,10 @@ public:
     SilenceClock(const Cycles& cycles, std::uint32_t sysclkHz) noexcept
         : cycles_(cycles), cyclesPerUs_(sysclkHz / 1'000'000u == 0 ? 1u : sysclkHz / 1'000'000u) {}
     [[nodiscard]] std::uint64_t nowMicros() const noexcept override {
-        const std::uint64_t idle = freeUs() - lastTickFreeUs_;
+        // The cycle counter read back below the last tick's (its 64-bit extension read across a
+        // SysTick wrap) is no silence: an unsigned difference would be "2^64 us".
+        const std::uint64_t free = freeUs();
+        const std::uint64_t idle = free > lastTickFreeUs_ ? free - lastTickFreeUs_ : 0u;
         return tickUs_ + (idle > kSilenceUs ? idle - kSilenceUs : 0u);
     }
     /// After each tick: one period on from now (the silence, if any, kept).

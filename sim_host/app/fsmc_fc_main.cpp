@@ -16,7 +16,9 @@
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/node_link.hpp"
+#include "fsmc/sim/node_table_file.hpp"
 #include "fsmc/sim/protocol_profile.hpp"
+#include "fsmc/sim/run_outputs.hpp"
 #include "fsmc/sim/sil_runner.hpp"
 #include "fsmc/hal/linux/rt_pacer.hpp"
 
@@ -233,8 +235,11 @@ void nodeJson(nlohmann::json& j, const fsmc::node::DronecanFcNode<Controller>& n
     j["rx_frames"] = {{"accepted", rx.accepted},       {"not_for_us", rx.notForUs},   {"malformed", rx.malformed},
                       {"unknown_type", rx.unknownType}, {"missing_start", rx.missingStart},
                       {"bad_toggle", rx.badToggle},     {"wrong_transfer_id", rx.wrongTransferId},
-                      {"crc_mismatch", rx.crcMismatch}, {"overlong", rx.overlong},   {"no_slot", rx.noSlot}};
+                      {"crc_mismatch", rx.crcMismatch}, {"overlong", rx.overlong},   {"no_slot", rx.noSlot},
+                      {"table_full", rx.tableFull},     {"stateless_transfers", rx.stateless}};
     j["transfers_sent"] = node.txCounters().transfers;
+    j["transfers_deadline_missed"] = node.txCounters().deadlineMissed;
+    j["bus"] = fsmc::sim::fcBusJson(fsmc::sim::fcBusReport(node, node.nowMicros(), fsmc::node::drivesMotors(cfg.fc)));
     j["lambda"] = node.config().controller.lambda;
 }
 
@@ -277,15 +282,20 @@ void printNode(const fsmc::node::DronecanFcNode<Controller>& node, const RunOpti
 /// default_value.
 class FcParamHooks final : public fsmc::node::ParamHooks {
 public:
-    FcParamHooks(fsmc::sim::SilParamHooks& inner, const fsmc::node::FcConfig& defaults) : inner_(inner), defaults_(defaults) {}
+    FcParamHooks(fsmc::sim::SilParamHooks& inner, const fsmc::node::FcConfig& defaults,
+                 fsmc::dronecan::DnaStorage* nodeTable = nullptr)
+        : inner_(inner), defaults_(defaults), nodeTable_(nodeTable) {}
     bool accept(const fsmc::node::FcConfig& c) noexcept override { return inner_.accept(c); }
     bool save(const fsmc::node::FcConfig& c) noexcept override { return inner_.save(c); }
     bool erase() noexcept override { return inner_.erase(); }
     [[nodiscard]] fsmc::node::FcConfig defaults(const fsmc::node::FcConfig& /*built*/) const noexcept override { return defaults_; }
+    /// The allocator's table: --node-table's file (none: the node's RAM).
+    [[nodiscard]] fsmc::dronecan::DnaStorage* nodeTable() noexcept override { return nodeTable_; }
 
 private:
     fsmc::sim::SilParamHooks& inner_;
     fsmc::node::FcConfig defaults_;
+    fsmc::dronecan::DnaStorage* nodeTable_;
 };
 
 /// The flight controller of `cfg` in the protocol of `Profile` on `link`, until driveNode stops;
@@ -293,7 +303,8 @@ private:
 /// configuration to `paramsPath` (the next start with --params reads it).
 template <class Profile, class Controller>
 int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::node::FcConfig& defaults,
-            const std::string& paramsPath, fsmc::sim::NodeLink& link, Controller& ctl) {
+            const std::string& paramsPath, fsmc::dronecan::DnaStorage* nodeTable, fsmc::sim::NodeLink& link,
+            Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -309,7 +320,7 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::n
         return !paramsPath.empty() && (std::filesystem::remove(paramsPath, ec) || !ec);
     };
     fsmc::sim::SilParamHooks silHooks(cfg, save, erase);
-    FcParamHooks hooks(silHooks, defaults);
+    FcParamHooks hooks(silHooks, defaults, nodeTable);
     auto node = Profile::makeFcNode(cfg.fc, link.bus(), clock, ctl, hooks);
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
@@ -375,11 +386,14 @@ int main(int argc, char** argv) {
     app.add_option("--telemetry-hz", telemetryHz, "TELEM_S/TELEM_SDOT/TELEM_ETA rate (0: off)")->check(fsmc::sim::numberIn(0.0, 100000.0));
     app.add_option("--status-hz", statusHz, "FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN and FC_TARGET rate")->check(fsmc::sim::numberIn(0.1, 100000.0));
     app.add_option("--stats", ro.statsPath, "Write the run's counters and timing as JSON here");
-    std::string protocol, paramsPath;
+    std::string protocol, paramsPath, nodeTablePath;
     app.add_option("--protocol", protocol, "fsmc (the project's frames) or dronecan (DroneCAN node, 500 Hz)")
         ->check(fsmc::sim::isChoice("protocol"));
     app.add_option("--params", paramsPath,
                    "DroneCAN: parameters saved by param.ExecuteOpcode SAVE are written here and read at start");
+    app.add_option("--node-table", nodeTablePath,
+                   "DroneCAN: the node ID allocator's table, kept in this file (default: --params's file with "
+                   "\".nodes\" appended; without either, in memory)");
     app.add_flag("-q,--quiet", ro.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
     if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
@@ -413,6 +427,10 @@ int main(int argc, char** argv) {
         cfg.fc.armAtStart = arm;
         defaults.fc.statusHz = statusHz;
         defaults.fc.armAtStart = arm;
+        // The allocator's table where the parameters are kept: read now (a broken file is one error line).
+        if (nodeTablePath.empty() && !paramsPath.empty()) nodeTablePath = paramsPath + ".nodes";
+        std::optional<fsmc::sim::NodeTableFile> nodeTable;
+        if (!nodeTablePath.empty() && cfg.protocol == fsmc::sim::Protocol::Dronecan) nodeTable.emplace(nodeTablePath);
         fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
         return fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
             fsmc::sim::NodeLink link(linkOpts, Profile::kFcFilters);
@@ -421,7 +439,8 @@ int main(int argc, char** argv) {
                 std::printf("fsmc-fc: %s\n", profileNote.c_str());
                 (void)std::fflush(stdout);
             }
-            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, link, ctl); });
+            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, nodeTable ? &*nodeTable : nullptr, link, ctl);
+            });
         });
     } catch (const std::exception& e) {
         return fail(e.what());

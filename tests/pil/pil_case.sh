@@ -118,10 +118,10 @@ PY
       rx=$(count probe_rx_cycles_mean "$tmp/$img.txt"); tk=$(count probe_tick_cycles_mean "$tmp/$img.txt")
       [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" -v p="$per" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / p }'
       # 600 samples taken; 600 RawCommands (1 frame) + 120 ArrayCommands (2 frames) + 1 NodeStatus.
-      if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ "$(count probe_frames_sent "$tmp/$img.txt")" = 845 ]; then
-        ok "$img node probe: 600 samples in, 845 frames out (600 RawCommand, 120 x 2 ArrayCommand, NodeStatus, 2 SafetyState, 2 ArmingStatus)"
+      if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ "$(count probe_frames_sent "$tmp/$img.txt")" = 852 ]; then
+        ok "$img node probe: 600 samples in, 852 frames out (600 RawCommand, 120 x 2 ArrayCommand, NodeStatus, 3 SafetyState, 3 ArmingStatus, the 5-frame LogMessage of the ESCs that never report)"
       else
-        bad "$img node probe: samples $(count probe_samples "$tmp/$img.txt"), frames $(count probe_frames_sent "$tmp/$img.txt") (want 600, 845)"
+        bad "$img node probe: samples $(count probe_samples "$tmp/$img.txt"), frames $(count probe_frames_sent "$tmp/$img.txt") (want 600, 852)"
       fi
     done
     ;;

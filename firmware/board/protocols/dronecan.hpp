@@ -213,6 +213,14 @@ struct Stats {
         p = appendUint(p, fc.counters().samples);
         p = appendText(p, " crc_mismatches=");
         p = appendUint(p, fc.rxCounters().crcMismatch);
+        // The nodes on the bus as the FC saw them: node_bits (NodeStatus vendor code 12..14), the
+        // nodes its monitor knows, the receiver's refusals for a full table.
+        p = appendText(p, " node_bits=");
+        p = appendUint(p, fc.nodeBits());
+        p = appendText(p, " nodes_known=");
+        p = appendUint(p, fc.nodeMonitor().entries().size());
+        p = appendText(p, " rx_table_full=");
+        p = appendUint(p, fc.rxCounters().tableFull);
         const auto stat = [&](const char* name, const CycleStats& c) noexcept {
             p = appendText(p, name);
             p = appendText(p, "_cycles_mean=");

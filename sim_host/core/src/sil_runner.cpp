@@ -86,6 +86,12 @@ private:
     std::optional<typename Profile::GroundIo> io_;
 };
 
+/// The DroneCAN FC's view of the bus (a node with a node monitor), into r.fcBus.
+template <class Fc>
+void takeFcBus(SilResult& r, const Fc& fc, std::uint64_t nowUs, const SilConfig& cfg) {
+    if constexpr (requires { fc.nodeMonitor(); }) r.fcBus = fcBusReport(fc, nowUs, node::drivesMotors(cfg.fc));
+}
+
 using WallClock = std::chrono::steady_clock;
 double secondsSince(WallClock::time_point t0) {
     return std::chrono::duration<double>(WallClock::now() - t0).count();
@@ -262,6 +268,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
         kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
     takeFlightStart(r, start);
+    takeFcBus(r, fc, bus.clock.nowMicros(), cfg);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     RedundancyReport rep;
@@ -327,6 +334,7 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
         pollAndTick(fc), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
     takeFlightStart(r, start);
+    takeFcBus(r, fc, bus.clock.nowMicros(), cfg);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     return r;

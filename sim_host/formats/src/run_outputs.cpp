@@ -34,6 +34,12 @@ void appendVec(std::string& out, const Eigen::Vector3d& v) {
 
 json optionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
+std::string hexId(const std::array<std::uint8_t, 16>& id) {
+    char uid[33];
+    for (std::size_t i = 0; i < 16; ++i) std::snprintf(uid + 2 * i, 3, "%02x", id[i]);
+    return std::string(uid, 32);
+}
+
 json faultJson(const FaultCounters& f) {
     return json{{"sent", f.sent},
                 {"dropped", f.dropped},
@@ -63,6 +69,50 @@ const char* trajectoryCsvHeader() noexcept {
 
 bool hasEscColumns(const SilConfig& cfg) noexcept {
     return cfg.protocol == Protocol::Dronecan && node::drivesMotors(cfg.fc) && cfg.vehicleDronecan.escStatusHz > 0;
+}
+
+nlohmann::json fcBusJson(const FcBusReport& b) {
+    static constexpr const char* kHealth[] = {"ok", "warning", "error", "critical"};
+    static constexpr const char* kMode[] = {"operational", "initialization", "maintenance", "software_update",
+                                            "4", "5", "6", "offline"};
+    json nodes = json::array();
+    for (const FcNodeEntry& n : b.nodes) {
+        nodes.push_back({{"node_id", n.nodeId},
+                         {"role", n.role},
+                         {"required", n.required},
+                         {"online", n.online},
+                         {"health", kHealth[n.health & 3u]},
+                         {"mode", kMode[n.mode & 7u]},
+                         {"uptime_s", n.uptimeSec},
+                         {"first_seen_s", n.firstSeenS},
+                         {"last_seen_s", n.lastSeenS},
+                         {"node_status", n.statusCount},
+                         {"restarts", n.restarts},
+                         {"went_offline", n.offlineCount},
+                         {"node_info", n.info},
+                         {"name", n.name},
+                         {"unique_id", n.info == "known" ? json(hexId(n.uniqueId)) : json(nullptr)},
+                         {"allocated", n.allocated}});
+    }
+    json j = {{"nodes", nodes},
+              {"allocator", {{"entries", b.allocatorEntries},
+                             {"requests", b.allocationRequests},
+                             {"allocations", b.allocations},
+                             {"answers_sent", b.answersSent},
+                             {"duplicates", b.duplicates}}},
+              {"node_bits", b.nodeBits},
+              {"log_messages", {{"sent", b.logMessages}, {"suppressed", b.logSuppressed}}}};
+    if (!b.escs.empty()) {
+        json escs = json::array();
+        for (const FcEscEntry& e : b.escs) {
+            escs.push_back({{"index", e.index},       {"reported", e.reported},   {"source_node", e.sourceNode},
+                            {"rpm", e.rpm},           {"voltage", e.voltage},     {"current", e.current},
+                            {"temperature_k", e.temperature}, {"power_rating_pct", e.powerRatingPct},
+                            {"error_count", e.errorCount},    {"status_messages", e.statusCount}});
+        }
+        j["escs"] = escs;
+    }
+    return j;
 }
 
 nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
@@ -169,6 +219,7 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
         s["dronecan_nodes"] = nodes;
         s["flight_start_s"] = r.flightStartS;
     }
+    if (r.fcBus) s["fc_nodes"] = fcBusJson(*r.fcBus);
     if (r.escNode) {
         const EscNodeCounters& e = *r.escNode;
         s["esc_node"] = {{"gated_commands", e.gatedCommands},     {"clamped_values", e.clampedValues},

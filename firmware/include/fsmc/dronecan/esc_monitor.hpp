@@ -59,7 +59,7 @@ struct EscRecord {
     std::uint64_t deviatingSinceUs = 0;
     /// The last Status's age at `nowUs` (0 before the first).
     [[nodiscard]] constexpr std::uint64_t ageUs(std::uint64_t nowUs) const noexcept {
-        return reported ? nowUs - lastStatusUs : 0;
+        return reported ? elapsedUs(nowUs, lastStatusUs) : 0;
     }
 };
 
@@ -146,11 +146,11 @@ public:
         for (std::uint8_t i = 0; i < cfg_.escCount; ++i) {
             const EscRecord& e = escs_[i];
             const auto bit = static_cast<std::uint8_t>(1u << i);
-            const bool silent = e.reported ? nowUs - e.lastStatusUs > cfg_.timeoutUs
-                                           : e.commanded && nowUs - e.firstCommandUs > cfg_.timeoutUs;
+            const bool silent = e.reported ? elapsedUs(nowUs, e.lastStatusUs) > cfg_.timeoutUs
+                                           : e.commanded && elapsedUs(nowUs, e.firstCommandUs) > cfg_.timeoutUs;
             if (silent) {
                 f.silent |= bit;
-            } else if (e.deviating && nowUs - e.deviatingSinceUs >= cfg_.holdUs) {
+            } else if (e.deviating && elapsedUs(nowUs, e.deviatingSinceUs) >= cfg_.holdUs) {
                 f.rpm |= bit;
             }
         }

@@ -34,7 +34,14 @@ inline constexpr std::uint8_t kMaxPriority = 31;           ///< 0 highest, 31 lo
 inline constexpr std::uint8_t kPriorityMedium = 16;
 inline constexpr std::uint8_t kMinNodeId = 1;
 inline constexpr std::uint8_t kMaxNodeId = 127;
-inline constexpr std::uint8_t kAnonymousNodeId = 0;        ///< source of an anonymous message
+inline constexpr std::uint8_t kAnonymousNodeId = 0;
+
+/// The time from `thenUs` to `nowUs` [µs], 0 when `thenUs` is later: a receive stamp taken by a
+/// poll may be ahead of the time a tick reads (the board's clock is read at different moments), and
+/// an unsigned difference would wrap to "a very long time ago".
+[[nodiscard]] constexpr std::uint64_t elapsedUs(std::uint64_t nowUs, std::uint64_t thenUs) noexcept {
+    return nowUs > thenUs ? nowUs - thenUs : 0;
+}        ///< source of an anonymous message
 inline constexpr std::uint8_t kBroadcastNodeId = 0;        ///< "destination" of a message
 inline constexpr std::uint16_t kMaxServiceTypeId = 255;
 inline constexpr std::uint8_t kTransferIdBits = 5;

@@ -76,11 +76,11 @@ struct NodeRecord {
     std::uint8_t softwareMinor = 0;
     /// Online at `nowUs` by the 3 s rule (and not in mode OFFLINE).
     [[nodiscard]] constexpr bool onlineAt(std::uint64_t nowUs) const noexcept {
-        return seen && mode != NodeStatus::kModeOffline && nowUs - lastSeenUs <= kNodeOfflineTimeoutUs;
+        return seen && mode != NodeStatus::kModeOffline && elapsedUs(nowUs, lastSeenUs) <= kNodeOfflineTimeoutUs;
     }
     /// Lost for the flight at `nowUs`: offline, or never seen past its grace (requiredSinceUs).
     [[nodiscard]] constexpr bool lostAt(std::uint64_t nowUs) const noexcept {
-        if (!seen && requiredGrace) return nowUs - requiredSinceUs > kNodeOfflineTimeoutUs;
+        if (!seen && requiredGrace) return elapsedUs(nowUs, requiredSinceUs) > kNodeOfflineTimeoutUs;
         return !onlineAt(nowUs);
     }
     [[nodiscard]] constexpr bool unhealthy() const noexcept { return seen && health >= NodeStatus::kHealthError; }
@@ -161,7 +161,7 @@ public:
         for (std::size_t k = 0; k < size_; ++k) {
             NodeRecord& r = records_[(next_ + k) % size_];
             if (r.info != NodeInfoState::Pending || !r.online) continue;
-            if (r.infoAttempts > 0 && nowUs - r.infoRequestedUs < kNodeInfoTimeoutUs) continue;
+            if (r.infoAttempts > 0 && elapsedUs(nowUs, r.infoRequestedUs) < kNodeInfoTimeoutUs) continue;
             if (r.infoAttempts > 0) ++counters_.infoTimeouts;
             if (r.infoAttempts >= kNodeInfoAttempts) {
                 r.info = NodeInfoState::Failed;

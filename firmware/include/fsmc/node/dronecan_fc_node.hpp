@@ -365,6 +365,8 @@ public:
     [[nodiscard]] const dronecan::NodeMonitor<kMonitoredNodes>& nodeMonitor() const noexcept { return nodes_; }
     [[nodiscard]] const dronecan::DnaServer<kAllocatorEntries>& allocator() const noexcept { return dna_; }
     [[nodiscard]] const dronecan::EscMonitor& escMonitor() const noexcept { return escs_; }
+    /// The node's clock now [µs].
+    [[nodiscard]] std::uint64_t nowMicros() const noexcept { return clock_.nowMicros(); }
     /// node_bits:: now (NodeStatus vendor code bits 12..14).
     [[nodiscard]] std::uint16_t nodeBits() const noexcept { return nodeBits_; }
     /// fsmc.AttitudeTarget's data type ID now (the configuration's, a GetSet write's).

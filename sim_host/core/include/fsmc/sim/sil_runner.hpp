@@ -15,6 +15,7 @@
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
 #include "fsmc/sim/dronecan_profile.hpp"
+#include "fsmc/sim/fc_bus_report.hpp"
 #include "fsmc/sim/fault_injection.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/trajectory.hpp"
@@ -81,6 +82,9 @@ struct SilResult {
     std::vector<SimNodeReport> dronecanNodes;
     /// DroneCAN: what the ESC node counted.
     std::optional<EscNodeCounters> escNode;
+    /// DroneCAN: the bus as the flight controller saw it at the end (its node monitor, allocator
+    /// and ESC telemetry): summary.json's fc_nodes.
+    std::optional<FcBusReport> fcBus;
     /// The flight's t = 0 on the bus clock [s]: the end of the nodes' allocation (dronecan.dynamic_ids), else 0.
     double flightStartS = 0.0;
     /// Filled by the recording layer (run_record.hpp): SHA-256 (hex) of the command stream, bytes

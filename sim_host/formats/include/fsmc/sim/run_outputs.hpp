@@ -18,6 +18,9 @@ namespace fsmc::sim {
 void writeTextFile(const std::filesystem::path& p, const std::string& text);
 
 [[nodiscard]] nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r);
+/// The DroneCAN FC's view of the bus (fc_bus_report.hpp) as JSON: summary.json's `fc_nodes`,
+/// fsmc-fc's stats `nodes`.
+[[nodiscard]] nlohmann::json fcBusJson(const FcBusReport& b);
 
 /// Write config.json, trajectory.csv and summary.json of a run into `dir` (created if needed);
 /// `extra` (an object) is merged into summary.json's top level (e.g. fsmc-pil's "pil"). Throws

@@ -24,7 +24,10 @@ struct UsartCounters {
 
 class Usart {
 public:
-    static constexpr std::size_t kRxRingSize = 256;
+    /// The RX ring [bytes]: a DroneCAN node's burst of frames between two superloop passes (the
+    /// AHRS's five-frame ahrs.Solution and two nodes' nine-frame GetNodeInfo answers, 23 frames of
+    /// up to 27 SLCAN characters) must fit while the control tick runs.
+    static constexpr std::size_t kRxRingSize = 1024;
     static constexpr std::uint32_t kDefaultSpinLimit = 100'000;
 
     /// BRR for oversampling by 16: USARTDIV x 16 = pclk / baud, rounded to nearest, halves up
