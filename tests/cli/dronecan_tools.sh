@@ -28,6 +28,12 @@ case "$first" in 1050F07F#????9A99993E33??) ok "AttitudeTarget ID 20720 from nod
   *) fail "AttitudeTarget first frame $first" ;; esac
 
 expect_error fsmc-send "dronecan with nothing to send" "nothing to send" --protocol dronecan --print
+# fsmc-fc's allocation table (--node-table): a broken line or a directory is one error line, before the bus.
+printf '# a table\nzz 3\n' > "$tmp/bad.nodes"
+expect_error fsmc-fc "a broken node table" "node table $tmp/bad.nodes line 2: expected '<32 hex digits of unique ID> <node ID 1..127>'" \
+  --protocol dronecan --node-table "$tmp/bad.nodes" --can vcan-none0
+expect_error fsmc-fc "a node table that is a directory" "node table $tmp is a directory" \
+  --protocol dronecan --node-table "$tmp" --can vcan-none0
 expect_error fsmc-send "dronecan --set without --param" "--param" --protocol dronecan --print --set 1
 expect_error fsmc-send "a name longer than 92" "92 characters" --protocol dronecan --print --param "$(printf 'x%.0s' $(seq 93))"
 expect_error fsmc-send "index past 8191" "8191" --protocol dronecan --print --param '#9000'

@@ -28,6 +28,7 @@ fsmc_add_vcan_case(realtime cases/realtime.sh)
 # It measures real-time deadlines: tools/test runs it last, with nothing beside it (label alone).
 set_tests_properties(vcan.realtime PROPERTIES LABELS "vcan;alone")
 fsmc_add_vcan_case(dronecan cases/dronecan.sh)
+fsmc_add_vcan_case(dronecan_allocation cases/dronecan_allocation.sh)
 fsmc_add_vcan_case(dronecan_shared cases/dronecan_shared.sh)
 
 # "Nothing lost": fsmc-log under a 10 s full-rate burst (9,000 frames/s) with sequence counters,

@@ -9,9 +9,10 @@
 namespace fsmc::sim {
 
 NodeTableFile::NodeTableFile(std::string path) : path_(std::move(path)) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path_, ec)) throw std::runtime_error("node table " + path_ + " is a directory");
     std::ifstream f(path_);
     if (!f) {
-        std::error_code ec;
         if (std::filesystem::exists(path_, ec)) throw std::runtime_error("node table " + path_ + ": cannot be read");
         return;  // no table yet: every node is new
     }
