@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/cansend_frames.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -28,32 +30,8 @@ using hal::CanFrame;
 
 // ---- helpers -----------------------------------------------------------------------------------
 
-std::vector<std::uint8_t> hex(std::string_view s) {
-    std::vector<std::uint8_t> out;
-    auto nib = [](char c) -> std::uint8_t {
-        if (c >= '0' && c <= '9') return static_cast<std::uint8_t>(c - '0');
-        if (c >= 'A' && c <= 'F') return static_cast<std::uint8_t>(c - 'A' + 10);
-        if (c >= 'a' && c <= 'f') return static_cast<std::uint8_t>(c - 'a' + 10);
-        ADD_FAILURE() << "bad hex digit " << c;
-        return 0;
-    };
-    for (std::size_t i = 0; i + 1 < s.size(); i += 2) {
-        out.push_back(static_cast<std::uint8_t>((nib(s[i]) << 4) | nib(s[i + 1])));
-    }
-    return out;
-}
-
-/// A frame in cansend syntax: 8 hex digits of extended ID, '#', data.
-CanFrame cansend(std::string_view line) {
-    const auto hash = line.find('#');
-    CanFrame f{};
-    f.extended = true;
-    f.id = static_cast<std::uint32_t>(std::stoul(std::string(line.substr(0, hash)), nullptr, 16));
-    const auto d = hex(line.substr(hash + 1));
-    f.dlc = static_cast<std::uint8_t>(d.size());
-    for (std::size_t i = 0; i < d.size(); ++i) f.data[i] = d[i];
-    return f;
-}
+using fsmc::test::cansend;
+using fsmc::test::hex;
 
 std::string dataHex(const CanFrame& f) {
     std::string s;
