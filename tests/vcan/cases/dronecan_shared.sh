@@ -67,9 +67,10 @@ else
     && ok "SafetyState SAFETY_OFF (255) only once armed ($safeOffAfter)" \
     || bad "SafetyState: $safeOffBefore SAFETY_OFF before arming, $safeOffAfter after"
 fi
-# 2 Hz: six or seven ArmingStatus in 3.4 s.
+# At the start, then at 2 Hz, and at once when node 127's request arms the FC (the next half a
+# second after that one): eight in 3.4 s, nine when the last falls just inside.
 na=$(grep -c ' 10044C0A#' "$work/dump.txt")
-[ "$na" -ge 6 ] && [ "$na" -le 7 ] && ok "$na ArmingStatus in 3.4 s (2 Hz)" || bad "$na ArmingStatus in 3.4 s (want 6)"
+[ "$na" -ge 8 ] && [ "$na" -le 9 ] && ok "$na ArmingStatus in 3.4 s (at the start, 2 Hz, and at the arming)" || bad "$na ArmingStatus in 3.4 s (want 8 or 9)"
 tr -d ' \n' <"$work/fc.json" | grep -q '"refused_source":1' && ok "the FC counted one refused ArmingStatus" \
   || bad "stats: $(tr -d ' \n' <"$work/fc.json" | sed 's/.*"arming":\({[^}]*}\).*/\1/')"
 
