@@ -1093,10 +1093,60 @@ TEST(DronecanFcNodeNodes, WithoutTheAllocatorNoAnswer) {
 TEST(DronecanFcNodeNodes, TheAhrsNodeSilentThreeSecondsIsTheFailsafe) {
     Rig<float> rig;
     dc::NodeStatus st{};
-    std::uint32_t zeroCommands = 0, lastTickWithCommand = 0;
-    for (std::uint32_t k = 1; k <= 6000; ++k) {  // 1 kHz, 6 s
+    std::vector<std::uint32_t> zeroFrom, backAt;
+    bool zero = false;
+    for (std::uint32_t k = 1; k <= 8000; ++k) {  // 1 kHz, 8 s
         rig.clock.set(static_cast<std::uint64_t>(k) * 1000);
-        // The AHRS (node 20): its NodeStatus each second until 2.0 s, its Solution throughout.
+        // The AHRS (node 20) sends nothing from 2.0 s to 5.5 s; its NodeStatus each second up to
+        // 2.0 s and again from 6.0 s, its Solution every tick outside the silence.
+        const bool silent = k > 2000 && k < 5500;
+        if (k % 1000 == 0 && !silent) {
+            st.uptime_sec = k / 1000;
+            ASSERT_TRUE(rig.ahrs.publish(st, 16, rig.clock.nowMicros()));
+        }
+        if (!silent) rig.sendSolution(0.1, 0.0, 0.0, 0.0, 0.0, 0.0);
+        rig.fc.poll();
+        rig.fc.tick();
+        rig.tool.drain(rig.clock.nowMicros());
+        const bool z = static_cast<float>(rig.fc.loop().lastCommand()(0)) == 0.0f;
+        if (z && !zero) zeroFrom.push_back(k);
+        if (!z && zero) backAt.push_back(k);
+        zero = z;
+        if (k == 5000) {
+            EXPECT_EQ(rig.fc.nodeBits(), 0u) << "3 s after its last transfer (2.0 s): not yet";
+        }
+        if (k == 5001) {
+            EXPECT_EQ(rig.fc.nodeBits(), node::node_bits::kRequiredNodeLost);
+            EXPECT_EQ(rig.fc.mode(), node::FcMode::Failsafe);
+        }
+    }
+    // The samples stop: the sensor fail-safe after the timeout (3 ticks); the node is lost 3 s
+    // after its last transfer; its first Solution at 5.5 s brings it back with the commands.
+    ASSERT_EQ(zeroFrom.size(), 1u);
+    ASSERT_EQ(backAt.size(), 1u);
+    EXPECT_EQ(zeroFrom[0], 2004u);
+    EXPECT_EQ(backAt[0], 5500u);
+    EXPECT_EQ(rig.fc.nodeBits(), 0u);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Armed);
+    const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_EQ(s.size(), 8u);
+    EXPECT_EQ(s[4].health, dc::NodeStatus::kHealthError);  // 5.0 s: the sensor fail-safe
+    EXPECT_EQ(s[7].health, dc::NodeStatus::kHealthOk);  // 8.0 s: flying again, no fault since 7.0 s
+    const auto logs = logTexts(rig.tool);
+    EXPECT_NE(std::find(logs.begin(), logs.end(), "AHRS node 20 lost: fail-safe"), logs.end());
+    EXPECT_NE(std::find(logs.begin(), logs.end(), "required nodes back"), logs.end());
+    const auto* r = rig.fc.nodeMonitor().find(20);
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->role, dc::NodeRole::Ahrs);
+    EXPECT_TRUE(r->required);
+    EXPECT_EQ(r->lastSeenUs, 8'000'000u);
+}
+
+TEST(DronecanFcNodeNodes, AnAhrsWhoseNodeStatusAloneStopsIsNotLost) {
+    Rig<float> rig;
+    dc::NodeStatus st{};
+    for (std::uint32_t k = 1; k <= 6000; ++k) {
+        rig.clock.set(static_cast<std::uint64_t>(k) * 1000);
         if (k % 1000 == 0 && k <= 2000) {
             st.uptime_sec = k / 1000;
             ASSERT_TRUE(rig.ahrs.publish(st, 16, rig.clock.nowMicros()));
@@ -1105,35 +1155,19 @@ TEST(DronecanFcNodeNodes, TheAhrsNodeSilentThreeSecondsIsTheFailsafe) {
         rig.fc.poll();
         rig.fc.tick();
         rig.tool.drain(rig.clock.nowMicros());
-        const float l = static_cast<float>(rig.fc.loop().lastCommand()(0));
-        if (l != 0.0f) lastTickWithCommand = k;
-        if (l == 0.0f) ++zeroCommands;
     }
-    rig.tool.drain(rig.clock.nowMicros());
-    // Offline 3 s after its last NodeStatus (2.0 s): the commands stop at 5.0 s, the fail-safe.
-    EXPECT_EQ(lastTickWithCommand, 5000u);
-    EXPECT_EQ(zeroCommands, 1000u);
-    EXPECT_EQ(rig.fc.mode(), node::FcMode::Failsafe);
-    EXPECT_EQ(rig.fc.nodeBits(), node::node_bits::kRequiredNodeLost);
-    const auto s = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
-    ASSERT_EQ(s.size(), 6u);
-    EXPECT_EQ(s[4].health, dc::NodeStatus::kHealthOk);     // 5.0 s: sent before the tick judged
-    EXPECT_EQ(s[5].health, dc::NodeStatus::kHealthError);  // 6.0 s
-    EXPECT_EQ(s[5].vendor_specific_status_code & node::node_bits::kRequiredNodeLost, node::node_bits::kRequiredNodeLost);
-    const auto logs = logTexts(rig.tool);
-    EXPECT_EQ(rig.fc.counters().logMessages, 1u);
-    EXPECT_EQ(rig.fc.counters().logSuppressed, 0u);
-    // The rest: the FC's GetNodeInfo requests to the AHRS, which never answers (3 attempts).
-    EXPECT_EQ(rig.tool.io.rxCounters().notForUs, 3u);
-    EXPECT_EQ(rig.tool.io.rxCounters().total(), rig.tool.io.rxCounters().accepted + 3u);
-    EXPECT_EQ(rig.fc.nodeMonitor().counters().infoRequests, 3u);
-    ASSERT_FALSE(logs.empty());
-    EXPECT_EQ(logs.back(), "AHRS node 20 lost: fail-safe");
+    // Offline by the specification's 3 s rule (the table says so), but not silent: its solutions
+    // come every tick, so the flight goes on.
     const auto* r = rig.fc.nodeMonitor().find(20);
     ASSERT_NE(r, nullptr);
-    EXPECT_EQ(r->role, dc::NodeRole::Ahrs);
-    EXPECT_TRUE(r->required);
-    EXPECT_EQ(r->lastSeenUs, 2'000'000u);
+    EXPECT_FALSE(r->onlineAt(rig.clock.nowMicros()));
+    EXPECT_EQ(r->lastHeardUs, 6'000'000u);
+    EXPECT_EQ(rig.fc.nodeBits(), 0u);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Armed);
+    EXPECT_NE(static_cast<float>(rig.fc.loop().lastCommand()(0)), 0.0f);
+    // The rest of the tool's frames: the FC's GetNodeInfo requests to the AHRS (3 attempts).
+    EXPECT_EQ(rig.tool.io.rxCounters().notForUs, 3u);
+    EXPECT_EQ(rig.fc.nodeMonitor().counters().infoRequests, 3u);
 }
 
 TEST(DronecanFcNodeNodes, AnEscThatStopsReportingIsAFaultNotTheFailsafe) {

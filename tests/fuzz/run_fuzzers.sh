@@ -70,7 +70,7 @@ FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
 # Project sources each harness links (compiled once, shared; fuzzer-instrumented). The
 # configuration's checks take the protocol profiles' rules (sim_host/core's profiles and what
 # they use).
-config="sim_host/core/src/sil_config.cpp sim_host/core/src/dronecan_load.cpp sim_host/core/src/bus_load.cpp sim_host/core/src/fsmc_profile.cpp sim_host/core/src/dronecan_profile.cpp sim_host/core/src/motor_model.cpp sim_host/core/src/fault_injection.cpp"
+config="sim_host/core/src/sil_config.cpp sim_host/core/src/dronecan_load.cpp sim_host/core/src/bus_load.cpp sim_host/core/src/fsmc_profile.cpp sim_host/core/src/dronecan_profile.cpp sim_host/core/src/motor_model.cpp sim_host/core/src/fault_injection.cpp sim_host/core/src/noise.cpp"
 declare -A DEPS=(
     [fuzz_can_frames]="sim_host/formats/src/frame_decoder.cpp $config hal/host/src/virtual_can_bus.cpp"
     [fuzz_slcan]=""

@@ -64,6 +64,10 @@ struct NodeRecord {
     std::uint32_t uptimeSec = 0;
     std::uint64_t firstSeenUs = 0;
     std::uint64_t lastSeenUs = 0;
+    /// The last transfer of any kind from it (its NodeStatus, or one noteTransfer() reported):
+    /// a required node is lost when it is silent, not when its NodeStatus alone stops.
+    bool heard = false;
+    std::uint64_t lastHeardUs = 0;
     std::uint32_t statusCount = 0;
     std::uint32_t restarts = 0;
     std::uint32_t offlineCount = 0;
@@ -78,10 +82,13 @@ struct NodeRecord {
     [[nodiscard]] constexpr bool onlineAt(std::uint64_t nowUs) const noexcept {
         return seen && mode != NodeStatus::kModeOffline && elapsedUs(nowUs, lastSeenUs) <= kNodeOfflineTimeoutUs;
     }
-    /// Lost for the flight at `nowUs`: offline, or never seen past its grace (requiredSinceUs).
+    /// Lost for the flight at `nowUs`: in mode OFFLINE, silent (no transfer of any kind) for more
+    /// than 3 s, or never heard past its grace (requiredSinceUs).
     [[nodiscard]] constexpr bool lostAt(std::uint64_t nowUs) const noexcept {
-        if (!seen && requiredGrace) return elapsedUs(nowUs, requiredSinceUs) > kNodeOfflineTimeoutUs;
-        return !onlineAt(nowUs);
+        if (seen && mode == NodeStatus::kModeOffline) return true;
+        if (heard) return elapsedUs(nowUs, lastHeardUs) > kNodeOfflineTimeoutUs;
+        if (requiredGrace) return elapsedUs(nowUs, requiredSinceUs) > kNodeOfflineTimeoutUs;
+        return true;
     }
     [[nodiscard]] constexpr bool unhealthy() const noexcept { return seen && health >= NodeStatus::kHealthError; }
 };
@@ -203,6 +210,15 @@ public:
         return true;
     }
 
+    /// A transfer from `nodeId` at `nowUs` other than its NodeStatus (the FC's samples from the
+    /// AHRS, the ESCs' Status): it is not silent. A node without a record is not added.
+    void noteTransfer(std::uint8_t nodeId, std::uint64_t nowUs) noexcept {
+        NodeRecord* r = findMutable(nodeId);
+        if (r == nullptr) return;
+        if (!r->heard || nowUs > r->lastHeardUs) r->lastHeardUs = nowUs;
+        r->heard = true;
+    }
+
     /// The faults at `nowUs` (judged by time, not by the last poll).
     [[nodiscard]] NodeFaults faults(std::uint64_t nowUs) const noexcept {
         NodeFaults f{};
@@ -269,6 +285,8 @@ private:
         r->vendorStatus = s.vendor_specific_status_code;
         r->uptimeSec = s.uptime_sec;
         r->lastSeenUs = nowUs;
+        if (!r->heard || nowUs > r->lastHeardUs) r->lastHeardUs = nowUs;
+        r->heard = true;
         ++r->statusCount;
     }
 

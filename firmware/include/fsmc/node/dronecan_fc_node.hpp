@@ -31,7 +31,7 @@
 // Nodes on the bus: the node allocates node IDs to anonymous nodes (dronecan.allocator), watches
 // every node's NodeStatus and asks each new node's GetNodeInfo once; the node it takes
 // ahrs.Solution from is required as the AHRS and the node that reports esc.Status as the ESCs: a
-// required node silent for 3 s or in health ERROR puts the armed FC in the fail-safe (zero
+// required node silent for 3 s (nothing from it, NodeStatus or data) or in health ERROR puts the armed FC in the fail-safe (zero
 // moments, as without a sample) and its NodeStatus in ERROR; an ESC that stops reporting or whose
 // rpm does not follow its command, a second node on one node ID and any node in ERROR are
 // faults (health WARNING, node_bits in vendor_specific_status_code, a LogMessage).
@@ -435,6 +435,10 @@ private:
 
     std::uint32_t dispatch(const dronecan::RxTransfer& t) noexcept {
         using namespace dronecan;
+        // A required node is alive while anything comes from it (the monitor's silence rule).
+        if (t.source != kAnonymousNodeId && (t.source == ahrsNode_ || t.source == escNode_)) {
+            nodes_.noteTransfer(t.source, t.timestampUs);
+        }
         if (isMessage<AhrsSolution>(t)) return takeSolution(t);
         if (isMessage<DynamicNodeIdAllocation>(t) || isMessage<NodeStatus>(t) || isResponse<GetNodeInfo>(t) ||
             isMessage<EscStatus>(t)) {
