@@ -280,10 +280,7 @@ bool DronecanVehicleIo::takeSafety(const dronecan::RxTransfer& t, VehicleInbox* 
     using namespace dronecan;
     if (isMessage<IndicationSafetyState>(t)) {
         IndicationSafetyState st{};
-        if (decode(t.payload, st) != Error::None) {
-            ++counters_.decodeErrors;
-            return true;
-        }
+        if (!decoded(t, st)) return true;
         ++esc_.safetyStates;
         if (!cfg_.vehicleDronecan.escWaitSafety) return true;
         // AP_Periph: 255 turns the safety off (outputs live), any other value on (outputs off at once).
@@ -296,11 +293,7 @@ bool DronecanVehicleIo::takeSafety(const dronecan::RxTransfer& t, VehicleInbox* 
     if (isMessage<SafetyArmingStatus>(t)) {
         // AP_Periph only notes it (its soft-armed flag); its outputs follow the safety state.
         SafetyArmingStatus st{};
-        if (decode(t.payload, st) == Error::None) {
-            ++esc_.armingStatuses;
-        } else {
-            ++counters_.decodeErrors;
-        }
+        if (decoded(t, st)) ++esc_.armingStatuses;
         return true;
     }
     return false;
@@ -324,10 +317,7 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
         using namespace dronecan;
         if (isMessage<AttitudeTarget>(t)) {
             AttitudeTarget a{};
-            if (decode(t.payload, a) != Error::None) {
-                ++counters_.decodeErrors;
-                return;
-            }
+            if (!decoded(t, a)) return;
             // The FC takes a target its law's check accepts; so does the row's reference.
             const Eigen::Vector3d v(a.roll, a.pitch, a.yaw);
             if (control::checkTarget<double>(v, pitchLimit_) == control::TargetCheck::Accepted) {
@@ -340,10 +330,7 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
         using namespace dronecan;
         if (isMessage<ActuatorArrayCommand>(t)) {
             ActuatorArrayCommand a{};
-            if (decode(t.payload, a) != Error::None) {
-                ++counters_.decodeErrors;
-                return;
-            }
+            if (!decoded(t, a)) return;
             ++counters_.arrayCommands;
             for (const ActuatorCommand& c : a.commands) {
                 for (std::size_t i = 0; i < 3; ++i) {
@@ -364,10 +351,7 @@ bool DronecanVehicleIo::poll(std::int64_t k, VehicleInbox& in) {
             }
         } else if (isMessage<EscRawCommand>(t)) {
             EscRawCommand e{};
-            if (decode(t.payload, e) != Error::None) {
-                ++counters_.decodeErrors;
-                return;
-            }
+            if (!decoded(t, e)) return;
             ++counters_.rawCommands;
             if (in.motors == nullptr) return;
             // AP_Periph: the first values drive its ESCs, negative ones as 0 (no reversal); values

@@ -249,6 +249,13 @@ private:
     void escOutputs(VehicleInbox& in, bool zero);
     /// SafetyState and ArmingStatus as the ESC node takes them (`in` null before the flight);
     /// false for another type.
+    /// Decodes `t` into `v`; a payload the codec refuses is counted (decodeErrors) and false.
+    template <class V>
+    bool decoded(const dronecan::RxTransfer& t, V& v) noexcept {
+        if (dronecan::decode(t.payload, v) == dronecan::Error::None) return true;
+        ++counters_.decodeErrors;
+        return false;
+    }
     bool takeSafety(const dronecan::RxTransfer& t, VehicleInbox* in);
     void publishEscStatus(std::uint64_t now, const MotorModel& motors);
     void serviceTimeMaster(std::uint64_t now);
