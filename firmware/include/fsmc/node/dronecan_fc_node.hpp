@@ -259,10 +259,10 @@ public:
         const std::uint64_t now = clock_.nowMicros();
         judgeNodes(now);
         // A required node lost: the law runs, the actuators get zero moments (as without a sample).
-        loop_.setArmed(armed_ && !nodeFailsafe_);
+        loop_.setArmed(armed_ && !nodeFailsafe());
         loop_.update();
         ++ticks_;
-        if (armed_) mode_ = loop_.lastTickHadSample() && !nodeFailsafe_ ? FcMode::Armed : FcMode::Failsafe;
+        if (armed_) mode_ = loop_.lastTickHadSample() && !nodeFailsafe() ? FcMode::Armed : FcMode::Failsafe;
         watchInterfaces(now);
         sendCommands(now);
         sensor_.ageOneTick();
@@ -274,7 +274,7 @@ public:
     }
 
     void setArmed(bool armed) noexcept {
-        loop_.setArmed(armed && !nodeFailsafe_);
+        loop_.setArmed(armed && !nodeFailsafe());
         armed_ = armed;
         mode_ = armed ? FcMode::Armed : FcMode::Disarmed;
     }
@@ -538,7 +538,6 @@ private:
     void judgeNodes(std::uint64_t now) noexcept {
         const dronecan::NodeFaults nf = nodes_.faults(now);
         const dronecan::EscFaults ef = drivesMotors(cfg_) ? escs_.faults(now) : dronecan::EscFaults{};
-        nodeFailsafe_ = nf.failsafe;
         std::uint16_t b = 0;
         if (nf.failsafe) b |= node_bits::kRequiredNodeLost;
         if (ef.any()) b |= node_bits::kEscFault;
@@ -560,6 +559,9 @@ private:
             logNode(now, dronecan::DebugLogLevel::kError, "duplicate node ID ", dna_.duplicateNodeId().value_or(0), "");
         }
     }
+
+    /// A required node lost or in ERROR (the monitor's verdict of the last judgeNodes).
+    [[nodiscard]] bool nodeFailsafe() const noexcept { return (nodeBits_ & node_bits::kRequiredNodeLost) != 0; }
 
     /// A LogMessage "<what><n><tail>" (n omitted when 0), through sendLog's rate limit.
     void logNode(std::uint64_t now, std::uint8_t level, std::string_view what, std::uint8_t n, std::string_view tail) noexcept {
@@ -950,7 +952,7 @@ private:
         escs_ = dronecan::EscMonitor(escMonitorConfig(startCfg_));
         dna_ = dronecan::DnaServer<kAllocatorEntries>(startCfg_.dronecan.nodeId, *dnaStorage_);
         ahrsNode_ = escNode_ = 0;
-        nodeFailsafe_ = anyNodeError_ = false;
+        anyNodeError_ = false;
         nodeBits_ = 0;
         apply(startCfg_);
         ctl_.reset();
@@ -999,7 +1001,6 @@ private:
     FcMode mode_ = FcMode::Init;
     std::uint8_t ahrsNode_ = 0;   ///< the required AHRS (0: none yet)
     std::uint8_t escNode_ = 0;    ///< the required ESC node (0: none yet)
-    bool nodeFailsafe_ = false;   ///< a required node lost or in ERROR
     bool anyNodeError_ = false;   ///< some node reports ERROR or CRITICAL
     bool armed_ = false;
     bool restartPending_ = false;
