@@ -45,6 +45,8 @@ using NodeIds = std::array<std::uint8_t, node::kMaxCommandSources>;
 constexpr std::array<std::string_view, 2> kSwitchingNames{"tanh", "sign"};
 constexpr std::array<std::string_view, 2> kConjunctionNames{"product", "min"};
 constexpr std::array<std::string_view, 3> kActuatorsNames{"moments", "airframe", "motors"};
+constexpr std::array<std::string_view, 2> kSensorsNames{"state", "imu"};
+static_assert(static_cast<int>(node::SensorSource::Imu) == 1);
 constexpr std::array<std::string_view, 3> kSilentNodeNames{"none", "ahrs", "esc"};
 constexpr std::array<std::string_view, 2> kGeometryNames{"x", "plus"};
 constexpr std::array<std::string_view, 3> kMotorOrderNames{"ardupilot", "px4", "betaflight"};
@@ -264,6 +266,11 @@ constexpr std::array kFields{
                 "(roll/pitch before yaw before thrust): by the vehicle from `MOMENT_CMD` (protocol `fsmc`), by the FC "
                 "as `esc.RawCommand` (protocol `dronecan`); the motors start at hover and the loop holds every law to "
                 "the airframe's limits, as with `airframe`"},
+    ConfigField{"sensors", FSMC_CHOICE(fc.sensors, node::SensorSource, kSensorsNames), any(), "",
+                "what the FC flies on: `state`, the plant's attitude and rates as a ready sample (`ATTITUDE` + "
+                "`RATES`, or `ahrs.Solution`; the paper's full-state feedback, the default); `imu`, raw gyro, "
+                "accelerometer and magnetometer samples from the vehicle's sensor models (`imu.*`, `mag.*`), "
+                "from which the FC's estimator (`estimator.*`) makes the attitude (docs/estimator.md)"},
     ConfigField{"motors.tau", field::Number{FSMC_AT(double, motors.tau)}, closed(0.0, 1.0), "s",
                 "first-order lag of each motor's thrust (0: none)"},
     ConfigField{"motors.esc_timeout", field::Number{FSMC_AT(double, motors.escTimeout)}, closed(0.0, 10.0), "s",
@@ -626,6 +633,8 @@ void validate(const SilConfig& c) {
     // What one key cannot say alone.
     const control::ControllerConfig& ctl = c.controller();
     if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
+    // Interim (issue 24 in progress): no runner flies the estimate yet; refuse rather than fly the truth.
+    if (c.fc.sensors == node::SensorSource::Imu) fail("'sensors' \"imu\" is not available in this build yet");
     const auto checkTargetOf = [&](const Triple& t, const std::string& what) {
         switch (control::checkTarget<double>(Eigen::Vector3d(t[0], t[1], t[2]), ctl.pitchLimit)) {
             case control::TargetCheck::Accepted: break;

@@ -8,6 +8,7 @@
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/dronecan/types.hpp"
+#include "fsmc/estimation/estimator_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 
 #include <array>
@@ -82,6 +83,16 @@ enum class Actuators : std::uint8_t {
     Motors,
 };
 
+/// What the flight controller flies on (config.json `sensors`).
+enum class SensorSource : std::uint8_t {
+    /// A ready attitude and body rates (ATTITUDE + RATES, or ahrs.Solution): the paper's full-state
+    /// feedback, the default for the paper's reproduction.
+    State,
+    /// Raw IMU and magnetometer samples (IMU_GYRO + IMU_ACCEL and MAG, or ahrs.RawIMU and
+    /// ahrs.MagneticFieldStrength2): the FC's own estimator (estimation/) makes the attitude.
+    Imu,
+};
+
 struct FcConfig {
     control::ControllerConfig controller{};
     double telemetryHz = 100.0;  ///< TELEM_* rate [Hz], at most 1/dt; 0: off
@@ -100,6 +111,10 @@ struct FcConfig {
     /// The vehicle's motor geometry and thrust as the mixer knows them (the simulated vehicle's
     /// motors are built from the same).
     control::MixerConfig mixer{};
+    /// What the FC flies on: a ready attitude (State) or its own estimate from raw samples (Imu).
+    SensorSource sensors = SensorSource::State;
+    /// The attitude estimator's gains and fault thresholds (sensors Imu).
+    estimation::EstimatorConfig estimator{};
     friend constexpr bool operator==(const FcConfig&, const FcConfig&) noexcept = default;
 };
 
