@@ -228,6 +228,7 @@ add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR
 
 # The flight controller's parameter table, the quaternion input, live retuning.
 fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
+fsmc_add_test(test_estimated_attitude test_estimated_attitude.cpp LIBS fsmc_firmware)
 # The flight controller as a DroneCAN node on the in-process bus.
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Dynamic node ID allocation (client and server) and the anonymous transfers it needs.
