@@ -11,6 +11,7 @@
 #include "fsmc/dronecan/node_monitor.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
+#include "fsmc/estimation/attitude_estimator.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
@@ -134,3 +135,8 @@ static_assert(FlightControllerNode<FcNode<control::CascadedPid<fixed::Q16>>>);
 static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<float>>>);
 static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<fixed::Q16>>>);
 }  // namespace fsmc::node
+namespace fsmc::estimation {
+// The attitude estimator under firmware rules, both scalars.
+template class AttitudeEstimator<float>;
+template class AttitudeEstimator<fixed::Q16>;
+}  // namespace fsmc::estimation
