@@ -15,6 +15,7 @@
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
@@ -125,6 +126,9 @@ template Mixer<float> makeMixer<float>(const MixerConfig&) noexcept;
 template Mixer<fixed::Q16> makeMixer<fixed::Q16>(const MixerConfig&) noexcept;
 }  // namespace fsmc::control
 namespace fsmc::node {
+// The FC's attitude source with sensors imu (the estimator behind it), both scalars.
+template class EstimatedAttitude<float>;
+template class EstimatedAttitude<fixed::Q16>;
 // The flight controller as a DroneCAN node, both scalars.
 template class DronecanFcNode<control::FuzzySmc<float>>;
 template class DronecanFcNode<control::FuzzySmc<fixed::Q16>>;

@@ -1,8 +1,12 @@
 // The flight controller as a DroneCAN (UAVCAN v0) node: the same attitude loop and law as FcNode,
 // with the bus protocol of the UAV world around them (docs/dronecan.md).
 //
-// Takes:   uavcan.equipment.ahrs.Solution (1000)   the attitude sample: quaternion -> Euler
-//                                                   (math/quaternion.hpp), angular velocity
+// Takes:   uavcan.equipment.ahrs.Solution (1000)   sensors state: the attitude sample: quaternion ->
+//                                                   Euler (math/quaternion.hpp), angular velocity
+//          uavcan.equipment.ahrs.RawIMU (1003)      sensors imu: the gyro and accelerometer's latest
+//                                                   sample, one estimator update each (estimated_attitude.hpp)
+//          uavcan.equipment.ahrs.MagneticFieldStrength2 (1002)  sensors imu: the estimator's heading
+//                                                   (the other source's messages are ignored, counted)
 //          uavcan.equipment.safety.ArmingStatus (1100)  255 arms, 0 disarms (from a command source)
 //          fsmc.AttitudeTarget (vendor ID, dsdl/fsmc/)  the target attitude, checked as SETPOINT is
 //                                                   (from a command source)
@@ -30,7 +34,7 @@
 // NodeStatus (health WARNING, the interface bits in vendor_specific_status_code's upper byte).
 // Nodes on the bus: the node allocates node IDs to anonymous nodes (dronecan.allocator), watches
 // every node's NodeStatus and asks each new node's GetNodeInfo once; the node it takes
-// ahrs.Solution from is required as the AHRS and the node that reports esc.Status as the ESCs: a
+// ahrs.Solution (sensors imu: ahrs.RawIMU) from is required as the AHRS and the node that reports esc.Status as the ESCs: a
 // required node silent for 3 s (nothing from it, NodeStatus or data) or in health ERROR puts the armed FC in the fail-safe (zero
 // moments, as without a sample) and its NodeStatus in ERROR; an ESC that stops reporting or whose
 // rpm does not follow its command, a second node on one node ID and any node in ERROR are
@@ -51,6 +55,7 @@
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/quaternion.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/node/fc_params.hpp"
@@ -116,8 +121,13 @@ struct NodeIdentity {
 
 /// The DroneCAN node's own counters (the transport's are in rxCounters()/txCounters()).
 struct DronecanFcCounters {
-    std::uint64_t samples = 0;             ///< ahrs.Solution taken as a sample
+    std::uint64_t samples = 0;             ///< ahrs.Solution (sensors state) or ahrs.RawIMU (imu) taken as a sample
     std::uint64_t badSolutions = 0;        ///< ahrs.Solution with a zero or non-finite quaternion/rate
+    std::uint64_t magSamples = 0;          ///< ahrs.MagneticFieldStrength2 taken (sensors imu)
+    /// Sensor messages of the source not flown: ahrs.Solution with sensors imu, ahrs.RawIMU and
+    /// MagneticFieldStrength2 with sensors state (not decoded).
+    std::uint64_t sensorIgnored = 0;
+    std::uint64_t estimatorFailsafeTicks = 0;  ///< ticks the estimator held a fail-safe fault (zero moments)
     std::uint64_t decodeErrors = 0;        ///< transfers whose payload the codec refused
     std::uint64_t armCommands = 0;         ///< ArmingStatus taken (0 or 255)
     std::uint64_t armIgnored = 0;          ///< ArmingStatus with another value
@@ -214,10 +224,11 @@ public:
     static constexpr std::uint32_t kLogBurst = 3;
     static constexpr std::uint8_t kLogPriority = 24;  ///< low, below the status messages
     static constexpr std::string_view kLogSource = "fsmc.fc";
-    /// Receiver states (sender, type, kind): the AHRS's Solution, a tool's or ground station's
-    /// setpoints, parameters and arming, GetNodeInfo answers and the ESCs' Status, each kept to its
-    /// 2 s timeout (a full table refuses a new transfer).
-    static constexpr std::size_t kRxSlots = 8;
+    /// Receiver states (sender, type, kind): the AHRS's Solution, RawIMU and MagneticFieldStrength2
+    /// (a real AHRS node sends all three; sensors imu takes the last two), a tool's or ground
+    /// station's setpoints, parameters and arming, GetNodeInfo answers and the ESCs' Status, each
+    /// kept to its 2 s timeout (a full table refuses a new multi-frame transfer).
+    static constexpr std::size_t kRxSlots = 10;
     static constexpr std::size_t kAllocatorEntries = 32;  ///< node IDs the allocator remembers
     static constexpr std::size_t kMonitoredNodes = 16;    ///< nodes the monitor watches
 
@@ -266,7 +277,8 @@ public:
         watchInterfaces(now);
         sendCommands(now);
         sensor_.ageOneTick();
-        const std::uint8_t f = faultWatch_.update(loop_.status());
+        std::uint8_t f = faultWatch_.update(loop_.status());
+        if (flyingEstimate()) f |= watchEstimator(now);
         faults_ |= f;
         tickFaults_ |= f;
         logFaultTransitions(now);
@@ -304,10 +316,15 @@ public:
         // arming is its ArmingStatus, its failsafe the health ERROR.
         s.sub_mode = 0;
         const std::uint8_t f = faults_ | faultsShown_;
-        if (mode_ == FcMode::Failsafe || (f & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0) {
+        // The estimator's fail-safe faults (a stuck or saturated gyro, a NaN) leave no attitude:
+        // ERROR even while disarmed (the node cannot do its job); its other faults are WARNING.
+        const std::uint16_t est = static_cast<std::uint16_t>(estFaults_ | estFaultsShown_);
+        constexpr std::uint16_t kEstError = estimation::kEstFailsafeFaults & ~estimation::kEstAligning;
+        if (mode_ == FcMode::Failsafe || (f & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0 ||
+            (est & kEstError) != 0) {
             s.health = NodeStatus::kHealthError;
         } else if ((f & (fault::kSensorTimeout | fault::kActuatorSaturated | fault::kPitchLimited |
-                         fault::kSetpointRejected | fault::kLoopOverrun)) != 0 ||
+                         fault::kSetpointRejected | fault::kLoopOverrun | kEstimatorFault)) != 0 ||
                    (interfaceBits() & 0x0F00u) != 0 || nodeBits_ != 0 || anyNodeError_) {
             // A failed or error-passive interface is a degraded link that still works (the node
             // flies on the other): WARNING, not ERROR, which says the node cannot do its job.
@@ -381,7 +398,16 @@ public:
     [[nodiscard]] const dronecan::TxCounters& txCounters() const noexcept { return io_.txCounters(); }
     [[nodiscard]] const loop::AttitudeLoop<Controller>& loop() const noexcept { return loop_; }
     [[nodiscard]] const control::MixerOutput<T>& lastMix() const noexcept { return lastMix_; }
-    [[nodiscard]] std::uint64_t lastSampleStampUs() const noexcept { return sensor_.stampUs(); }
+    [[nodiscard]] std::uint64_t lastSampleStampUs() const noexcept {
+        return flyingEstimate() ? estimated_.stampUs() : sensor_.stampUs();
+    }
+    /// The estimate for a trajectory row: valid false with sensors state.
+    [[nodiscard]] EstimateReport estimate() const noexcept {
+        if (!flyingEstimate()) return {};
+        return estimated_.report();
+    }
+    /// The estimator as the node runs it (sensors imu): its output, faults and counters.
+    [[nodiscard]] const EstimatedAttitude<T>& estimatedAttitude() const noexcept { return estimated_; }
 
 private:
     /// On `bus1`, and on `bus2` too when it is not null (the node sends the commands itself; the
@@ -398,7 +424,8 @@ private:
           rxTypes_(receiveTable(cfg.dronecan.attitudeTargetTypeId)),
           io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
-          loop_(fcNodeConfig(cfg).loop, sensor_, bus1, clock, ctl),
+          estimated_(cfg.estimator, cfg.controller.dt, cfg.sensorTimeoutTicks),
+          loop_(fcNodeConfig(cfg).loop, attitudeSource(cfg), bus1, clock, ctl),
           mixer_(control::makeMixer<T>(cfg.mixer)),
           dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
           dna_(cfg.dronecan.nodeId, *dnaStorage_),
@@ -411,8 +438,8 @@ private:
     /// The receive table: what the node takes. AttitudeTarget's row (kAttitudeTargetRow) carries
     /// the configured vendor ID and follows a GetSet write of it at once (apply()).
     static constexpr std::size_t kAttitudeTargetRow = 2;
-    static constexpr std::array<dronecan::KnownType, 12> receiveTable(std::uint16_t attitudeTargetId) noexcept {
-        std::array<dronecan::KnownType, 12> t{
+    static constexpr std::array<dronecan::KnownType, 14> receiveTable(std::uint16_t attitudeTargetId) noexcept {
+        std::array<dronecan::KnownType, 14> t{
             dronecan::messageType<dronecan::AhrsSolution>(),
             dronecan::messageType<dronecan::SafetyArmingStatus>(),
             dronecan::messageType<dronecan::AttitudeTarget>(),
@@ -427,11 +454,21 @@ private:
             dronecan::messageType<dronecan::NodeStatus>(),
             dronecan::responseType<dronecan::GetNodeInfo>(),
             dronecan::messageType<dronecan::EscStatus>(),
+            // sensors imu: the raw samples the estimator takes.
+            dronecan::messageType<dronecan::AhrsRawIMU>(),
+            dronecan::messageType<dronecan::AhrsMagneticFieldStrength2>(),
         };
         t[kAttitudeTargetRow].dataTypeId = attitudeTargetId;
         return t;
     }
-    static constexpr std::size_t kRxTypes = 12;
+    static constexpr std::size_t kRxTypes = 14;
+
+    /// What the loop reads: the held ahrs.Solution (sensors state) or the estimate (imu).
+    hal::AttitudeSensor& attitudeSource(const FcConfig& c) noexcept {
+        if (c.sensors == SensorSource::Imu) return estimated_;
+        return sensor_;
+    }
+    [[nodiscard]] bool flyingEstimate() const noexcept { return cfg_.sensors == SensorSource::Imu; }
 
     std::uint32_t dispatch(const dronecan::RxTransfer& t) noexcept {
         using namespace dronecan;
@@ -439,7 +476,13 @@ private:
         if (t.source != kAnonymousNodeId && (t.source == ahrsNode_ || t.source == escNode_)) {
             nodes_.noteTransfer(t.source, t.timestampUs);
         }
-        if (isMessage<AhrsSolution>(t)) return takeSolution(t);
+        if (isMessage<AhrsRawIMU>(t)) return flyingEstimate() ? takeRawImu(t) : ignoreSensor();
+        if (isMessage<AhrsSolution>(t)) return flyingEstimate() ? ignoreSensor() : takeSolution(t);
+        if (isMessage<AhrsMagneticFieldStrength2>(t)) {
+            if (!flyingEstimate()) return ignoreSensor();
+            takeMag(t);
+            return 0;
+        }
         if (isMessage<DynamicNodeIdAllocation>(t) || isMessage<NodeStatus>(t) || isResponse<GetNodeInfo>(t) ||
             isMessage<EscStatus>(t)) {
             takeNodeTransfer(t);
@@ -611,6 +654,40 @@ private:
         return 1;
     }
 
+    std::uint32_t ignoreSensor() noexcept {
+        ++counters_.sensorIgnored;
+        return 0;
+    }
+
+    /// ahrs.RawIMU (sensors imu): the latest gyro and accelerometer sample, one estimator update.
+    /// A NaN/Inf sample is the estimator's to refuse (kEstNonFinite: no attitude for that tick).
+    std::uint32_t takeRawImu(const dronecan::RxTransfer& t) noexcept {
+        dronecan::AhrsRawIMU m{};
+        if (!decoded(t, m)) return 0;
+        hal::ImuSample s{};
+        s.gyro = m.rate_gyro_latest;
+        s.accel = m.accelerometer_latest;
+        s.stampUs = t.timestampUs;
+        estimated_.takeImu(s);
+        if (estimated_.usable()) haveSample_ = true;
+        if (t.source != ahrsNode_ && t.source != dronecan::kAnonymousNodeId && nodes_.require(t.source, dronecan::NodeRole::Ahrs, t.timestampUs)) {
+            ahrsNode_ = t.source;  // the node the flight needs for its raw samples
+        }
+        return 1;
+    }
+
+    /// ahrs.MagneticFieldStrength2 (sensors imu): the estimator's heading correction. Any sensor_id
+    /// (the FC takes one magnetometer; a second one's samples would be interleaved).
+    void takeMag(const dronecan::RxTransfer& t) noexcept {
+        dronecan::AhrsMagneticFieldStrength2 m{};
+        if (!decoded(t, m)) return;
+        hal::MagSample s{};
+        s.field = m.magnetic_field_ga;
+        s.stampUs = t.timestampUs;
+        estimated_.takeMag(s);
+        ++counters_.magSamples;
+    }
+
     /// The sample's Euler angles as the law's scalar computes them: the float law in float; the
     /// Q-format law with integers only (math::eulerFromQuaternionFixed), so that its input, and
     /// with it the whole Q16 node, has the same bits on every processor. The fixed-point angles
@@ -712,6 +789,13 @@ private:
         control::retuneController(ctl_, cfg_.controller);
         loop_.setConfig(fcNodeConfig(cfg_).loop);
         sensor_.setTimeout(cfg_.sensorTimeoutTicks);
+        estimated_.setTimeout(cfg_.sensorTimeoutTicks);
+        if (!(cfg_.estimator == estimatorCfg_) || cfg_.controller.dt != estimatorDt_) {
+            // A retune keeps the estimate (attitude, bias, filter state): configure, not reset.
+            estimated_.configure(cfg_.estimator, cfg_.controller.dt);
+            estimatorCfg_ = cfg_.estimator;
+            estimatorDt_ = cfg_.controller.dt;
+        }
         mixer_ = control::makeMixer<T>(cfg_.mixer);
         attitudeTargetId_ = cfg_.dronecan.attitudeTargetTypeId;
         rxTypes_[kAttitudeTargetRow].dataTypeId = attitudeTargetId_;  // NodeIo's table: at once
@@ -792,6 +876,8 @@ private:
             sendStatus(now);
             faultsShown_ = faults_;
             faults_ = 0;
+            estFaultsShown_ = estFaults_;
+            estFaults_ = 0;
             nextStatusUs_ = nextDue(nextStatusUs_, statusPeriodUs_, now);
         }
         if (armingPeriodUs_ != 0 && now >= nextArmingUs_) {
@@ -874,6 +960,62 @@ private:
         if (io_.publish(m, kLogPriority, now, std::nullopt, kStatusTimeoutUs)) ++counters_.logMessages;
     }
 
+    static constexpr std::size_t kEstFaultBits = 9;  ///< estimation::kEstAligning .. kEstNonFinite
+
+    /// The name of the estimator's fault bit `bit` in a LogMessage.
+    static std::string_view estFaultName(std::uint16_t bit) noexcept {
+        switch (bit) {
+            case estimation::kEstAligning: return "estimator aligning";
+            case estimation::kEstAccelNorm: return "estimator accel norm off 1 g";
+            case estimation::kEstGyroSaturated: return "estimator gyro saturated";
+            case estimation::kEstAccelSaturated: return "estimator accel saturated";
+            case estimation::kEstGyroStuck: return "estimator gyro stuck";
+            case estimation::kEstAccelStuck: return "estimator accel stuck";
+            case estimation::kEstMagStuck: return "estimator mag stuck";
+            case estimation::kEstMagMissing: return "estimator mag missing";
+            case estimation::kEstNonFinite: return "estimator non-finite sample";
+            default: return "estimator fault";
+        }
+    }
+
+    /// Each tick with sensors imu: the estimator's bits since the last NodeStatus, its fail-safe
+    /// ticks counted, a LogMessage for each bit that appeared (ERROR for a fail-safe one, WARNING
+    /// otherwise; aligning not: every start aligns) or cleared (INFO, after kFaultClearUs unseen;
+    /// aligning's clearing says "estimator aligning cleared": the estimate flies). Returns
+    /// kEstimatorFault when a bit other than aligning is set.
+    std::uint8_t watchEstimator(std::uint64_t now) noexcept {
+        const std::uint16_t bits = estimated_.faults();
+        estFaults_ = static_cast<std::uint16_t>(estFaults_ | bits);
+        if ((bits & estimation::kEstFailsafeFaults) != 0 && armed_) ++counters_.estimatorFailsafeTicks;
+        if (bits == 0 && estActive_ == 0) return 0;  // the usual tick: nothing to log
+        for (std::size_t i = 0; i < kEstFaultBits; ++i) {
+            const auto bit = static_cast<std::uint16_t>(1u << i);
+            if ((bits & bit) != 0) {
+                estSeenUs_[i] = now;
+                if ((estActive_ & bit) == 0) {
+                    estActive_ = static_cast<std::uint16_t>(estActive_ | bit);
+                    if (bit != estimation::kEstAligning) {
+                        const bool error = (bit & estimation::kEstFailsafeFaults) != 0;
+                        sendEstLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning,
+                                   bit, error ? " appeared: fail-safe" : " appeared");
+                    }
+                }
+            } else if ((estActive_ & bit) != 0 && now - estSeenUs_[i] >= kFaultClearUs) {
+                estActive_ = static_cast<std::uint16_t>(estActive_ & ~bit);
+                sendEstLog(now, dronecan::DebugLogLevel::kInfo, bit, " cleared");
+            }
+        }
+        return (bits & ~estimation::kEstAligning) != 0 ? kEstimatorFault : std::uint8_t{0};
+    }
+
+    void sendEstLog(std::uint64_t now, std::uint8_t level, std::uint16_t bit, std::string_view what) noexcept {
+        char text[64];
+        std::size_t n = 0;
+        for (char c : estFaultName(bit)) text[n++] = c;
+        for (char c : what) text[n++] = c;
+        sendLogText(now, level, std::string_view(text, n));
+    }
+
     /// A command's transmit timeout: one control period [µs], the loop's command deadline
     /// (fcNodeConfig: set with the configuration, not computed per command).
     [[nodiscard]] std::uint64_t commandTimeoutUs() const noexcept { return loop_.config().commandDeadlineUs; }
@@ -941,6 +1083,7 @@ private:
         monitorDivider_ = ticksPerFrame(cfg_.controller.dt, cfg_.dronecan.monitorHz);
         haveSample_ = false;
         activeFaults_ = tickFaults_ = 0;
+        estFaults_ = estFaultsShown_ = estActive_ = 0;
         logTokens_ = kLogBurst;
         logRefillUs_ = startUs_;
         timeSync_.reset();
@@ -958,6 +1101,7 @@ private:
         ctl_.reset();
         (void)ctl_.setTarget(control::toVec3<T>(cfg_.controller.target));
         sensor_.clear();
+        estimated_.reset();  // aligning again, from the next RawIMU
         faults_ = faultsShown_ = 0;
         ticks_ = 0;
         restartState();
@@ -972,7 +1116,10 @@ private:
     NodeIdentity identity_;
     std::array<dronecan::KnownType, kRxTypes> rxTypes_;  ///< before io_, which keeps a view of it
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
-    HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it
+    HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
+    EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
+    estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
+    double estimatorDt_ = cfg_.controller.dt;
     loop::AttitudeLoop<Controller> loop_;
     control::Mixer<T> mixer_;
     control::MixerOutput<T> lastMix_{};
@@ -990,6 +1137,7 @@ private:
     std::uint64_t ticks_ = 0;
     std::uint64_t startUs_ = 0;
     std::array<std::uint64_t, 7> faultSeenUs_{};
+    std::array<std::uint64_t, kEstFaultBits> estSeenUs_{};
     std::array<std::uint64_t, dronecan::kMaxInterfaces> lastRefused_{};
     std::array<std::optional<std::uint64_t>, dronecan::kMaxInterfaces> healthySince_{};
     std::array<float, 3> unitScale_{};
@@ -1009,6 +1157,9 @@ private:
     std::uint8_t faultsShown_ = 0;   ///< what the last NodeStatus said
     std::uint8_t tickFaults_ = 0;    ///< fault bits seen since the last tick's log check
     std::uint8_t activeFaults_ = 0;  ///< faults a LogMessage said appeared and not yet cleared
+    std::uint16_t estFaults_ = 0;        ///< the estimator's kEst* bits since the last NodeStatus
+    std::uint16_t estFaultsShown_ = 0;   ///< ... what the last NodeStatus said
+    std::uint16_t estActive_ = 0;        ///< kEst* bits a LogMessage said appeared and not yet cleared
     std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
 };
 

@@ -8,7 +8,8 @@
 // AttitudeSample exactly (|angle| <= pi and |rate| <= the gyro's range need at most 22 of float's
 // 24 significand bits in Q16) through an integer conversion (floatOfFixed: no float arithmetic),
 // so the loop's ScalarConvert gives back the estimator's raw values bit for bit. The raw samples
-// enter Q16 through ScalarConvert (fixed::fromFloatBits: integers only).
+// enter the estimator as the HAL's float arrays (its overloads convert with integers only and
+// refuse a NaN/Inf on its bits).
 #pragma once
 
 #include "fsmc/estimation/attitude_estimator.hpp"
@@ -90,7 +91,7 @@ public:
     /// One IMU sample: converted to T (integers only in Q16), one estimator update, the result
     /// held (fresh for timeoutTicks ticks).
     void takeImu(const hal::ImuSample& s) noexcept {
-        est_.updateImu(vec(s.gyro), vec(s.accel));
+        est_.updateImu(s.gyro, s.accel);  // the float arrays: a NaN/Inf refused on its bits
         fresh_ = true;
         age_ = 0;
         stampUs_ = s.stampUs;
@@ -99,7 +100,7 @@ public:
 
     /// One magnetometer sample (heading correction; the estimator's magTimeout watches its rate).
     void takeMag(const hal::MagSample& s) noexcept {
-        est_.updateMag(vec(s.field));
+        est_.updateMag(s.field);
         ++magSamples_;
     }
 
@@ -163,11 +164,6 @@ public:
     }
 
 private:
-    static Vec3 vec(const std::array<float, 3>& v) noexcept {
-        using Convert = math::ScalarConvert<T>;  // the HAL boundary: float SI -> T
-        return Vec3(Convert::fromFloat(v[0]), Convert::fromFloat(v[1]), Convert::fromFloat(v[2]));
-    }
-
     Estimator est_;
     std::uint64_t stampUs_ = 0;
     std::uint64_t imuSamples_ = 0;

@@ -83,16 +83,6 @@ enum class Actuators : std::uint8_t {
     Motors,
 };
 
-/// What the flight controller flies on (config.json `sensors`).
-enum class SensorSource : std::uint8_t {
-    /// A ready attitude and body rates (ATTITUDE + RATES, or ahrs.Solution): the paper's full-state
-    /// feedback, the default for the paper's reproduction.
-    State,
-    /// Raw IMU and magnetometer samples (IMU_GYRO + IMU_ACCEL and MAG, or ahrs.RawIMU and
-    /// ahrs.MagneticFieldStrength2): the FC's own estimator (estimation/) makes the attitude.
-    Imu,
-};
-
 struct FcConfig {
     control::ControllerConfig controller{};
     double telemetryHz = 100.0;  ///< TELEM_* rate [Hz], at most 1/dt; 0: off
@@ -148,6 +138,9 @@ struct FcConfig {
     for (std::size_t i = 0; i < 3; ++i) n.loop.momentLimit[i] = static_cast<float>(limit[i]);
     n.loop.commandDeadlineUs = static_cast<std::uint32_t>(n.periodNs / 1000u);  // one period
     n.frameDeadlineUs = static_cast<std::uint32_t>(n.periodNs / 1000u * 10u);  // ten periods
+    n.sensors = c.sensors;
+    n.estimator = c.estimator;
+    n.imuPeriodS = c.controller.dt;  // one IMU sample per tick
     return n;
 }
 

@@ -12,6 +12,7 @@
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/estimation/estimator_config.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
@@ -27,6 +28,23 @@ namespace fsmc::node {
 using can::FcMode;
 namespace fault = can::fault;
 
+/// What the flight controller flies on (config.json `sensors`).
+enum class SensorSource : std::uint8_t {
+    /// A ready attitude and body rates (ATTITUDE + RATES, or ahrs.Solution): the paper's full-state
+    /// feedback, the default for the paper's reproduction.
+    State,
+    /// Raw IMU and magnetometer samples (IMU_GYRO + IMU_ACCEL and MAG, or ahrs.RawIMU and
+    /// ahrs.MagneticFieldStrength2): the FC's own estimator (estimation/) makes the attitude.
+    Imu,
+};
+
+/// FC_STATUS faults bit 7 (can::fault's reserved bit) and NodeStatus vendor_specific_status_code
+/// bit 7: the estimator reported a fault other than aligning since the last status (sensors imu:
+/// estimation::kEst*; which one: EstimatedAttitude::faults(), the node's counters, on DroneCAN a
+/// LogMessage per bit). With a fail-safe one (kEstFailsafeFaults) the loop has no attitude: zero
+/// moments, mode FAILSAFE when armed.
+inline constexpr std::uint8_t kEstimatorFault = 1u << 7;
+
 /// The node's settings in ticks; fcNodeConfig() (fc_config.hpp) derives them from an FcConfig.
 struct FcNodeConfig {
     std::uint64_t periodNs = 1'000'000;    ///< the control period the caller ticks at [ns]
@@ -40,6 +58,11 @@ struct FcNodeConfig {
     /// 10 ms of them); 0: no deadline.
     std::uint32_t frameDeadlineUs = 0;
     loop::LoopConfig loop{};               ///< the loop's actuator limits and command deadline
+    /// What the loop flies on: ATTITUDE + RATES (State) or the estimate from IMU_GYRO + IMU_ACCEL
+    /// and MAG (Imu); the other protocol's sensor frames are ignored and counted.
+    SensorSource sensors = SensorSource::State;
+    estimation::EstimatorConfig estimator{};  ///< the estimator's settings (sensors Imu)
+    double imuPeriodS = 0.001;                ///< the IMU's sample period [s]: one pair per tick (dt)
 };
 
 /// Everything the node counts (besides the loop's own LoopStatus).
