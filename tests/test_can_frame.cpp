@@ -145,7 +145,7 @@ TEST(VirtualBus, APortTakesOnlyWhatItsFiltersAccept) {
         ASSERT_EQ(tx->send(f), hal::IoResult::Done);
         hal::CanFrame got{};
         const bool taken = fc->receive(got) == hal::IoResult::Done;
-        EXPECT_EQ(taken, id == 0x080 || id == 0x110 || id == 0x111 || id == 0x120) << std::hex << id;
+        EXPECT_EQ(taken, id == 0x080 || (id >= 0x110 && id <= 0x114) || id == 0x120) << std::hex << id;
         while (all->receive(got) == hal::IoResult::Done) {
         }
     }
@@ -155,7 +155,7 @@ TEST(VirtualBus, APortTakesOnlyWhatItsFiltersAccept) {
     ASSERT_EQ(tx->send(ext), hal::IoResult::Done);
     hal::CanFrame got{};
     EXPECT_EQ(fc->receive(got), hal::IoResult::WouldBlock);  // an extended 0x110 is another frame
-    EXPECT_EQ(fc->counters().rxFrames, 4u);
+    EXPECT_EQ(fc->counters().rxFrames, 7u);
     EXPECT_EQ(fc->counters().rxOverflows, 0u);  // a filtered frame is not a lost one
     EXPECT_EQ(all->counters().rxFrames, 2048u);  // no filters: every standard ID (the extended one waits)
     EXPECT_EQ(all->pending(), 1u);

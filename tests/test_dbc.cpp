@@ -316,7 +316,7 @@ TEST(Dbc, CommentsAttributesAndValueTablesReferToExistingMessagesAndSignals) {
     }
     EXPECT_EQ(valTables, 3);  // ArmRequest, Mode and BusErrorState
     EXPECT_GT(signalComments, 20);
-    EXPECT_GE(messageRefs, 13 + 13);  // a comment and a cycle-time or send-type attribute per message
+    EXPECT_GE(messageRefs, 16 + 16);  // a comment and a cycle-time or send-type attribute per message
 }
 
 TEST(Dbc, EveryDbcMessageIsDecodedWithTheSameIdDlcAndSignals) {
@@ -395,7 +395,7 @@ TEST(Dbc, RandomPayloadsDecodeToTheSamePhysicalValues) {
             }
         }
     }
-    EXPECT_EQ(compared, 5000u * 75u);  // 75 signals in the 13 messages
+    EXPECT_EQ(compared, 5000u * 99u);  // 99 signals in the 16 messages
 }
 
 TEST(Dbc, ScalesMatchTheCodecConstants) {
@@ -408,6 +408,9 @@ TEST(Dbc, ScalesMatchTheCodecConstants) {
     EXPECT_EQ(factor["SETPOINT.theta0"], can::kSetpointLsb);
     EXPECT_EQ(factor["TELEM_S.S3"], can::kSlidingLsb);
     EXPECT_EQ(factor["TELEM_ETA.eta1"], can::kEtaLsb);
+    EXPECT_EQ(factor["IMU_GYRO.q"], can::kImuGyroLsb);
+    EXPECT_EQ(factor["IMU_ACCEL.az"], can::kImuAccelLsb);
+    EXPECT_EQ(factor["MAG.bx"], can::kMagLsb);
 }
 
 TEST(FrameDecoder, DecodesAProtectedFrameInSiUnits) {
@@ -430,7 +433,7 @@ TEST(FrameDecoder, DecodesAProtectedFrameInSiUnits) {
     EXPECT_FALSE(sim::decodeFrame(f)->crcOk);
 
     EXPECT_EQ(sim::messageNames().front(), "ARM_CMD");
-    EXPECT_EQ(sim::messageNames().size(), 13u);
+    EXPECT_EQ(sim::messageNames().size(), 16u);
     EXPECT_EQ(sim::qualifiedSignalNames(can::kAttitudeId),
               (std::vector<std::string>{"ATTITUDE.phi", "ATTITUDE.theta", "ATTITUDE.psi",
                                         "ATTITUDE.AliveCounter", "ATTITUDE.CRC"}));

@@ -49,6 +49,83 @@ TEST(ProtocolLayout, Rates) {
     expectFrame(can::encodeRates(V3f(1.5f, -2.0f, 32.767f), 15), 0x111, expected);
 }
 
+TEST(ProtocolLayout, ImuGyro) {
+    // p 1.5 rad/s = 1500 = 0x05DC, q -2 rad/s = -2000 = 0xF830, r 32.767 rad/s = 32767 = 0x7FFF;
+    // the sender reports z clipped (flag bit 6), counter 3: byte 6 = 0x43
+    const Bytes expected{0xDC, 0x05, 0x30, 0xF8, 0xFF, 0x7F, 0x43, 0x7A};
+    expectFrame(can::packImuGyro(can::ImuGyroRaw{{1500, -2000, 32767}, 0b100}, 3), 0x112, expected);
+    expectFrame(can::encodeImuGyro(std::array<float, 3>{1.5f, -2.0f, 32.767f}, 3, 0b100), 0x112, expected);
+    expectFrame(can::encodeImuGyro(math::Vec3<double>(1.5, -2.0, 32.767), 3, 0b100), 0x112, expected);
+    // -40 rad/s is beyond the frame: -32768 = 0x8000 and x's clip flag set by the encoder itself
+    expectFrame(can::encodeImuGyro(std::array<float, 3>{-40.0f, 0.0f, 0.123f}, 0), 0x112,
+                Bytes{0x00, 0x80, 0x00, 0x00, 0x7B, 0x00, 0x10, 0x2E});
+}
+
+TEST(ProtocolLayout, ImuAccel) {
+    // specific force (0, 1, -9.805) m/s^2 at 5e-3 m/s^2: 0, 200 = 0x00C8, -1961 = 0xF857
+    const Bytes expected{0x00, 0x00, 0xC8, 0x00, 0x57, 0xF8, 0x03, 0x48};
+    expectFrame(can::packImuAccel(can::ImuAccelRaw{{0, 200, -1961}, 0}, 3), 0x113, expected);
+    expectFrame(can::encodeImuAccel(std::array<float, 3>{0.0f, 1.0f, -9.805f}, 3), 0x113, expected);
+}
+
+TEST(ProtocolLayout, Mag) {
+    // (0.215, -0.0412, 0.433) gauss at 1e-4 G: 2150 = 0x0866, -412 = 0xFE64, 4330 = 0x10EA
+    const Bytes expected{0x66, 0x08, 0x64, 0xFE, 0xEA, 0x10, 0x09, 0xAE};
+    expectFrame(can::packMag(can::MagRaw{{2150, -412, 4330}, 0}, 9), 0x114, expected);
+    expectFrame(can::encodeMag(std::array<float, 3>{0.215f, -0.0412f, 0.433f}, 9), 0x114, expected);
+}
+
+TEST(ProtocolSensors, UnpackGivesTheSignalsClipFlagsAndTheSamples) {
+    const hal::CanFrame g = can::encodeImuGyro(std::array<float, 3>{0.25f, -100.0f, 0.0f}, 7, 0b001);
+    const hal::CanFrame a = can::encodeImuAccel(std::array<float, 3>{0.1f, -0.2f, -9.81f}, 7);
+    const hal::CanFrame m = can::encodeMag(std::array<float, 3>{0.2f, 0.0f, 9.0f}, 2);
+    const auto gr = can::unpackImuGyro(g);
+    const auto ar = can::unpackImuAccel(a);
+    const auto mr = can::unpackMag(m);
+    ASSERT_TRUE(gr && ar && mr);
+    EXPECT_EQ(gr->value, (std::array<std::int16_t, 3>{250, -32768, 0}));
+    EXPECT_EQ(gr->clipped, 0b011);  // x from the sender, y from the frame's range
+    EXPECT_EQ(ar->value, (std::array<std::int16_t, 3>{20, -40, -1962}));
+    EXPECT_EQ(ar->clipped, 0);
+    EXPECT_EQ(mr->value, (std::array<std::int16_t, 3>{2000, 0, 32767}));
+    EXPECT_EQ(mr->clipped, 0b100);
+    const hal::ImuSample s = can::imuSampleOf(*gr, *ar, 1234);
+    EXPECT_FLOAT_EQ(s.gyro[0], 0.25f);
+    EXPECT_FLOAT_EQ(s.gyro[1], -32.768f);
+    EXPECT_FLOAT_EQ(s.accel[2], -9.81f);
+    EXPECT_EQ(s.stampUs, 1234u);
+    const hal::MagSample ms = can::magSampleOf(*mr, 99);
+    EXPECT_FLOAT_EQ(ms.field[0], 0.2f);
+    EXPECT_FLOAT_EQ(ms.field[2], 3.2767f);
+    EXPECT_EQ(ms.stampUs, 99u);
+    // each unpacks only its own ID, standard, DLC 8
+    EXPECT_FALSE(can::unpackImuGyro(a).has_value());
+    EXPECT_FALSE(can::unpackMag(g).has_value());
+    hal::CanFrame shortMag = m;
+    shortMag.dlc = 7;
+    EXPECT_FALSE(can::unpackMag(shortMag).has_value());
+    // NaN is sent as 0, not clipped
+    const auto nanRaw = can::unpackImuAccel(can::encodeImuAccel(std::array<float, 3>{NAN, 1.0f, 0.0f}, 0));
+    ASSERT_TRUE(nanRaw);
+    EXPECT_EQ(nanRaw->value[0], 0);
+    EXPECT_EQ(nanRaw->clipped, 0);
+}
+
+TEST(ProtocolSensors, TheFcsFiltersTakeExactlyItsSevenIds) {
+    int taken = 0;
+    for (std::uint32_t id = 0; id <= 0x7FF; ++id) {
+        hal::CanFrame f{};
+        f.id = id;
+        f.dlc = 8;
+        const bool ok = hal::accepted(can::kFcNodeFilters, f);
+        taken += ok ? 1 : 0;
+        EXPECT_EQ(ok, id == 0x080 || id == 0x110 || id == 0x111 || id == 0x112 || id == 0x113 || id == 0x114 ||
+                          id == 0x120)
+            << std::hex << id;
+    }
+    EXPECT_EQ(taken, 7);
+}
+
 TEST(ProtocolLayout, Setpoint) {
     // the paper's target 0.3, 0.7, 1.2 rad = 3000, 7000, 12000 = 0x0BB8, 0x1B58, 0x2EE0
     const Bytes expected{0xB8, 0x0B, 0x58, 0x1B, 0xE0, 0x2E, 0x00, 0x09};

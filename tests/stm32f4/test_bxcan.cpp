@@ -27,8 +27,9 @@ using fsmc::hal::IdFilter;
 using fsmc::hal::IoResult;
 using Filters = std::span<const IdFilter>;
 
-// The flight controller's receive identifiers (docs/can-protocol.md): ARM_CMD, ATTITUDE, RATES, SETPOINT.
-constexpr std::array<std::uint32_t, 4> kFcRxIds{0x080, 0x110, 0x111, 0x120};
+// The flight controller's receive identifiers (docs/can-protocol.md): ARM_CMD, ATTITUDE, RATES,
+// IMU_GYRO, IMU_ACCEL, MAG, SETPOINT.
+constexpr std::array<std::uint32_t, 7> kFcRxIds{0x080, 0x110, 0x111, 0x112, 0x113, 0x114, 0x120};
 
 // What a board would write: its lists fit its controller's banks.
 static_assert(bxcanBanksFor(fsmc::can::kFcNodeFilters) == 2);
@@ -215,18 +216,19 @@ TEST(BxCan, RejectsBadFiltersBeforeTouchingHardware) {
 TEST(BxCanFilters, FcNodeListIsOneListBankAndOneMaskBank) {
     constexpr BxCanFilterPlan plan = planBxcanFilters(fsmc::can::kFcNodeFilters);
     static_assert(plan.valid && plan.banks == 2);
-    // Bank 0: the exact ones, ARM_CMD 0x080 and SETPOINT 0x120, 16-bit list (STID << 5), the
-    // unused slots repeating 0x120.
+    // Bank 0: the exact ones, ARM_CMD 0x080, MAG 0x114 and SETPOINT 0x120, 16-bit list (STID << 5),
+    // the unused slot repeating 0x120.
     EXPECT_EQ(plan.bank[0].mode, BxCanBankMode::List16);
-    EXPECT_EQ(plan.bank[0].fr1, 0x2400'1000u);
+    EXPECT_EQ(plan.bank[0].fr1, 0x2280'1000u);
     EXPECT_EQ(plan.bank[0].fr2, 0x2400'2400u);
-    EXPECT_EQ(plan.bank[0].filterOfSlot, (std::array<std::uint8_t, 4>{0, 2, 2, 2}));
-    // Bank 1: ATTITUDE/RATES 0x110 mask 0x7FE, 16-bit mask: mask (0x7FE << 5) | RTR | IDE = 0xFFD8,
-    // id 0x110 << 5 = 0x2200, in both halves.
+    EXPECT_EQ(plan.bank[0].filterOfSlot, (std::array<std::uint8_t, 4>{0, 3, 4, 4}));
+    // Bank 1: ATTITUDE/RATES 0x110 and IMU_GYRO/IMU_ACCEL 0x112, mask 0x7FE, 16-bit mask: mask
+    // (0x7FE << 5) | RTR | IDE = 0xFFD8, ids 0x110 << 5 = 0x2200 and 0x112 << 5 = 0x2240.
     EXPECT_EQ(plan.bank[1].mode, BxCanBankMode::Mask16);
     EXPECT_EQ(plan.bank[1].fr1, 0xFFD8'2200u);
-    EXPECT_EQ(plan.bank[1].fr2, 0xFFD8'2200u);
+    EXPECT_EQ(plan.bank[1].fr2, 0xFFD8'2240u);
     EXPECT_EQ(plan.bank[1].filterOfSlot[0], 1);
+    EXPECT_EQ(plan.bank[1].filterOfSlot[1], 2);
 }
 
 TEST(BxCanFilters, VehicleAndDronecanLists) {
@@ -365,7 +367,7 @@ TEST(BxCanFilters, EachNodesBanksTakeExactlyItsFramesAndFmiNamesTheFilter) {
         };
         for (std::uint32_t id = 0; id <= 0x7FF; ++id) check(frame(id, 8, {}));
         for (const std::uint32_t id : extIds) check(frame(id, 8, {}, true));
-        if (filters.data() == fsmc::can::kFcNodeFilters.data()) { EXPECT_EQ(accepted, 4); }
+        if (filters.data() == fsmc::can::kFcNodeFilters.data()) { EXPECT_EQ(accepted, 7); }
         if (filters.data() == fsmc::can::kVehicleNodeFilters.data()) { EXPECT_EQ(accepted, 16 + 1 + 16); }
         if (filters.data() == fsmc::dronecan::kDronecanFilters.data()) { EXPECT_EQ(accepted, 6); }
     }
@@ -382,10 +384,10 @@ TEST(BxCanFilters, FcListInCan1sRegistersExactly) {
     regs.FA1R = 0x0FFF'FFFFu;   // CAN1's banks 0..13 are deactivated; CAN2's 14..27 untouched
     BxCan can(regs);
     ASSERT_EQ(can.init(fcConfig()), CanInitResult::Ok);
-    EXPECT_EQ(regs.filter[0].FR1, 0x2400'1000u);
-    EXPECT_EQ(regs.filter[0].FR2, 0x2400'2400u);
-    EXPECT_EQ(regs.filter[1].FR1, 0xFFD8'2200u);
-    EXPECT_EQ(regs.filter[1].FR2, 0xFFD8'2200u);
+    EXPECT_EQ(regs.filter[0].FR1, 0x2280'1000u);  // ARM_CMD, MAG
+    EXPECT_EQ(regs.filter[0].FR2, 0x2400'2400u);  // SETPOINT, repeated
+    EXPECT_EQ(regs.filter[1].FR1, 0xFFD8'2200u);  // ATTITUDE/RATES
+    EXPECT_EQ(regs.filter[1].FR2, 0xFFD8'2240u);  // IMU_GYRO/IMU_ACCEL
     EXPECT_EQ(regs.FM1R, 0x0000'0001u);   // bank 0: identifier list, bank 1: mask
     EXPECT_EQ(regs.FS1R, 0x0FFF'C000u);   // CAN1's banks: dual 16-bit; CAN2's kept
     EXPECT_EQ(regs.FFA1R, 0x0FFF'C000u);  // CAN1's banks: FIFO 0
@@ -432,7 +434,7 @@ TEST(BxCanDual, Can2WritesItsBanksThroughCan1sBlock) {
     // CAN2's bank 20 in CAN1's filter registers; CAN1's banks 0, 1 untouched by CAN2's init.
     EXPECT_EQ(can1.filter[20].FR1, 0x4u);
     EXPECT_EQ(can1.filter[20].FR2, 0x6u);
-    EXPECT_EQ(can1.filter[0].FR1, 0x2400'1000u);
+    EXPECT_EQ(can1.filter[0].FR1, 0x2280'1000u);
     EXPECT_EQ(can1.FA1R, 0x0010'0003u);
     EXPECT_EQ(can1.FS1R, 0x0010'0000u);
     EXPECT_EQ(can1.FM1R, 0x0000'0001u);

@@ -14,6 +14,8 @@ constexpr std::string_view kNm = "N.m";
 constexpr std::string_view kRad = "rad";
 constexpr std::string_view kRadS = "rad/s";
 constexpr std::string_view kRadS2 = "rad/s^2";
+constexpr std::string_view kMS2 = "m/s^2";
+constexpr std::string_view kGauss = "gauss";
 constexpr std::string_view kNone = "";
 
 struct Builder {
@@ -32,6 +34,16 @@ template <std::uint32_t Id>
 void addTriple(Builder& b, const can::Int16x3Raw<Id>& raw, const std::array<std::string_view, 3>& names,
                double lsb, std::string_view unit) {
     for (std::size_t i = 0; i < 3; ++i) b.add(names[i], can::physicalOf<double>(raw.value[i], lsb), unit);
+}
+
+/// A raw sensor frame: its three signals, then its clip flags (ClipX, ClipY, ClipZ).
+template <std::uint32_t Id>
+void addSensor(Builder& b, const can::SensorRaw<Id>& raw, const std::array<std::string_view, 3>& names,
+               double lsb, std::string_view unit) {
+    for (std::size_t i = 0; i < 3; ++i) b.add(names[i], can::physicalOf<double>(raw.value[i], lsb), unit);
+    b.add("ClipX", static_cast<double>(raw.clipped & 1u), kNone);
+    b.add("ClipY", static_cast<double>((raw.clipped >> 1) & 1u), kNone);
+    b.add("ClipZ", static_cast<double>((raw.clipped >> 2) & 1u), kNone);
 }
 
 /// The signals of one message, decoded; false when the frame is not one of ours.
@@ -68,6 +80,27 @@ bool decodeSignals(const hal::CanFrame& f, Builder& b) {
             if (!r) return false;
             b.d.message = "RATES";
             addTriple(b, *r, {"P", "Q", "R"}, can::kRateLsb, kRadS);
+            return true;
+        }
+        case can::kImuGyroId: {
+            const auto r = can::unpackImuGyro(f);
+            if (!r) return false;
+            b.d.message = "IMU_GYRO";
+            addSensor(b, *r, {"p", "q", "r"}, can::kImuGyroLsb, kRadS);
+            return true;
+        }
+        case can::kImuAccelId: {
+            const auto r = can::unpackImuAccel(f);
+            if (!r) return false;
+            b.d.message = "IMU_ACCEL";
+            addSensor(b, *r, {"ax", "ay", "az"}, can::kImuAccelLsb, kMS2);
+            return true;
+        }
+        case can::kMagId: {
+            const auto r = can::unpackMag(f);
+            if (!r) return false;
+            b.d.message = "MAG";
+            addSensor(b, *r, {"bx", "by", "bz"}, can::kMagLsb, kGauss);
             return true;
         }
         case can::kSetpointId: {

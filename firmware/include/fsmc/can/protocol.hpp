@@ -8,6 +8,12 @@
 //   0x100 MOMENT_CMD  FC -> actuators   l, m, n int16 [1e-4 N m]; flags bits 4-6: sat_l/m/n
 //   0x110 ATTITUDE    vehicle -> FC     phi, theta, psi int16 [1e-4 rad], psi in [-pi, pi)
 //   0x111 RATES       vehicle -> FC     P, Q, R int16 [1e-3 rad/s]
+//   0x112 IMU_GYRO    vehicle -> FC     p, q, r int16 [1e-3 rad/s] (raw gyro, `sensors` imu); flags
+//                                       bits 4-6: clip_x/y/z (the sensor or the frame at its range)
+//   0x113 IMU_ACCEL   vehicle -> FC     specific force ax, ay, az int16 [5e-3 m/s^2]; flags bits
+//                                       4-6: clip_x/y/z. Shares IMU_GYRO's alive counter (a pair)
+//   0x114 MAG         vehicle -> FC     bx, by, bz int16 [1e-4 gauss]; flags bits 4-6: clip_x/y/z;
+//                                       its own alive counter, at the magnetometer's rate
 //   0x120 SETPOINT    tool -> FC        phi0, theta0, psi0 int16 [1e-4 rad]
 //   0x200 FC_STATUS   FC -> all         mode u8, faults u8, loop overruns u16, sensor frames rejected u16
 //   0x201 FC_E2E      FC -> all         receive counts u8 (saturating): ok, repeated, ok-some-lost,
@@ -21,6 +27,7 @@
 //                                       (the counts saturating), right after FC_HEALTH
 //   0x300 TELEM_S     FC -> tools       S1, S2, S3 int16 [1e-3 rad/s]
 //   0x301 TELEM_ETA   FC -> tools       eta1, eta2, eta3 int16 [1e-3 rad/s^2]
+//   0x302 TELEM_SDOT  FC -> tools       Sdot1, Sdot2, Sdot3 int16 [1e-3 rad/s^2]
 //
 // One convention for every frame:
 //  - XRaw is the frame's content in raw signal units;
@@ -39,6 +46,7 @@
 
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/hal/can.hpp"
+#include "fsmc/hal/imu.hpp"
 #include "fsmc/math/scalar.hpp"
 
 #include <array>
@@ -56,6 +64,9 @@ inline constexpr std::uint32_t kArmCommandId = 0x080;
 inline constexpr std::uint32_t kMomentCommandId = 0x100;
 inline constexpr std::uint32_t kAttitudeId = 0x110;
 inline constexpr std::uint32_t kRatesId = 0x111;
+inline constexpr std::uint32_t kImuGyroId = 0x112;
+inline constexpr std::uint32_t kImuAccelId = 0x113;
+inline constexpr std::uint32_t kMagId = 0x114;
 inline constexpr std::uint32_t kSetpointId = 0x120;
 inline constexpr std::uint32_t kFcStatusId = 0x200;
 inline constexpr std::uint32_t kFcE2eId = 0x201;
@@ -73,11 +84,14 @@ struct FrameInfo {
     std::uint32_t id;
     std::string_view name;
 };
-inline constexpr std::array<FrameInfo, 13> kFrames{{
+inline constexpr std::array<FrameInfo, 16> kFrames{{
     {kArmCommandId, "ARM_CMD"},
     {kMomentCommandId, "MOMENT_CMD"},
     {kAttitudeId, "ATTITUDE"},
     {kRatesId, "RATES"},
+    {kImuGyroId, "IMU_GYRO"},
+    {kImuAccelId, "IMU_ACCEL"},
+    {kMagId, "MAG"},
     {kSetpointId, "SETPOINT"},
     {kFcStatusId, "FC_STATUS"},
     {kFcE2eId, "FC_E2E"},
@@ -108,6 +122,18 @@ inline constexpr double kSdotLsb = 1e-3;  ///< [rad/s^2] Sdot1, Sdot2, Sdot3 (as
 inline constexpr std::int32_t kSdotRawPerRadPerS2 = 1000;
 inline constexpr double kTargetLsb = 1e-4;  ///< [rad] FC_TARGET phi0, theta0, psi0 (as SETPOINT)
 inline constexpr std::int32_t kTargetRawPerRad = 10000;
+/// [rad/s] IMU_GYRO p, q, r: +-32.767 rad/s (+-1,877 deg/s); the ICM-42688-P's LSB at +-2000 dps
+/// is 1/16.4 deg/s = 1.064e-3 rad/s (datasheet, section 3.1), so the frame loses nothing of it.
+inline constexpr double kImuGyroLsb = 1e-3;
+inline constexpr std::int32_t kImuGyroRawPerRadPerS = 1000;
+/// [m/s^2] IMU_ACCEL ax, ay, az: +-163.8 m/s^2 (+-16.7 g), beyond the ICM-42688-P's +-16 g range,
+/// whose LSB is 9.80665 / 2048 = 4.79e-3 m/s^2 (datasheet, section 3.2).
+inline constexpr double kImuAccelLsb = 5e-3;
+inline constexpr std::int32_t kImuAccelRawPerMPerS2 = 200;
+/// [gauss] MAG bx, by, bz: +-3.2767 G, 1e-4 G = 10 nT (the RM3100's LSB at 200 cycles is 13 nT, the
+/// IST8310's 0.3 uT; the Earth's field is 0.25-0.65 G).
+inline constexpr double kMagLsb = 1e-4;
+inline constexpr std::int32_t kMagRawPerGauss = 10000;
 
 /// The largest moment magnitudes a MOMENT_CMD carries [N m]: +32767 and -32768 LSB.
 template <class T>
@@ -116,10 +142,14 @@ template <class T>
 inline constexpr T kMomentFrameLo = static_cast<T>(-32768.0 / kMomentRawPerNm);
 
 // ---- receive filters: the frames each node takes ---------------------------------------------------
-/// The flight controller: ARM_CMD, ATTITUDE and RATES (0x110-0x111), SETPOINT.
-inline constexpr std::array<hal::IdFilter, 3> kFcNodeFilters{{
+/// The flight controller: ARM_CMD, ATTITUDE and RATES (0x110-0x111), IMU_GYRO and IMU_ACCEL
+/// (0x112-0x113), MAG, SETPOINT: exactly those seven IDs, in two bxCAN filter banks (the three
+/// exact IDs in one 16-bit list bank, the two pairs in one 16-bit mask bank).
+inline constexpr std::array<hal::IdFilter, 5> kFcNodeFilters{{
     {kArmCommandId, 0x7FF, false},
     {kAttitudeId, 0x7FE, false},
+    {kImuGyroId, 0x7FE, false},
+    {kMagId, 0x7FF, false},
     {kSetpointId, 0x7FF, false},
 }};
 /// The vehicle (actuators and recorder): MOMENT_CMD (0x100-0x10F), FC_TARGET, telemetry (0x300-0x30F).
@@ -201,6 +231,19 @@ using TelemSRaw = Int16x3Raw<kTelemSId>;      ///< S1, S2, S3 [1e-3 rad/s]
 using TelemEtaRaw = Int16x3Raw<kTelemEtaId>;  ///< eta1, eta2, eta3 [1e-3 rad/s^2]
 using TelemSdotRaw = Int16x3Raw<kTelemSdotId>;  ///< Sdot1, Sdot2, Sdot3 [1e-3 rad/s^2]
 using FcTargetRaw = Int16x3Raw<kFcTargetId>;    ///< phi0, theta0, psi0 [1e-4 rad]
+
+/// A raw sensor frame (IMU_GYRO, IMU_ACCEL, MAG): three int16 signals in bytes 0-5 and the clip
+/// flags in byte 6 bits 4-6 (bit i: axis i at the end of the sensor's range, or clamped to the
+/// frame's). The ID makes each a distinct type.
+template <std::uint32_t Id>
+struct SensorRaw {
+    std::array<std::int16_t, 3> value{};
+    std::uint8_t clipped = 0;  ///< bits 0-2: x, y, z clipped
+    friend constexpr bool operator==(const SensorRaw&, const SensorRaw&) noexcept = default;
+};
+using ImuGyroRaw = SensorRaw<kImuGyroId>;    ///< p, q, r [1e-3 rad/s]
+using ImuAccelRaw = SensorRaw<kImuAccelId>;  ///< ax, ay, az specific force [5e-3 m/s^2]
+using MagRaw = SensorRaw<kMagId>;            ///< bx, by, bz [1e-4 gauss]
 
 /// MOMENT_CMD: l, m, n [1e-4 N m] and the saturation flags (byte 6 bits 4-6).
 struct MomentCommandRaw {
@@ -562,6 +605,115 @@ template <class T, std::uint32_t Id>
 [[nodiscard]] math::Vec3<T> physicalOf(const Int16x3Raw<Id>& raw, double lsb) noexcept {
     return math::Vec3<T>(physicalOf<T>(raw.value[0], lsb), physicalOf<T>(raw.value[1], lsb),
                          physicalOf<T>(raw.value[2], lsb));
+}
+
+// ---- IMU_GYRO (0x112), IMU_ACCEL (0x113), MAG (0x114) ----------------------------------------------
+namespace detail {
+template <std::uint32_t Id>
+[[nodiscard]] constexpr hal::CanFrame packSensor(const SensorRaw<Id>& raw, std::uint8_t counter) noexcept {
+    hal::CanFrame f = blankFrame(Id);
+    for (std::size_t i = 0; i < 3; ++i) putI16(f, 2 * i, raw.value[i]);
+    f.data[kE2eCounterByte] = static_cast<std::uint8_t>((raw.clipped & 0x07u) << 4);
+    e2eProtect(f, counter);
+    return f;
+}
+template <std::uint32_t Id>
+[[nodiscard]] constexpr std::optional<SensorRaw<Id>> unpackSensor(const hal::CanFrame& f) noexcept {
+    if (!isFrame(f, Id)) return std::nullopt;
+    SensorRaw<Id> raw{};
+    for (std::size_t i = 0; i < 3; ++i) raw.value[i] = getI16(f, 2 * i);
+    raw.clipped = static_cast<std::uint8_t>(e2eFlagsOf(f) & 0x07u);
+    return raw;
+}
+/// Three physical values in T to a sensor frame's raw at RawPer units per unit; an axis clamped to
+/// the frame's range gets its clip flag, beside the ones the sender gives (`clipped`).
+template <std::uint32_t Id, std::int32_t RawPer, class T>
+[[nodiscard]] SensorRaw<Id> scaleSensor(const math::Vec3<T>& v, std::uint8_t clipped) noexcept {
+    std::uint8_t mask = 0;
+    SensorRaw<Id> raw{scaleTriple<RawPer>(v, mask), 0};
+    raw.clipped = static_cast<std::uint8_t>((mask | clipped) & 0x07u);
+    return raw;
+}
+[[nodiscard]] inline math::Vec3<float> vec3Of(const std::array<float, 3>& a) noexcept {
+    return math::Vec3<float>(a[0], a[1], a[2]);
+}
+template <std::uint32_t Id>
+[[nodiscard]] constexpr std::array<float, 3> floatsOf(const SensorRaw<Id>& raw, double lsb) noexcept {
+    return {physicalOf<float>(raw.value[0], lsb), physicalOf<float>(raw.value[1], lsb),
+            physicalOf<float>(raw.value[2], lsb)};
+}
+}  // namespace detail
+
+[[nodiscard]] constexpr hal::CanFrame packImuGyro(const ImuGyroRaw& raw, std::uint8_t counter) noexcept {
+    return detail::packSensor(raw, counter);
+}
+[[nodiscard]] constexpr std::optional<ImuGyroRaw> unpackImuGyro(const hal::CanFrame& f) noexcept {
+    return detail::unpackSensor<kImuGyroId>(f);
+}
+[[nodiscard]] constexpr hal::CanFrame packImuAccel(const ImuAccelRaw& raw, std::uint8_t counter) noexcept {
+    return detail::packSensor(raw, counter);
+}
+[[nodiscard]] constexpr std::optional<ImuAccelRaw> unpackImuAccel(const hal::CanFrame& f) noexcept {
+    return detail::unpackSensor<kImuAccelId>(f);
+}
+[[nodiscard]] constexpr hal::CanFrame packMag(const MagRaw& raw, std::uint8_t counter) noexcept {
+    return detail::packSensor(raw, counter);
+}
+[[nodiscard]] constexpr std::optional<MagRaw> unpackMag(const hal::CanFrame& f) noexcept {
+    return detail::unpackSensor<kMagId>(f);
+}
+
+/// IMU_GYRO from (p, q, r) [rad/s] in T; `clipped` (bits 0-2) are the axes the sensor reported at
+/// its range's end. Values beyond the frame's +-32.767 rad/s saturate and set their flag too.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeImuGyro(const math::Vec3<T>& radS, std::uint8_t counter,
+                                          std::uint8_t clipped = 0) noexcept {
+    return packImuGyro(detail::scaleSensor<kImuGyroId, kImuGyroRawPerRadPerS>(radS, clipped), counter);
+}
+/// IMU_ACCEL from the specific force (ax, ay, az) [m/s^2] in T (level at rest: (0, 0, -g)).
+template <class T>
+[[nodiscard]] hal::CanFrame encodeImuAccel(const math::Vec3<T>& mS2, std::uint8_t counter,
+                                           std::uint8_t clipped = 0) noexcept {
+    return packImuAccel(detail::scaleSensor<kImuAccelId, kImuAccelRawPerMPerS2>(mS2, clipped), counter);
+}
+/// MAG from the flux density (bx, by, bz) [gauss] in T.
+template <class T>
+[[nodiscard]] hal::CanFrame encodeMag(const math::Vec3<T>& gauss, std::uint8_t counter,
+                                      std::uint8_t clipped = 0) noexcept {
+    return packMag(detail::scaleSensor<kMagId, kMagRawPerGauss>(gauss, clipped), counter);
+}
+/// The same from a hal::ImuSample's / hal::MagSample's arrays (float, SI units).
+[[nodiscard]] inline hal::CanFrame encodeImuGyro(const std::array<float, 3>& radS, std::uint8_t counter,
+                                                 std::uint8_t clipped = 0) noexcept {
+    return encodeImuGyro(detail::vec3Of(radS), counter, clipped);
+}
+[[nodiscard]] inline hal::CanFrame encodeImuAccel(const std::array<float, 3>& mS2, std::uint8_t counter,
+                                                  std::uint8_t clipped = 0) noexcept {
+    return encodeImuAccel(detail::vec3Of(mS2), counter, clipped);
+}
+[[nodiscard]] inline hal::CanFrame encodeMag(const std::array<float, 3>& gauss, std::uint8_t counter,
+                                             std::uint8_t clipped = 0) noexcept {
+    return encodeMag(detail::vec3Of(gauss), counter, clipped);
+}
+
+/// A sensor frame's signals in physical units as float, raw * LSB: [rad/s], [m/s^2], [gauss].
+[[nodiscard]] constexpr std::array<float, 3> physicalOf(const ImuGyroRaw& raw) noexcept {
+    return detail::floatsOf(raw, kImuGyroLsb);
+}
+[[nodiscard]] constexpr std::array<float, 3> physicalOf(const ImuAccelRaw& raw) noexcept {
+    return detail::floatsOf(raw, kImuAccelLsb);
+}
+[[nodiscard]] constexpr std::array<float, 3> physicalOf(const MagRaw& raw) noexcept {
+    return detail::floatsOf(raw, kMagLsb);
+}
+/// The IMU sample an IMU_GYRO + IMU_ACCEL pair (same alive counter) carries, stamped `stampUs`.
+[[nodiscard]] constexpr hal::ImuSample imuSampleOf(const ImuGyroRaw& gyro, const ImuAccelRaw& accel,
+                                                   std::uint64_t stampUs) noexcept {
+    return hal::ImuSample{physicalOf(gyro), physicalOf(accel), stampUs};
+}
+/// The magnetometer sample a MAG frame carries, stamped `stampUs`.
+[[nodiscard]] constexpr hal::MagSample magSampleOf(const MagRaw& mag, std::uint64_t stampUs) noexcept {
+    return hal::MagSample{physicalOf(mag), stampUs};
 }
 
 // ---- FC_STATUS (0x200) -----------------------------------------------------------------------------
