@@ -149,6 +149,58 @@ TEST(Profiles, TheFsmcRowsAreCanProtocolMdsTable) {
     EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(off)), 0.41445, 1e-12);
 }
 
+TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
+    // fsmc protocol: IMU_GYRO and IMU_ACCEL every tick instead of ATTITUDE and RATES (13.5 % each),
+    // MAG at 100 Hz (1.35 %): 46.8 % worst case at the defaults (docs/can-protocol.md).
+    SilConfig c = defaultConfig();
+    c.fc.sensors = fsmc::node::SensorSource::Imu;
+    const auto rows = FsmcProfile::busLoad(c);
+    ASSERT_EQ(rows.size(), 14u);
+    EXPECT_EQ(rows[0].what, "IMU_GYRO (vehicle)");
+    EXPECT_EQ(rows[1].what, "IMU_ACCEL (vehicle)");
+    EXPECT_EQ(rows[2].what, "MAG (vehicle)");
+    EXPECT_DOUBLE_EQ(rows[2].hz, 100.0);
+    EXPECT_NEAR(rows[2].share, 0.0135, 1e-12);
+    EXPECT_NEAR(rows[0].share, 0.135, 1e-12);
+    EXPECT_NEAR(totalLoad(rows), 0.46845, 1e-12);
+    EXPECT_NE(busLoadMarkdown(rows, FsmcProfile::kBusLoadUnit).find("| **all** | | | | | **46.8 %** |"),
+              std::string::npos);
+
+    // DroneCAN: RawIMU (47 bytes, 7 frames of 8 bytes: 1,120 bits) instead of ahrs.Solution (29
+    // bytes, 5 frames: 760 bits), MagneticFieldStrength2 (7 bytes, one frame of 8: 160 bits).
+    SilConfig d = fromJson(json::parse(R"({"protocol": "dronecan"})"));
+    d.fc.sensors = fsmc::node::SensorSource::Imu;
+    const auto drows = DronecanProfile::busLoad(d);
+    ASSERT_GE(drows.size(), 2u);
+    EXPECT_EQ(drows[0].what, "ahrs.RawIMU (vehicle)");
+    EXPECT_EQ(drows[0].payload, 47u);
+    EXPECT_EQ(drows[0].frames, 7u);
+    EXPECT_EQ(drows[0].bits, 7u * 160u);
+    EXPECT_DOUBLE_EQ(drows[0].hz, 500.0);
+    EXPECT_NEAR(drows[0].share, 0.56, 1e-12);
+    EXPECT_EQ(drows[1].what, "ahrs.MagneticFieldStrength2 (vehicle)");
+    EXPECT_EQ(drows[1].payload, 7u);
+    EXPECT_EQ(drows[1].frames, 1u);
+    EXPECT_NEAR(drows[1].share, 0.016, 1e-12);
+    // 58.0 % on the solution - 38 % + 56 % + 1.6 %: 77.6 %, above the 60 % rule: refused.
+    EXPECT_NEAR(totalLoad(drows), 0.77578, 1e-12);
+    EXPECT_THROW(DronecanProfile::validate(d), std::invalid_argument);
+    try {
+        DronecanProfile::validate(d);
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("loads a 1 Mbit/s bus to 78 % in the worst case"), std::string::npos)
+            << e.what();
+    }
+    // RawIMU every second period (250 Hz, 28 %): 49.6 %, accepted; with motors and esc.Status at
+    // 25 Hz 49.1 %.
+    d.vehicleDronecan.ahrsHz = 250;
+    EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49578, 1e-12);
+    EXPECT_NO_THROW(DronecanProfile::validate(d));
+    d.fc.actuators = fsmc::node::Actuators::Motors;
+    EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49078, 1e-12);
+    EXPECT_NO_THROW(DronecanProfile::validate(d));
+}
+
 TEST(Profiles, EachProfilesVehicleAndNodeFlyTheSameScenario) {
     // The one runner over a profile: the paper's scenario settles in both protocols, and each
     // vehicle's I/O says who mixes.

@@ -53,7 +53,18 @@ double rateOr(double hz, double dt) { return hz > 0 ? std::min(hz, 1.0 / dt) : 1
 std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     const double dt = c.dt();
     std::vector<BusLoadRow> t;
-    t.push_back(row("ahrs.Solution (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsSolution{})));
+    if (c.fc.sensors == node::SensorSource::Imu) {
+        // The AHRS node's raw samples instead of its solution, at the same rate (`dronecan.ahrs_hz`):
+        // RawIMU with an empty covariance (47 bytes, 7 frames) and MagneticFieldStrength2 with an
+        // empty covariance (7 bytes, one frame) at the magnetometer's rate, 100 Hz until the
+        // vehicle's `mag.rate_hz` key sets it.
+        constexpr double kMagHz = 100.0;
+        t.push_back(row("ahrs.RawIMU (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsRawIMU{})));
+        t.push_back(row("ahrs.MagneticFieldStrength2 (vehicle)", rateOr(kMagHz, dt),
+                        payloadOf(dc::AhrsMagneticFieldStrength2{})));
+    } else {
+        t.push_back(row("ahrs.Solution (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsSolution{})));
+    }
     dc::ActuatorArrayCommand a{};
     for (int i = 0; i < 3; ++i) (void)a.commands.push_back(dc::ActuatorCommand{});
     if (node::drivesMotors(c.fc)) {

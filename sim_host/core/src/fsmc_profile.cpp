@@ -100,8 +100,17 @@ std::vector<BusLoadRow> FsmcProfile::busLoad(const SilConfig& c) {
         return n == 0 ? 0.0 : 1.0 / dt / static_cast<double>(n);
     };
     std::vector<BusLoadRow> t;
-    t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
-    t.push_back(row("RATES (vehicle)", 1.0 / dt));
+    if (c.fc.sensors == node::SensorSource::Imu) {
+        // The raw samples instead of the attitude: the IMU pair every tick, MAG at the
+        // magnetometer's rate (100 Hz until the vehicle's `mag.rate_hz` key sets it).
+        constexpr double kMagHz = 100.0;
+        t.push_back(row("IMU_GYRO (vehicle)", 1.0 / dt));
+        t.push_back(row("IMU_ACCEL (vehicle)", 1.0 / dt));
+        t.push_back(row("MAG (vehicle)", every(kMagHz)));
+    } else {
+        t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
+        t.push_back(row("RATES (vehicle)", 1.0 / dt));
+    }
     t.push_back(row("MOMENT_CMD (FC)", 1.0 / dt));
     // FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN and FC_TARGET go out together at the status rate (at
     // least every tick: fcNodeConfig's divider is never 0).
