@@ -454,4 +454,85 @@ TEST(DronecanLogDecoder, NodeTableFromNodeStatusAndGetNodeInfo) {
     std::filesystem::remove(csv);
 }
 
+// ahrs.RawIMU: timestamp 1000 µs, integration_interval -1 (no integrals), gyro (0.5, -0.25, 1.0)
+// rad/s, accelerometer (0.1, -0.2, -9.81) m/s^2, integrals zero, no covariance (47 bytes); node 20,
+// transfer ID 4, priority 16. The frames computed independently (Python: struct's IEEE half and
+// single, CRC-16-CCITT from 0xFFFF over the signature 0x8280632C40E574B5 little-endian, then the
+// payload; the tail bytes start, end, toggle and transfer ID).
+const std::vector<const char*> kRawImuFrames{"1003EB14#5265E80300000084", "1003EB14#0000000080BF0024",
+                                             "1003EB14#3800B4003C000004", "1003EB14#0000000000000024",
+                                             "1003EB14#000000662E66B204", "1003EB14#E8C8000000000024",
+                                             "1003EB14#0000000000000044"};
+
+TEST(DronecanDecoder, RawImuFramesFromAKnownPayloadAndItsFields) {
+    AhrsRawIMU v{};
+    v.timestamp.usec = 1000;
+    v.integration_interval = -1.0f;
+    v.rate_gyro_latest = {0.5f, -0.25f, 1.0f};
+    v.accelerometer_latest = {0.1f, -0.2f, -9.81f};
+    const auto frames = framesOf(v, TransferKind::Message, AhrsRawIMU::kDataTypeId, AhrsRawIMU::kSignature, 20, 0, 4);
+    ASSERT_EQ(frames.size(), kRawImuFrames.size());  // 47 bytes + the CRC: 7 frames of 7 + the tail
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+        const CanFrame want = cansend(kRawImuFrames[k]);
+        EXPECT_TRUE(frames[k].extended);
+        EXPECT_EQ(frames[k].id, want.id) << k;
+        EXPECT_EQ(frames[k].dlc, want.dlc) << k;
+        EXPECT_EQ(frames[k].data, want.data) << k;
+    }
+    EXPECT_EQ(AhrsRawIMU::kCrcSeed, 0x4E3E);  // the independent CRC of the signature
+    const Got g = receive(kRawImuFrames);
+    EXPECT_EQ(g.decoded.typeName, "uavcan.equipment.ahrs.RawIMU");
+    EXPECT_EQ(g.transfer.source, 20u);
+    EXPECT_EQ(g.transfer.payload.size(), 47u);
+    EXPECT_EQ(g.decoded.fields.size(), 14u);  // no covariance
+    EXPECT_EQ(g.field.at("timestamp_usec"), "1000");
+    EXPECT_EQ(g.field.at("integration_interval"), "-1");
+    EXPECT_EQ(g.field.at("rate_gyro_latest.x"), "0.5");
+    EXPECT_EQ(g.field.at("rate_gyro_latest.y"), "-0.25");
+    EXPECT_EQ(g.field.at("rate_gyro_latest.z"), "1");
+    // float16: 0.1 -> 0.0999755859375, -9.81 -> -9.8125 (the resolution at 9.8 is 2^-7 = 0.0078 m/s^2)
+    EXPECT_EQ(g.field.at("accelerometer_latest.x"), "0.0999755859");
+    EXPECT_EQ(g.field.at("accelerometer_latest.y"), "-0.199951172");
+    EXPECT_EQ(g.field.at("accelerometer_latest.z"), "-9.8125");
+    EXPECT_EQ(g.field.at("rate_gyro_integral.x"), "0");
+    EXPECT_EQ(g.field.at("accelerometer_integral.z"), "0");
+}
+
+TEST(DronecanDecoder, MagneticFieldStrength2OneFrame) {
+    // sensor 0, (0.215, -0.0412, 0.433) G, no covariance: 7 bytes, one frame, tail 0xC9 (start,
+    // end, transfer ID 9); node 20, priority 16.
+    AhrsMagneticFieldStrength2 v{};
+    v.magnetic_field_ga = {0.215f, -0.0412f, 0.433f};
+    const auto frames = framesOf(v, TransferKind::Message, AhrsMagneticFieldStrength2::kDataTypeId,
+                                 AhrsMagneticFieldStrength2::kSignature, 20, 0, 9);
+    ASSERT_EQ(frames.size(), 1u);
+    const CanFrame want = cansend("1003EA14#00E13246A9EE36C9");
+    EXPECT_EQ(frames[0].id, want.id);
+    EXPECT_EQ(frames[0].dlc, 8);
+    EXPECT_EQ(frames[0].data, want.data);
+    const Got g = receive({"1003EA14#00E13246A9EE36C9"});
+    EXPECT_EQ(g.decoded.typeName, "uavcan.equipment.ahrs.MagneticFieldStrength2");
+    ASSERT_EQ(g.decoded.fields.size(), 4u);
+    EXPECT_EQ(g.field.at("sensor_id"), "0");
+    EXPECT_EQ(g.field.at("magnetic_field_ga.x"), "0.21496582");
+    EXPECT_EQ(g.field.at("magnetic_field_ga.y"), "-0.0411987305");
+    EXPECT_EQ(g.field.at("magnetic_field_ga.z"), "0.433105469");
+    // A covariance after the field (TAO: no length prefix): decoded by index.
+    v.magnetic_field_covariance.size = 1;
+    v.magnetic_field_covariance.items[0] = 0.5f;
+    const auto two = framesOf(v, TransferKind::Message, AhrsMagneticFieldStrength2::kDataTypeId,
+                              AhrsMagneticFieldStrength2::kSignature, 20, 0, 10);
+    ASSERT_EQ(two.size(), 2u);  // 9 bytes + CRC
+    auto rx = Reassembler<8, 400>::promiscuous();
+    std::optional<DronecanDecoded> d;
+    for (const auto& f : two) {
+        const RxResult r = rx.feed(f, 1000, fsmc::sim::dronecanLogTable());
+        if (r.complete()) d = decodeDronecanTransfer(r.transfer.dataTypeId, r.transfer.kind, r.transfer.payload);
+    }
+    ASSERT_TRUE(d.has_value());
+    ASSERT_EQ(d->fields.size(), 5u);
+    EXPECT_EQ(d->fields[4].name, "magnetic_field_covariance[0]");
+    EXPECT_EQ(d->fields[4].value, "0.5");
+}
+
 }  // namespace

@@ -26,16 +26,18 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 
 namespace {
 
 using namespace fsmc;
 
-constexpr std::array<std::uint32_t, 14> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
+constexpr std::array<std::uint32_t, 17> kIds{can::kArmCommandId, can::kMomentCommandId, can::kAttitudeId,
                                              can::kRatesId,      can::kSetpointId,      can::kFcStatusId,
                                              can::kFcE2eId,      can::kFcHealthId,      can::kTelemSId,
                                              can::kTelemEtaId,   can::kTelemSdotId,     can::kFcTargetId,
-                                             can::kFcCanId,      0x7FF};
+                                             can::kFcCanId,      can::kImuGyroId,       can::kImuAccelId,
+                                             can::kMagId,        0x7FF};
 
 [[noreturn]] void die(const char* what) {
     std::fprintf(stderr, "fuzz_can_frames: %s\n", what);
@@ -48,6 +50,22 @@ void touch(const T& v) {
     volatile std::uint8_t sink = 0;
     sink = static_cast<std::uint8_t>(sizeof(v));
     (void)sink;
+}
+
+/// A raw sensor frame that unpacks packs back to the same bytes 0-5 and clip bits (byte 6 bits 4-6),
+/// and its samples are finite.
+template <std::uint32_t Id>
+void checkSensor(const std::optional<can::SensorRaw<Id>>& raw, const hal::CanFrame& f) {
+    if (!raw) return;
+    if (raw->clipped > 7) die("sensor frame: clip flags beyond bits 0-2");
+    const hal::CanFrame again = can::detail::packSensor(*raw, can::e2eCounterOf(f));
+    for (std::size_t i = 0; i < 6; ++i) {
+        if (again.data[i] != f.data[i]) die("sensor frame: repack changed a signal byte");
+    }
+    if ((again.data[6] & 0x7Fu) != (f.data[6] & 0x7Fu)) die("sensor frame: repack changed the counter or clip bits");
+    for (const float v : can::physicalOf(*raw)) {
+        if (!std::isfinite(v)) die("sensor frame: non-finite physical value");
+    }
 }
 
 void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
@@ -69,6 +87,9 @@ void decodeEverything(const hal::CanFrame& f, can::E2eReceiver& rx) {
     touch(can::unpackFcHealth(f));
     touch(can::unpackFcTarget(f));
     touch(can::unpackFcCan(f));
+    checkSensor(can::unpackImuGyro(f), f);
+    checkSensor(can::unpackImuAccel(f), f);
+    checkSensor(can::unpackMag(f), f);
     touch(rx.check(f));
     if (const auto d = sim::decodeFrame(f)) {
         if (d->count > d->signals.size()) die("decodeFrame: count > signals");
@@ -127,7 +148,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         can::E2eReceiver{kIds[0]}, can::E2eReceiver{kIds[1]}, can::E2eReceiver{kIds[2]}, can::E2eReceiver{kIds[3]},
         can::E2eReceiver{kIds[4]}, can::E2eReceiver{kIds[5]}, can::E2eReceiver{kIds[6]}, can::E2eReceiver{kIds[7]},
         can::E2eReceiver{kIds[8]}, can::E2eReceiver{kIds[9]}, can::E2eReceiver{kIds[10]},
-        can::E2eReceiver{kIds[11]}, can::E2eReceiver{kIds[12]}, can::E2eReceiver{kIds[13], 0}};
+        can::E2eReceiver{kIds[11]}, can::E2eReceiver{kIds[12]}, can::E2eReceiver{kIds[13]},
+        can::E2eReceiver{kIds[14]}, can::E2eReceiver{kIds[15]}, can::E2eReceiver{kIds[16], 0}};
 
     // One FC tick on what has arrived; its command must be finite, its frames well formed.
     auto tickAndCheck = [&] {

@@ -27,8 +27,10 @@ def bus_params():
     return [name for _, name in rows]
 
 # ---- fuzz_can_frames: opts byte + 11-byte records (see fuzz_can_frames.cpp) -----------------
+# The indices of fuzz_can_frames.cpp's kIds.
 IDX = {"arm": 0, "moment": 1, "attitude": 2, "rates": 3, "setpoint": 4, "status": 5, "e2e": 6,
-       "telem_s": 7, "telem_eta": 8, "telem_sdot": 9, "foreign": 10}
+       "health": 7, "telem_s": 8, "telem_eta": 9, "telem_sdot": 10, "target": 11, "fc_can": 12,
+       "imu_gyro": 13, "imu_accel": 14, "mag": 15, "foreign": 16}
 FIX, TICK, CLOCK = 0x10, 0x20, 0x40
 
 
@@ -79,6 +81,17 @@ def can_frames():
           b"".join(rec("attitude", i16x3((100, 200, 300), c)) + rec("rates", i16x3((1, 2, 3), c), flags=FIX | TICK)
                    for c in (0, 0, 1, 5, 4, 15, 0)))
     write(s, "empty", b"")
+    # Raw samples (sensors imu): the IMU pair every tick with one counter, MAG every 10th, one
+    # gyro axis clipped (flag bit 4) and an accelerometer at its frame's end.
+    imu = rec("arm", bytes([1, 0, 0, 0, 0, 0, 1, 0]))
+    for k in range(12):
+        gyro = i16x3((120, -32768 if k == 5 else -40, 3), k)
+        gyro = gyro[:6] + bytes([gyro[6] | (0x10 if k == 5 else 0)]) + gyro[7:]
+        imu += rec("imu_gyro", gyro, flags=FIX | CLOCK)
+        imu += rec("imu_accel", i16x3((10, -5, -1961 if k != 7 else 32767), k), flags=FIX | (0 if k % 10 else TICK))
+        if k % 10 == 0:
+            imu += rec("mag", i16x3((2150, -412, 4330), k // 10), flags=FIX | TICK)
+    write(s, "imu_raw_samples", b"\x00" + imu)
 
 
 # ---- fuzz_slcan -------------------------------------------------------------------------------

@@ -37,6 +37,8 @@ constexpr std::array<dc::KnownType, kDronecanLogTypeCount> kLogTypes{
     dc::messageType<dc::DynamicNodeIdAllocation>(),
     dc::messageType<dc::DebugLogMessage>(),
     dc::messageType<dc::GlobalTimeSync>(),
+    dc::messageType<dc::AhrsRawIMU>(),
+    dc::messageType<dc::AhrsMagneticFieldStrength2>(),
 };
 static_assert(kLogTypes[kAttitudeTargetRow].dataTypeId == dc::AttitudeTarget::kDataTypeId);
 
@@ -180,6 +182,32 @@ void fieldsOf(Fields& o, const dc::AhrsSolution& v) {
     covariance(o, "angular_velocity_covariance", v.angular_velocity_covariance);
     for (std::size_t k = 0; k < 3; ++k) o.f(std::string("linear_acceleration.") + kXyzw[k], v.linear_acceleration[k]);
     covariance(o, "linear_acceleration_covariance", v.linear_acceleration_covariance);
+}
+
+/// Three components as name.x, name.y, name.z (body frame: x forward, y right, z down).
+void xyz(Fields& o, const std::string& name, const std::array<float, 3>& v) {
+    static constexpr std::array<const char*, 3> kXyz{".x", ".y", ".z"};
+    for (std::size_t k = 0; k < 3; ++k) o.f(name + kXyz[k], v[k]);
+}
+
+// ahrs.RawIMU: the latest samples are float16 (rad/s, m/s^2: 11 significant bits, 2^-10 relative,
+// e.g. 0.0078 m/s^2 at 9.8); the integrals float32 over integration_interval seconds (non-positive:
+// none, the integrals are then meaningless and printed as sent).
+void fieldsOf(Fields& o, const dc::AhrsRawIMU& v) {
+    o.u("timestamp_usec", v.timestamp.usec);
+    o.f("integration_interval", v.integration_interval);
+    xyz(o, "rate_gyro_latest", v.rate_gyro_latest);
+    xyz(o, "rate_gyro_integral", v.rate_gyro_integral);
+    xyz(o, "accelerometer_latest", v.accelerometer_latest);
+    xyz(o, "accelerometer_integral", v.accelerometer_integral);
+    covariance(o, "covariance", v.covariance);
+}
+
+// ahrs.MagneticFieldStrength2: the field in gauss (float16), body frame.
+void fieldsOf(Fields& o, const dc::AhrsMagneticFieldStrength2& v) {
+    o.u("sensor_id", v.sensor_id);
+    xyz(o, "magnetic_field_ga", v.magnetic_field_ga);
+    covariance(o, "magnetic_field_covariance", v.magnetic_field_covariance);
 }
 
 void fieldsOf(Fields& o, const dc::ActuatorArrayCommand& v) {
@@ -328,6 +356,10 @@ auto dispatch(std::uint16_t id, dc::TransferKind kind, const DronecanTypeIds& id
     if (msg && id == dc::GlobalTimeSync::kDataTypeId) return fn.template operator()<dc::GlobalTimeSync>(dc::GlobalTimeSync::kFullName);
     if (msg && id == dc::NodeStatus::kDataTypeId) return fn.template operator()<dc::NodeStatus>(dc::NodeStatus::kFullName);
     if (msg && id == dc::AhrsSolution::kDataTypeId) return fn.template operator()<dc::AhrsSolution>(dc::AhrsSolution::kFullName);
+    if (msg && id == dc::AhrsRawIMU::kDataTypeId) return fn.template operator()<dc::AhrsRawIMU>(dc::AhrsRawIMU::kFullName);
+    if (msg && id == dc::AhrsMagneticFieldStrength2::kDataTypeId) {
+        return fn.template operator()<dc::AhrsMagneticFieldStrength2>(dc::AhrsMagneticFieldStrength2::kFullName);
+    }
     if (msg && id == dc::ActuatorArrayCommand::kDataTypeId) {
         return fn.template operator()<dc::ActuatorArrayCommand>(dc::ActuatorArrayCommand::kFullName);
     }

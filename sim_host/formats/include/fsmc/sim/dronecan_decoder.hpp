@@ -50,7 +50,7 @@ struct DronecanTypeIds {
 bool parseDronecanTypeId(const std::string& assignment, DronecanTypeIds& ids, std::string& error);
 
 /// The number of rows of the receive table (every (data type ID, kind) decoded here).
-inline constexpr std::size_t kDronecanLogTypeCount = 19;
+inline constexpr std::size_t kDronecanLogTypeCount = 21;
 /// The receive table for a promiscuous Reassembler: every (data type ID, kind) decoded here, the
 /// configurable types at `ids`.
 [[nodiscard]] std::array<dronecan::KnownType, kDronecanLogTypeCount> dronecanLogTypes(const DronecanTypeIds& ids = {});
