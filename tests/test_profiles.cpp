@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -199,6 +201,27 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     d.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49078, 1e-12);
     EXPECT_NO_THROW(DronecanProfile::validate(d));
+}
+
+// docs/dronecan.md's tables with sensors imu are the code's (paste `--print-bus-load` of the
+// configuration with `sensors` `imu`, and with `dronecan.ahrs_hz` 250).
+TEST(Profiles, TheDronecanDocumentsImuTablesAreTheCode) {
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/docs/dronecan.md");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string doc = ss.str();
+    const auto table = [&](const std::string& marker) {
+        const auto a = doc.find(marker);
+        if (a == std::string::npos) return "(no " + marker + ")";
+        const auto from = doc.find('\n', a) + 1;
+        return doc.substr(from, doc.find("<!-- /bus-load -->", from) - from);
+    };
+    SilConfig d = fromJson(json::parse(R"({"protocol": "dronecan"})"));
+    d.fc.sensors = fsmc::node::SensorSource::Imu;
+    EXPECT_EQ(table("<!-- bus-load imu -->"), busLoadMarkdown(DronecanProfile::busLoad(d), DronecanProfile::kBusLoadUnit));
+    d.vehicleDronecan.ahrsHz = 250;
+    EXPECT_EQ(table("<!-- bus-load imu 250 -->"),
+              busLoadMarkdown(DronecanProfile::busLoad(d), DronecanProfile::kBusLoadUnit));
 }
 
 TEST(Profiles, EachProfilesVehicleAndNodeFlyTheSameScenario) {
