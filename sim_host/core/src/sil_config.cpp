@@ -258,6 +258,29 @@ constexpr std::array kFields{
               "`actuator_limits`, `--print-config`'s `in_force`"),
     FSMC_LIVE("sensor_timeout_ticks", "the FC uses a sample for this many ticks after it arrived, then commands zero moments until "
               "a fresh one comes (`FC_STATUS` bit 0, mode failsafe); default 3"),
+    FSMC_LIVE("estimator.accel_weight", "`sensors` `imu`: the accelerometer's tilt correction gain (PX4 `ATT_W_ACC`; tilt "
+              "only, no heading); default 0.2"),
+    FSMC_LIVE("estimator.mag_weight", "`sensors` `imu`: the magnetometer's heading correction gain (PX4 `ATT_W_MAG`; "
+              "heading only); default 0.1"),
+    FSMC_LIVE("estimator.gyro_bias_weight", "`sensors` `imu`: the gyro-bias integral gain (PX4 `ATT_W_GYRO_BIAS`); default 0.1"),
+    FSMC_LIVE("estimator.bias_limit", "`sensors` `imu`: \\|each gyro-bias estimate\\| limit (PX4 `ATT_BIAS_MAX`); default 0.05"),
+    FSMC_LIVE("estimator.gyro_cutoff_hz", "`sensors` `imu`: the gyro low-pass before the law (PX4 `IMU_GYRO_CUTOFF`); 0: "
+              "none; default 40", "[0, 1000], < 1/(2·dt)"),
+    FSMC_LIVE("estimator.mag_declination", "`sensors` `imu`: the local magnetic declination: heading = magnetic heading "
+              "+ this; default 0", "[−π, π]"),
+    ConfigField{"estimator.accel_norm_tolerance", field::Number{FSMC_AT(double, fc.estimator.accelNormTolerance)},
+                {0.0, 1.0, true, false}, "", "`sensors` `imu`: the accelerometer corrects tilt only while \\|a\\| is "
+                "within this fraction of g (0.2: 0.8 … 1.2 g); beyond it the correction is skipped, counted and "
+                "flagged; default 0.2"},
+    ConfigField{"estimator.align_time", field::Number{FSMC_AT(double, fc.estimator.alignTime)}, closed(0.0, 10.0), "s",
+                "`sensors` `imu`: initial alignment: tilt (and heading, with a magnetometer) from the mean of the "
+                "first samples over this; the FC commands zero moments until then; default 0.1"},
+    ConfigField{"estimator.stuck_time", field::Number{FSMC_AT(double, fc.estimator.stuckTime)}, {0.0, 10.0, true, false},
+                "s", "`sensors` `imu`: a sensor whose three axes repeat bit for bit this long is stuck (a stuck gyro: "
+                "the FC's fail-safe, zero moments); default 0.1"},
+    ConfigField{"estimator.mag_timeout", field::Number{FSMC_AT(double, fc.estimator.magTimeout)}, {0.0, 10.0, true, false},
+                "s", "`sensors` `imu`: no magnetometer sample for this long: heading on the gyro alone, flagged; "
+                "default 0.5"},
     ConfigField{"actuators", FSMC_CHOICE(fc.actuators, node::Actuators, kActuatorsNames), any(), "",
                 "`moments`: the commanded moments act on the plant, limited only by `moment_limit` (the paper); "
                 "`airframe`: they act on the plant, each limited to what the airframe's four rotors give about that "
@@ -654,6 +677,12 @@ void validate(const SilConfig& c) {
         fail("'plant_jxz' must satisfy plant_jxz^2 < Jx * Jz");
     }
     if (!(c.fc.telemetryHz <= 1.0 / c.dt() + 1e-9)) fail("'telemetry_hz' must be in [0, 1/dt] Hz");
+    if (!node::estimatorInRange(c.fc)) {
+        // One IMU sample per tick: the gyro low-pass cannot pass what the sample rate cannot hold.
+        fail("'estimator.gyro_cutoff_hz' must be 0 (no filter) or, with 'sensors' \"imu\", below the IMU's Nyquist "
+             "frequency 1/(2*dt) = " +
+             sixDigits(0.5 / c.dt()) + " Hz");
+    }
     // The mixer is the flight controller's (DroneCAN motors) and the simulated motors': always checked.
     switch (control::checkMixerConfig(c.fc.mixer)) {
         case control::MixerCheck::Ok: break;

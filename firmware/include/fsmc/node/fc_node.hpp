@@ -1,5 +1,6 @@
 // The flight controller as a CAN node: the attitude loop plus everything that arrives and leaves
-// on the bus. It takes ATTITUDE + RATES (the sensor), SETPOINT and ARM_CMD frames (the IDs of
+// on the bus. It takes ATTITUDE + RATES (the sensor; with sensors imu IMU_GYRO + IMU_ACCEL and MAG
+// instead, the estimator's input: estimated_attitude.hpp), SETPOINT and ARM_CMD frames (the IDs of
 // can::kFcNodeFilters, which its bus should install), checks each with its end-to-end receiver,
 // acts only on good ones, and sends MOMENT_CMD every tick, FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN
 // (its own bus's controller state and counts) and FC_TARGET at a lower rate (FC_TARGET also at
@@ -18,6 +19,7 @@
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/scalar.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -67,8 +69,16 @@ struct FcNodeConfig {
 
 /// Everything the node counts (besides the loop's own LoopStatus).
 struct FcNodeCounters {
-    std::uint64_t samples = 0;            ///< complete sensor samples (ATTITUDE + RATES pairs)
+    /// Complete sensor samples: ATTITUDE + RATES pairs (sensors state), IMU_GYRO + IMU_ACCEL pairs (imu).
+    std::uint64_t samples = 0;
     std::uint64_t unpairedSensorFrames = 0;  ///< sensor frames whose partner never came
+    std::uint64_t magSamples = 0;         ///< MAG frames taken (sensors imu)
+    /// Good sensor frames of the source not flown: ATTITUDE and RATES with sensors imu, IMU_GYRO,
+    /// IMU_ACCEL and MAG with sensors state (not checked further).
+    std::uint64_t sensorIgnored = 0;
+    std::uint64_t imuClipped = 0;         ///< IMU pairs with a clip flag (an axis at the sensor's or the frame's range)
+    std::uint64_t magClipped = 0;         ///< MAG frames with a clip flag
+    std::uint64_t estimatorFailsafeTicks = 0;  ///< armed ticks the estimator held a fail-safe fault (zero moments)
     std::uint64_t setpointsAccepted = 0;
     std::uint64_t setpointsRejected = 0;  ///< all reasons (the three below)
     std::uint64_t setpointsNonFinite = 0;     ///< NaN/Inf (possible only through setTarget(), not a frame)
@@ -152,9 +162,13 @@ public:
           clock_(clock),
           ctl_(ctl),
           sensor_(cfg.sensorTimeoutTicks),
-          loop_(cfg.loop, sensor_.held(), bus, clock, ctl),
+          estimated_(cfg.estimator, cfg.imuPeriodS, cfg.sensorTimeoutTicks),
+          loop_(cfg.loop, attitudeSource(cfg), bus, clock, ctl),
           attitudeRx_(can::kAttitudeId, cfg.maxDeltaCounter),
           ratesRx_(can::kRatesId, cfg.maxDeltaCounter),
+          imuGyroRx_(can::kImuGyroId, cfg.maxDeltaCounter),
+          imuAccelRx_(can::kImuAccelId, cfg.maxDeltaCounter),
+          magRx_(can::kMagId, cfg.maxDeltaCounter),
           // On-demand frames come from tools that start their counters anywhere: any step forward
           // is accepted, a repeat or a bad CRC is not.
           setpointRx_(can::kSetpointId, 15),
@@ -166,10 +180,13 @@ public:
     std::uint32_t poll() noexcept {
         std::uint32_t samples = 0;
         hal::CanFrame f{};
+        const bool imu = cfg_.sensors == SensorSource::Imu;
         while (bus_.receive(f) == hal::IoResult::Done) {
             switch (f.id) {
                 case can::kAttitudeId:
-                    if (can::E2eReceiver::accept(attitudeRx_.check(f))) {
+                    if (imu) {
+                        ++counters_.sensorIgnored;
+                    } else if (can::E2eReceiver::accept(attitudeRx_.check(f))) {
                         if (const auto a = can::unpackAttitude(f)) {
                             if (sensor_.takeAttitude(*a, can::e2eCounterOf(f))) {
                                 sensor_.held().setStamp(f.timestampUs);
@@ -179,12 +196,43 @@ public:
                     }
                     break;
                 case can::kRatesId:
-                    if (can::E2eReceiver::accept(ratesRx_.check(f))) {
+                    if (imu) {
+                        ++counters_.sensorIgnored;
+                    } else if (can::E2eReceiver::accept(ratesRx_.check(f))) {
                         if (const auto r = can::unpackRates(f)) {
                             if (sensor_.takeRates(*r, can::e2eCounterOf(f))) {
                                 sensor_.held().setStamp(f.timestampUs);
                                 ++samples;
                             }
+                        }
+                    }
+                    break;
+                case can::kImuGyroId:
+                    if (!imu) {
+                        ++counters_.sensorIgnored;
+                    } else if (can::E2eReceiver::accept(imuGyroRx_.check(f))) {
+                        if (const auto g = can::unpackImuGyro(f)) {
+                            if (imuPair_.takeGyro(*g, can::e2eCounterOf(f))) samples += takeImuPair(f.timestampUs);
+                        }
+                    }
+                    break;
+                case can::kImuAccelId:
+                    if (!imu) {
+                        ++counters_.sensorIgnored;
+                    } else if (can::E2eReceiver::accept(imuAccelRx_.check(f))) {
+                        if (const auto a = can::unpackImuAccel(f)) {
+                            if (imuPair_.takeAccel(*a, can::e2eCounterOf(f))) samples += takeImuPair(f.timestampUs);
+                        }
+                    }
+                    break;
+                case can::kMagId:
+                    if (!imu) {
+                        ++counters_.sensorIgnored;
+                    } else if (can::E2eReceiver::accept(magRx_.check(f))) {
+                        if (const auto m = can::unpackMag(f)) {
+                            estimated_.takeMag(can::magSampleOf(*m, f.timestampUs));
+                            ++counters_.magSamples;
+                            if (m->clipped != 0) ++counters_.magClipped;
                         }
                     }
                     break;
@@ -207,7 +255,7 @@ public:
             }
         }
         counters_.samples += samples;
-        counters_.unpairedSensorFrames = sensor_.unpaired();
+        counters_.unpairedSensorFrames = sensor_.unpaired() + imuPair_.unpaired();
         return samples;
     }
 
@@ -223,6 +271,12 @@ public:
         loop_.transmit();
         sensor_.held().ageOneTick();
         faults_ |= faultWatch_.update(loop_.status());
+        if (cfg_.sensors == SensorSource::Imu) {
+            estimated_.ageOneTick();
+            const std::uint16_t est = estimated_.faults();
+            if ((est & ~estimation::kEstAligning) != 0) faults_ |= kEstimatorFault;
+            if ((est & estimation::kEstFailsafeFaults) != 0 && armed_) ++counters_.estimatorFailsafeTicks;
+        }
         if (cfg_.statusDivider != 0 && ticks_ % cfg_.statusDivider == 0) {
             sendStatus();
             faults_ = 0;  // flags say what happened since the last status frame
@@ -244,15 +298,27 @@ public:
 
     [[nodiscard]] FcMode mode() const noexcept { return mode_; }
     [[nodiscard]] const FcNodeCounters& counters() const noexcept { return counters_; }
-    /// Complete sensor samples (ATTITUDE + RATES pairs) taken so far.
+    /// Complete sensor samples (ATTITUDE + RATES pairs; with sensors imu IMU_GYRO + IMU_ACCEL pairs) taken so far.
     [[nodiscard]] std::uint64_t samples() const noexcept { return counters_.samples; }
+    /// The estimate for a trajectory row: valid false with sensors state.
+    [[nodiscard]] EstimateReport estimate() const noexcept {
+        if (cfg_.sensors != SensorSource::Imu) return {};
+        return estimated_.report();
+    }
+    /// The estimator as the node runs it (sensors imu): its output, faults and counters.
+    [[nodiscard]] const EstimatedAttitude<T>& estimatedAttitude() const noexcept { return estimated_; }
+    [[nodiscard]] const can::E2eCounters& imuGyroE2e() const noexcept { return imuGyroRx_.counters(); }
+    [[nodiscard]] const can::E2eCounters& imuAccelE2e() const noexcept { return imuAccelRx_.counters(); }
+    [[nodiscard]] const can::E2eCounters& magE2e() const noexcept { return magRx_.counters(); }
     [[nodiscard]] const loop::AttitudeLoop<Controller>& loop() const noexcept { return loop_; }
     [[nodiscard]] const can::E2eCounters& attitudeE2e() const noexcept { return attitudeRx_.counters(); }
     [[nodiscard]] const can::E2eCounters& ratesE2e() const noexcept { return ratesRx_.counters(); }
     [[nodiscard]] const can::E2eCounters& setpointE2e() const noexcept { return setpointRx_.counters(); }
     [[nodiscard]] const can::E2eCounters& armE2e() const noexcept { return armRx_.counters(); }
     /// Time stamp of the newest complete sample [µs on the bus's clock].
-    [[nodiscard]] std::uint64_t lastSampleStampUs() const noexcept { return sensor_.held().stampUs(); }
+    [[nodiscard]] std::uint64_t lastSampleStampUs() const noexcept {
+        return cfg_.sensors == SensorSource::Imu ? estimated_.stampUs() : sensor_.held().stampUs();
+    }
 
 private:
     /// The sensor as the loop sees it: the newest ATTITUDE + RATES pair with equal alive counters.
@@ -305,6 +371,61 @@ private:
         HeldSample held_;
     };
 
+    /// IMU_GYRO + IMU_ACCEL with equal alive counters (sensors imu): the newest of each, paired as
+    /// ATTITUDE + RATES are; an unmatched one is dropped and counted when a newer comes.
+    class ImuPair {
+    public:
+        bool takeGyro(const can::ImuGyroRaw& g, std::uint8_t counter) noexcept {
+            if (haveGyro_) ++unpaired_;
+            gyro_ = g;
+            gyroCounter_ = counter;
+            haveGyro_ = true;
+            return pair(true);
+        }
+        bool takeAccel(const can::ImuAccelRaw& a, std::uint8_t counter) noexcept {
+            if (haveAccel_) ++unpaired_;
+            accel_ = a;
+            accelCounter_ = counter;
+            haveAccel_ = true;
+            return pair(false);
+        }
+        [[nodiscard]] const can::ImuGyroRaw& gyro() const noexcept { return gyro_; }
+        [[nodiscard]] const can::ImuAccelRaw& accel() const noexcept { return accel_; }
+        [[nodiscard]] std::uint64_t unpaired() const noexcept { return unpaired_; }
+
+    private:
+        bool pair(bool gyroIsNewer) noexcept {
+            if (!(haveGyro_ && haveAccel_)) return false;
+            if (gyroCounter_ != accelCounter_) {
+                ++unpaired_;
+                (gyroIsNewer ? haveAccel_ : haveGyro_) = false;
+                return false;
+            }
+            haveGyro_ = haveAccel_ = false;
+            return true;
+        }
+        can::ImuGyroRaw gyro_{};
+        can::ImuAccelRaw accel_{};
+        std::uint8_t gyroCounter_ = 0, accelCounter_ = 0;
+        bool haveGyro_ = false, haveAccel_ = false;
+        std::uint64_t unpaired_ = 0;
+    };
+
+    /// A complete IMU pair: one estimator update (the estimate the next tick flies).
+    std::uint32_t takeImuPair(std::uint64_t stampUs) noexcept {
+        const can::ImuGyroRaw& g = imuPair_.gyro();
+        const can::ImuAccelRaw& a = imuPair_.accel();
+        estimated_.takeImu(can::imuSampleOf(g, a, stampUs));
+        if ((g.clipped | a.clipped) != 0) ++counters_.imuClipped;
+        return 1;
+    }
+
+    /// What the loop reads: the held ATTITUDE + RATES pair (sensors state) or the estimate (imu).
+    hal::AttitudeSensor& attitudeSource(const FcNodeConfig& c) noexcept {
+        if (c.sensors == SensorSource::Imu) return estimated_;
+        return sensor_.held();
+    }
+
     void applySetpoint(const can::SetpointRaw& sp) noexcept {
         using math::ScalarConvert;
         const math::Vec3<float> t = can::physicalOf<float>(sp, can::kSetpointLsb);
@@ -338,10 +459,13 @@ private:
         st.mode = static_cast<std::uint8_t>(mode_);
         st.faults = faults_;
         st.loopOverruns = can::saturateToUint16(counters_.loopOverruns);
-        st.sensorFramesRejected =
-            can::saturateToUint16(rejected(attitudeRx_.counters()) + rejected(ratesRx_.counters()));
+        st.sensorFramesRejected = can::saturateToUint16(
+            rejected(attitudeRx_.counters()) + rejected(ratesRx_.counters()) + rejected(imuGyroRx_.counters()) +
+            rejected(imuAccelRx_.counters()) + rejected(magRx_.counters()));
         can::E2eCounters all = attitudeRx_.counters();
-        for (const auto* rx : {&ratesRx_, &setpointRx_, &armRx_}) can::accumulate(all, rx->counters());
+        for (const auto* rx : {&ratesRx_, &imuGyroRx_, &imuAccelRx_, &magRx_, &setpointRx_, &armRx_}) {
+            can::accumulate(all, rx->counters());
+        }
         const std::uint8_t c = statusCounter_.take();  // one value for the group
         send(can::packFcStatus(st, c));
         send(can::packFcE2e(can::fcE2eFromCounters(all), c));
@@ -387,8 +511,10 @@ private:
     const hal::Clock& clock_;
     Controller& ctl_;
     Sensor sensor_;
+    EstimatedAttitude<T> estimated_;  ///< the estimate from IMU_GYRO + IMU_ACCEL and MAG (sensors imu)
+    ImuPair imuPair_{};
     loop::AttitudeLoop<Controller> loop_;
-    can::E2eReceiver attitudeRx_, ratesRx_, setpointRx_, armRx_;
+    can::E2eReceiver attitudeRx_, ratesRx_, imuGyroRx_, imuAccelRx_, magRx_, setpointRx_, armRx_;
     FcNodeCounters counters_{};
     FcMode mode_ = FcMode::Init;
     bool armed_ = false;

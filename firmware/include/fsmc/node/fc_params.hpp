@@ -75,6 +75,11 @@ inline constexpr ParamRange kRotorCoefficient = kPositive;                 ///< 
 inline constexpr ParamRange kMaxThrust{0.0, 1000.0, true, false};          ///< [N] per motor
 inline constexpr ParamRange kMass = kPositive;                             ///< [kg]
 inline constexpr ParamRange kThrustExpo{0.0, 1.0};                         ///< MOT_THST_EXPO
+// The attitude estimator (estimation/, sensors imu): PX4's attitude_estimator_q ranges.
+inline constexpr ParamRange kEstWeight{0.0, 1.0};         ///< ATT_W_ACC, ATT_W_MAG, ATT_W_GYRO_BIAS [1/s]
+inline constexpr ParamRange kEstBiasLimit{0.0, 2.0};      ///< ATT_BIAS_MAX [rad/s]
+inline constexpr ParamRange kEstGyroCutoff{0.0, 1000.0};  ///< IMU_GYRO_CUTOFF [Hz]; 0: none; < 1/(2 dt) (estimatorInRange)
+inline constexpr ParamRange kEstDeclination{-3.14159265358979323846, 3.14159265358979323846};  ///< [rad]
 /// A vendor data type ID (Specification 2: 20000 .. 20999 are the vendors').
 inline constexpr ParamRange kVendorTypeId{kVendorTypeIdLo, kVendorTypeIdHi, false, false, true};
 }  // namespace range
@@ -165,6 +170,13 @@ inline constexpr std::array kParamSchema{
     // parameters": uavcan.dtid-X, X the full type name); 31 characters of GetSet's 92.
     ParamSpec{"dronecan.type_id.attitude_target", range::kVendorTypeId, "", {"uavcan.dtid-fsmc.AttitudeTarget"},
               FSMC_AT_INTEGER(dronecan.attitudeTargetTypeId, std::uint16_t)},
+    // The attitude estimator (sensors imu): a write retunes it keeping its estimate.
+    ParamSpec{"estimator.accel_weight", range::kEstWeight, "1/s", {"fsmc.est.accel_weight"}, FSMC_AT_REAL(estimator.accelWeight)},
+    ParamSpec{"estimator.mag_weight", range::kEstWeight, "1/s", {"fsmc.est.mag_weight"}, FSMC_AT_REAL(estimator.magWeight)},
+    ParamSpec{"estimator.gyro_bias_weight", range::kEstWeight, "1/s", {"fsmc.est.gyro_bias_weight"}, FSMC_AT_REAL(estimator.gyroBiasWeight)},
+    ParamSpec{"estimator.bias_limit", range::kEstBiasLimit, "rad/s", {"fsmc.est.bias_limit"}, FSMC_AT_REAL(estimator.biasLimit)},
+    ParamSpec{"estimator.gyro_cutoff_hz", range::kEstGyroCutoff, "Hz", {"fsmc.est.gyro_cutoff"}, FSMC_AT_REAL(estimator.gyroCutoffHz)},
+    ParamSpec{"estimator.mag_declination", range::kEstDeclination, "rad", {"fsmc.est.mag_declination"}, FSMC_AT_REAL(estimator.magDeclination)},
     // The cascaded PID (control/cascaded_pid.hpp): they act when the law flown is the PID.
     ParamSpec{"pid.attitude_p", range::kPidGain, "1/s", FSMC_XYZ("fsmc.pid.attitude_p"), FSMC_AT_AXES(controller.pid.attitudeP), Tune::Yes, ParamLaws::Pid},
     ParamSpec{"pid.yaw_weight", range::kPidYawWeight, "", {"fsmc.pid.yaw_weight"}, FSMC_AT_REAL(controller.pid.yawWeight), Tune::No, ParamLaws::Pid},
@@ -356,13 +368,21 @@ template <control::ControllerKind Kind>
 inline constexpr auto kServedParams = firstParams<Kind == control::ControllerKind::Pid ? kParams.size() : kPidParamsFirst>();
 
 
-/// Every parameter of `table` in its range in `c`, and the mixer's cross rules.
+/// The estimator's cross rule with sensors imu: the gyro low-pass's cut-off below the IMU's
+/// Nyquist frequency, 1 / (2 dt) (one IMU sample per tick), or 0 (none). With sensors state no
+/// estimator runs and its settings bind nothing (a dt of 0.1 s flies with the default 40 Hz).
+[[nodiscard]] constexpr bool estimatorInRange(const FcConfig& c) noexcept {
+    const double f = c.estimator.gyroCutoffHz;
+    return c.sensors != SensorSource::Imu || f == 0.0 || f * 2.0 * c.controller.dt < 1.0;
+}
+
+/// Every parameter of `table` in its range in `c`, and the mixer's and the estimator's cross rules.
 template <std::size_t N>
 [[nodiscard]] bool paramsInRange(const FcConfig& c, const std::array<ParamInfo, N>& table) noexcept {
     for (const ParamInfo& p : table) {
         if (!p.range.contains(p.get(c))) return false;
     }
-    return control::checkMixerConfig(c.mixer) == control::MixerCheck::Ok;
+    return control::checkMixerConfig(c.mixer) == control::MixerCheck::Ok && estimatorInRange(c);
 }
 
 /// Every parameter of `c` in its range (the check the board applies to a write; the host applies
