@@ -81,6 +81,36 @@ struct FloatParts {
 }
 }  // namespace detail
 
+/// phi, theta, psi in the fixed-point type Fx of a unit quaternion given in Q.30 (|q| = 2^30
+/// within a few LSB; eulerFromQuaternionFixed normalises into this form, the attitude estimator
+/// keeps its quaternion in it), with integers only: the formulas, the gimbal-lock rule and the
+/// wrap of eulerFromQuaternion; atan2 in Q.31 (fixed_math.hpp). |error| <= 0.5 LSB + 1e-8 rad
+/// away from the lock, for |q| within 2^-20 of 1.
+template <class Fx>
+requires fixed::isFixed<Fx>
+[[nodiscard]] constexpr EulerAngles<Fx> eulerFromUnitQuaternionQ30(std::int64_t x, std::int64_t y, std::int64_t z,
+                                                                  std::int64_t w) noexcept {
+    using I64 = std::int64_t;
+    using U64 = std::uint64_t;
+    namespace fd = fixed::detail;
+    constexpr I64 one = I64{1} << 30;
+    // 2 * (a Q.60 product sum), rounded to Q.30.
+    const auto twice = [](I64 v) noexcept { return (v + (I64{1} << 28)) >> 29; };
+    I64 s = twice(w * y - x * z);
+    s = s > one ? one : (s < -one ? -one : s);
+    constexpr I64 kLock = one - 1074;  // (1 - 1e-6) * 2^30
+    if (s > kLock || s < -kLock) {
+        I64 psi = (s > 0 ? -2 : 2) * fd::atan2Q31(x, w);
+        if (psi > fd::kPiQ31) psi -= 2 * fd::kPiQ31;
+        if (psi < -fd::kPiQ31) psi += 2 * fd::kPiQ31;
+        return EulerAngles<Fx>{Fx{}, fd::fromQ31<Fx>(s > 0 ? fd::kHalfPiQ31 : -fd::kHalfPiQ31), fd::fromQ31<Fx>(psi)};
+    }
+    const I64 cosTheta = static_cast<I64>(fd::sqrtRounded(static_cast<U64>((I64{1} << 60) - s * s)));
+    return EulerAngles<Fx>{fd::fromQ31<Fx>(fd::atan2Q31(twice(w * x + y * z), one - twice(x * x + y * y))),
+                           fd::fromQ31<Fx>(fd::atan2Q31(s, cosTheta)),
+                           fd::fromQ31<Fx>(fd::atan2Q31(twice(w * z + x * y), one - twice(y * y + z * z)))};
+}
+
 /// phi, theta, psi of the attitude `q` (any non-zero norm) in the fixed-point type Fx, computed
 /// with integers only: the components are read from their bits and scaled by one power of two so
 /// that the largest lies in [2^28, 2^29), normalised by the integer square root into Q.30, and
@@ -116,21 +146,7 @@ requires fixed::isFixed<Fx>
     constexpr I64 one = I64{1} << 30;
     const I64 x = fd::divRound(c[0] * one, norm), y = fd::divRound(c[1] * one, norm);
     const I64 z = fd::divRound(c[2] * one, norm), w = fd::divRound(c[3] * one, norm);
-    // 2 * (a Q.60 product sum), rounded to Q.30.
-    const auto twice = [](I64 v) noexcept { return (v + (I64{1} << 28)) >> 29; };
-    I64 s = twice(w * y - x * z);
-    s = s > one ? one : (s < -one ? -one : s);
-    constexpr I64 kLock = one - 1074;  // (1 - 1e-6) * 2^30
-    if (s > kLock || s < -kLock) {
-        I64 psi = (s > 0 ? -2 : 2) * fd::atan2Q31(x, w);
-        if (psi > fd::kPiQ31) psi -= 2 * fd::kPiQ31;
-        if (psi < -fd::kPiQ31) psi += 2 * fd::kPiQ31;
-        return EulerAngles<Fx>{Fx{}, fd::fromQ31<Fx>(s > 0 ? fd::kHalfPiQ31 : -fd::kHalfPiQ31), fd::fromQ31<Fx>(psi)};
-    }
-    const I64 cosTheta = static_cast<I64>(fd::sqrtRounded(static_cast<U64>((I64{1} << 60) - s * s)));
-    return EulerAngles<Fx>{fd::fromQ31<Fx>(fd::atan2Q31(twice(w * x + y * z), one - twice(x * x + y * y))),
-                           fd::fromQ31<Fx>(fd::atan2Q31(s, cosTheta)),
-                           fd::fromQ31<Fx>(fd::atan2Q31(twice(w * z + x * y), one - twice(y * y + z * z)))};
+    return eulerFromUnitQuaternionQ30<Fx>(x, y, z, w);
 }
 
 /// The unit quaternion qz(psi) * qy(theta) * qx(phi) of the Euler angles `e`.
