@@ -7,6 +7,7 @@
 #include "fsmc/control/cascaded_pid.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/estimation/attitude_estimator.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/math/quaternion.hpp"
@@ -28,4 +29,11 @@ template hal::CanFrame can::encodeTelemS<Q16>(const math::Vec3<Q16>&, std::uint8
 template hal::CanFrame can::encodeTelemEta<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeTelemSdot<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
 template hal::CanFrame can::encodeFcTarget<Q16>(const math::Vec3<Q16>&, std::uint8_t) noexcept;
+// The attitude estimator's updates (its constructor and configure() convert the configuration from
+// double, the factory's side, and are not part of the path).
+template void estimation::AttitudeEstimator<Q16>::updateImu(const std::array<float, 3>&, const std::array<float, 3>&) noexcept;
+template void estimation::AttitudeEstimator<Q16>::updateImu(const math::Vec3<Q16>&, const math::Vec3<Q16>&) noexcept;
+template void estimation::AttitudeEstimator<Q16>::updateMag(const std::array<float, 3>&) noexcept;
+template void estimation::AttitudeEstimator<Q16>::updateMag(const math::Vec3<Q16>&) noexcept;
+template void estimation::AttitudeEstimator<Q16>::reset() noexcept;
 }  // namespace fsmc
