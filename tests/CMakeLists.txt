@@ -20,6 +20,8 @@ fsmc_add_test(test_noise test_noise.cpp LIBS fsmc_sim_plant)
 fsmc_add_test(test_fuzzy test_fuzzy.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_mixer test_mixer.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_estimator test_estimator.cpp LIBS fsmc_firmware)
+# The estimator's unchecked Q2.30 products report a result that did not fit (uncheckedViolated()).
+target_compile_definitions(test_estimator PRIVATE FSMC_FIXED_VERIFY_UNCHECKED)
 fsmc_add_test(test_motor_model test_motor_model.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_sim_plant)
 fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host)

@@ -565,6 +565,7 @@ TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     // The estimator's arithmetic never saturates in its ranges: the law's sticky overflow flag
     // (ScalarStatus) must not be raised by it. Extremes: full-scale rates, 1.4 g, the limits.
     fsmc::fixed::clearOverflow();
+    fsmc::fixed::clearUncheckedViolation();
     EstimatorConfig c;
     c.accelNormTolerance = 0.4;
     c.gyroCutoffHz = 400.0 * 0.999;  // just below 0.4 x 1 kHz
@@ -575,6 +576,73 @@ TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
         e.updateImu(F3{32.6f * s, -32.6f * s, 32.6f}, F3{0, 0, static_cast<float>(-1.39 * kG * s)});
     }
     EXPECT_FALSE(fsmc::fixed::overflowed());
+    EXPECT_FALSE(fsmc::fixed::uncheckedViolated());  // the unchecked Q2.30 products all fit
+    EXPECT_EQ(e.counters().gyroSaturated, 0u);
+}
+
+TEST(EstimatorQ16, TheUncheckedCheckSeesAWrap) {
+    // The check above is not blind: a product beyond Q2.30 is reported.
+    fsmc::fixed::clearUncheckedViolation();
+    using M = fsmc::estimation::detail::EstimatorMath<Q16>;
+    const auto big = M::mul(M::State(1.9), M::State(1.9));
+    (void)big;
+    EXPECT_TRUE(fsmc::fixed::uncheckedViolated());
+    fsmc::fixed::clearUncheckedViolation();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The integer math the Q16 estimator adds (fixed_math.hpp, quaternion.hpp)
+
+TEST(EstimatorMath, Atan2Q31FastWithin2e8RadOfTheTruth) {
+    namespace fd = fsmc::fixed::detail;
+    std::mt19937_64 rng(5);
+    std::uniform_int_distribution<std::int64_t> v(-(std::int64_t{1} << 31) + 1, (std::int64_t{1} << 31) - 1);
+    double worst = 0.0;
+    for (int i = 0; i < 200000; ++i) {
+        std::int64_t y = v(rng), x = v(rng);
+        if (i % 4 == 1) y >>= (i % 29);  // small ratios too
+        if (i % 4 == 2) x >>= (i % 29);
+        const double got = static_cast<double>(fd::atan2Q31Fast(y, x)) / 2147483648.0;
+        worst = std::max(worst, std::abs(got - std::atan2(static_cast<double>(y), static_cast<double>(x))));
+        if (y != 0) {
+            ASSERT_EQ(fd::atan2Q31Fast(-y, x), -fd::atan2Q31Fast(y, x));
+        }
+    }
+    EXPECT_LT(worst, 2e-8);
+    EXPECT_EQ(fd::atan2Q31Fast(0, 0), 0);
+    EXPECT_NEAR(static_cast<double>(fd::atan2Q31Fast(1000, 1000)) / 2147483648.0, kPi / 4, 2e-8);
+    EXPECT_NEAR(static_cast<double>(fd::atan2Q31Fast(0, -5)) / 2147483648.0, kPi, 2e-8);
+    EXPECT_NEAR(static_cast<double>(fd::atan2Q31Fast(-7, 0)) / 2147483648.0, -kPi / 2, 2e-8);
+}
+
+TEST(EstimatorMath, SeededSquareRootIsExactFromAnySeed) {
+    namespace fd = fsmc::fixed::detail;
+    std::mt19937_64 rng(9);
+    for (int i = 0; i < 100000; ++i) {
+        const std::uint64_t n = rng() >> (2 + i % 60);
+        const std::uint64_t seed = i % 3 == 0 ? 0 : (i % 3 == 1 ? fd::sqrtRounded(n) + (rng() % 1000) : rng() >> (i % 64));
+        ASSERT_EQ(fd::sqrtRoundedFrom(n, seed), fd::sqrtRounded(n)) << n << " from " << seed;
+    }
+    EXPECT_EQ(fd::sqrtRoundedFrom((std::uint64_t{1} << 62) - 1, 1), fd::sqrtRounded((std::uint64_t{1} << 62) - 1));
+}
+
+TEST(EstimatorMath, FastEulerIsTheStatelessOneWithin1Lsb) {
+    std::mt19937_64 rng(13);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::uint64_t seed = 0;
+    int differ = 0;
+    for (int i = 0; i < 20000; ++i) {
+        Eigen::Vector4d v(u(rng), u(rng), u(rng), u(rng));
+        v.normalize();
+        const auto q30 = [](double c) { return static_cast<std::int64_t>(std::llround(c * 1073741824.0)); };
+        const auto a = fsmc::math::eulerFromUnitQuaternionQ30<Q16>(q30(v[0]), q30(v[1]), q30(v[2]), q30(v[3]));
+        const auto b = fsmc::math::eulerFromUnitQuaternionQ30Fast<Q16>(q30(v[0]), q30(v[1]), q30(v[2]), q30(v[3]), seed);
+        ASSERT_LE(std::abs(a.phi.raw() - b.phi.raw()), 1);
+        ASSERT_LE(std::abs(a.theta.raw() - b.theta.raw()), 1);
+        ASSERT_LE(std::abs(a.psi.raw() - b.psi.raw()), 1);
+        differ += (a.phi != b.phi) + (a.theta != b.theta) + (a.psi != b.psi);
+    }
+    EXPECT_LT(differ, 200);  // a rounding tie's side, for ~1e-3 of the angles
 }
 
 TEST(EstimatorConfigCheck, RefusesOutOfRangeWithOneSentence) {

@@ -36,6 +36,7 @@
 #include <cmath>
 #include <concepts>
 #include <cstdint>
+#include <type_traits>
 
 namespace fsmc::estimation {
 
@@ -53,6 +54,7 @@ struct EstimatorMath<T> {
     static constexpr State toState(T v) noexcept { return v; }
     static constexpr T fromState(State s) noexcept { return s; }
     static constexpr State mulState(T a, State b) noexcept { return a * b; }
+    static constexpr State mul(State a, State b) noexcept { return a * b; }
     static constexpr Filt toFilt(T v) noexcept { return v; }
     static constexpr T fromFilt(Filt v) noexcept { return v; }
     /// b0 xsum + na1 y1 + na2 y2.
@@ -68,7 +70,7 @@ struct EstimatorMath<T> {
         const T my = r1[0] * m.x() + r1[1] * m.y() + r1[2] * m.z();
         return std::atan2(my, mx);
     }
-    static math::Vec3<T> euler(const math::Quaternion<State>& q) noexcept {
+    static math::Vec3<T> euler(const math::Quaternion<State>& q, std::uint64_t&) noexcept {
         const auto e = math::eulerFromQuaternion<T>(q);
         return e ? math::Vec3<T>{e->phi, e->theta, e->psi} : math::Vec3<T>::Zero();
     }
@@ -82,9 +84,26 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
     using Filt = fixed::Fixed<24>;   // Q8.24: [-128, 128) rad/s, 6e-8
     using I64 = std::int64_t;
     static constexpr State toState(T v) noexcept { return State::saturate(I64{v.raw()} * (I64{1} << (30 - F))); }
-    static constexpr T fromState(State s) noexcept { return T::saturate(State::roundShift(I64{s.raw()}, 30 - F)); }
+    // The hot path's products and conversions round half up and do not saturate: every operand is
+    // bounded by construction (the quaternion's components and k's by 1, the increments by
+    // 32.8 rad/s x 0.025 s, 1/|a| by 1.7, the gains by 1; docs/estimator.md, "Q16"), so no result
+    // leaves Q2.30 and the law's sticky overflow flag is never raised by the estimator.
+    // With FSMC_FIXED_VERIFY_UNCHECKED (the tests) each also checks that it fits (fixed.hpp's
+    // uncheckedViolated()).
+    static constexpr std::int32_t narrow(I64 v) noexcept {
+#ifdef FSMC_FIXED_VERIFY_UNCHECKED
+        if (v != static_cast<std::int32_t>(v) && !std::is_constant_evaluated()) fixed::detail::uncheckedViolationFlag = true;
+#endif
+        return static_cast<std::int32_t>(v);
+    }
+    static constexpr T fromState(State s) noexcept {
+        return T::fromRaw(static_cast<R>((I64{s.raw()} + (I64{1} << (29 - F))) >> (30 - F)));
+    }
     static constexpr State mulState(T a, State b) noexcept {
-        return State::saturate(State::roundShift(I64{a.raw()} * I64{b.raw()}, F));
+        return State::fromRaw(narrow((I64{a.raw()} * I64{b.raw()} + (I64{1} << (F - 1))) >> F));
+    }
+    static constexpr State mul(State a, State b) noexcept {
+        return State::fromRaw(narrow((I64{a.raw()} * I64{b.raw()} + (I64{1} << 29)) >> 30));
     }
     static constexpr Filt toFilt(T v) noexcept { return Filt::saturate(I64{v.raw()} * (I64{1} << (24 - F))); }
     static constexpr T fromFilt(Filt v) noexcept {
@@ -118,8 +137,8 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
         }
         return fixed::detail::fromQ31<T>(fixed::detail::atan2Q31(my, mx));
     }
-    static constexpr math::Vec3<T> euler(const math::Quaternion<State>& q) noexcept {
-        const auto e = math::eulerFromUnitQuaternionQ30<T>(q.x.raw(), q.y.raw(), q.z.raw(), q.w.raw());
+    static constexpr math::Vec3<T> euler(const math::Quaternion<State>& q, std::uint64_t& cosSeed) noexcept {
+        const auto e = math::eulerFromUnitQuaternionQ30Fast<T>(q.x.raw(), q.y.raw(), q.z.raw(), q.w.raw(), cosSeed);
         return math::Vec3<T>{e.phi, e.theta, e.psi};
     }
 };
@@ -182,7 +201,7 @@ public:
         const double wAcc = lim(cfg.accelWeight, 0.0, 1.0), wMag = lim(cfg.magWeight, 0.0, 1.0);
         const double wBias = lim(cfg.gyroBiasWeight, 0.0, 1.0);
         halfDt_ = M::stateFromDouble(dt / 2.0);
-        accHalfDt_ = M::stateFromDouble(wAcc * dt / 2.0);
+        accGain_ = M::stateFromDouble(wAcc * dt / 2.0 / kGravity);
         magHalfDt_ = M::stateFromDouble(wMag * dt / 2.0);
         biasGain_ = M::stateFromDouble(wBias);
         biasLimit_ = M::stateFromDouble(lim(cfg.biasLimit, 0.0, 1.0));
@@ -192,7 +211,6 @@ public:
         normLo2_ = M::fromDouble((1.0 - tol) * (1.0 - tol));
         normHi2_ = M::fromDouble((1.0 + tol) * (1.0 + tol));
         invG_ = M::fromDouble(1.0 / kGravity);
-        invGState_ = M::stateFromDouble(1.0 / kGravity);
         gyroRange_ = M::fromDouble(lim(cfg.gyroRange, 1e-3, 100.0));
         accelRange_ = M::fromDouble(lim(cfg.accelRange, 1e-3, 400.0));
         constexpr double pi = 3.14159265358979323846;
@@ -415,8 +433,9 @@ private:
             ++counters_.accelRejected;
         }
         const bool accelUsable = inNorm && !aSat && !aStuck;
-
-        const std::array<S, 3> biasNow = bias_;
+        // The law's rates: gyro minus the bias before this sample's update, low-passed.
+        Vec3 r;
+        for (int i = 0; i < 3; ++i) r(i) = g(i) - M::fromState(bias_[static_cast<std::size_t>(i)]);
         if (!out_.aligned) {
             if (accelUsable && !gSat && !gStuck) {
                 alignAccel_ += an;
@@ -424,60 +443,52 @@ private:
             }
             if (alignCount_ >= alignSamples_) finishAlignment();
         } else {
-            correctAndIntegrate(g, a, accelUsable, gSat || gStuck);
+            correctAndIntegrate(g, a, r, n2, accelUsable, gSat || gStuck);
         }
-        // The law's rates: gyro minus the bias it had, low-passed.
-        Vec3 r;
-        for (int i = 0; i < 3; ++i) r(i) = g(i) - M::fromState(biasNow[static_cast<std::size_t>(i)]);
         out_.rates = lowPass(r);
         out_.faults = static_cast<std::uint16_t>(f | magFaults() | bitIf(!out_.aligned, kEstAligning));
     }
 
-    void correctAndIntegrate(const Vec3& g, const Vec3& a, bool accelUsable, bool gyroBad) noexcept {
+    void correctAndIntegrate(const Vec3& g, const Vec3& a, const Vec3& r, T n2, bool accelUsable, bool gyroBad) noexcept {
+        const auto mul = [](S x, S y) noexcept { return M::mul(x, y); };
         const std::array<S, 3> k = downInBody(q_);
         std::array<S, 3> c{S(0), S(0), S(0)};  // the correction's half-angle increment [rad]
         if (accelUsable) {
-            // a/g in Q2.30 (|a| within tolerance: < 1.4 g), 1/|a| by Newton from 1.5 - n2/2.
-            const std::array<S, 3> an{M::mulState(a.x(), invGState_), M::mulState(a.y(), invGState_),
-                                      M::mulState(a.z(), invGState_)};
-            const S n2 = an[0] * an[0] + an[1] * an[1] + an[2] * an[2];
-            const S half = n2 * S(0.5);
+            // 1/|a| (in g) by two Newton steps from 1.5 - n2/2 (|a| within 1 +- 0.4 g: < 1e-3 off
+            // at the edge, exact at 1 g), folded into the gain: u = a w_acc dt / (2 g |a|).
+            const S half = mul(M::toState(n2), S(0.5));
             S y = S(1.5) - half;
-            y = y * (S(1.5) - half * y * y);
-            y = y * (S(1.5) - half * y * y);
-            const std::array<S, 3> u{an[0] * y, an[1] * y, an[2] * y};
-            // e = k x u: perpendicular to k.
-            const std::array<S, 3> e{k[1] * u[2] - k[2] * u[1], k[2] * u[0] - k[0] * u[2], k[0] * u[1] - k[1] * u[0]};
-            for (std::size_t i = 0; i < 3; ++i) c[i] = e[i] * accHalfDt_;
+            y = mul(y, S(1.5) - mul(half, mul(y, y)));
+            y = mul(y, S(1.5) - mul(half, mul(y, y)));
+            const S gain = mul(y, accGain_);
+            const std::array<S, 3> u{M::mulState(a.x(), gain), M::mulState(a.y(), gain), M::mulState(a.z(), gain)};
+            // k x u: perpendicular to k, no component about the vertical.
+            c = {mul(k[1], u[2]) - mul(k[2], u[1]), mul(k[2], u[0]) - mul(k[0], u[2]), mul(k[0], u[1]) - mul(k[1], u[0])};
         }
         if (magErrValid_) {
             const S h = M::mulState(magErr_, magHalfDt_);  // w_mag err dt/2, about the vertical
-            for (std::size_t i = 0; i < 3; ++i) c[i] = c[i] - k[i] * h;
+            for (std::size_t i = 0; i < 3; ++i) c[i] = c[i] - mul(k[i], h);
         }
-        // The bias integrates the correction (bias = -PX4's rate offset): -w_bias corr dt.
-        if (!gyroBad) {
-            T rate2 = T(0);
-            for (int i = 0; i < 3; ++i) {
-                const T ri = g(i) - M::fromState(bias_[static_cast<std::size_t>(i)]);
-                rate2 = rate2 + ri * ri;
-            }
-            if (rate2 < learnRate2_) {
-                for (std::size_t i = 0; i < 3; ++i) {
-                    const S d = c[i] * biasGain_;  // w_bias corr dt/2
-                    S b = bias_[i] - d - d;
-                    b = b < -biasLimit_ ? -biasLimit_ : (biasLimit_ < b ? biasLimit_ : b);
-                    bias_[i] = b;
-                }
+        // The bias integrates the correction (bias = -PX4's rate offset): -w_bias corr dt, while
+        // the vehicle turns slower than biasLearnMaxRate.
+        if (!gyroBad && r.x() * r.x() + r.y() * r.y() + r.z() * r.z() < learnRate2_) {
+            for (std::size_t i = 0; i < 3; ++i) {
+                const S d = mul(c[i], biasGain_);  // w_bias corr dt/2
+                S b = bias_[i] - d - d;
+                b = b < -biasLimit_ ? -biasLimit_ : (biasLimit_ < b ? biasLimit_ : b);
+                bias_[i] = b;
             }
         }
         // Half-angle increment of the sample: (gyro - bias) dt/2 + correction.
         std::array<S, 3> h;
         for (std::size_t i = 0; i < 3; ++i) {
-            h[i] = M::mulState(g(static_cast<int>(i)), halfDt_) - bias_[i] * halfDt_ + c[i];
+            h[i] = M::mulState(g(static_cast<int>(i)), halfDt_) - mul(bias_[i], halfDt_) + c[i];
         }
         const auto& q = q_;
-        const math::Quaternion<S> d{q.w * h[0] + q.y * h[2] - q.z * h[1], q.w * h[1] + q.z * h[0] - q.x * h[2],
-                                    q.w * h[2] + q.x * h[1] - q.y * h[0], -(q.x * h[0] + q.y * h[1] + q.z * h[2])};
+        const math::Quaternion<S> d{mul(q.w, h[0]) + mul(q.y, h[2]) - mul(q.z, h[1]),
+                                    mul(q.w, h[1]) + mul(q.z, h[0]) - mul(q.x, h[2]),
+                                    mul(q.w, h[2]) + mul(q.x, h[1]) - mul(q.y, h[0]),
+                                    -(mul(q.x, h[0]) + mul(q.y, h[1]) + mul(q.z, h[2]))};
         q_ = {q.x + d.x, q.y + d.y, q.z + d.z, q.w + d.w};
         normalise();
         publishAttitude();
@@ -486,14 +497,15 @@ private:
     /// q scaled by one Newton step of 1/sqrt(|q|^2) (|q|^2 within 1e-3 of 1 after a sample: the
     /// error left is below 1e-6 and shrinks each sample).
     void normalise() noexcept {
-        const S n2 = q_.x * q_.x + q_.y * q_.y + q_.z * q_.z + q_.w * q_.w;
-        const S s = S(1.5) - n2 * S(0.5);
-        q_ = {q_.x * s, q_.y * s, q_.z * s, q_.w * s};
+        const auto mul = [](S x, S y) noexcept { return M::mul(x, y); };
+        const S n2 = mul(q_.x, q_.x) + mul(q_.y, q_.y) + mul(q_.z, q_.z) + mul(q_.w, q_.w);
+        const S s = S(1.5) - mul(n2, S(0.5));
+        q_ = {mul(q_.x, s), mul(q_.y, s), mul(q_.z, s), mul(q_.w, s)};
     }
 
     void publishAttitude() noexcept {
         out_.q = {M::fromState(q_.x), M::fromState(q_.y), M::fromState(q_.z), M::fromState(q_.w)};
-        out_.euler = M::euler(q_);
+        out_.euler = M::euler(q_, cosSeed_);
         out_.bias = Vec3{M::fromState(bias_[0]), M::fromState(bias_[1]), M::fromState(bias_[2])};
     }
 
@@ -537,8 +549,9 @@ private:
 
     /// k = R(q)^T (0, 0, 1): the level frame's down axis in the body.
     static std::array<S, 3> downInBody(const math::Quaternion<S>& q) noexcept {
-        const S xz = q.x * q.z - q.w * q.y, yz = q.y * q.z + q.w * q.x;
-        return {xz + xz, yz + yz, q.w * q.w - q.x * q.x - q.y * q.y + q.z * q.z};
+        const auto mul = [](S x, S y) noexcept { return M::mul(x, y); };
+        const S xz = mul(q.x, q.z) - mul(q.w, q.y), yz = mul(q.y, q.z) + mul(q.w, q.x);
+        return {xz + xz, yz + yz, mul(q.w, q.w) - mul(q.x, q.x) - mul(q.y, q.y) + mul(q.z, q.z)};
     }
 
     /// The first two rows of R(q) (body to level).
@@ -584,7 +597,7 @@ private:
 
     EstimatorConfig cfg_{};
     // Configured (T or the state type).
-    S halfDt_{}, accHalfDt_{}, magHalfDt_{}, biasGain_{}, biasLimit_{}, invGState_{}, alignInv_{};
+    S halfDt_{}, accGain_{}, magHalfDt_{}, biasGain_{}, biasLimit_{}, alignInv_{};
     S b0_{}, na1_{}, na2_{};
     T learnRate2_{}, normLo2_{}, normHi2_{}, invG_{}, gyroRange_{}, accelRange_{}, declination_{};
     std::uint32_t alignSamples_ = 1, stuckSamples_ = 0, magTimeoutSamples_ = 1;
@@ -604,6 +617,7 @@ private:
          magMissing_ = false;
     T magErr_{};
     std::uint32_t magAge_ = 0, imuIndex_ = 0, magRunStart_ = 0;
+    std::uint64_t cosSeed_ = 0;  // Q16: the Euler conversion's cos(theta) of the last sample (a seed only)
     Output out_{};
     Counters counters_{};
 };

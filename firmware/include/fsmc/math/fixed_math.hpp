@@ -322,6 +322,54 @@ constexpr I64 atan2Q31(I64 y, I64 x) noexcept {
     return y < 0 ? -a : a;
 }
 
+/// round(sqrt(n)) for n < 2^62, the same value as sqrtRounded(n), by Newton's iteration on
+/// integers from `seed` (the caller's previous root: the attitude estimator's cos(theta) changes
+/// little from one sample to the next), 64/32-bit divisions by divU64ByU32 only: two or three
+/// divisions from a close seed, where sqrtRounded's bit loop costs ~500 instructions on a
+/// Cortex-M3. A seed of 0 (or one too small for the first quotient to fit 32 bits) starts from
+/// 2^ceil(bits(n)/2) >= sqrt(n). Exact for any seed: one step from any x > 0 lands on or above
+/// floor(sqrt(n)) (the integer AM-GM), the steps then descend to it and stop.
+constexpr U64 sqrtRoundedFrom(U64 n, U64 seed) noexcept {
+    if (n == 0) return 0;
+    U64 x = seed;
+    if (x == 0 || x > 0xFFFF'FFFFULL || (n >> 32) >= x) x = U64{1} << ((std::bit_width(n) + 1) / 2);
+    if (x > 0xFFFF'FFFFULL) x = 0xFFFF'FFFFULL;  // sqrt(n) < 2^31 for n < 2^62
+    x = (x + divU64ByU32(n, static_cast<std::uint32_t>(x)).q) >> 1;  // now >= floor(sqrt(n))
+    for (;;) {
+        const U64 y = (x + divU64ByU32(n, static_cast<std::uint32_t>(x)).q) >> 1;
+        if (y >= x) break;
+        x = y;
+    }
+    return n - x * x > x ? x + 1 : x;  // n - x^2 > x  <=>  sqrt(n) > x + 1/2
+}
+
+/// atan(t) / t ~ sum c_k t^(2k) for t in [0, 1]: a near-minimax fit at the Chebyshev nodes of t^2,
+/// |t sum - atan(t)| < 9.8e-9 rad. Q.31.
+inline constexpr std::array<std::int32_t, 9> kAtanFitQ31 = {2147483609, -715821513, 429322183, -304895386, 228027773, -160134738, 90489858, -33782600, 5940549};
+
+/// atan2(y, x) in radians, Q.31 (|result| <= pi), for |x|, |y| < 2^31 in the same scale; atan2(0,
+/// 0) = 0; odd in y for y != 0 (pi at y = 0, x < 0). The cheap form for the attitude estimator's Euler angles: one
+/// division (the octant ratio, by divU64ByU32: 32-bit divides) and a degree-17 odd polynomial on
+/// [0, 1] in 32 x 32-bit products: |error| < 2e-8 rad. About half of atan2Q31's cost on a
+/// Cortex-M3; not bit-equal to it (atan2Q31 stays what the other conversions use).
+constexpr I64 atan2Q31Fast(I64 y, I64 x) noexcept {
+    if (x == 0 && y == 0) return 0;
+    const U64 ax = magnitude(x), ay = magnitude(y);
+    const bool swap = ay > ax;
+    const U64 n = swap ? ax : ay, d = swap ? ay : ax;  // n <= d, 0 < d < 2^31
+    // t = n / d in Q.31, rounded: the dividend (n 2^31 + d/2) < d 2^32; t in [0, 2^31].
+    const U64 t = divU64ByU32((n << 31) + (d >> 1), static_cast<std::uint32_t>(d)).q;
+    const auto w = static_cast<std::int32_t>((t * t + (U64{1} << 31)) >> 32);  // t^2, Q.30
+    std::int32_t p = kAtanFitQ31[8];
+    for (std::size_t k = 8; k-- > 0;) {
+        p = static_cast<std::int32_t>(kAtanFitQ31[k] + ((I64{p} * I64{w} + (I64{1} << 29)) >> 30));
+    }
+    I64 a = (static_cast<I64>(t) * I64{p} + (I64{1} << 30)) >> 31;
+    if (swap) a = kHalfPiQ31 - a;
+    if (x < 0) a = kPiQ31 - a;
+    return y < 0 ? -a : a;
+}
+
 /// A Q.31 value rounded (half away from zero) into Fx, saturating.
 template <class Fx>
 constexpr Fx fromQ31(I64 v) noexcept {

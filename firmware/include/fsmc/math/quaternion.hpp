@@ -79,17 +79,11 @@ struct FloatParts {
     out = {(bits >> 31) != 0 ? -m : m, exponent == 0 ? -149 : exponent - 150};
     return true;
 }
-}  // namespace detail
 
-/// phi, theta, psi in the fixed-point type Fx of a unit quaternion given in Q.30 (|q| = 2^30
-/// within a few LSB; eulerFromQuaternionFixed normalises into this form, the attitude estimator
-/// keeps its quaternion in it), with integers only: the formulas, the gimbal-lock rule and the
-/// wrap of eulerFromQuaternion; atan2 in Q.31 (fixed_math.hpp). |error| <= 0.5 LSB + 1e-8 rad
-/// away from the lock, for |q| within 2^-20 of 1.
-template <class Fx>
-requires fixed::isFixed<Fx>
-[[nodiscard]] constexpr EulerAngles<Fx> eulerFromUnitQuaternionQ30(std::int64_t x, std::int64_t y, std::int64_t z,
-                                                                  std::int64_t w) noexcept {
+/// The Q.30 unit quaternion's Euler angles with a given atan2 (Q.31) and rounded square root.
+template <class Fx, class Atan2, class Sqrt>
+[[nodiscard]] constexpr EulerAngles<Fx> eulerQ30(std::int64_t x, std::int64_t y, std::int64_t z, std::int64_t w,
+                                                 Atan2 atan2Q31, Sqrt sqrtRounded) noexcept {
     using I64 = std::int64_t;
     using U64 = std::uint64_t;
     namespace fd = fixed::detail;
@@ -100,15 +94,46 @@ requires fixed::isFixed<Fx>
     s = s > one ? one : (s < -one ? -one : s);
     constexpr I64 kLock = one - 1074;  // (1 - 1e-6) * 2^30
     if (s > kLock || s < -kLock) {
-        I64 psi = (s > 0 ? -2 : 2) * fd::atan2Q31(x, w);
+        I64 psi = (s > 0 ? -2 : 2) * atan2Q31(x, w);
         if (psi > fd::kPiQ31) psi -= 2 * fd::kPiQ31;
         if (psi < -fd::kPiQ31) psi += 2 * fd::kPiQ31;
         return EulerAngles<Fx>{Fx{}, fd::fromQ31<Fx>(s > 0 ? fd::kHalfPiQ31 : -fd::kHalfPiQ31), fd::fromQ31<Fx>(psi)};
     }
-    const I64 cosTheta = static_cast<I64>(fd::sqrtRounded(static_cast<U64>((I64{1} << 60) - s * s)));
-    return EulerAngles<Fx>{fd::fromQ31<Fx>(fd::atan2Q31(twice(w * x + y * z), one - twice(x * x + y * y))),
-                           fd::fromQ31<Fx>(fd::atan2Q31(s, cosTheta)),
-                           fd::fromQ31<Fx>(fd::atan2Q31(twice(w * z + x * y), one - twice(y * y + z * z)))};
+    const I64 cosTheta = static_cast<I64>(sqrtRounded(static_cast<U64>((I64{1} << 60) - s * s)));
+    return EulerAngles<Fx>{fd::fromQ31<Fx>(atan2Q31(twice(w * x + y * z), one - twice(x * x + y * y))),
+                           fd::fromQ31<Fx>(atan2Q31(s, cosTheta)),
+                           fd::fromQ31<Fx>(atan2Q31(twice(w * z + x * y), one - twice(y * y + z * z)))};
+}
+}  // namespace detail
+
+/// phi, theta, psi in the fixed-point type Fx of a unit quaternion given in Q.30 (|q| = 2^30
+/// within a few LSB; eulerFromQuaternionFixed normalises into this form), with integers only: the
+/// formulas, the gimbal-lock rule and the wrap of eulerFromQuaternion; atan2 in Q.31
+/// (fixed_math.hpp). |error| <= 0.5 LSB + 1e-8 rad away from the lock, for |q| within 2^-20 of 1.
+template <class Fx>
+requires fixed::isFixed<Fx>
+[[nodiscard]] constexpr EulerAngles<Fx> eulerFromUnitQuaternionQ30(std::int64_t x, std::int64_t y, std::int64_t z,
+                                                                  std::int64_t w) noexcept {
+    return detail::eulerQ30<Fx>(
+        x, y, z, w, [](std::int64_t a, std::int64_t b) noexcept { return fixed::detail::atan2Q31(a, b); },
+        [](std::uint64_t n) noexcept { return fixed::detail::sqrtRounded(n); });
+}
+
+/// The same for a quaternion updated every sample (the attitude estimator's, Q2.30): atan2 by
+/// atan2Q31Fast, cos(theta) by the square root seeded with the previous call's (`cosThetaSeed`,
+/// Q.30, updated; 0 to start): a third of the instructions. |error| <= 0.5 LSB + 4e-8 rad away
+/// from the lock; the seed changes no result (the root is exact from any seed).
+template <class Fx>
+requires fixed::isFixed<Fx>
+[[nodiscard]] constexpr EulerAngles<Fx> eulerFromUnitQuaternionQ30Fast(std::int64_t x, std::int64_t y, std::int64_t z,
+                                                                      std::int64_t w,
+                                                                      std::uint64_t& cosThetaSeed) noexcept {
+    return detail::eulerQ30<Fx>(
+        x, y, z, w, [](std::int64_t a, std::int64_t b) noexcept { return fixed::detail::atan2Q31Fast(a, b); },
+        [&cosThetaSeed](std::uint64_t n) noexcept {
+            cosThetaSeed = fixed::detail::sqrtRoundedFrom(n, cosThetaSeed);
+            return cosThetaSeed;
+        });
 }
 
 /// phi, theta, psi of the attitude `q` (any non-zero norm) in the fixed-point type Fx, computed
