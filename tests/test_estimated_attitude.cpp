@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace {
 
@@ -42,6 +43,150 @@ TEST(FloatOfFixed, FloatIsItself) {
     EXPECT_EQ(floatOfFixed(Q16::fromRaw(0)), 0.0f);
     EXPECT_EQ(floatOfFixed(Q16::fromRaw(1)), 1.0f / 65536.0f);
     EXPECT_EQ(floatOfFixed(Q16::fromRaw(-205887)), -205887.0f / 65536.0f);
+}
+
+// ---- the adapter over the estimator ----------------------------------------------------------
+
+constexpr float kG = 9.80665f;
+
+/// Specific force at rest with attitude (phi, theta): the body's view of (0, 0, -g) (z down).
+std::array<float, 3> restAccel(double phi, double theta) {
+    const double g = kG;
+    return {static_cast<float>(g * std::sin(theta)), static_cast<float>(-g * std::sin(phi) * std::cos(theta)),
+            static_cast<float>(-g * std::cos(phi) * std::cos(theta))};
+}
+
+/// Sample k at rest with attitude (phi, theta): the gyro dithers by one 1e-3 rad/s step around 0
+/// (a sensor's noise: a bit-for-bit repeat would be a stuck sensor), the accelerometer too.
+fsmc::hal::ImuSample restSample(int k, double phi = 0.0, double theta = 0.0) {
+    fsmc::hal::ImuSample s{};
+    const float d = (k % 2 == 0) ? 1e-3f : -1e-3f;
+    s.gyro = {d, -d, d};
+    s.accel = restAccel(phi, theta);
+    s.accel[2] += d;
+    s.stampUs = static_cast<std::uint64_t>(k) * 1000u;
+    return s;
+}
+
+template <class T>
+struct AdapterCase : ::testing::Test {};
+using Scalars = ::testing::Types<float, Q16>;
+TYPED_TEST_SUITE(AdapterCase, Scalars);
+
+TYPED_TEST(AdapterCase, NoAttitudeUntilAlignedThenTheTiltAndStaleAfterTheTimeout) {
+    using T = TypeParam;
+    fsmc::estimation::EstimatorConfig cfg;  // alignTime 0.1 s: 100 samples at 1 kHz
+    fsmc::node::EstimatedAttitude<T> a(cfg, 0.001, 3);
+    fsmc::hal::AttitudeSample x{};
+    EXPECT_FALSE(a.read(x));  // no sample yet
+    EXPECT_FALSE(a.report().valid);
+    int k = 0;
+    for (; k < 99; ++k) {
+        a.takeImu(restSample(k, 0.3, -0.2));
+        ASSERT_FALSE(a.read(x)) << k;  // aligning
+        a.ageOneTick();
+    }
+    EXPECT_NE(a.faults() & fsmc::estimation::kEstAligning, 0);
+    for (; k < 200; ++k) {
+        a.takeImu(restSample(k, 0.3, -0.2));
+        a.ageOneTick();
+    }
+    ASSERT_TRUE(a.read(x));
+    EXPECT_EQ(a.faults() & fsmc::estimation::kEstFailsafeFaults, 0);
+    // The tilt of the accelerometer (the estimator's accuracy on a dithered rest sample), heading 0.
+    EXPECT_NEAR(x.phi, 0.3, 2e-3);
+    EXPECT_NEAR(x.theta, -0.2, 2e-3);
+    EXPECT_NEAR(x.psi, 0.0, 2e-3);
+    EXPECT_NEAR(x.p, 0.0, 2e-3);
+    EXPECT_EQ(x.stampUs, 199'000u);
+    const fsmc::node::EstimateReport r = a.report();
+    EXPECT_TRUE(r.valid);
+    EXPECT_TRUE(r.aligned);
+    EXPECT_EQ(r.phi, x.phi);
+    EXPECT_EQ(r.theta, x.theta);
+    // The sample stays usable timeoutTicks (3) ticks after it came, then none.
+    for (int t = 0; t < 2; ++t) {
+        a.ageOneTick();
+        EXPECT_TRUE(a.read(x)) << t;
+    }
+    a.ageOneTick();  // 4 ticks old
+    EXPECT_FALSE(a.read(x));
+    a.takeImu(restSample(k++, 0.3, -0.2));
+    EXPECT_TRUE(a.read(x));
+    // reset(): aligning again, nothing to read.
+    a.reset();
+    EXPECT_FALSE(a.read(x));
+    a.takeImu(restSample(k++, 0.3, -0.2));
+    EXPECT_FALSE(a.read(x));
+    EXPECT_EQ(a.imuSamples(), 202u);  // 200 + 2, reset() counted on
+}
+
+TYPED_TEST(AdapterCase, AFailsafeFaultLeavesNoAttitudeUntilItClears) {
+    using T = TypeParam;
+    fsmc::estimation::EstimatorConfig cfg;
+    fsmc::node::EstimatedAttitude<T> a(cfg, 0.001, 3);
+    fsmc::hal::AttitudeSample x{};
+    int k = 0;
+    for (; k < 150; ++k) a.takeImu(restSample(k));
+    ASSERT_TRUE(a.read(x));
+    fsmc::hal::ImuSample bad = restSample(k++);
+    bad.gyro[1] = std::numeric_limits<float>::quiet_NaN();
+    a.takeImu(bad);
+    EXPECT_NE(a.faults() & fsmc::estimation::kEstNonFinite, 0);
+    EXPECT_FALSE(a.read(x));  // the fail-safe: the loop commands zero moments
+    a.takeImu(restSample(k++));
+    EXPECT_TRUE(a.read(x));
+    // A stuck gyro (the same sample bit for bit for stuckTime, 100 samples): no attitude.
+    const fsmc::hal::ImuSample frozen = restSample(k);
+    int n = 0;
+    while (a.read(x) && n < 1000) {
+        a.takeImu(frozen);
+        ++n;
+    }
+    EXPECT_NE(a.faults() & fsmc::estimation::kEstGyroStuck, 0);
+    EXPECT_GE(n, 100);
+    EXPECT_LE(n, 102);
+}
+
+TEST(EstimatedAttitudeQ16, TheLoopGetsTheEstimatorsRawValuesBack) {
+    // The Q16 estimate crosses the float AttitudeSample exactly: the loop's ScalarConvert returns
+    // the estimator's raw values bit for bit.
+    fsmc::estimation::EstimatorConfig cfg;
+    fsmc::node::EstimatedAttitude<Q16> a(cfg, 0.001, 3);
+    fsmc::hal::AttitudeSample x{};
+    int checked = 0;
+    for (int k = 0; k < 400; ++k) {
+        fsmc::hal::ImuSample s = restSample(k, 0.5 * std::sin(k * 0.01), 0.3);
+        s.gyro = {0.2f + 1e-3f * static_cast<float>(k % 3), -0.1f, 0.05f};
+        a.takeImu(s);
+        if (!a.read(x)) continue;
+        const auto& o = a.estimate();
+        using fsmc::fixed::fromFloatBits;
+        ASSERT_EQ(fromFloatBits<Q16>(x.phi).raw(), o.euler(0).raw()) << k;
+        ASSERT_EQ(fromFloatBits<Q16>(x.theta).raw(), o.euler(1).raw()) << k;
+        ASSERT_EQ(fromFloatBits<Q16>(x.psi).raw(), o.euler(2).raw()) << k;
+        ASSERT_EQ(fromFloatBits<Q16>(x.p).raw(), o.rates(0).raw()) << k;
+        ASSERT_EQ(fromFloatBits<Q16>(x.q).raw(), o.rates(1).raw()) << k;
+        ASSERT_EQ(fromFloatBits<Q16>(x.r).raw(), o.rates(2).raw()) << k;
+        ++checked;
+    }
+    EXPECT_GE(checked, 290);
+    EXPECT_NE(a.estimate().euler(2).raw(), 0);  // the yaw rate integrated: a non-trivial value crossed
+}
+
+TEST(EstimatedAttitude, ARetuneKeepsTheEstimate) {
+    fsmc::estimation::EstimatorConfig cfg;
+    fsmc::node::EstimatedAttitude<float> a(cfg, 0.001, 3);
+    for (int k = 0; k < 150; ++k) a.takeImu(restSample(k, 0.2, 0.1));
+    const auto before = a.estimate();
+    cfg.accelWeight = 0.5;
+    cfg.gyroCutoffHz = 20.0;
+    a.configure(cfg, 0.001);
+    EXPECT_EQ(a.estimate().euler, before.euler);
+    EXPECT_EQ(a.estimate().aligned, true);
+    EXPECT_EQ(a.estimator().config().accelWeight, 0.5);
+    fsmc::hal::AttitudeSample x{};
+    EXPECT_TRUE(a.read(x));
 }
 
 }  // namespace

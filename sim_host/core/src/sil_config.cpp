@@ -265,22 +265,37 @@ constexpr std::array kFields{
     FSMC_LIVE("estimator.gyro_bias_weight", "`sensors` `imu`: the gyro-bias integral gain (PX4 `ATT_W_GYRO_BIAS`); default 0.1"),
     FSMC_LIVE("estimator.bias_limit", "`sensors` `imu`: \\|each gyro-bias estimate\\| limit (PX4 `ATT_BIAS_MAX`); default 0.05"),
     FSMC_LIVE("estimator.gyro_cutoff_hz", "`sensors` `imu`: the gyro low-pass before the law (PX4 `IMU_GYRO_CUTOFF`); 0: "
-              "none; default 40", "[0, 1000], < 1/(2·dt)"),
+              "none; default 40", "[0, 1000], < 0.4/dt"),
     FSMC_LIVE("estimator.mag_declination", "`sensors` `imu`: the local magnetic declination: heading = magnetic heading "
               "+ this; default 0", "[−π, π]"),
     ConfigField{"estimator.accel_norm_tolerance", field::Number{FSMC_AT(double, fc.estimator.accelNormTolerance)},
-                {0.0, 1.0, true, false}, "", "`sensors` `imu`: the accelerometer corrects tilt only while \\|a\\| is "
+                {0.0, 0.4, true, false}, "", "`sensors` `imu`: the accelerometer corrects tilt only while \\|a\\| is "
                 "within this fraction of g (0.2: 0.8 … 1.2 g); beyond it the correction is skipped, counted and "
                 "flagged; default 0.2"},
     ConfigField{"estimator.align_time", field::Number{FSMC_AT(double, fc.estimator.alignTime)}, closed(0.0, 10.0), "s",
                 "`sensors` `imu`: initial alignment: tilt (and heading, with a magnetometer) from the mean of the "
                 "first samples over this; the FC commands zero moments until then; default 0.1"},
-    ConfigField{"estimator.stuck_time", field::Number{FSMC_AT(double, fc.estimator.stuckTime)}, {0.0, 10.0, true, false},
+    ConfigField{"estimator.stuck_time", field::Number{FSMC_AT(double, fc.estimator.stuckTime)}, closed(0.0, 10.0),
                 "s", "`sensors` `imu`: a sensor whose three axes repeat bit for bit this long is stuck (a stuck gyro: "
-                "the FC's fail-safe, zero moments); default 0.1"},
-    ConfigField{"estimator.mag_timeout", field::Number{FSMC_AT(double, fc.estimator.magTimeout)}, {0.0, 10.0, true, false},
+                "the FC's fail-safe, zero moments); 0: no check; default 0.1"},
+    ConfigField{"estimator.mag_timeout", field::Number{FSMC_AT(double, fc.estimator.magTimeout)}, {0.0, 60.0, true, false},
                 "s", "`sensors` `imu`: no magnetometer sample for this long: heading on the gyro alone, flagged; "
                 "default 0.5"},
+    ConfigField{"estimator.gyro_range", field::Number{FSMC_AT(double, fc.estimator.gyroRange)}, {0.0, 100.0, true, false},
+                "rad/s", "`sensors` `imu`: a gyro axis at or beyond this is saturated (the FC's fail-safe while it "
+                "lasts); default 32.7, below the clip of `IMU_GYRO` (±32.767) and the ICM-42688-P's ±2000 °/s"},
+    ConfigField{"estimator.accel_range", field::Number{FSMC_AT(double, fc.estimator.accelRange)}, {0.0, 400.0, true, false},
+                "m/s²", "`sensors` `imu`: an accelerometer axis at or beyond this is saturated (flagged, tilt "
+                "correction skipped); default 156, below the ICM-42688-P's ±16 g"},
+    ConfigField{"estimator.bias_learn_max_rate", field::Number{FSMC_AT(double, fc.estimator.biasLearnMaxRate)},
+                closed(0.0, 100.0), "rad/s", "`sensors` `imu`: the gyro bias is learned only while \\|gyro − bias\\| "
+                "is below this (PX4's 10 °/s); default 0.175"},
+    ConfigField{"estimator.align", field::Boolean{FSMC_AT(bool, fc.estimator.align)}, any(), "",
+                "`sensors` `imu`: `true` aligns from the first samples (`estimator.align_time`); `false` starts at "
+                "`estimator.initial_attitude` at once (the study from a wrong start); default true"},
+    ConfigField{"estimator.initial_attitude", field::Array3{FSMC_AT(Triple, fc.estimator.initialAttitude)}, any(), "rad",
+                "`sensors` `imu` with `estimator.align` false: the estimator's starting φ, θ, ψ; default 0, 0, 0",
+                "\\|θ\\| < π/2; \\|φ\\|, \\|ψ\\| ≤ π"},
     ConfigField{"actuators", FSMC_CHOICE(fc.actuators, node::Actuators, kActuatorsNames), any(), "",
                 "`moments`: the commanded moments act on the plant, limited only by `moment_limit` (the paper); "
                 "`airframe`: they act on the plant, each limited to what the airframe's four rotors give about that "
@@ -673,15 +688,21 @@ void validate(const SilConfig& c) {
     if (!(std::abs(c.plant.initialAttitude[1]) < 1.5707963267948966)) {
         fail("the initial pitch must lie strictly inside +-pi/2");
     }
+    {
+        const auto& e = c.fc.estimator.initialAttitude;
+        if (!(std::abs(e[1]) < 1.5707963267948966) || !(std::abs(e[0]) <= 3.141592653589793) ||
+            !(std::abs(e[2]) <= 3.141592653589793)) {
+            fail("'estimator.initial_attitude' must have |theta| < pi/2 and |phi|, |psi| <= pi rad");
+        }
+    }
     if (!(c.plant.jxz * c.plant.jxz < c.plant.inertia[0] * c.plant.inertia[2])) {
         fail("'plant_jxz' must satisfy plant_jxz^2 < Jx * Jz");
     }
     if (!(c.fc.telemetryHz <= 1.0 / c.dt() + 1e-9)) fail("'telemetry_hz' must be in [0, 1/dt] Hz");
     if (!node::estimatorInRange(c.fc)) {
-        // One IMU sample per tick: the gyro low-pass cannot pass what the sample rate cannot hold.
-        fail("'estimator.gyro_cutoff_hz' must be 0 (no filter) or, with 'sensors' \"imu\", below the IMU's Nyquist "
-             "frequency 1/(2*dt) = " +
-             sixDigits(0.5 / c.dt()) + " Hz");
+        // One IMU sample per tick: the Butterworth's design holds below 0.4 of the sample rate.
+        fail("'estimator.gyro_cutoff_hz' must be 0 (no filter) or, with 'sensors' \"imu\", below 0.4/dt = " +
+             sixDigits(0.4 / c.dt()) + " Hz (one IMU sample per tick; the IMU's Nyquist frequency is 0.5/dt)");
     }
     // The mixer is the flight controller's (DroneCAN motors) and the simulated motors': always checked.
     switch (control::checkMixerConfig(c.fc.mixer)) {

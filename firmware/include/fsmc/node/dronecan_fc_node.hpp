@@ -960,7 +960,7 @@ private:
         if (io_.publish(m, kLogPriority, now, std::nullopt, kStatusTimeoutUs)) ++counters_.logMessages;
     }
 
-    static constexpr std::size_t kEstFaultBits = 9;  ///< estimation::kEstAligning .. kEstNonFinite
+    static constexpr std::size_t kEstFaultBits = 10;  ///< estimation::kEstAligning .. kEstMagInvalid
 
     /// The name of the estimator's fault bit `bit` in a LogMessage.
     static std::string_view estFaultName(std::uint16_t bit) noexcept {
@@ -974,6 +974,7 @@ private:
             case estimation::kEstMagStuck: return "estimator mag stuck";
             case estimation::kEstMagMissing: return "estimator mag missing";
             case estimation::kEstNonFinite: return "estimator non-finite sample";
+            case estimation::kEstMagInvalid: return "estimator mag sample invalid";
             default: return "estimator fault";
         }
     }

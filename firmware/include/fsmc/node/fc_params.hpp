@@ -77,8 +77,8 @@ inline constexpr ParamRange kMass = kPositive;                             ///< 
 inline constexpr ParamRange kThrustExpo{0.0, 1.0};                         ///< MOT_THST_EXPO
 // The attitude estimator (estimation/, sensors imu): PX4's attitude_estimator_q ranges.
 inline constexpr ParamRange kEstWeight{0.0, 1.0};         ///< ATT_W_ACC, ATT_W_MAG, ATT_W_GYRO_BIAS [1/s]
-inline constexpr ParamRange kEstBiasLimit{0.0, 2.0};      ///< ATT_BIAS_MAX [rad/s]
-inline constexpr ParamRange kEstGyroCutoff{0.0, 1000.0};  ///< IMU_GYRO_CUTOFF [Hz]; 0: none; < 1/(2 dt) (estimatorInRange)
+inline constexpr ParamRange kEstBiasLimit{0.0, 1.0};      ///< ATT_BIAS_MAX [rad/s]
+inline constexpr ParamRange kEstGyroCutoff{0.0, 1000.0};  ///< IMU_GYRO_CUTOFF [Hz]; 0: none; < 0.4 / dt (estimatorInRange)
 inline constexpr ParamRange kEstDeclination{-3.14159265358979323846, 3.14159265358979323846};  ///< [rad]
 /// A vendor data type ID (Specification 2: 20000 .. 20999 are the vendors').
 inline constexpr ParamRange kVendorTypeId{kVendorTypeIdLo, kVendorTypeIdHi, false, false, true};
@@ -368,12 +368,13 @@ template <control::ControllerKind Kind>
 inline constexpr auto kServedParams = firstParams<Kind == control::ControllerKind::Pid ? kParams.size() : kPidParamsFirst>();
 
 
-/// The estimator's cross rule with sensors imu: the gyro low-pass's cut-off below the IMU's
-/// Nyquist frequency, 1 / (2 dt) (one IMU sample per tick), or 0 (none). With sensors state no
-/// estimator runs and its settings bind nothing (a dt of 0.1 s flies with the default 40 Hz).
+/// The estimator's cross rule with sensors imu: the gyro low-pass's cut-off below 0.4 / dt (the
+/// Butterworth's design limit, below the IMU's Nyquist frequency 0.5 / dt: one IMU sample per
+/// tick), or 0 (none). With sensors state no estimator runs and its settings bind nothing (a dt
+/// of 0.1 s flies with the default 40 Hz).
 [[nodiscard]] constexpr bool estimatorInRange(const FcConfig& c) noexcept {
     const double f = c.estimator.gyroCutoffHz;
-    return c.sensors != SensorSource::Imu || f == 0.0 || f * 2.0 * c.controller.dt < 1.0;
+    return c.sensors != SensorSource::Imu || f == 0.0 || f * c.controller.dt < 0.4;
 }
 
 /// Every parameter of `table` in its range in `c`, and the mixer's and the estimator's cross rules.
