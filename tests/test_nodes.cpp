@@ -226,6 +226,160 @@ TEST(FcNode, ModeIsFailsafeWhileArmedWithoutAUsableSample) {
     EXPECT_EQ(b.fc.mode(), node::FcMode::Disarmed);
 }
 
+// ---- sensors imu: the FC flies its own estimate --------------------------------------------------
+
+/// The FC node with sensors imu; the test plays the IMU (IMU_GYRO + IMU_ACCEL pairs, MAG).
+struct ImuBench {
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    hal::host::VirtualCanPort* fcPort = net.attach();
+    hal::host::VirtualCanPort* tool = net.attach();
+    node::FcNodeConfig ncfg = [] {
+        node::FcNodeConfig n;
+        n.sensors = node::SensorSource::Imu;
+        n.imuPeriodS = 0.001;  // alignTime 0.1 s: 100 pairs
+        return n;
+    }();
+    sim::SilConfig cfg = sim::defaultConfig();
+    control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
+    node::FcNode<control::FuzzySmc<float>> fc{ncfg, *fcPort, clock, ctl};
+    can::AliveCounter imuCounter, magCounter;
+    int k = 0;
+
+    /// One IMU pair at rest with attitude (phi, theta); the gyro and accelerometer dither by one
+    /// LSB (a sensor's noise: a bit-for-bit repeat is a stuck sensor).
+    void imu(double phi = 0.0, double theta = 0.0, bool dither = true) {
+        const double g = 9.80665;
+        const float d = dither ? ((k % 2 == 0) ? 1e-3f : -1e-3f) : 0.0f;
+        const std::array<float, 3> gyro{d, -d, d};
+        const std::array<float, 3> accel{static_cast<float>(g * std::sin(theta)),
+                                         static_cast<float>(-g * std::sin(phi) * std::cos(theta)),
+                                         static_cast<float>(-g * std::cos(phi) * std::cos(theta)) + 5.0f * d};
+        const std::uint8_t c = imuCounter.take();
+        ASSERT_EQ(tool->send(can::encodeImuGyro(gyro, c)), hal::IoResult::Done);
+        ASSERT_EQ(tool->send(can::encodeImuAccel(accel, c)), hal::IoResult::Done);
+        ++k;
+    }
+    /// One period: an IMU pair, poll, tick; the frames the FC sent.
+    std::vector<hal::CanFrame> step(double phi = 0.0, double theta = 0.0, bool dither = true) {
+        clock.set(static_cast<std::uint64_t>(k) * 1000u);
+        imu(phi, theta, dither);
+        EXPECT_EQ(fc.poll(), 1u);
+        fc.tick();
+        std::vector<hal::CanFrame> out;
+        hal::CanFrame f;
+        while (tool->receive(f) == hal::IoResult::Done) out.push_back(f);
+        return out;
+    }
+    static std::optional<can::MomentCommandRaw> commandIn(const std::vector<hal::CanFrame>& frames) {
+        std::optional<can::MomentCommandRaw> c;
+        for (const auto& f : frames) {
+            if (f.id == can::kMomentCommandId) c = can::unpackMomentCommand(f);
+        }
+        return c;
+    }
+    static std::optional<can::FcStatusRaw> statusIn(const std::vector<hal::CanFrame>& frames) {
+        std::optional<can::FcStatusRaw> s;
+        for (const auto& f : frames) {
+            if (f.id == can::kFcStatusId) s = can::unpackFcStatus(f);
+        }
+        return s;
+    }
+};
+
+TEST(FcNodeImu, TicksOnImuPairsAlignsThenFliesTheEstimate) {
+    ImuBench b;
+    b.fc.setArmed(true);
+    // Aligning (100 pairs): no attitude, zero moments, mode failsafe while armed.
+    for (int i = 0; i < 99; ++i) {
+        const auto frames = b.step(0.3, -0.2);
+        ASSERT_EQ(b.commandIn(frames)->moment, (std::array<std::int16_t, 3>{0, 0, 0})) << i;
+        ASSERT_EQ(b.fc.mode(), node::FcMode::Failsafe) << i;
+    }
+    EXPECT_FALSE(b.fc.estimate().aligned);
+    EXPECT_TRUE(b.fc.estimate().valid);
+    for (int i = 99; i < 120; ++i) (void)b.step(0.3, -0.2);
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Armed);
+    EXPECT_TRUE(b.fc.loop().lastTickHadSample());
+    // The loop flies the estimate: the tilt of the accelerometer within the estimator's accuracy
+    // on a dithered sample (IMU_ACCEL's 5e-3 m/s^2 LSB: 5e-4 rad).
+    const node::EstimateReport e = b.fc.estimate();
+    EXPECT_TRUE(e.aligned);
+    EXPECT_NEAR(e.phi, 0.3, 2e-3);
+    EXPECT_NEAR(e.theta, -0.2, 2e-3);
+    EXPECT_NEAR(e.psi, 0.0, 2e-3);
+    // The law's sliding variable of the last tick is the one of that attitude: S = omega + lambda e,
+    // e = estimate - target (0.3, 0.7, 1.2 from the bench's default target), omega ~ 0.
+    const auto& o = b.fc.loop().lastOutput();
+    const auto lambda = b.cfg.controller().lambda;
+    EXPECT_NEAR(o.s(0), lambda[0] * (0.3 - b.ctl.target()(0)), 0.02);
+    EXPECT_NEAR(o.s(1), lambda[1] * (-0.2 - b.ctl.target()(1)), 0.02);
+    EXPECT_EQ(b.fc.samples(), 120u);
+    EXPECT_EQ(b.fc.counters().unpairedSensorFrames, 0u);
+    EXPECT_EQ(b.fc.estimatedAttitude().imuSamples(), 120u);
+    EXPECT_EQ(b.fc.imuGyroE2e().initial + b.fc.imuGyroE2e().ok, 120u);
+    EXPECT_EQ(b.fc.imuAccelE2e().initial + b.fc.imuAccelE2e().ok, 120u);
+}
+
+TEST(FcNodeImu, AttitudeAndRatesAreIgnoredAndCountedAndImuFramesUnderState) {
+    ImuBench b;
+    ASSERT_EQ(b.tool->send(can::encodeAttitude<double>(V3(0.1, 0.2, 0.3), 0)), hal::IoResult::Done);
+    ASSERT_EQ(b.tool->send(can::encodeRates<double>(V3::Zero(), 0)), hal::IoResult::Done);
+    EXPECT_EQ(b.fc.poll(), 0u);
+    EXPECT_EQ(b.fc.counters().sensorIgnored, 2u);
+    EXPECT_EQ(b.fc.attitudeE2e().ok, 0u);  // not even checked
+    // An IMU_GYRO whose IMU_ACCEL has another counter: no pair, counted when the next pair comes.
+    ASSERT_EQ(b.tool->send(can::encodeImuGyro(std::array<float, 3>{0, 0, 0}, 0)), hal::IoResult::Done);
+    ASSERT_EQ(b.tool->send(can::encodeImuAccel(std::array<float, 3>{0, 0, -9.8f}, 1)), hal::IoResult::Done);
+    EXPECT_EQ(b.fc.poll(), 0u);
+    EXPECT_EQ(b.fc.counters().unpairedSensorFrames, 1u);
+    // A MAG frame goes to the estimator.
+    ASSERT_EQ(b.tool->send(can::encodeMag(std::array<float, 3>{0.2f, 0.0f, 0.4f}, 0)), hal::IoResult::Done);
+    EXPECT_EQ(b.fc.poll(), 0u);
+    EXPECT_EQ(b.fc.counters().magSamples, 1u);
+    EXPECT_EQ(b.fc.estimatedAttitude().estimator().counters().magSamples, 1u);
+    // The other way round: sensors state ignores the raw frames (and flies ATTITUDE + RATES).
+    Bench s;
+    ASSERT_EQ(s.tool->send(can::encodeImuGyro(std::array<float, 3>{0, 0, 0}, 0)), hal::IoResult::Done);
+    ASSERT_EQ(s.tool->send(can::encodeImuAccel(std::array<float, 3>{0, 0, -9.8f}, 0)), hal::IoResult::Done);
+    ASSERT_EQ(s.tool->send(can::encodeMag(std::array<float, 3>{0.2f, 0.0f, 0.4f}, 0)), hal::IoResult::Done);
+    EXPECT_EQ(s.fc.poll(), 0u);
+    EXPECT_EQ(s.fc.counters().sensorIgnored, 3u);
+    EXPECT_FALSE(s.fc.estimate().valid);
+    EXPECT_EQ(s.fc.estimatedAttitude().imuSamples(), 0u);
+}
+
+TEST(FcNodeImu, AStuckGyroIsTheFailsafeWithTheEstimatorBitInFcStatus) {
+    ImuBench b;
+    b.fc.setArmed(true);
+    for (int i = 0; i < 150; ++i) (void)b.step();
+    ASSERT_EQ(b.fc.mode(), node::FcMode::Armed);
+    // The gyro (and accelerometer) repeat their sample bit for bit: after stuckTime (0.1 s, 100
+    // samples) the estimator flags it, the loop has no attitude: zero moments, failsafe.
+    int failsafeAt = -1;
+    std::optional<can::FcStatusRaw> status;
+    for (int i = 0; i < 200; ++i) {
+        const auto frames = b.step(0.0, 0.0, false);
+        if (failsafeAt < 0 && b.fc.mode() == node::FcMode::Failsafe) failsafeAt = i;
+        if (failsafeAt >= 0) {
+            ASSERT_EQ(b.commandIn(frames)->moment, (std::array<std::int16_t, 3>{0, 0, 0})) << i;
+        }
+        if (const auto s = b.statusIn(frames)) status = s;
+    }
+    EXPECT_GE(failsafeAt, 98);
+    EXPECT_LE(failsafeAt, 101);
+    EXPECT_NE(b.fc.estimatedAttitude().faults() & estimation::kEstGyroStuck, 0);
+    ASSERT_TRUE(status);
+    EXPECT_EQ(status->mode, static_cast<std::uint8_t>(node::FcMode::Failsafe));
+    EXPECT_NE(status->faults & node::kEstimatorFault, 0);
+    EXPECT_NE(status->faults & can::fault::kSensorTimeout, 0);  // the loop had no sample
+    // The 99 ticks of the alignment (no attitude yet) and the stuck ones.
+    EXPECT_EQ(b.fc.counters().estimatorFailsafeTicks, 99u + static_cast<std::uint64_t>(200 - failsafeAt));
+    // The gyro moves again: the estimate flies at once.
+    (void)b.step();
+    EXPECT_EQ(b.fc.mode(), node::FcMode::Armed);
+}
+
 TEST(VehicleNode, TheReferenceColumnsAreTheTargetTheFcFlies) {
     // The issue a user found with cansend and fsmc-plant: retargeted in flight, the trajectory must
     // show the FC's target, switching the step the FC's commands did. Here in lock-step: a tool
