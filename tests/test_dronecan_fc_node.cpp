@@ -1225,3 +1225,195 @@ TEST(DronecanFcNodeNodes, AnEscThatStopsReportingIsAFaultNotTheFailsafe) {
 }
 
 }  // namespace
+
+// ---- sensors imu: ahrs.RawIMU and MagneticFieldStrength2 into the estimator -------------------------
+
+namespace {
+
+/// The DroneCAN FC with sensors imu; the test plays the IMU node (20) and a tool (127).
+template <class T>
+struct ImuRig {
+    using C = control::FuzzySmc<T>;
+    hal::host::SimClock clock;
+    hal::host::VirtualCanNetwork net{&clock};
+    hal::CanBus& fcPort = *net.attach();
+    hal::CanBus& toolPort = *net.attach();
+    node::FcConfig cfg;
+    C ctl;
+    Hooks hooks;
+    node::DronecanFcNode<C> fc;
+    Tool tool{toolPort};
+    dc::NodeIo<4, 400> imuNode{toolPort, 20, {}};
+    int k = 0;
+
+    static node::FcConfig imuConfig(node::FcConfig c) {
+        c.armAtStart = true;
+        c.sensors = node::SensorSource::Imu;
+        return c;
+    }
+    explicit ImuRig(node::FcConfig c = {})
+        : cfg(imuConfig(c)), ctl(control::makeController<C>(cfg.controller)), fc(cfg, fcPort, clock, ctl, hooks) {}
+
+    void sendRawImu(const std::array<float, 3>& gyro, const std::array<float, 3>& accel) {
+        dc::AhrsRawIMU m{};
+        m.timestamp.usec = clock.nowMicros();
+        m.integration_interval = -1.0f;  // no integrals
+        m.rate_gyro_latest = gyro;
+        m.accelerometer_latest = accel;
+        ASSERT_TRUE(imuNode.publish(m, 8, clock.nowMicros()));
+    }
+    /// At rest with attitude (phi, theta), dithered by one step (a repeat bit for bit is a stuck sensor).
+    void sendRest(double phi, double theta, bool dither) {
+        const double g = 9.80665;
+        const float d = dither ? ((k % 2 == 0) ? 1e-3f : -1e-3f) : 0.0f;
+        sendRawImu({d, -d, d}, {static_cast<float>(g * std::sin(theta)), static_cast<float>(-g * std::sin(phi) * std::cos(theta)),
+                                static_cast<float>(-g * std::cos(phi) * std::cos(theta)) + 10.0f * d});
+    }
+    /// One period (1 ms): a RawIMU, poll, tick, the tool drains.
+    void step(double phi = 0.0, double theta = 0.0, bool dither = true) {
+        clock.set(static_cast<std::uint64_t>(k + 1) * 1000u);
+        sendRest(phi, theta, dither);
+        EXPECT_EQ(fc.poll(), 1u);
+        fc.tick();
+        tool.drain(clock.nowMicros());
+        ++k;
+    }
+    std::vector<dc::ActuatorArrayCommand> arrays() const {
+        return tool.all<dc::ActuatorArrayCommand>(dc::ActuatorArrayCommand::kDataTypeId, dc::TransferKind::Message);
+    }
+};
+
+}  // namespace
+
+TEST(DronecanFcNodeImu, RawImuDecodedIntoTheEstimator) {
+    // Aligned at once and no gyro filter: the estimate's rates are the RawIMU's float16 gyro exactly.
+    node::FcConfig c;
+    c.estimator.align = false;
+    c.estimator.gyroCutoffHz = 0.0;
+    ImuRig<float> rig(c);
+    rig.clock.set(1000);
+    rig.sendRawImu({0.5f, -0.25f, 0.125f}, {0.0f, 0.0f, -9.80665f});
+    EXPECT_EQ(rig.fc.poll(), 1u);
+    // 47 bytes with the CRC: seven frames, one transfer.
+    EXPECT_EQ(rig.fc.rxCounters().accepted, 7u);
+    EXPECT_EQ(rig.fc.rxCounters().transfers, 1u);
+    EXPECT_EQ(rig.fc.samples(), 1u);
+    const auto& o = rig.fc.estimatedAttitude().estimate();
+    EXPECT_EQ(o.rates(0), 0.5f);
+    EXPECT_EQ(o.rates(1), -0.25f);
+    EXPECT_EQ(o.rates(2), 0.125f);
+    EXPECT_EQ(rig.fc.estimatedAttitude().estimator().counters().imuSamples, 1u);
+    // The IMU node is the required AHRS: its NodeStatus and silence are watched.
+    EXPECT_TRUE(rig.fc.nodeMonitor().find(20) != nullptr);
+    // MagneticFieldStrength2 (one frame) goes to the estimator.
+    dc::AhrsMagneticFieldStrength2 m{};
+    m.magnetic_field_ga = {0.25f, 0.0f, 0.5f};
+    ASSERT_TRUE(rig.imuNode.publish(m, 16, 1000));
+    EXPECT_EQ(rig.fc.poll(), 0u);
+    EXPECT_EQ(rig.fc.counters().magSamples, 1u);
+    EXPECT_EQ(rig.fc.estimatedAttitude().estimator().counters().magSamples, 1u);
+    // ahrs.Solution is not flown with sensors imu: ignored, counted, not decoded.
+    dc::AhrsSolution s{};
+    s.orientation_xyzw = {0.0f, 0.0f, 0.0f, 1.0f};
+    ASSERT_TRUE(rig.imuNode.publish(s, 8, 1000));
+    EXPECT_EQ(rig.fc.poll(), 0u);
+    EXPECT_EQ(rig.fc.counters().sensorIgnored, 1u);
+    EXPECT_EQ(rig.fc.counters().badSolutions + rig.fc.counters().decodeErrors, 0u);
+}
+
+TEST(DronecanFcNodeImu, RawImuIsIgnoredWithSensorsState) {
+    Rig<float> rig;
+    rig.clock.set(1000);
+    dc::AhrsRawIMU m{};
+    m.accelerometer_latest = {0.0f, 0.0f, -9.8f};
+    ASSERT_TRUE(rig.ahrs.publish(m, 8, 1000));
+    EXPECT_EQ(rig.fc.poll(), 0u);
+    EXPECT_EQ(rig.fc.counters().sensorIgnored, 1u);
+    EXPECT_EQ(rig.fc.samples(), 0u);
+    EXPECT_FALSE(rig.fc.estimate().valid);
+}
+
+TEST(DronecanFcNodeImu, AlignsThenFliesTheTiltOfTheAccelerometer) {
+    ImuRig<float> rig;
+    // 100 samples of alignment (0.1 s at 1 kHz): zero moments, INITIALIZATION.
+    for (int i = 0; i < 99; ++i) rig.step(0.3, -0.2);
+    for (const auto& a : rig.arrays()) {
+        for (std::size_t i = 0; i < 3; ++i) ASSERT_EQ(a.commands.items[i].command_value, 0.0f);
+    }
+    EXPECT_EQ(rig.fc.nodeStatus().mode, dc::NodeStatus::kModeInitialization);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Failsafe);
+    rig.tool.clear();
+    for (int i = 99; i < 150; ++i) rig.step(0.3, -0.2);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Armed);
+    EXPECT_EQ(rig.fc.nodeStatus().mode, dc::NodeStatus::kModeOperational);
+    const node::EstimateReport e = rig.fc.estimate();
+    EXPECT_TRUE(e.valid && e.aligned);
+    // float16 accelerometer (2^-7 m/s^2 at 9.8: 4e-4 rad of tilt) and the dither.
+    EXPECT_NEAR(e.phi, 0.3, 3e-3);
+    EXPECT_NEAR(e.theta, -0.2, 3e-3);
+    EXPECT_NEAR(e.psi, 0.0, 3e-3);
+    // The moments are the law's at that estimate (through float16).
+    const auto a = rig.arrays();
+    ASSERT_FALSE(a.empty());
+    const auto& m = rig.fc.loop().lastCommand();
+    for (std::size_t i = 0; i < 3; ++i) {
+        EXPECT_NE(a.back().commands.items[i].command_value, 0.0f) << i;
+        EXPECT_NEAR(a.back().commands.items[i].command_value, m(static_cast<Eigen::Index>(i)), 2e-3f) << i;
+    }
+    EXPECT_EQ(rig.fc.samples(), 150u);
+}
+
+TEST(DronecanFcNodeImu, AStuckGyroIsTheFailsafeHealthErrorAndALogMessage) {
+    ImuRig<float> rig;
+    for (int i = 0; i < 300; ++i) rig.step();
+    ASSERT_EQ(rig.fc.mode(), node::FcMode::Armed);
+    rig.tool.clear();
+    // 1.1 s of a frozen sample: the estimator flags the gyro stuck after stuckTime (0.1 s).
+    for (int i = 0; i < 1100; ++i) rig.step(0.0, 0.0, false);
+    EXPECT_EQ(rig.fc.mode(), node::FcMode::Failsafe);
+    EXPECT_NE(rig.fc.estimatedAttitude().faults() & estimation::kEstGyroStuck, 0);
+    for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(rig.arrays().back().commands.items[i].command_value, 0.0f);
+    const auto st = rig.tool.all<dc::NodeStatus>(dc::NodeStatus::kDataTypeId, dc::TransferKind::Message);
+    ASSERT_FALSE(st.empty());
+    EXPECT_EQ(st.back().health, dc::NodeStatus::kHealthError);
+    EXPECT_NE(st.back().vendor_specific_status_code & node::kEstimatorFault, 0);
+    const auto logs = rig.tool.all<dc::DebugLogMessage>(dc::DebugLogMessage::kDataTypeId, dc::TransferKind::Message);
+    bool stuckLogged = false;
+    for (const auto& l : logs) {
+        if (dc::textView(l.text) == "estimator gyro stuck appeared: fail-safe") {
+            stuckLogged = true;
+            EXPECT_EQ(l.level.value, dc::DebugLogLevel::kError);
+        }
+    }
+    EXPECT_TRUE(stuckLogged);
+    EXPECT_GE(rig.fc.counters().estimatorFailsafeTicks, 99u + 999u);
+    EXPECT_LE(rig.fc.counters().estimatorFailsafeTicks, 99u + 1002u);
+}
+
+TEST(DronecanFcNodeImu, AGetSetRetunesTheEstimatorKeepingItsEstimate) {
+    ImuRig<float> rig;
+    for (int i = 0; i < 200; ++i) rig.step(0.1, 0.05);
+    const auto before = rig.fc.estimatedAttitude().estimate();
+    dc::ParamGetSet::Request q{};
+    q.value = dc::ParamValue::makeRealValue(0.5f);
+    (void)dc::assignText(q.name, "fsmc.est.accel_weight");
+    rig.tool.clear();
+    ASSERT_TRUE(rig.tool.io.request<dc::ParamGetSet>(q, 10, 24, rig.clock.nowMicros()));
+    rig.fc.poll();
+    rig.tool.drain(rig.clock.nowMicros());
+    const auto r = rig.tool.all<dc::ParamGetSet::Response>(dc::ParamGetSet::kDataTypeId, dc::TransferKind::Response);
+    ASSERT_EQ(r.size(), 1u);
+    EXPECT_EQ(r[0].value.real_value, 0.5f);
+    EXPECT_EQ(r[0].default_value.real_value, 0.2f);
+    EXPECT_EQ(rig.fc.counters().paramWrites, 1u);
+    EXPECT_EQ(rig.fc.estimatedAttitude().estimator().config().accelWeight, 0.5);
+    EXPECT_EQ(rig.fc.estimatedAttitude().estimate().euler, before.euler);  // not reset
+    EXPECT_TRUE(rig.fc.estimatedAttitude().estimate().aligned);
+    // A cut-off at or above 0.4/dt (400 Hz at 1 kHz) is refused by the host's validation.
+    q.value = dc::ParamValue::makeRealValue(450.0f);
+    (void)dc::assignText(q.name, "fsmc.est.gyro_cutoff");
+    ASSERT_TRUE(rig.tool.io.request<dc::ParamGetSet>(q, 10, 24, rig.clock.nowMicros()));
+    rig.fc.poll();
+    EXPECT_EQ(rig.fc.counters().paramWritesRefused, 1u);
+    EXPECT_EQ(rig.fc.config().estimator.gyroCutoffHz, 40.0);
+}
