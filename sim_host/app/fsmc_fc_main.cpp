@@ -189,8 +189,31 @@ void noteFreshSample(const fsmc::node::FcNode<Controller>& node, std::vector<dou
 template <class Controller>
 void noteFreshSample(const fsmc::node::DronecanFcNode<Controller>&, std::vector<double>&) {}
 
+/// The estimator as the node ran it (sensors imu): its last output's faults and its counters.
+template <class T>
+nlohmann::json estimatorJson(const fsmc::node::EstimatedAttitude<T>& est) {
+    const auto& c = est.estimator().counters();
+    const fsmc::node::EstimateReport r = est.report();
+    return {{"imu_samples", est.imuSamples()},
+            {"mag_samples", est.magSamples()},
+            {"aligned", r.aligned},
+            {"faults", r.faults},
+            {"attitude", {r.phi, r.theta, r.psi}},
+            {"bias", {r.bp, r.bq, r.br}},
+            {"accel_rejected", c.accelRejected},
+            {"non_finite", c.nonFinite},
+            {"mag_rejected", c.magRejected},
+            {"gyro_saturated", c.gyroSaturated},
+            {"accel_saturated", c.accelSaturated},
+            {"gyro_stuck", c.gyroStuck},
+            {"accel_stuck", c.accelStuck},
+            {"mag_stuck", c.magStuck},
+            {"mag_timeouts", c.magTimeouts},
+            {"alignments", c.alignments}};
+}
+
 template <class Controller>
-void nodeJson(nlohmann::json& j, const fsmc::node::FcNode<Controller>& node, const fsmc::sim::SilConfig& /*cfg*/,
+void nodeJson(nlohmann::json& j, const fsmc::node::FcNode<Controller>& node, const fsmc::sim::SilConfig& cfg,
               const fsmc::hal::linux_can::JitterStats& lat, const fsmc::sim::NodeLink& link) {
     const auto& ls = node.loop().status();
     const auto& nc2 = node.counters();
@@ -202,7 +225,14 @@ void nodeJson(nlohmann::json& j, const fsmc::node::FcNode<Controller>& node, con
     j["saturated_ticks_per_axis"] = ls.saturatedAxis;
     j["non_finite_ticks"] = ls.nonFiniteInputs + ls.nonFiniteOutputs;
     j["e2e"] = {{"attitude", e2eJson(node.attitudeE2e())}, {"rates", e2eJson(node.ratesE2e())},
+                {"imu_gyro", e2eJson(node.imuGyroE2e())}, {"imu_accel", e2eJson(node.imuAccelE2e())},
+                {"mag", e2eJson(node.magE2e())},
                 {"setpoint", e2eJson(node.setpointE2e())}, {"arm", e2eJson(node.armE2e())}};
+    j["sensors"] = {{"source", cfg.fc.sensors == fsmc::node::SensorSource::Imu ? "imu" : "state"},
+                    {"ignored_frames", nc2.sensorIgnored}, {"unpaired_frames", nc2.unpairedSensorFrames},
+                    {"mag_frames", nc2.magSamples}, {"imu_clipped", nc2.imuClipped}, {"mag_clipped", nc2.magClipped},
+                    {"estimator_failsafe_ticks", nc2.estimatorFailsafeTicks}};
+    if (cfg.fc.sensors == fsmc::node::SensorSource::Imu) j["estimator"] = estimatorJson(node.estimatedAttitude());
     j["sensor_to_command_latency"] = statsJson(lat);
     j["sensor_to_command_latency"].erase("deadline_misses");
     j["sensor_to_command_latency"]["measure"] =
@@ -228,6 +258,10 @@ void nodeJson(nlohmann::json& j, const fsmc::node::DronecanFcNode<Controller>& n
     j["setpoints"] = {{"accepted", c.setpointsAccepted}, {"rejected", c.setpointsRejected},
                       {"refused_source", c.setpointsRefusedSource}};
     j["log_messages"] = {{"sent", c.logMessages}, {"suppressed", c.logSuppressed}};
+    j["sensors"] = {{"source", cfg.fc.sensors == fsmc::node::SensorSource::Imu ? "imu" : "state"},
+                    {"ignored_transfers", c.sensorIgnored}, {"bad_solutions", c.badSolutions},
+                    {"mag_samples", c.magSamples}, {"estimator_failsafe_ticks", c.estimatorFailsafeTicks}};
+    if (cfg.fc.sensors == fsmc::node::SensorSource::Imu) j["estimator"] = estimatorJson(node.estimatedAttitude());
     const auto& ts = node.timeSync();
     j["time_sync"] = {{"messages", ts.counters().messages}, {"adjustments", ts.counters().adjustments},
                       {"master", ts.masterNodeId()},
@@ -357,7 +391,7 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::n
 
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-fc: the fuzzy sliding-mode attitude loop as a CAN node"};
-    std::string configPath, controller, numeric;
+    std::string configPath, controller, numeric, sensors;
     fsmc::sim::NodeLinkOptions linkOpts;
     RunOptions ro;
     bool arm = false;
@@ -367,6 +401,10 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     app.add_option("--controller", controller, "fsmc or smc")->check(fsmc::sim::isChoice("controller"));
     app.add_option("--numeric", numeric, "float or q16")->check(fsmc::sim::isChoice("numeric"));
+    app.add_option("--sensors", sensors,
+                   "state (fly ATTITUDE + RATES or ahrs.Solution, the default) or imu (IMU_GYRO + IMU_ACCEL and MAG, "
+                   "or ahrs.RawIMU and MagneticFieldStrength2, into the FC's attitude estimator)")
+        ->check(fsmc::sim::isChoice("sensors"));
     app.add_option("--mode", ro.mode, "lockstep: one tick per sensor sample; realtime: paced by the clock")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
     auto* tickOn = app.add_option("--tick-on", ro.tickOn,
@@ -402,6 +440,7 @@ int main(int argc, char** argv) {
         if (!protocol.empty()) patch["protocol"] = protocol;
         if (!controller.empty()) patch["controller"] = controller;
         if (!numeric.empty()) patch["numeric"] = numeric;
+        if (!sensors.empty()) patch["sensors"] = sensors;
         patch["telemetry_hz"] = telemetryHz;
         fsmc::sim::ConfigLayers layers;
         if (!configPath.empty()) layers.addFile(configPath);

@@ -10,6 +10,7 @@
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/scalar.hpp"
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 
 #include <concepts>
 #include <cstdint>
@@ -39,6 +40,8 @@ concept FlightControllerNode = requires(N& n, const N& c, bool armed, const math
     { c.samples() } noexcept -> std::same_as<std::uint64_t>;
     /// Time stamp of the newest sample [µs on the bus's clock].
     { c.lastSampleStampUs() } noexcept -> std::same_as<std::uint64_t>;
+    /// The FC's estimate for a trajectory row (valid false with sensors state).
+    { c.estimate() } noexcept -> std::same_as<EstimateReport>;
 };
 
 }  // namespace fsmc::node
