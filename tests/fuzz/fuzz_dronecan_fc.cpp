@@ -2,7 +2,9 @@
 // (firmware/include/fsmc/node/dronecan_fc_node.hpp) on the in-process bus, driven by a sequence of
 // steps: raw extended frames, whole transfers from a tool node, clock steps, polls and ticks.
 //
-// Input layout (at most kMaxSteps steps are read): byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
+// Input layout (at most kMaxSteps steps are read): an optional prefix "IM" (0x49 0x4D): the FC
+// flies sensors imu (ahrs.RawIMU and MagneticFieldStrength2 into its estimator; alignment and the
+// stuck check shortened to 10 samples so that kMaxTicks reach a flight and a stuck sensor); then byte 0 = options (bit 0: Q16 instead of float; bit 1: armed at start; bit 2: motors
 // (esc.RawCommand through the mixer); bit 3: NodeStatus, SafetyState and ArmingStatus every tick;
 // bit 4: the hooks' SAVE fails; bit 5: ArrayCommand UNITLESS; bit 6: node 20 a command source too;
 // bit 7: the hooks' defaults differ from the start configuration),
@@ -17,7 +19,8 @@
 //   2     a whole transfer from the tool (node 127, or node 20 with r2 bit 0) through NodeIo, of the
 //         type r1 % 11 (ahrs.Solution, ArmingStatus, AttitudeTarget, GetNodeInfo, RestartNode,
 //         param.ExecuteOpcode, param.GetSet, GlobalTimeSync, NodeStatus, esc.Status,
-//         dynamic_node_id.Allocation), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
+//         dynamic_node_id.Allocation; with sensors imu type 0 is ahrs.RawIMU, or with r4 bit 1
+//         ahrs.MagneticFieldStrength2), priority r3 & 0x1F; r4 bit 0 clear: the struct decoded
 //         from the next r5 input bytes (consumed after the step; a payload the codec refuses sends
 //         nothing), set: built from r6..r13 (Solution: Euler angles and rates; GetSet: a parameter
 //         of the table by r6 (or none / an index / a bad name), a value of tag r7 % 5 from a table of
@@ -25,8 +28,10 @@
 //   3     advance the clock by ((r1 << 8) | r2) * 64 us (0 .. 4.2 s: transfer timeouts)
 //   4     fc.poll()
 //   5     1 + (r1 & 0x07) control periods: clock + dt, (r2 bit 0) an ahrs.Solution from r3..r8
-//         (encoded once per step, each period's copy with the next transfer ID), poll, tick (at
-//         most kMaxTicks ticks an input: the rest are skipped)
+//         (encoded once per step, each period's copy with the next transfer ID; sensors imu: an
+//         ahrs.RawIMU from r3..r10, dithered per period unless r2 bit 2, and with r2 bit 1 a
+//         MagneticFieldStrength2 from r11..r13), poll, tick (at most kMaxTicks ticks an input:
+//         the rest are skipped)
 //   6     poll and tick once (no clock step)
 //   7     a service shortcut from the tool: RestartNode with the magic (r1 % 4 == 0), SAVE (1),
 //         ERASE (2), RestartNode with a wrong magic (3)
@@ -38,7 +43,8 @@
 // ArmingStatus (both 255 exactly while armed, else 0), LogMessage (source "fsmc.fc") and every
 // response decode; the configuration flown always passes node::paramsInRange and the hooks'
 // accept; a restart returns to what a start reads (the last SAVE the hooks stored, the hooks'
-// defaults after ERASE); the loop's command is never NaN or Inf.
+// defaults after ERASE); the loop's command is never NaN or Inf; with sensors imu the estimate is
+// finite once aligned, and the loop has a sample only while the estimator holds no fail-safe fault.
 //
 // Speed: at most kMaxTicks control periods per input and the
 // flight step's ahrs.Solution encoded once per step, so an input is well under a millisecond;
@@ -153,8 +159,8 @@ class Run {
 public:
     using C = control::FuzzySmc<T>;
 
-    explicit Run(std::uint8_t opts)
-        : cfg_(configOf(opts)), ctl_(control::makeController<C>(cfg_.controller)) {
+    Run(std::uint8_t opts, bool imu)
+        : cfg_(configOf(opts, imu)), ctl_(control::makeController<C>(cfg_.controller)) {
         hooks_.saveOk = (opts & 0x10u) == 0;
         hooks_.start = cfg_;
         hooks_.defaultsCfg = cfg_;
@@ -175,9 +181,13 @@ public:
             case 5: {
                 const unsigned n = 1u + (r[1] & 0x07u);
                 std::size_t frames = 0;
-                if ((r[2] & 1u) != 0) frames = solutionFrames(r);
+                if ((r[2] & 1u) != 0 && !imu()) frames = solutionFrames(r);
                 for (unsigned k = 0; k < n && ticks_ < kMaxTicks; ++k) {
                     advance(periodUs_);
+                    if (imu()) {
+                        if ((r[2] & 1u) != 0) rawImu(r, (r[2] & 4u) != 0 ? 0u : k, peer_, 8);
+                        if ((r[2] & 2u) != 0) mag(r, 11, peer_, 16);
+                    }
                     for (std::size_t i = 0; i < frames; ++i) {
                         hal::CanFrame f = solution_[i];
                         f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (solutionTid_ & 0x1Fu));
@@ -198,6 +208,8 @@ public:
         }
         drain();
         checkState();
+        checkEstimate();
+        lastImuSamples_ = fc_->estimatedAttitude().imuSamples();
     }
 
     void finish() {
@@ -208,8 +220,14 @@ public:
     }
 
 private:
-    static node::FcConfig configOf(std::uint8_t opts) {
+    [[nodiscard]] bool imu() const noexcept { return cfg_.sensors == node::SensorSource::Imu; }
+
+    static node::FcConfig configOf(std::uint8_t opts, bool imu) {
         node::FcConfig c{};
+        if (imu) {
+            c.sensors = node::SensorSource::Imu;
+            c.estimator.alignTime = c.estimator.stuckTime = 10 * c.controller.dt;
+        }
         c.armAtStart = (opts & 0x02u) != 0;
         c.actuators = (opts & 0x04u) != 0 ? fsmc::node::Actuators::Motors : fsmc::node::Actuators::Moments;
         if ((opts & 0x08u) != 0) c.dronecan.nodeStatusHz = c.dronecan.armingStatusHz = 1.0 / c.controller.dt;
@@ -300,7 +318,20 @@ private:
         const std::uint64_t t = now_;
         switch (r[1] % 11u) {
             case 0: {
-                if (built) {
+                if (imu()) {
+                    const bool isMag = (r[4] & 2u) != 0;
+                    if (built) {
+                        if (isMag) {
+                            mag(r, 6, io, prio);
+                        } else {
+                            rawImu(r, 0, io, prio);
+                        }
+                    } else if (dc::AhrsMagneticFieldStrength2 m{}; isMag && decodeFrom(bytes, m)) {
+                        (void)io.publish(m, prio, t);
+                    } else if (dc::AhrsRawIMU m2{}; !isMag && decodeFrom(bytes, m2)) {
+                        (void)io.publish(m2, prio, t);
+                    }
+                } else if (built) {
                     solution(r, 0, &io, prio);
                 } else if (dc::AhrsSolution s{}; decodeFrom(bytes, s)) {
                     (void)io.publish(s, prio, t);
@@ -452,6 +483,55 @@ private:
         (void)(io != nullptr ? io : &peer_)->publish(s, prio, now_);
     }
 
+    /// An ahrs.RawIMU from r3..r10: the rest specific force of the Euler angles r3, r4 (|a| = g),
+    /// the gyro r6..r8 * 0.05 rad/s dithered by k (a repeat bit for bit is a stuck gyro), r9 bit 7 a
+    /// bad value (kReals by r10) in one of the six.
+    void rawImu(const std::array<std::uint8_t, 14>& r, unsigned k, dc::NodeIo<4, 400>& io, std::uint8_t prio) {
+        const auto s8 = [&](std::size_t i) { return static_cast<float>(static_cast<std::int8_t>(r[i])); };
+        const float phi = s8(3) * (3.1415927f / 128.0f), theta = s8(4) * (1.5f / 128.0f);
+        const float dither = (k % 2u == 0) ? 1e-3f : -1e-3f;
+        dc::AhrsRawIMU m{};
+        m.timestamp.usec = now_;
+        m.integration_interval = -1.0f;
+        m.rate_gyro_latest = {s8(6) * 0.05f + dither, s8(7) * 0.05f, s8(8) * 0.05f};
+        const float g = 9.80665f;
+        m.accelerometer_latest = {g * std::sin(theta), -g * std::sin(phi) * std::cos(theta),
+                                  -g * std::cos(phi) * std::cos(theta) + 10.0f * dither};
+        if ((r[9] & 0x80u) != 0) {
+            const float bad = kReals[r[10] % kReals.size()];
+            const unsigned at = r[9] % 6u;
+            (at < 3 ? m.rate_gyro_latest[at] : m.accelerometer_latest[at - 3]) = bad;
+        }
+        (void)io.publish(m, prio, now_);
+    }
+
+    /// An ahrs.MagneticFieldStrength2 from r[at..at+2] (each * 0.01 gauss).
+    void mag(const std::array<std::uint8_t, 14>& r, std::size_t at, dc::NodeIo<4, 400>& io, std::uint8_t prio) {
+        dc::AhrsMagneticFieldStrength2 m{};
+        for (std::size_t i = 0; i < 3; ++i) {
+            m.magnetic_field_ga[i] = static_cast<float>(static_cast<std::int8_t>(r[at + i])) * 0.01f;
+        }
+        (void)io.publish(m, prio, now_);
+    }
+
+    /// The estimate is finite once aligned; the loop flew a sample only without a fail-safe fault.
+    void checkEstimate() const {
+        if (!imu()) {
+            if (fc_->estimate().valid) die("an estimate with sensors state");
+            return;
+        }
+        const node::EstimateReport e = fc_->estimate();
+        if (e.aligned && !(std::isfinite(e.phi) && std::isfinite(e.theta) && std::isfinite(e.psi) &&
+                           std::isfinite(e.bp) && std::isfinite(e.bq) && std::isfinite(e.br))) {
+            die("a non-finite estimate");
+        }
+        if (fc_->loop().lastTickHadSample() && ticks_ > 0 &&
+            (fc_->estimatedAttitude().faults() & estimation::kEstFailsafeFaults) != 0 &&
+            fc_->estimatedAttitude().imuSamples() == lastImuSamples_) {
+            die("the loop flew an estimate in a fail-safe fault");
+        }
+    }
+
     /// solution()'s ahrs.Solution from node 20 framed once into solution_; returns its frame count.
     std::size_t solutionFrames(const std::array<std::uint8_t, 14>& r) {
         const auto s8 = [&](std::size_t i) { return static_cast<float>(static_cast<std::int8_t>(r[i])); };
@@ -581,12 +661,13 @@ private:
     unsigned ticks_ = 0;
     std::array<hal::CanFrame, 8> solution_{};  ///< the flight step's ahrs.Solution, framed
     std::uint8_t solutionTid_ = 0;
+    std::uint64_t lastImuSamples_ = 0;  ///< IMU samples at the end of the last step
     std::uint64_t periodUs_ = static_cast<std::uint64_t>(std::llround(cfg_.controller.dt * 1e6));
 };
 
 template <class T>
-void fuzz(std::uint8_t opts, const std::uint8_t* data, std::size_t size) {
-    Run<T> run{opts};
+void fuzz(std::uint8_t opts, bool imu, const std::uint8_t* data, std::size_t size) {
+    Run<T> run{opts, imu};
     constexpr std::size_t kStep = 14;
     std::size_t at = 0;
     for (unsigned steps = 0; at < size && steps < kMaxSteps; ++steps) {
@@ -603,12 +684,17 @@ void fuzz(std::uint8_t opts, const std::uint8_t* data, std::size_t size) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    const bool imu = size >= 2 && data[0] == 'I' && data[1] == 'M';
+    if (imu) {
+        data += 2;
+        size -= 2;
+    }
     if (size == 0) return 0;
     const std::uint8_t opts = data[0];
     if ((opts & 1u) != 0) {
-        fuzz<Q16>(opts, data + 1, size - 1);
+        fuzz<Q16>(opts, imu, data + 1, size - 1);
     } else {
-        fuzz<float>(opts, data + 1, size - 1);
+        fuzz<float>(opts, imu, data + 1, size - 1);
     }
     return 0;
 }

@@ -324,6 +324,25 @@ def dronecan_fc():
     write(s, "shared_bus", bytes([ARMED | UNITLESS | PEER_COMMANDS | OWN_DEFAULTS]) + shared)
     write(s, "shared_bus_q16", bytes([Q16 | MOTORS | STATUS_EVERY_TICK]) + shared)
     write(s, "empty", b"")
+    # sensors imu ("IM" prefix): ahrs.RawIMU (with r2 bit 1 a MagneticFieldStrength2) every period,
+    # aligning in 10 samples, then flying; a retune of the estimator; a NaN gyro (a fail-safe
+    # sample); a frozen sample (r2 bit 2: the gyro stuck after 10 samples); an ahrs.Solution
+    # (ignored); RawIMU and Mag2 as payloads.
+    def fly_imu(n, euler=(10, -8, 30), rates=(4, -2, 6), mag=True, frozen=False, bad=None):
+        out = b""
+        r9, r10 = (0x80 | bad[0], bad[1]) if bad else (0, 0)
+        while n > 0:
+            k = min(n, 8)
+            out += step(5, k - 1, 1 | (2 if mag else 0) | (4 if frozen else 0),
+                        *[v & 0xFF for v in euler + rates], r9, r10, 20, 0, 40)
+            n -= k
+        return out
+    imu = (b"IM" + bytes([ARMED]) + fly_imu(12) + getset(P["fsmc.est.accel_weight"], 2, 0x80 | 4) +
+           getset(P["fsmc.est.gyro_cutoff"], 2, 0x80 | 8) + fly_imu(6) + fly_imu(1, bad=(1, 19)) + fly_imu(3) +
+           fly_imu(8, frozen=True) + fly_imu(2) + built(AHRS, 0, 0, 0, 0, 0, 0, 0, peer=True) +
+           decoded(AHRS, bytes(47)) + step(2, AHRS, 0, 16, 2, 7) + bytes([0, 0x00, 0x34, 0x00, 0x00, 0x00, 0xB8]))
+    write(s, "imu_fly_float", imu)
+    write(s, "imu_fly_q16_motors", b"IM" + bytes([Q16 | MOTORS | ARMED]) + imu[3:])
 
 
 # ---- fuzz_dronecan_dna: own-ID byte + 14-byte records (see fuzz_dronecan_dna.cpp) --------------

@@ -268,6 +268,10 @@ constexpr std::array kFields{
               "none; default 40", "[0, 1000], < 0.4/dt"),
     FSMC_LIVE("estimator.mag_declination", "`sensors` `imu`: the local magnetic declination: heading = magnetic heading "
               "+ this; default 0", "[−π, π]"),
+    ConfigField{"estimator.imu_rate_hz", field::Number{FSMC_AT(double, fc.imuRateHz)}, closed(0.0, 100000.0), "Hz",
+                "`sensors` `imu`: the rate the FC's estimator integrates the IMU's samples at; 0: one per tick "
+                "(1/dt, the default). Set it when the IMU sends slower than the loop (DroneCAN `dronecan.ahrs_hz`)",
+                "0, or [1, 1/dt]"},
     ConfigField{"estimator.accel_norm_tolerance", field::Number{FSMC_AT(double, fc.estimator.accelNormTolerance)},
                 {0.0, 0.4, true, false}, "", "`sensors` `imu`: the accelerometer corrects tilt only while \\|a\\| is "
                 "within this fraction of g (0.2: 0.8 … 1.2 g); beyond it the correction is skipped, counted and "
@@ -699,10 +703,15 @@ void validate(const SilConfig& c) {
         fail("'plant_jxz' must satisfy plant_jxz^2 < Jx * Jz");
     }
     if (!(c.fc.telemetryHz <= 1.0 / c.dt() + 1e-9)) fail("'telemetry_hz' must be in [0, 1/dt] Hz");
+    if (c.fc.sensors == node::SensorSource::Imu && c.fc.imuRateHz != 0.0 &&
+        !(c.fc.imuRateHz >= 1.0 && c.fc.imuRateHz <= 1.0 / c.dt() + 1e-9)) {
+        fail("'estimator.imu_rate_hz' must be 0 (one IMU sample per tick) or in [1, 1/dt] Hz: the FC takes at most "
+             "one IMU sample per tick");
+    }
     if (!node::estimatorInRange(c.fc)) {
         // One IMU sample per tick: the Butterworth's design holds below 0.4 of the sample rate.
-        fail("'estimator.gyro_cutoff_hz' must be 0 (no filter) or, with 'sensors' \"imu\", below 0.4/dt = " +
-             sixDigits(0.4 / c.dt()) + " Hz (one IMU sample per tick; the IMU's Nyquist frequency is 0.5/dt)");
+        fail("'estimator.gyro_cutoff_hz' must be 0 (no filter) or, with 'sensors' \"imu\", below 0.4 of the IMU's "
+             "rate (1/dt, or 'estimator.imu_rate_hz'): " + sixDigits(0.4 / node::estimatorPeriodS(c.fc)) + " Hz");
     }
     // The mixer is the flight controller's (DroneCAN motors) and the simulated motors': always checked.
     switch (control::checkMixerConfig(c.fc.mixer)) {

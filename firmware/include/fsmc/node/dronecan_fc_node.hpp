@@ -424,7 +424,7 @@ private:
           rxTypes_(receiveTable(cfg.dronecan.attitudeTargetTypeId)),
           io_(bus1, bus2, cfg.dronecan.nodeId, rxTypes_),
           sensor_(cfg.sensorTimeoutTicks),
-          estimated_(cfg.estimator, cfg.controller.dt, cfg.sensorTimeoutTicks),
+          estimated_(cfg.estimator, estimatorPeriodS(cfg), cfg.sensorTimeoutTicks),
           loop_(fcNodeConfig(cfg).loop, attitudeSource(cfg), bus1, clock, ctl),
           mixer_(control::makeMixer<T>(cfg.mixer)),
           dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
@@ -790,11 +790,11 @@ private:
         loop_.setConfig(fcNodeConfig(cfg_).loop);
         sensor_.setTimeout(cfg_.sensorTimeoutTicks);
         estimated_.setTimeout(cfg_.sensorTimeoutTicks);
-        if (!(cfg_.estimator == estimatorCfg_) || cfg_.controller.dt != estimatorDt_) {
+        if (!(cfg_.estimator == estimatorCfg_) || estimatorPeriodS(cfg_) != estimatorDt_) {
             // A retune keeps the estimate (attitude, bias, filter state): configure, not reset.
-            estimated_.configure(cfg_.estimator, cfg_.controller.dt);
+            estimatorDt_ = estimatorPeriodS(cfg_);
+            estimated_.configure(cfg_.estimator, estimatorDt_);
             estimatorCfg_ = cfg_.estimator;
-            estimatorDt_ = cfg_.controller.dt;
         }
         mixer_ = control::makeMixer<T>(cfg_.mixer);
         attitudeTargetId_ = cfg_.dronecan.attitudeTargetTypeId;
@@ -1120,7 +1120,7 @@ private:
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
     EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
     estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
-    double estimatorDt_ = cfg_.controller.dt;
+    double estimatorDt_ = estimatorPeriodS(cfg_);
     loop::AttitudeLoop<Controller> loop_;
     control::Mixer<T> mixer_;
     control::MixerOutput<T> lastMix_{};

@@ -105,8 +105,17 @@ struct FcConfig {
     SensorSource sensors = SensorSource::State;
     /// The attitude estimator's gains and fault thresholds (sensors Imu).
     estimation::EstimatorConfig estimator{};
+    /// The IMU's sample rate [Hz] (sensors Imu; config.json `estimator.imu_rate_hz`): the
+    /// estimator integrates one sample per 1 / this. 0 (default): one sample per tick, 1 / dt. Set
+    /// it when the IMU sends slower than the loop (DroneCAN's `dronecan.ahrs_hz` 250 at 500 Hz).
+    double imuRateHz = 0.0;
     friend constexpr bool operator==(const FcConfig&, const FcConfig&) noexcept = default;
 };
+
+/// The estimator's sample period [s]: 1 / imuRateHz, or the control period dt when it is 0.
+[[nodiscard]] constexpr double estimatorPeriodS(const FcConfig& c) noexcept {
+    return c.imuRateHz > 0.0 ? 1.0 / c.imuRateHz : c.controller.dt;
+}
 
 /// The vehicle flies on four motors driven through the mixer.
 [[nodiscard]] constexpr bool drivesMotors(const FcConfig& c) noexcept { return c.actuators == Actuators::Motors; }
@@ -140,7 +149,7 @@ struct FcConfig {
     n.frameDeadlineUs = static_cast<std::uint32_t>(n.periodNs / 1000u * 10u);  // ten periods
     n.sensors = c.sensors;
     n.estimator = c.estimator;
-    n.imuPeriodS = c.controller.dt;  // one IMU sample per tick
+    n.imuPeriodS = estimatorPeriodS(c);
     return n;
 }
 

@@ -368,13 +368,13 @@ template <control::ControllerKind Kind>
 inline constexpr auto kServedParams = firstParams<Kind == control::ControllerKind::Pid ? kParams.size() : kPidParamsFirst>();
 
 
-/// The estimator's cross rule with sensors imu: the gyro low-pass's cut-off below 0.4 / dt (the
-/// Butterworth's design limit, below the IMU's Nyquist frequency 0.5 / dt: one IMU sample per
-/// tick), or 0 (none). With sensors state no estimator runs and its settings bind nothing (a dt
+/// The estimator's cross rule with sensors imu: the gyro low-pass's cut-off below 0.4 of the IMU's
+/// sample rate (the Butterworth's design limit, below its Nyquist frequency; estimatorPeriodS), or
+/// 0 (none). With sensors state no estimator runs and its settings bind nothing (a dt
 /// of 0.1 s flies with the default 40 Hz).
 [[nodiscard]] constexpr bool estimatorInRange(const FcConfig& c) noexcept {
     const double f = c.estimator.gyroCutoffHz;
-    return c.sensors != SensorSource::Imu || f == 0.0 || f * c.controller.dt < 0.4;
+    return c.sensors != SensorSource::Imu || f == 0.0 || f * estimatorPeriodS(c) < 0.4;
 }
 
 /// Every parameter of `table` in its range in `c`, and the mixer's and the estimator's cross rules.
