@@ -1,6 +1,7 @@
-// Google Benchmark: one controller step, one loop tick over the virtual bus, one plant step, and the
+// Google Benchmark: one controller step, one attitude-estimator update, one loop tick over the virtual bus, one plant step, and the
 // whole 10 s paper scenario at 1 kHz. Run with tools/bench; the figures go into the README.
 #include "fsmc/control/sliding_mode.hpp"
+#include "fsmc/estimation/attitude_estimator.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
@@ -87,6 +88,28 @@ BENCHMARK(BM_Update<control::FuzzySmc<float>>)->Name("BM_FuzzySmcUpdate/float");
 BENCHMARK(BM_Update<control::FuzzySmc<Q16>>)->Name("BM_FuzzySmcUpdate/q16");
 BENCHMARK(BM_Update<control::Smc<float>>)->Name("BM_SmcUpdate/float");
 BENCHMARK(BM_Update<control::Smc<Q16>>)->Name("BM_SmcUpdate/q16");
+
+// One attitude-estimator update (issue 24): updateImu from the HAL's float arrays (the conversion
+// into T, the fault checks, both corrections, the bias, the integration, the Euler angles and the
+// gyro low-pass), aligned, the magnetometer's heading error held; one updateMag per 10 samples.
+template <class T>
+void BM_EstimatorUpdateImu(benchmark::State& st) {
+    estimation::EstimatorConfig c;
+    c.align = false;
+    c.initialAttitude = {0.1, -0.05, 0.3};
+    estimation::AttitudeEstimator<T> e(c, 1e-3);
+    std::array<float, 3> g{0.01f, -0.02f, 0.03f}, a{0.5f, -1.0f, -9.7f};
+    const std::array<float, 3> m{0.25f, 0.01f, 0.43f};
+    std::uint32_t n = 0;
+    for (auto _ : st) {
+        g[0] = (n & 1u) != 0 ? 0.011f : 0.009f;  // never stuck
+        if (++n % 10 == 0) e.updateMag(m);
+        e.updateImu(g, a);
+        benchmark::DoNotOptimize(e.output().euler);
+    }
+}
+BENCHMARK(BM_EstimatorUpdateImu<float>)->Name("BM_EstimatorUpdateImu/float");
+BENCHMARK(BM_EstimatorUpdateImu<Q16>)->Name("BM_EstimatorUpdateImu/q16");
 
 // One loop tick: float sample in (converted at the HAL boundary), controller, encode, bus.
 template <class T>
