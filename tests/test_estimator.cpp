@@ -229,6 +229,7 @@ TYPED_TEST(EstimatorTest, TiltFrom30DegreesConvergesWithTimeConstantOneOverAccel
         ASSERT_NEAR(d(e.output().euler(2)), 0.0, 1e-5) << "the tilt correction moved the heading, t " << t;
     }
     EXPECT_NEAR(tau, 1.0 / w, 0.005);
+    std::printf("tilt time constant %.4f s (1/w_acc = %.4f s)\n", tau, 1.0 / w);
     EXPECT_NEAR(d(e.output().euler(0)), 2.0 * std::atan(std::tan(d0 / 2) * std::exp(-4.0)), 1e-4);
 }
 
@@ -289,6 +290,8 @@ TYPED_TEST(EstimatorTest, GyroBiasOf005IsLearnedAsTheLinearLoopPredicts) {
     }
     // After 60 s (6 time constants 1/sigma) within 2e-4 rad/s of the true bias, the other axes ~0.
     EXPECT_NEAR(d(e.output().bias(0)), b, 2e-4);
+    std::printf("bias after 60 s: %.6f rad/s (true %.3f), roll error %.2e rad\n", d(e.output().bias(0)), b,
+                d(e.output().euler(0)));
     EXPECT_NEAR(d(e.output().bias(1)), 0.0, 1e-5);
     EXPECT_NEAR(d(e.output().bias(2)), 0.0, 1e-5);
     EXPECT_NEAR(d(e.output().euler(0)), 0.0, 1e-3);
@@ -468,6 +471,8 @@ TYPED_TEST(EstimatorTest, GyroLowPassIsMinus3DbAtTheCutoffWithItsGroupDelay) {
     const auto tau = [](double dt, double fc) { return std::sqrt(2.0) * dt / (2.0 * std::tan(kPi * fc * dt)); };
     EXPECT_NEAR(tau(0.001, 40.0), 5.597e-3, 1e-6);
     EXPECT_NEAR(tau(0.002, 40.0), 5.508e-3, 1e-6);
+    std::printf("group delay at 40 Hz: %.4f ms at 1 kHz, %.4f ms at 500 Hz; |H(40 Hz)| %.4f\n", rampLag<T>(0.001, 40.0) * 1e3,
+                rampLag<T>(0.002, 40.0) * 1e3, responseAmplitude<T>(40.0, 0.001, 40.0));
     EXPECT_NEAR(rampLag<T>(0.001, 40.0), tau(0.001, 40.0), 2e-5);
     EXPECT_NEAR(rampLag<T>(0.002, 40.0), tau(0.002, 40.0), 2e-5);
     // Off: no lag at all.
