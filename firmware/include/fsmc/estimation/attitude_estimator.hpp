@@ -135,7 +135,7 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
             mx >>= s;  // arithmetic shift of both by one amount: the ratio kept to 2^-31
             my >>= s;
         }
-        return fixed::detail::fromQ31<T>(fixed::detail::atan2Q31(my, mx));
+        return fixed::detail::fromQ31<T>(fixed::detail::atan2Q31Fast(my, mx));
     }
     static constexpr math::Vec3<T> euler(const math::Quaternion<State>& q, std::uint64_t& cosSeed) noexcept {
         const auto e = math::eulerFromUnitQuaternionQ30Fast<T>(q.x.raw(), q.y.raw(), q.z.raw(), q.w.raw(), cosSeed);
