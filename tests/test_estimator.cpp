@@ -233,6 +233,18 @@ TYPED_TEST(EstimatorTest, TiltFrom30DegreesConvergesWithTimeConstantOneOverAccel
     EXPECT_NEAR(d(e.output().euler(0)), 2.0 * std::atan(std::tan(d0 / 2) * std::exp(-4.0)), 1e-4);
 }
 
+TYPED_TEST(EstimatorTest, AtDroneCansFiveHundredHertzTheSameClosedForms) {
+    using T = TypeParam;
+    // dt 2 ms (DroneCAN's 500 Hz): the tilt's 1/w_acc and the gyro's integral do not depend on the rate.
+    const double dt = 0.002, d0 = 30.0 * kPi / 180.0;
+    AttitudeEstimator<T> e(startAt(d0, 0, 0, 0.2, 0.0, 0.0), dt);
+    for (int n = 0; n < 2500; ++n) e.updateImu(F3{0, 0, 0}, accelOf(Eigen::Quaterniond::Identity()));
+    EXPECT_NEAR(d(e.output().euler(0)), 2.0 * std::atan(std::tan(d0 / 2) * std::exp(-1.0)), 1e-4);
+    AttitudeEstimator<T> g(startAt(0, 0, 0, 0.0, 0.0, 0.0), dt);
+    for (int n = 0; n < 500; ++n) g.updateImu(F3{0, 0, -2.0f}, F3{0, 0, static_cast<float>(-kG)});
+    EXPECT_NEAR(d(g.output().euler(2)), -2.0, 3e-5);
+}
+
 TYPED_TEST(EstimatorTest, TiltCorrectionKeepsTheHeadingAndMagnetometerKeepsTheTilt) {
     using T = TypeParam;
     // (a) A pitch error at heading 1.2 rad, no magnetometer: the heading stays 1.2.

@@ -193,7 +193,8 @@ public:
     }
 
     /// Live retune: new gains, limits, thresholds and filter; the attitude, the bias and the
-    /// filter's state kept (a retune takes effect at the next sample).
+    /// filter's state kept (a retune takes effect at the next sample; `align` and
+    /// `initialAttitude` at the next reset()).
     void configure(const EstimatorConfig& cfg, double dtIn) noexcept {
         cfg_ = cfg;
         const auto lim = [](double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); };
