@@ -311,6 +311,33 @@ TYPED_TEST(EstimatorTest, GyroBiasOf005IsLearnedAsTheLinearLoopPredicts) {
     EXPECT_NEAR(d(e.output().rates(0)), b - d(e.output().bias(0)), 2e-5);
 }
 
+TYPED_TEST(EstimatorTest, TiltNoiseAtRestIsTheFirstOrderFiltersVariance) {
+    using T = TypeParam;
+    // The ICM-42688-P's noise at 1 kHz (2.8 mdps/sqrt(Hz), 70 ug/sqrt(Hz) over the 500 Hz band:
+    // 1.09e-3 rad/s and 0.0154 m/s^2 RMS), at rest, no bias learning: the tilt error is the
+    // first-order filter's, variance sa^2 w T / 2 + sg^2 T / (2 w) with sa = sigma_accel / g:
+    // (1.6e-5)^2 + (5.5e-5)^2, 5.7e-5 rad RMS.
+    const double sg = 2.8e-3 * kPi / 180.0 * std::sqrt(500.0), sacc = 70e-6 * kG * std::sqrt(500.0), w = 0.2;
+    const double expected = std::sqrt((sacc / kG) * (sacc / kG) * w * kDt / 2 + sg * sg * kDt / (2 * w));
+    AttitudeEstimator<T> e(startAt(0, 0, 0, w, 0.0, 0.0), kDt);
+    std::mt19937 rng(21);
+    std::normal_distribution<double> gn(0.0, sg), an(0.0, sacc);
+    double sum2 = 0.0;
+    int count = 0;
+    for (int n = 0; n < 120000; ++n) {
+        e.updateImu(F3{static_cast<float>(gn(rng)), static_cast<float>(gn(rng)), static_cast<float>(gn(rng))},
+                    F3{static_cast<float>(an(rng)), static_cast<float>(an(rng)), static_cast<float>(-kG + an(rng))});
+        if (n >= 20000) {
+            const double phi = d(e.output().euler(0)), theta = d(e.output().euler(1));
+            sum2 += phi * phi + theta * theta;
+            count += 2;
+        }
+    }
+    const double rms = std::sqrt(sum2 / count);
+    EXPECT_NEAR(rms, expected, 0.2 * expected);
+    std::printf("tilt noise at rest: %.3g rad RMS (first-order closed form %.3g)\n", rms, expected);
+}
+
 TYPED_TEST(EstimatorTest, BiasIsLimitedToBiasLimit) {
     using T = TypeParam;
     // A 0.2 rad/s bias with the limit 0.05: the estimate stops at 0.05.
