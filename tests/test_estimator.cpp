@@ -18,11 +18,14 @@
 
 #include <array>
 #include <cmath>
+#include <fstream>
+#include <string>
 #include <cstdint>
 #include <limits>
 #include <random>
 
 #include "fsmc/math/q16.hpp"
+#include "support/estimator_stream.hpp"
 
 namespace {
 
@@ -603,6 +606,23 @@ TEST(EstimatorQ16, IsDeterministicBitForBit) {
     };
     EXPECT_EQ(run(0.3), run(0.3));
     EXPECT_NE(run(0.3), run(0.31));
+}
+
+TEST(EstimatorQ16, StreamIsTheRecordedOne) {
+    // Bit-exactness across processors: the recorded hash of 5,000 samples (the Cortex-M3 and M4
+    // builds of the same function, run in QEMU, gave it too when it was recorded). An intended
+    // change of the Q16 arithmetic records a new one; any other change of it is a regression.
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/golden/estimator_q16_5000.fnv1a");
+    std::string expected;
+    f >> expected;
+    ASSERT_EQ(expected.size(), 16u) << "tests/golden/estimator_q16_5000.fnv1a is missing";
+    AttitudeEstimator<Q16> e(EstimatorConfig{}, kDt);
+    char got[17];
+    std::snprintf(got, sizeof got, "%016llx",
+                  static_cast<unsigned long long>(fsmc::estimation::golden::q16StreamHash(e, 5000)));
+    EXPECT_EQ(std::string(got), expected);
+    EXPECT_TRUE(e.output().aligned);
+    EXPECT_EQ(e.counters().imuSamples, 5000u);
 }
 
 TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
