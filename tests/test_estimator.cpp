@@ -16,6 +16,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -642,6 +643,34 @@ TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     EXPECT_FALSE(fsmc::fixed::overflowed());
     EXPECT_FALSE(fsmc::fixed::uncheckedViolated());  // the unchecked Q2.30 products all fit
     EXPECT_EQ(e.counters().gyroSaturated, 0u);
+}
+
+TYPED_TEST(EstimatorTest, AbsurdSamplesAreLimitedWithoutOverflowAndTheFilterRecovers) {
+    using T = TypeParam;
+    // A broken sensor's values (1e6 rad/s, 1e7 m/s^2, 1e3 G): flagged, limited to the ranges, no
+    // saturation or wrap in the arithmetic; afterwards the attitude converges back.
+    fsmc::fixed::clearOverflow();
+    fsmc::fixed::clearUncheckedViolation();
+    EstimatorConfig c = startAt(0, 0, 0, 1.0, 0.0, 0.0);
+    AttitudeEstimator<T> e(c, 0.002);
+    for (int n = 0; n < 50; ++n) {
+        e.updateMag(F3{1e3f, -1e3f, 1e3f});
+        e.updateImu(F3{1e6f, -1e6f, 3e4f}, F3{1e7f, -1e7f, -1e7f});
+    }
+    EXPECT_TRUE(e.output().faults & est::kEstGyroSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstAccelSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstMagInvalid);
+    EXPECT_EQ(e.counters().magRejected, 50u);
+    EXPECT_FALSE(fsmc::fixed::overflowed());
+    EXPECT_FALSE(fsmc::fixed::uncheckedViolated());
+    const auto& q = e.output().q;
+    EXPECT_NEAR(d(q.x) * d(q.x) + d(q.y) * d(q.y) + d(q.z) * d(q.z) + d(q.w) * d(q.w), 1.0, 1e-3);
+    // Good samples again (level at rest, w_acc 1, no bias loop): tan(delta/2) shrinks by e^-15 in 15 s.
+    for (int n = 0; n < 7500; ++n) e.updateImu(F3{0, 0, 0}, accelOf(Eigen::Quaterniond::Identity()));
+    EXPECT_EQ(e.output().faults & (est::kEstGyroSaturated | est::kEstAccelSaturated), 0);
+    const double tilt = std::acos(std::clamp(1.0 - 2.0 * (d(e.output().q.x) * d(e.output().q.x) +
+                                                         d(e.output().q.y) * d(e.output().q.y)), -1.0, 1.0));
+    EXPECT_LT(tilt, 1e-3);
 }
 
 TEST(EstimatorQ16, TheUncheckedCheckSeesAWrap) {

@@ -148,6 +148,14 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
     return (std::bit_cast<std::uint32_t>(v) & 0x7F80'0000u) != 0x7F80'0000u;
 }
 
+/// |v| limited to 2^14 on its bits (no floating-point operation), so that the conversion into
+/// Q16 never saturates (a saturating conversion would raise the law's overflow flag): a sample
+/// that large is far beyond every range here and is flagged or refused anyway.
+[[nodiscard]] constexpr float limitBits(float v) noexcept {
+    const auto b = std::bit_cast<std::uint32_t>(v);
+    return (b & 0x7FFF'FFFFu) >= 0x4680'0000u ? std::bit_cast<float>((b & 0x8000'0000u) | 0x4680'0000u) : v;
+}
+
 }  // namespace detail
 
 template <class T>  // float or fixed::Q16 (math/fixed.hpp)
@@ -213,6 +221,9 @@ public:
         normHi2_ = M::fromDouble((1.0 + tol) * (1.0 + tol));
         invG_ = M::fromDouble(1.0 / kGravity);
         gyroRange_ = M::fromDouble(lim(cfg.gyroRange, 1e-3, 100.0));
+        // What the integration and the law see of a saturated gyro: its range, and at most 0.5/dt
+        // (a half-angle step below 1/4: the Q2.30 increments never overflow).
+        gyroLimit_ = M::fromDouble(lim(cfg.gyroRange, 1e-3, 100.0) < 0.5 / dt ? lim(cfg.gyroRange, 1e-3, 100.0) : 0.5 / dt);
         accelRange_ = M::fromDouble(lim(cfg.accelRange, 1e-3, 400.0));
         constexpr double pi = 3.14159265358979323846;
         declination_ = M::fromDouble(lim(cfg.magDeclination, -pi, pi));
@@ -297,6 +308,7 @@ public:
             }
         }
         step(Vec3{conv(gyro[0]), conv(gyro[1]), conv(gyro[2])}, Vec3{conv(accel[0]), conv(accel[1]), conv(accel[2])});
+        // (conv limits each value to 2^14 on its bits first.)
     }
 
     /// One magnetometer sample [gauss], body frame: its heading error is held for the IMU
@@ -328,7 +340,8 @@ public:
 
 private:
     static constexpr unsigned bitIf(bool c, unsigned bit) noexcept { return c ? bit : 0u; }
-    static T conv(float v) noexcept { return math::ScalarConvert<T>::fromFloat(v); }
+    static T conv(float v) noexcept { return math::ScalarConvert<T>::fromFloat(detail::limitBits(v)); }
+    static T clampT(T v, T lim) noexcept { return v < -lim ? -lim : (lim < v ? lim : v); }
     static T absT(T v) noexcept { return v < T(0) ? -v : v; }
 
     void refuseImu() noexcept {
@@ -350,7 +363,10 @@ private:
     }
 
     void magSample(const Vec3& m) noexcept {
-        if (m.x() == T(0) && m.y() == T(0) && m.z() == T(0)) {
+        // No field, or one beyond any magnetometer's range (16 G; the RM3100 reads +-8 G): refused.
+        const T limit = T(16);
+        if ((m.x() == T(0) && m.y() == T(0) && m.z() == T(0)) || !(absT(m.x()) < limit) || !(absT(m.y()) < limit) ||
+            !(absT(m.z()) < limit)) {
             rejectMag();
             return;
         }
@@ -382,16 +398,28 @@ private:
         out_.faults = static_cast<std::uint16_t>((out_.faults & ~kMagBits) | magFaults());
     }
 
-    void step(const Vec3& g, const Vec3& a) noexcept {
+    void step(const Vec3& gIn, const Vec3& aIn) noexcept {
         ++counters_.imuSamples;
         ++imuIndex_;
         std::uint16_t f = 0;
-        // Saturation: an axis at its range.
-        bool gSat = false, aSat = false;
+        // Saturation: an axis at its range. Beyond it (or beyond gyroLimit_) the sample is used
+        // limited to the range (copies made only then).
+        bool gSat = false, aSat = false, gBig = false;
         for (int i = 0; i < 3; ++i) {
-            gSat = gSat || !(absT(g(i)) < gyroRange_);
-            aSat = aSat || !(absT(a(i)) < accelRange_);
+            const T ag = absT(gIn(i));
+            gSat = gSat || !(ag < gyroRange_);
+            gBig = gBig || !(ag < gyroLimit_);
+            aSat = aSat || !(absT(aIn(i)) < accelRange_);
         }
+        Vec3 gl, al;
+        if (gBig) {
+            for (int i = 0; i < 3; ++i) gl(i) = clampT(gIn(i), gyroLimit_);
+        }
+        if (aSat) {
+            for (int i = 0; i < 3; ++i) al(i) = clampT(aIn(i), accelRange_);
+        }
+        const Vec3& g = gBig ? gl : gIn;
+        const Vec3& a = aSat ? al : aIn;
         if (gSat) {
             f |= kEstGyroSaturated;
             ++counters_.gyroSaturated;
@@ -402,11 +430,11 @@ private:
         }
         // Stuck: three axes equal to the last sample's bit for bit for stuckSamples samples.
         if (haveLast_) {
-            gyroSame_ = g == lastGyro_ ? gyroSame_ + 1 : 0;
-            accelSame_ = a == lastAccel_ ? accelSame_ + 1 : 0;
+            gyroSame_ = gIn == lastGyro_ ? gyroSame_ + 1 : 0;
+            accelSame_ = aIn == lastAccel_ ? accelSame_ + 1 : 0;
         }
-        lastGyro_ = g;
-        lastAccel_ = a;
+        lastGyro_ = gIn;
+        lastAccel_ = aIn;
         haveLast_ = true;
         const bool gStuck = stuckSamples_ != 0 && gyroSame_ >= stuckSamples_;
         const bool aStuck = stuckSamples_ != 0 && accelSame_ >= stuckSamples_;
@@ -455,11 +483,11 @@ private:
         const std::array<S, 3> k = downInBody(q_);
         std::array<S, 3> c{S(0), S(0), S(0)};  // the correction's half-angle increment [rad]
         if (accelUsable) {
-            // 1/|a| (in g) by two Newton steps from 1.5 - n2/2 (|a| within 1 +- 0.4 g: < 1e-3 off
-            // at the edge, exact at 1 g), folded into the gain: u = a w_acc dt / (2 g |a|).
+            // 1/|a| (in g) by one Newton step from 1.5 - n2/2, folded into the gain: u = a w_acc dt
+            // / (2 g |a|). Only the correction's gain depends on it: exact at 1 g, 0.03 % low at
+            // 1.1 g, 0.6 % at 1.2 g (the default tolerance's edge), 10 % at 1.4 g (the widest).
             const S half = mul(M::toState(n2), S(0.5));
             S y = S(1.5) - half;
-            y = mul(y, S(1.5) - mul(half, mul(y, y)));
             y = mul(y, S(1.5) - mul(half, mul(y, y)));
             const S gain = mul(y, accGain_);
             const std::array<S, 3> u{M::mulState(a.x(), gain), M::mulState(a.y(), gain), M::mulState(a.z(), gain)};
@@ -600,7 +628,7 @@ private:
     // Configured (T or the state type).
     S halfDt_{}, accGain_{}, magHalfDt_{}, biasGain_{}, biasLimit_{}, alignInv_{};
     S b0_{}, na1_{}, na2_{};
-    T learnRate2_{}, normLo2_{}, normHi2_{}, invG_{}, gyroRange_{}, accelRange_{}, declination_{};
+    T learnRate2_{}, normLo2_{}, normHi2_{}, invG_{}, gyroRange_{}, gyroLimit_{}, accelRange_{}, declination_{};
     std::uint32_t alignSamples_ = 1, stuckSamples_ = 0, magTimeoutSamples_ = 1;
     bool filterOn_ = false;
     math::Quaternion<S> qInit_{S(0), S(0), S(0), S(1)};
