@@ -85,8 +85,8 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
     using I64 = std::int64_t;
     static constexpr State toState(T v) noexcept { return State::saturate(I64{v.raw()} * (I64{1} << (30 - F))); }
     // The hot path's products and conversions round half up and do not saturate: every operand is
-    // bounded by construction (the quaternion's components and k's by 1, the increments by
-    // 32.8 rad/s x 0.025 s, 1/|a| by 1.7, the gains by 1; docs/estimator.md, "Q16"), so no result
+    // bounded by construction (the quaternion's components and k's by 1, the half-angle increments
+    // by 1/4: the gyro is limited to 0.5/dt, 1/|a| by 1.7, the gains by 1; docs/estimator.md, "Q16"), so no result
     // leaves Q2.30 and the law's sticky overflow flag is never raised by the estimator.
     // With FSMC_FIXED_VERIFY_UNCHECKED (the tests) each also checks that it fits (fixed.hpp's
     // uncheckedViolated()).
