@@ -16,13 +16,17 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <fstream>
+#include <string>
 #include <cstdint>
 #include <limits>
 #include <random>
 
 #include "fsmc/math/q16.hpp"
+#include "support/estimator_stream.hpp"
 
 namespace {
 
@@ -229,7 +233,20 @@ TYPED_TEST(EstimatorTest, TiltFrom30DegreesConvergesWithTimeConstantOneOverAccel
         ASSERT_NEAR(d(e.output().euler(2)), 0.0, 1e-5) << "the tilt correction moved the heading, t " << t;
     }
     EXPECT_NEAR(tau, 1.0 / w, 0.005);
+    std::printf("tilt time constant %.4f s (1/w_acc = %.4f s)\n", tau, 1.0 / w);
     EXPECT_NEAR(d(e.output().euler(0)), 2.0 * std::atan(std::tan(d0 / 2) * std::exp(-4.0)), 1e-4);
+}
+
+TYPED_TEST(EstimatorTest, AtDroneCansFiveHundredHertzTheSameClosedForms) {
+    using T = TypeParam;
+    // dt 2 ms (DroneCAN's 500 Hz): the tilt's 1/w_acc and the gyro's integral do not depend on the rate.
+    const double dt = 0.002, d0 = 30.0 * kPi / 180.0;
+    AttitudeEstimator<T> e(startAt(d0, 0, 0, 0.2, 0.0, 0.0), dt);
+    for (int n = 0; n < 2500; ++n) e.updateImu(F3{0, 0, 0}, accelOf(Eigen::Quaterniond::Identity()));
+    EXPECT_NEAR(d(e.output().euler(0)), 2.0 * std::atan(std::tan(d0 / 2) * std::exp(-1.0)), 1e-4);
+    AttitudeEstimator<T> g(startAt(0, 0, 0, 0.0, 0.0, 0.0), dt);
+    for (int n = 0; n < 500; ++n) g.updateImu(F3{0, 0, -2.0f}, F3{0, 0, static_cast<float>(-kG)});
+    EXPECT_NEAR(d(g.output().euler(2)), -2.0, 3e-5);
 }
 
 TYPED_TEST(EstimatorTest, TiltCorrectionKeepsTheHeadingAndMagnetometerKeepsTheTilt) {
@@ -289,11 +306,40 @@ TYPED_TEST(EstimatorTest, GyroBiasOf005IsLearnedAsTheLinearLoopPredicts) {
     }
     // After 60 s (6 time constants 1/sigma) within 2e-4 rad/s of the true bias, the other axes ~0.
     EXPECT_NEAR(d(e.output().bias(0)), b, 2e-4);
+    std::printf("bias after 60 s: %.6f rad/s (true %.3f), roll error %.2e rad\n", d(e.output().bias(0)), b,
+                d(e.output().euler(0)));
     EXPECT_NEAR(d(e.output().bias(1)), 0.0, 1e-5);
     EXPECT_NEAR(d(e.output().bias(2)), 0.0, 1e-5);
     EXPECT_NEAR(d(e.output().euler(0)), 0.0, 1e-3);
     // The law's rates are gyro minus bias.
     EXPECT_NEAR(d(e.output().rates(0)), b - d(e.output().bias(0)), 2e-5);
+}
+
+TYPED_TEST(EstimatorTest, TiltNoiseAtRestIsTheFirstOrderFiltersVariance) {
+    using T = TypeParam;
+    // The ICM-42688-P's noise at 1 kHz (2.8 mdps/sqrt(Hz), 70 ug/sqrt(Hz) over the 500 Hz band:
+    // 1.09e-3 rad/s and 0.0154 m/s^2 RMS), at rest, no bias learning: the tilt error is the
+    // first-order filter's, variance sa^2 w T / 2 + sg^2 T / (2 w) with sa = sigma_accel / g:
+    // (1.6e-5)^2 + (5.5e-5)^2, 5.7e-5 rad RMS.
+    const double sg = 2.8e-3 * kPi / 180.0 * std::sqrt(500.0), sacc = 70e-6 * kG * std::sqrt(500.0), w = 0.2;
+    const double expected = std::sqrt((sacc / kG) * (sacc / kG) * w * kDt / 2 + sg * sg * kDt / (2 * w));
+    AttitudeEstimator<T> e(startAt(0, 0, 0, w, 0.0, 0.0), kDt);
+    std::mt19937 rng(21);
+    std::normal_distribution<double> gn(0.0, sg), an(0.0, sacc);
+    double sum2 = 0.0;
+    int count = 0;
+    for (int n = 0; n < 120000; ++n) {
+        e.updateImu(F3{static_cast<float>(gn(rng)), static_cast<float>(gn(rng)), static_cast<float>(gn(rng))},
+                    F3{static_cast<float>(an(rng)), static_cast<float>(an(rng)), static_cast<float>(-kG + an(rng))});
+        if (n >= 20000) {
+            const double phi = d(e.output().euler(0)), theta = d(e.output().euler(1));
+            sum2 += phi * phi + theta * theta;
+            count += 2;
+        }
+    }
+    const double rms = std::sqrt(sum2 / count);
+    EXPECT_NEAR(rms, expected, 0.2 * expected);
+    std::printf("tilt noise at rest: %.3g rad RMS (first-order closed form %.3g)\n", rms, expected);
 }
 
 TYPED_TEST(EstimatorTest, BiasIsLimitedToBiasLimit) {
@@ -468,6 +514,8 @@ TYPED_TEST(EstimatorTest, GyroLowPassIsMinus3DbAtTheCutoffWithItsGroupDelay) {
     const auto tau = [](double dt, double fc) { return std::sqrt(2.0) * dt / (2.0 * std::tan(kPi * fc * dt)); };
     EXPECT_NEAR(tau(0.001, 40.0), 5.597e-3, 1e-6);
     EXPECT_NEAR(tau(0.002, 40.0), 5.508e-3, 1e-6);
+    std::printf("group delay at 40 Hz: %.4f ms at 1 kHz, %.4f ms at 500 Hz; |H(40 Hz)| %.4f\n", rampLag<T>(0.001, 40.0) * 1e3,
+                rampLag<T>(0.002, 40.0) * 1e3, responseAmplitude<T>(40.0, 0.001, 40.0));
     EXPECT_NEAR(rampLag<T>(0.001, 40.0), tau(0.001, 40.0), 2e-5);
     EXPECT_NEAR(rampLag<T>(0.002, 40.0), tau(0.002, 40.0), 2e-5);
     // Off: no lag at all.
@@ -561,6 +609,23 @@ TEST(EstimatorQ16, IsDeterministicBitForBit) {
     EXPECT_NE(run(0.3), run(0.31));
 }
 
+TEST(EstimatorQ16, StreamIsTheRecordedOne) {
+    // Bit-exactness across processors: the recorded hash of 5,000 samples (the Cortex-M3 and M4
+    // builds of the same function, run in QEMU, gave it too when it was recorded). An intended
+    // change of the Q16 arithmetic records a new one; any other change of it is a regression.
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/golden/estimator_q16_5000.fnv1a");
+    std::string expected;
+    f >> expected;
+    ASSERT_EQ(expected.size(), 16u) << "tests/golden/estimator_q16_5000.fnv1a is missing";
+    AttitudeEstimator<Q16> e(EstimatorConfig{}, kDt);
+    char got[17];
+    std::snprintf(got, sizeof got, "%016llx",
+                  static_cast<unsigned long long>(fsmc::estimation::golden::q16StreamHash(e, 5000)));
+    EXPECT_EQ(std::string(got), expected);
+    EXPECT_TRUE(e.output().aligned);
+    EXPECT_EQ(e.counters().imuSamples, 5000u);
+}
+
 TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     // The estimator's arithmetic never saturates in its ranges: the law's sticky overflow flag
     // (ScalarStatus) must not be raised by it. Extremes: full-scale rates, 1.4 g, the limits.
@@ -578,6 +643,34 @@ TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     EXPECT_FALSE(fsmc::fixed::overflowed());
     EXPECT_FALSE(fsmc::fixed::uncheckedViolated());  // the unchecked Q2.30 products all fit
     EXPECT_EQ(e.counters().gyroSaturated, 0u);
+}
+
+TYPED_TEST(EstimatorTest, AbsurdSamplesAreLimitedWithoutOverflowAndTheFilterRecovers) {
+    using T = TypeParam;
+    // A broken sensor's values (1e6 rad/s, 1e7 m/s^2, 1e3 G): flagged, limited to the ranges, no
+    // saturation or wrap in the arithmetic; afterwards the attitude converges back.
+    fsmc::fixed::clearOverflow();
+    fsmc::fixed::clearUncheckedViolation();
+    EstimatorConfig c = startAt(0, 0, 0, 1.0, 0.0, 0.0);
+    AttitudeEstimator<T> e(c, 0.002);
+    for (int n = 0; n < 50; ++n) {
+        e.updateMag(F3{1e3f, -1e3f, 1e3f});
+        e.updateImu(F3{1e6f, -1e6f, 3e4f}, F3{1e7f, -1e7f, -1e7f});
+    }
+    EXPECT_TRUE(e.output().faults & est::kEstGyroSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstAccelSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstMagInvalid);
+    EXPECT_EQ(e.counters().magRejected, 50u);
+    EXPECT_FALSE(fsmc::fixed::overflowed());
+    EXPECT_FALSE(fsmc::fixed::uncheckedViolated());
+    const auto& q = e.output().q;
+    EXPECT_NEAR(d(q.x) * d(q.x) + d(q.y) * d(q.y) + d(q.z) * d(q.z) + d(q.w) * d(q.w), 1.0, 1e-3);
+    // Good samples again (level at rest, w_acc 1, no bias loop): tan(delta/2) shrinks by e^-15 in 15 s.
+    for (int n = 0; n < 7500; ++n) e.updateImu(F3{0, 0, 0}, accelOf(Eigen::Quaterniond::Identity()));
+    EXPECT_EQ(e.output().faults & (est::kEstGyroSaturated | est::kEstAccelSaturated), 0);
+    const double tilt = std::acos(std::clamp(1.0 - 2.0 * (d(e.output().q.x) * d(e.output().q.x) +
+                                                         d(e.output().q.y) * d(e.output().q.y)), -1.0, 1.0));
+    EXPECT_LT(tilt, 1e-3);
 }
 
 TEST(EstimatorQ16, TheUncheckedCheckSeesAWrap) {
