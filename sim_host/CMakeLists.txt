@@ -36,6 +36,7 @@ add_library(fsmc_sim_core STATIC
     core/src/fault_injection.cpp
     core/src/vehicle_node.cpp
     core/src/motor_model.cpp
+    core/src/sensor_models.cpp
     core/src/bus_load.cpp
     core/src/dronecan_load.cpp
     core/src/fsmc_profile.cpp

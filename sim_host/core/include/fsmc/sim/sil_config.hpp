@@ -9,6 +9,7 @@
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/sim/fault_injection.hpp"
 #include "fsmc/sim/motor_model.hpp"
+#include "fsmc/sim/sensor_models.hpp"
 
 #include <array>
 #include <cstdint>
@@ -97,6 +98,8 @@ struct SilConfig {
     int dronecanInterfaces = 1;
     FaultConfig faults{};                  ///< fault injection (transport can only)
     MotorSettings motors{};                ///< the motors' lag and ESC timeout (actuators Motors; geometry: fc.mixer)
+    ImuModelConfig imu{};                  ///< the vehicle's IMU model (sensors imu; docs/sensors.md)
+    MagModelConfig mag{};                  ///< the vehicle's magnetometer model (sensors imu)
     /// The setpoint schedule: the target changes in flight, times strictly increasing, after the
     /// start target `fc.controller.target`. Transport hal sets it in the law directly; transport
     /// can sends it as a ground station would (SETPOINT, or fsmc.AttitudeTarget in DroneCAN).
