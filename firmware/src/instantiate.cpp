@@ -11,9 +11,11 @@
 #include "fsmc/dronecan/node_monitor.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
+#include "fsmc/estimation/attitude_estimator.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/q16.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
@@ -124,6 +126,9 @@ template Mixer<float> makeMixer<float>(const MixerConfig&) noexcept;
 template Mixer<fixed::Q16> makeMixer<fixed::Q16>(const MixerConfig&) noexcept;
 }  // namespace fsmc::control
 namespace fsmc::node {
+// The FC's attitude source with sensors imu (the estimator behind it), both scalars.
+template class EstimatedAttitude<float>;
+template class EstimatedAttitude<fixed::Q16>;
 // The flight controller as a DroneCAN node, both scalars.
 template class DronecanFcNode<control::FuzzySmc<float>>;
 template class DronecanFcNode<control::FuzzySmc<fixed::Q16>>;
@@ -134,3 +139,8 @@ static_assert(FlightControllerNode<FcNode<control::CascadedPid<fixed::Q16>>>);
 static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<float>>>);
 static_assert(FlightControllerNode<DronecanFcNode<control::FuzzySmc<fixed::Q16>>>);
 }  // namespace fsmc::node
+namespace fsmc::estimation {
+// The attitude estimator under firmware rules, both scalars.
+template class AttitudeEstimator<float>;
+template class AttitudeEstimator<fixed::Q16>;
+}  // namespace fsmc::estimation
