@@ -237,10 +237,48 @@ unsigned DronecanVehicleIo::publish(std::int64_t k, const Eigen::Vector3d& euler
             ++failures;
         }
     }
+    serviceNodes(now);
+    return failures;
+}
+
+void DronecanVehicleIo::serviceNodes(std::uint64_t now) {
     ahrs_.service(now);
     escNode_.service(now);
     serviceTimeMaster(now);
+}
+
+unsigned DronecanVehicleIo::publishImu(std::int64_t k, const hal::ImuSample& s) {
+    const std::uint64_t now = micros(k);
+    setSilence(k);
+    unsigned failures = 0;
+    if (divider_ != 0 && k % static_cast<std::int64_t>(divider_) == 0 && ahrs_.hasId()) {
+        dronecan::AhrsRawIMU m{};
+        m.timestamp.usec = now;
+        m.integration_interval = -1.0f;  // no integrated samples (DSDL: non-positive)
+        m.rate_gyro_latest = s.gyro;
+        m.accelerometer_latest = s.accel;
+        if (ahrs_.publish(m, 8, now)) {
+            ++counters_.rawImu;
+        } else if (!ahrs_.silent()) {
+            ++failures;
+        }
+    }
+    serviceNodes(now);
     return failures;
+}
+
+unsigned DronecanVehicleIo::publishMag(std::int64_t k, const hal::MagSample& s) {
+    const std::uint64_t now = micros(k);
+    setSilence(k);
+    if (!ahrs_.hasId()) return 0;
+    dronecan::AhrsMagneticFieldStrength2 m{};
+    m.sensor_id = 0;
+    m.magnetic_field_ga = s.field;
+    if (ahrs_.publish(m, 16, now)) {
+        ++counters_.magneticFields;
+        return 0;
+    }
+    return ahrs_.silent() ? 0u : 1u;
 }
 
 void DronecanVehicleIo::escOutputs(VehicleInbox& in, bool zero) {

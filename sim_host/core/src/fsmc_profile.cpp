@@ -9,7 +9,40 @@
 
 namespace fsmc::sim {
 
-FsmcVehicleIo::FsmcVehicleIo(hal::CanBus& bus, const SilConfig& /*cfg*/) : bus_(bus), cmdRx_(can::kMomentCommandId, 2) {}
+FsmcVehicleIo::FsmcVehicleIo(hal::CanBus& bus, const SilConfig& cfg)
+    : bus_(bus),
+      cmdRx_(can::kMomentCommandId, 2),
+      gyroRange_(cfg.imu.errors ? static_cast<float>(cfg.imu.gyro.range) : 0.0f),
+      accelRange_(cfg.imu.errors ? static_cast<float>(cfg.imu.accel.range) : 0.0f),
+      magRange_(cfg.imu.errors ? static_cast<float>(cfg.mag.range) : 0.0f) {}
+
+namespace {
+
+/// The clip flags (bit i: axis i) of the axes at the sensor's full scale (0: no range).
+std::uint8_t clipFlags(const std::array<float, 3>& v, float range) noexcept {
+    std::uint8_t f = 0;
+    if (range <= 0.0f) return f;
+    // A saturated 16-bit sensor reads +32767 or -32768 steps: within one step of the range.
+    const float edge = range * (1.0f - 1.5f / 32768.0f);
+    for (std::size_t i = 0; i < 3; ++i) {
+        if (std::fabs(v[i]) >= edge) f = static_cast<std::uint8_t>(f | (1u << i));
+    }
+    return f;
+}
+
+}  // namespace
+
+unsigned FsmcVehicleIo::publishImu(std::int64_t /*k*/, const hal::ImuSample& s) {
+    const std::uint8_t c = imuCounter_.take();  // one value for the pair
+    unsigned failures = 0;
+    if (bus_.send(can::encodeImuGyro(s.gyro, c, clipFlags(s.gyro, gyroRange_))) != hal::IoResult::Done) ++failures;
+    if (bus_.send(can::encodeImuAccel(s.accel, c, clipFlags(s.accel, accelRange_))) != hal::IoResult::Done) ++failures;
+    return failures;
+}
+
+unsigned FsmcVehicleIo::publishMag(std::int64_t /*k*/, const hal::MagSample& s) {
+    return bus_.send(can::encodeMag(s.field, magCounter_.take(), clipFlags(s.field, magRange_))) != hal::IoResult::Done ? 1u : 0u;
+}
 
 unsigned FsmcVehicleIo::publish(std::int64_t /*k*/, const Eigen::Vector3d& measured, const Eigen::Vector3d& rates) {
     // Bank and heading go on the wire wrapped into [-pi, pi) (int16 at 1e-4 rad spans +-3.2767).

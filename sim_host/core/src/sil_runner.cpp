@@ -3,6 +3,7 @@
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
 #include "fsmc/node/fc_config.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
 #include "fsmc/sim/controller_factory.hpp"
 #include "fsmc/sim/lockstep.hpp"
@@ -110,11 +111,19 @@ SilResult resultOf(WallClock::time_point wall0, const loop::LoopStatus& loop, co
 
 /// The FC node's turn in a step: take what arrived, tick once (as its timer would: a period
 /// without a fresh sample runs on the last one until the sensor timeout, then sends zero moments).
+/// The FC node's estimate (sensors imu) into this step's row, for a node that makes one.
+template <class Fc>
+void takeEstimate(const Fc& fc, VehicleNode& vehicle) {
+    if constexpr (requires { fc.estimate(); }) vehicle.setEstimate(fc.estimate());
+}
+
+/// With sensors imu, the FC's estimate goes into the vehicle's row of the step (a node that has one).
 template <node::FlightControllerNode Node>
-auto pollAndTick(Node& fc) {
-    return [&fc](std::int64_t) {
+auto pollAndTick(Node& fc, VehicleNode& vehicle) {
+    return [&fc, &vehicle](std::int64_t) {
         (void)fc.poll();
         fc.tick();
+        takeEstimate(fc, vehicle);
     };
 }
 
@@ -125,11 +134,16 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     static_assert(Profile::kHalTransport);
     VirtualBus bus(taps, Profile{});
     hal::host::SimAttitudeSensor sensor;
-    HalSensorOutput sensorOut(sensor, bus.clock);
+    hal::host::SimImuSensor imu;
+    HalSensorOutput sensorOut(sensor, imu, bus.clock);
     VehicleNode vehicle(cfg, *bus.vehicle, &sensorOut);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
-    loop::AttitudeLoop<Controller> loop(fcNodeConfig(cfg).loop, sensor, *bus.fc, bus.clock, ctl);
+    // sensors imu: the loop flies the estimate, made from the raw samples the vehicle publishes.
+    const bool flyImu = cfg.fc.sensors == node::SensorSource::Imu;
+    node::EstimatedAttitude<typename Controller::Scalar> estimated(cfg.fc.estimator, cfg.dt(), cfg.fc.sensorTimeoutTicks);
+    hal::AttitudeSensor& source = flyImu ? static_cast<hal::AttitudeSensor&>(estimated) : sensor;
+    loop::AttitudeLoop<Controller> loop(fcNodeConfig(cfg).loop, source, *bus.fc, bus.clock, ctl);
     // The configured target, then the schedule's, set in the law (no frame carries a setpoint here).
     const Triple& target = cfg.controller().target;
     Eigen::Vector3d ref(target[0], target[1], target[2]);
@@ -146,11 +160,19 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
             }
         },
         [&](std::int64_t) {
+            if (flyImu) {
+                hal::MagSample m;
+                if (imu.readMag(m)) estimated.takeMag(m);
+                hal::ImuSample s;
+                if (imu.readImu(s)) estimated.takeImu(s);
+            }
             loop.tick();
+            if (flyImu) estimated.ageOneTick();
             if (keepRows) {
                 const auto& out = loop.lastOutput();
                 vehicle.setFcView({ref, toDouble(out.s), toDouble(out.sdot), toDouble(out.eta),
                                    toDouble(loop.lastCommand())});
+                if (flyImu) vehicle.setEstimate(estimated.report());
             }
         },
         kNoWait);
@@ -264,6 +286,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
                 }
             }
             fc.tick();
+            takeEstimate(fc, vehicle);
         },
         kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
@@ -331,7 +354,7 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
             vehBus.beginTick(k);
             ground.beforeStep(k, start + stepMicros(cfg, k));
         },
-        pollAndTick(fc), kNoWait);
+        pollAndTick(fc, vehicle), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
     takeFlightStart(r, start);
     takeFcBus(r, fc, bus.clock.nowMicros(), cfg);

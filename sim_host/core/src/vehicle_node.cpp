@@ -51,6 +51,20 @@ unsigned HalSensorOutput::publish(std::int64_t /*k*/, const Eigen::Vector3d& eul
     return 0;
 }
 
+unsigned HalSensorOutput::publishImu(std::int64_t /*k*/, const hal::ImuSample& s) {
+    hal::ImuSample out = s;
+    out.stampUs = clock_.nowMicros();
+    imu_.publishImu(out);
+    return 0;
+}
+
+unsigned HalSensorOutput::publishMag(std::int64_t /*k*/, const hal::MagSample& s) {
+    hal::MagSample out = s;
+    out.stampUs = clock_.nowMicros();
+    imu_.publishMag(out);
+    return 0;
+}
+
 VehicleNode::~VehicleNode() = default;
 
 VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor, hal::CanBus* bus2)
@@ -71,9 +85,25 @@ VehicleNode::VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* s
         // In flight at t = 0: the motors hold the hover thrust.
         motors_->settle(mixer_->mix(math::Vec3<float>::Zero()).command);
     }
+    if (cfg.fc.sensors == node::SensorSource::Imu) {
+        // The rotors' hover speed (f = c_T w^2 at m g / 4) and spins for the vibration.
+        const control::MixerConfig& m = cfg.fc.mixer;
+        double hover = 0.0;
+        std::array<int, 4> spins{1, -1, 1, -1};
+        if (motors_) {
+            hover = std::sqrt(m.mass * m.gravity / 4.0 / m.thrustCoefficient);
+            const auto layout = control::motorLayout(m);
+            for (std::size_t i = 0; i < spins.size(); ++i) spins[i] = layout[i].spin;
+        }
+        sensors_.emplace(cfg.imu, cfg.mag, cfg.dt(), cfg.seed, hover, spins);
+    }
 }
 
 void VehicleNode::publishSensors() {
+    if (sensors_) {
+        publishRaw();
+        return;
+    }
     const Vector6d& x = plant_.state();
     Eigen::Vector3d euler = x.head<3>();
     Eigen::Vector3d rates = x.tail<3>();
@@ -97,6 +127,53 @@ void VehicleNode::publishSensors() {
         ++counters_.sensorStuckSamples;
     }
     counters_.sendFailures += sensor_->publish(k_, euler, rates);
+}
+
+void VehicleNode::publishRaw() {
+    const Vector6d& x = plant_.state();
+    const Eigen::Vector3d euler = x.head<3>();
+    std::array<double, 4> speeds{};
+    if (motors_) {
+        for (std::size_t i = 0; i < speeds.size(); ++i) speeds[i] = motors_->rotorSpeed(i);
+    }
+    hal::ImuSample imu = sensors_->imu(euler, x.tail<3>(), motors_ ? &speeds : nullptr);
+    std::optional<hal::MagSample> mag = sensors_->mag(k_, euler);
+    const std::uint64_t stamp = static_cast<std::uint64_t>(std::llround(time() * 1e6));
+    imu.stampUs = stamp;
+    if (mag) mag->stampUs = stamp;
+    const FaultConfig& fc = cfg_.faults;
+    const double dt = cfg_.dt();
+    if (fc.sensorNoise.any() && (!fc.sensorNoise.window || tickInWindow(k_, dt, *fc.sensorNoise.window))) {
+        // Six draws per sample, as with sensors state: the attitude's three (a tilt error of σ rad
+        // moves the specific force by g σ: on the accelerometer), then the rates' (on the gyro).
+        for (std::size_t i = 0; i < 3; ++i) {
+            imu.accel[i] += static_cast<float>(kStandardGravity * fc.sensorNoise.attitudeRad * sensorNoise_.next());
+        }
+        for (std::size_t i = 0; i < 3; ++i) imu.gyro[i] += static_cast<float>(fc.sensorNoise.ratesRadS * sensorNoise_.next());
+        ++counters_.sensorNoisySamples;
+    }
+    const bool stuck = fc.sensorStuck && tickInWindow(k_, dt, *fc.sensorStuck);
+    if (!stuck || !haveLastImu_) {
+        lastImu_ = imu;
+        haveLastImu_ = true;
+        if (mag) lastMag_ = mag;
+    }
+    if (stuck) {
+        imu.gyro = lastImu_.gyro;
+        imu.accel = lastImu_.accel;
+        if (mag && lastMag_) mag->field = lastMag_->field;
+        ++counters_.sensorStuckSamples;
+    }
+    if (mag) {
+        counters_.sendFailures += sensor_->publishMag(k_, *mag);
+        ++counters_.magSamples;
+    }
+    counters_.sendFailures += sensor_->publishImu(k_, imu);
+    ++counters_.imuSamples;
+}
+
+void VehicleNode::setEstimate(const node::EstimateReport& e) noexcept {
+    if (e.valid) estimate_ = e;
 }
 
 bool VehicleNode::poll() {
@@ -135,6 +212,12 @@ void VehicleNode::step() {
         row.cmd = v.cmd;
         row.applied = u;
         row.d = d;
+        if (estimate_) {
+            row.estEuler = Eigen::Vector3d(estimate_->phi, estimate_->theta, estimate_->psi);
+            row.estBias = Eigen::Vector3d(estimate_->bp, estimate_->bq, estimate_->br);
+            row.hasEstimate = true;
+        }
+        if (sensors_) row.gyroBias = sensors_->gyroBias();
         if (const auto* esc = io_->escTelemetry()) {
             row.esc = *esc;
             row.hasEsc = true;
@@ -143,6 +226,7 @@ void VehicleNode::step() {
         rows_.push_back(row);
     }
     directView_.reset();
+    estimate_.reset();
     plant_.step(cfg_.dt(), cfg_.substeps, u, d);
     gotCommand_ = false;
     ++k_;

@@ -43,6 +43,8 @@ struct DronecanSendTool;   // sim_host/cli (send_tools.hpp): fsmc-send's tool no
 /// What the vehicle counts of DroneCAN.
 struct VehicleDronecanCounters {
     std::uint64_t solutions = 0;        ///< ahrs.Solution transfers sent
+    std::uint64_t rawImu = 0;           ///< ahrs.RawIMU transfers sent (sensors imu)
+    std::uint64_t magneticFields = 0;   ///< ahrs.MagneticFieldStrength2 transfers sent (sensors imu)
     std::uint64_t arrayCommands = 0;    ///< actuator.ArrayCommand taken
     std::uint64_t rawCommands = 0;      ///< esc.RawCommand taken
     std::uint64_t targets = 0;          ///< fsmc.AttitudeTarget seen and accepted as the row's reference
@@ -201,6 +203,11 @@ public:
     DronecanVehicleIo(const DronecanVehicleIo&) = delete;
     DronecanVehicleIo& operator=(const DronecanVehicleIo&) = delete;
     unsigned publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) override;
+    /// sensors imu: the AHRS node's ahrs.RawIMU (every 1/ahrs_hz, as ahrs.Solution with state;
+    /// integration_interval -1: no integrals, covariance empty) and the nodes' periodic services.
+    unsigned publishImu(std::int64_t k, const hal::ImuSample& s) override;
+    /// sensors imu: the AHRS node's ahrs.MagneticFieldStrength2 (sensor_id 0).
+    unsigned publishMag(std::int64_t k, const hal::MagSample& s) override;
     bool poll(std::int64_t k, VehicleInbox& in) override;
     [[nodiscard]] bool vehicleMixes() const noexcept override { return false; }
     /// DroneCAN's transfers carry a CRC, not the fsmc protocol's E2E counters: zeros.
@@ -259,6 +266,8 @@ private:
     bool takeSafety(const dronecan::RxTransfer& t, VehicleInbox* in);
     void publishEscStatus(std::uint64_t now, const MotorModel& motors);
     void serviceTimeMaster(std::uint64_t now);
+    /// The nodes' periodic part at step k (NodeStatus, the time master).
+    void serviceNodes(std::uint64_t now);
 
     SilConfig cfg_;
     SharedBus share1_;

@@ -34,6 +34,11 @@ class FsmcVehicleIo final : public VehicleIo {
 public:
     FsmcVehicleIo(hal::CanBus& bus, const SilConfig& cfg);
     unsigned publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) override;
+    /// IMU_GYRO + IMU_ACCEL (one alive counter for the pair, as ATTITUDE + RATES), clip flags on
+    /// the axes at the sensor model's range.
+    unsigned publishImu(std::int64_t k, const hal::ImuSample& s) override;
+    /// MAG (its own alive counter).
+    unsigned publishMag(std::int64_t k, const hal::MagSample& s) override;
     bool poll(std::int64_t k, VehicleInbox& in) override;
     [[nodiscard]] bool vehicleMixes() const noexcept override { return true; }
     [[nodiscard]] const can::E2eCounters& commandE2e() const noexcept override { return cmdRx_.counters(); }
@@ -41,7 +46,10 @@ public:
 private:
     hal::CanBus& bus_;
     can::AliveCounter sensorCounter_{};
+    can::AliveCounter imuCounter_{};
+    can::AliveCounter magCounter_{};
     can::E2eReceiver cmdRx_;
+    float gyroRange_, accelRange_, magRange_;  ///< the sensor models' full scale (clip flags); 0: none
 };
 
 /// A ground station's setpoints on the fsmc protocol: SETPOINT frames with their alive counter.

@@ -7,6 +7,7 @@
 
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/hal/can.hpp"
+#include "fsmc/hal/imu.hpp"
 #include "fsmc/sim/motor_model.hpp"
 
 #include <Eigen/Core>
@@ -28,6 +29,8 @@ struct VehicleCounters {
     std::uint64_t sendFailures = 0;      ///< sensor frames the bus refused
     std::uint64_t sensorStuckSamples = 0;  ///< samples sent with the values frozen (faults.sensor_stuck)
     std::uint64_t sensorNoisySamples = 0;  ///< samples sent with extra measurement noise (faults.sensor_noise)
+    std::uint64_t imuSamples = 0;        ///< raw IMU samples published (sensors imu)
+    std::uint64_t magSamples = 0;        ///< magnetometer samples published (sensors imu)
 };
 
 /// What a trajectory row shows of the flight controller.
@@ -46,6 +49,12 @@ public:
     /// Publish the measured attitude (phi, theta, psi) [rad] and body rates (P, Q, R) [rad/s] of
     /// step k. Returns how many sends the bus refused.
     virtual unsigned publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) = 0;
+    /// Publish the IMU's raw sample of step k (sensors imu: gyro [rad/s], specific force [m/s^2]).
+    /// Returns how many sends the bus refused. Called every step (a node's periodic services,
+    /// which publish() does with sensors state, happen here).
+    virtual unsigned publishImu(std::int64_t k, const hal::ImuSample& s) = 0;
+    /// Publish the magnetometer's sample of step k [gauss] (only at the steps it samples).
+    virtual unsigned publishMag(std::int64_t k, const hal::MagSample& s) = 0;
 
 protected:
     SensorOutput() = default;

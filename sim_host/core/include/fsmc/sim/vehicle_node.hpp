@@ -15,9 +15,11 @@
 #include "fsmc/hal/can.hpp"
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/sim/motor_model.hpp"
 #include "fsmc/sim/noise.hpp"
 #include "fsmc/sim/plant.hpp"
+#include "fsmc/sim/sensor_models.hpp"
 #include "fsmc/sim/sil_config.hpp"
 #include "fsmc/sim/trajectory.hpp"
 #include "fsmc/sim/vehicle_io.hpp"
@@ -33,14 +35,18 @@
 namespace fsmc::sim {
 
 /// The host HAL's simulated attitude sensor: a float sample, stamped with the clock's time.
+/// With sensors imu, the raw samples into the host HAL's SimImuSensor (stamped with the clock's time).
 class HalSensorOutput final : public SensorOutput {
 public:
-    HalSensorOutput(hal::host::SimAttitudeSensor& sensor, const hal::Clock& clock) noexcept
-        : sensor_(sensor), clock_(clock) {}
+    HalSensorOutput(hal::host::SimAttitudeSensor& sensor, hal::host::SimImuSensor& imu, const hal::Clock& clock) noexcept
+        : sensor_(sensor), imu_(imu), clock_(clock) {}
     unsigned publish(std::int64_t k, const Eigen::Vector3d& euler, const Eigen::Vector3d& rates) override;
+    unsigned publishImu(std::int64_t k, const hal::ImuSample& s) override;
+    unsigned publishMag(std::int64_t k, const hal::MagSample& s) override;
 
 private:
     hal::host::SimAttitudeSensor& sensor_;
+    hal::host::SimImuSensor& imu_;
     const hal::Clock& clock_;
 };
 
@@ -52,16 +58,22 @@ public:
     /// (DroneCAN's dronecan.interfaces 2), null for one bus.
     VehicleNode(const SilConfig& cfg, hal::CanBus& bus, SensorOutput* sensor = nullptr, hal::CanBus* bus2 = nullptr);
 
-    /// Publish the current state as the sensor sample of this step. The sensor's own faults act
-    /// here: extra Gaussian measurement noise (faults.sensor_noise) and, in faults.sensor_stuck,
-    /// the values of the last sample before the window repeated (with fresh alive counters and
-    /// valid CRCs on a bus).
+    /// Publish the current state as the sensor sample of this step (sensors state), or the sensor
+    /// models' raw samples (sensors imu: the IMU's every step, the magnetometer's at its rate). The
+    /// sensor's own faults act here: extra Gaussian measurement noise (faults.sensor_noise; with
+    /// imu the rates' σ on the gyro, the attitude's σ times g on the accelerometer) and, in
+    /// faults.sensor_stuck, the values of the last sample before the window repeated (with fresh
+    /// alive counters and valid CRCs on a bus; with imu the IMU's and the magnetometer's).
     void publishSensors();
     /// Drain the bus. True when at least one new command was applied by this call.
     bool poll();
     /// This step's flight-controller side, seen directly (overrides what the bus said, for this
     /// step's row only).
     void setFcView(const FcView& view) noexcept;
+    /// This step's estimate of the FC (sensors imu), for this step's row (valid false: none).
+    void setEstimate(const node::EstimateReport& e) noexcept;
+    /// The sensor models (sensors imu), else null.
+    [[nodiscard]] const SensorModels* sensorModels() const noexcept { return sensors_ ? &*sensors_ : nullptr; }
     /// Log the row of the current step and advance the plant by dt with the held command (with
     /// actuators "motors": a new command is mixed and sent to the ESCs, the motors advance by dt,
     /// and their mean moments over the step act; the row's `applied` is those moments).
@@ -95,6 +107,7 @@ public:
     }
 
 private:
+    void publishRaw();  ///< sensors imu: the sensor models' samples of this step
     SilConfig cfg_;
     std::unique_ptr<VehicleIo> io_;  ///< its protocol's side of the bus
     SensorOutput* sensor_;
@@ -108,6 +121,11 @@ private:
     std::optional<MotorModel> motors_;            ///< actuators "motors"
     FcView busView_{};                 ///< the FC as the bus shows it
     std::optional<FcView> directView_;  ///< this step's view handed over by setFcView()
+    std::optional<node::EstimateReport> estimate_;  ///< this step's estimate handed over by setEstimate()
+    std::optional<SensorModels> sensors_;  ///< sensors imu
+    hal::ImuSample lastImu_{};
+    std::optional<hal::MagSample> lastMag_;
+    bool haveLastImu_ = false;
     std::vector<TrajectoryRow> rows_;
     VehicleCounters counters_{};
     bool haveLastSample_ = false;
