@@ -20,6 +20,7 @@ fsmc_add_test(test_noise test_noise.cpp LIBS fsmc_sim_plant)
 fsmc_add_test(test_fuzzy test_fuzzy.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_mixer test_mixer.cpp LIBS fsmc_firmware)
 fsmc_add_test(test_motor_model test_motor_model.cpp LIBS fsmc_sim_core)
+fsmc_add_test(test_sensor_models test_sensor_models.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_sim_plant)
 fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_hal_host)
@@ -228,6 +229,7 @@ add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR
 
 # The flight controller's parameter table, the quaternion input, live retuning.
 fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
+fsmc_add_test(test_estimated_attitude test_estimated_attitude.cpp LIBS fsmc_firmware)
 # The flight controller as a DroneCAN node on the in-process bus.
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Dynamic node ID allocation (client and server) and the anonymous transfers it needs.
