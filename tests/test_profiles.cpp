@@ -201,6 +201,11 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     d.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49078, 1e-12);
     EXPECT_NO_THROW(DronecanProfile::validate(d));
+    // The magnetometer's row follows mag.rate_hz: 250 Hz in the fsmc protocol, 2.5 x 135 bits.
+    c.mag.rateHz = 250;
+    EXPECT_NEAR(FsmcProfile::busLoad(c)[2].share, 250.0 * 135 / 1e6, 1e-15);
+    d.mag.rateHz = 500;
+    EXPECT_NEAR(DronecanProfile::busLoad(d)[1].share, 500.0 * 160 / 1e6, 1e-15);
 }
 
 // docs/dronecan.md's tables with sensors imu are the code's (paste `--print-bus-load` of the

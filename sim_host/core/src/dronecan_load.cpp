@@ -56,11 +56,9 @@ std::vector<BusLoadRow> dronecanBusLoadTable(const SilConfig& c) {
     if (c.fc.sensors == node::SensorSource::Imu) {
         // The AHRS node's raw samples instead of its solution, at the same rate (`dronecan.ahrs_hz`):
         // RawIMU with an empty covariance (47 bytes, 7 frames) and MagneticFieldStrength2 with an
-        // empty covariance (7 bytes, one frame) at the magnetometer's rate, 100 Hz until the
-        // vehicle's `mag.rate_hz` key sets it.
-        constexpr double kMagHz = 100.0;
+        // empty covariance (7 bytes, one frame) at the magnetometer's rate (`mag.rate_hz`).
         t.push_back(row("ahrs.RawIMU (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsRawIMU{})));
-        t.push_back(row("ahrs.MagneticFieldStrength2 (vehicle)", rateOr(kMagHz, dt),
+        t.push_back(row("ahrs.MagneticFieldStrength2 (vehicle)", rateOr(c.mag.rateHz, dt),
                         payloadOf(dc::AhrsMagneticFieldStrength2{})));
     } else {
         t.push_back(row("ahrs.Solution (vehicle)", rateOr(c.vehicleDronecan.ahrsHz, dt), payloadOf(dc::AhrsSolution{})));

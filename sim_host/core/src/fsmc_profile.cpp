@@ -135,11 +135,11 @@ std::vector<BusLoadRow> FsmcProfile::busLoad(const SilConfig& c) {
     std::vector<BusLoadRow> t;
     if (c.fc.sensors == node::SensorSource::Imu) {
         // The raw samples instead of the attitude: the IMU pair every tick, MAG at the
-        // magnetometer's rate (100 Hz until the vehicle's `mag.rate_hz` key sets it).
-        constexpr double kMagHz = 100.0;
+        // magnetometer's rate (`mag.rate_hz`, at most 1/dt: a sample on the first tick at or
+        // after each 1/rate, so on average the rate itself).
         t.push_back(row("IMU_GYRO (vehicle)", 1.0 / dt));
         t.push_back(row("IMU_ACCEL (vehicle)", 1.0 / dt));
-        t.push_back(row("MAG (vehicle)", every(kMagHz)));
+        t.push_back(row("MAG (vehicle)", std::min(c.mag.rateHz, 1.0 / dt)));
     } else {
         t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
         t.push_back(row("RATES (vehicle)", 1.0 / dt));
