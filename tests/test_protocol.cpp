@@ -145,6 +145,15 @@ TEST(ProtocolLayout, FcStatus) {
     expectFrame(can::packFcStatus(s, 9), 0x200, Bytes{0x02, 0x09, 0x2C, 0x01, 0xFF, 0xFF, 0x09, 0x6C});
 }
 
+TEST(ProtocolLayout, FcStatusEstimatorFaultIsBit7) {
+    // failsafe, the estimator's fault (sensors imu) = 0x80, 0 overruns, 5 rejected, counter 2
+    static_assert(can::fault::kEstimatorFault == 0x80 && can::fault::kDefinedMask == 0xFF);
+    const can::FcStatusRaw s{static_cast<std::uint8_t>(can::FcMode::Failsafe), can::fault::kEstimatorFault, 0, 5};
+    const hal::CanFrame f = can::packFcStatus(s, 2);
+    expectFrame(f, 0x200, Bytes{0x03, 0x80, 0x00, 0x00, 0x05, 0x00, 0x02, 0x4A});
+    EXPECT_EQ(can::unpackFcStatus(f), s);
+}
+
 TEST(ProtocolLayout, FcE2e) {
     const can::FcE2eRaw r{255, 1, 2, 3, 4, 5};
     expectFrame(can::packFcE2e(r, 1), 0x201, Bytes{0xFF, 0x01, 0x02, 0x03, 0x04, 0x05, 0x01, 0x7C});

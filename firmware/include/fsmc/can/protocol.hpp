@@ -15,7 +15,8 @@
 //   0x114 MAG         vehicle -> FC     bx, by, bz int16 [1e-4 gauss]; flags bits 4-6: clip_x/y/z;
 //                                       its own alive counter, at the magnetometer's rate
 //   0x120 SETPOINT    tool -> FC        phi0, theta0, psi0 int16 [1e-4 rad]
-//   0x200 FC_STATUS   FC -> all         mode u8, faults u8, loop overruns u16, sensor frames rejected u16
+//   0x200 FC_STATUS   FC -> all         mode u8, faults u8 (fault::), loop overruns u16, sensor frames
+//                                       rejected u16
 //   0x201 FC_E2E      FC -> all         receive counts u8 (saturating): ok, repeated, ok-some-lost,
 //                                       wrong-sequence, wrong-crc, wrong-length
 //   0x202 FC_HEALTH   FC -> all         setpoints rejected u8 x3 (non-finite, pitch at limit, out of
@@ -271,7 +272,10 @@ inline constexpr std::uint8_t kActuatorSaturated = 1u << 3;
 inline constexpr std::uint8_t kPitchLimited = 1u << 4;
 inline constexpr std::uint8_t kLoopOverrun = 1u << 5;
 inline constexpr std::uint8_t kNonFinite = 1u << 6;  ///< a NaN/Inf sample or output was replaced by 0
-inline constexpr std::uint8_t kDefinedMask = 0x7F;   ///< bit 7 reserved, sent as 0
+/// sensors imu: the attitude estimator reported a fault other than aligning (a stuck or saturated
+/// sensor, an accelerometer norm far from 1 g, a magnetometer timeout: estimation::kEst*).
+inline constexpr std::uint8_t kEstimatorFault = 1u << 7;
+inline constexpr std::uint8_t kDefinedMask = 0xFF;
 }  // namespace fault
 struct FcStatusRaw {
     std::uint8_t mode = 0;                   ///< FcMode as a byte
