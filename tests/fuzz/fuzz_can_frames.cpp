@@ -2,7 +2,8 @@
 // flight-controller node over the in-process bus.
 //
 // Input layout: byte 0 = node options (bit 0 arm at start, bits 1-2 telemetry/status divider
-// choice), then records of 11 bytes (a short last record is zero-padded):
+// choice, bit 3 sensors imu: the node flies IMU_GYRO + IMU_ACCEL and MAG through its estimator
+// instead of ATTITUDE + RATES), then records of 11 bytes (a short last record is zero-padded):
 //   b0 b1  identifier: b0 bit 7 set -> one of the protocol's IDs (b1 picks it), else
 //          ((b0 & 0x07) << 8) | b1 (11-bit) or, with b0 bit 6, a 29-bit extended ID from b0..b1
 //   b2     bits 0-3 DLC (values 9..15 are kept: decoders must reject them), bit 4: repair the
@@ -142,6 +143,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     ncfg.armAtStart = (opts & 1u) != 0;
     ncfg.telemetryDivider = (opts & 2u) != 0 ? 1u : 10u;
     ncfg.statusDivider = (opts & 4u) != 0 ? 1u : 100u;
+    if ((opts & 8u) != 0) {
+        ncfg.sensors = node::SensorSource::Imu;
+        ncfg.imuPeriodS = 0.001;
+    }
     node::FcNode<control::FuzzySmc<float>> fc{ncfg, *fcPort, clock, ctl};
 
     std::array<can::E2eReceiver, kIds.size()> receivers{

@@ -92,6 +92,7 @@ def can_frames():
         if k % 10 == 0:
             imu += rec("mag", i16x3((2150, -412, 4330), k // 10), flags=FIX | TICK)
     write(s, "imu_raw_samples", b"\x00" + imu)
+    write(s, "imu_raw_samples_flown", b"\x0B" + imu)  # sensors imu (bit 3), armed at start, telemetry
 
 
 # ---- fuzz_slcan -------------------------------------------------------------------------------
