@@ -6,6 +6,7 @@
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/sim/frame_decoder.hpp"
+#include "fsmc/sim/log_decoders.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,6 +14,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -439,6 +441,37 @@ TEST(FrameDecoder, DecodesAProtectedFrameInSiUnits) {
                                         "ATTITUDE.AliveCounter", "ATTITUDE.CRC"}));
     EXPECT_TRUE(sim::qualifiedSignalNames(0x7FF).empty());
     EXPECT_EQ(sim::findMessage(0x7FF), nullptr);
+}
+
+TEST(FrameDecoder, FsmcLogWritesTheRawSensorFramesSignals) {
+    // fsmc-log's CSV of an IMU pair (one counter) and a MAG frame: one row per signal, SI units.
+    sim::FsmcLogDecoder dec;
+    const std::string csv = (std::filesystem::temp_directory_path() / "fsmc_log_raw_sensor_frames.csv").string();
+    std::string err;
+    ASSERT_TRUE(dec.openCsv(csv, err)) << err;
+    ASSERT_TRUE(dec.take(can::encodeImuGyro(std::array<float, 3>{1.5f, -2.0f, 0.25f}, 3, 0b100), "vcan0", 1'000'000));
+    ASSERT_TRUE(dec.take(can::encodeImuAccel(std::array<float, 3>{0.0f, 1.0f, -9.805f}, 3), "vcan0", 1'000'000));
+    ASSERT_TRUE(dec.take(can::encodeMag(std::array<float, 3>{0.25f, -0.0412f, 9.0f}, 9), "vcan0", 1'001'000));
+    ASSERT_TRUE(dec.closeCsv(err)) << err;
+    std::ifstream in(csv);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string all = ss.str();
+    std::filesystem::remove(csv);
+    for (const char* row : {"1.000000,vcan0,0x112,IMU_GYRO,3,initial,p,1.5,rad/s\n",
+                            "1.000000,vcan0,0x112,IMU_GYRO,3,initial,q,-2,rad/s\n",
+                            "1.000000,vcan0,0x112,IMU_GYRO,3,initial,r,0.25,rad/s\n",
+                            "1.000000,vcan0,0x112,IMU_GYRO,3,initial,ClipX,0,\n",
+                            "1.000000,vcan0,0x112,IMU_GYRO,3,initial,ClipZ,1,\n",
+                            "1.000000,vcan0,0x113,IMU_ACCEL,3,initial,ax,0,m/s^2\n",
+                            "1.000000,vcan0,0x113,IMU_ACCEL,3,initial,ay,1,m/s^2\n",
+                            "1.001000,vcan0,0x114,MAG,9,initial,bx,0.25,gauss\n",
+                            "1.001000,vcan0,0x114,MAG,9,initial,ClipZ,1,\n"}) {
+        EXPECT_NE(all.find(row), std::string::npos) << row << all;
+    }
+    // -9.805 m/s^2 is -1961 LSB of 5e-3: -9.8050000000000015 in double (raw * LSB, as every decoder)
+    EXPECT_NE(all.find(",IMU_ACCEL,3,initial,az,-9.80"), std::string::npos) << all;
+    EXPECT_NE(all.find(",MAG,9,initial,bz,3.276"), std::string::npos) << all;  // clamped to the frame
 }
 
 }  // namespace

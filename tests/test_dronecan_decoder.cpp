@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -533,6 +534,30 @@ TEST(DronecanDecoder, MagneticFieldStrength2OneFrame) {
     ASSERT_EQ(d->fields.size(), 5u);
     EXPECT_EQ(d->fields[4].name, "magnetic_field_covariance[0]");
     EXPECT_EQ(d->fields[4].value, "0.5");
+}
+
+TEST(DronecanLogDecoder, RawImuAndMagneticFieldInTheCsv) {
+    // fsmc-log --protocol dronecan: the RawIMU transfer of the vector and a MagneticFieldStrength2,
+    // one CSV row per field.
+    fsmc::sim::DronecanLogDecoder dec;
+    const std::string csv = (std::filesystem::temp_directory_path() / "fsmc_dronecan_raw_imu_test.csv").string();
+    std::string err;
+    ASSERT_TRUE(dec.openCsv(csv, err)) << err;
+    for (const char* s : kRawImuFrames) ASSERT_TRUE(dec.take(cansend(s), "vcan0", 2'000'000));
+    ASSERT_TRUE(dec.take(cansend("1003EA14#00E13246A9EE36C9"), "vcan0", 2'010'000));
+    ASSERT_TRUE(dec.closeCsv(err)) << err;
+    std::ifstream in(csv);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string all = ss.str();
+    std::filesystem::remove(csv);
+    for (const char* row : {"2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,timestamp_usec,1000\n",
+                            "2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,integration_interval,-1\n",
+                            "2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,rate_gyro_latest.y,-0.25\n",
+                            "2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,accelerometer_latest.z,-9.8125\n",
+                            "2.010000,vcan0,20,0,message,uavcan.equipment.ahrs.MagneticFieldStrength2,9,magnetic_field_ga.z,0.433105469\n"}) {
+        EXPECT_NE(all.find(row), std::string::npos) << row << all;
+    }
 }
 
 }  // namespace
