@@ -190,8 +190,10 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     try {
         DronecanProfile::validate(d);
     } catch (const std::invalid_argument& e) {
-        EXPECT_NE(std::string(e.what()).find("loads a 1 Mbit/s bus to 78 % in the worst case"), std::string::npos)
-            << e.what();
+        EXPECT_EQ(std::string(e.what()),
+                  "config: DroneCAN at 'dt' 0.002 s and these rates loads a 1 Mbit/s bus to 78 % in the worst case "
+                  "(docs/dronecan.md), above 60 %: lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU "
+                  "(250 Hz fits), or lower the other rates");
     }
     // RawIMU every second period (250 Hz, 28 %): 49.6 %, accepted; with motors and esc.Status at
     // 25 Hz 49.1 %.

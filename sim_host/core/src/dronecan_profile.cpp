@@ -523,9 +523,23 @@ void DronecanProfile::validate(const SilConfig& c) {
         std::snprintf(dt, sizeof dt, "%g", c.dt());
         char fits[32];
         std::snprintf(fits, sizeof fits, "%g", node::kDronecanPeriodS);
+        std::string hint = std::string("lengthen 'dt' (the DroneCAN profile's default ") + fits + " s fits) or lower the rates";
+        if (c.fc.sensors == node::SensorSource::Imu) {
+            // ahrs.RawIMU (7 frames a sample) is the row that overloads: the fastest rate of one
+            // sample every n periods that fits, if any does.
+            for (int n = 2; n <= 16; ++n) {
+                SilConfig slower = c;
+                slower.vehicleDronecan.ahrsHz = 1.0 / c.dt() / n;
+                if (dronecanBusLoad(slower) <= kMaxLoad) {
+                    std::snprintf(fits, sizeof fits, "%g", slower.vehicleDronecan.ahrsHz);
+                    hint = std::string("lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU (") + fits +
+                           " Hz fits), or lower the other rates";
+                    break;
+                }
+            }
+        }
         fail("DroneCAN at 'dt' " + std::string(dt) + " s and these rates loads a 1 Mbit/s bus to " + percent(load) +
-             " in the worst case (docs/dronecan.md), above " + percent(kMaxLoad) +
-             ": lengthen 'dt' (the DroneCAN profile's default " + fits + " s fits) or lower the rates");
+             " in the worst case (docs/dronecan.md), above " + percent(kMaxLoad) + ": " + hint);
     }
 }
 
