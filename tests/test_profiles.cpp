@@ -190,8 +190,10 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     try {
         DronecanProfile::validate(d);
     } catch (const std::invalid_argument& e) {
-        EXPECT_NE(std::string(e.what()).find("loads a 1 Mbit/s bus to 78 % in the worst case"), std::string::npos)
-            << e.what();
+        EXPECT_EQ(std::string(e.what()),
+                  "config: DroneCAN at 'dt' 0.002 s and these rates loads a 1 Mbit/s bus to 78 % in the worst case "
+                  "(docs/dronecan.md), above 60 %: lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU "
+                  "(250 Hz fits), or lower the other rates");
     }
     // RawIMU every second period (250 Hz, 28 %): 49.6 %, accepted; with motors and esc.Status at
     // 25 Hz 49.1 %.
@@ -201,6 +203,11 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     d.fc.actuators = fsmc::node::Actuators::Motors;
     EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49078, 1e-12);
     EXPECT_NO_THROW(DronecanProfile::validate(d));
+    // The magnetometer's row follows mag.rate_hz: 250 Hz in the fsmc protocol, 2.5 x 135 bits.
+    c.mag.rateHz = 250;
+    EXPECT_NEAR(FsmcProfile::busLoad(c)[2].share, 250.0 * 135 / 1e6, 1e-15);
+    d.mag.rateHz = 500;
+    EXPECT_NEAR(DronecanProfile::busLoad(d)[1].share, 500.0 * 160 / 1e6, 1e-15);
 }
 
 // docs/dronecan.md's tables with sensors imu are the code's (paste `--print-bus-load` of the
