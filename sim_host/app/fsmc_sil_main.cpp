@@ -3,6 +3,7 @@
 //   fsmc-sil --out out/paper/fsmc                     the paper's scenario, fuzzy SMC, 1 dBW noise
 //   fsmc-sil --controller smc --no-noise --out DIR    the constant-bound SMC without noise
 //   fsmc-sil --controller pid --out DIR               the cascaded PX4-style PID (PX4 defaults carried over)
+//   fsmc-sil --sensors imu --out DIR                  flown on the FC's estimate from the IMU and magnetometer models
 //   fsmc-sil --config DIR/config.json --out DIR2      reproduce a run exactly
 //   fsmc-sil --transport can --fault-bus-off 2,2.05 --out DIR   a 50 ms bus-off burst
 //
@@ -101,7 +102,7 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "fsmc-sil 0.1.0");
 
     std::string schedulePath;
-    std::string configPath, outDir, controller, switching, numeric, transport, busIf, logIf = "vcan0";
+    std::string configPath, outDir, controller, switching, numeric, transport, sensors, busIf, logIf = "vcan0";
     std::vector<double> target;
     bool printConfig = false, quiet = false;
     std::vector<std::string> faultLoss, faultDelay, faultDuplicate, faultCorrupt, faultBusOff;
@@ -127,6 +128,10 @@ int main(int argc, char** argv) {
     app.add_option("--transport", transport,
                    "hal: sensor through the host HAL, commands as frames; can: everything as CAN frames")
         ->check(fsmc::sim::isChoice("transport"));
+    app.add_option("--sensors", sensors,
+                   "state: the FC flies on the plant's attitude and rates (the paper); imu: on its estimator, from "
+                   "the vehicle's gyro, accelerometer and magnetometer models (imu.*, mag.*; docs/sensors.md)")
+        ->check(fsmc::sim::isChoice("sensors"));
     app.add_option("--bus", busIf, "Run over this real SocketCAN interface (e.g. vcan0) instead of the "
                                    "in-process bus; implies --transport can");
     app.add_option("--log-interface", logIf, "Interface name written into bus.log (canplayer replays onto it)");
@@ -197,6 +202,7 @@ int main(int argc, char** argv) {
             patch["setpoints"] = list;
         }
         if (!transport.empty()) patch["transport"] = transport;
+        if (!sensors.empty()) patch["sensors"] = sensors;
         if (!busIf.empty()) patch["transport"] = "can";
         auto table = [&](const char* key, const std::vector<std::string>& entries, bool ticks) {
             if (entries.empty()) return;

@@ -234,4 +234,48 @@ RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows) {
     return m;
 }
 
+EstimatorMetrics estimatorMetrics(const std::vector<TrajectoryRow>& rows) {
+    EstimatorMetrics m;
+    std::vector<TiltYaw> err(rows.size());
+    std::optional<double> belowSince;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+        const TrajectoryRow& r = rows[k];
+        if (!r.hasEstimate) {
+            belowSince.reset();
+            continue;
+        }
+        ++m.rows;
+        if (!m.firstEstimateS) m.firstEstimateS = r.t;
+        err[k] = tiltYawError(r.estEuler, r.euler);
+        m.tiltMax = std::max(m.tiltMax, std::abs(err[k].tilt));
+        m.headingMax = std::max(m.headingMax, std::abs(err[k].yaw));
+        if (err[k].tilt < kEstimateConvergedTilt) {
+            if (!belowSince) belowSince = r.t;
+            if (!m.convergeS && r.t - *belowSince >= kEstimateConvergedHold - 1e-9) m.convergeS = *belowSince;
+        } else {
+            belowSince.reset();
+            // A later excursion does not undo the convergence: it shows in the errors after it.
+        }
+        m.finalBiasEstimate = r.estBias;
+        m.finalTrueBias = r.gyroBias;
+    }
+    if (m.convergeS) {
+        double tilt2 = 0.0, head2 = 0.0, tiltMax = 0.0, headMax = 0.0;
+        std::size_t n = 0;
+        for (std::size_t k = 0; k < rows.size(); ++k) {
+            if (!rows[k].hasEstimate || rows[k].t < *m.convergeS) continue;
+            tilt2 += err[k].tilt * err[k].tilt;
+            head2 += err[k].yaw * err[k].yaw;
+            tiltMax = std::max(tiltMax, std::abs(err[k].tilt));
+            headMax = std::max(headMax, std::abs(err[k].yaw));
+            ++n;
+        }
+        m.tiltRmsAfterConvergence = std::sqrt(tilt2 / static_cast<double>(n));
+        m.headingRmsAfterConvergence = std::sqrt(head2 / static_cast<double>(n));
+        m.tiltMaxAfterConvergence = tiltMax;
+        m.headingMaxAfterConvergence = headMax;
+    }
+    return m;
+}
+
 }  // namespace fsmc::sim

@@ -67,6 +67,8 @@ const char* trajectoryCsvHeader() noexcept {
            "eta3,l_cmd,m_cmd,n_cmd,l,m,n,d1,d2,d3";
 }
 
+bool hasEstimateColumns(const SilConfig& cfg) noexcept { return cfg.fc.sensors == node::SensorSource::Imu; }
+
 bool hasEscColumns(const SilConfig& cfg) noexcept {
     return cfg.protocol == Protocol::Dronecan && node::drivesMotors(cfg.fc) && cfg.vehicleDronecan.escStatusHz > 0;
 }
@@ -139,6 +141,26 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                {"moment_hf_share_after_settling", optionalJson(ax.momentHfShare)},
                                {"peak_moment", ax.peakMoment},
                                {"moment_total_variation", ax.momentTotalVariation}};
+    }
+    if (cfg.fc.sensors == node::SensorSource::Imu) {
+        const EstimatorMetrics e = estimatorMetrics(r.rows);
+        const auto vec = [](const Eigen::Vector3d& v) { return json::array({v(0), v(1), v(2)}); };
+        s["estimator"] = {{"rows", e.rows},
+                          {"first_estimate_s", optionalJson(e.firstEstimateS)},
+                          {"converged_tilt_rad", kEstimateConvergedTilt},
+                          {"converged_hold_s", kEstimateConvergedHold},
+                          {"converge_s", optionalJson(e.convergeS)},
+                          {"converged", e.convergeS.has_value()},
+                          {"tilt_rms_after_convergence", optionalJson(e.tiltRmsAfterConvergence)},
+                          {"heading_rms_after_convergence", optionalJson(e.headingRmsAfterConvergence)},
+                          {"tilt_max_after_convergence", optionalJson(e.tiltMaxAfterConvergence)},
+                          {"heading_max_after_convergence", optionalJson(e.headingMaxAfterConvergence)},
+                          {"tilt_max", e.tiltMax},
+                          {"heading_max", e.headingMax},
+                          {"final_bias_estimate", vec(e.finalBiasEstimate)},
+                          {"final_true_bias", vec(e.finalTrueBias)},
+                          {"final_bias_error", (e.finalBiasEstimate - e.finalTrueBias).norm()}};
+        s["sensors"] = {{"imu_samples", r.vehicle.imuSamples}, {"mag_samples", r.vehicle.magSamples}};
     }
     s["all_settled_by_6s"] = m.allSettledBy6s;
     s["settle_hold_s"] = kSettleHold;
@@ -268,8 +290,10 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
 
     std::string csv;
     const bool esc = hasEscColumns(cfg);
-    csv.reserve(r.rows.size() * (esc ? 44 : 28) * 24 + 512);
+    const bool est = hasEstimateColumns(cfg);
+    csv.reserve(r.rows.size() * ((esc ? 44 : 28) + (est ? 6 : 0)) * 24 + 512);
     csv += trajectoryCsvHeader();
+    if (est) csv += ",phi_est,theta_est,psi_est,bp_est,bq_est,br_est";
     if (esc) {
         static constexpr std::array<const char*, 4> kWhat{"rpm", "voltage", "current", "temperature"};
         for (int i = 0; i < 4; ++i) {
@@ -288,6 +312,14 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
         appendVec(csv, row.cmd);
         appendVec(csv, row.applied);
         appendVec(csv, row.d);
+        if (est) {
+            for (const Eigen::Vector3d* v : {&row.estEuler, &row.estBias}) {
+                for (Eigen::Index i = 0; i < 3; ++i) {
+                    csv.push_back(',');
+                    if (row.hasEstimate) appendDouble(csv, (*v)(i));  // empty where no estimate was seen
+                }
+            }
+        }
         if (esc) {
             for (const auto& e : row.esc) {
                 for (const double v : e) {

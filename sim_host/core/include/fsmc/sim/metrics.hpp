@@ -120,4 +120,25 @@ struct SegmentMetrics {
 
 [[nodiscard]] RunMetrics computeMetrics(const std::vector<TrajectoryRow>& rows);
 
+/// The estimator converged (sensors imu) at the first row from which its tilt error stays below
+/// kEstimateConvergedTilt for kEstimateConvergedHold [rad], [s].
+inline constexpr double kEstimateConvergedTilt = 0.017453292519943295;  // 1°
+inline constexpr double kEstimateConvergedHold = 1.0;
+
+/// The FC's estimate against the truth (sensors imu; the rows with hasEstimate): the tilt error is
+/// the angle between the true and the estimated body z axes (frame-free), the heading error the
+/// rotation about it that remains (tiltYawError of the truth against the estimate, wrapped).
+struct EstimatorMetrics {
+    std::size_t rows = 0;                     ///< rows with an estimate
+    std::optional<double> firstEstimateS;     ///< the first row with one [s]
+    std::optional<double> convergeS;          ///< see kEstimateConvergedTilt; none: never for 1 s
+    std::optional<double> tiltRmsAfterConvergence, headingRmsAfterConvergence;  ///< [rad]
+    std::optional<double> tiltMaxAfterConvergence, headingMaxAfterConvergence;  ///< max |error| [rad]
+    double tiltMax = 0.0, headingMax = 0.0;   ///< max |error| over every row with an estimate [rad]
+    Eigen::Vector3d finalBiasEstimate = Eigen::Vector3d::Zero();  ///< the last row's [rad/s]
+    Eigen::Vector3d finalTrueBias = Eigen::Vector3d::Zero();      ///< the gyro model's then [rad/s]
+};
+
+[[nodiscard]] EstimatorMetrics estimatorMetrics(const std::vector<TrajectoryRow>& rows);
+
 }  // namespace fsmc::sim

@@ -31,7 +31,11 @@ void writeRunOutputs(const std::filesystem::path& dir, const SilConfig& cfg, con
 /// The CSV header of trajectory.csv.
 [[nodiscard]] const char* trajectoryCsvHeader() noexcept;
 /// trajectory.csv has the ESC node's columns (esc<i>_rpm, _voltage, _current, _temperature, i 0..3
-/// after d3): DroneCAN with actuators motors and dronecan.esc_status_hz > 0.
+/// after d3 and the estimate's columns): DroneCAN with actuators motors and dronecan.esc_status_hz > 0.
 [[nodiscard]] bool hasEscColumns(const SilConfig& cfg) noexcept;
+/// trajectory.csv has the estimate's columns phi_est, theta_est, psi_est, bp_est, bq_est, br_est
+/// after d3 (sensors imu); a cell is empty where the row has no estimate (fsmc-plant, which has no
+/// FC in its process; before the FC's first sample).
+[[nodiscard]] bool hasEstimateColumns(const SilConfig& cfg) noexcept;
 
 }  // namespace fsmc::sim
