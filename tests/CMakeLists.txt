@@ -26,6 +26,7 @@ fsmc_add_test(test_control_law test_control_law.cpp LIBS fsmc_firmware fsmc_sim_
 fsmc_add_test(test_can_frame test_can_frame.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_attitude_loop test_attitude_loop.cpp LIBS fsmc_firmware fsmc_hal_host)
 fsmc_add_test(test_sil test_sil.cpp LIBS fsmc_sim_formats)
+fsmc_add_test(test_sil_imu test_sil_imu.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_cascaded_pid test_cascaded_pid.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_config test_config.cpp LIBS fsmc_sim_formats)
 fsmc_add_test(test_profiles test_profiles.cpp LIBS fsmc_sim_formats)
