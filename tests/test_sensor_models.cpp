@@ -327,13 +327,20 @@ TEST(SensorModels, GyroNoiseUnchangedWhenTheWalkIsSwitchedOn) {
 }
 
 TEST(SensorModels, ConfigRefusesAMagnetometerFasterThanTheTickAndASingularSoftIron) {
-    SilConfig c = defaultConfig();
+    SilConfig imu = defaultConfig();
+    imu.fc.sensors = node::SensorSource::Imu;
+    SilConfig c = imu;
     c.mag.rateHz = 1500.0;  // dt 1 ms
     EXPECT_THROW(validate(c), std::invalid_argument);
-    c = defaultConfig();
+    c.mag.rateHz = 1000.0;
+    EXPECT_NO_THROW(validate(c));
+    c.fc.sensors = node::SensorSource::State;  // the magnetometer unused: no rule
+    c.mag.rateHz = 1500.0;
+    EXPECT_NO_THROW(validate(c));
+    c = imu;
     c.mag.softIron = {1, 0, 0, 0, -1, 0, 0, 0, 1};
     EXPECT_THROW(validate(c), std::invalid_argument);
-    c = defaultConfig();
+    c.mag.softIron = {1.1, 0.05, 0, 0.05, 0.9, 0, 0, 0, 1.0};
     EXPECT_NO_THROW(validate(c));
 }
 

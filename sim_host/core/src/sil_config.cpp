@@ -275,21 +275,21 @@ constexpr std::array kFields{
                 "`sensors` `imu`: the sensor models' errors on (default, the figures of docs/sensors.md) or off "
                 "(`false`: the ideal IMU and magnetometer, exactly the truth; `imu.latency_ticks` still applies); "
                 "`--no-noise` switches off the disturbance only, never these"},
-    ConfigField{"imu.gyro.noise_density", field::Number{FSMC_AT(double, imu.gyro.noiseDensity)}, closed(0.0, 0.1),
+    ConfigField{"imu.gyro.noise_density", field::Number{FSMC_AT(double, imu.gyro.noiseDensity)}, closed(0.0, 1.0),
                 "rad/s/√Hz", "gyro white noise density; σ per sample = density·√(1/(2·dt)) (ICM-42688-P: 0.0028 dps/√Hz)"},
     ConfigField{"imu.gyro.bias", field::Array3{FSMC_AT(Triple, imu.gyro.bias)}, closed(-1.0, 1.0), "rad/s",
                 "gyro initial bias per axis (ICM-42688-P zero-rate output ±0.5 dps)"},
-    ConfigField{"imu.gyro.bias_random_walk", field::Number{FSMC_AT(double, imu.gyro.biasRandomWalk)}, closed(0.0, 0.1),
+    ConfigField{"imu.gyro.bias_random_walk", field::Number{FSMC_AT(double, imu.gyro.biasRandomWalk)}, closed(0.0, 1.0),
                 "rad/s/√s", "gyro bias random walk: a step of rw·√dt per sample, variance rw²·t"},
     ConfigField{"imu.gyro.scale", field::Array3{FSMC_AT(Triple, imu.gyro.scale)}, closed(-0.1, 0.1), "",
                 "gyro scale-factor error per axis (0.005: +0.5 %)"},
     ConfigField{"imu.gyro.misalignment", field::Array3{FSMC_AT(Triple, imu.gyro.misalignment)}, closed(-0.1, 0.1), "",
                 "gyro cross-axis sensitivity m_xy, m_xz, m_yz (the symmetric off-diagonal of the gain matrix)"},
-    ConfigField{"imu.gyro.range", field::Number{FSMC_AT(double, imu.gyro.range)}, closed(0.1, 100.0), "rad/s",
+    ConfigField{"imu.gyro.range", field::Number{FSMC_AT(double, imu.gyro.range)}, {0.0, 100.0, true, false}, "rad/s",
                 "gyro full scale ±range: saturation and the 16-bit step range/32768 (±2000 dps = 34.907)"},
     ConfigField{"imu.gyro.quantize", field::Boolean{FSMC_AT(bool, imu.gyro.quantize)}, any(), "",
                 "round the gyro to its 16-bit step"},
-    ConfigField{"imu.accel.noise_density", field::Number{FSMC_AT(double, imu.accel.noiseDensity)}, closed(0.0, 0.1),
+    ConfigField{"imu.accel.noise_density", field::Number{FSMC_AT(double, imu.accel.noiseDensity)}, closed(0.0, 1.0),
                 "m/s²/√Hz", "accelerometer white noise density (ICM-42688-P: 70 µg/√Hz)"},
     ConfigField{"imu.accel.bias", field::Array3{FSMC_AT(Triple, imu.accel.bias)}, closed(-5.0, 5.0), "m/s²",
                 "accelerometer initial bias per axis (ICM-42688-P zero-g offset ±20 mg)"},
@@ -299,7 +299,7 @@ constexpr std::array kFields{
                 "accelerometer scale-factor error per axis"},
     ConfigField{"imu.accel.misalignment", field::Array3{FSMC_AT(Triple, imu.accel.misalignment)}, closed(-0.1, 0.1),
                 "", "accelerometer cross-axis sensitivity m_xy, m_xz, m_yz"},
-    ConfigField{"imu.accel.range", field::Number{FSMC_AT(double, imu.accel.range)}, closed(1.0, 2000.0), "m/s²",
+    ConfigField{"imu.accel.range", field::Number{FSMC_AT(double, imu.accel.range)}, {0.0, 2000.0, true, false}, "m/s²",
                 "accelerometer full scale ±range (±16 g = 156.91)"},
     ConfigField{"imu.accel.quantize", field::Boolean{FSMC_AT(bool, imu.accel.quantize)}, any(), "",
                 "round the accelerometer to its 16-bit step"},
@@ -309,7 +309,7 @@ constexpr std::array kFields{
     ConfigField{"imu.latency_ticks", FSMC_INTEGER(imu.latencyTicks, int), integers(0, 100), "ticks",
                 "the IMU's sample reaches the FC this many ticks after it was measured"},
     ConfigField{"mag.rate_hz", field::Number{FSMC_AT(double, mag.rateHz)}, positive(), "Hz",
-                "magnetometer output data rate (first tick at or after each 1/rate)", "(0, 1/dt]"},
+                "magnetometer output data rate (first tick at or after each 1/rate)", "(0, 1/dt] with `sensors` `imu`"},
     ConfigField{"mag.field", field::Number{FSMC_AT(double, mag.field)}, {0.0, 10.0, true, false}, "G",
                 "the Earth's field strength at the vehicle (1 G = 100 µT)"},
     ConfigField{"mag.inclination", field::Number{FSMC_AT(double, mag.inclination)}, closed(-1.5707963267948966, 1.5707963267948966),
@@ -319,12 +319,12 @@ constexpr std::array kFields{
     ConfigField{"mag.hard_iron", field::Array3{FSMC_AT(Triple, mag.hardIron)}, closed(-10.0, 10.0), "G",
                 "hard-iron offset added in the body frame"},
     ConfigField{"mag.soft_iron", field::Array9{FSMC_AT(Nine, mag.softIron)}, closed(-10.0, 10.0), "",
-                "soft-iron matrix S (row-major): m = S·m_body + hard iron", "each in [-10, 10], det S > 0"},
+                "soft-iron matrix S (row-major): m = S·m_body + hard iron", "each in [-10, 10]; det S > 0 with `sensors` `imu`"},
     ConfigField{"mag.noise", field::Number{FSMC_AT(double, mag.noise)}, closed(0.0, 1.0), "G",
                 "magnetometer white noise σ per axis per sample (RM3100 at cycle count 200: 15 nT)"},
     ConfigField{"mag.range", field::Number{FSMC_AT(double, mag.range)}, {0.0, 100.0, true, false}, "G",
                 "magnetometer full scale ±range per axis (RM3100: ±800 µT)"},
-    ConfigField{"mag.resolution", field::Number{FSMC_AT(double, mag.resolution)}, closed(0.0, 0.1), "G",
+    ConfigField{"mag.resolution", field::Number{FSMC_AT(double, mag.resolution)}, closed(0.0, 1.0), "G",
                 "magnetometer quantisation step (RM3100 at cycle count 200: 13 nT); 0: none"},
     ConfigField{"motors.tau", field::Number{FSMC_AT(double, motors.tau)}, closed(0.0, 1.0), "s",
                 "first-order lag of each motor's thrust (0: none)"},
@@ -695,12 +695,14 @@ void validate(const SilConfig& c) {
         fail("'sensors' \"imu\" on protocol \"fsmc\" needs transport \"hal\" in this build (the fsmc FC node "
              "does not take IMU_GYRO, IMU_ACCEL and MAG yet)");
     }
-    if (c.mag.rateHz * c.dt() > 1.0 + 1e-9) fail("'mag.rate_hz' must be at most 1/dt (the magnetometer samples on a tick)");
-    {
+    if (c.fc.sensors == node::SensorSource::Imu) {
+        if (c.mag.rateHz * c.dt() > 1.0 + 1e-9) fail("'mag.rate_hz' must be at most 1/dt with 'sensors' \"imu\" (the magnetometer samples on a tick)");
         const auto& m = c.mag.softIron;
         const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
                            m[2] * (m[3] * m[7] - m[4] * m[6]);
-        if (!(det > 1e-6)) fail("'mag.soft_iron' must have a positive determinant (a distortion, not a reflection or a collapse)");
+        if (!(det > 1e-6)) {
+            fail("'mag.soft_iron' must have a positive determinant with 'sensors' \"imu\" (a distortion, not a reflection or a collapse)");
+        }
     }
     const auto checkTargetOf = [&](const Triple& t, const std::string& what) {
         switch (control::checkTarget<double>(Eigen::Vector3d(t[0], t[1], t[2]), ctl.pitchLimit)) {
