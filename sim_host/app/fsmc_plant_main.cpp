@@ -1,6 +1,8 @@
-// fsmc-plant: the simulated mini-UAV as a CAN node. It publishes ATTITUDE and RATES, applies the
+// fsmc-plant: the simulated mini-UAV as a CAN node. It publishes ATTITUDE and RATES (with
+// `sensors` `imu` its sensor models' raw samples instead: docs/sensors.md), applies the
 // MOMENT_CMD frames a flight controller (fsmc-fc) sends, and writes trajectory.csv, summary.json
-// and config.json as fsmc-sil does.
+// and config.json as fsmc-sil does (with sensors imu the estimate's columns empty: no FC in its
+// process).
 //
 //   fsmc-plant --can vcan0 --out out/vcan/plant                  lock-step (default)
 //   fsmc-plant --can vcan0 --mode realtime --out DIR             paced at the loop rate
@@ -46,7 +48,7 @@ int fail(const std::string& msg, int code = 1) { return fsmc::sim::reportError("
 
 int main(int argc, char** argv) {
     CLI::App app{"fsmc-plant: the simulated mini-UAV as a CAN node (sensors out, moment commands in)"};
-    std::string configPath, outDir, statsPath, mode = "lockstep";
+    std::string configPath, outDir, statsPath, sensors, mode = "lockstep";
     fsmc::sim::NodeLinkOptions linkOpts;
     fsmc::hal::linux_can::RtSettings rt;
     bool quiet = false;
@@ -58,6 +60,10 @@ int main(int argc, char** argv) {
                    "lockstep: advance when the step's command arrives; realtime: paced by the clock (a command that "
                    "comes before the next period is applied in its step)")
         ->check(CLI::IsMember({"lockstep", "realtime"}));
+    app.add_option("--sensors", sensors,
+                   "state: publish the plant's attitude and rates; imu: the gyro, accelerometer and magnetometer "
+                   "models' raw samples (imu.*, mag.*; the FC estimates the attitude)")
+        ->check(fsmc::sim::isChoice("sensors"));
     fsmc::sim::addRealtimeOptions(app, rt);
     app.add_option("--stats", statsPath,
                    "Realtime: write the pacing's jitter and the round trip (sensors out -> command in) as JSON here");
@@ -72,7 +78,14 @@ int main(int argc, char** argv) {
         fsmc::sim::ConfigLayers layers;
         if (!configPath.empty()) layers.addFile(configPath);
         // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
-        const fsmc::sim::SilConfig cfg = layers.add(scenario.patch()).resolve();
+        nlohmann::json patch = scenario.patch();
+        if (!sensors.empty()) patch["sensors"] = sensors;
+        const fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
+        if (cfg.fc.sensors == fsmc::node::SensorSource::Imu && cfg.protocol == fsmc::sim::Protocol::Fsmc) {
+            // Interim (issue 24): fsmc-fc's fsmc-protocol node does not take IMU_GYRO/IMU_ACCEL/MAG yet.
+            return fail("'sensors' \"imu\" on protocol \"fsmc\" needs an FC node that takes IMU_GYRO, IMU_ACCEL and "
+                        "MAG (not in this build); use --protocol dronecan");
+        }
         fsmc::sim::requireNoSetpoints(cfg, "by fsmc-plant");
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
         if (!statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written
