@@ -175,12 +175,50 @@ TEST(SilImu, EstimatorMetricsConvergence) {
     EXPECT_FALSE(estimatorMetrics(rows).convergeS.has_value());
 }
 
-TEST(SilImu, FsmcOverTransportCanIsRefusedUntilItsNodeTakesTheFrames) {
+TEST(SilImu, IdealImuOverTheFsmcFramesFliesLikeTheTruth) {
+    SilConfig state = defaultConfig();
+    state.transport = Transport::Can;
+    SilConfig imu = imuConfig(false);
+    imu.transport = Transport::Can;
+    expectLikeTheTruth(state, imu);
+}
+
+TEST(SilImu, TheRotorsVibrationReachesTheEstimateWithMotors) {
+    SilConfig c = imuConfig(true);
+    c.fc.actuators = fsmc::node::Actuators::Motors;
+    c.duration = 3.0;
+    c.imu.vibration = 0.0;
+    const EstimatorMetrics quiet = estimatorMetrics(runSil(c).rows);
+    c.imu.vibration = 5.0;  // 5 m/s^2 per rotor at hover, 78.8 Hz
+    const SilResult shaken = runSil(c);
+    const EstimatorMetrics e = estimatorMetrics(shaken.rows);
+    // The vibration is the same on every run with this seed, and it moves the estimate.
+    EXPECT_NE(e.tiltMax, quiet.tiltMax);
+    EXPECT_GT(e.tiltMax, quiet.tiltMax);
+    // Without motors the key does nothing: the vehicle has no rotor speeds.
+    SilConfig m = imuConfig(true);
+    m.duration = 3.0;
+    const double base = estimatorMetrics(runSil(m).rows).tiltMax;
+    m.imu.vibration = 5.0;
+    EXPECT_EQ(estimatorMetrics(runSil(m).rows).tiltMax, base);
+}
+
+TEST(SilImu, SensorFaultsActOnTheRawSamples) {
     SilConfig c = imuConfig(true);
     c.transport = Transport::Can;
-    EXPECT_THROW(validate(c), std::invalid_argument);
-    c.transport = Transport::Hal;
-    EXPECT_NO_THROW(validate(c));
+    c.duration = 2.0;
+    c.faults.sensorStuck = TimeWindow{1.0, 1.5};
+    const SilResult r = runSil(c);
+    EXPECT_EQ(r.vehicle.sensorStuckSamples, 500u);
+    // The estimator sees the gyro repeat bit for bit for estimator.stuck_time (0.1 s) and gives no
+    // attitude until the window ends: 400 ticks, beside the alignment's 99.
+    EXPECT_GE(r.loopStatus.sensorMisses, 99u + 390u);
+    EXPECT_LE(r.loopStatus.sensorMisses, 99u + 410u);
+    // Extra noise: the gyro's σ on the rates, g·σ on the accelerometer, every sample counted.
+    c.faults.sensorStuck.reset();
+    c.faults.sensorNoise.ratesRadS = 0.01;
+    const SilResult n = runSil(c);
+    EXPECT_EQ(n.vehicle.sensorNoisySamples, 2000u);
 }
 
 }  // namespace

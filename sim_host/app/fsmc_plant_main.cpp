@@ -81,11 +81,6 @@ int main(int argc, char** argv) {
         nlohmann::json patch = scenario.patch();
         if (!sensors.empty()) patch["sensors"] = sensors;
         const fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
-        if (cfg.fc.sensors == fsmc::node::SensorSource::Imu && cfg.protocol == fsmc::sim::Protocol::Fsmc) {
-            // Interim (issue 24): fsmc-fc's fsmc-protocol node does not take IMU_GYRO/IMU_ACCEL/MAG yet.
-            return fail("'sensors' \"imu\" on protocol \"fsmc\" needs an FC node that takes IMU_GYRO, IMU_ACCEL and "
-                        "MAG (not in this build); use --protocol dronecan");
-        }
         fsmc::sim::requireNoSetpoints(cfg, "by fsmc-plant");
         fsmc::sim::createOutputDir(outDir);  // an unwritable --out fails now, not after the run
         if (!statsPath.empty()) {  // fail now, not after the run, when the stats cannot be written

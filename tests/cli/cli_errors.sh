@@ -54,7 +54,6 @@ expect_error fsmc-sil "unknown option"        "--bogus"          --bogus --out "
 expect_error fsmc-sil "missing value"         "--duration"       --out "$tmp/x" --duration
 expect_error fsmc-sil "bad controller"        "controller"       --controller lqr --out "$tmp/x"
 expect_error fsmc-sil "bad sensors"           "sensors"          --sensors gps --out "$tmp/x"
-expect_error fsmc-sil "imu on fsmc over can"  "IMU_GYRO"         --sensors imu --transport can --out "$tmp/x"
 expect_error fsmc-sil "non-numeric duration"  "duration"         --duration fast --out "$tmp/x"
 expect_error fsmc-sil "negative duration"     "duration"         --duration -1 --out "$tmp/x"
 expect_error fsmc-sil "missing config file"   "nope"             --config "$nope.json" --out "$tmp/x"

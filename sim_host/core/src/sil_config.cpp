@@ -726,13 +726,6 @@ void validate(const SilConfig& c) {
     // What one key cannot say alone.
     const control::ControllerConfig& ctl = c.controller();
     if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
-    // Interim (issue 24 in progress): the fsmc protocol's FC node does not take IMU_GYRO/IMU_ACCEL/MAG
-    // yet; refuse rather than fly without a sample. Transport hal (the bare loop on the estimate) and
-    // DroneCAN (ahrs.RawIMU) fly it.
-    if (c.fc.sensors == node::SensorSource::Imu && c.protocol == Protocol::Fsmc && c.transport == Transport::Can) {
-        fail("'sensors' \"imu\" on protocol \"fsmc\" needs transport \"hal\" in this build (the fsmc FC node "
-             "does not take IMU_GYRO, IMU_ACCEL and MAG yet)");
-    }
     if (c.fc.sensors == node::SensorSource::Imu) {
         if (c.mag.rateHz * c.dt() > 1.0 + 1e-9) fail("'mag.rate_hz' must be at most 1/dt with 'sensors' \"imu\" (the magnetometer samples on a tick)");
         const auto& m = c.mag.softIron;
