@@ -203,6 +203,23 @@ TEST(SilImu, TheRotorsVibrationReachesTheEstimateWithMotors) {
     EXPECT_EQ(estimatorMetrics(runSil(m).rows).tiltMax, base);
 }
 
+TEST(SilImu, DronecanRawImuOnceAPeriod) {
+    // The FC's estimator steps by dt per RawIMU: every period, or refused.
+    SilConfig c = dronecan(imuConfig(true));
+    c.vehicleDronecan.ahrsHz = 125.0;  // every other tick at dt 4 ms
+    try {
+        validate(c);
+        ADD_FAILURE() << "accepted";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("'dronecan.ahrs_hz'"), std::string::npos) << e.what();
+    }
+    c.vehicleDronecan.ahrsHz = 250.0;
+    EXPECT_NO_THROW(validate(c));
+    c.fc.sensors = fsmc::node::SensorSource::State;
+    c.vehicleDronecan.ahrsHz = 125.0;
+    EXPECT_NO_THROW(validate(c));
+}
+
 TEST(SilImu, SensorFaultsActOnTheRawSamples) {
     SilConfig c = imuConfig(true);
     c.transport = Transport::Can;

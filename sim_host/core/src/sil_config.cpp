@@ -727,6 +727,14 @@ void validate(const SilConfig& c) {
     const control::ControllerConfig& ctl = c.controller();
     if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
     if (c.fc.sensors == node::SensorSource::Imu) {
+        // The FC's estimator steps once per tick by dt (FcConfig::controller.dt): a RawIMU every
+        // other tick would integrate half the rotation. Refused until the FC takes its IMU period
+        // from the samples.
+        if (c.protocol == Protocol::Dronecan && c.vehicleDronecan.ahrsHz > 0.0 &&
+            std::abs(c.vehicleDronecan.ahrsHz * c.dt() - 1.0) > 1e-9) {
+            fail("'dronecan.ahrs_hz' must be 0 (every period) or 1/dt with 'sensors' \"imu\": the FC's estimator "
+                 "takes one ahrs.RawIMU per tick (lengthen 'dt' instead, e.g. 0.004 s, to lower the bus load)");
+        }
         if (c.mag.rateHz * c.dt() > 1.0 + 1e-9) fail("'mag.rate_hz' must be at most 1/dt with 'sensors' \"imu\" (the magnetometer samples on a tick)");
         const auto& m = c.mag.softIron;
         const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
