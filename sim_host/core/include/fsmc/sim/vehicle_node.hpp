@@ -121,13 +121,13 @@ private:
     std::optional<MotorModel> motors_;            ///< actuators "motors"
     FcView busView_{};                 ///< the FC as the bus shows it
     std::optional<FcView> directView_;  ///< this step's view handed over by setFcView()
-    std::optional<node::EstimateReport> estimate_;  ///< this step's estimate handed over by setEstimate()
     std::optional<SensorModels> sensors_;  ///< sensors imu
-    hal::ImuSample lastImu_{};
-    std::optional<hal::MagSample> lastMag_;
-    bool haveLastImu_ = false;
     std::vector<TrajectoryRow> rows_;
     VehicleCounters counters_{};
+    hal::ImuSample lastImu_{};               ///< sensors imu: the last sample before a stuck window
+    std::optional<hal::MagSample> lastMag_;  ///< and the magnetometer's
+    std::optional<node::EstimateReport> estimate_;  ///< this step's estimate handed over by setEstimate()
+    bool haveLastImu_ = false;
     bool haveLastSample_ = false;
     bool gotCommand_ = false;
     bool keepRows_ = true;
