@@ -42,6 +42,9 @@ add_test(NAME cli.fsmc_sil_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/c
 add_test(NAME cli.boards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/boards.sh ${PROJECT_SOURCE_DIR})  # tools/boards, the board list
 add_test(NAME cli.integer_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/integer_options.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 add_test(NAME tools.plot_paper_report COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_report.sh $<TARGET_FILE:fsmc-sil> ${PROJECT_SOURCE_DIR})
+# tools/estimate --quick on the built programs: the estimate's error on known rotations, the report
+# carrying the runs' numbers, sensors imu where the build flies it, its bad command lines.
+add_test(NAME tools.estimate COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/estimate.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 
 # Q-format: the type's own suite, also built with UBSan (no overflow may wrap or be undefined).
 # Label ubsan: a sanitizer run of a suite the quick tier already runs (test_fixed); the full tier's.
