@@ -57,7 +57,7 @@ expect_line "does not hold fsmc/, smc/ and pid/config.json" --bin "$CLI_BIN" --s
 
 # Does this build fly sensors imu?
 echo '{"sensors": "imu", "transport": "can", "actuators": "airframe"}' >"$tmp/imu.json"
-if "$CLI_BIN/fsmc-sil" --config "$tmp/imu.json" --print-config >/dev/null 2>&1; then imu=1; sensors=state,imu; else imu=0; sensors=state; fi
+if "$CLI_BIN/fsmc-sil" --config "$tmp/imu.json" --print-config >/dev/null 2>&1; then imu=1; sensors=state,ideal,imu; else imu=0; sensors=state; fi
 
 timeout -k 2 120 "$py" "$tool" --quick --bin "$CLI_BIN" --sensors "$sensors" --threads 2 --out "$tmp/q" >"$tmp/out" 2>"$tmp/err" </dev/null
 rc=$?
@@ -67,7 +67,8 @@ check "estimate.md and estimate.json written" "[ -s '$tmp/q/estimate.md' ] && $p
 # The paper scenario's FSMC tilt settling on the truth, from its own summary.json, in the table.
 for s in ${sensors//,/ }; do
   v=$("$py" -c "import json,sys; t=json.load(open(sys.argv[1]))['tilt']['settling_time_s']; print('never' if t is None else '%.2f' % t)" "$tmp/q/paper/fsmc-$s/summary.json" 2>/dev/null)
-  check "paper table carries FSMC $s tilt settling ($v)" "[ -n '$v' ] && grep -q '^| FSMC | $s | $v / ' '$tmp/q/estimate.md'"
+  case $s in state) text="state (truth)" ;; *) text="imu, datasheet sensors" ;; esac
+  check "paper table carries FSMC $s tilt settling ($v)" "[ -n '$v' ] && grep -qF '| FSMC | $text | $v / ' '$tmp/q/estimate.md'"
   # The 1 dBW cell's PID TV p50 from fsmc-batch's summary.csv, in the cell table.
   tv=$("$py" -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); print('%.3g' % float(r['tv_p50']))" "$tmp/q/cells/pid-$s-disturbance_and_inertia/summary.csv" 2>/dev/null)
   check "cell table carries PID $s moment TV p50 ($tv)" "[ -n '$tv' ] && grep -E '^\| moment TV p50 \[N m\] \|' '$tmp/q/estimate.md' | grep -qF '| $tv |'"
