@@ -67,7 +67,7 @@ check "estimate.md and estimate.json written" "[ -s '$tmp/q/estimate.md' ] && $p
 # The paper scenario's FSMC tilt settling on the truth, from its own summary.json, in the table.
 for s in ${sensors//,/ }; do
   v=$("$py" -c "import json,sys; t=json.load(open(sys.argv[1]))['tilt']['settling_time_s']; print('never' if t is None else '%.2f' % t)" "$tmp/q/paper/fsmc-$s/summary.json" 2>/dev/null)
-  case $s in state) text="state (truth)" ;; *) text="imu, datasheet sensors" ;; esac
+  case $s in state) text="state (truth)" ;; ideal) text="imu, ideal sensors" ;; *) text="imu, datasheet sensors" ;; esac
   check "paper table carries FSMC $s tilt settling ($v)" "[ -n '$v' ] && grep -qF '| FSMC | $text | $v / ' '$tmp/q/estimate.md'"
   # The 1 dBW cell's PID TV p50 from fsmc-batch's summary.csv, in the cell table.
   tv=$("$py" -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); print('%.3g' % float(r['tv_p50']))" "$tmp/q/cells/pid-$s-disturbance_and_inertia/summary.csv" 2>/dev/null)
