@@ -532,8 +532,8 @@ void DronecanProfile::validate(const SilConfig& c) {
                 slower.vehicleDronecan.ahrsHz = 1.0 / c.dt() / n;
                 if (dronecanBusLoad(slower) <= kMaxLoad) {
                     std::snprintf(fits, sizeof fits, "%g", slower.vehicleDronecan.ahrsHz);
-                    hint = std::string("lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU (") + fits +
-                           " Hz fits), or lower the other rates";
+                    hint = std::string("lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU, and 'estimator.imu_rate_hz' with it (") + fits +
+                           " Hz fits), or lengthen 'dt'";
                     break;
                 }
             }

@@ -731,13 +731,14 @@ void validate(const SilConfig& c) {
     const control::ControllerConfig& ctl = c.controller();
     if (tickCount(c) < 1) fail("'duration' must cover at least one tick of 'dt'");
     if (c.fc.sensors == node::SensorSource::Imu) {
-        // The FC's estimator steps once per tick by dt (FcConfig::controller.dt): a RawIMU every
-        // other tick would integrate half the rotation. Refused until the FC takes its IMU period
-        // from the samples.
+        // The FC's estimator integrates one sample per 1/estimator.imu_rate_hz (0: per tick, dt): an
+        // AHRS node that sends its ahrs.RawIMU slower than the loop needs the FC told its rate, or
+        // the estimator would integrate a fraction of the rotation.
         if (c.protocol == Protocol::Dronecan && c.vehicleDronecan.ahrsHz > 0.0 &&
-            std::abs(c.vehicleDronecan.ahrsHz * c.dt() - 1.0) > 1e-9) {
-            fail("'dronecan.ahrs_hz' must be 0 (every period) or 1/dt with 'sensors' \"imu\": the FC's estimator "
-                 "takes one ahrs.RawIMU per tick (lengthen 'dt' instead, e.g. 0.004 s, to lower the bus load)");
+            std::abs(c.vehicleDronecan.ahrsHz * c.dt() - 1.0) > 1e-9 &&
+            std::abs(c.fc.imuRateHz - c.vehicleDronecan.ahrsHz) > 1e-9) {
+            fail("'estimator.imu_rate_hz' must equal 'dronecan.ahrs_hz' when the AHRS node sends ahrs.RawIMU slower "
+                 "than 1/dt with 'sensors' \"imu\": the FC's estimator integrates one sample per 1/imu_rate_hz");
         }
         if (c.mag.rateHz * c.dt() > 1.0 + 1e-9) fail("'mag.rate_hz' must be at most 1/dt with 'sensors' \"imu\" (the magnetometer samples on a tick)");
         const auto& m = c.mag.softIron;
