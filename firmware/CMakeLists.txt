@@ -65,9 +65,13 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     message(FATAL_ERROR "FSMC_BOARD=${FSMC_BOARD}: no linker script ${FSMC_LINKER_SCRIPT}")
   endif()
   option(FSMC_SEMIHOSTING "Print FSMC-READY/FSMC-STATS through semihosting (QEMU, a debugger); OFF for flight" ON)
-  # An image variant is [bxcan-][dronecan-]<numeric>: fsmc-fw-<numeric> is the fsmc protocol on the
-  # SLCAN line (USART1, what QEMU runs), fsmc-fw-dronecan-<numeric> the DroneCAN node on it, and
+  # An image variant is [bxcan-][dronecan-]<numeric>[-imu]: fsmc-fw-<numeric> is the fsmc protocol on
+  # the SLCAN line (USART1, what QEMU runs), fsmc-fw-dronecan-<numeric> the DroneCAN node on it, and
   # fsmc-fw-bxcan-... the same on the bxCAN controllers (a real bus; flight images, no console).
+  # The sensor source is compiled in (board::kFcConfig's `sensors`): an image flies on a ready
+  # attitude (ATTITUDE + RATES, ahrs.Solution: `sensors` "state"), or, with -imu, on its own
+  # estimate from raw samples (IMU_GYRO + IMU_ACCEL + MAG, ahrs.RawIMU + MagneticFieldStrength2:
+  # `sensors` "imu"; FSMC_FW_SENSORS_IMU=1).
   # Each choice is one header: board/protocols/<protocol>.hpp (FSMC_BOARD_PROTOCOL),
   # board/links/<link>.hpp (FSMC_BOARD_LINK), as the board is boards/<board>.hpp: main.cpp names none.
   option(FSMC_BOARD_UID "DroneCAN images: read the STM32's 96-bit UID for GetNodeInfo (a real board; QEMU faults on it)" OFF)
@@ -97,8 +101,13 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   foreach(variant ${FSMC_FW_VARIANTS})
     string(REGEX REPLACE "^bxcan-" "" numeric ${variant})
     string(REGEX REPLACE "^dronecan-" "" numeric ${numeric})
+    set(sensors_imu 0)
+    if(numeric MATCHES "-imu$")
+      set(sensors_imu 1)
+      string(REGEX REPLACE "-imu$" "" numeric ${numeric})
+    endif()
     if(NOT numeric MATCHES "^(float|q16)$")
-      message(FATAL_ERROR "FSMC_FW_VARIANTS: '${variant}' is not [bxcan-][dronecan-]float|q16")
+      message(FATAL_ERROR "FSMC_FW_VARIANTS: '${variant}' is not [bxcan-][dronecan-]float|q16[-imu]")
     endif()
     fsmc_board_protocol(${variant} protocol_header)
     fsmc_board_link(${variant} link_header)
@@ -114,7 +123,7 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     target_link_libraries(${image} PRIVATE fsmc_firmware ${FSMC_BOARD_HAL})
     target_compile_definitions(${image} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=${semihosting}
                                FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_PROTOCOL="${protocol_header}"
-                               FSMC_BOARD_LINK="${link_header}"
+                               FSMC_BOARD_LINK="${link_header}" FSMC_FW_SENSORS_IMU=${sensors_imu}
                                FSMC_BOARD_UID=$<BOOL:${FSMC_BOARD_UID}> FSMC_BOARD_TRAITS="${FSMC_BOARD_TRAITS}")
     target_compile_options(${image} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS}
                            -Wno-psabi -fstack-usage -O2)

@@ -238,6 +238,31 @@ TEST(PilQemu, MachineReadFromTheImage) {
     std::filesystem::remove_all(dir);
 }
 
+TEST(PilQemu, SensorSourceReadFromTheImage) {
+    const auto dir = std::filesystem::temp_directory_path() / ("fsmc-pil-sensors-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    auto write = [&](const std::string& name, const std::string& bytes) {
+        std::ofstream(dir / name, std::ios::binary) << bytes;
+        return dir / name;
+    };
+    using namespace std::string_literals;
+    // Both tags in one section, as main.cpp leaves them: each read apart.
+    const auto imu = write("imu.elf", "\x7f" "ELF\0FSMC-QEMU-MACHINE=netduino2\0FSMC-SENSORS=imu\0tail"s);
+    EXPECT_EQ(fsmc::pil::sensorsOfImage(imu), std::optional<std::string>("imu"));
+    EXPECT_EQ(fsmc::pil::machineOfImage(imu), std::optional<std::string>("netduino2"));
+    EXPECT_EQ(fsmc::pil::sensorsOfImage(write("state.elf", "FSMC-SENSORS=state\0FSMC-QEMU-MACHINE=netduinoplus2\0"s)),
+              std::optional<std::string>("state"));
+    EXPECT_FALSE(fsmc::pil::sensorsOfImage(write("old.elf", "FSMC-QEMU-MACHINE=netduinoplus2\0"s)));  // before the tag
+    EXPECT_FALSE(fsmc::pil::sensorsOfImage(dir / "missing.elf"));
+    std::filesystem::remove_all(dir);
+    // The tag's rules: the first one, NUL-terminated, 1-64 characters.
+    EXPECT_EQ(fsmc::pil::imageTag("A=x\0A=y\0"s, "A"), std::optional<std::string>("x"));
+    EXPECT_FALSE(fsmc::pil::imageTag("A=\0"s, "A"));
+    EXPECT_FALSE(fsmc::pil::imageTag("A=x"s, "A"));
+    EXPECT_EQ(fsmc::pil::imageTag("A=" + std::string(64, 'k') + "\0"s, "A"), std::optional<std::string>(std::string(64, 'k')));
+    EXPECT_FALSE(fsmc::pil::imageTag("A=" + std::string(65, 'k') + "\0"s, "A"));
+}
+
 // ---- TempDir and ChildProcess ----------------------------------------------------------------
 
 TEST(PilProcess, TempDirIsPrivateShortAndRemoved) {

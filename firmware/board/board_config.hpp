@@ -1,18 +1,36 @@
 // The board's compiled-in configuration: the firmware's own defaults (node::FcConfig, the paper's
 // scenario and the choices of docs/design-choices.md, the same struct the host programs read from
-// config.json), armed at start (the processor-in-the-loop run flies from t = 0), and what only
-// the board has: its watchdog. Change a parameter here, or in FcConfig's defaults for every
-// program at once. A protocol's images may fly it at their protocol's rate
-// (protocols/<protocol>.hpp: DroneCAN's node::kDronecanPeriodS).
+// config.json), armed at start (the processor-in-the-loop run flies from t = 0), its sensor source
+// (the image's: FSMC_FW_SENSORS_IMU), and what only the board has: its watchdog. Change a
+// parameter here, or in FcConfig's defaults for every program at once. A protocol's images may fly
+// it at their protocol's rate (protocols/<protocol>.hpp: DroneCAN's node::kDronecanPeriodS).
 #pragma once
 
 #include "fsmc/node/fc_config.hpp"
+
+// The sensor source is compiled in, an image per choice (firmware/CMakeLists.txt: the variants
+// named *-imu set FSMC_FW_SENSORS_IMU=1): 0, a ready attitude (config.json `sensors` "state":
+// ATTITUDE + RATES, ahrs.Solution); 1, raw IMU and magnetometer samples and the FC's own estimator
+// (`sensors` "imu"). A translation unit without the define (the host's tests) gets the default, state.
+#ifndef FSMC_FW_SENSORS_IMU
+#define FSMC_FW_SENSORS_IMU 0
+#endif
+#if FSMC_FW_SENSORS_IMU
+/// config.json's name of the image's sensor source (the image's FSMC-SENSORS= text, fsmc-pil's check).
+#define FSMC_FW_SENSORS_NAME "imu"
+/// FSMC-READY's word for it ("FSMC-READY q16 dronecan imu"); none for state, the default.
+#define FSMC_FW_SENSORS_WORDS " imu"
+#else
+#define FSMC_FW_SENSORS_NAME "state"
+#define FSMC_FW_SENSORS_WORDS ""
+#endif
 
 namespace fsmc::board {
 
 inline constexpr node::FcConfig kFcConfig = [] {
     node::FcConfig c;
     c.armAtStart = true;
+    c.sensors = FSMC_FW_SENSORS_IMU ? node::SensorSource::Imu : node::SensorSource::State;
     return c;
 }();
 

@@ -12,8 +12,10 @@
 //    QEMU does not model: sim_host/board/ flies that composition against a register-level model.
 //
 // Each protocol's image is built twice: FSMC_FW_Q16=0 (float: on the FPU, or soft-float on the
-// M3) and FSMC_FW_Q16=1 (Q16.16). It ticks once per complete sensor sample (the fsmc protocol's
-// ATTITUDE + RATES pair, DroneCAN's ahrs.Solution), and once per control period without one
+// M3) and FSMC_FW_Q16=1 (Q16.16), and again for each with FSMC_FW_SENSORS_IMU=1 (the -imu images:
+// raw samples and the FC's own estimator, board_config.hpp). It ticks once per complete sensor
+// sample (the fsmc protocol's ATTITUDE + RATES pair, DroneCAN's ahrs.Solution; with -imu the
+// IMU_GYRO + IMU_ACCEL pair, ahrs.RawIMU), and once per control period without one
 // (TickSchedule: the tick that finds the sensor timed out and commands the fail-safe) on the
 // node's clock, which the link chooses: on the SLCAN line it moves one period per tick (the PIL's
 // lock-step, so only samples tick), on bxCAN it runs free on SysTick. With FSMC_SEMIHOSTING it
@@ -60,6 +62,9 @@ using Scalar = float;
 /// reads it to start the right machine.
 [[gnu::used, gnu::section(".fsmc_board")]] extern const char kFsmcBoardTag[] =
     "FSMC-QEMU-MACHINE=" FSMC_BOARD_QEMU_MACHINE;
+/// What the image flies on (config.json's `sensors`: "state" or "imu", board_config.hpp), as text
+/// in the image: fsmc-pil refuses a configuration whose sensor source is not the image's.
+[[gnu::used, gnu::section(".fsmc_board")]] extern const char kFsmcSensorsTag[] = "FSMC-SENSORS=" FSMC_FW_SENSORS_NAME;
 
 namespace {
 
@@ -137,7 +142,8 @@ extern "C" int appMain() {
     static FlightNode fc = protocol::makeNode(nodeConfig, boardLink.buses(), clock, ctl);
 
 #if FSMC_SEMIHOSTING
-    fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME FSMC_FW_PROTOCOL_WORDS FSMC_FW_LINK_WORDS "\n");
+    fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME FSMC_FW_PROTOCOL_WORDS FSMC_FW_LINK_WORDS
+                                  FSMC_FW_SENSORS_WORDS "\n");
 #endif
     CycleStats tick;
     // The superloop sleeps in WFI when there is nothing to do. Two interrupts end the sleep: a

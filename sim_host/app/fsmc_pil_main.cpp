@@ -9,6 +9,7 @@
 //   fsmc-pil --image build/stm32f4/fsmc-fw-q16.elf --no-noise --out out/pil/q16
 //   fsmc-pil --image build/stm32f4/fsmc-fw-float.elf --icount 3 --out out/pil/float
 //   fsmc-pil --image build/stm32f2/bin/fsmc-fw-q16.elf --no-noise --out out/pil/m3-q16
+//   fsmc-pil --image build/stm32f4/bin/fsmc-fw-dronecan-q16-imu.elf --protocol dronecan --sensors imu --out out/pil/imu
 #include "fsmc/pil/error.hpp"
 #include "fsmc/pil/pil_run.hpp"
 #include "fsmc/pil/qemu.hpp"
@@ -44,6 +45,13 @@ int main(int argc, char** argv) {
     app.add_option("--out", o.outDir, "Output folder: config.json, trajectory.csv, summary.json, qemu.log")
         ->capture_default_str();
     fsmc::sim::addScenarioOptions(app, o.scenario);
+    // (The scenario's options may come to have it too: then theirs sets the same key.)
+    if (app.get_option_no_throw("--sensors") == nullptr) {
+        app.add_option("--sensors", o.sensors,
+                       "What the FC flies on: state (a ready attitude) or imu (raw samples, the FC's estimator); "
+                       "must be the image's (the -imu images fly imu), as the configuration's `sensors`")
+            ->check(fsmc::sim::isChoice("sensors"));
+    }
     app.add_option("--icount", o.icount, "QEMU -icount shift=K: each instruction advances virtual time by 2^K ns")
         ->check(fsmc::sim::integerIn(0, 10));
     app.add_option("--qemu", o.qemu, "QEMU program")->capture_default_str();

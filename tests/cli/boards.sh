@@ -11,8 +11,8 @@ pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok: $1"; }
 bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
 
-want='stm32f4 stm32f405 cortex-m4 float;q16;dronecan-float;dronecan-q16;bxcan-float;bxcan-q16;bxcan-dronecan-float;bxcan-dronecan-q16
-stm32f2 stm32f205 cortex-m3 float;q16;dronecan-q16;bxcan-float;bxcan-q16;bxcan-dronecan-float;bxcan-dronecan-q16'
+want='stm32f4 stm32f405 cortex-m4 float;q16;dronecan-float;dronecan-q16;bxcan-float;bxcan-q16;bxcan-dronecan-float;bxcan-dronecan-q16;float-imu;q16-imu;dronecan-float-imu;dronecan-q16-imu;bxcan-dronecan-q16-imu
+stm32f2 stm32f205 cortex-m3 float;q16;dronecan-q16;bxcan-float;bxcan-q16;bxcan-dronecan-float;bxcan-dronecan-q16;q16-imu;dronecan-q16-imu'
 got=$("${boards[@]}" 2>"$tmp/err"); rc=$?
 if [ "$rc" = 0 ] && [ "$got" = "$want" ] && [ ! -s "$tmp/err" ]; then ok "the project's two boards"; else bad "the project's boards: rc $rc, got: $got"; fi
 

@@ -43,6 +43,8 @@ printf '0 0 0.1.2 0\n' >"$tmp/bad_num.sched"
 printf '(0000000000.001000) vcan0 100#F80177047C0500B4\n' >"$tmp/good.log"
 printf '(0000000000.001000) vcan0 100#F80177047C0500B4\nnot a candump line\n' >"$tmp/bad.log"
 printf 'not an ELF\n' >"$tmp/fake.elf"
+# An image's tags as the firmware keeps them (firmware/board/main.cpp): an -imu image.
+printf 'ELF FSMC-QEMU-MACHINE=netduinoplus2\0 FSMC-SENSORS=imu\0' >"$tmp/imu.elf"
 mkdir -p "$tmp/adir"
 nope="$tmp/nope"          # does not exist
 dir="$tmp/adir"           # a directory where a file is expected
@@ -156,6 +158,8 @@ expect_error fsmc-pil "unknown serial link"     "--serial-link"  --image "$tmp/f
 expect_error fsmc-pil "no QEMU"                 "qemu"           --image "$tmp/fake.elf" --machine netduinoplus2 --qemu "$nope-qemu" --out "$tmp/pil"
 expect_error fsmc-pil "not an ELF"              "QEMU"           --image "$tmp/fake.elf" --machine netduino2 --out "$tmp/pil" --ready-timeout 5
 expect_error fsmc-pil "unwritable output"       "$ro"            --image "$tmp/fake.elf" --out "$ro"
+expect_error fsmc-pil "unknown sensors"         "--sensors"      --image "$tmp/fake.elf" --sensors gps
+expect_error fsmc-pil "imu image, state config" "flies on sensors \"imu\" but the configuration's sensors is \"state\" (give --sensors imu" --image "$tmp/imu.elf" --out "$tmp/pil"
 help         fsmc-pil
 
 # ---- fsmc-batch (no CAN interface) ------------------------------------------------------------

@@ -47,6 +47,7 @@ PilReport runPil(const PilOptions& o) {
     fsmc::sim::requireNoSetpoints(layers.current(), "by fsmc-pil");
     nlohmann::json patch = o.scenario.patch();
     patch["transport"] = "can";  // in the loop everything crosses the (serial) CAN link
+    if (!o.sensors.empty()) patch["sensors"] = o.sensors;
     // The keys no layer set take the protocol profile's defaults (DroneCAN: dt 2 ms ...).
     fsmc::sim::SilConfig cfg = layers.add(patch).resolve();
     const std::string profileNote = fsmc::sim::profileDefaultsLine(cfg.protocol, layers.profileDefaults());
@@ -61,6 +62,16 @@ PilReport runPil(const PilOptions& o) {
     if (!fs::is_regular_file(image, ec)) {
         throw PilError("firmware image '" + o.image +
                        "' not found (build it: cmake --preset stm32f4 && cmake --build --preset stm32f4)");
+    }
+    // The image's sensor source is compiled in (firmware/board/board_config.hpp): a configuration
+    // that flies the other one would meet an image that ignores what the vehicle sends.
+    const std::string configSensors(fsmc::sim::choiceNames("sensors")[static_cast<std::size_t>(cfg.fc.sensors)]);
+    const std::string imageSensors = sensorsOfImage(image).value_or("state");  // images before the tag: state
+    if (imageSensors != configSensors) {
+        throw PilError("firmware image '" + o.image + "' flies on sensors \"" + imageSensors +
+                       "\" but the configuration's sensors is \"" + configSensors + "\" (give --sensors " +
+                       imageSensors + ", or the image built for " + configSensors + ": fsmc-fw-*" +
+                       (configSensors == "imu" ? "-imu" : "") + ".elf)");
     }
     const fs::path outDir = o.outDir;
     fs::create_directories(outDir, ec);
@@ -192,6 +203,7 @@ PilReport runPil(const PilOptions& o) {
         {"image", image.string()},
         {"qemu", o.qemu},
         {"machine", qo.machine},
+        {"sensors", imageSensors},
         {"icount_shift", o.icount ? nlohmann::json(*o.icount) : nlohmann::json(nullptr)},
         {"slcan_version", version},
         {"serial_link", o.udpLink ? "udp" : "unix"},

@@ -30,17 +30,33 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
     return argv;
 }
 
-std::optional<std::string> machineOfImage(const std::filesystem::path& image) {
+std::optional<std::string> imageTag(std::string_view bytes, std::string_view key) {
+    const std::string tag = std::string(key) + "=";
+    const auto at = bytes.find(tag);
+    if (at == std::string_view::npos) return std::nullopt;
+    const auto begin = at + tag.size();
+    const auto end = bytes.find('\0', begin);
+    if (end == std::string_view::npos || end == begin || end - begin > 64) return std::nullopt;
+    return std::string(bytes.substr(begin, end - begin));
+}
+
+namespace {
+
+std::optional<std::string> tagOfImage(const std::filesystem::path& image, std::string_view key) {
     std::ifstream f(image, std::ios::binary);
     if (!f) return std::nullopt;
     const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    static constexpr std::string_view kTag = "FSMC-QEMU-MACHINE=";
-    const auto at = bytes.find(kTag);
-    if (at == std::string::npos) return std::nullopt;
-    const auto begin = at + kTag.size();
-    const auto end = bytes.find('\0', begin);
-    if (end == std::string::npos || end == begin || end - begin > 64) return std::nullopt;
-    return bytes.substr(begin, end - begin);
+    return imageTag(bytes, key);
+}
+
+}  // namespace
+
+std::optional<std::string> machineOfImage(const std::filesystem::path& image) {
+    return tagOfImage(image, "FSMC-QEMU-MACHINE");
+}
+
+std::optional<std::string> sensorsOfImage(const std::filesystem::path& image) {
+    return tagOfImage(image, "FSMC-SENSORS");
 }
 
 }  // namespace fsmc::pil

@@ -31,6 +31,9 @@ struct PilOptions {
     std::string qemu = "qemu-system-arm";
     std::string machine;                  ///< QEMU -M; "" = the one the image names (machineOfImage)
     sim::ScenarioOverrides scenario;      ///< duration, seed, noise
+    /// config.json's `sensors` ("state", "imu"; "" as configured): it must be the image's
+    /// (FSMC-SENSORS= in the image, firmware/board/main.cpp), else runPil refuses the run.
+    std::string sensors;
     std::optional<int> icount;            ///< QEMU -icount shift=K
     double timeoutS = 600.0;              ///< the whole run [s]
     double readyTimeoutS = 30.0;          ///< the firmware's first answer [s]

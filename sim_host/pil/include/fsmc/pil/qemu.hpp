@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace fsmc::pil {
@@ -47,5 +48,15 @@ inline constexpr const char* kMachines[] = {"netduinoplus2", "netduino2"};
 /// flash (firmware/board/main.cpp). nullopt when the file has none (an image of another
 /// project) or cannot be read.
 [[nodiscard]] std::optional<std::string> machineOfImage(const std::filesystem::path& image);
+
+/// The sensor source an image flies on: the text "FSMC-SENSORS=NAME" the firmware keeps in flash
+/// (firmware/board/main.cpp; NAME is config.json's `sensors` choice, "state" or "imu"). nullopt
+/// when the file has none (an image built before the choice existed, which flies on state) or
+/// cannot be read.
+[[nodiscard]] std::optional<std::string> sensorsOfImage(const std::filesystem::path& image);
+
+/// The value of the first NUL-terminated text "KEY=VALUE" in `bytes` (a firmware image's tags):
+/// nullopt when there is none, the value is empty, longer than 64 characters, or not terminated.
+[[nodiscard]] std::optional<std::string> imageTag(std::string_view bytes, std::string_view key);
 
 }  // namespace fsmc::pil
