@@ -84,19 +84,26 @@ target_compile_options(fsmc_sim_board PRIVATE ${FSMC_HOST_WARNINGS})
 # defines and the host board (host_board.hpp) as its board, flown against the model.
 file(GLOB FSMC_STM32F4_DRIVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/*.cpp)
 add_library(fsmc_sim_board_run STATIC board/src/board_run.cpp ${FSMC_STM32F4_DRIVER_SOURCES})
-# The STM32F405's four and the STM32F205's two Q16 compositions (the same sources, its clock plan:
-# FSMC_HOST_BOARD_STM32F205).
+# The STM32F405's four, the STM32F205's two Q16 compositions (the same sources, its clock plan:
+# FSMC_HOST_BOARD_STM32F205), and the STM32F405's DroneCAN Q16 image on raw samples
+# (fsmc-fw-bxcan-dronecan-q16-imu: FSMC_FW_SENSORS_IMU, its estimator in the node).
 set(fn_fsmc_float runBoardFsmcFloat)
 set(fn_fsmc_q16 runBoardFsmcQ16)
 set(fn_dronecan_float runBoardDronecanFloat)
 set(fn_dronecan_q16 runBoardDronecanQ16)
 set(fn_f205_fsmc_q16 runBoardFsmcQ16F205)
 set(fn_f205_dronecan_q16 runBoardDronecanQ16F205)
-foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16 f205-fsmc-q16 f205-dronecan-q16)
+set(fn_dronecan_q16_imu runBoardDronecanQ16Imu)
+foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16 f205-fsmc-q16 f205-dronecan-q16 dronecan-q16-imu)
   set(f205 0)
   string(REGEX REPLACE "^f205-" "" name ${image})
   if(NOT name STREQUAL image)
     set(f205 1)
+  endif()
+  set(sensors_imu 0)
+  if(name MATCHES "-imu$")
+    set(sensors_imu 1)
+    string(REGEX REPLACE "-imu$" "" name ${name})
   endif()
   string(REGEX MATCH "^[a-z]+" protocol ${name})
   string(REGEX REPLACE "^[a-z]+-" "" numeric ${name})
@@ -106,7 +113,7 @@ foreach(image fsmc-float fsmc-q16 dronecan-float dronecan-q16 f205-fsmc-q16 f205
   target_include_directories(fsmc_board_composition_${tag} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/board)
   target_compile_definitions(fsmc_board_composition_${tag} PRIVATE EIGEN_NO_MALLOC FSMC_SEMIHOSTING=0 FSMC_BOARD_UID=0
       FSMC_HOST_BOARD_STM32F205=${f205}
-      FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_BOARD_RUN_FN=${fn_${tag}}
+      FSMC_FW_Q16=$<STREQUAL:${numeric},q16> FSMC_FW_SENSORS_IMU=${sensors_imu} FSMC_BOARD_RUN_FN=${fn_${tag}}
       FSMC_BOARD_PROTOCOL="${PROJECT_SOURCE_DIR}/firmware/board/protocols/${protocol}.hpp"
       FSMC_BOARD_LINK="${PROJECT_SOURCE_DIR}/firmware/board/links/bxcan.hpp"
       FSMC_BOARD_TRAITS="${CMAKE_CURRENT_SOURCE_DIR}/board/include/fsmc/sim/host_board.hpp")

@@ -139,7 +139,8 @@ add_subdirectory(vcan)
 
 # Processor-in-the-loop: each board's images (build/<preset>/bin; tools/boards lists the board
 # presets of CMakePresets.json) in QEMU against the simulated vehicle: the Q16 hash, the float
-# moments, the instructions, and the DroneCAN Q16 hash where the board builds that image. The
+# moments, the instructions, the DroneCAN Q16 hash where the board builds that image, and the
+# -imu images' (raw samples, the FC's estimator: q16_imu, dronecan_q16_imu, float_imu). The
 # STM32F405's cases (stm32f4, the reference board) are pil.<case>, another board's
 # pil.<preset>_<case> (the STM32F205's: pil.stm32f2_q16 ...).
 execute_process(COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/boards OUTPUT_VARIABLE _boards
@@ -162,6 +163,13 @@ foreach(_line IN LISTS _boards)
   if("dronecan-q16" IN_LIST _variants)
     list(APPEND _cases dronecan_q16)
   endif()
+  # The images on raw samples (-imu, the FC's estimator): the Q16 hashes, the float moments.
+  foreach(_imu q16 dronecan-q16 float)
+    if("${_imu}-imu" IN_LIST _variants)
+      string(REPLACE "-" "_" _case "${_imu}_imu")
+      list(APPEND _cases ${_case})
+    endif()
+  endforeach()
   set(_prefix pil.${_preset}_)
   if(_preset STREQUAL "stm32f4")
     set(_prefix pil.)

@@ -7,6 +7,11 @@
 #   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the four images
 #   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image's (fsmc-fw-dronecan-q16) command
 #                                          stream over 2 s without noise has the recorded SHA-256
+#   pil_case.sh q16_imu BIN FW SRC         the images on raw samples (-imu: the FC's estimator, the
+#   pil_case.sh dronecan_q16_imu BIN FW SRC  vehicle's IMU and magnetometer models): the Q16 ones'
+#   pil_case.sh float_imu BIN FW SRC       command streams over 2 s have the recorded SHA-256 (the
+#                                          host's, test_board_bxcan checks the same files), the
+#                                          float one's moments are the host float run's
 #   FW_DIR is a board tree's bin/ (build/<preset>/bin): its CMakeCache.txt names the board, its core
 #   and the images it builds (FSMC_BOARD, FSMC_CPU, FSMC_FW_VARIANTS, from the preset); each image
 #   names its QEMU machine, whose SysTick clock (netduinoplus2 168 MHz, netduino2 120 MHz) turns
@@ -46,6 +51,58 @@ case "$what" in
     got=$(field "$tmp/pil/summary.json" command_stream_sha256)
     want=$(cat "$src/tests/golden/dronecan_q16_nonoise_2s.sha256")
     if [ "$got" = "$want" ]; then ok "$board DroneCAN Q16 command stream = the host's recorded hash $want"; else bad "DroneCAN Q16 hash $got != $want"; fi
+    ;;
+  q16_imu|dronecan_q16_imu)
+    # On raw samples: the vehicle's sensor models (seeded, their errors on; --no-noise is the
+    # disturbance only) send IMU_GYRO + IMU_ACCEL + MAG or ahrs.RawIMU + MagneticFieldStrength2, the
+    # image's Q16 estimator makes the attitude. The estimator and the law are integer code, so the
+    # command stream is the host's bit for bit over the 2 s (alignment, convergence and flight).
+    case "$what" in
+      q16_imu) image=q16-imu; proto=fsmc; golden=q16_imu_nonoise_can_2s.sha256 ;;
+      *) image=dronecan-q16-imu; proto=dronecan; golden=dronecan_q16_imu_nonoise_2s.sha256 ;;
+    esac
+    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$image.elf" --protocol "$proto" --sensors imu --no-noise \
+      --duration 2 --out "$tmp/pil" || bad "fsmc-pil $image"
+    got=$(field "$tmp/pil/summary.json" command_stream_sha256)
+    want=$(cat "$src/tests/golden/$golden")
+    if [ "$got" = "$want" ]; then ok "$board $image command stream = the host's recorded hash $want"; else bad "$image hash $got != $want"; fi
+    # The image said what it flies on, and flew: every step's command applied.
+    if /usr/bin/python3 - "$tmp/pil/summary.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))["pil"]["runner"]
+words = (r.get("ready") or {}).get("words", [])
+v = r["vehicle"]
+print(f"  FSMC-READY words {words}, image sensors {r.get('sensors')}, commands applied {v['commands_applied']}, steps without one {v['steps_without_command']}")
+sys.exit(0 if "imu" in words and r.get("sensors") == "imu" and v["commands_applied"] > 0 and v["steps_without_command"] == 0 else 1)
+PY
+    then ok "$image: FSMC-READY says imu, a command every step"; else bad "$image: FSMC-READY / commands (see above)"; fi
+    # The state image refuses the imu configuration before QEMU starts: one line naming both.
+    "$bin/fsmc-pil" --image "$fw/fsmc-fw-${image%-imu}.elf" --protocol "$proto" --sensors imu --out "$tmp/refused" 2>"$tmp/refused.err" >/dev/null
+    rc=$?
+    if [ "$rc" = 1 ] && [ "$(wc -l <"$tmp/refused.err")" = 1 ] && grep -q 'flies on sensors "state" but the configuration.s sensors is "imu"' "$tmp/refused.err"; then
+      ok "fsmc-fw-${image%-imu} refused for sensors imu: $(cat "$tmp/refused.err")"
+    else
+      bad "fsmc-fw-${image%-imu} with sensors imu: rc $rc, $(head -c 300 "$tmp/refused.err")"
+    fi
+    ;;
+  float_imu)
+    # The float estimator on the FPU (or soft-float) against the host's float run on the same samples.
+    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-float-imu.elf" --sensors imu --no-noise --duration 2 \
+      --out "$tmp/pil" || bad "fsmc-pil float-imu"
+    "$bin/fsmc-sil" -q --sensors imu --no-noise --duration 2 --transport can --out "$tmp/host" || bad "host float imu run"
+    if /usr/bin/python3 - "$tmp/pil/trajectory.csv" "$tmp/host/trajectory.csv" <<'PY'
+import csv, sys
+a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
+assert len(a) == len(b) == 2000, (len(a), len(b))
+worst = 0.0
+for c in ("l", "m", "n"):
+    peak = max(abs(float(r[c])) for r in b)
+    d = max(abs(float(x[c]) - float(y[c])) for x, y in zip(a, b))
+    worst = max(worst, d / peak)
+    print(f"  {c}: max |pil - host| = {d:.3g} N m, {d / peak:.3g} of the peak {peak:.4g}")
+sys.exit(0 if worst <= 1e-3 else 1)
+PY
+    then ok "$board float-imu image's moments within 1e-3 of the host float run's peak"; else bad "float-imu moments differ by more than 1e-3 of the peak"; fi
     ;;
   q16)
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-q16.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil q16"

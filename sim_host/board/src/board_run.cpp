@@ -249,6 +249,14 @@ BoardRunResult BoardHarness::finish() {
 BoardRunResult runBoard(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps) {
     validate(cfg);
     const bool q16 = cfg.numeric == Numeric::Q16;
+    if (cfg.fc.sensors == node::SensorSource::Imu) {
+        // On raw samples the host builds the flight image's composition (fsmc-fw-bxcan-dronecan-q16-imu).
+        if (o.board != BoardKind::Stm32f405 || cfg.protocol != Protocol::Dronecan || !q16) {
+            throw std::invalid_argument("board run: sensors \"imu\" is flown by the STM32F405's DroneCAN Q16 "
+                                        "composition only (fsmc-fw-bxcan-dronecan-q16-imu)");
+        }
+        return detail::runBoardDronecanQ16Imu(cfg, o, taps);
+    }
     if (o.board == BoardKind::Stm32f205) {
         // The F205's composition is the F405's but for the clock plan: its Q16 images are flown.
         if (!q16) throw std::invalid_argument("board run: the STM32F205's composition is flown in Q16 only");

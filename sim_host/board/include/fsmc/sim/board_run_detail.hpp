@@ -64,5 +64,6 @@ BoardRunResult runBoardDronecanFloat(const SilConfig& cfg, const BoardRunOptions
 BoardRunResult runBoardDronecanQ16(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 BoardRunResult runBoardFsmcQ16F205(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 BoardRunResult runBoardDronecanQ16F205(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
+BoardRunResult runBoardDronecanQ16Imu(const SilConfig& cfg, const BoardRunOptions& o, const RunTaps& taps);
 
 }  // namespace fsmc::sim::detail
