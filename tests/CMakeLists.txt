@@ -204,7 +204,7 @@ set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "
 fsmc_add_test(test_bxcan_model test_bxcan_model.cpp ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/bxcan.cpp LIBS fsmc_sim_board)
 fsmc_add_test(test_board_bxcan test_board_bxcan.cpp LIBS fsmc_sim_board_run fsmc_sim_formats)
 # The VM case tests/vcan/cases/imu.sh's cansend vectors against the encoders of both protocols.
-fsmc_add_test(test_board_vcan_vectors test_board_vcan_vectors.cpp LIBS fsmc_firmware)
+fsmc_add_test(test_board_raw_frames test_board_raw_frames.cpp LIBS fsmc_firmware)
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
          ${CMAKE_COMMAND})
 set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)

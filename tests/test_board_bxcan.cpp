@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include "fsmc/sim/board_run.hpp"
@@ -76,6 +77,59 @@ TEST(BoardBxcan, DronecanQ16IsTheRecordedCommandStream) {
         EXPECT_EQ(i.driver.rxOverflows, 0u);
         EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
     }
+}
+
+SilConfig onRawSamples(SilConfig c) {
+    c.fc.sensors = fsmc::node::SensorSource::Imu;
+    return c;
+}
+
+TEST(BoardBxcan, DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
+    // fsmc-fw-bxcan-dronecan-q16-imu: ahrs.RawIMU's seven frames every period (and
+    // MagneticFieldStrength2 at 100 Hz) through the model's three-deep FIFO 0 and the driver's
+    // ring, the Q16 estimator in the node. The same file pil.dronecan_q16_imu (M4) and
+    // pil.stm32f2_dronecan_q16_imu (M3) hold the images to in QEMU, and the host's in-process run
+    // gives it too: Q16 bit-exact on the host, the bxCAN composition, M4 and M3.
+    const std::string want = golden("dronecan_q16_imu_nonoise_2s.sha256");
+    ASSERT_EQ(want.size(), 64u) << "tests/golden/dronecan_q16_imu_nonoise_2s.sha256 is missing";
+    const SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
+    const BoardRunResult r = recorded(c);
+    EXPECT_EQ(r.sil.commandStreamSha256, want);
+    EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
+    EXPECT_EQ(r.sampleLessTicks, 0u);  // a tick per RawIMU, none timed
+    EXPECT_EQ(r.commandsApplied, 1000u);
+    for (const BoardInterfaceReport& i : r.interfaces) {
+        EXPECT_EQ(i.driver.rxOverflows, 0u);  // seven frames a period: the ring keeps up
+        EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
+    }
+    // The state image's stream is another one: the hash sees the sensor source.
+    EXPECT_NE(recorded(dronecanCan(Numeric::Q16, 2.0)).sil.commandStreamSha256, want);
+}
+
+TEST(BoardBxcan, FsmcQ16OnRawSamplesHostRunIsTheRecordedCommandStream) {
+    // What pil.q16_imu and pil.stm32f2_q16_imu hold the fsmc-fw-q16-imu images to: the host's
+    // in-process run over the virtual bus (IMU_GYRO + IMU_ACCEL each tick, MAG at 100 Hz), 2 s.
+    const std::string want = golden("q16_imu_nonoise_can_2s.sha256");
+    ASSERT_EQ(want.size(), 64u) << "tests/golden/q16_imu_nonoise_can_2s.sha256 is missing";
+    SilConfig c = onRawSamples(fsmcCan(Numeric::Q16));
+    c.duration = 2.0;
+    EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
+}
+
+TEST(BoardBxcan, RawSamplesAreFlownByTheDronecanQ16CompositionOnly) {
+    // The host builds one composition on raw samples (the flight image fsmc-fw-bxcan-dronecan-q16-imu):
+    // another is refused with one sentence, not flown on the state image.
+    for (const SilConfig& c : {onRawSamples(fsmcCan(Numeric::Q16)), onRawSamples(dronecanCan(Numeric::Float, 0.1))}) {
+        try {
+            (void)runBoard(c);
+            ADD_FAILURE() << "no refusal";
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("fsmc-fw-bxcan-dronecan-q16-imu"), std::string::npos) << e.what();
+        }
+    }
+    BoardRunOptions f205;
+    f205.board = BoardKind::Stm32f205;
+    EXPECT_THROW((void)runBoard(onRawSamples(dronecanCan(Numeric::Q16, 0.1)), f205), std::invalid_argument);
 }
 
 TEST(BoardBxcan, FloatImageFliesTheSilsTrajectory) {

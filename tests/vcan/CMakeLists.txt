@@ -31,7 +31,7 @@ fsmc_add_vcan_case(dronecan cases/dronecan.sh)
 fsmc_add_vcan_case(dronecan_allocation cases/dronecan_allocation.sh)
 fsmc_add_vcan_case(dronecan_shared cases/dronecan_shared.sh)
 # Raw sensor messages (sensors imu) on both protocols: two nodes, and cansend of the encoders'
-# frames (tests/test_board_vcan_vectors.cpp checks the script's vectors).
+# frames (tests/test_board_raw_frames.cpp checks the script's vectors).
 fsmc_add_vcan_case(imu cases/imu.sh)
 
 # "Nothing lost": fsmc-log under a 10 s full-rate burst (9,000 frames/s) with sequence counters,

@@ -4,7 +4,7 @@
 # sees them, the FC's NodeStatus says OPERATIONAL with health OK, its commands reach the vehicle
 # every step, and the trajectory is the in-process run's. (2) The same in the fsmc protocol
 # (IMU_GYRO + IMU_ACCEL each tick, MAG at its rate, the FC's MOMENT_CMD). (3) The standard tools
-# feed an FC with no vehicle: cansend of the encoders' frames (tests/test_board_vcan_vectors.cpp
+# feed an FC with no vehicle: cansend of the encoders' frames (tests/test_board_raw_frames.cpp
 # checks the vectors below against them) makes it tick once per IMU sample, and while it aligns it
 # commands zero moments. POSIX sh (busybox in the VM). Prints "N passed, M failed" last.
 set -u

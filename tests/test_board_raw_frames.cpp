@@ -1,10 +1,13 @@
-// The cansend vectors of the VM case tests/vcan/cases/imu.sh are the encoders' frames: the raw
-// sensor frames of both protocols (IMU_GYRO, IMU_ACCEL, MAG; ahrs.RawIMU, MagneticFieldStrength2)
-// as the vehicle would send them, written into the script as text (the VM has only the programs,
-// no encoder of its own). This test reads the script's `name=ID#DATA` lines and compares each
-// with the frame the project's encoder makes from the values the script's comments state: a
-// changed frame layout fails here, not only in the VM.
+// The raw sensor frames of both protocols (IMU_GYRO, IMU_ACCEL, MAG; ahrs.RawIMU,
+// MagneticFieldStrength2) on the board's links and in its tests:
+//  - the cansend vectors of the VM case tests/vcan/cases/imu.sh are the encoders' frames, written
+//    into the script as text (the VM has only the programs, no encoder of its own): this reads the
+//    script's `name=ID#DATA` lines and compares each with the frame the project's encoder makes
+//    from the values the script states, so a changed layout fails here, not only in the VM;
+//  - the PIL's SLCAN line (can/slcan.hpp's compact records, what fsmc-pil sends the images) carries
+//    them unchanged, at the byte counts docs/dronecan.md "On the board (PIL)" gives.
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/can/slcan.hpp"
 #include "fsmc/dronecan/codec.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
@@ -17,7 +20,9 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <span>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -104,6 +109,48 @@ TEST(VcanImuVectors, DronecanRawImuAndMagneticFieldAreTheEncoders) {
     // Priority 8, data type 1003 (0x3EB) and 1002 (0x3EA), node 20 (0x14): the IDs the script greps for.
     EXPECT_EQ(v.at("rawimu0_0").substr(0, 9), "0803EB14#");
     EXPECT_EQ(v.at("mag2_0").substr(0, 9), "0803EA14#");
+}
+
+/// The frames through the compact records and back: the bytes of the records, and every frame
+/// the parser gives equal to the one sent.
+std::size_t throughCompactRecords(std::span<const hal::CanFrame> frames) {
+    std::vector<std::uint8_t> line;
+    for (const hal::CanFrame& f : frames) {
+        std::array<std::uint8_t, can::kSlcanMaxCompactRecord> rec{};
+        const std::size_t n = can::formatSlcanCompact(f, rec.data(), rec.size());
+        EXPECT_EQ(n, can::slcanCompactLength(f));
+        line.insert(line.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
+    }
+    can::SlcanParser p;
+    p.setCompact(true);
+    std::size_t got = 0;
+    for (const std::uint8_t b : line) {
+        if (p.feed(static_cast<char>(b)) == can::SlcanParser::Event::Frame) {
+            EXPECT_LT(got, frames.size());
+            if (got < frames.size()) EXPECT_EQ(p.frame(), frames[got]) << got;
+            ++got;
+        }
+    }
+    EXPECT_EQ(got, frames.size());
+    return line.size();
+}
+
+TEST(RawFramesOnTheSlcanLine, CompactRecordsCarryThemAtTheDocumentedBytes) {
+    // fsmc protocol: standard records, 2 + 8 bytes a frame; the IMU pair 20 bytes a tick, MAG 10.
+    const std::array<hal::CanFrame, 3> fsmcFrames{can::encodeImuGyro(kGyro, 5), can::encodeImuAccel(kAccel, 5),
+                                                  can::encodeMag(kField, 9)};
+    EXPECT_EQ(throughCompactRecords(std::span(fsmcFrames).first(2)), 20u);
+    EXPECT_EQ(throughCompactRecords(std::span(fsmcFrames).last(1)), 10u);
+    // DroneCAN: extended records, 5 + 8 bytes a frame; RawIMU's seven frames 91 bytes a period,
+    // MagneticFieldStrength2's one 13 (93.6 bytes a period on average at 100 Hz in 500 Hz).
+    dronecan::AhrsRawIMU imu{};
+    imu.integration_interval = -1.0f;
+    imu.rate_gyro_latest = kGyro;
+    imu.accelerometer_latest = kAccel;
+    EXPECT_EQ(throughCompactRecords(framesOf<dronecan::AhrsRawIMU, 7>(imu, 17)), 91u);
+    dronecan::AhrsMagneticFieldStrength2 mag{};
+    mag.magnetic_field_ga = kField;
+    EXPECT_EQ(throughCompactRecords(framesOf<dronecan::AhrsMagneticFieldStrength2, 1>(mag, 3)), 13u);
 }
 
 }  // namespace
