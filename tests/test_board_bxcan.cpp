@@ -92,12 +92,13 @@ TEST(BoardBxcan, DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
     // gives it too: Q16 bit-exact on the host, the bxCAN composition, M4 and M3.
     const std::string want = golden("dronecan_q16_imu_nonoise_2s.sha256");
     ASSERT_EQ(want.size(), 64u) << "tests/golden/dronecan_q16_imu_nonoise_2s.sha256 is missing";
-    const SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
+    SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
+    c.fc.controller.dt = 0.004;  // one RawIMU a tick at 250 Hz: the bus's 60 % rule (protocols/dronecan.hpp)
     const BoardRunResult r = recorded(c);
     EXPECT_EQ(r.sil.commandStreamSha256, want);
     EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
     EXPECT_EQ(r.sampleLessTicks, 0u);  // a tick per RawIMU, none timed
-    EXPECT_EQ(r.commandsApplied, 1000u);
+    EXPECT_EQ(r.commandsApplied, 500u);
     for (const BoardInterfaceReport& i : r.interfaces) {
         EXPECT_EQ(i.driver.rxOverflows, 0u);  // seven frames a period: the ring keeps up
         EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
@@ -119,7 +120,9 @@ TEST(BoardBxcan, FsmcQ16OnRawSamplesHostRunIsTheRecordedCommandStream) {
 TEST(BoardBxcan, RawSamplesAreFlownByTheDronecanQ16CompositionOnly) {
     // The host builds one composition on raw samples (the flight image fsmc-fw-bxcan-dronecan-q16-imu):
     // another is refused with one sentence, not flown on the state image.
-    for (const SilConfig& c : {onRawSamples(fsmcCan(Numeric::Q16)), onRawSamples(dronecanCan(Numeric::Float, 0.1))}) {
+    SilConfig dronecanFloat = onRawSamples(dronecanCan(Numeric::Float, 0.1));
+    dronecanFloat.fc.controller.dt = 0.004;
+    for (const SilConfig& c : {onRawSamples(fsmcCan(Numeric::Q16)), dronecanFloat}) {
         try {
             (void)runBoard(c);
             ADD_FAILURE() << "no refusal";
@@ -129,7 +132,9 @@ TEST(BoardBxcan, RawSamplesAreFlownByTheDronecanQ16CompositionOnly) {
     }
     BoardRunOptions f205;
     f205.board = BoardKind::Stm32f205;
-    EXPECT_THROW((void)runBoard(onRawSamples(dronecanCan(Numeric::Q16, 0.1)), f205), std::invalid_argument);
+    SilConfig m3 = onRawSamples(dronecanCan(Numeric::Q16, 0.1));
+    m3.fc.controller.dt = 0.004;
+    EXPECT_THROW((void)runBoard(m3, f205), std::invalid_argument);
 }
 
 TEST(BoardBxcan, FloatImageFliesTheSilsTrajectory) {

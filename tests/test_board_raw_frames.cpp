@@ -73,7 +73,7 @@ TEST(VcanImuVectors, FsmcProtocolFramesAreTheEncoders) {
 template <class Msg, std::size_t N>
 std::array<hal::CanFrame, N> framesOf(const Msg& m, std::uint8_t tid) {
     dronecan::Payload<Msg> p;
-    EXPECT_EQ(dronecan::encode(m, p), dronecan::Error::None);
+    EXPECT_EQ(dronecan::encode(m, p).error, dronecan::Error::None);
     dronecan::TxTransfer t{};
     t.dataTypeId = Msg::kDataTypeId;
     t.signature = Msg::kSignature;
@@ -127,7 +127,9 @@ std::size_t throughCompactRecords(std::span<const hal::CanFrame> frames) {
     for (const std::uint8_t b : line) {
         if (p.feed(static_cast<char>(b)) == can::SlcanParser::Event::Frame) {
             EXPECT_LT(got, frames.size());
-            if (got < frames.size()) EXPECT_EQ(p.frame(), frames[got]) << got;
+            if (got < frames.size()) {
+                EXPECT_EQ(p.frame(), frames[got]) << got;
+            }
             ++got;
         }
     }
@@ -142,7 +144,7 @@ TEST(RawFramesOnTheSlcanLine, CompactRecordsCarryThemAtTheDocumentedBytes) {
     EXPECT_EQ(throughCompactRecords(std::span(fsmcFrames).first(2)), 20u);
     EXPECT_EQ(throughCompactRecords(std::span(fsmcFrames).last(1)), 10u);
     // DroneCAN: extended records, 5 + 8 bytes a frame; RawIMU's seven frames 91 bytes a period,
-    // MagneticFieldStrength2's one 13 (93.6 bytes a period on average at 100 Hz in 500 Hz).
+    // MagneticFieldStrength2's one 13 (at 250 and 100 Hz: 24 kB/s).
     dronecan::AhrsRawIMU imu{};
     imu.integration_interval = -1.0f;
     imu.rate_gyro_latest = kGyro;

@@ -57,12 +57,13 @@ case "$what" in
     # disturbance only) send IMU_GYRO + IMU_ACCEL + MAG or ahrs.RawIMU + MagneticFieldStrength2, the
     # image's Q16 estimator makes the attitude. The estimator and the law are integer code, so the
     # command stream is the host's bit for bit over the 2 s (alignment, convergence and flight).
+    # DroneCAN's -imu images fly at 250 Hz, one RawIMU a tick (the bus's 60 % rule; dt 0.004).
     case "$what" in
-      q16_imu) image=q16-imu; proto=fsmc; golden=q16_imu_nonoise_can_2s.sha256 ;;
-      *) image=dronecan-q16-imu; proto=dronecan; golden=dronecan_q16_imu_nonoise_2s.sha256 ;;
+      q16_imu) image=q16-imu; proto=fsmc; dt=0.001; golden=q16_imu_nonoise_can_2s.sha256 ;;
+      *) image=dronecan-q16-imu; proto=dronecan; dt=0.004; golden=dronecan_q16_imu_nonoise_2s.sha256 ;;
     esac
-    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$image.elf" --protocol "$proto" --sensors imu --no-noise \
-      --duration 2 --out "$tmp/pil" || bad "fsmc-pil $image"
+    "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$image.elf" --protocol "$proto" --sensors imu --dt "$dt" \
+      --no-noise --duration 2 --out "$tmp/pil" || bad "fsmc-pil $image"
     got=$(field "$tmp/pil/summary.json" command_stream_sha256)
     want=$(cat "$src/tests/golden/$golden")
     if [ "$got" = "$want" ]; then ok "$board $image command stream = the host's recorded hash $want"; else bad "$image hash $got != $want"; fi
@@ -77,7 +78,8 @@ sys.exit(0 if "imu" in words and r.get("sensors") == "imu" and v["commands_appli
 PY
     then ok "$image: FSMC-READY says imu, a command every step"; else bad "$image: FSMC-READY / commands (see above)"; fi
     # The state image refuses the imu configuration before QEMU starts: one line naming both.
-    "$bin/fsmc-pil" --image "$fw/fsmc-fw-${image%-imu}.elf" --protocol "$proto" --sensors imu --out "$tmp/refused" 2>"$tmp/refused.err" >/dev/null
+    "$bin/fsmc-pil" --image "$fw/fsmc-fw-${image%-imu}.elf" --protocol "$proto" --sensors imu --dt "$dt" --out "$tmp/refused" \
+      2>"$tmp/refused.err" >/dev/null
     rc=$?
     if [ "$rc" = 1 ] && [ "$(wc -l <"$tmp/refused.err")" = 1 ] && grep -q 'flies on sensors "state" but the configuration.s sensors is "imu"' "$tmp/refused.err"; then
       ok "fsmc-fw-${image%-imu} refused for sensors imu: $(cat "$tmp/refused.err")"

@@ -1,6 +1,6 @@
 # Raw sensor messages over vcan0 (config.json `sensors` "imu": the vehicle's IMU and magnetometer
 # models, the FC's own estimator). (1) DroneCAN: fsmc-fc and fsmc-plant as two nodes, the AHRS
-# sending ahrs.RawIMU (7 frames) every period and MagneticFieldStrength2 at mag.rate_hz: candump
+# sending ahrs.RawIMU (7 frames) every period (4 ms) and MagneticFieldStrength2 at mag.rate_hz: candump
 # sees them, the FC's NodeStatus says OPERATIONAL with health OK, its commands reach the vehicle
 # every step, and the trajectory is the in-process run's. (2) The same in the fsmc protocol
 # (IMU_GYRO + IMU_ACCEL each tick, MAG at its rate, the FC's MOMENT_CMD). (3) The standard tools
@@ -14,6 +14,9 @@ bad() { fail=$((fail + 1)); echo "FAIL: $1"; }
 work=$(mktemp -d)
 dur=${FSMC_VCAN_DURATION:-2}
 printf '{"sensors": "imu"}\n' >"$work/imu.json"
+# DroneCAN on raw samples at 250 Hz, one RawIMU a tick: at 500 Hz RawIMU's seven frames break the
+# bus's 60 % rule (docs/dronecan.md).
+printf '{"sensors": "imu", "dt": 0.004}\n' >"$work/imu_dc.json"
 
 # The cansend vectors (standard frames: 3 hex digits; DroneCAN's extended ones: 8). A level
 # vehicle at rest: gyro (0.01, -0.02, 0.005) rad/s, specific force (0, 0, -9.80665) m/s^2, field
@@ -56,20 +59,20 @@ same_columns() {
 count() { grep -cE "$1" "$work/dump.txt"; }
 
 # ---- (1) DroneCAN: two nodes over vcan0
-fsmc-sil --config "$work/imu.json" --protocol dronecan --duration "$dur" -q --out "$work/dc_inproc" || bad "in-process DroneCAN imu run"
+fsmc-sil --config "$work/imu_dc.json" --protocol dronecan --duration "$dur" -q --out "$work/dc_inproc" || bad "in-process DroneCAN imu run"
 candump -L vcan0 >"$work/dump.txt" &
 dump=$!
 sleep 0.2
-fsmc-fc --can vcan0 --protocol dronecan --config "$work/imu.json" --arm -q --idle-exit-ms 2000 --stats "$work/dc_fc.json" &
+fsmc-fc --can vcan0 --protocol dronecan --config "$work/imu_dc.json" --arm -q --idle-exit-ms 2000 --stats "$work/dc_fc.json" &
 fc=$!
 sleep 0.5
-fsmc-plant --can vcan0 --protocol dronecan --config "$work/imu.json" --duration "$dur" -q --out "$work/dc_plant" \
+fsmc-plant --can vcan0 --protocol dronecan --config "$work/imu_dc.json" --duration "$dur" -q --out "$work/dc_plant" \
   || bad "fsmc-plant --protocol dronecan (sensors imu)"
 wait "$fc" || bad "fsmc-fc --protocol dronecan (sensors imu) exit status"
 sleep 0.1
 kill "$dump" 2>/dev/null
 wait "$dump" 2>/dev/null
-steps=$(awk -v d="$dur" 'BEGIN { printf "%d", d * 500 + 0.5 }')
+steps=$(awk -v d="$dur" 'BEGIN { printf "%d", d * 250 + 0.5 }')
 mags=$(awk -v d="$dur" 'BEGIN { printf "%d", d * 100 + 0.5 }')
 # candump -L: "(seconds.micros) vcan0 ID#DATA". RawIMU (1003 = 0x3EB) and MagneticFieldStrength2
 # (1002 = 0x3EA) from node 20, any priority.
@@ -148,7 +151,7 @@ n=$(grep ' 100#' "$work/dump.txt" | grep -c '#000000000000')
 candump -L vcan0 >"$work/dump.txt" &
 dump=$!
 sleep 0.2
-fsmc-fc --can vcan0 --protocol dronecan --config "$work/imu.json" --arm -q --idle-exit-ms 1500 --stats "$work/cd_fc.json" &
+fsmc-fc --can vcan0 --protocol dronecan --config "$work/imu_dc.json" --arm -q --idle-exit-ms 1500 --stats "$work/cd_fc.json" &
 fc=$!
 sleep 0.5
 for f in "$mag2_0" "$rawimu0_0" "$rawimu0_1" "$rawimu0_2" "$rawimu0_3" "$rawimu0_4" "$rawimu0_5" "$rawimu0_6" \
