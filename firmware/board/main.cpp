@@ -20,8 +20,9 @@
 // node's clock, which the link chooses: on the SLCAN line it moves one period per tick (the PIL's
 // lock-step, so only samples tick), on bxCAN it runs free on SysTick. With FSMC_SEMIHOSTING it
 // prints FSMC-READY at start and, when the host closes the SLCAN channel, FSMC-STATS with the
-// SysTick cycles of each tick and of the bare control law, the stack's high-water mark and what
-// the protocol adds, then exits through semihosting.
+// SysTick cycles of each tick and of the bare control law, the stack's high-water mark, the
+// estimator's state (-imu images: est_aligned, est_faults) and what the protocol adds, then exits
+// through semihosting.
 //
 // The independent watchdog runs from the start of the loop (board_config.hpp: 50 ms) and is
 // reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
@@ -42,6 +43,7 @@
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/math/q16.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
 
@@ -208,6 +210,14 @@ extern "C" int appMain() {
     p = appendUint(p, clocks.sysclkHz);
     p = appendText(p, " overflows=");
     p = appendUint(p, fc.loop().status().arithmeticOverflows);
+#if FSMC_FW_SENSORS_IMU
+    // The estimator as the flight ends (sensors imu): aligned, and its estimation::kEst* bits.
+    const node::EstimateReport est = fc.estimate();
+    p = appendText(p, " sensors=imu est_aligned=");
+    p = appendUint(p, est.aligned ? 1u : 0u);
+    p = appendText(p, " est_faults=");
+    p = appendUint(p, est.faults);
+#endif
     p = protocolStats.append(p, fc);
     p = appendText(p, "\n");
     *p = '\0';

@@ -70,13 +70,17 @@ case "$what" in
     # The image said what it flies on, and flew: every step's command applied.
     if /usr/bin/python3 - "$tmp/pil/summary.json" <<'PY'
 import json, sys
-r = json.load(open(sys.argv[1]))["pil"]["runner"]
+pil = json.load(open(sys.argv[1]))["pil"]
+r = pil["runner"]
 words = (r.get("ready") or {}).get("words", [])
 v = r["vehicle"]
-print(f"  FSMC-READY words {words}, image sensors {r.get('sensors')}, commands applied {v['commands_applied']}, steps without one {v['steps_without_command']}")
-sys.exit(0 if "imu" in words and r.get("sensors") == "imu" and v["commands_applied"] > 0 and v["steps_without_command"] == 0 else 1)
+print(f"  FSMC-READY words {words}, image sensors {r.get('sensors')}, commands applied {v['commands_applied']}, "
+      f"steps without one {v['steps_without_command']}; FSMC-STATS est_aligned {pil.get('est_aligned')} est_faults {pil.get('est_faults')}")
+sys.exit(0 if "imu" in words and r.get("sensors") == "imu" and v["commands_applied"] > 0 and v["steps_without_command"] == 0
+         and pil.get("est_aligned") == 1 and pil.get("est_faults") == 0 else 1)
 PY
-    then ok "$image: FSMC-READY says imu, a command every step"; else bad "$image: FSMC-READY / commands (see above)"; fi
+    then ok "$image: FSMC-READY says imu, a command every step, the estimator aligned without a fault at the end"
+    else bad "$image: FSMC-READY / commands / estimator (see above)"; fi
     # The state image refuses the imu configuration before QEMU starts: one line naming both.
     "$bin/fsmc-pil" --image "$fw/fsmc-fw-${image%-imu}.elf" --protocol "$proto" --sensors imu --dt "$dt" --out "$tmp/refused" \
       2>"$tmp/refused.err" >/dev/null

@@ -53,8 +53,8 @@ FcNode<Controller> makeNode(const node::FcNodeConfig& settings, std::array<hal::
 /// (pil.instructions, docs/dronecan.md). The DroneCAN images' GCC schedule needs none.
 inline void beforeMeasuredTick() noexcept { asm volatile(""); }
 
-/// The FSMC-STATS line's size.
-constexpr std::size_t kStatsLineBytes = 320;
+/// The FSMC-STATS line's size (about 270 characters, 315 with the -imu images' estimator pairs).
+constexpr std::size_t kStatsLineBytes = 384;
 
 /// What this protocol adds to FSMC-STATS: nothing, and it measures nothing before the flight.
 struct Stats {
