@@ -135,7 +135,7 @@ struct EstimatorMath<fixed::Fixed<F, R, W>> {
             mx >>= s;  // arithmetic shift of both by one amount: the ratio kept to 2^-31
             my >>= s;
         }
-        return fixed::detail::fromQ31<T>(fixed::detail::atan2Q31(my, mx));
+        return fixed::detail::fromQ31<T>(fixed::detail::atan2Q31Fast(my, mx));
     }
     static constexpr math::Vec3<T> euler(const math::Quaternion<State>& q, std::uint64_t& cosSeed) noexcept {
         const auto e = math::eulerFromUnitQuaternionQ30Fast<T>(q.x.raw(), q.y.raw(), q.z.raw(), q.w.raw(), cosSeed);
@@ -193,7 +193,8 @@ public:
     }
 
     /// Live retune: new gains, limits, thresholds and filter; the attitude, the bias and the
-    /// filter's state kept (a retune takes effect at the next sample).
+    /// filter's state kept (a retune takes effect at the next sample; `align` and
+    /// `initialAttitude` at the next reset()).
     void configure(const EstimatorConfig& cfg, double dtIn) noexcept {
         cfg_ = cfg;
         const auto lim = [](double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); };
