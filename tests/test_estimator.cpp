@@ -16,13 +16,17 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <fstream>
+#include <string>
 #include <cstdint>
 #include <limits>
 #include <random>
 
 #include "fsmc/math/q16.hpp"
+#include "support/estimator_stream.hpp"
 
 namespace {
 
@@ -311,6 +315,33 @@ TYPED_TEST(EstimatorTest, GyroBiasOf005IsLearnedAsTheLinearLoopPredicts) {
     EXPECT_NEAR(d(e.output().rates(0)), b - d(e.output().bias(0)), 2e-5);
 }
 
+TYPED_TEST(EstimatorTest, TiltNoiseAtRestIsTheFirstOrderFiltersVariance) {
+    using T = TypeParam;
+    // The ICM-42688-P's noise at 1 kHz (2.8 mdps/sqrt(Hz), 70 ug/sqrt(Hz) over the 500 Hz band:
+    // 1.09e-3 rad/s and 0.0154 m/s^2 RMS), at rest, no bias learning: the tilt error is the
+    // first-order filter's, variance sa^2 w T / 2 + sg^2 T / (2 w) with sa = sigma_accel / g:
+    // (1.6e-5)^2 + (5.5e-5)^2, 5.7e-5 rad RMS.
+    const double sg = 2.8e-3 * kPi / 180.0 * std::sqrt(500.0), sacc = 70e-6 * kG * std::sqrt(500.0), w = 0.2;
+    const double expected = std::sqrt((sacc / kG) * (sacc / kG) * w * kDt / 2 + sg * sg * kDt / (2 * w));
+    AttitudeEstimator<T> e(startAt(0, 0, 0, w, 0.0, 0.0), kDt);
+    std::mt19937 rng(21);
+    std::normal_distribution<double> gn(0.0, sg), an(0.0, sacc);
+    double sum2 = 0.0;
+    int count = 0;
+    for (int n = 0; n < 120000; ++n) {
+        e.updateImu(F3{static_cast<float>(gn(rng)), static_cast<float>(gn(rng)), static_cast<float>(gn(rng))},
+                    F3{static_cast<float>(an(rng)), static_cast<float>(an(rng)), static_cast<float>(-kG + an(rng))});
+        if (n >= 20000) {
+            const double phi = d(e.output().euler(0)), theta = d(e.output().euler(1));
+            sum2 += phi * phi + theta * theta;
+            count += 2;
+        }
+    }
+    const double rms = std::sqrt(sum2 / count);
+    EXPECT_NEAR(rms, expected, 0.2 * expected);
+    std::printf("tilt noise at rest: %.3g rad RMS (first-order closed form %.3g)\n", rms, expected);
+}
+
 TYPED_TEST(EstimatorTest, BiasIsLimitedToBiasLimit) {
     using T = TypeParam;
     // A 0.2 rad/s bias with the limit 0.05: the estimate stops at 0.05.
@@ -578,6 +609,23 @@ TEST(EstimatorQ16, IsDeterministicBitForBit) {
     EXPECT_NE(run(0.3), run(0.31));
 }
 
+TEST(EstimatorQ16, StreamIsTheRecordedOne) {
+    // Bit-exactness across processors: the recorded hash of 5,000 samples (the Cortex-M3 and M4
+    // builds of the same function, run in QEMU, gave it too when it was recorded). An intended
+    // change of the Q16 arithmetic records a new one; any other change of it is a regression.
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/golden/estimator_q16_5000.fnv1a");
+    std::string expected;
+    f >> expected;
+    ASSERT_EQ(expected.size(), 16u) << "tests/golden/estimator_q16_5000.fnv1a is missing";
+    AttitudeEstimator<Q16> e(EstimatorConfig{}, kDt);
+    char got[17];
+    std::snprintf(got, sizeof got, "%016llx",
+                  static_cast<unsigned long long>(fsmc::estimation::golden::q16StreamHash(e, 5000)));
+    EXPECT_EQ(std::string(got), expected);
+    EXPECT_TRUE(e.output().aligned);
+    EXPECT_EQ(e.counters().imuSamples, 5000u);
+}
+
 TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     // The estimator's arithmetic never saturates in its ranges: the law's sticky overflow flag
     // (ScalarStatus) must not be raised by it. Extremes: full-scale rates, 1.4 g, the limits.
@@ -595,6 +643,34 @@ TEST(EstimatorQ16, RaisesNoOverflowInNormalUse) {
     EXPECT_FALSE(fsmc::fixed::overflowed());
     EXPECT_FALSE(fsmc::fixed::uncheckedViolated());  // the unchecked Q2.30 products all fit
     EXPECT_EQ(e.counters().gyroSaturated, 0u);
+}
+
+TYPED_TEST(EstimatorTest, AbsurdSamplesAreLimitedWithoutOverflowAndTheFilterRecovers) {
+    using T = TypeParam;
+    // A broken sensor's values (1e6 rad/s, 1e7 m/s^2, 1e3 G): flagged, limited to the ranges, no
+    // saturation or wrap in the arithmetic; afterwards the attitude converges back.
+    fsmc::fixed::clearOverflow();
+    fsmc::fixed::clearUncheckedViolation();
+    EstimatorConfig c = startAt(0, 0, 0, 1.0, 0.0, 0.0);
+    AttitudeEstimator<T> e(c, 0.002);
+    for (int n = 0; n < 50; ++n) {
+        e.updateMag(F3{1e3f, -1e3f, 1e3f});
+        e.updateImu(F3{1e6f, -1e6f, 3e4f}, F3{1e7f, -1e7f, -1e7f});
+    }
+    EXPECT_TRUE(e.output().faults & est::kEstGyroSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstAccelSaturated);
+    EXPECT_TRUE(e.output().faults & est::kEstMagInvalid);
+    EXPECT_EQ(e.counters().magRejected, 50u);
+    EXPECT_FALSE(fsmc::fixed::overflowed());
+    EXPECT_FALSE(fsmc::fixed::uncheckedViolated());
+    const auto& q = e.output().q;
+    EXPECT_NEAR(d(q.x) * d(q.x) + d(q.y) * d(q.y) + d(q.z) * d(q.z) + d(q.w) * d(q.w), 1.0, 1e-3);
+    // Good samples again (level at rest, w_acc 1, no bias loop): tan(delta/2) shrinks by e^-15 in 15 s.
+    for (int n = 0; n < 7500; ++n) e.updateImu(F3{0, 0, 0}, accelOf(Eigen::Quaterniond::Identity()));
+    EXPECT_EQ(e.output().faults & (est::kEstGyroSaturated | est::kEstAccelSaturated), 0);
+    const double tilt = std::acos(std::clamp(1.0 - 2.0 * (d(e.output().q.x) * d(e.output().q.x) +
+                                                         d(e.output().q.y) * d(e.output().q.y)), -1.0, 1.0));
+    EXPECT_LT(tilt, 1e-3);
 }
 
 TEST(EstimatorQ16, TheUncheckedCheckSeesAWrap) {
