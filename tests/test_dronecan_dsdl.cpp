@@ -220,6 +220,51 @@ TEST(DsdlBits, EveryWidthRoundTrips) {
     }
 }
 
+// The writer and the reader move whole bytes (a 16-bit window per byte of a field), not single
+// bits: against a one-bit-at-a-time reference of the specification's rule (each little-endian byte
+// of a field, min(8, N - 8k) bits of it, most significant first, into bytes filled from bit 7
+// down) on random streams of mixed widths, in a buffer that starts full of ones (the writer clears
+// what it enters), every byte written and every field read back must be the reference's.
+TEST(DsdlBits, ByteWiseWriterAndReaderEqualABitByBitReference) {
+    std::mt19937_64 rng(24);
+    for (int trial = 0; trial < 400; ++trial) {
+        std::array<std::uint8_t, 64> buf{};
+        buf.fill(0xFF);
+        std::array<std::uint8_t, 64> want{};
+        std::size_t refBit = 0;
+        const auto refPut = [&](std::uint64_t raw, unsigned bits) {
+            for (unsigned k = 0; 8 * k < bits; ++k) {
+                const unsigned count = std::min(8u, bits - 8 * k);
+                const auto chunk = static_cast<unsigned>((raw >> (8 * k)) & 0xFFu);
+                for (unsigned i = count; i-- > 0;) {
+                    if (((chunk >> i) & 1u) != 0) want[refBit / 8] |= static_cast<std::uint8_t>(0x80u >> (refBit % 8));
+                    ++refBit;
+                }
+            }
+        };
+        BitWriter w(buf);
+        std::vector<std::pair<std::uint64_t, unsigned>> fields;
+        while (true) {
+            const unsigned bits = 1 + static_cast<unsigned>(rng() % 64);
+            if (refBit + bits > 8 * buf.size()) break;
+            const std::uint64_t raw = rng() & (bits == 64 ? ~0ULL : (1ULL << bits) - 1);
+            w.writeRaw(raw, bits);
+            refPut(raw, bits);
+            fields.emplace_back(raw, bits);
+        }
+        ASSERT_TRUE(w.ok());
+        ASSERT_EQ(w.bitLength(), refBit);
+        const std::size_t n = w.byteLength();
+        ASSERT_EQ(Bytes(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)),
+                  Bytes(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(n)))
+            << "trial " << trial;
+        BitReader r(std::span<const std::uint8_t>{want.data(), n});
+        for (const auto& [raw, bits] : fields) ASSERT_EQ(r.readUnsigned(bits), raw) << "trial " << trial << ", " << bits << " bits";
+        EXPECT_TRUE(r.ok());
+        EXPECT_LT(r.remainingBits(), 8u);
+    }
+}
+
 TEST(DsdlBits, SaturatedAndTruncatedIntegers) {
     std::array<std::uint8_t, 8> buf{};
     BitWriter w(buf);

@@ -639,6 +639,44 @@ TEST(FixedMath, SinCosTanhExactPoints) {
     }
 }
 
+// The integer root (Newton on the top 32 bits, the rest bit by bit) against the bit-by-bit root it
+// replaced, on the squares and their neighbours (k^2 - 1, k^2, k^2 + k, k^2 + k + 1: the floor's
+// and the rounding's edges), every n < 2^16 and random n of every bit length below 2^62.
+TEST(FixedMath, IntegerRootEqualsTheBitByBitRoot) {
+    using fsmc::fixed::detail::sqrtRounded;
+    const auto reference = [](std::uint64_t n) {
+        std::uint64_t rem = n, root = 0, bit = std::uint64_t{1} << 62;
+        while (bit > n) bit >>= 2;
+        while (bit != 0) {
+            if (rem >= root + bit) {
+                rem -= root + bit;
+                root = (root >> 1) + bit;
+            } else {
+                root >>= 1;
+            }
+            bit >>= 2;
+        }
+        return rem > root ? root + 1 : root;
+    };
+    for (std::uint64_t n = 0; n < 65536; ++n) ASSERT_EQ(sqrtRounded(n), reference(n)) << n;
+    std::mt19937_64 rng(24);
+    const std::uint64_t kLimit = std::uint64_t{1} << 62;
+    for (int bits = 1; bits <= 62; ++bits) {
+        for (int trial = 0; trial < 2000; ++trial) {
+            const std::uint64_t n = (rng() >> (64 - bits)) | (std::uint64_t{1} << (bits - 1));
+            ASSERT_EQ(sqrtRounded(n), reference(n)) << n;
+            const std::uint64_t k = reference(n);
+            for (const std::uint64_t e : {k * k - 1, k * k, k * k + k, k * k + k + 1}) {
+                if (e < kLimit) {
+                    ASSERT_EQ(sqrtRounded(e), reference(e)) << e;
+                }
+            }
+        }
+    }
+    ASSERT_EQ(sqrtRounded(kLimit - 1), reference(kLimit - 1));
+    static_assert(sqrtRounded(0) == 0 && sqrtRounded(2) == 1 && sqrtRounded(3) == 2 && sqrtRounded(1u << 30) == 1u << 15);
+}
+
 TEST(FixedMath, SqrtCorrectlyRounded) {
     clearOverflow();
     for (const int f : {16, 24}) {

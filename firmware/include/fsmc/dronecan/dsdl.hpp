@@ -250,19 +250,19 @@ private:
         return true;
     }
 
-    // The low `count` (1..8) bits of `chunk`, most significant first.
+    // The low `count` (1..8) bits of `chunk`, most significant first: at most two bytes touched,
+    // the bits below the stream's end left zero (a byte the stream enters starts cleared, so the
+    // padding is zero). reserve() has checked the room.
     constexpr void putBits(std::uint8_t chunk, unsigned count) noexcept {
-        for (unsigned i = count; i-- > 0;) {
-            const std::size_t index = bit_ / 8;
-            const unsigned position = 7u - static_cast<unsigned>(bit_ % 8);
-            if (position == 7u) {
-                buffer_[index] = 0;  // a byte the stream enters starts cleared: padding is zero
-            }
-            if (((static_cast<unsigned>(chunk) >> i) & 1u) != 0) {
-                buffer_[index] = static_cast<std::uint8_t>(buffer_[index] | (1u << position));
-            }
-            ++bit_;
-        }
+        const std::size_t index = bit_ / 8;
+        const auto offset = static_cast<unsigned>(bit_ % 8);  // bits of byte `index` already used
+        const unsigned bits = static_cast<unsigned>(chunk) & ((1u << count) - 1u);
+        // The chunk placed in a 16-bit window whose top byte is byte `index`.
+        const unsigned window = bits << (16u - offset - count);
+        const auto high = static_cast<std::uint8_t>(window >> 8);
+        buffer_[index] = offset == 0 ? high : static_cast<std::uint8_t>(buffer_[index] | high);
+        if (offset + count > 8u) buffer_[index + 1] = static_cast<std::uint8_t>(window & 0xFFu);
+        bit_ += count;
     }
 
     std::span<std::uint8_t> buffer_;
@@ -327,15 +327,16 @@ public:
     [[nodiscard]] constexpr std::size_t remainingBits() const noexcept { return totalBits() - bit_; }
 
 private:
-    // `count` (1..8) bits, the first read becoming the most significant.
+    // `count` (1..8) bits, the first read becoming the most significant: the two bytes the bits
+    // span as one 16-bit window (the second only when they reach into it; readUnsigned has checked
+    // that they are there).
     constexpr std::uint8_t getBits(unsigned count) noexcept {
-        unsigned value = 0;
-        for (unsigned i = 0; i < count; ++i) {
-            const unsigned position = 7u - static_cast<unsigned>(bit_ % 8);
-            value = (value << 1) | ((static_cast<unsigned>(payload_[bit_ / 8]) >> position) & 1u);
-            ++bit_;
-        }
-        return static_cast<std::uint8_t>(value);
+        const std::size_t index = bit_ / 8;
+        const auto offset = static_cast<unsigned>(bit_ % 8);
+        unsigned window = static_cast<unsigned>(payload_[index]) << 8;
+        if (offset + count > 8u) window |= payload_[index + 1];
+        bit_ += count;
+        return static_cast<std::uint8_t>((window >> (16u - offset - count)) & ((1u << count) - 1u));
     }
 
     std::span<const std::uint8_t> payload_;

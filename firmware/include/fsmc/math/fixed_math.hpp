@@ -7,8 +7,9 @@
 // to an octant and fed to a minimax polynomial (sin: 5 odd terms, cos: 5 even terms; Q.31
 // coefficients, Q.32 argument and result; internal error <= 1.6 * 2^-32). tanh: (1 - e)/(1 + e),
 // e = exp(-2|x|) = 2^-k * exp(-r), |r| <= ln2/2, degree-7 minimax (internal error <= 1.3 * 2^-32).
-// sqrt: bit-by-bit integer square root of raw * 2^F, correctly rounded. The Q.32 cores sit far
-// below 1 LSB, so for F <= 24 results are (all but) correctly rounded.
+// sqrt: integer square root of raw * 2^F (Newton on its top 32 bits, then the rest bit by bit),
+// correctly rounded. The Q.32 cores sit far below 1 LSB, so for F <= 24 results are (all but)
+// correctly rounded.
 //
 // Guaranteed maximum absolute error over the WHOLE input range (every raw value), against the
 // exact function of the exact input; LSB = 2^-F (Q16: 1.526e-5). Swept in tests/test_fixed.cpp
@@ -262,20 +263,32 @@ constexpr U64 magnitude(R raw) noexcept {
     return raw < 0 ? U64{0} - static_cast<U64>(static_cast<I64>(raw)) : static_cast<U64>(raw);
 }
 
-/// floor(sqrt(n)) and the rounding: result is round(sqrt(n)); n < 2^62.
-constexpr U64 sqrtRounded(U64 n) noexcept {
-    U64 rem = n, root = 0, bit = U64{1} << 62;
-    while (bit > n) bit >>= 2;
-    while (bit != 0) {
-        if (rem >= root + bit) {
-            rem -= root + bit;
-            root = (root >> 1) + bit;
-        } else {
-            root >>= 1;
-        }
-        bit >>= 2;
+/// floor(sqrt(m)) for a 32-bit m: Newton's iteration from 2^ceil(bits(m) / 2) >= sqrt(m), which
+/// falls monotonically to the floor (one hardware division per step, at most 6 steps).
+constexpr std::uint32_t sqrtFloor32(std::uint32_t m) noexcept {
+    if (m == 0) return 0;
+    std::uint32_t x = std::uint32_t{1} << ((33 - std::countl_zero(m)) / 2);  // x <= 2^16
+    while (true) {
+        const std::uint32_t y = (x + m / x) >> 1;
+        if (y >= x) return x;
+        x = y;
     }
-    return rem > root ? root + 1 : root;  // n - root^2 > root  <=>  sqrt(n) > root + 1/2
+}
+
+/// round(sqrt(n)), n < 2^62 (the correctly rounded integer root). Without a 64-bit division: the
+/// top of n (shifted right by an even 2s until it fits 32 bits) gives r = floor(sqrt(n >> 2s)) 2^s,
+/// and floor(sqrt(n)) - r < 2^s is found bit by bit with exact 32 x 32 -> 64-bit squares; then
+/// n - root^2 > root  <=>  sqrt(n) > root + 1/2. The same result as the bit-by-bit root (the
+/// tests compare them), at about a fifth of the instructions on a Cortex-M for n near 2^34.
+constexpr U64 sqrtRounded(U64 n) noexcept {
+    const int bits = 64 - std::countl_zero(n);
+    const int half = bits > 32 ? (bits - 31) / 2 : 0;  // n >> 2 half < 2^32
+    std::uint32_t root = sqrtFloor32(static_cast<std::uint32_t>(n >> (2 * half))) << half;
+    for (int i = half; i-- > 0;) {
+        const std::uint32_t t = root + (std::uint32_t{1} << i);  // < 2^31 + 2^15
+        if (U64{t} * t <= n) root = t;
+    }
+    return n - U64{root} * root > root ? U64{root} + 1 : U64{root};
 }
 
 /// round(n / d) for d > 0, ties away from zero.
