@@ -139,7 +139,8 @@ add_subdirectory(vcan)
 
 # Processor-in-the-loop: each board's images (build/<preset>/bin; tools/boards lists the board
 # presets of CMakePresets.json) in QEMU against the simulated vehicle: the Q16 hash, the float
-# moments, the instructions, and the DroneCAN Q16 hash where the board builds that image. The
+# moments, the instructions, the DroneCAN Q16 hash where the board builds that image, and the
+# -imu images' (raw samples, the FC's estimator: q16_imu, dronecan_q16_imu, float_imu). The
 # STM32F405's cases (stm32f4, the reference board) are pil.<case>, another board's
 # pil.<preset>_<case> (the STM32F205's: pil.stm32f2_q16 ...).
 execute_process(COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/boards OUTPUT_VARIABLE _boards
@@ -162,6 +163,13 @@ foreach(_line IN LISTS _boards)
   if("dronecan-q16" IN_LIST _variants)
     list(APPEND _cases dronecan_q16)
   endif()
+  # The images on raw samples (-imu, the FC's estimator): the Q16 hashes, the float moments.
+  foreach(_imu q16 dronecan-q16 float)
+    if("${_imu}-imu" IN_LIST _variants)
+      string(REPLACE "-" "_" _case "${_imu}_imu")
+      list(APPEND _cases ${_case})
+    endif()
+  endforeach()
   set(_prefix pil.${_preset}_)
   if(_preset STREQUAL "stm32f4")
     set(_prefix pil.)
@@ -195,6 +203,8 @@ set_source_files_properties(${FSMC_STM32F4_SOURCES} PROPERTIES COMPILE_OPTIONS "
 # the board's bxCAN driver source run against it across the in-process bus.
 fsmc_add_test(test_bxcan_model test_bxcan_model.cpp ${PROJECT_SOURCE_DIR}/hal/stm32f4/src/bxcan.cpp LIBS fsmc_sim_board)
 fsmc_add_test(test_board_bxcan test_board_bxcan.cpp LIBS fsmc_sim_board_run fsmc_sim_formats)
+# The VM case tests/vcan/cases/imu.sh's cansend vectors against the encoders of both protocols.
+fsmc_add_test(test_board_raw_frames test_board_raw_frames.cpp LIBS fsmc_firmware)
 add_test(NAME board.no_heap_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/board/no_heap_link.sh ${PROJECT_SOURCE_DIR}
          ${CMAKE_COMMAND})
 set_tests_properties(board.no_heap_link PROPERTIES LABELS arm)
@@ -228,6 +238,7 @@ add_test(NAME cli.fsmc_sil_fault_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR
 
 # The flight controller's parameter table, the quaternion input, live retuning.
 fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
+fsmc_add_test(test_estimated_attitude test_estimated_attitude.cpp LIBS fsmc_firmware)
 # The flight controller as a DroneCAN node on the in-process bus.
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Dynamic node ID allocation (client and server) and the anonymous transfers it needs.
