@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -147,6 +149,84 @@ TEST(Profiles, TheFsmcRowsAreCanProtocolMdsTable) {
     SilConfig off = c;
     off.fc.telemetryHz = 0;
     EXPECT_NEAR(totalLoad(FsmcProfile::busLoad(off)), 0.41445, 1e-12);
+}
+
+TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
+    // fsmc protocol: IMU_GYRO and IMU_ACCEL every tick instead of ATTITUDE and RATES (13.5 % each),
+    // MAG at 100 Hz (1.35 %): 46.8 % worst case at the defaults (docs/can-protocol.md).
+    SilConfig c = defaultConfig();
+    c.fc.sensors = fsmc::node::SensorSource::Imu;
+    const auto rows = FsmcProfile::busLoad(c);
+    ASSERT_EQ(rows.size(), 14u);
+    EXPECT_EQ(rows[0].what, "IMU_GYRO (vehicle)");
+    EXPECT_EQ(rows[1].what, "IMU_ACCEL (vehicle)");
+    EXPECT_EQ(rows[2].what, "MAG (vehicle)");
+    EXPECT_DOUBLE_EQ(rows[2].hz, 100.0);
+    EXPECT_NEAR(rows[2].share, 0.0135, 1e-12);
+    EXPECT_NEAR(rows[0].share, 0.135, 1e-12);
+    EXPECT_NEAR(totalLoad(rows), 0.46845, 1e-12);
+    EXPECT_NE(busLoadMarkdown(rows, FsmcProfile::kBusLoadUnit).find("| **all** | | | | | **46.8 %** |"),
+              std::string::npos);
+
+    // DroneCAN: RawIMU (47 bytes, 7 frames of 8 bytes: 1,120 bits) instead of ahrs.Solution (29
+    // bytes, 5 frames: 760 bits), MagneticFieldStrength2 (7 bytes, one frame of 8: 160 bits).
+    SilConfig d = fromJson(json::parse(R"({"protocol": "dronecan"})"));
+    d.fc.sensors = fsmc::node::SensorSource::Imu;
+    const auto drows = DronecanProfile::busLoad(d);
+    ASSERT_GE(drows.size(), 2u);
+    EXPECT_EQ(drows[0].what, "ahrs.RawIMU (vehicle)");
+    EXPECT_EQ(drows[0].payload, 47u);
+    EXPECT_EQ(drows[0].frames, 7u);
+    EXPECT_EQ(drows[0].bits, 7u * 160u);
+    EXPECT_DOUBLE_EQ(drows[0].hz, 500.0);
+    EXPECT_NEAR(drows[0].share, 0.56, 1e-12);
+    EXPECT_EQ(drows[1].what, "ahrs.MagneticFieldStrength2 (vehicle)");
+    EXPECT_EQ(drows[1].payload, 7u);
+    EXPECT_EQ(drows[1].frames, 1u);
+    EXPECT_NEAR(drows[1].share, 0.016, 1e-12);
+    // 58.0 % on the solution - 38 % + 56 % + 1.6 %: 77.6 %, above the 60 % rule: refused.
+    EXPECT_NEAR(totalLoad(drows), 0.77578, 1e-12);
+    EXPECT_THROW(DronecanProfile::validate(d), std::invalid_argument);
+    try {
+        DronecanProfile::validate(d);
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("loads a 1 Mbit/s bus to 78 % in the worst case"), std::string::npos)
+            << e.what();
+    }
+    // RawIMU every second period (250 Hz, 28 %): 49.6 %, accepted; with motors and esc.Status at
+    // 25 Hz 49.1 %.
+    d.vehicleDronecan.ahrsHz = 250;
+    EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49578, 1e-12);
+    EXPECT_NO_THROW(DronecanProfile::validate(d));
+    d.fc.actuators = fsmc::node::Actuators::Motors;
+    EXPECT_NEAR(totalLoad(DronecanProfile::busLoad(d)), 0.49078, 1e-12);
+    EXPECT_NO_THROW(DronecanProfile::validate(d));
+    // The magnetometer's row follows mag.rate_hz: 250 Hz in the fsmc protocol, 2.5 x 135 bits.
+    c.mag.rateHz = 250;
+    EXPECT_NEAR(FsmcProfile::busLoad(c)[2].share, 250.0 * 135 / 1e6, 1e-15);
+    d.mag.rateHz = 500;
+    EXPECT_NEAR(DronecanProfile::busLoad(d)[1].share, 500.0 * 160 / 1e6, 1e-15);
+}
+
+// docs/dronecan.md's tables with sensors imu are the code's (paste `--print-bus-load` of the
+// configuration with `sensors` `imu`, and with `dronecan.ahrs_hz` 250).
+TEST(Profiles, TheDronecanDocumentsImuTablesAreTheCode) {
+    std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/docs/dronecan.md");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string doc = ss.str();
+    const auto table = [&](const std::string& marker) {
+        const auto a = doc.find(marker);
+        if (a == std::string::npos) return "(no " + marker + ")";
+        const auto from = doc.find('\n', a) + 1;
+        return doc.substr(from, doc.find("<!-- /bus-load -->", from) - from);
+    };
+    SilConfig d = fromJson(json::parse(R"({"protocol": "dronecan"})"));
+    d.fc.sensors = fsmc::node::SensorSource::Imu;
+    EXPECT_EQ(table("<!-- bus-load imu -->"), busLoadMarkdown(DronecanProfile::busLoad(d), DronecanProfile::kBusLoadUnit));
+    d.vehicleDronecan.ahrsHz = 250;
+    EXPECT_EQ(table("<!-- bus-load imu 250 -->"),
+              busLoadMarkdown(DronecanProfile::busLoad(d), DronecanProfile::kBusLoadUnit));
 }
 
 TEST(Profiles, EachProfilesVehicleAndNodeFlyTheSameScenario) {

@@ -9,7 +9,40 @@
 
 namespace fsmc::sim {
 
-FsmcVehicleIo::FsmcVehicleIo(hal::CanBus& bus, const SilConfig& /*cfg*/) : bus_(bus), cmdRx_(can::kMomentCommandId, 2) {}
+FsmcVehicleIo::FsmcVehicleIo(hal::CanBus& bus, const SilConfig& cfg)
+    : bus_(bus),
+      cmdRx_(can::kMomentCommandId, 2),
+      gyroRange_(cfg.imu.errors ? static_cast<float>(cfg.imu.gyro.range) : 0.0f),
+      accelRange_(cfg.imu.errors ? static_cast<float>(cfg.imu.accel.range) : 0.0f),
+      magRange_(cfg.imu.errors ? static_cast<float>(cfg.mag.range) : 0.0f) {}
+
+namespace {
+
+/// The clip flags (bit i: axis i) of the axes at the sensor's full scale (0: no range).
+std::uint8_t clipFlags(const std::array<float, 3>& v, float range) noexcept {
+    std::uint8_t f = 0;
+    if (range <= 0.0f) return f;
+    // A saturated 16-bit sensor reads +32767 or -32768 steps: within one step of the range.
+    const float edge = range * (1.0f - 1.5f / 32768.0f);
+    for (std::size_t i = 0; i < 3; ++i) {
+        if (std::fabs(v[i]) >= edge) f = static_cast<std::uint8_t>(f | (1u << i));
+    }
+    return f;
+}
+
+}  // namespace
+
+unsigned FsmcVehicleIo::publishImu(std::int64_t /*k*/, const hal::ImuSample& s) {
+    const std::uint8_t c = imuCounter_.take();  // one value for the pair
+    unsigned failures = 0;
+    if (bus_.send(can::encodeImuGyro(s.gyro, c, clipFlags(s.gyro, gyroRange_))) != hal::IoResult::Done) ++failures;
+    if (bus_.send(can::encodeImuAccel(s.accel, c, clipFlags(s.accel, accelRange_))) != hal::IoResult::Done) ++failures;
+    return failures;
+}
+
+unsigned FsmcVehicleIo::publishMag(std::int64_t /*k*/, const hal::MagSample& s) {
+    return bus_.send(can::encodeMag(s.field, magCounter_.take(), clipFlags(s.field, magRange_))) != hal::IoResult::Done ? 1u : 0u;
+}
 
 unsigned FsmcVehicleIo::publish(std::int64_t /*k*/, const Eigen::Vector3d& measured, const Eigen::Vector3d& rates) {
     // Bank and heading go on the wire wrapped into [-pi, pi) (int16 at 1e-4 rad spans +-3.2767).
@@ -100,8 +133,17 @@ std::vector<BusLoadRow> FsmcProfile::busLoad(const SilConfig& c) {
         return n == 0 ? 0.0 : 1.0 / dt / static_cast<double>(n);
     };
     std::vector<BusLoadRow> t;
-    t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
-    t.push_back(row("RATES (vehicle)", 1.0 / dt));
+    if (c.fc.sensors == node::SensorSource::Imu) {
+        // The raw samples instead of the attitude: the IMU pair every tick, MAG at the
+        // magnetometer's rate (`mag.rate_hz`, at most 1/dt: a sample on the first tick at or
+        // after each 1/rate, so on average the rate itself).
+        t.push_back(row("IMU_GYRO (vehicle)", 1.0 / dt));
+        t.push_back(row("IMU_ACCEL (vehicle)", 1.0 / dt));
+        t.push_back(row("MAG (vehicle)", std::min(c.mag.rateHz, 1.0 / dt)));
+    } else {
+        t.push_back(row("ATTITUDE (vehicle)", 1.0 / dt));
+        t.push_back(row("RATES (vehicle)", 1.0 / dt));
+    }
     t.push_back(row("MOMENT_CMD (FC)", 1.0 / dt));
     // FC_STATUS, FC_E2E, FC_HEALTH, FC_CAN and FC_TARGET go out together at the status rate (at
     // least every tick: fcNodeConfig's divider is never 0).
