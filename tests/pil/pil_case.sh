@@ -100,15 +100,20 @@ PY
 import csv, sys
 a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
 assert len(a) == len(b) == 2000, (len(a), len(b))
+# The estimator's float arithmetic on the board (FPU or soft-float, its own contractions) against
+# the host's: a tick's moment may round to the neighbouring MOMENT_CMD step (1e-4 N m), no more
+# (the peaks of the first 2 s are 0.05 to 0.14 N m, so one step is up to 2e-3 of them).
 worst = 0.0
 for c in ("l", "m", "n"):
     peak = max(abs(float(r[c])) for r in b)
-    d = max(abs(float(x[c]) - float(y[c])) for x, y in zip(a, b))
-    worst = max(worst, d / peak)
-    print(f"  {c}: max |pil - host| = {d:.3g} N m, {d / peak:.3g} of the peak {peak:.4g}")
-sys.exit(0 if worst <= 1e-3 else 1)
+    diffs = [abs(float(x[c]) - float(y[c])) for x, y in zip(a, b)]
+    d = max(diffs)
+    worst = max(worst, d)
+    print(f"  {c}: max |pil - host| = {d:.3g} N m ({d / peak:.3g} of the peak {peak:.4g}), {sum(v > 0 for v in diffs)} ticks differ")
+sys.exit(0 if worst <= 1.5e-4 else 1)
 PY
-    then ok "$board float-imu image's moments within 1e-3 of the host float run's peak"; else bad "float-imu moments differ by more than 1e-3 of the peak"; fi
+    then ok "$board float-imu image's moments within one MOMENT_CMD step (1e-4 N m) of the host float run's"
+    else bad "float-imu moments differ from the host float run's by more than one MOMENT_CMD step"; fi
     ;;
   q16)
     "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-q16.elf" --no-noise --out "$tmp/pil" || bad "fsmc-pil q16"
