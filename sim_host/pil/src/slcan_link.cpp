@@ -132,6 +132,15 @@ UdpLink makeUdpLink() {
     };
     UdpLink link;
     const int host = bindFree(link.hostPort);
+    // QEMU's UDP backend sends each byte the firmware writes to USART1 as a datagram of its own,
+    // and a datagram costs the socket about 1 KB of its receive buffer whatever its size: the
+    // default (212,992 B) holds some 200 bytes of the firmware's text, fewer than a DroneCAN -imu
+    // image writes in one tick when it logs (an ArrayCommand and two LogMessages: 13 frames, 351
+    // characters). Beyond it the kernel drops bytes, a line loses its '\r' and the next frame (the
+    // next step's command) is lost with it. 4 MiB (net.core.rmem_max's usual limit) holds
+    // thousands; where the kernel allows less, it gives what it allows.
+    const int rcvbuf = 4 << 20;
+    (void)::setsockopt(host, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
     int probe = -1;
     try {
         probe = bindFree(link.qemuPort);  // QEMU's: released for it to bind
