@@ -7,7 +7,9 @@
 // front end says it takes, and the USART (and the mux in front of it) say 1: one pass, about ten
 // system calls, per received byte. The UDP backend reads a whole datagram and hands it on byte by
 // byte while the front end takes more: the mux's 32-byte buffer fills in one pass, and the
-// firmware's reads of DR drain it without the main loop. The mux's escape character (Ctrl-A) is
+// firmware's reads of DR drain it without the main loop. The other way each byte the firmware
+// writes is a datagram of its own, so fsmc-pil's socket gets a 4 MiB receive buffer (makeUdpLink:
+// the default holds about 200 of them). The mux's escape character (Ctrl-A) is
 // switched off (-echr 256), so binary records (the compact frames, can/slcan.hpp) pass unchanged.
 #pragma once
 
