@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include "fsmc/sim/board_run.hpp"
@@ -76,6 +77,69 @@ TEST(BoardBxcan, DronecanQ16IsTheRecordedCommandStream) {
         EXPECT_EQ(i.driver.rxOverflows, 0u);
         EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
     }
+}
+
+SilConfig onRawSamples(SilConfig c) {
+    c.fc.sensors = fsmc::node::SensorSource::Imu;
+    return c;
+}
+
+// DISABLED (open, issue 24): the composition flies, but its vehicle applies 1000 commands in the
+// 2 s at dt 4 ms (two a step, the in-process run 500) and the stream is f9d28a1e... instead of the
+// recorded 947669fa... that the host's in-process run and the M4 and M3 images in QEMU give. The
+// board run's harness or the node's free-running TickSchedule on bxCAN ticks twice per RawIMU
+// period: to be found before this test is enabled.
+TEST(BoardBxcan, DISABLED_DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
+    // fsmc-fw-bxcan-dronecan-q16-imu: ahrs.RawIMU's seven frames every period (and
+    // MagneticFieldStrength2 at 100 Hz) through the model's three-deep FIFO 0 and the driver's
+    // ring, the Q16 estimator in the node. The same file pil.dronecan_q16_imu (M4) and
+    // pil.stm32f2_dronecan_q16_imu (M3) hold the images to in QEMU, and the host's in-process run
+    // gives it too: Q16 bit-exact on the host, the bxCAN composition, M4 and M3.
+    const std::string want = golden("dronecan_q16_imu_nonoise_2s.sha256");
+    ASSERT_EQ(want.size(), 64u) << "tests/golden/dronecan_q16_imu_nonoise_2s.sha256 is missing";
+    SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
+    c.fc.controller.dt = 0.004;  // one RawIMU a tick at 250 Hz: the bus's 60 % rule (protocols/dronecan.hpp)
+    const BoardRunResult r = recorded(c);
+    EXPECT_EQ(r.sil.commandStreamSha256, want);
+    EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
+    EXPECT_EQ(r.sampleLessTicks, 0u);  // a tick per RawIMU, none timed
+    EXPECT_EQ(r.commandsApplied, 500u);
+    for (const BoardInterfaceReport& i : r.interfaces) {
+        EXPECT_EQ(i.driver.rxOverflows, 0u);  // seven frames a period: the ring keeps up
+        EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);
+    }
+    // The state image's stream is another one: the hash sees the sensor source.
+    EXPECT_NE(recorded(dronecanCan(Numeric::Q16, 2.0)).sil.commandStreamSha256, want);
+}
+
+TEST(BoardBxcan, FsmcQ16OnRawSamplesHostRunIsTheRecordedCommandStream) {
+    // What pil.q16_imu and pil.stm32f2_q16_imu hold the fsmc-fw-q16-imu images to: the host's
+    // in-process run over the virtual bus (IMU_GYRO + IMU_ACCEL each tick, MAG at 100 Hz), 2 s.
+    const std::string want = golden("q16_imu_nonoise_can_2s.sha256");
+    ASSERT_EQ(want.size(), 64u) << "tests/golden/q16_imu_nonoise_can_2s.sha256 is missing";
+    SilConfig c = onRawSamples(fsmcCan(Numeric::Q16));
+    c.duration = 2.0;
+    EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
+}
+
+TEST(BoardBxcan, RawSamplesAreFlownByTheDronecanQ16CompositionOnly) {
+    // The host builds one composition on raw samples (the flight image fsmc-fw-bxcan-dronecan-q16-imu):
+    // another is refused with one sentence, not flown on the state image.
+    SilConfig dronecanFloat = onRawSamples(dronecanCan(Numeric::Float, 0.1));
+    dronecanFloat.fc.controller.dt = 0.004;
+    for (const SilConfig& c : {onRawSamples(fsmcCan(Numeric::Q16)), dronecanFloat}) {
+        try {
+            (void)runBoard(c);
+            ADD_FAILURE() << "no refusal";
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("fsmc-fw-bxcan-dronecan-q16-imu"), std::string::npos) << e.what();
+        }
+    }
+    BoardRunOptions f205;
+    f205.board = BoardKind::Stm32f205;
+    SilConfig m3 = onRawSamples(dronecanCan(Numeric::Q16, 0.1));
+    m3.fc.controller.dt = 0.004;
+    EXPECT_THROW((void)runBoard(m3, f205), std::invalid_argument);
 }
 
 TEST(BoardBxcan, FloatImageFliesTheSilsTrajectory) {

@@ -12,14 +12,17 @@
 //    QEMU does not model: sim_host/board/ flies that composition against a register-level model.
 //
 // Each protocol's image is built twice: FSMC_FW_Q16=0 (float: on the FPU, or soft-float on the
-// M3) and FSMC_FW_Q16=1 (Q16.16). It ticks once per complete sensor sample (the fsmc protocol's
-// ATTITUDE + RATES pair, DroneCAN's ahrs.Solution), and once per control period without one
+// M3) and FSMC_FW_Q16=1 (Q16.16), and again for each with FSMC_FW_SENSORS_IMU=1 (the -imu images:
+// raw samples and the FC's own estimator, board_config.hpp). It ticks once per complete sensor
+// sample (the fsmc protocol's ATTITUDE + RATES pair, DroneCAN's ahrs.Solution; with -imu the
+// IMU_GYRO + IMU_ACCEL pair, ahrs.RawIMU), and once per control period without one
 // (TickSchedule: the tick that finds the sensor timed out and commands the fail-safe) on the
 // node's clock, which the link chooses: on the SLCAN line it moves one period per tick (the PIL's
 // lock-step, so only samples tick), on bxCAN it runs free on SysTick. With FSMC_SEMIHOSTING it
 // prints FSMC-READY at start and, when the host closes the SLCAN channel, FSMC-STATS with the
-// SysTick cycles of each tick and of the bare control law, the stack's high-water mark and what
-// the protocol adds, then exits through semihosting.
+// SysTick cycles of each tick and of the bare control law, the stack's high-water mark, the
+// estimator's state (-imu images: est_aligned, est_faults) and what the protocol adds, then exits
+// through semihosting.
 //
 // The independent watchdog runs from the start of the loop (board_config.hpp: 50 ms) and is
 // reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
@@ -40,6 +43,7 @@
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/math/q16.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
 
@@ -60,6 +64,9 @@ using Scalar = float;
 /// reads it to start the right machine.
 [[gnu::used, gnu::section(".fsmc_board")]] extern const char kFsmcBoardTag[] =
     "FSMC-QEMU-MACHINE=" FSMC_BOARD_QEMU_MACHINE;
+/// What the image flies on (config.json's `sensors`: "state" or "imu", board_config.hpp), as text
+/// in the image: fsmc-pil refuses a configuration whose sensor source is not the image's.
+[[gnu::used, gnu::section(".fsmc_board")]] extern const char kFsmcSensorsTag[] = "FSMC-SENSORS=" FSMC_FW_SENSORS_NAME;
 
 namespace {
 
@@ -137,7 +144,8 @@ extern "C" int appMain() {
     static FlightNode fc = protocol::makeNode(nodeConfig, boardLink.buses(), clock, ctl);
 
 #if FSMC_SEMIHOSTING
-    fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME FSMC_FW_PROTOCOL_WORDS FSMC_FW_LINK_WORDS "\n");
+    fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME FSMC_FW_PROTOCOL_WORDS FSMC_FW_LINK_WORDS
+                                  FSMC_FW_SENSORS_WORDS "\n");
 #endif
     CycleStats tick;
     // The superloop sleeps in WFI when there is nothing to do. Two interrupts end the sleep: a
@@ -202,6 +210,14 @@ extern "C" int appMain() {
     p = appendUint(p, clocks.sysclkHz);
     p = appendText(p, " overflows=");
     p = appendUint(p, fc.loop().status().arithmeticOverflows);
+#if FSMC_FW_SENSORS_IMU
+    // The estimator as the flight ends (sensors imu): aligned, and its estimation::kEst* bits.
+    const node::EstimateReport est = fc.estimate();
+    p = appendText(p, " sensors=imu est_aligned=");
+    p = appendUint(p, est.aligned ? 1u : 0u);
+    p = appendText(p, " est_faults=");
+    p = appendUint(p, est.faults);
+#endif
     p = protocolStats.append(p, fc);
     p = appendText(p, "\n");
     *p = '\0';

@@ -7,13 +7,16 @@
 // front end says it takes, and the USART (and the mux in front of it) say 1: one pass, about ten
 // system calls, per received byte. The UDP backend reads a whole datagram and hands it on byte by
 // byte while the front end takes more: the mux's 32-byte buffer fills in one pass, and the
-// firmware's reads of DR drain it without the main loop. The mux's escape character (Ctrl-A) is
+// firmware's reads of DR drain it without the main loop. The other way each byte the firmware
+// writes is a datagram of its own, so fsmc-pil's socket gets a 4 MiB receive buffer (makeUdpLink:
+// the default holds about 200 of them). The mux's escape character (Ctrl-A) is
 // switched off (-echr 256), so binary records (the compact frames, can/slcan.hpp) pass unchanged.
 #pragma once
 
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace fsmc::pil {
@@ -47,5 +50,15 @@ inline constexpr const char* kMachines[] = {"netduinoplus2", "netduino2"};
 /// flash (firmware/board/main.cpp). nullopt when the file has none (an image of another
 /// project) or cannot be read.
 [[nodiscard]] std::optional<std::string> machineOfImage(const std::filesystem::path& image);
+
+/// The sensor source an image flies on: the text "FSMC-SENSORS=NAME" the firmware keeps in flash
+/// (firmware/board/main.cpp; NAME is config.json's `sensors` choice, "state" or "imu"). nullopt
+/// when the file has none (an image built before the choice existed, which flies on state) or
+/// cannot be read.
+[[nodiscard]] std::optional<std::string> sensorsOfImage(const std::filesystem::path& image);
+
+/// The value of the first NUL-terminated text "KEY=VALUE" in `bytes` (a firmware image's tags):
+/// nullopt when there is none, the value is empty, longer than 64 characters, or not terminated.
+[[nodiscard]] std::optional<std::string> imageTag(std::string_view bytes, std::string_view key);
 
 }  // namespace fsmc::pil
