@@ -12,6 +12,7 @@
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/control/mixer.hpp"
+#include "fsmc/estimation/attitude_estimator.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/hal/can.hpp"
@@ -82,7 +83,7 @@ FcNode<Controller> makeNode(const node::FcNodeConfig& /*settings*/, std::array<h
 inline void beforeMeasuredTick() noexcept {}
 
 /// The FSMC-STATS line's size (the node probe's figures make it longer).
-constexpr std::size_t kStatsLineBytes = 640;
+constexpr std::size_t kStatsLineBytes = 768;
 
 #if FSMC_SEMIHOSTING
 namespace st = fsmc::hal::drivers;
@@ -118,6 +119,7 @@ private:
 
 struct NodeProbe {
     CycleStats rx, tick, mix;
+    CycleStats est, estMag;  ///< sensors imu: the estimator's updateImu and updateMag alone
     std::uint64_t samples = 0, framesSent = 0;
 };
 
@@ -140,15 +142,70 @@ constexpr std::array<hal::CanFrame, 5> kProbeSolution = [] {
     return frames;
 }();
 
+/// The probe's raw samples (sensors imu) from node 20: an IMU 20 deg rolled and 10 deg pitched down
+/// at rest in the accelerometer, specific force g (sin theta, -sin phi cos theta, -cos phi cos theta)
+/// = (-1.703, -3.303, -9.075) m/s^2, the gyro (0.1, -0.2, 0.3) rad/s, their integrals over 2 ms;
+/// four samples whose gyro differs in the last float16 digits, taken in turn (a sample repeated bit
+/// for bit would be a stuck gyro to the estimator). ahrs.RawIMU: 47 bytes, seven frames.
+constexpr std::size_t kProbeImuFrames = 7;
+constexpr std::size_t kProbeImuVariants = 4;
+constexpr std::array<std::array<hal::CanFrame, kProbeImuFrames>, kProbeImuVariants> kProbeRawImu = [] {
+    std::array<std::array<hal::CanFrame, kProbeImuFrames>, kProbeImuVariants> all{};
+    for (std::size_t v = 0; v < kProbeImuVariants; ++v) {
+        dronecan::AhrsRawIMU m{};
+        const float d = 0.0005f * static_cast<float>(v);
+        m.integration_interval = 0.002f;
+        m.rate_gyro_latest = {0.1f + d, -0.2f - d, 0.3f + d};
+        m.rate_gyro_integral = {0.0002f, -0.0004f, 0.0006f};
+        m.accelerometer_latest = {-1.703f, -3.303f, -9.075f};
+        m.accelerometer_integral = {-0.003406f, -0.006606f, -0.01815f};
+        dronecan::Payload<dronecan::AhrsRawIMU> p;
+        (void)dronecan::encode(m, p);
+        dronecan::TxTransfer t{};
+        t.dataTypeId = dronecan::AhrsRawIMU::kDataTypeId;
+        t.signature = dronecan::AhrsRawIMU::kSignature;
+        t.source = 20;
+        t.payload = p.view();
+        (void)dronecan::encodeTransfer(t, all[v]);
+    }
+    return all;
+}();
+/// The magnetometer beside it (sensors imu): ahrs.MagneticFieldStrength2 from node 20, sensor 0,
+/// (0.21, 0.01, 0.42) gauss; one frame, every fifth tick (100 Hz at the node's 500 Hz).
+constexpr hal::CanFrame kProbeMag = [] {
+    dronecan::AhrsMagneticFieldStrength2 m{};
+    m.magnetic_field_ga = {0.21f, 0.01f, 0.42f};
+    dronecan::Payload<dronecan::AhrsMagneticFieldStrength2> p;
+    (void)dronecan::encode(m, p);
+    dronecan::TxTransfer t{};
+    t.dataTypeId = dronecan::AhrsMagneticFieldStrength2::kDataTypeId;
+    t.signature = dronecan::AhrsMagneticFieldStrength2::kSignature;
+    t.source = 20;
+    t.payload = p.view();
+    std::array<hal::CanFrame, 1> frames{};
+    (void)dronecan::encodeTransfer(t, frames);
+    return frames[0];
+}();
+/// The imu probe's ticks before it counts (the estimator's alignment, 0.1 s, and its filters settle).
+constexpr std::uint32_t kProbeImuWarmupTicks = 100;
+/// Ticks between two magnetometer samples.
+constexpr std::uint32_t kProbeMagEvery = 5;
+
 /// The DroneCAN node's own cost, without the SLCAN link (the in-flight tick figure includes the
 /// link's text and UART writes, and the receive is spread over the polls that read the UART): a
 /// second DronecanFcNode with motors configured (the mixer and esc.RawCommand every tick,
-/// ArrayCommand at 100 Hz, NodeStatus once a second) on a RAM bus, 600 ticks (1.2 s) of
-/// ahrs.Solution transfers (kProbeSolution, five frames, a new transfer ID each).
-///   rx:   poll() for one ahrs.Solution: reassembly with the transfer CRC, the DSDL decode
-///         (float16), the quaternion to Euler angles, the sample handed to the loop;
+/// ArrayCommand at 100 Hz, NodeStatus once a second) on a RAM bus, 600 ticks (1.2 s) of the
+/// image's sensor messages, a new transfer ID each:
+///  - sensors state: ahrs.Solution (kProbeSolution, five frames);
+///  - sensors imu: ahrs.RawIMU (kProbeRawImu, seven frames) and, every fifth tick,
+///    MagneticFieldStrength2 (kProbeMag, one frame), after kProbeImuWarmupTicks uncounted ticks.
+///   rx:   poll() for one sample: reassembly with the transfer CRC, the DSDL decode (float16);
+///         state: the quaternion to Euler angles; imu: the estimator's update (and the
+///         magnetometer's on its ticks); the sample handed to the loop;
 ///   tick: tick(): the law, the mixer, the commands encoded and framed, NodeStatus when due;
-///   mix:  Mixer::mix() alone, on 200 moment vectors.
+///   mix:  Mixer::mix() alone, on 200 moment vectors;
+///   est, estMag (imu): a second estimator's updateImu and updateMag alone on the same samples (as
+///         the node gives them: the decoded float arrays), 600 and 120 of them.
 /// It runs before the flight; the stack is painted again after it. gnu::cold keeps
 /// its own body small; poll(), tick() and mix() stay the out-of-line functions the flight calls.
 template <class Controller>
@@ -165,21 +222,62 @@ template <class Controller>
     static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
     static node::DronecanFcNode<Controller> fc(cfg, bus, clock, ctl, hooks);
     const auto periodUs = static_cast<std::uint32_t>(node::fcNodeConfig(cfg).periodNs / 1000u);
-    for (std::uint32_t k = 0; k < 600; ++k) {
-        for (hal::CanFrame f : kProbeSolution) {  // the transfer ID in the tail byte, as the vehicle counts
-            f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (k & 0x1Fu));
-            (void)bus.push(f);
+    // The transfer ID in the tail byte, as the vehicle counts.
+    const auto withTransferId = [](hal::CanFrame f, std::uint32_t id) noexcept {
+        f.data[f.dlc - 1] = static_cast<std::uint8_t>((f.data[f.dlc - 1] & ~0x1Fu) | (id & 0x1Fu));
+        return f;
+    };
+    constexpr bool kImu = kFcConfig.sensors == node::SensorSource::Imu;
+    const std::uint32_t warmup = kImu ? kProbeImuWarmupTicks : 0;
+    std::uint64_t framesBefore = 0;
+    for (std::uint32_t k = 0; k < warmup + 600; ++k) {
+        if (k == warmup) framesBefore = bus.counters().txFrames;
+        if constexpr (kImu) {
+            for (const hal::CanFrame& f : kProbeRawImu[k % kProbeImuVariants]) (void)bus.push(withTransferId(f, k));
+            if (k % kProbeMagEvery == 0) (void)bus.push(withTransferId(kProbeMag, k / kProbeMagEvery));
+        } else {
+            for (const hal::CanFrame& f : kProbeSolution) (void)bus.push(withTransferId(f, k));
         }
         const std::uint32_t t0 = st::sysTickNow(st::sysTick());
-        r.samples += fc.poll();
+        const std::uint32_t taken = fc.poll();
         const std::uint32_t t1 = st::sysTickNow(st::sysTick());
         fc.tick();
         const std::uint32_t t2 = st::sysTickNow(st::sysTick());
+        clock.advance(periodUs);
+        if (k < warmup) continue;
+        r.samples += taken;
         r.rx.add(st::elapsedTicks(t0, t1));
         r.tick.add(st::elapsedTicks(t1, t2));
-        clock.advance(periodUs);
     }
-    r.framesSent = bus.counters().txFrames;
+    r.framesSent = bus.counters().txFrames - framesBefore;
+    if constexpr (kImu) {
+        // The estimator alone, on the samples the node decodes (float16 -> float, as the codec gives them).
+        static estimation::AttitudeEstimator<Scalar> est(cfg.estimator, cfg.controller.dt);
+        for (std::uint32_t k = 0; k < warmup + 600; ++k) {
+            const float d = 0.0005f * static_cast<float>(k % kProbeImuVariants);
+            const std::array<float, 3> gyro{dronecan::halfToFloat(dronecan::floatToHalf(0.1f + d)),
+                                            dronecan::halfToFloat(dronecan::floatToHalf(-0.2f - d)),
+                                            dronecan::halfToFloat(dronecan::floatToHalf(0.3f + d))};
+            constexpr std::array<float, 3> accel{dronecan::halfToFloat(dronecan::floatToHalf(-1.703f)),
+                                                 dronecan::halfToFloat(dronecan::floatToHalf(-3.303f)),
+                                                 dronecan::halfToFloat(dronecan::floatToHalf(-9.075f))};
+            constexpr std::array<float, 3> field{dronecan::halfToFloat(dronecan::floatToHalf(0.21f)),
+                                                 dronecan::halfToFloat(dronecan::floatToHalf(0.01f)),
+                                                 dronecan::halfToFloat(dronecan::floatToHalf(0.42f))};
+            asm volatile("" ::"r"(gyro.data()) : "memory");
+            const std::uint32_t t0 = st::sysTickNow(st::sysTick());
+            est.updateImu(gyro, accel);
+            const std::uint32_t t1 = st::sysTickNow(st::sysTick());
+            if (k >= warmup) r.est.add(st::elapsedTicks(t0, t1));
+            if (k % kProbeMagEvery == 0) {
+                const std::uint32_t t2 = st::sysTickNow(st::sysTick());
+                est.updateMag(field);
+                const std::uint32_t t3 = st::sysTickNow(st::sysTick());
+                if (k >= warmup) r.estMag.add(st::elapsedTicks(t2, t3));
+            }
+        }
+        asm volatile("" ::"r"(&est.output()) : "memory");
+    }
     control::Mixer<Scalar> mixer = control::makeMixer<Scalar>(cfg.mixer);
     for (int k = 0; k < 200; ++k) {
         const math::Vec3<Scalar> m = control::toVec3<Scalar>({0.001 * k, -0.002 * k, 0.0005 * k});
@@ -240,6 +338,12 @@ struct Stats {
         stat("probe_tick", node.tick);
         p = appendText(p, " ");
         stat("mixer", node.mix);
+        if (node.est.n != 0) {  // sensors imu
+            p = appendText(p, " ");
+            stat("estimator", node.est);
+            p = appendText(p, " ");
+            stat("estimator_mag", node.estMag);
+        }
         p = appendText(p, " probe_stack_bytes=");
         p = appendUint(p, stackBytes);
         return p;

@@ -284,6 +284,15 @@ public:
             overrun_ = true;
             return 0;
         }
+        if (bit_ % 8 == 0 && bits % 8 == 0 && bits <= 32) {
+            // A whole-byte field on a byte boundary (RawIMU's are all): its bytes as they stand,
+            // least significant first.
+            const std::uint8_t* p = payload_.data() + bit_ / 8;
+            std::uint32_t v = 0;
+            for (unsigned k = 0; 8 * k < bits; ++k) v |= static_cast<std::uint32_t>(p[k]) << (8 * k);
+            bit_ += bits;
+            return v;
+        }
         std::uint64_t value = 0;
         for (unsigned k = 0; 8 * k < bits; ++k) {
             const unsigned count = bits - 8 * k < 8 ? bits - 8 * k : 8;

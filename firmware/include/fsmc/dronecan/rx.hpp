@@ -235,11 +235,20 @@ public:
 
     /// Forget every slot whose last transfer started more than 2 s before `nowUs` (feed() does
     /// this itself; call it to drop stale transfers when no frame arrives).
+    /// The table is scanned only when some slot may have timed out: every used slot's
+    /// timestampUs lies in [quietFromUs_, quietUntilUs_ - timeout] (bounds kept as the stamps
+    /// move, exact after each scan), so a nowUs in [quietFromUs_, quietUntilUs_] expires none.
     void expire(std::uint64_t nowUs) noexcept {
+        if (nowUs >= quietFromUs_ && nowUs <= quietUntilUs_) return;
+        quietFromUs_ = 0;
+        quietUntilUs_ = kNever;
         for (Slot& s : slots_) {
-            if (s.state != SlotState::Free && nowUs - s.timestampUs > kTransferIdTimeoutUs) {
+            if (s.state == SlotState::Free) continue;
+            if (nowUs - s.timestampUs > kTransferIdTimeoutUs) {
                 if (s.state == SlotState::InProgress) ++counters_.abandoned;
                 s.state = SlotState::Free;
+            } else {
+                noteStamp(s.timestampUs);
             }
         }
     }
@@ -301,15 +310,37 @@ private:
         std::array<std::uint8_t, MaxPayload> buf{};
     };
 
+    [[nodiscard]] static bool holds(const Slot& s, std::uint8_t source, std::uint8_t destination,
+                                    std::uint16_t dataTypeId, TransferKind kind) noexcept {
+        return s.state != SlotState::Free && s.source == source && s.destination == destination &&
+               s.dataTypeId == dataTypeId && s.kind == kind;
+    }
+
+    /// The slot of (source, destination, type, kind). A key has at most one slot (a slot is claimed
+    /// only when find() has none), so the slot the last frame used is tried first: the frames of a
+    /// multi-frame transfer come in a row.
     [[nodiscard]] Slot* find(std::uint8_t source, std::uint8_t destination, std::uint16_t dataTypeId,
                              TransferKind kind) noexcept {
-        for (Slot& s : slots_) {
-            if (s.state != SlotState::Free && s.source == source && s.destination == destination &&
-                s.dataTypeId == dataTypeId && s.kind == kind) {
-                return &s;
+        if (holds(slots_[last_], source, destination, dataTypeId, kind)) return &slots_[last_];
+        for (std::size_t i = 0; i < Slots; ++i) {
+            if (holds(slots_[i], source, destination, dataTypeId, kind)) {
+                last_ = i;
+                return &slots_[i];
             }
         }
         return nullptr;
+    }
+
+    /// A used slot's stamp `t`: widen the quiet interval's bounds to cover it (expire()).
+    void noteStamp(std::uint64_t t) noexcept {
+        if (t > quietFromUs_) quietFromUs_ = t;
+        const std::uint64_t until = t <= kNever - kTransferIdTimeoutUs ? t + kTransferIdTimeoutUs : kNever;
+        if (until < quietUntilUs_) quietUntilUs_ = until;
+    }
+    /// Set a used slot's stamp.
+    void stamp(Slot& s, std::uint64_t nowUs) noexcept {
+        s.timestampUs = nowUs;
+        noteStamp(nowUs);
     }
 
     /// A free slot; nullptr when none is (a slot is freed only at its transfer-ID timeout).
@@ -417,7 +448,7 @@ private:
                 if (s != nullptr) {
                     if (s->state == SlotState::InProgress) ++counters_.abandoned;
                     finish(*s, tail.transferId);
-                    s->timestampUs = nowUs;
+                    stamp(*s, nowUs);
                 }
                 r.status = RxStatus::Overlong;
                 return r;
@@ -434,7 +465,7 @@ private:
                     if (s->state == SlotState::InProgress) ++counters_.abandoned;
                     finish(*s, tail.transferId);
                     noteStart(*s, nowUs, fresh);
-                    s->timestampUs = nowUs;
+                    stamp(*s, nowUs);
                 } else if (!id.anonymous()) {
                     ++counters_.stateless;
                 }
@@ -463,7 +494,7 @@ private:
             s->signature = info->signature;
             s->limit = limit;
             noteStart(*s, nowUs, fresh);
-            s->timestampUs = nowUs;
+            stamp(*s, nowUs);
             s->size = static_cast<std::uint16_t>(payloadHere);
             for (std::size_t i = 0; i < payloadHere; ++i) s->buf[i] = f.data[kCrcBytes + i];
             r.status = RxStatus::InProgress;
@@ -540,9 +571,15 @@ private:
         }
     }
 
+    static constexpr std::uint64_t kNever = ~std::uint64_t{0};
+
     std::uint8_t local_;
     bool promiscuous_ = false;
     std::array<Slot, Slots> slots_{};
+    std::size_t last_ = 0;  ///< the slot find() returned last
+    /// expire()'s quiet interval: no slot times out for a nowUs within it (no slot used: all time).
+    std::uint64_t quietFromUs_ = 0;
+    std::uint64_t quietUntilUs_ = kNever;
     std::array<std::uint8_t, kFramePayload> single_{};
     RxCounters counters_{};
 };
