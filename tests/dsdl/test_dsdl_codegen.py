@@ -141,7 +141,7 @@ class Output(unittest.TestCase):
     def test_payload_list_follows_the_list(self):
         header = generate(DSDL, os.path.join(DSDL, "types.txt"))
         macro = header[header.index("#define FSMC_DRONECAN_PAYLOAD_TYPES"):]
-        got = re.findall(r"FSMC_X_\(fsmc::dronecan::([A-Za-z:]+)\)", macro)
+        got = re.findall(r"FSMC_X_\(fsmc::dronecan::([A-Za-z0-9:]+)\)", macro)
         self.assertEqual(got[:3], ["NodeStatus", "GetNodeInfo::Request", "GetNodeInfo::Response"])
         self.assertEqual(got[12:14], ["SafetyArmingStatus", "AttitudeTarget"])  # the fuzzer's selectors 12, 13
         registry = dsdl_codegen.dsdl.Registry([DSDL])

@@ -67,7 +67,7 @@ class ProjectIds(unittest.TestCase):
         self.assertTrue(ok, err)
         self.assertIn("ok fsmc.AttitudeTarget message 20720", lines)
         self.assertIn("ok ardupilot.indication.SafetyState message 20000", lines)
-        self.assertEqual(lines[-1], "no ID collision: 17 fixed-ID types of ours against 160 public definitions")
+        self.assertEqual(lines[-1], "no ID collision: 18 fixed-ID types of ours against 160 public definitions")
 
     def test_the_vendor_id_is_in_the_vendor_range_and_free_of_every_public_type(self):
         t = ds.Registry([DSDL]).get("fsmc.AttitudeTarget")
