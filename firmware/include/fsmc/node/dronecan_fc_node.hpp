@@ -437,9 +437,14 @@ private:
 
     /// The receive table: what the node takes. AttitudeTarget's row (kAttitudeTargetRow) carries
     /// the configured vendor ID and follows a GetSet write of it at once (apply()).
-    static constexpr std::size_t kAttitudeTargetRow = 2;
+    /// The rows are looked up in order on every frame: the sensor messages, which come every tick
+    /// (RawIMU's seven frames, MagneticFieldStrength2, or Solution's five), are the first rows.
+    static constexpr std::size_t kAttitudeTargetRow = 4;
     static constexpr std::array<dronecan::KnownType, 14> receiveTable(std::uint16_t attitudeTargetId) noexcept {
         std::array<dronecan::KnownType, 14> t{
+            // sensors imu: the raw samples the estimator takes; sensors state: the sample.
+            dronecan::messageType<dronecan::AhrsRawIMU>(),
+            dronecan::messageType<dronecan::AhrsMagneticFieldStrength2>(),
             dronecan::messageType<dronecan::AhrsSolution>(),
             dronecan::messageType<dronecan::SafetyArmingStatus>(),
             dronecan::messageType<dronecan::AttitudeTarget>(),
@@ -454,9 +459,6 @@ private:
             dronecan::messageType<dronecan::NodeStatus>(),
             dronecan::responseType<dronecan::GetNodeInfo>(),
             dronecan::messageType<dronecan::EscStatus>(),
-            // sensors imu: the raw samples the estimator takes.
-            dronecan::messageType<dronecan::AhrsRawIMU>(),
-            dronecan::messageType<dronecan::AhrsMagneticFieldStrength2>(),
         };
         t[kAttitudeTargetRow].dataTypeId = attitudeTargetId;
         return t;
