@@ -300,7 +300,10 @@ private:
         std::uint8_t transferId = 0;  ///< in progress: its ID; idle: the ID expected next
         bool toggle = false;          ///< the toggle expected next
         std::uint8_t priority = 0;
-        std::uint16_t crc = 0;
+        std::uint16_t crc = 0;      ///< the transfer CRC its first frame carries
+        std::uint16_t running = 0;  ///< the CRC so far: the seed, then the payload bytes taken
+        std::uint16_t seed = 0;     ///< the CRC of `signature`, the transfer CRC's start
+        bool seeded = false;        ///< seed is signature's (claim() clears it)
         std::uint16_t limit = 0;
         std::uint16_t size = 0;
         std::uint64_t signature = 0;
@@ -491,12 +494,25 @@ private:
             s->toggle = true;
             s->priority = id.priority;
             s->crc = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
-            s->signature = info->signature;
+            if (!s->seeded || s->signature != info->signature) {  // the seed once per slot and type
+                Crc16 seed;
+                seed.addSignature(info->signature);
+                s->seed = seed.value();
+                s->signature = info->signature;
+                s->seeded = true;
+            }
             s->limit = limit;
             noteStart(*s, nowUs, fresh);
             stamp(*s, nowUs);
             s->size = static_cast<std::uint16_t>(payloadHere);
-            for (std::size_t i = 0; i < payloadHere; ++i) s->buf[i] = f.data[kCrcBytes + i];
+            // The CRC runs as the bytes are copied (one pass over each byte).
+            Crc16 c(s->seed);
+            for (std::size_t i = 0; i < payloadHere; ++i) {
+                const std::uint8_t b = f.data[kCrcBytes + i];
+                s->buf[i] = b;
+                c.add(b);
+            }
+            s->running = c.value();
             r.status = RxStatus::InProgress;
             return r;
         }
@@ -520,7 +536,13 @@ private:
             r.status = RxStatus::Overlong;
             return r;
         }
-        for (std::size_t i = 0; i < n; ++i) s->buf[s->size + i] = f.data[i];
+        Crc16 c(s->running);
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::uint8_t b = f.data[i];
+            s->buf[s->size + i] = b;
+            c.add(b);
+        }
+        s->running = c.value();
         s->size = static_cast<std::uint16_t>(s->size + n);
         s->toggle = !s->toggle;
         if (!tail.end) {
@@ -529,7 +551,7 @@ private:
         }
         finish(*s, tail.transferId);
         const std::span<const std::uint8_t> payload(s->buf.data(), s->size);
-        if (transferCrc(s->signature, payload) != s->crc) {
+        if (s->running != s->crc) {  // transferCrc(signature, payload), kept as the frames came
             r.status = RxStatus::CrcMismatch;
             return r;
         }
@@ -543,6 +565,7 @@ private:
     static void claim(Slot& s, const CanId& id, std::uint8_t iface) noexcept {
         s.state = SlotState::Idle;
         s.iface = iface;
+        s.seeded = false;
         s.intervalUs = 0;
         s.source = id.source;
         s.destination = id.isService() ? id.destination : kBroadcastNodeId;

@@ -664,7 +664,7 @@ private:
     /// ahrs.RawIMU (sensors imu): the latest gyro and accelerometer sample, one estimator update.
     /// A NaN/Inf sample is the estimator's to refuse (kEstNonFinite: no attitude for that tick).
     std::uint32_t takeRawImu(const dronecan::RxTransfer& t) noexcept {
-        dronecan::AhrsRawIMU m{};
+        dronecan::AhrsRawIMU& m = rawImu_;  // decoded in place: every field but the covariance past its size written
         if (!decoded(t, m)) return 0;
         hal::ImuSample s{};
         s.gyro = m.rate_gyro_latest;
@@ -1121,6 +1121,7 @@ private:
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
     EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
+    dronecan::AhrsRawIMU rawImu_{};  ///< takeRawImu's decoded message (208 bytes, not zeroed per transfer)
     estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
     double estimatorDt_ = estimatorPeriodS(cfg_);
     loop::AttitudeLoop<Controller> loop_;
