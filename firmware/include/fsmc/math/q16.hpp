@@ -31,6 +31,19 @@ template <class FixedT>
         return FixedT::saturate(negative ? Wide{FixedT::rawMin} - 1 : Wide{FixedT::rawMax} + 1);
     }
     if (exponent == 0) return FixedT();  // zero or subnormal (< 2^-126): rounds to 0
+    if constexpr (FixedT::fracBits <= 23 && sizeof(typename FixedT::RawType) == 4) {
+        // |x| < 2^(31 - F): the magnitude fits 31 bits, the same steps in 32-bit integers
+        // (the IMU's and magnetometer's samples, every one: no 64-bit shift on a 32-bit core).
+        const int shift32 = exponent - 150 + FixedT::fracBits;
+        if (shift32 <= 7) {  // m < 2^24, so m << 7 < 2^31: no saturation, the same value
+            const std::uint32_t m32 = fraction | 0x800000u;
+            std::uint32_t mag32 = 0;
+            if (shift32 >= 0) mag32 = m32 << shift32;
+            else if (shift32 >= -25) mag32 = (m32 + (std::uint32_t{1} << (-shift32 - 1))) >> (-shift32);
+            const auto r = static_cast<std::int32_t>(mag32);
+            return FixedT::fromRaw(static_cast<typename FixedT::RawType>(negative ? -r : r));
+        }
+    }
     // |x| = m * 2^(exponent - 150), m in [2^23, 2^24); raw = |x| * 2^F = m * 2^shift.
     const Wide m = static_cast<Wide>(fraction | 0x800000u);
     const int shift = exponent - 150 + FixedT::fracBits;
