@@ -4,7 +4,7 @@
 #   pil_case.sh q16 BIN_DIR FW_DIR SRC     the Q16 image's command stream has the recorded SHA-256
 #   pil_case.sh float BIN_DIR FW_DIR SRC   the float image's moments equal the host float run's
 #                                          within 1e-4 of each axis' peak
-#   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the four images
+#   pil_case.sh instructions BIN FW SRC    instructions per tick under -icount, the images (the -imu Q16 one too)
 #   pil_case.sh dronecan_q16 BIN FW SRC    the DroneCAN Q16 image's (fsmc-fw-dronecan-q16) command
 #                                          stream over 2 s without noise has the recorded SHA-256
 #   pil_case.sh q16_imu BIN FW SRC         the images on raw samples (-imu: the FC's estimator, the
@@ -177,14 +177,32 @@ PY
       fi
     done
     # The DroneCAN images: the flight's tick, and the node probe (firmware/board/main.cpp): the
-    # receive of one ahrs.Solution (reassembly, decode, quaternion to Euler), the tick with motors
-    # (law, mixer, esc.RawCommand, ArrayCommand at 100 Hz), the mixer alone.
-    for img in dronecan-float dronecan-q16; do
+    # receive of one ahrs.Solution (reassembly, decode, quaternion to Euler) or, in the -imu image,
+    # one ahrs.RawIMU (seven frames, the estimator's update) and every fifth tick one
+    # MagneticFieldStrength2; the tick with motors (law, mixer, esc.RawCommand, ArrayCommand at
+    # 100 Hz), the mixer alone. The -imu image flies at 250 Hz (dt 0.004, the bus's 60 % rule).
+    for img in dronecan-float dronecan-q16 dronecan-q16-imu; do
       case " $images " in *" $img "*) ;; *) continue ;; esac  # the board's build has no DroneCAN images
-      "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --protocol dronecan --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
-      show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max probe_rx_cycles_mean probe_tick_cycles_mean probe_tick_cycles_max mixer_cycles_mean
+      extra=""; keys=""
+      case "$img" in *-imu) extra="--sensors imu --dt 0.004"; keys="estimator_cycles_mean estimator_mag_cycles_mean" ;; esac
+      # shellcheck disable=SC2086  # $extra: two options or none
+      "$bin/fsmc-pil" --reply-timeout-ms 60000 --image "$fw/fsmc-fw-$img.elf" --protocol dronecan $extra --no-noise --duration 1 --icount 3 --out "$tmp/$img" >"$tmp/$img.txt" || bad "fsmc-pil --icount $img"
+      # shellcheck disable=SC2086
+      show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max probe_rx_cycles_mean probe_tick_cycles_mean probe_tick_cycles_max mixer_cycles_mean $keys
       rx=$(count probe_rx_cycles_mean "$tmp/$img.txt"); tk=$(count probe_tick_cycles_mean "$tmp/$img.txt")
       [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" -v p="$per" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / p }'
+      if [ "$img" = dronecan-q16-imu ]; then
+        # 600 RawIMU taken as samples (the estimator aligned in the 100 uncounted ticks), and at
+        # least every RawCommand and ArrayCommand sent (the node reports more while the ESCs stay
+        # silent and the estimator's state changes).
+        sent=$(count probe_frames_sent "$tmp/$img.txt")
+        if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ -n "$sent" ] && [ "$sent" -ge 840 ]; then
+          ok "$img node probe: 600 RawIMU samples in, $sent frames out (600 RawCommand, 120 x 2 ArrayCommand and the node's reports)"
+        else
+          bad "$img node probe: samples $(count probe_samples "$tmp/$img.txt"), frames ${sent:-none} (want 600, at least 840)"
+        fi
+        continue
+      fi
       # 600 samples taken; 600 RawCommands (1 frame) + 120 ArrayCommands (2 frames) + 1 NodeStatus.
       if [ "$(count probe_samples "$tmp/$img.txt")" = 600 ] && [ "$(count probe_frames_sent "$tmp/$img.txt")" = 852 ]; then
         ok "$img node probe: 600 samples in, 852 frames out (600 RawCommand, 120 x 2 ArrayCommand, NodeStatus, 3 SafetyState, 3 ArmingStatus, the 5-frame LogMessage of the ESCs that never report)"
