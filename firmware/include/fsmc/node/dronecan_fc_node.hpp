@@ -437,9 +437,14 @@ private:
 
     /// The receive table: what the node takes. AttitudeTarget's row (kAttitudeTargetRow) carries
     /// the configured vendor ID and follows a GetSet write of it at once (apply()).
-    static constexpr std::size_t kAttitudeTargetRow = 2;
+    /// The rows are looked up in order on every frame: the sensor messages, which come every tick
+    /// (RawIMU's seven frames, MagneticFieldStrength2, or Solution's five), are the first rows.
+    static constexpr std::size_t kAttitudeTargetRow = 4;
     static constexpr std::array<dronecan::KnownType, 14> receiveTable(std::uint16_t attitudeTargetId) noexcept {
         std::array<dronecan::KnownType, 14> t{
+            // sensors imu: the raw samples the estimator takes; sensors state: the sample.
+            dronecan::messageType<dronecan::AhrsRawIMU>(),
+            dronecan::messageType<dronecan::AhrsMagneticFieldStrength2>(),
             dronecan::messageType<dronecan::AhrsSolution>(),
             dronecan::messageType<dronecan::SafetyArmingStatus>(),
             dronecan::messageType<dronecan::AttitudeTarget>(),
@@ -454,9 +459,6 @@ private:
             dronecan::messageType<dronecan::NodeStatus>(),
             dronecan::responseType<dronecan::GetNodeInfo>(),
             dronecan::messageType<dronecan::EscStatus>(),
-            // sensors imu: the raw samples the estimator takes.
-            dronecan::messageType<dronecan::AhrsRawIMU>(),
-            dronecan::messageType<dronecan::AhrsMagneticFieldStrength2>(),
         };
         t[kAttitudeTargetRow].dataTypeId = attitudeTargetId;
         return t;
@@ -662,7 +664,7 @@ private:
     /// ahrs.RawIMU (sensors imu): the latest gyro and accelerometer sample, one estimator update.
     /// A NaN/Inf sample is the estimator's to refuse (kEstNonFinite: no attitude for that tick).
     std::uint32_t takeRawImu(const dronecan::RxTransfer& t) noexcept {
-        dronecan::AhrsRawIMU m{};
+        dronecan::AhrsRawIMU& m = rawImu_;  // decoded in place: every field but the covariance past its size written
         if (!decoded(t, m)) return 0;
         hal::ImuSample s{};
         s.gyro = m.rate_gyro_latest;
@@ -1119,6 +1121,7 @@ private:
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
     EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
+    dronecan::AhrsRawIMU rawImu_{};  ///< takeRawImu's decoded message (208 bytes, not zeroed per transfer)
     estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
     double estimatorDt_ = estimatorPeriodS(cfg_);
     loop::AttitudeLoop<Controller> loop_;
