@@ -84,17 +84,15 @@ SilConfig onRawSamples(SilConfig c) {
     return c;
 }
 
-// DISABLED (open, issue 24): the composition flies, but its vehicle applies 1000 commands in the
-// 2 s at dt 4 ms (two a step, the in-process run 500) and the stream is f9d28a1e... instead of the
-// recorded 947669fa... that the host's in-process run and the M4 and M3 images in QEMU give. The
-// board run's harness or the node's free-running TickSchedule on bxCAN ticks twice per RawIMU
-// period: to be found before this test is enabled.
-TEST(BoardBxcan, DISABLED_DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
+TEST(BoardBxcan, DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
     // fsmc-fw-bxcan-dronecan-q16-imu: ahrs.RawIMU's seven frames every period (and
     // MagneticFieldStrength2 at 100 Hz) through the model's three-deep FIFO 0 and the driver's
     // ring, the Q16 estimator in the node. The same file pil.dronecan_q16_imu (M4) and
     // pil.stm32f2_dronecan_q16_imu (M3) hold the images to in QEMU, and the host's in-process run
-    // gives it too: Q16 bit-exact on the host, the bxCAN composition, M4 and M3.
+    // gives it too: Q16 bit-exact on the host, the bxCAN composition, M4 and M3. The node ticks
+    // when RawIMU completes; the vehicle's MagneticFieldStrength2 goes on the wire ahead of it (the
+    // same priority, the lower type ID), so each step's field is taken before the tick, as in the
+    // lock-step runs (behind RawIMU it came 0.1 ms after the tick and the stream was another).
     const std::string want = golden("dronecan_q16_imu_nonoise_2s.sha256");
     ASSERT_EQ(want.size(), 64u) << "tests/golden/dronecan_q16_imu_nonoise_2s.sha256 is missing";
     SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
@@ -102,8 +100,17 @@ TEST(BoardBxcan, DISABLED_DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
     const BoardRunResult r = recorded(c);
     EXPECT_EQ(r.sil.commandStreamSha256, want);
     EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);
+    EXPECT_EQ(r.ticks, 500u);
     EXPECT_EQ(r.sampleLessTicks, 0u);  // a tick per RawIMU, none timed
-    EXPECT_EQ(r.commandsApplied, 500u);
+    EXPECT_EQ(r.commandsApplied, 1000u);  // 500 ticks, an ArrayCommand of two frames each
+    // The rows carry the FC's estimate as the in-process run's do, step for step.
+    const SilResult s = runSil(c);
+    ASSERT_EQ(r.sil.rows.size(), s.rows.size());
+    for (std::size_t k = 0; k < s.rows.size(); k += 7) {
+        ASSERT_TRUE(r.sil.rows[k].hasEstimate) << k;
+        EXPECT_EQ(r.sil.rows[k].estEuler, s.rows[k].estEuler) << k;
+        EXPECT_EQ(r.sil.rows[k].estBias, s.rows[k].estBias) << k;
+    }
     for (const BoardInterfaceReport& i : r.interfaces) {
         EXPECT_EQ(i.driver.rxOverflows, 0u);  // seven frames a period: the ring keeps up
         EXPECT_EQ(i.driver.errorState, fsmc::hal::BusErrorState::Active);

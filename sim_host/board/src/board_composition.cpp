@@ -71,6 +71,9 @@ BoardRunResult FSMC_BOARD_RUN_FN(const SilConfig& cfg, const BoardRunOptions& o,
         if (!schedule.due(samples, now, periodUs)) return;
         fc.tick();
         h.noteTick(samples > 0, fc.mode() == can::FcMode::Failsafe);
+#if FSMC_FW_SENSORS_IMU
+        h.noteEstimate(fc.estimate());
+#endif
         schedule.ticked(now);
     }, irqs, [&]() { return fc.loop().status(); },
     [&](std::size_t i) { return link.buses()[i]->counters(); });

@@ -179,6 +179,8 @@ void BoardHarness::noteTick(bool withSample, bool failsafe) noexcept {
     if (failsafe) ++impl_->result.failsafeTicks;
 }
 
+void BoardHarness::noteEstimate(const node::EstimateReport& e) noexcept { impl_->vehicle->setEstimate(e); }
+
 void BoardHarness::fly(const Superloop& superloop, const Irqs& irqs, const LoopStatusOf& status,
                        const BusCountersOf& counters) {
     Impl& m = *impl_;

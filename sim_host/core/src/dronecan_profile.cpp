@@ -274,7 +274,13 @@ unsigned DronecanVehicleIo::publishMag(std::int64_t k, const hal::MagSample& s) 
     dronecan::AhrsMagneticFieldStrength2 m{};
     m.sensor_id = 0;
     m.magnetic_field_ga = s.field;
-    if (ahrs_.publish(m, 16, now)) {
+    // Priority 8, RawIMU's: VehicleNode publishes the step's magnetometer sample before its IMU
+    // sample, and with equal priorities the lower data type ID (1002 < 1003) also wins the
+    // arbitration, so the field is on the wire ahead of RawIMU's seven frames. An FC that ticks
+    // when RawIMU completes (the bxCAN image's superloop) then takes the step's field before its
+    // tick, as the lock-step runs (in-process, PIL) do. At 16 it followed RawIMU and came 0.1 ms
+    // after the tick: one tick late, a stream of its own (tests/test_board_bxcan.cpp).
+    if (ahrs_.publish(m, 8, now)) {
         ++counters_.magneticFields;
         return 0;
     }

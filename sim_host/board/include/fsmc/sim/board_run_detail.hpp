@@ -7,6 +7,7 @@
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/hal/stm32f4/clock.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/sim/board_run.hpp"
 
@@ -43,6 +44,9 @@ public:
     /// Throws std::runtime_error when the link did not come up (a controller did not start).
     void requireUp(bool up) const;
     void noteTick(bool withSample, bool failsafe) noexcept;
+    /// sensors imu: the FC's estimate after its tick, into the vehicle's row of the step (as the
+    /// in-process run's rows have it: trajectory.csv's phi_est ... br_est).
+    void noteEstimate(const node::EstimateReport& e) noexcept;
 
     using Superloop = std::function<void()>;
     using Irqs = std::function<void(std::size_t interface, std::uint32_t lines)>;
