@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "fsmc/node/dronecan_fc_node.hpp"
 #include "fsmc/sim/board_run.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/run_record.hpp"
@@ -96,7 +97,7 @@ TEST(BoardBxcan, DronecanQ16OnRawSamplesIsTheRecordedCommandStream) {
     const std::string want = golden("dronecan_q16_imu_nonoise_2s.sha256");
     ASSERT_EQ(want.size(), 64u) << "tests/golden/dronecan_q16_imu_nonoise_2s.sha256 is missing";
     SilConfig c = onRawSamples(dronecanCan(Numeric::Q16, 2.0));
-    c.fc.controller.dt = 0.004;  // one RawIMU a tick at 250 Hz: the bus's 60 % rule (protocols/dronecan.hpp)
+    c.fc.controller.dt = fsmc::node::kDronecanImuPeriodS;  // one RawIMU a tick at 250 Hz: the bus's 60 % rule
     const BoardRunResult r = recorded(c);
     EXPECT_EQ(r.sil.commandStreamSha256, want);
     EXPECT_EQ(runSilRecorded(c, {}, false).commandStreamSha256, want);

@@ -192,8 +192,8 @@ TEST(Profiles, WithSensorsImuTheRawSampleRowsReplaceTheAttitudesOnes) {
     } catch (const std::invalid_argument& e) {
         EXPECT_EQ(std::string(e.what()),
                   "config: DroneCAN at 'dt' 0.002 s and these rates loads a 1 Mbit/s bus to 78 % in the worst case "
-                  "(docs/dronecan.md), above 60 %: lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU "
-                  "(250 Hz fits), or lower the other rates");
+                  "(docs/dronecan.md), above 60 %: lower 'dronecan.ahrs_hz', the rate of the 7-frame ahrs.RawIMU, "
+                  "and 'estimator.imu_rate_hz' with it (250 Hz fits), or lengthen 'dt'");
     }
     // RawIMU every second period (250 Hz, 28 %): 49.6 %, accepted; with motors and esc.Status at
     // 25 Hz 49.1 %.

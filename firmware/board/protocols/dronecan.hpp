@@ -30,18 +30,12 @@
 namespace fsmc::board::protocol {
 namespace {  // NOLINT(cert-dcl59-cpp,google-build-namespaces): one translation unit (main.cpp)
 
-/// The -imu images' period: one ahrs.RawIMU a tick, at 250 Hz. RawIMU's seven frames every 2 ms
-/// would load the bus with 77.6 % (docs/dronecan.md, the bus-load table with sensors imu), above
-/// the 60 % rule validate() holds every DroneCAN configuration to; every 4 ms it is 49.6 %. The
-/// host flies the same configuration with `sensors` "imu" and `dt` 0.004 (fsmc-pil --dt 0.004).
-inline constexpr double kDronecanImuPeriodS = 2.0 * node::kDronecanPeriodS;
-
 /// The compiled-in configuration: board::kFcConfig at DroneCAN's rate (dt = 2 ms: the bus-load
-/// rule of node::kDronecanPeriodS; 4 ms on raw samples, kDronecanImuPeriodS), as the host's
+/// rule of node::kDronecanPeriodS; 4 ms on raw samples, node::kDronecanImuPeriodS), as the host's
 /// DroneCAN profile flies it.
 constexpr node::FcConfig kFcConfig = [] {
     node::FcConfig c = board::kFcConfig;
-    c.controller.dt = c.sensors == node::SensorSource::Imu ? kDronecanImuPeriodS : node::kDronecanPeriodS;
+    c.controller.dt = c.sensors == node::SensorSource::Imu ? node::kDronecanImuPeriodS : node::kDronecanPeriodS;
     return c;
 }();
 

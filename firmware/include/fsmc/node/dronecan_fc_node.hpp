@@ -74,6 +74,12 @@ namespace fsmc::node {
 /// bus load"). The rate is stated here once: the board's DroneCAN images
 /// (firmware/board/protocols/dronecan.hpp) and the host's DroneCAN profile take it from here.
 inline constexpr double kDronecanPeriodS = 0.002;
+/// DroneCAN's control period on raw samples (`sensors` "imu") [s]: 250 Hz, one ahrs.RawIMU a tick.
+/// RawIMU's seven frames every 2 ms would load the bus with 77.6 % (docs/dronecan.md, the bus-load
+/// table with sensors imu), above the 60 % rule validate() holds every DroneCAN configuration to;
+/// every 4 ms it is 49.6 %. The board's DroneCAN -imu images fly it; the host flies the same with
+/// `sensors` "imu" and `dt` 0.004 (fsmc-pil --dt 0.004).
+inline constexpr double kDronecanImuPeriodS = 2.0 * kDronecanPeriodS;
 
 /// What the node's parameter services ask of the platform.
 class ParamHooks {
