@@ -84,8 +84,8 @@ n=$(count ' ..03E814#')
 [ "$n" -eq 0 ] && ok "no ahrs.Solution with sensors imu" || bad "$n ahrs.Solution frames with sensors imu"
 tr -d ' \n' <"$work/dc_fc.json" | grep -q "\"samples\":$steps," && ok "the FC took $steps IMU samples" \
   || bad "FC samples: $(tr -d ' \n' <"$work/dc_fc.json" | grep -o '"samples":[0-9]*')"
-tr -d ' \n' <"$work/dc_plant/summary.json" | grep -q "\"commands_applied\":$steps," && ok "the vehicle applied $steps commands, one a period" \
-  || bad "vehicle: $(tr -d ' \n' <"$work/dc_plant/summary.json" | grep -o '"commands_applied":[0-9]*')"
+tr -d ' \n' <"$work/dc_plant/summary.json" | grep -q "\"frames_applied\":$steps," && ok "the vehicle applied $steps commands, one a period" \
+  || bad "vehicle: $(tr -d ' \n' <"$work/dc_plant/summary.json" | grep -o '"frames_applied":[0-9]*')"
 # The FC's NodeStatus (341 = 0x155 from node 10, priority 16): byte 4 is health (bits 7-6), mode
 # (5-3), sub-mode (2-0); the last one before it exits: OPERATIONAL (0), health OK (0), aligned.
 last=$(grep ' 1001550A#' "$work/dump.txt" | tail -n 1 | sed 's/.*#//')
@@ -118,8 +118,8 @@ g=$(count ' 112#'); a=$(count ' 113#'); m=$(count ' 114#'); c=$(count ' 100#'); 
 [ "$m" -eq "$mags" ] && ok "MAG: $m frames (100 Hz)" || bad "MAG frames $m (want $mags)"
 [ "$s" -eq 0 ] && ok "no ATTITUDE or RATES with sensors imu" || bad "$s ATTITUDE/RATES frames with sensors imu"
 [ "$c" -eq "$steps" ] && ok "the FC's MOMENT_CMD: $c, one per IMU pair" || bad "MOMENT_CMD frames $c (want $steps)"
-tr -d ' \n' <"$work/fs_plant/summary.json" | grep -q "\"commands_applied\":$steps," && ok "the vehicle applied $steps commands" \
-  || bad "vehicle: $(tr -d ' \n' <"$work/fs_plant/summary.json" | grep -o '"commands_applied":[0-9]*')"
+tr -d ' \n' <"$work/fs_plant/summary.json" | grep -q "\"frames_applied\":$steps," && ok "the vehicle applied $steps commands" \
+  || bad "vehicle: $(tr -d ' \n' <"$work/fs_plant/summary.json" | grep -o '"frames_applied":[0-9]*')"
 if same_columns "$work/fs_inproc/trajectory.csv" "$work/fs_plant/trajectory.csv"; then
   ok "fsmc-fc and fsmc-plant on raw samples over vcan0: attitude, rates and moments row for row the in-process run's"
 else
@@ -141,7 +141,7 @@ wait "$fc" || bad "fsmc-fc (cansend) exit status"
 sleep 0.1
 kill "$dump" 2>/dev/null
 wait "$dump" 2>/dev/null
-tr -d ' \n' <"$work/cs_fc.json" | grep -q '"ticks":3,' && tr -d ' \n' <"$work/cs_fc.json" | grep -q '"samples":3,' \
+tr -d ' \n' <"$work/cs_fc.json" | grep -qE '"ticks":3[,}]' && tr -d ' \n' <"$work/cs_fc.json" | grep -qE '"samples":3[,}]' \
   && ok "cansend's three IMU pairs: three ticks, three samples" \
   || bad "FC after cansend: $(tr -d ' \n' <"$work/cs_fc.json" | grep -oE '"(ticks|samples)":[0-9]*' | tr '\n' ' ')"
 n=$(grep ' 100#' "$work/dump.txt" | grep -c '#000000000000')
