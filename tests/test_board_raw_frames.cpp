@@ -15,11 +15,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <map>
-#include <regex>
 #include <span>
 #include <string>
 #include <vector>
@@ -28,14 +28,28 @@ namespace {
 
 using namespace fsmc;
 
-/// The script's vectors: every line `NAME=ID#DATA` (a shell assignment, optionally followed by a comment).
+/// The script's vectors: every line `NAME=ID#DATA` (a shell assignment, optionally followed by a
+/// comment): NAME of [a-z0-9_], ID 3 or 8 upper-case hex digits, DATA upper-case hex digits.
+/// (Parsed by hand: GCC 12's <regex> trips -Wmaybe-uninitialized in the sanitizer tree.)
 std::map<std::string, std::string> scriptVectors() {
     std::ifstream f(std::string(FSMC_SOURCE_DIR) + "/tests/vcan/cases/imu.sh");
     std::map<std::string, std::string> out;
-    const std::regex line(R"(^([a-z0-9_]+)=([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]*)( .*)?$)");
+    const auto hex = [](char c) { return (c >= '0' && c <= '9') || (c >= 'A' && c <= 'F'); };
+    const auto name = [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_'; };
     for (std::string s; std::getline(f, s);) {
-        std::smatch m;
-        if (std::regex_match(s, m, line)) out[m[1]] = m[2].str() + "#" + m[3].str();
+        const std::size_t eq = s.find('=');
+        const std::size_t hash = s.find('#', eq == std::string::npos ? 0 : eq);
+        if (eq == std::string::npos || eq == 0 || hash == std::string::npos) continue;
+        const std::string key = s.substr(0, eq);
+        const std::string id = s.substr(eq + 1, hash - eq - 1);
+        std::size_t end = hash + 1;
+        while (end < s.size() && hex(s[end])) ++end;
+        if (end < s.size() && s[end] != ' ') continue;
+        if (!std::all_of(key.begin(), key.end(), name) || (id.size() != 3 && id.size() != 8) ||
+            !std::all_of(id.begin(), id.end(), hex)) {
+            continue;
+        }
+        out[key] = id + "#" + s.substr(hash + 1, end - hash - 1);
     }
     return out;
 }

@@ -927,21 +927,26 @@ private:
                 if ((activeFaults_ & bit) == 0) {
                     activeFaults_ = static_cast<std::uint8_t>(activeFaults_ | bit);
                     const bool error = (bit & (fault::kNonFinite | fault::kArithmeticOverflow)) != 0;
-                    sendLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning, bit,
-                            " appeared");
+                    sendFaultLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning,
+                                 faultName(bit), " appeared");
                 }
             } else if ((activeFaults_ & bit) != 0 && now - faultSeenUs_[i] >= kFaultClearUs) {
                 activeFaults_ = static_cast<std::uint8_t>(activeFaults_ & ~bit);
-                sendLog(now, dronecan::DebugLogLevel::kInfo, bit, " cleared");
+                sendFaultLog(now, dronecan::DebugLogLevel::kInfo, faultName(bit), " cleared");
             }
         }
     }
 
-    void sendLog(std::uint64_t now, std::uint8_t level, std::uint8_t bit, std::string_view what) noexcept {
-        char text[48];
+    /// "<name><what>" as a LogMessage: a fault's name (faultName, estFaultName) and what it did.
+    void sendFaultLog(std::uint64_t now, std::uint8_t level, std::string_view name, std::string_view what) noexcept {
+        char text[64];
         std::size_t n = 0;
-        for (char c : faultName(bit)) text[n++] = c;
-        for (char c : what) text[n++] = c;
+        for (char c : name) {
+            if (n < sizeof text) text[n++] = c;
+        }
+        for (char c : what) {
+            if (n < sizeof text) text[n++] = c;
+        }
         sendLogText(now, level, std::string_view(text, n));
     }
 
@@ -1005,25 +1010,18 @@ private:
                     estActive_ = static_cast<std::uint16_t>(estActive_ | bit);
                     if (bit != estimation::kEstAligning) {
                         const bool error = (bit & estimation::kEstFailsafeFaults) != 0;
-                        sendEstLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning,
-                                   bit, error ? " appeared: fail-safe" : " appeared");
+                        sendFaultLog(now, error ? dronecan::DebugLogLevel::kError : dronecan::DebugLogLevel::kWarning,
+                                     estFaultName(bit), error ? " appeared: fail-safe" : " appeared");
                     }
                 }
             } else if ((estActive_ & bit) != 0 && now - estSeenUs_[i] >= kFaultClearUs) {
                 estActive_ = static_cast<std::uint16_t>(estActive_ & ~bit);
-                sendEstLog(now, dronecan::DebugLogLevel::kInfo, bit, " cleared");
+                sendFaultLog(now, dronecan::DebugLogLevel::kInfo, estFaultName(bit), " cleared");
             }
         }
         return (bits & ~estimation::kEstAligning) != 0 ? kEstimatorFault : std::uint8_t{0};
     }
 
-    void sendEstLog(std::uint64_t now, std::uint8_t level, std::uint16_t bit, std::string_view what) noexcept {
-        char text[64];
-        std::size_t n = 0;
-        for (char c : estFaultName(bit)) text[n++] = c;
-        for (char c : what) text[n++] = c;
-        sendLogText(now, level, std::string_view(text, n));
-    }
 
     /// A command's transmit timeout: one control period [µs], the loop's command deadline
     /// (fcNodeConfig: set with the configuration, not computed per command).
