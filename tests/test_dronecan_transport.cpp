@@ -462,6 +462,71 @@ TEST(DronecanRx, FlippedToggleIsRefused) {
     EXPECT_EQ(rx.counters().total(), 3u);
 }
 
+// The reassembler keeps the transfer it builds between frames (no zeroed result per frame): a
+// result must still carry nothing of an earlier frame's transfer. A refusal before the type is
+// known carries an empty transfer, a frame in progress its identifiers with no stamp and no
+// payload, a complete transfer all of it.
+void expectEmpty(const RxTransfer& t) {
+    EXPECT_EQ(t.kind, TransferKind::Message);
+    EXPECT_EQ(t.dataTypeId, 0u);
+    EXPECT_EQ(t.source, 0u);
+    EXPECT_EQ(t.destination, 0u);
+    EXPECT_EQ(t.transferId, 0u);
+    EXPECT_EQ(t.priority, 0u);
+    EXPECT_EQ(t.timestampUs, 0u);
+    EXPECT_TRUE(t.payload.empty());
+}
+
+TEST(DronecanRx, EachResultCarriesOnlyItsOwnFrame) {
+    Rx rx{42};
+    const auto single = framesOf(vectors()[0]);
+    ASSERT_EQ(single.size(), 1u);
+    const RxResult a = rx.feed(single[0], 1000, kTable);
+    ASSERT_EQ(a.status, RxStatus::Complete);
+    EXPECT_EQ(a.transfer.timestampUs, 1000u);
+    EXPECT_EQ(std::vector<std::uint8_t>(a.transfer.payload.begin(), a.transfer.payload.end()), hex(vectors()[0].payload));
+    CanFrame bad = single[0];
+    bad.dlc = 0;
+    const RxResult m = rx.feed(bad, 1100, kTable);
+    EXPECT_EQ(m.status, RxStatus::Malformed);
+    expectEmpty(m.transfer);
+    auto none = [](std::uint16_t, TransferKind) -> std::optional<TypeInfo> { return std::nullopt; };
+    const RxResult u = rx.feed(single[0], 1200, none);
+    EXPECT_EQ(u.status, RxStatus::UnknownType);
+    expectEmpty(u.transfer);
+    // The multi-frame transfer: its first frame's result has the identifiers, no stamp, no payload.
+    const auto multi = framesOf(vectors()[4]);
+    ASSERT_GT(multi.size(), 2u);
+    const RxResult first = rx.feed(multi[0], 2000, kTable);
+    ASSERT_EQ(first.status, RxStatus::InProgress);
+    EXPECT_EQ(first.transfer.timestampUs, 0u);
+    EXPECT_TRUE(first.transfer.payload.empty());
+    // A refusal after the type is known (the start frame again: BadToggle) likewise.
+    const RxResult again = rx.feed(multi[0], 2050, kTable);
+    EXPECT_EQ(again.status, RxStatus::BadToggle);
+    EXPECT_EQ(again.transfer.timestampUs, 0u);
+    EXPECT_TRUE(again.transfer.payload.empty());
+    RxResult last{};
+    for (std::size_t i = 1; i < multi.size(); ++i) {
+        last = rx.feed(multi[i], 2100 + i, kTable);
+        if (i + 1 < multi.size()) {
+            EXPECT_EQ(last.status, RxStatus::InProgress);
+            EXPECT_EQ(last.transfer.timestampUs, 0u);
+            EXPECT_TRUE(last.transfer.payload.empty());
+        }
+    }
+    ASSERT_EQ(last.status, RxStatus::Complete);
+    EXPECT_EQ(last.transfer.timestampUs, 2000u);  // its first frame's
+    EXPECT_EQ(std::vector<std::uint8_t>(last.transfer.payload.begin(), last.transfer.payload.end()), hex(vectors()[4].payload));
+    EXPECT_EQ(first.transfer.kind, last.transfer.kind);
+    EXPECT_EQ(first.transfer.dataTypeId, last.transfer.dataTypeId);
+    EXPECT_EQ(first.transfer.source, last.transfer.source);
+    EXPECT_EQ(first.transfer.destination, last.transfer.destination);
+    EXPECT_EQ(first.transfer.transferId, last.transfer.transferId);
+    EXPECT_EQ(first.transfer.priority, last.transfer.priority);
+    EXPECT_NE(first.transfer.dataTypeId, a.transfer.dataTypeId);
+}
+
 TEST(DronecanRx, DuplicatedFrameIsRefusedAndTheTransferCompletes) {
     auto frames = framesOf(vectors()[4]);  // AhrsSolution
     frames.insert(frames.begin() + 2, frames[1]);  // frame 1 twice (a CAN retransmission)

@@ -376,10 +376,8 @@ private:
 
     template <class Lookup>
     RxResult classify(const hal::CanFrame& f, std::uint64_t nowUs, Lookup& lookup, std::uint8_t iface) noexcept {
-        RxResult r{};
         if (!f.extended || f.dlc == 0 || f.dlc > hal::CanFrame::kMaxData || f.id > kMaxExtendedId) {
-            r.status = RxStatus::Malformed;
-            return r;
+            return RxResult{RxStatus::Malformed};
         }
         const CanId id = parseId(f.id);
         const Tail tail = parseTail(f.data[f.dlc - 1u]);
@@ -387,29 +385,28 @@ private:
         const bool single = tail.start && tail.end;
         if ((!tail.end && f.dlc != hal::CanFrame::kMaxData) ||
             (id.isService() && (id.source == 0 || id.destination == 0)) || (id.anonymous() && !single)) {
-            r.status = RxStatus::Malformed;
-            return r;
+            return RxResult{RxStatus::Malformed};
         }
         if (id.isService() && !promiscuous_ && (local_ == 0 || id.destination != local_)) {
-            r.status = RxStatus::NotForUs;
-            return r;
+            return RxResult{RxStatus::NotForUs};
         }
         const std::optional<TypeInfo> info = lookup(id.dataTypeId, id.kind);
         if (!info) {
-            r.status = RxStatus::UnknownType;
-            return r;
+            return RxResult{RxStatus::UnknownType};
         }
         const std::uint16_t limit =
             info->maxPayload < MaxPayload ? info->maxPayload : static_cast<std::uint16_t>(MaxPayload);
         const std::uint8_t destination = id.isService() ? id.destination : kBroadcastNodeId;
         Slot* s = id.anonymous() ? nullptr : find(id.source, destination, id.dataTypeId, id.kind);
 
-        r.transfer.kind = id.kind;
-        r.transfer.dataTypeId = id.dataTypeId;
-        r.transfer.source = id.source;
-        r.transfer.destination = destination;
-        r.transfer.transferId = tail.transferId;
-        r.transfer.priority = id.priority;
+        cur_.kind = id.kind;
+        cur_.dataTypeId = id.dataTypeId;
+        cur_.source = id.source;
+        cur_.destination = destination;
+        cur_.transferId = tail.transferId;
+        cur_.priority = id.priority;
+        cur_.timestampUs = 0;
+        cur_.payload = {};
 
         if (s != nullptr && s->iface != iface) {
             // Another interface: switch on a new transfer once the slot's own has been silent for
@@ -418,8 +415,7 @@ private:
             // the one expected next, less than half the ID space ahead.
             const bool newTransfer = forwardDistance(s->transferId, tail.transferId) < kTransferIdModulo / 2;
             if (!(tail.start && !tail.toggle && newTransfer && nowUs - s->timestampUs > switchDelay(*s))) {
-                r.status = RxStatus::OtherInterface;
-                return r;
+                return result(RxStatus::OtherInterface);
             }
             s->iface = iface;
             if (s->state == SlotState::InProgress) {
@@ -431,19 +427,16 @@ private:
 
         if (tail.start) {
             if (tail.toggle) {
-                r.status = RxStatus::BadToggle;
-                return r;
+                return result(RxStatus::BadToggle);
             }
             if (s != nullptr) {
                 if (s->state == SlotState::InProgress && tail.transferId == s->transferId) {
-                    r.status = RxStatus::BadToggle;  // the start frame of the transfer in progress again
-                    return r;
+                    return result(RxStatus::BadToggle);  // the start frame of the transfer in progress again
                 }
                 // In progress: s->transferId is its ID; idle: the ID expected next. Either way a
                 // distance of 1 from the frame's ID to it means the frame repeats the last transfer.
                 if (forwardDistance(tail.transferId, s->transferId) == 1) {
-                    r.status = RxStatus::WrongTransferId;
-                    return r;
+                    return result(RxStatus::WrongTransferId);
                 }
             }
             const std::size_t payloadHere = single ? n : n - kCrcBytes;
@@ -453,8 +446,7 @@ private:
                     finish(*s, tail.transferId);
                     stamp(*s, nowUs);
                 }
-                r.status = RxStatus::Overlong;
-                return r;
+                return result(RxStatus::Overlong);
             }
             if (single) {
                 for (std::size_t i = 0; i < n; ++i) single_[i] = f.data[i];
@@ -472,17 +464,15 @@ private:
                 } else if (!id.anonymous()) {
                     ++counters_.stateless;
                 }
-                r.transfer.timestampUs = nowUs;
-                r.transfer.payload = std::span<const std::uint8_t>(single_.data(), n);
-                r.status = RxStatus::Complete;
-                return r;
+                cur_.timestampUs = nowUs;
+                cur_.payload = std::span<const std::uint8_t>(single_.data(), n);
+                return result(RxStatus::Complete);
             }
             bool fresh = false;
             if (s == nullptr) {
                 s = allocate();
                 if (s == nullptr) {
-                    r.status = busySlots() == Slots ? RxStatus::NoSlot : RxStatus::TableFull;
-                    return r;
+                    return result(busySlots() == Slots ? RxStatus::NoSlot : RxStatus::TableFull);
                 }
                 claim(*s, id, iface);
                 fresh = true;
@@ -513,28 +503,23 @@ private:
                 c.add(b);
             }
             s->running = c.value();
-            r.status = RxStatus::InProgress;
-            return r;
+            return result(RxStatus::InProgress);
         }
 
         // A continuation frame.
         if (s == nullptr || s->state != SlotState::InProgress) {
-            r.status = RxStatus::MissingStart;
-            return r;
+            return result(RxStatus::MissingStart);
         }
         if (tail.transferId != s->transferId) {
-            r.status = RxStatus::WrongTransferId;
-            return r;
+            return result(RxStatus::WrongTransferId);
         }
         if (tail.toggle != s->toggle) {
-            r.status = RxStatus::BadToggle;
-            return r;
+            return result(RxStatus::BadToggle);
         }
         if (s->size + n > s->limit) {
             ++counters_.abandoned;
             finish(*s, tail.transferId);
-            r.status = RxStatus::Overlong;
-            return r;
+            return result(RxStatus::Overlong);
         }
         Crc16 c(s->running);
         for (std::size_t i = 0; i < n; ++i) {
@@ -546,21 +531,22 @@ private:
         s->size = static_cast<std::uint16_t>(s->size + n);
         s->toggle = !s->toggle;
         if (!tail.end) {
-            r.status = RxStatus::InProgress;
-            return r;
+            return result(RxStatus::InProgress);
         }
         finish(*s, tail.transferId);
         const std::span<const std::uint8_t> payload(s->buf.data(), s->size);
         if (s->running != s->crc) {  // transferCrc(signature, payload), kept as the frames came
-            r.status = RxStatus::CrcMismatch;
-            return r;
+            return result(RxStatus::CrcMismatch);
         }
-        r.transfer.priority = s->priority;
-        r.transfer.timestampUs = s->timestampUs;
-        r.transfer.payload = payload;
-        r.status = RxStatus::Complete;
-        return r;
+        cur_.priority = s->priority;
+        cur_.timestampUs = s->timestampUs;
+        cur_.payload = payload;
+        return result(RxStatus::Complete);
     }
+
+    /// The frame's result with the transfer filled so far (the fields written field by field:
+    /// a zeroed 32-byte RxResult per frame was a memset call, about 45 instructions a frame).
+    [[nodiscard]] RxResult result(RxStatus st) const noexcept { return RxResult{st, cur_}; }
 
     static void claim(Slot& s, const CanId& id, std::uint8_t iface) noexcept {
         s.state = SlotState::Idle;
@@ -604,6 +590,7 @@ private:
     std::uint64_t quietFromUs_ = 0;
     std::uint64_t quietUntilUs_ = kNever;
     std::array<std::uint8_t, kFramePayload> single_{};
+    RxTransfer cur_{};  ///< the transfer classify() builds (its payload valid until the next feed())
     RxCounters counters_{};
 };
 
