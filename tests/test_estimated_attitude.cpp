@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -172,6 +173,53 @@ TEST(EstimatedAttitudeQ16, TheLoopGetsTheEstimatorsRawValuesBack) {
     }
     EXPECT_GE(checked, 290);
     EXPECT_NE(a.estimate().euler(2).raw(), 0);  // the yaw rate integrated: a non-trivial value crossed
+}
+
+TEST(EstimatedAttitudeQ16, ReadQ16IsReadConvertedBitForBit) {
+    // The loop of a Q16 law takes readQ16() instead of read() + ScalarConvert: the reference is
+    // that old path, on every sample (aligning, usable, stale, dropped, a gyro past 256 rad/s).
+    fsmc::estimation::EstimatorConfig cfg;
+    fsmc::node::EstimatedAttitude<Q16> a(cfg, 0.001, 3);
+    fsmc::hal::AttitudeSample x{};
+    fsmc::hal::AttitudeSampleQ16 q{};
+    EXPECT_EQ(a.readQ16(q), fsmc::hal::Q16Read::None);  // no sample yet, as read()
+    int samples = 0, wide = 0;
+    for (int k = 0; k < 700; ++k) {
+        fsmc::hal::ImuSample s = restSample(k, 0.5 * std::sin(k * 0.01), 0.3);
+        s.gyro = {0.2f + 1e-3f * static_cast<float>(k % 3), -0.1f, 0.05f};
+        if (k >= 600) s.gyro[0] = 300.0f + static_cast<float>(k % 2);  // > 256 rad/s: past 24 bits of Q16 (the estimator's fail-safe)
+        if (k % 50 != 7) a.takeImu(s);
+        for (int t = 0; t < (k % 97 == 0 ? 5 : 1); ++t) a.ageOneTick();  // now and then stale
+        const bool got = a.read(x);
+        const fsmc::hal::Q16Read r = a.readQ16(q);
+        if (!got) {
+            ASSERT_EQ(r, fsmc::hal::Q16Read::None) << k;
+            continue;
+        }
+        using fsmc::fixed::fromFloatBits;
+        const std::array<float, 6> v{x.phi, x.theta, x.psi, x.p, x.q, x.r};
+        bool inFloat = true;
+        for (float f : v) inFloat = inFloat && std::fabs(f) < 256.0f;
+        if (!inFloat) {
+            ASSERT_EQ(r, fsmc::hal::Q16Read::UseFloat) << k;
+            ++wide;
+            continue;
+        }
+        ASSERT_EQ(r, fsmc::hal::Q16Read::Sample) << k;
+        for (std::size_t i = 0; i < 3; ++i) {
+            ASSERT_EQ(q.euler[i], fromFloatBits<Q16>(v[i]).raw()) << k << " " << i;
+            ASSERT_EQ(q.rates[i], fromFloatBits<Q16>(v[3 + i]).raw()) << k << " " << i;
+        }
+        ASSERT_EQ(q.stampUs, x.stampUs);
+        ++samples;
+    }
+    EXPECT_GE(samples, 450);
+    EXPECT_EQ(wide, 0);  // such rates are the estimator's fail-safe (None), never a wide sample
+    // The float estimate has no Q16 sample: the loop reads the floats.
+    fsmc::node::EstimatedAttitude<float> f(cfg, 0.001, 3);
+    for (int k = 0; k < 150; ++k) f.takeImu(restSample(k));
+    ASSERT_TRUE(f.read(x));
+    EXPECT_EQ(f.readQ16(q), fsmc::hal::Q16Read::UseFloat);
 }
 
 TEST(EstimatedAttitude, ARetuneKeepsTheEstimate) {

@@ -8,12 +8,14 @@
 #include "fsmc/hal/attitude_sensor.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/hal/clock.hpp"
+#include "fsmc/math/fixed.hpp"
 #include "fsmc/math/scalar.hpp"
 
 #include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 namespace fsmc::loop {
 
@@ -81,19 +83,15 @@ public:
     void update() noexcept {
         ++status_.ticks;
         lastTickUs_ = clock_.nowMicros();
-        hal::AttitudeSample x{};
         math::Vec3<T> moment = math::Vec3<T>::Zero();
+        math::Vec3<T> euler, omega;
         lastValid_ = false;
-        if (!sensor_.read(x)) {
+        const Got got = readSample(euler, omega);
+        if (got == Got::Miss) {
             ++status_.sensorMisses;  // fail safe: no attitude, no moment
-        } else if (!finite(x)) {
+        } else if (got == Got::NonFinite) {
             ++status_.nonFiniteInputs;  // a broken sample is no sample
         } else {
-            using Convert = math::ScalarConvert<T>;  // the HAL boundary: float SI -> T
-            const math::Vec3<T> euler(Convert::fromFloat(x.phi), Convert::fromFloat(x.theta),
-                                      Convert::fromFloat(x.psi));
-            const math::Vec3<T> omega(Convert::fromFloat(x.p), Convert::fromFloat(x.q),
-                                      Convert::fromFloat(x.r));
             const Output& out = ctl_.update(euler, omega);
             if (out.pitchLimited) ++status_.pitchLimitedTicks;
             if (finite(out.moment)) {
@@ -148,6 +146,32 @@ public:
 
 private:
     /// NaN/Inf test on the IEEE bits (integer operations only: the Q-format build has no float op).
+    enum class Got : std::uint8_t { Miss, NonFinite, Sample };
+    /// The sensor's sample in T. A Q16 law takes a Q16 sensor's raw values when it offers them
+    /// (readQ16: the values read() gives, converted, bit for bit, without the float round trip);
+    /// otherwise the HAL boundary: float SI -> T.
+    Got readSample(math::Vec3<T>& euler, math::Vec3<T>& omega) noexcept {
+        if constexpr (std::is_same_v<T, fixed::Q16>) {
+            hal::AttitudeSampleQ16 q;
+            const hal::Q16Read r = sensor_.readQ16(q);
+            if (r == hal::Q16Read::None) return Got::Miss;
+            if (r == hal::Q16Read::Sample) {
+                for (std::size_t i = 0; i < 3; ++i) {
+                    euler(static_cast<Eigen::Index>(i)) = T::fromRaw(q.euler[i]);
+                    omega(static_cast<Eigen::Index>(i)) = T::fromRaw(q.rates[i]);
+                }
+                return Got::Sample;
+            }
+        }
+        hal::AttitudeSample x{};
+        if (!sensor_.read(x)) return Got::Miss;
+        if (!finite(x)) return Got::NonFinite;
+        using Convert = math::ScalarConvert<T>;
+        euler = math::Vec3<T>(Convert::fromFloat(x.phi), Convert::fromFloat(x.theta), Convert::fromFloat(x.psi));
+        omega = math::Vec3<T>(Convert::fromFloat(x.p), Convert::fromFloat(x.q), Convert::fromFloat(x.r));
+        return Got::Sample;
+    }
+
     static bool finite(float v) noexcept {
         return (std::bit_cast<std::uint32_t>(v) & 0x7F80'0000u) != 0x7F80'0000u;
     }

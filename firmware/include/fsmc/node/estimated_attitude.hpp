@@ -22,6 +22,7 @@
 
 #include <bit>
 #include <cstdint>
+#include <type_traits>
 
 namespace fsmc::node {
 
@@ -121,6 +122,30 @@ public:
         out.r = floatOfFixed(o.rates(2));
         out.stampUs = stampUs_;
         return true;
+    }
+
+    /// The estimate's raw Q16 values for the loop of a Q16 law (no float round trip): what read()
+    /// gives converted back, bit for bit, since each value is taken only when a float holds it
+    /// exactly (|raw| < 2^24; else UseFloat, and the loop reads the floats). UseFloat in float.
+    hal::Q16Read readQ16(hal::AttitudeSampleQ16& out) noexcept override {
+        if constexpr (!std::is_same_v<T, fixed::Q16>) {
+            (void)out;
+            return hal::Q16Read::UseFloat;
+        } else {
+            if (!usable()) return hal::Q16Read::None;
+            const Output& o = est_.output();
+            constexpr std::int32_t kExact = std::int32_t{1} << 24;
+            for (std::size_t i = 0; i < 3; ++i) {
+                const auto k = static_cast<Eigen::Index>(i);
+                const std::int32_t e = o.euler(k).raw();
+                const std::int32_t w = o.rates(k).raw();
+                if (e <= -kExact || e >= kExact || w <= -kExact || w >= kExact) return hal::Q16Read::UseFloat;
+                out.euler[i] = e;
+                out.rates[i] = w;
+            }
+            out.stampUs = stampUs_;
+            return hal::Q16Read::Sample;
+        }
     }
 
     /// The estimate would be flown: fresh, aligned and without a fail-safe fault.
