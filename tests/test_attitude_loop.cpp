@@ -128,6 +128,40 @@ TEST(AttitudeLoop, SendsTheControllersCommandAsAFrameEveryTick) {
     EXPECT_EQ(r.loop.status().sensorMisses, 0u);
 }
 
+TEST(AttitudeLoop, UpdateWithoutFrameIsUpdateLessTheFrame) {
+    // DroneCAN's node runs the loop without the MOMENT_CMD frame: the same commands and counts as
+    // update(), nothing on the bus.
+    Rig a, b;
+    ASSERT_TRUE(a.ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)));
+    ASSERT_TRUE(b.ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)));
+    hal::AttitudeSample s{};
+    for (int k = 0; k < 30; ++k) {
+        s.q = 0.5f - 0.05f * static_cast<float>(k);
+        s.phi = 0.01f * static_cast<float>(k);
+        if (k % 7 == 3) {  // a miss now and then
+            a.sensor.invalidate();
+            b.sensor.invalidate();
+        } else {
+            a.sensor.publish(s);
+            b.sensor.publish(s);
+        }
+        a.loop.update();
+        b.loop.updateWithoutFrame();
+        for (Eigen::Index i = 0; i < 3; ++i) EXPECT_EQ(a.loop.lastCommand()(i), b.loop.lastCommand()(i)) << k;
+        EXPECT_EQ(a.loop.status().counter, b.loop.status().counter) << k;
+        EXPECT_EQ(a.loop.status().saturatedFrames, b.loop.status().saturatedFrames) << k;
+        EXPECT_EQ(a.loop.status().sensorMisses, b.loop.status().sensorMisses) << k;
+    }
+    EXPECT_NE(a.loop.lastCommand()(1), 0.0f);
+    EXPECT_EQ(b.loop.status().ticks, 30u);
+    hal::CanFrame f{};
+    EXPECT_NE(b.act->receive(f), hal::IoResult::Done);  // update*() sends nothing itself
+    // Packed and sent after update(), the counter running on from the same place.
+    a.loop.transmit();
+    ASSERT_EQ(a.act->receive(f), hal::IoResult::Done);
+    EXPECT_EQ(can::e2eCounterOf(f), 29 % 16);
+}
+
 TEST(AttitudeLoop, NoSampleMeansZeroMomentsAndACount) {
     Rig r;
     ASSERT_TRUE(r.ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)));

@@ -80,7 +80,16 @@ public:
     }
 
     /// The computing half of a tick: read the sensor, run the controller, encode the command.
-    void update() noexcept {
+    void update() noexcept { compute(true); }
+
+    /// update() without packing the MOMENT_CMD frame (its saturation count and alive counter
+    /// still kept): for a node that commands over another protocol and never calls transmit()
+    /// (DroneCAN: RawCommand and ArrayCommand from lastCommand()), the E2E-protected frame is work
+    /// for nothing. transmit() after it would send the last packed frame again.
+    void updateWithoutFrame() noexcept { compute(false); }
+
+private:
+    void compute(bool packFrame) noexcept {
         ++status_.ticks;
         lastTickUs_ = clock_.nowMicros();
         math::Vec3<T> moment = math::Vec3<T>::Zero();
@@ -112,10 +121,12 @@ public:
         }
         if (math::ScalarStatus<T>::takeOverflow()) ++status_.arithmeticOverflows;
         status_.counter = counter_.next();
-        frame_ = can::packMomentCommand(raw, counter_.take());
+        const std::uint8_t counter = counter_.take();
+        if (packFrame) frame_ = can::packMomentCommand(raw, counter);
         lastCommand_ = limits_.clamp(moment);
     }
 
+public:
     /// The sending half: put the command frame of the last update() on the bus.
     void transmit() noexcept {
         const hal::IoResult r =

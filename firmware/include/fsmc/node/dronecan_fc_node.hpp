@@ -277,7 +277,7 @@ public:
         judgeNodes(now);
         // A required node lost: the law runs, the actuators get zero moments (as without a sample).
         loop_.setArmed(armed_ && !nodeFailsafe());
-        loop_.update();
+        loop_.updateWithoutFrame();  // no MOMENT_CMD: the commands are RawCommand and ArrayCommand
         ++ticks_;
         if (armed_) mode_ = loop_.lastTickHadSample() && !nodeFailsafe() ? FcMode::Armed : FcMode::Failsafe;
         watchInterfaces(now);
