@@ -11,6 +11,7 @@
 // must give the values back (float16 values within half a float16 unit).
 #include "fsmc/dronecan/dsdl.hpp"
 #include "fsmc/dronecan/frame.hpp"
+#include "fsmc/dronecan/raw_imu.hpp"
 #include "fsmc/dronecan/types.hpp"
 
 #include <gtest/gtest.h>
@@ -1016,5 +1017,54 @@ constexpr bool nodeStatusAtCompileTime() {
 }
 static_assert(nodeStatusAtCompileTime());
 static_assert(floatToHalf(1.0f + 0x1p-11f) == 0x3C01);
+
+// The FC's RawIMU decode (raw_imu.hpp: the latest gyro and accelerometer only) against the
+// generated decoder, the old path: the same verdict on every length and, when it decodes, the
+// same six values bit for bit (NaN payloads included), on random payloads and real messages.
+TEST(RawImuLatest, TheGeneratedDecodersVerdictAndValues) {
+    std::mt19937 rng(20241225);
+    std::uniform_int_distribution<int> byte(0, 255);
+    int decodedCount = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+        const std::size_t n = static_cast<std::size_t>(trial % 141);  // 0 .. 140 bytes
+        std::vector<std::uint8_t> p(n);
+        for (auto& b : p) b = static_cast<std::uint8_t>(byte(rng));
+        AhrsRawIMU ref{};
+        const Error want = decode(std::span<const std::uint8_t>(p), ref);
+        RawImuLatest got{};
+        got.gyro = {1.5f, 1.5f, 1.5f};
+        const Error e = decodeRawImuLatest(std::span<const std::uint8_t>(p), got);
+        ASSERT_EQ(e, want) << "size " << n;
+        if (want != Error::None) {
+            EXPECT_EQ(std::bit_cast<std::uint32_t>(got.gyro[0]), std::bit_cast<std::uint32_t>(1.5f));  // untouched
+            continue;
+        }
+        ++decodedCount;
+        for (std::size_t i = 0; i < 3; ++i) {
+            ASSERT_EQ(std::bit_cast<std::uint32_t>(got.gyro[i]), std::bit_cast<std::uint32_t>(ref.rate_gyro_latest[i])) << n;
+            ASSERT_EQ(std::bit_cast<std::uint32_t>(got.accel[i]), std::bit_cast<std::uint32_t>(ref.accelerometer_latest[i])) << n;
+        }
+    }
+    EXPECT_GT(decodedCount, 5000);  // sizes 47, 49, ... 119: 37 of 141
+    // An encoded message (covariance of 0, 9 and 36 items) decodes to its own samples.
+    for (const std::size_t items : {std::size_t{0}, std::size_t{9}, std::size_t{36}}) {
+        AhrsRawIMU m{};
+        m.timestamp.usec = 123456789;
+        m.integration_interval = 0.004f;
+        m.rate_gyro_latest = {0.125f, -2.5f, 3.0f};
+        m.rate_gyro_integral = {1.0f, 2.0f, 3.0f};
+        m.accelerometer_latest = {-1.703125f, -3.302734375f, -9.078125f};
+        m.accelerometer_integral = {4.0f, 5.0f, 6.0f};
+        m.covariance.size = items;
+        for (std::size_t i = 0; i < items; ++i) m.covariance.items[i] = 0.01f * static_cast<float>(i);
+        Payload<AhrsRawIMU> p;
+        ASSERT_TRUE(encode(m, p).ok());
+        EXPECT_EQ(p.size, kRawImuFixedBytes + 2 * items);
+        RawImuLatest got{};
+        ASSERT_EQ(decodeRawImuLatest(p.view(), got), Error::None);
+        EXPECT_EQ(got.gyro, m.rate_gyro_latest);
+        EXPECT_EQ(got.accel, m.accelerometer_latest);
+    }
+}
 
 }  // namespace

@@ -48,6 +48,7 @@
 #include "fsmc/dronecan/esc_monitor.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/node_monitor.hpp"
+#include "fsmc/dronecan/raw_imu.hpp"
 #include "fsmc/dronecan/time_sync.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
@@ -670,11 +671,16 @@ private:
     /// ahrs.RawIMU (sensors imu): the latest gyro and accelerometer sample, one estimator update.
     /// A NaN/Inf sample is the estimator's to refuse (kEstNonFinite: no attitude for that tick).
     std::uint32_t takeRawImu(const dronecan::RxTransfer& t) noexcept {
-        dronecan::AhrsRawIMU& m = rawImu_;  // decoded in place: every field but the covariance past its size written
-        if (!decoded(t, m)) return 0;
+        // The latest samples alone (raw_imu.hpp), checked as the generated decoder checks the
+        // whole message: the timestamp, the integrals and the covariance are not decoded.
+        dronecan::RawImuLatest m;
+        if (dronecan::decodeRawImuLatest(t.payload, m) != dronecan::Error::None) {
+            ++counters_.decodeErrors;
+            return 0;
+        }
         hal::ImuSample s{};
-        s.gyro = m.rate_gyro_latest;
-        s.accel = m.accelerometer_latest;
+        s.gyro = m.gyro;
+        s.accel = m.accel;
         s.stampUs = t.timestampUs;
         estimated_.takeImu(s);
         if (estimated_.usable()) haveSample_ = true;
@@ -1127,7 +1133,6 @@ private:
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
     EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
-    dronecan::AhrsRawIMU rawImu_{};  ///< takeRawImu's decoded message (208 bytes, not zeroed per transfer)
     estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
     double estimatorDt_ = estimatorPeriodS(cfg_);
     loop::AttitudeLoop<Controller> loop_;
