@@ -7,6 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <vector>
+#include <limits>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -207,6 +210,56 @@ TEST(Mixer, Q16IsTheInverseWithinItsQuantisation) {
     EXPECT_FALSE(fsmc::fixed::overflowed());
     RecordProperty("worst_thrust_error_N", std::to_string(worstF));
     RecordProperty("worst_moment_error_Nm", std::to_string(worstM));
+}
+
+// mix() writes its output in place (no zeroed local copied at the end): a mixer reused for many
+// mixes must give, field by field, what a fresh mixer gives for each one (every flag reset,
+// nothing left of the mix before), saturating, desaturating and non-finite inputs among them.
+template <class T>
+void expectReusedIsFresh(const std::vector<std::array<double, 4>>& inputs) {
+    const MixerConfig c{};
+    Mixer<T> reused = makeMixer<T>(c);
+    for (const auto& in : inputs) {
+        Mixer<T> fresh = makeMixer<T>(c);
+        const auto mv = vec<T>(in[0], in[1], in[2]);
+        const T coll = static_cast<T>(in[3]);
+        const auto& a = reused.mix(mv, coll);
+        const auto& b = fresh.mix(mv, coll);
+        for (std::size_t i = 0; i < 4; ++i) {
+            ASSERT_EQ(a.thrust[i], b.thrust[i]);
+            ASSERT_EQ(a.command[i], b.command[i]);
+        }
+        for (int i = 0; i < 3; ++i) ASSERT_EQ(a.moment(i), b.moment(i));
+        ASSERT_EQ(a.collective, b.collective);
+        ASSERT_EQ(a.rollPitchScale, b.rollPitchScale);
+        ASSERT_EQ(a.yawScale, b.yawScale);
+        ASSERT_EQ(a.rollPitchScaled, b.rollPitchScaled);
+        ASSERT_EQ(a.yawLimited, b.yawLimited);
+        ASSERT_EQ(a.thrustShifted, b.thrustShifted);
+        ASSERT_EQ(a.invalidInput, b.invalidInput);
+    }
+    // Its own last moment as the next input (the output aliased): as a fresh mixer given a copy.
+    const auto& prev = reused.lastOutput();
+    const auto copy = prev.moment;
+    Mixer<T> fresh = makeMixer<T>(c);
+    const auto& b = fresh.mix(copy);
+    const auto& a = reused.mix(reused.lastOutput().moment);
+    for (std::size_t i = 0; i < 4; ++i) ASSERT_EQ(a.thrust[i], b.thrust[i]);
+}
+
+TEST(Mixer, AReusedMixerGivesWhatAFreshOneGives) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> roll(-3.0, 3.0), yaw(-0.4, 0.4), coll(-2.0, 25.0);
+    std::vector<std::array<double, 4>> inputs;
+    for (int k = 0; k < 3000; ++k) inputs.push_back({roll(rng), roll(rng), yaw(rng), coll(rng)});
+    inputs.push_back({5.0, -5.0, 1.0, 30.0});  // everything saturates
+    inputs.push_back({0.0, 0.0, 0.0, 9.81 * 0.5});
+    expectReusedIsFresh<Q16>(inputs);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    inputs.push_back({nan, 0.1, 0.0, 10.0});
+    inputs.push_back({0.1, 0.1, 0.01, nan});
+    inputs.push_back({0.1, 0.1, 0.01, 10.0});  // after an invalid input: the flag reset
+    expectReusedIsFresh<float>(inputs);
 }
 
 TEST(Mixer, BigYawWithRollKeepsTheRollAndLimitsTheYaw) {

@@ -312,8 +312,14 @@ public:
     /// Motor thrusts and commands for the moments (Mx, My, Mz) [N m] and the collective [N].
     const Output& mix(const math::Vec3<T>& momentIn, T collectiveIn) noexcept {
         using std::isfinite;
-        Output o{};
-        math::Vec3<T> m = momentIn;
+        // Written in place (out_), every field below, instead of a zeroed local copied at the end.
+        math::Vec3<T> m = momentIn;  // a copy first: momentIn may be out_.moment
+        Output& o = out_;
+        o.rollPitchScale = T(1);
+        o.yawScale = T(1);
+        o.rollPitchScaled = false;
+        o.yawLimited = false;
+        o.invalidInput = false;
         for (Eigen::Index i = 0; i < 3; ++i) {
             if (!isfinite(m(i))) {
                 m(i) = T(0);
@@ -385,7 +391,6 @@ public:
         T total = zero;
         for (const T& f : o.thrust) total += f;
         o.collective = total;
-        out_ = o;
         return out_;
     }
 
