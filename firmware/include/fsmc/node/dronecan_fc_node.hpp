@@ -828,7 +828,8 @@ private:
         const bool arrayDue = !drivesMotors(cfg_) || (monitorDivider_ != 0 && ticks_ % monitorDivider_ == 0);
         if (arrayDue) sendArray(m, now);
         if (!drivesMotors(cfg_)) return;
-        dronecan::EscRawCommand e{};
+        dronecan::EscRawCommand& e = escCmd_;  // reused, not zeroed per tick: only its pushed items are sent
+        e.cmd.clear();
         if (armed_) {
             lastMix_ = mixer_.mix(m);
             for (std::int16_t v : lastMix_.command) (void)e.cmd.push_back(v);
@@ -1138,6 +1139,7 @@ private:
     loop::AttitudeLoop<Controller> loop_;
     control::Mixer<T> mixer_;
     control::MixerOutput<T> lastMix_{};
+    dronecan::EscRawCommand escCmd_{};  ///< sendCommands' RawCommand (its cmd refilled each tick)
     DronecanFcCounters counters_{};
     LoopFaultWatch faultWatch_{};
     dronecan::TimeSyncSlave timeSync_{};
