@@ -163,7 +163,7 @@ private:
     /// otherwise the HAL boundary: float SI -> T.
     Got readSample(math::Vec3<T>& euler, math::Vec3<T>& omega) noexcept {
         if constexpr (std::is_same_v<T, fixed::Q16>) {
-            hal::AttitudeSampleQ16 q;
+            hal::AttitudeSampleQ16& q = q16_;  // a member: not a 32-byte zeroed local per tick
             const hal::Q16Read r = sensor_.readQ16(q);
             if (r == hal::Q16Read::None) return Got::Miss;
             if (r == hal::Q16Read::Sample) {
@@ -207,6 +207,7 @@ private:
     bool lastValid_ = false;
     bool armed_ = true;
     hal::CanFrame frame_{};
+    hal::AttitudeSampleQ16 q16_{};  ///< readSample's Q16 sample (a Q16 law's)
 };
 
 }  // namespace fsmc::loop
