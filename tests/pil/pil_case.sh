@@ -191,6 +191,12 @@ PY
       show "$img" "$tmp/$img.txt" law_cycles_mean tick_cycles_mean tick_cycles_max probe_rx_cycles_mean probe_tick_cycles_mean probe_tick_cycles_max mixer_cycles_mean $keys
       rx=$(count probe_rx_cycles_mean "$tmp/$img.txt"); tk=$(count probe_tick_cycles_mean "$tmp/$img.txt")
       [ -n "$rx" ] && [ -n "$tk" ] && awk -v n="$img" -v a="$rx" -v b="$tk" -v p="$per" 'BEGIN { printf "  %s per tick with the transport and the mixer (probe rx + tick): %.0f instructions\n", n, (a + b) / p }'
+      # Issue 24's budget: the DroneCAN Q16 tick on raw samples at most 12,000 instructions on the M3.
+      if [ "$img" = dronecan-q16-imu ] && [ "$cpu" = cortex-m3 ] && [ -n "$rx" ] && [ -n "$tk" ]; then
+        awk -v a="$rx" -v b="$tk" -v p="$per" 'BEGIN { exit !((a + b) / p <= 12000) }' \
+          && ok "$img: probe rx + tick within the M3 budget of 12,000 instructions" \
+          || bad "$img: probe rx + tick over the M3 budget of 12,000 instructions"
+      fi
       if [ "$img" = dronecan-q16-imu ]; then
         # 600 RawIMU taken as samples (the estimator aligned in the 100 uncounted ticks), and at
         # least every RawCommand and ArrayCommand sent (the node reports more while the ESCs stay
