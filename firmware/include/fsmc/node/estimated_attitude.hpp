@@ -7,7 +7,8 @@
 // Q16: the estimator runs on integers only; its Euler angles and rates travel in the float
 // AttitudeSample exactly (|angle| <= pi and |rate| <= the gyro's range need at most 22 of float's
 // 24 significand bits in Q16) through an integer conversion (floatOfFixed: no float arithmetic),
-// so the loop's ScalarConvert gives back the estimator's raw values bit for bit. The raw samples
+// so the loop's ScalarConvert gives back the estimator's raw values bit for bit; a Q16 loop takes
+// those raw values through readQ16() without the round trip (the same bits). The raw samples
 // enter the estimator as the HAL's float arrays (its overloads convert with integers only and
 // refuse a NaN/Inf on its bits).
 #pragma once
