@@ -48,6 +48,7 @@
 #include "fsmc/dronecan/esc_monitor.hpp"
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/dronecan/node_monitor.hpp"
+#include "fsmc/dronecan/raw_imu.hpp"
 #include "fsmc/dronecan/time_sync.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
@@ -277,7 +278,7 @@ public:
         judgeNodes(now);
         // A required node lost: the law runs, the actuators get zero moments (as without a sample).
         loop_.setArmed(armed_ && !nodeFailsafe());
-        loop_.update();
+        loop_.updateWithoutFrame();  // no MOMENT_CMD: the commands are RawCommand and ArrayCommand
         ++ticks_;
         if (armed_) mode_ = loop_.lastTickHadSample() && !nodeFailsafe() ? FcMode::Armed : FcMode::Failsafe;
         watchInterfaces(now);
@@ -670,11 +671,16 @@ private:
     /// ahrs.RawIMU (sensors imu): the latest gyro and accelerometer sample, one estimator update.
     /// A NaN/Inf sample is the estimator's to refuse (kEstNonFinite: no attitude for that tick).
     std::uint32_t takeRawImu(const dronecan::RxTransfer& t) noexcept {
-        dronecan::AhrsRawIMU& m = rawImu_;  // decoded in place: every field but the covariance past its size written
-        if (!decoded(t, m)) return 0;
+        // The latest samples alone (raw_imu.hpp), checked as the generated decoder checks the
+        // whole message: the timestamp, the integrals and the covariance are not decoded.
+        dronecan::RawImuLatest m;
+        if (dronecan::decodeRawImuLatest(t.payload, m) != dronecan::Error::None) {
+            ++counters_.decodeErrors;
+            return 0;
+        }
         hal::ImuSample s{};
-        s.gyro = m.rate_gyro_latest;
-        s.accel = m.accelerometer_latest;
+        s.gyro = m.gyro;
+        s.accel = m.accel;
         s.stampUs = t.timestampUs;
         estimated_.takeImu(s);
         if (estimated_.usable()) haveSample_ = true;
@@ -822,7 +828,8 @@ private:
         const bool arrayDue = !drivesMotors(cfg_) || (monitorDivider_ != 0 && ticks_ % monitorDivider_ == 0);
         if (arrayDue) sendArray(m, now);
         if (!drivesMotors(cfg_)) return;
-        dronecan::EscRawCommand e{};
+        dronecan::EscRawCommand& e = escCmd_;  // reused, not zeroed per tick: only its pushed items are sent
+        e.cmd.clear();
         if (armed_) {
             lastMix_ = mixer_.mix(m);
             for (std::int16_t v : lastMix_.command) (void)e.cmd.push_back(v);
@@ -1125,12 +1132,12 @@ private:
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
     HeldSample sensor_;  ///< the newest ahrs.Solution, as the loop reads it (sensors state)
     EstimatedAttitude<T> estimated_;  ///< the estimate from RawIMU and Mag2, as the loop reads it (imu)
-    dronecan::AhrsRawIMU rawImu_{};  ///< takeRawImu's decoded message (208 bytes, not zeroed per transfer)
     estimation::EstimatorConfig estimatorCfg_ = cfg_.estimator;  ///< what estimated_ was configured with
     double estimatorDt_ = estimatorPeriodS(cfg_);
     loop::AttitudeLoop<Controller> loop_;
     control::Mixer<T> mixer_;
     control::MixerOutput<T> lastMix_{};
+    dronecan::EscRawCommand escCmd_{};  ///< sendCommands' RawCommand (its cmd refilled each tick)
     DronecanFcCounters counters_{};
     LoopFaultWatch faultWatch_{};
     dronecan::TimeSyncSlave timeSync_{};
