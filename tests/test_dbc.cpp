@@ -7,6 +7,7 @@
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/sim/frame_decoder.hpp"
 #include "fsmc/sim/log_decoders.hpp"
+#include "support/read_back.hpp"
 
 #include <gtest/gtest.h>
 
@@ -453,11 +454,7 @@ TEST(FrameDecoder, FsmcLogWritesTheRawSensorFramesSignals) {
     ASSERT_TRUE(dec.take(can::encodeImuAccel(std::array<float, 3>{0.0f, 1.0f, -9.805f}, 3), "vcan0", 1'000'000));
     ASSERT_TRUE(dec.take(can::encodeMag(std::array<float, 3>{0.25f, -0.0412f, 9.0f}, 9), "vcan0", 1'001'000));
     ASSERT_TRUE(dec.closeCsv(err)) << err;
-    std::ifstream in(csv);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string all = ss.str();
-    std::filesystem::remove(csv);
+    const std::string all = fsmc::test::readBackAndRemove(csv);
     for (const char* row : {"1.000000,vcan0,0x112,IMU_GYRO,3,initial,p,1.5,rad/s\n",
                             "1.000000,vcan0,0x112,IMU_GYRO,3,initial,q,-2,rad/s\n",
                             "1.000000,vcan0,0x112,IMU_GYRO,3,initial,r,0.25,rad/s\n",

@@ -9,6 +9,7 @@
 #include "fsmc/dronecan/transport.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/sim/log_decoders.hpp"
+#include "support/read_back.hpp"
 
 #include <gtest/gtest.h>
 
@@ -546,11 +547,7 @@ TEST(DronecanLogDecoder, RawImuAndMagneticFieldInTheCsv) {
     for (const char* s : kRawImuFrames) ASSERT_TRUE(dec.take(cansend(s), "vcan0", 2'000'000));
     ASSERT_TRUE(dec.take(cansend("1003EA14#00E13246A9EE36C9"), "vcan0", 2'010'000));
     ASSERT_TRUE(dec.closeCsv(err)) << err;
-    std::ifstream in(csv);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string all = ss.str();
-    std::filesystem::remove(csv);
+    const std::string all = fsmc::test::readBackAndRemove(csv);
     for (const char* row : {"2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,timestamp_usec,1000\n",
                             "2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,integration_interval,-1\n",
                             "2.000000,vcan0,20,0,message,uavcan.equipment.ahrs.RawIMU,4,rate_gyro_latest.y,-0.25\n",
