@@ -210,6 +210,7 @@ public:
         checkState();
         checkEstimate();
         lastImuSamples_ = fc_->estimatedAttitude().imuSamples();
+        lastTicks_ = ticks_;
     }
 
     void finish() {
@@ -525,7 +526,9 @@ private:
                            std::isfinite(e.bp) && std::isfinite(e.bq) && std::isfinite(e.br))) {
             die("a non-finite estimate");
         }
-        if (fc_->loop().lastTickHadSample() && ticks_ > 0 &&
+        // Only for a step that ticked: lastTickHadSample() is an earlier step's otherwise, and a
+        // fault raised since (a NaN magnetometer sample, a retune) is then no contradiction.
+        if (fc_->loop().lastTickHadSample() && ticks_ != lastTicks_ &&
             (fc_->estimatedAttitude().faults() & estimation::kEstFailsafeFaults) != 0 &&
             fc_->estimatedAttitude().imuSamples() == lastImuSamples_) {
             die("the loop flew an estimate in a fail-safe fault");
@@ -662,6 +665,7 @@ private:
     std::array<hal::CanFrame, 8> solution_{};  ///< the flight step's ahrs.Solution, framed
     std::uint8_t solutionTid_ = 0;
     std::uint64_t lastImuSamples_ = 0;  ///< IMU samples at the end of the last step
+    unsigned lastTicks_ = 0;             ///< ticks at the end of the last step
     std::uint64_t periodUs_ = static_cast<std::uint64_t>(std::llround(cfg_.controller.dt * 1e6));
 };
 
