@@ -870,7 +870,7 @@ TEST(DronecanRefuse, ArrayLengthAboveMaximum) {
     Bytes tail = hex("E8 03 00 00 00 00 00 66 2E 66 32 CD 34 6A 3B 00 00 38 00 B4 00 3C 00 00 00 00 00 E8 C8");
     tail.resize(tail.size() + 20, 0x00);  // 10 tail covariances
     EXPECT_EQ(dec(tail, m), Error::ArrayTooLong);
-    tail.resize(tail.size() - 2);
+    tail.erase(tail.end() - 2, tail.end());  // 9 tail covariances
     EXPECT_EQ(dec(tail, m), Error::None);
     EXPECT_EQ(m.linear_acceleration_covariance.size, 9u);
 
