@@ -226,8 +226,11 @@ fsmc_add_test(test_schedule test_schedule.cpp LIBS fsmc_sim_formats)
 
 # libFuzzer harnesses for every decoder (built with clang++ by the script), 12 s each.
 add_test(NAME fuzz.decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} 12)
-# COST: CTest starts it first (one core for ~160 s), so the other tests fill the other core meanwhile.
-set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 400 LABELS fuzz COST 1000)
+# COST: CTest starts it first (one core for ~160 s alone), so the other tests fill the other core
+# meanwhile. TIMEOUT: in the full gate its clang builds share two cores with the host's tests, the
+# sanitizer build and lint; two gates (0255ed7, cbc912c) ran out of 400 s with the harnesses' runs
+# taking 107 s of it, the rest their build.
+set_tests_properties(fuzz.decoders PROPERTIES TIMEOUT 900 LABELS fuzz COST 1000)
 fsmc_add_test(test_failsafes test_failsafes.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 # fsmc-log's write errors (disk full via /dev/full): one error line and exit 1, on any host.
 add_test(NAME cli.batch_shards COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch_shards.sh ${CMAKE_BINARY_DIR}/bin)

@@ -111,6 +111,7 @@ for h in "${HARNESSES[@]}"; do
 done
 objname() { echo "$OUT/obj/$(echo "$1" | tr '/' '_').o"; }
 pids=()
+t_build=$(date +%s)
 for s in "${!WANT[@]}"; do
     compile "$s" "$(objname "$s")" &
     pids+=($!)
@@ -133,6 +134,7 @@ if [ $build_failed -eq 0 ]; then
 fi
 [ $build_failed -ne 0 ] && echo "run_fuzzers: build failed" >&2
 [ $build_failed -ne 0 ] && exit 2
+echo "built ${#HARNESSES[@]} harnesses (${#WANT[@]} sources) in $(( $(date +%s) - t_build )) s"
 
 # One summary line per harness: executions (libFuzzer's stat::number_of_executed_units), the
 # corpus at the end (inputs and bytes, from libFuzzer's last status line, and the seeds it started
