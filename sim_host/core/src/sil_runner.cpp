@@ -142,7 +142,9 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     // sensors imu: the loop flies the estimate, made from the raw samples the vehicle publishes.
     const bool flyImu = cfg.fc.sensors == node::SensorSource::Imu;
     node::EstimatedAttitude<typename Controller::Scalar> estimated(cfg.fc.estimator, cfg.dt(), cfg.fc.sensorTimeoutTicks);
-    hal::AttitudeSensor& source = flyImu ? static_cast<hal::AttitudeSensor&>(estimated) : sensor;
+    // Both operands the base's lvalue (cppcheck took the mixed form for a reference to a temporary).
+    hal::AttitudeSensor& source =
+        flyImu ? static_cast<hal::AttitudeSensor&>(estimated) : static_cast<hal::AttitudeSensor&>(sensor);
     loop::AttitudeLoop<Controller> loop(fcNodeConfig(cfg).loop, source, *bus.fc, bus.clock, ctl);
     // The configured target, then the schedule's, set in the law (no frame carries a setpoint here).
     const Triple& target = cfg.controller().target;
