@@ -48,12 +48,30 @@ add_custom_command(
 add_custom_target(fsmc_dsdl_types DEPENDS ${FSMC_DSDL_TYPES_HPP})
 add_dependencies(fsmc_firmware fsmc_dsdl_types)
 
+# MAVLink (fsmc/mavlink/messages.hpp): the message structs, their codecs, the enums and the
+# CRC_EXTRA table, generated at build time from the MAVLink XML definitions in mavlink/
+# (tools/mavlink_codegen.py, standard library only). Every target that links fsmc_firmware builds
+# it first, as the DSDL types above.
+set(FSMC_MAVLINK_XML ${PROJECT_SOURCE_DIR}/mavlink/common.xml)
+set(FSMC_MAVLINK_HPP ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/mavlink/messages.hpp)
+file(GLOB FSMC_MAVLINK_XML_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/mavlink/*.xml)
+add_custom_command(
+  OUTPUT ${FSMC_MAVLINK_HPP}
+  COMMAND ${FSMC_PYTHON} ${PROJECT_SOURCE_DIR}/tools/mavlink_codegen.py --xml ${FSMC_MAVLINK_XML} --out ${FSMC_MAVLINK_HPP}
+  DEPENDS ${PROJECT_SOURCE_DIR}/tools/mavlink_codegen.py ${FSMC_MAVLINK_XML_FILES}
+  COMMENT "Generating fsmc/mavlink/messages.hpp from mavlink/"
+  VERBATIM)
+add_custom_target(fsmc_mavlink_messages DEPENDS ${FSMC_MAVLINK_HPP})
+add_dependencies(fsmc_firmware fsmc_mavlink_messages)
+
 # Explicit instantiations compiled exactly as on the board: no exceptions, no RTTI, no heap in Eigen,
 # every warning an error. A template that breaks a firmware rule fails here, on every host build.
 add_library(fsmc_firmware_check STATIC src/instantiate.cpp)
 target_link_libraries(fsmc_firmware_check PUBLIC fsmc_firmware)
 target_compile_definitions(fsmc_firmware_check PRIVATE EIGEN_NO_MALLOC)
 target_compile_options(fsmc_firmware_check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})
+# The MAVLink codec (fsmc/mavlink/), compiled under the same rules.
+target_sources(fsmc_firmware_check PRIVATE src/mavlink_check.cpp)
 
 # The board images: the float loop and the Q16 loop, .elf + .bin + .hex, with a size report. The
 # preset chooses the board (FSMC_BOARD): its linker script linker/<board>.ld and its HAL library.
