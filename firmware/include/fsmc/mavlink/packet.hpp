@@ -12,18 +12,19 @@
 // What the Parser does with a candidate frame (a start marker and what follows it):
 //   - a known message with a good checksum: delivered (a v2 payload shorter than the message is
 //     zero-extended by decode; a longer one, from a newer definition, keeps its known fields);
-//   - a message ID not in the table (its checksum cannot be checked): skipped whole, counted
-//     (unknownId, its bytes skippedBytes);
-//   - a v2 frame with incompat_flags != 0 (a signed frame: signing is not supported, or a flag
-//     this version does not know): skipped whole (with its 13 signature bytes when signed),
-//     counted (incompatFlags, skippedBytes);
+//   - a message ID not in the table (its checksum cannot be checked), or a v2 frame with
+//     incompat_flags != 0 (signed: signing is not supported; or a flag this version does not
+//     know): skipped whole (with its 13 signature bytes when signed) and counted (unknownId,
+//     incompatFlags; its bytes skippedBytes) when the byte after it starts another frame; when
+//     it does not, the header was not a real one (a truncated frame, noise): counted as lostSync;
 //   - a v1 frame of a known message whose length is outside the message's [minimum, maximum]:
 //     counted (badLength);
 //   - a bad checksum: counted (badCrc).
-// After badLength or badCrc the candidate's start marker is garbage and the bytes after it are
-// scanned again, so a truncated frame does not take the next good frame with it. Every byte is
-// accounted for: bytes == frameBytes + skippedBytes + garbageBytes + pending().
-// noexcept, no heap: the Parser holds one frame's bytes (kMaxFrameLen) and nothing else.
+// After lostSync, badLength or badCrc the candidate's start marker is garbage and the bytes after
+// it are scanned again, so a truncated frame does not take the next good frame with it. A frame
+// skipped whole is decided when the byte after it arrives (pending() holds it until then). Every
+// byte is accounted for: bytes == frameBytes + skippedBytes + garbageBytes + pending().
+// noexcept, no heap: the Parser holds two frames' bytes (2 * kMaxFrameLen) and nothing else.
 #pragma once
 
 #include <array>
@@ -114,9 +115,12 @@ struct ParserCounters {
     std::uint64_t badCrc = 0;         ///< candidates of a known message with a wrong checksum
     std::uint64_t unknownId = 0;      ///< frames of a message ID not in the table, skipped whole
     std::uint64_t incompatFlags = 0;  ///< v2 frames with incompat_flags != 0 (signed), skipped whole
+    std::uint64_t lostSync = 0;       ///< an unknown ID's or a flagged header not followed by a frame boundary
     std::uint64_t badLength = 0;      ///< v1 frames longer than their message (or shorter than its minimum)
     std::uint64_t skippedBytes = 0;   ///< the bytes of the frames skipped whole (unknownId, incompatFlags)
     std::uint64_t garbageBytes = 0;   ///< bytes in no frame: between frames, a failed candidate's start marker, dropped by reset()
+    /// The candidates that were not frames: what SYS_STATUS's errors_comm counts.
+    [[nodiscard]] std::uint64_t errors() const noexcept { return badCrc + lostSync + badLength; }
 };
 
 /// Byte-at-a-time MAVLink parser (v2 and v1).
@@ -155,8 +159,8 @@ private:
     std::size_t start_ = 0;
     std::size_t pos_ = 0;
     std::size_t len_ = 0;
-    std::size_t need_ = 0;  // the candidate's whole length once its header is in (0 before)
-    std::size_t skip_ = 0;  // bytes left of a frame skipped whole
+    std::size_t need_ = 0;    // the candidate's whole length once its header is in (0 before)
+    bool skipWhole_ = false;  // the candidate is a frame to skip whole (unknown ID, incompat flags)
     std::uint8_t crcExtra_ = 0;
     ParserCounters counters_{};
     Frame frame_{};  // feed's
@@ -263,10 +267,10 @@ inline bool Parser::drain(Frame& out) noexcept {
 }
 
 inline void Parser::reset() noexcept {
-    counters_.garbageBytes += len_ - start_;  // every byte in flight (a skipped frame's earlier bytes are counted already)
+    counters_.garbageBytes += len_ - start_;  // every byte in flight
     start_ = pos_ = len_ = 0;
     need_ = 0;
-    skip_ = 0;
+    skipWhole_ = false;
 }
 
 inline void Parser::failCandidate() noexcept {
@@ -274,16 +278,11 @@ inline void Parser::failCandidate() noexcept {
     ++start_;
     pos_ = start_;
     need_ = 0;
+    skipWhole_ = false;
 }
 
 inline bool Parser::step(Frame& out) noexcept {
     const std::uint8_t b = buf_[pos_];
-    if (skip_ > 0) {  // the rest of a frame skipped whole
-        ++counters_.skippedBytes;
-        --skip_;
-        start_ = ++pos_;
-        return false;
-    }
     if (pos_ == start_) {  // hunting for a start marker
         ++pos_;
         if (b != kStxV2 && b != kStxV1) {
@@ -292,8 +291,25 @@ inline bool Parser::step(Frame& out) noexcept {
         }
         return false;
     }
-    ++pos_;
     const std::uint8_t* c = buf_.data() + start_;
+    if (skipWhole_ && pos_ - start_ == need_) {  // a frame to skip, whole: is `b` the next frame's start?
+        if (b == kStxV2 || b == kStxV1) {
+            if (c[0] == kStxV2 && c[2] != 0) {
+                ++counters_.incompatFlags;
+            } else {
+                ++counters_.unknownId;
+            }
+            counters_.skippedBytes += need_;
+            start_ = pos_;  // `b` is scanned next, as a start marker
+            need_ = 0;
+            skipWhole_ = false;
+        } else {
+            ++counters_.lostSync;
+            failCandidate();
+        }
+        return false;
+    }
+    ++pos_;
     const bool v2 = c[0] == kStxV2;
     const std::size_t hdr = v2 ? kHeaderLenV2 : kHeaderLenV1;
     const std::size_t have = pos_ - start_;
@@ -303,30 +319,20 @@ inline bool Parser::step(Frame& out) noexcept {
         const std::uint32_t msgid = v2 ? (static_cast<std::uint32_t>(c[7]) | (static_cast<std::uint32_t>(c[8]) << 8) |
                                           (static_cast<std::uint32_t>(c[9]) << 16))
                                        : c[5];
-        std::size_t whole = hdr + len + kChecksumLen;
-        bool skipWhole = false;
+        need_ = hdr + len + kChecksumLen;
         std::uint8_t minLen = 0, maxLen = 0;
         if (v2 && c[2] != 0) {
-            ++counters_.incompatFlags;
-            if ((c[2] & kIncompatFlagSigned) != 0) whole += kSignatureLen;
-            skipWhole = true;
+            if ((c[2] & kIncompatFlagSigned) != 0) need_ += kSignatureLen;
+            skipWhole_ = true;
         } else if (!crcExtraFor(msgid, crcExtra_, minLen, maxLen)) {
-            ++counters_.unknownId;
-            skipWhole = true;
+            skipWhole_ = true;
         } else if (!v2 && (len < minLen || len > maxLen)) {
             ++counters_.badLength;
             failCandidate();
-            return false;
         }
-        if (skipWhole) {
-            counters_.skippedBytes += have;
-            skip_ = whole - have;
-            start_ = pos_;
-            return false;
-        }
-        need_ = whole;
         return false;
     }
+    if (skipWhole_) return false;
     if (have < need_) return false;
     // the whole frame is in: its checksum
     const std::size_t len = c[1];
