@@ -264,6 +264,13 @@ add_test(NAME cli.protocol_profile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/
 # fsmc-log --protocol dronecan on a candump file of the vectors: promiscuous reassembly, a row per field, refusals by reason.
 add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_log.sh ${CMAKE_BINARY_DIR}/bin)
 
+# MAVLink (h-mcodec): the codec of fsmc/mavlink/ (the checksum, the generated layouts and
+# CRC_EXTRAs against MAVLink's figures, example packets, truncation, v1, the parser on corrupted,
+# split, truncated, foreign and garbage input), and the generator tools/mavlink_codegen.py
+# (mavlink.codegen: its --print against the pinned figures, its rules, its errors).
+fsmc_add_test(test_mavlink_codec test_mavlink_codec.cpp LIBS fsmc_firmware)
+add_test(NAME mavlink.codegen COMMAND ${FSMC_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mavlink/test_mavlink_codegen.py)
+
 # `cmake --build --preset host --target fsmc-quick` builds what the quick tier (ctest --preset
 # quick, tools/test --quick) runs: every GoogleTest suite above (fsmc_add_test), the programs the
 # CLI scripts call, the firmware-rules check; not test_fixed_ubsan, test_socketcan, vcan_burst,
