@@ -49,6 +49,16 @@ add_custom_command(
   VERBATIM)
 add_custom_target(fsmc_fuzz_dsdl_types DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/dronecan/types.hpp)
 add_dependencies(fsmc_fuzz_deps fsmc_fuzz_dsdl_types)
+# fsmc/mavlink/messages.hpp (the MAVLink codecs), generated from mavlink/ as firmware/CMakeLists.txt does.
+file(GLOB FSMC_FUZZ_MAVLINK_XML CONFIGURE_DEPENDS ${FSMC_FUZZ_ROOT}/mavlink/*.xml)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/mavlink/messages.hpp
+  COMMAND ${FSMC_PYTHON} ${FSMC_FUZZ_ROOT}/tools/mavlink_codegen.py --xml ${FSMC_FUZZ_ROOT}/mavlink/common.xml
+          --out ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/mavlink/messages.hpp
+  DEPENDS ${FSMC_FUZZ_ROOT}/tools/mavlink_codegen.py ${FSMC_FUZZ_MAVLINK_XML}
+  VERBATIM)
+add_custom_target(fsmc_fuzz_mavlink_messages DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/generated/fsmc/mavlink/messages.hpp)
+add_dependencies(fsmc_fuzz_deps fsmc_fuzz_mavlink_messages)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json QUIET)
 target_link_libraries(fsmc_fuzz_deps PUBLIC Eigen3::Eigen)
@@ -59,7 +69,7 @@ target_compile_features(fsmc_fuzz_deps PUBLIC cxx_std_20)
 # -fsanitize=fuzzer-no-link: coverage for the library, libFuzzer's main only in the harnesses.
 target_compile_options(fsmc_fuzz_deps PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -g -O1)
 
-foreach(h fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna)
+foreach(h fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna fuzz_mavlink_parser)
   add_executable(${h} ${h}.cpp)
   target_link_libraries(${h} PRIVATE fsmc_fuzz_deps)
   target_compile_options(${h} PRIVATE ${FSMC_FUZZ_SANITIZERS} -g -O1)

@@ -384,6 +384,62 @@ def dronecan_dna():
     write(s, "empty", b"")
 
 
+# ---- fuzz_mavlink_parser: chunking byte + a MAVLink byte stream (see fuzz_mavlink_parser.cpp) ----
+def mavlink_parser():
+    sys.path.insert(0, os.path.join(HERE, "..", "..", "tools"))
+    import mavlink_codegen as gen  # the generator's X.25 and message table
+    msgs, _, _ = gen.load(os.path.join(HERE, "..", "..", "mavlink", "common.xml"))
+    extra = {m.name: m.crc_extra for m in msgs}
+    ids = {m.name: m.id for m in msgs}
+
+    def v2(name, payload, seq=0, flags=0, sig=b"", msgid=None, crc_extra=None):
+        msgid = ids[name] if msgid is None else msgid
+        payload = bytes(payload)
+        while len(payload) > 1 and payload[-1] == 0:
+            payload = payload[:-1]
+        body = bytes([len(payload), flags, 0, seq & 0xFF, 1, 1, msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16]) + payload
+        crc = gen.x25(bytes([extra[name] if crc_extra is None else crc_extra]), gen.x25(body))
+        return b"\xfd" + body + struct.pack("<H", crc) + sig
+
+    def v1(name, payload, seq=0):
+        body = bytes([len(payload), seq & 0xFF, 1, 1, ids[name]]) + bytes(payload)
+        return b"\xfe" + body + struct.pack("<H", gen.x25(bytes([extra[name]]), gen.x25(body)))
+
+    s = "fuzz_mavlink_parser"
+    hb = struct.pack("<IBBBBB", 5, 2, 3, 0x59, 3, 3)
+    write(s, "heartbeat_v2", b"\x00" + v2("HEARTBEAT", hb, seq=239))
+    write(s, "heartbeat_v1", b"\x00" + v1("HEARTBEAT", hb, seq=0x4E))
+    gcs = (v2("PARAM_REQUEST_LIST", [1, 1], 1) +
+           v2("PARAM_REQUEST_READ", struct.pack("<h", -1) + bytes([1, 1]) + b"LAMBDA_X".ljust(16, b"\0"), 2) +
+           v2("PARAM_SET", struct.pack("<f", 2.5) + bytes([1, 1]) + b"LAMBDA_X".ljust(16, b"\0") + bytes([9]), 3) +
+           v2("COMMAND_LONG", struct.pack("<7fHBBB", 1, 0, 0, 0, 0, 0, 0, 400, 1, 1, 0), 4) +
+           v2("COMMAND_LONG", struct.pack("<7fHBBB", 30, 100000, 0, 0, 0, 0, 0, 511, 1, 1, 0), 5) +
+           v2("SET_ATTITUDE_TARGET", struct.pack("<I4f4fBBB", 1000, 1, 0, 0, 0, 0, 0, 0, 0.5, 1, 1, 7), 6))
+    write(s, "gcs_session", b"\x07" + gcs)
+    fc = (v2("SYS_STATUS", struct.pack("<IIIHHhHHHHHHb", 0x2C07, 0x2C07, 0x2C07, 250, 0xFFFF, -1, 0, 0, 0, 0, 0, 0, -1)) +
+          v2("ATTITUDE", struct.pack("<I6f", 1234, 0.1, -0.2, 3.0, 0, 0, 0)) +
+          v2("ATTITUDE_QUATERNION", struct.pack("<I7f4f", 1234, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0)) +
+          v2("ATTITUDE_TARGET", struct.pack("<I4f4fB", 1, 1, 0, 0, 0, 0, 0, 0, 0.5, 64)) +
+          v2("SERVO_OUTPUT_RAW", struct.pack("<IHHHHHHHHB", 1, 1500, 1500, 1500, 1500, 0, 0, 0, 0, 0)) +
+          v2("STATUSTEXT", bytes([2]) + b"fsmc: IMU lost".ljust(50, b"\0")) +
+          v2("AUTOPILOT_VERSION", struct.pack("<QQIIIIHH", 0x2040, 0, 0x00010000, 0, 0, 0, 0, 0) + bytes(24)) +
+          v2("COMMAND_ACK", struct.pack("<HBBiBB", 512, 0, 0, 0, 255, 190)) +
+          v2("PARAM_VALUE", struct.pack("<fHH", 2.5, 40, 3) + b"LAMBDA_X".ljust(16, b"\0") + bytes([9])) +
+          v2("MESSAGE_INTERVAL", struct.pack("<iH", 100000, 30)))
+    write(s, "fc_telemetry", b"\x3f" + fc)
+    write(s, "fc_telemetry_bytewise", b"\x00" + fc)
+    # what the parser skips or refuses, each followed by a good frame
+    good = v2("HEARTBEAT", hb, 9)
+    unknown = v2("HEARTBEAT", bytes(range(1, 13)), msgid=2, crc_extra=137)  # SYSTEM_TIME: not generated
+    signed = v2("HEARTBEAT", hb, flags=1, sig=bytes(13))
+    bad_crc = bytearray(good)
+    bad_crc[-1] ^= 0x40
+    long_v1 = b"\xfe\x1d" + bytes(33) + b"\x00\x00"
+    write(s, "refusals", b"\x01" + unknown + good + signed + good + bytes(bad_crc) + good + good[:7] + good +
+          long_v1 + good + b"\xfd\xfe\x00garbage\xfd" + good + bytes(40))
+    write(s, "empty", b"")
+
+
 if __name__ == "__main__":
     can_frames()
     slcan()
@@ -394,3 +450,4 @@ if __name__ == "__main__":
     dronecan_dsdl()
     dronecan_fc()
     dronecan_dna()
+    mavlink_parser()

@@ -19,7 +19,7 @@ SRC=$(cd "$2" && pwd)
 SECS=$3
 shift 3
 HARNESSES=("$@")
-[ ${#HARNESSES[@]} -eq 0 ] && HARNESSES=(fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna)
+[ ${#HARNESSES[@]} -eq 0 ] && HARNESSES=(fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna fuzz_mavlink_parser)
 
 CXX=${CXX:-}
 if [ -z "$CXX" ]; then
@@ -61,6 +61,13 @@ if ! /usr/bin/python3 "$SRC/tools/dsdl_codegen.py" --root "$SRC/dsdl" --list "$S
     echo "run_fuzzers: cannot generate fsmc/dronecan/types.hpp" >&2
     exit 2
 fi
+# fsmc/mavlink/messages.hpp likewise, from mavlink/ (tools/mavlink_codegen.py; written only on change).
+mkdir -p "$OUT/generated/fsmc/mavlink"
+if ! /usr/bin/python3 "$SRC/tools/mavlink_codegen.py" --xml "$SRC/mavlink/common.xml" \
+        --out "$OUT/generated/fsmc/mavlink/messages.hpp"; then
+    echo "run_fuzzers: cannot generate fsmc/mavlink/messages.hpp" >&2
+    exit 2
+fi
 FLAGS=(-std=c++20 -O1 -g -fno-omit-frame-pointer
        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
        -I"$SRC/firmware/include" -I"$SRC/hal/include" -I"$SRC/hal/host/include"
@@ -81,6 +88,7 @@ declare -A DEPS=(
     [fuzz_dronecan_dsdl]=""
     [fuzz_dronecan_fc]="hal/host/src/virtual_can_bus.cpp"
     [fuzz_dronecan_dna]=""
+    [fuzz_mavlink_parser]=""
 )
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up
