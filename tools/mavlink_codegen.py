@@ -420,8 +420,8 @@ def render(msgs, enums, version):
     w("")
     w("}  // namespace fsmc::mavlink")
     w("")
-    w("/// X(Type) for every generated message, by ID.")
-    w("#define FSMC_MAVLINK_MESSAGES(X) " + " ".join(f"X({m.cpp_name})" for m in msgs))
+    w("/// X(Type) for every generated message, by ID (fully qualified: usable in any namespace).")
+    w("#define FSMC_MAVLINK_MESSAGES(X) " + " ".join(f"X(::fsmc::mavlink::{m.cpp_name})" for m in msgs))
     w("")
     return "\n".join(out)
 
