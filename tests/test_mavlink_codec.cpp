@@ -248,7 +248,9 @@ TEST(MavlinkPacket, V2HeartbeatExampleDecodesAndReencodesByteForByte) {
     expectAccounted(p);
 }
 
-// MAVLink 1 HEARTBEAT (a quadrotor, ArduPilot, base_mode 0x51, MAV_STATE_ACTIVE, seq 0x4E).
+// A published MAVLink 1 capture of an ArduPilot HEARTBEAT (a quadrotor, base_mode 0x51,
+// MAV_STATE_ACTIVE, seq 0x4E); its checksum 0x7F1C is the CRC of bytes 1..14 and CRC_EXTRA 50.
+// (MAVLink's serialization guide gives the layout but no example packet.)
 TEST(MavlinkPacket, V1HeartbeatExampleDecodesAndReencodesByteForByte) {
     const Bytes example = hex("FE 09 4E 01 01 00 00 00 00 00 02 03 51 04 03 1C 7F");
     mav::Parser p;
