@@ -60,6 +60,8 @@
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/node/fc_params.hpp"
+#include "fsmc/node/ground_view.hpp"
+#include "fsmc/node/param_service.hpp"
 #include "fsmc/version.hpp"
 
 #include <array>
@@ -82,42 +84,7 @@ inline constexpr double kDronecanPeriodS = 0.002;
 /// `sensors` "imu" and `dt` 0.004 (fsmc-pil --dt 0.004).
 inline constexpr double kDronecanImuPeriodS = 2.0 * kDronecanPeriodS;
 
-/// What the node's parameter services ask of the platform.
-class ParamHooks {
-public:
-    virtual ~ParamHooks() = default;
-    /// May `candidate` (the configuration with one parameter written) be flown?
-    virtual bool accept(const FcConfig& candidate) noexcept = 0;
-    /// param.ExecuteOpcode SAVE: store `c` where the next start reads it; false: not stored.
-    virtual bool save(const FcConfig& c) noexcept = 0;
-    /// param.ExecuteOpcode ERASE: forget what SAVE stored (the next start uses the defaults).
-    virtual bool erase() noexcept = 0;
-    /// The configuration a start reads when nothing is stored: what ERASE then RestartNode return
-    /// to, and GetSet's default_value. `built`: the configuration the node was built with (the
-    /// board's compiled-in one: its own defaults). The host's start reads config.json and then the
-    /// saved parameters: its defaults are config.json's without them.
-    [[nodiscard]] virtual FcConfig defaults(const FcConfig& built) const noexcept { return built; }
-    /// Where the node ID allocator keeps its table (dronecan::DnaStorage): kept where the
-    /// parameters are (the host: a file beside the saved parameters); nullptr: in the node's RAM,
-    /// lost at a reset and rebuilt from the nodes' requests (the board).
-    [[nodiscard]] virtual dronecan::DnaStorage* nodeTable() noexcept { return nullptr; }
-
-protected:
-    ParamHooks() = default;
-    ParamHooks(const ParamHooks&) = default;
-    ParamHooks& operator=(const ParamHooks&) = default;
-};
-
-/// The board's hooks: a write must keep every parameter in its range; the board has no parameter
-/// storage, so SAVE and ERASE answer "not done" (ok = false) and a reset returns to the
-/// compiled-in configuration (firmware/board/board_config.hpp).
-template <control::ControllerKind Kind>
-class RangeCheckHooks final : public ParamHooks {
-public:
-    bool accept(const FcConfig& c) noexcept override { return paramsInRange(c, kServedParams<Kind>); }
-    bool save(const FcConfig&) noexcept override { return false; }
-    bool erase() noexcept override { return false; }
-};
+// ParamHooks and the board's RangeCheckHooks: param_service.hpp.
 
 /// Who the node says it is (GetNodeInfo).
 struct NodeIdentity {

@@ -9,7 +9,7 @@
 #include "fsmc/control/mixer.hpp"
 #include "fsmc/dronecan/types.hpp"
 #include "fsmc/estimation/estimator_config.hpp"
-#include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/fc_node_settings.hpp"
 
 #include <array>
 #include <cmath>
