@@ -52,18 +52,19 @@ struct Rig {
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();
     Ctl ctl = control::makeController<Ctl>(cfg.controller());
+    node::RangeCheckHooks<control::kKindOf<Ctl>> hooks;
     node::FcNode<Ctl> fc;
     can::AliveCounter sensorCounter, setpointCounter;
     std::vector<can::FcStatusRaw> status;
     std::vector<can::FcHealthRaw> health;
 
-    explicit Rig(node::FcNodeConfig nc = {}) : fc(withArm(nc), *fcPort, clock, ctl) {
+    explicit Rig(node::FcConfig fcCfg = sim::defaultConfig().fc) : fc(withArm(fcCfg), *fcPort, clock, ctl, hooks) {
         EXPECT_TRUE(ctl.setTarget(vec<T>(0.3, 0.7, 1.2)));
     }
-    static node::FcNodeConfig withArm(node::FcNodeConfig nc) {
-        nc.armAtStart = true;
-        nc.telemetryDivider = 0;
-        return nc;
+    static node::FcConfig withArm(node::FcConfig c) {
+        c.armAtStart = true;
+        c.telemetryHz = 0.0;  // no TELEM_*
+        return c;
     }
     void sensors(const V3& euler, const V3& rates) {
         const std::uint8_t c = sensorCounter.take();
@@ -118,8 +119,8 @@ TYPED_TEST(FailSafe, ActuatorLimitsClampEachAxisAndTheStatusSaysSo) {
     ASSERT_GT(u.moment[2], 1300);
     EXPECT_EQ(u.saturated, 0);
 
-    node::FcNodeConfig nc;
-    nc.loop.momentLimit = {0.08f, 0.1f, 0.0f};  // l above its command, m and n below; n held at 0
+    node::FcConfig nc = sim::defaultConfig().fc;
+    nc.momentLimit = {0.08, 0.1, 0.0};  // l above its command, m and n below; n held at 0
     Rig<TypeParam> r(nc);
     const auto c = r.step(V3::Zero(), V3::Zero());
     EXPECT_EQ(c.moment[0], u.moment[0]);  // within its limit: unchanged
@@ -211,7 +212,7 @@ TYPED_TEST(FailSafe, SetpointsAreRejectedPerReasonAndTheLastGoodTargetIsHeld) {
 }
 
 TYPED_TEST(FailSafe, SensorTimeoutIsConfigurableZeroesTheMomentsAndRecovers) {
-    node::FcNodeConfig nc;
+    node::FcConfig nc = sim::defaultConfig().fc;
     nc.sensorTimeoutTicks = 10;
     Rig<TypeParam> r(nc);
     const V3 euler(0.1, 0.1, 0.1);

@@ -192,7 +192,8 @@ std::vector<Eigen::Vector3d> runWatchingFc(const SilConfig& cfg, SilResult& res)
         auto* vehPort = net.attach();
         FaultyBus fcBus(*fcPort, cfg.faults, 1, cfg.dt());
         FaultyBus vehBus(*vehPort, cfg.faults, 2, cfg.dt());
-        fsmc::node::FcNode<Controller> fc(fcNodeConfig(cfg), fcBus, clock, ctl);
+        fsmc::node::RangeCheckHooks<fsmc::control::kKindOf<Controller>> hooks;
+        fsmc::node::FcNode<Controller> fc(cfg.fc, fcBus, clock, ctl, hooks);
         VehicleNode vehicle(cfg, vehBus);
         std::vector<Eigen::Vector3d> commands;
         (void)runSteps(

@@ -27,7 +27,8 @@ struct Bench {
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();  // the test plays vehicle and tools here
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
-    node::FcNode<control::FuzzySmc<float>> fc{node::FcNodeConfig{}, *fcPort, clock, ctl};
+    node::RangeCheckHooks<control::ControllerKind::Fsmc> hooks;
+    node::FcNode<control::FuzzySmc<float>> fc{cfg.fc, *fcPort, clock, ctl, hooks};
     can::AliveCounter sensorCounter;
 
     Bench() { ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)); }
@@ -234,15 +235,16 @@ struct ImuBench {
     hal::host::VirtualCanNetwork net{&clock};
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();
-    node::FcNodeConfig ncfg = [] {
-        node::FcNodeConfig n;
+    sim::SilConfig cfg = sim::defaultConfig();
+    node::FcConfig fcCfg = [this] {
+        node::FcConfig n = cfg.fc;
         n.sensors = node::SensorSource::Imu;
-        n.imuPeriodS = 0.001;  // alignTime 0.1 s: 100 pairs
+        n.imuRateHz = 0.0;  // one pair per tick, dt 1 ms: alignTime 0.1 s is 100 pairs
         return n;
     }();
-    sim::SilConfig cfg = sim::defaultConfig();
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
-    node::FcNode<control::FuzzySmc<float>> fc{ncfg, *fcPort, clock, ctl};
+    node::RangeCheckHooks<control::ControllerKind::Fsmc> hooks;
+    node::FcNode<control::FuzzySmc<float>> fc{fcCfg, *fcPort, clock, ctl, hooks};
     can::AliveCounter imuCounter, magCounter;
     int k = 0;
 
@@ -396,7 +398,8 @@ TEST(VehicleNode, TheReferenceColumnsAreTheTargetTheFcFlies) {
     fcPort->setFilters(can::kFcNodeFilters);
     vehPort->setFilters(can::kVehicleNodeFilters);
     auto ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
-    node::FcNode<control::FuzzySmc<float>> fc(sim::fcNodeConfig(cfg), *fcPort, clock, ctl);
+    node::RangeCheckHooks<control::ControllerKind::Fsmc> hooks;
+    node::FcNode<control::FuzzySmc<float>> fc(cfg.fc, *fcPort, clock, ctl, hooks);
     sim::VehicleNode vehicle(cfg, *vehPort);
     const V3 newTarget(-0.2, 0.1, 0.7);
     (void)sim::runSteps(

@@ -139,15 +139,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     hal::host::VirtualCanPort* fcPort = net.attach();
     hal::host::VirtualCanPort* tool = net.attach();
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
-    node::FcNodeConfig ncfg{};
+    node::FcConfig ncfg = cfg.fc;  // dt 1 ms
     ncfg.armAtStart = (opts & 1u) != 0;
-    ncfg.telemetryDivider = (opts & 2u) != 0 ? 1u : 10u;
-    ncfg.statusDivider = (opts & 4u) != 0 ? 1u : 100u;
+    ncfg.telemetryHz = (opts & 2u) != 0 ? 1000.0 : 100.0;  // every tick or every 10th
+    ncfg.statusHz = (opts & 4u) != 0 ? 1000.0 : 10.0;      // every tick or every 100th
     if ((opts & 8u) != 0) {
         ncfg.sensors = node::SensorSource::Imu;
-        ncfg.imuPeriodS = 0.001;
+        ncfg.imuRateHz = 0.0;  // one pair per tick
     }
-    node::FcNode<control::FuzzySmc<float>> fc{ncfg, *fcPort, clock, ctl};
+    node::RangeCheckHooks<control::ControllerKind::Fsmc> hooks;
+    node::FcNode<control::FuzzySmc<float>> fc{ncfg, *fcPort, clock, ctl, hooks};
 
     std::array<can::E2eReceiver, kIds.size()> receivers{
         can::E2eReceiver{kIds[0]}, can::E2eReceiver{kIds[1]}, can::E2eReceiver{kIds[2]}, can::E2eReceiver{kIds[3]},

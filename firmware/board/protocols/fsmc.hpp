@@ -15,6 +15,7 @@
 #include "fsmc/hal/clock.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
+#include "fsmc/node/param_service.hpp"
 
 #include <array>
 #include <cstddef>
@@ -39,12 +40,15 @@ inline constexpr auto& kFilters = can::kFcNodeFilters;
 inline constexpr bool kClockRunsWhileSilent = false;
 inline constexpr std::size_t kMaxInterfaces = 1;
 
-/// The flight node on the link's bus (built in place: `static FcNode<C> fc = makeNode(...)`) with
-/// the settings of kFcConfig (`settings`: node::fcNodeConfig(kFcConfig), which the superloop needs too).
+/// The flight node on the link's bus (built in place: `static FcNode<C> fc = makeNode(...)`) from
+/// kFcConfig (the node derives its settings itself: node::fcNodeConfig(kFcConfig), the superloop's
+/// `settings` too). Its parameters (a ground station's) are checked by the table's ranges; the
+/// board has no parameter storage: a save answers false.
 template <class Controller>
-FcNode<Controller> makeNode(const node::FcNodeConfig& settings, std::array<hal::CanBus*, 1> buses,
+FcNode<Controller> makeNode(const node::FcNodeConfig& /*settings*/, std::array<hal::CanBus*, 1> buses,
                             const hal::Clock& clock, Controller& ctl) noexcept {
-    return FcNode<Controller>(settings, *buses[0], clock, ctl);
+    static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
+    return FcNode<Controller>(kFcConfig, *buses[0], clock, ctl, hooks);
 }
 
 /// Right before the measured tick. No instruction: a scheduling barrier. It keeps the call's

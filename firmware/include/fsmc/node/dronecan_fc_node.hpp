@@ -328,6 +328,7 @@ public:
     }
 
     void noteOverrun() noexcept {
+        ++overruns_;
         faults_ |= fault::kLoopOverrun;
         tickFaults_ |= fault::kLoopOverrun;
     }
@@ -383,7 +384,53 @@ public:
     /// The estimator as the node runs it (sensors imu): its output, faults and counters.
     [[nodiscard]] const EstimatedAttitude<T>& estimatedAttitude() const noexcept { return estimated_; }
 
+    /// The parameters it serves (GetSet and ExecuteOpcode use them; so may a ground station's
+    /// protocol): a write retunes the node between two ticks, as a GetSet write does.
+    [[nodiscard]] ParamService& params() noexcept { return params_; }
+    [[nodiscard]] const ParamService& params() const noexcept { return params_; }
+
+    /// What a ground station shows (ground_view.hpp), from what the node keeps: faults as NodeStatus
+    /// carries them (since the last one, or'ed with what it said); with motors the last
+    /// esc.RawCommand per motor over its full scale (0 .. 8191 -> 0 .. 1; 0 disarmed).
+    [[nodiscard]] GroundView groundView() const noexcept {
+        GroundView v;
+        v.armed = armed_;
+        v.mode = mode_;
+        v.faults = static_cast<std::uint8_t>(faults_ | faultsShown_);
+        v.sensorsImu = flyingEstimate();
+        v.hasSample = loop_.lastTickHadSample();
+        if (flyingEstimate()) {
+            const auto& o = estimated_.estimate();
+            v.estimatorFaults = o.faults;
+            v.euler = float3(o.euler);
+            v.rates = float3(o.rates);
+        } else {
+            const hal::AttitudeSample& x = sensor_.sample();
+            v.euler = {x.phi, x.theta, x.psi};
+            v.rates = {x.p, x.q, x.r};
+        }
+        v.quaternion = quaternionOfEuler(v.euler);
+        v.target = float3(ctl_.target());
+        v.moment = float3(loop_.lastCommand());
+        if (drivesMotors(cfg_)) {
+            v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
+            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+                v.motors[i] = static_cast<float>(lastMix_.command[i]) / static_cast<float>(control::kEscRawMax);
+            }
+        }
+        const loop::LoopStatus& ls = loop_.status();
+        v.ticks = ls.ticks;
+        v.sensorMisses = ls.sensorMisses;
+        v.overruns = overruns_;
+        v.lastSampleStampUs = lastSampleStampUs();
+        return v;
+    }
+
 private:
+    static std::array<float, 3> float3(const math::Vec3<T>& x) noexcept {
+        return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
+    }
+
     /// On `bus1`, and on `bus2` too when it is not null (the node sends the commands itself; the
     /// loop, which never transmits here, is handed `bus1`).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,
@@ -404,7 +451,8 @@ private:
           dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
           dna_(cfg.dronecan.nodeId, *dnaStorage_),
           escs_(escMonitorConfig(cfg)),
-          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId) {
+          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId),
+          params_(kServed, cfg_, defaultsCfg_, &startCfg_, hooks, &DronecanFcNode::applyWritten, this) {
         setUnitlessScale();
         restartState();
     }
@@ -517,13 +565,11 @@ private:
             ++counters_.opcodes;
             ParamExecuteOpcode::Response a{};
             if (q.opcode == ParamExecuteOpcode::Request::kOpcodeSave) {
-                a.ok = hooks_.save(cfg_);
-                if (a.ok) startCfg_ = cfg_;  // what a restart returns to
+                a.ok = params_.save();  // stored: what a restart returns to (startCfg_)
             } else if (q.opcode == ParamExecuteOpcode::Request::kOpcodeErase) {
-                a.ok = hooks_.erase();
                 // Nothing stored: a restart returns to the defaults (Specification 6, "Node
                 // configuration": ERASE resets the configuration to the default settings).
-                if (a.ok) startCfg_ = defaultsCfg_;
+                a.ok = params_.erase();
             }
             (void)io_.template respond<ParamExecuteOpcode>(t, a, clock_.nowMicros(), kResponseTimeoutUs);
         } else if (isRequest<ParamGetSet>(t)) {
@@ -712,56 +758,39 @@ private:
         return dronecan::ParamNumericValue::makeRealValue(static_cast<float>(v));
     }
 
-    /// The written value as a double, or nullopt when its type does not fit the parameter.
-    static std::optional<double> writtenValue(const ParamInfo& p, const dronecan::ParamValue& v, double current) noexcept {
-        using Tag = dronecan::ParamValue::Tag;
-        switch (v.tag) {
-            case Tag::IntegerValue: return static_cast<double>(v.integer_value);
-            case Tag::RealValue:
-                if (p.type == ParamType::Integer) return std::nullopt;
-                // A value read as float32 and written back unchanged keeps its double.
-                if (static_cast<float>(current) == v.real_value) return current;
-                return static_cast<double>(v.real_value);
-            case Tag::Empty:
-            case Tag::BooleanValue:
-            case Tag::StringValue: return std::nullopt;
-        }
-        return std::nullopt;
-    }
-
     dronecan::ParamGetSet::Response getSet(const dronecan::ParamGetSet::Request& q) noexcept {
         dronecan::ParamGetSet::Response r{};
         const std::optional<std::size_t> index =
-            q.name.empty() ? (q.index < kServed.size() ? std::optional<std::size_t>(q.index) : std::nullopt)
-                           : findParamIn(kServed, dronecan::textView(q.name));
+            q.name.empty() ? (q.index < params_.count() ? std::optional<std::size_t>(q.index) : std::nullopt)
+                           : params_.find(dronecan::textView(q.name));
         if (!index) {
             ++counters_.paramUnknown;
             return r;  // empty value, empty name: no such parameter
         }
-        const ParamInfo& p = kServed[*index];
-        if (q.value.tag == dronecan::ParamValue::Tag::Empty) {
+        const ParamInfo& p = params_.info(*index);
+        using Tag = dronecan::ParamValue::Tag;
+        if (q.value.tag == Tag::Empty) {
             ++counters_.paramReads;
+            (void)params_.read(*index);
         } else {
-            const std::optional<double> v = writtenValue(p, q.value, p.get(cfg_));
-            FcConfig candidate = cfg_;
-            // The range first: an integer parameter's setter converts to its field's type, which is
-            // undefined for a value that type cannot hold (an int64 of 2^32 for a uint32).
-            const bool inRange = v && p.range.contains(*v);
-            if (inRange) p.set(candidate, *v);
-            if (inRange && p.get(candidate) == *v && hooks_.accept(candidate)) {
-                apply(candidate);
-                ++counters_.paramWrites;
-            } else {
-                ++counters_.paramWritesRefused;  // the response carries the unchanged value
-            }
+            // The service's checks (param_service.hpp); a real_value read as float32 and written
+            // back unchanged keeps its double (writeReal).
+            ParamWrite w = ParamWrite::WrongType;  // a boolean or a string
+            if (q.value.tag == Tag::IntegerValue) w = params_.writeInteger(*index, q.value.integer_value);
+            if (q.value.tag == Tag::RealValue) w = params_.writeReal(*index, q.value.real_value);
+            // Refused: the response carries the unchanged value.
+            ++(w == ParamWrite::Ok ? counters_.paramWrites : counters_.paramWritesRefused);
         }
-        r.value = wireValue(p, p.get(cfg_));
-        r.default_value = wireValue(p, p.get(defaultsCfg_));  // what ERASE and a restart give
+        r.value = wireValue(p, params_.value(*index));
+        r.default_value = wireValue(p, params_.defaultValue(*index));  // what ERASE and a restart give
         r.min_value = wireBound(p, p.range.lo);
         r.max_value = wireBound(p, p.range.hi);
         (void)dronecan::assignText(r.name, p.name);
         return r;
     }
+
+    /// ParamService's apply step (a write between two ticks).
+    static void applyWritten(void* self, const FcConfig& c) noexcept { static_cast<DronecanFcNode*>(self)->apply(c); }
 
     /// Fly `c` from the next tick: the law retuned (state kept), the loop's limits, the sensor
     /// timeout, the mixer.
@@ -1143,6 +1172,10 @@ private:
     std::uint16_t estFaultsShown_ = 0;   ///< ... what the last NodeStatus said
     std::uint16_t estActive_ = 0;        ///< kEst* bits a LogMessage said appeared and not yet cleared
     std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
+    /// The parameters served (GetSet, ExecuteOpcode, a ground station's): last, so the tick's
+    /// members keep their offsets (the board's instruction budget).
+    ParamService params_;
+    std::uint64_t overruns_ = 0;  ///< noteOverrun() calls (GroundView::overruns)
 };
 
 }  // namespace fsmc::node

@@ -12,6 +12,8 @@
 
 #include "fsmc/can/e2e.hpp"
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/control/controller_config.hpp"
+#include "fsmc/control/mixer.hpp"
 #include "fsmc/control/sliding_mode.hpp"
 #include "fsmc/estimation/estimator_config.hpp"
 #include "fsmc/hal/attitude_sensor.hpp"
@@ -25,7 +27,9 @@
 #include "fsmc/node/ground_view.hpp"
 #include "fsmc/node/param_service.hpp"
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <initializer_list>
 
@@ -87,6 +91,8 @@ public:
     /// No sample until the next take().
     void clear() noexcept { valid_ = false; }
     [[nodiscard]] std::uint64_t stampUs() const noexcept { return sample_.stampUs; }
+    /// The newest sample, usable or not (zero before the first): what a view shows.
+    [[nodiscard]] const hal::AttitudeSample& sample() const noexcept { return sample_; }
     void setStamp(std::uint64_t us) noexcept { sample_.stampUs = us; }
 
 private:
@@ -123,7 +129,18 @@ class FcNode {
 public:
     using T = typename Controller::Scalar;
 
-    FcNode(const FcNodeConfig& cfg, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl) noexcept
+    /// The parameters it serves: those of the law it flies (fc_params.hpp), as DronecanFcNode's.
+    static constexpr const auto& kServed = kServedParams<control::kKindOf<Controller>>;
+
+    /// `fc`: the flight controller's configuration (the node's settings are fcNodeConfig(fc));
+    /// `ctl` built from fc.controller. `hooks`: what a parameter write asks of the platform (the
+    /// host: config.json's validation; the board: RangeCheckHooks), used between ticks only.
+    FcNode(const FcConfig& fc, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl, ParamHooks& hooks) noexcept
+        : FcNode(fcNodeConfig(fc), fc, bus, clock, ctl, hooks) {}
+
+private:
+    FcNode(const FcNodeConfig& cfg, const FcConfig& fc, hal::CanBus& bus, const hal::Clock& clock, Controller& ctl,
+           ParamHooks& hooks) noexcept
         : cfg_(cfg),
           bus_(bus),
           clock_(clock),
@@ -139,9 +156,15 @@ public:
           // On-demand frames come from tools that start their counters anywhere: any step forward
           // is accepted, a repeat or a bad CRC is not.
           setpointRx_(can::kSetpointId, 15),
-          armRx_(can::kArmCommandId, 15) {
+          armRx_(can::kArmCommandId, 15),
+          fc_(fc),
+          defaults_(hooks.defaults(fc)),
+          mixer_(control::makeMixer<float>(fc.mixer)),
+          params_(kServed, fc_, defaults_, nullptr, hooks, &FcNode::applyWritten, this) {
         setArmed(cfg.armAtStart);
     }
+
+public:
 
     /// Take every waiting frame. Returns how many new complete sensor samples arrived.
     std::uint32_t poll() noexcept {
@@ -246,6 +269,7 @@ public:
         }
         if (cfg_.statusDivider != 0 && ticks_ % cfg_.statusDivider == 0) {
             sendStatus();
+            faultsShown_ = faults_;  // what FC_STATUS said (the ground view's)
             faults_ = 0;  // flags say what happened since the last status frame
         }
     }
@@ -287,7 +311,83 @@ public:
         return cfg_.sensors == SensorSource::Imu ? estimated_.stampUs() : sensor_.held().stampUs();
     }
 
+    /// The configuration it flies: the one built with, changed by every parameter write since.
+    [[nodiscard]] const FcConfig& config() const noexcept { return fc_; }
+    /// The parameters it serves (a ground station's MAVLink PARAM_*, as DroneCAN's GetSet serves
+    /// DronecanFcNode's): a write is checked (range, ParamHooks::accept) and retunes the node
+    /// between two ticks: the law keeping its state, the loop's moment limits, the sensor timeout,
+    /// the estimator keeping its estimate, the mixer the view computes with. The fsmc protocol has
+    /// no restart: a save stores for the next start (the board: no storage, false).
+    [[nodiscard]] ParamService& params() noexcept { return params_; }
+    [[nodiscard]] const ParamService& params() const noexcept { return params_; }
+
+    /// What a ground station shows (ground_view.hpp), from what the node keeps: faults as FC_STATUS
+    /// carries them (since the last one, or'ed with what it said). Motors (actuators motors): the
+    /// fsmc protocol's vehicle mixes MOMENT_CMD itself (as the simulated one does, at hover
+    /// collective m g); the view shows what the FC's mixer configuration gives for the loop's last
+    /// command at hover collective, each motor's ESC command over its full scale (0 .. 8191 ->
+    /// 0 .. 1), computed here, not in the tick. The FC does not see the vehicle's motors: this is
+    /// its command's share per motor, not a measurement.
+    [[nodiscard]] GroundView groundView() const noexcept {
+        GroundView v;
+        v.armed = armed_;
+        v.mode = mode_;
+        v.faults = static_cast<std::uint8_t>(faults_ | faultsShown_);
+        v.sensorsImu = cfg_.sensors == SensorSource::Imu;
+        v.hasSample = loop_.lastTickHadSample();
+        if (v.sensorsImu) {
+            const auto& o = estimated_.estimate();
+            v.estimatorFaults = o.faults;
+            v.euler = float3(o.euler);
+            v.rates = float3(o.rates);
+        } else {
+            const hal::AttitudeSample& x = sensor_.held().sample();
+            v.euler = {x.phi, x.theta, x.psi};
+            v.rates = {x.p, x.q, x.r};
+        }
+        v.quaternion = quaternionOfEuler(v.euler);
+        v.target = float3(ctl_.target());
+        v.moment = float3(loop_.lastCommand());
+        if (drivesMotors(fc_)) {
+            control::Mixer<float> mixer = mixer_;  // mix() keeps its output: a copy, the view const
+            const auto& out = mixer.mix(math::Vec3<float>(v.moment[0], v.moment[1], v.moment[2]));
+            v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
+            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+                v.motors[i] = static_cast<float>(out.command[i]) / static_cast<float>(control::kEscRawMax);
+            }
+        }
+        const loop::LoopStatus& ls = loop_.status();
+        v.ticks = ls.ticks;
+        v.sensorMisses = ls.sensorMisses;
+        v.overruns = counters_.loopOverruns;
+        v.lastSampleStampUs = lastSampleStampUs();
+        return v;
+    }
+
 private:
+    static std::array<float, 3> float3(const math::Vec3<T>& x) noexcept {
+        return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
+    }
+
+    /// ParamService's apply step: fly `c` from the next tick (a write between two ticks). The
+    /// node's settings follow it (fcNodeConfig: the loop's moment limits and command deadline,
+    /// the sensor timeout, the estimator's settings); the law is retuned keeping its state, the
+    /// estimator reconfigured keeping its estimate.
+    void apply(const FcConfig& c) noexcept {
+        fc_ = c;
+        control::retuneController(ctl_, fc_.controller);
+        const FcNodeConfig n = fcNodeConfig(fc_);
+        loop_.setConfig(n.loop);
+        sensor_.held().setTimeout(n.sensorTimeoutTicks);
+        estimated_.setTimeout(n.sensorTimeoutTicks);
+        if (!(n.estimator == cfg_.estimator) || n.imuPeriodS != cfg_.imuPeriodS) {
+            estimated_.configure(n.estimator, n.imuPeriodS);
+        }
+        cfg_ = n;
+        mixer_ = control::makeMixer<float>(fc_.mixer);
+    }
+    static void applyWritten(void* self, const FcConfig& c) noexcept { static_cast<FcNode*>(self)->apply(c); }
+
     /// The sensor as the loop sees it: the newest ATTITUDE + RATES pair with equal alive counters.
     class Sensor {
     public:
@@ -490,6 +590,12 @@ private:
     std::uint64_t ticks_ = 0;
     LoopFaultWatch faultWatch_{};
     can::AliveCounter statusCounter_{}, telemCounter_{}, targetCounter_{};
+    // Below: what the parameters and the ground view need, after the tick's members.
+    FcConfig fc_;        ///< the configuration flown (parameter writes change it)
+    FcConfig defaults_;  ///< ParamHooks::defaults of the one built with (defaultValue's)
+    control::Mixer<float> mixer_;  ///< fc_.mixer's, for groundView() only (not used in the tick)
+    ParamService params_;
+    std::uint8_t faultsShown_ = 0;  ///< the faults the last FC_STATUS carried
 };
 
 }  // namespace fsmc::node

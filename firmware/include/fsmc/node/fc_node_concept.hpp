@@ -11,6 +11,8 @@
 #include "fsmc/math/scalar.hpp"
 #include "fsmc/can/protocol.hpp"
 #include "fsmc/node/estimated_attitude.hpp"
+#include "fsmc/node/ground_view.hpp"
+#include "fsmc/node/param_service.hpp"
 
 #include <concepts>
 #include <cstdint>
@@ -42,6 +44,12 @@ concept FlightControllerNode = requires(N& n, const N& c, bool armed, const math
     { c.lastSampleStampUs() } noexcept -> std::same_as<std::uint64_t>;
     /// The FC's estimate for a trajectory row (valid false with sensors state).
     { c.estimate() } noexcept -> std::same_as<EstimateReport>;
+    /// The parameters it serves, every way in (DroneCAN's GetSet, MAVLink's PARAM_*): a write is
+    /// checked and applied between two ticks (param_service.hpp).
+    { n.params() } noexcept -> std::same_as<ParamService&>;
+    { c.params() } noexcept -> std::same_as<const ParamService&>;
+    /// What a ground station shows (ground_view.hpp): built on request, outside the tick.
+    { c.groundView() } noexcept -> std::same_as<GroundView>;
 };
 
 }  // namespace fsmc::node

@@ -84,11 +84,12 @@ struct FsmcProfile {
     template <class Controller>
     using FcNode = node::FcNode<Controller>;
     /// The flight-controller node of `fc` (built in place: `auto fc = FsmcProfile::makeFcNode(...)`).
-    /// The fsmc node serves no parameters: `hooks` is not used.
+    /// Its parameters (params(): a ground station's MAVLink PARAM_*) are checked by `hooks`, as
+    /// DroneCAN's GetSet is.
     template <class Controller>
     static FcNode<Controller> makeFcNode(const node::FcConfig& fc, hal::CanBus& bus, const hal::Clock& clock,
-                                         Controller& ctl, node::ParamHooks& /*hooks*/) noexcept {
-        return FcNode<Controller>(node::fcNodeConfig(fc), bus, clock, ctl);
+                                         Controller& ctl, node::ParamHooks& hooks) noexcept {
+        return FcNode<Controller>(fc, bus, clock, ctl, hooks);
     }
     using VehicleIo = FsmcVehicleIo;
     using GroundIo = FsmcGroundIo;
