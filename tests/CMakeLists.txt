@@ -249,6 +249,8 @@ fsmc_add_test(test_fc_params test_fc_params.cpp LIBS fsmc_sim_core)
 fsmc_add_test(test_estimated_attitude test_estimated_attitude.cpp LIBS fsmc_firmware)
 # The flight controller as a DroneCAN node on the in-process bus.
 fsmc_add_test(test_dronecan_fc_node test_dronecan_fc_node.cpp LIBS fsmc_firmware fsmc_hal_host)
+# Issue 25 (h-mparam): the parameter service and the ground view of both FC nodes.
+fsmc_add_test(test_param_service test_param_service.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Dynamic node ID allocation (client and server) and the anonymous transfers it needs.
 fsmc_add_test(test_dronecan_dna test_dronecan_dna.cpp LIBS fsmc_firmware fsmc_hal_host)
 # Node monitoring (NodeStatus, GetNodeInfo, required nodes) and the ESC telemetry monitor.
