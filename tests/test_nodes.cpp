@@ -28,7 +28,12 @@ struct Bench {
     hal::host::VirtualCanPort* tool = net.attach();  // the test plays vehicle and tools here
     control::FuzzySmc<float> ctl = control::makeController<control::FuzzySmc<float>>(cfg.controller());
     node::RangeCheckHooks<control::ControllerKind::Fsmc> hooks;
-    node::FcNode<control::FuzzySmc<float>> fc{cfg.fc, *fcPort, clock, ctl, hooks};
+    node::FcConfig fcCfg = [this] {
+        node::FcConfig n = cfg.fc;
+        n.armAtStart = false;  // a real FC starts disarmed (fsmc-sil's configuration arms at start)
+        return n;
+    }();
+    node::FcNode<control::FuzzySmc<float>> fc{fcCfg, *fcPort, clock, ctl, hooks};
     can::AliveCounter sensorCounter;
 
     Bench() { ctl.setTarget(V3f(0.3f, 0.7f, 1.2f)); }
@@ -238,6 +243,7 @@ struct ImuBench {
     sim::SilConfig cfg = sim::defaultConfig();
     node::FcConfig fcCfg = [this] {
         node::FcConfig n = cfg.fc;
+        n.armAtStart = false;
         n.sensors = node::SensorSource::Imu;
         n.imuRateHz = 0.0;  // one pair per tick, dt 1 ms: alignTime 0.1 s is 100 pairs
         return n;

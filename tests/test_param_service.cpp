@@ -165,13 +165,14 @@ TYPED_TEST(ParamServiceFsmc, AWriteRetunesTheLawAsARetuneWouldKeepingItsState) {
 TYPED_TEST(ParamServiceFsmc, AMomentLimitWriteHoldsTheNextCommand) {
     FsmcRig<TypeParam> r;
     for (std::int64_t k = 0; k < 50; ++k) r.step(k);
-    ASSERT_GT(std::abs(r.moment()[0]), 0.02);
+    ASSERT_GT(std::abs(r.moment()[0]), 0.01);  // about 0.013 N m
+    EXPECT_EQ(r.last.saturated & 1u, 0u);
     node::ParamService& p = r.fc.params();
-    ASSERT_EQ(p.write(indexOf(p, "fsmc.moment_limit_l"), 0.01), node::ParamWrite::Ok);
+    ASSERT_EQ(p.write(indexOf(p, "fsmc.moment_limit_l"), 0.005), node::ParamWrite::Ok);
     r.step(50);
-    // Clamped to 0.01 N m: the frame says 100 LSB of 1e-4 N m, flagged saturated on l.
-    EXPECT_NEAR(std::abs(r.moment()[0]), 0.01, 1e-4);
-    EXPECT_EQ(std::abs(r.last.moment[0]), 100);
+    // Clamped to 0.005 N m: the frame says 50 LSB of 1e-4 N m, flagged saturated on l.
+    EXPECT_NEAR(std::abs(r.moment()[0]), 0.005, 1e-4);
+    EXPECT_EQ(std::abs(r.last.moment[0]), 50);
     EXPECT_EQ(r.last.saturated & 1u, 1u);
 }
 
