@@ -381,6 +381,52 @@ TEST(GroundView, FsmcMotorsAreTheMixersShareOfTheLastCommandAtHover) {
     EXPECT_LT(sum2, sum);  // twice the thrust per command: lower commands for the same moments
 }
 
+TEST(ParamServiceFsmcImu, AnEstimatorWriteRetunesItKeepingItsEstimateAndTheViewShowsIt) {
+    node::FcConfig cfg = armedConfig();
+    cfg.sensors = node::SensorSource::Imu;  // one IMU pair per tick (imuRateHz 0: dt)
+    FsmcRig<float> r(cfg);
+    // At rest with phi 0.1, theta 0.05: IMU_GYRO + IMU_ACCEL pairs, dithered by one LSB.
+    const auto imu = [&](std::int64_t k) {
+        r.clock.set(static_cast<std::uint64_t>(k) * 1000u);
+        const double g = 9.80665, phi = 0.1, theta = 0.05;
+        const float d = (k % 2 == 0) ? 1e-3f : -1e-3f;
+        const std::uint8_t c = r.counter.take();
+        ASSERT_EQ(r.tool->send(can::encodeImuGyro(std::array<float, 3>{d, -d, d}, c)), hal::IoResult::Done);
+        ASSERT_EQ(r.tool->send(can::encodeImuAccel(std::array<float, 3>{static_cast<float>(g * std::sin(theta)),
+                                                                        static_cast<float>(-g * std::sin(phi) * std::cos(theta)),
+                                                                        static_cast<float>(-g * std::cos(phi) * std::cos(theta)) + 5.0f * d},
+                                                   c)),
+                  hal::IoResult::Done);
+        (void)r.fc.poll();
+        r.fc.tick();
+        hal::CanFrame f;
+        while (r.tool->receive(f) == hal::IoResult::Done) {
+        }
+    };
+    for (std::int64_t k = 0; k < 300; ++k) imu(k);
+    const auto& est = r.fc.estimatedAttitude();
+    ASSERT_TRUE(est.estimate().aligned);
+    const auto before = est.estimate().euler;
+    node::ParamService& p = r.fc.params();
+    ASSERT_EQ(p.write(indexOf(p, "fsmc.est.accel_weight"), 0.5), node::ParamWrite::Ok);
+    EXPECT_EQ(est.estimator().config().accelWeight, 0.5);
+    EXPECT_EQ(est.estimate().euler, before);  // configured, not reset
+    EXPECT_TRUE(est.estimate().aligned);
+    // The board's rule too: a cut-off at or above 0.4 / dt (400 Hz at 1 kHz) is refused.
+    EXPECT_EQ(p.write(indexOf(p, "fsmc.est.gyro_cutoff"), 450.0), node::ParamWrite::Refused);
+    EXPECT_EQ(est.estimator().config().gyroCutoffHz, node::FcConfig{}.estimator.gyroCutoffHz);
+    imu(300);
+    const node::GroundView v = r.fc.groundView();
+    EXPECT_TRUE(v.sensorsImu);
+    EXPECT_TRUE(v.hasSample);
+    EXPECT_EQ(v.mode, can::FcMode::Armed);
+    EXPECT_EQ(v.estimatorFaults, est.faults());
+    EXPECT_EQ(v.euler[0], est.estimate().euler(0));
+    EXPECT_NEAR(v.euler[0], 0.1, 0.01);
+    EXPECT_NEAR(v.euler[1], 0.05, 0.01);
+    EXPECT_EQ(v.lastSampleStampUs, 300000u);
+}
+
 /// DronecanFcNode on the in-process bus: an AHRS (node 20) and a tool (node 127).
 struct DronecanRig {
     using Ctl = control::FuzzySmc<float>;

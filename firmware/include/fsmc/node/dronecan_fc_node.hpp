@@ -23,7 +23,8 @@
 //          uavcan.equipment.actuator.ArrayCommand (1010)  the moments, FORCE [N m] or UNITLESS, every tick
 //          uavcan.equipment.esc.RawCommand (1030)   when motors are configured: the moments and the
 //                                                   hover collective through the mixer, every tick
-// Parameters are the table of fc_params.hpp; a write is checked by ParamHooks::accept (the host:
+// Parameters are the table of fc_params.hpp, served through ParamService (param_service.hpp, shared
+// with a ground station's MAVLink parameters: params()); a write is checked by ParamHooks::accept (the host:
 // config.json's whole validation; the board: the table's ranges) and applied at once, between two
 // ticks (poll() runs between them): the law is retuned keeping its state, converted as at start.
 // Redundant interfaces: on two buses (the board's CAN1 and CAN2) every transfer goes out on both,
@@ -1122,7 +1123,7 @@ private:
     FcConfig defaultsCfg_;  ///< the defaults (ParamHooks::defaults): after ERASE, GetSet's default_value
     const hal::Clock& clock_;
     Controller& ctl_;
-    ParamHooks& hooks_;
+    ParamHooks& hooks_;  ///< the platform's (the service, params_, calls it); kept here: the members' offsets
     NodeIdentity identity_;
     std::array<dronecan::KnownType, kRxTypes> rxTypes_;  ///< before io_, which keeps a view of it
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;

@@ -7,7 +7,11 @@
 // start and whenever the target changes) and the controller telemetry at a configurable rate.
 // Firmware code: no heap, no exceptions; the same class runs on the host (virtual bus, SocketCAN)
 // and on the board (SLCAN over USART, bxCAN).
-// fcNodeConfig() (fc_config.hpp) makes its settings from an FcConfig.
+// It is built from an FcConfig (fcNodeConfig(), fc_config.hpp, makes its settings) and the
+// platform's ParamHooks: it serves the parameter table (fc_params.hpp) through params()
+// (param_service.hpp; the fsmc protocol carries no parameter frame: a ground station's MAVLink
+// PARAM_* use it), a write retuning it between two ticks as DroneCAN's GetSet retunes
+// DronecanFcNode, and shows a ground station its state through groundView() (ground_view.hpp).
 #pragma once
 
 #include "fsmc/can/e2e.hpp"
