@@ -23,7 +23,8 @@
 //          uavcan.equipment.actuator.ArrayCommand (1010)  the moments, FORCE [N m] or UNITLESS, every tick
 //          uavcan.equipment.esc.RawCommand (1030)   when motors are configured: the moments and the
 //                                                   hover collective through the mixer, every tick
-// Parameters are the table of fc_params.hpp; a write is checked by ParamHooks::accept (the host:
+// Parameters are the table of fc_params.hpp, served through ParamService (param_service.hpp, shared
+// with a ground station's MAVLink parameters: params()); a write is checked by ParamHooks::accept (the host:
 // config.json's whole validation; the board: the table's ranges) and applied at once, between two
 // ticks (poll() runs between them): the law is retuned keeping its state, converted as at start.
 // Redundant interfaces: on two buses (the board's CAN1 and CAN2) every transfer goes out on both,
@@ -60,6 +61,8 @@
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node.hpp"
 #include "fsmc/node/fc_params.hpp"
+#include "fsmc/node/ground_view.hpp"
+#include "fsmc/node/param_service.hpp"
 #include "fsmc/version.hpp"
 
 #include <array>
@@ -82,42 +85,7 @@ inline constexpr double kDronecanPeriodS = 0.002;
 /// `sensors` "imu" and `dt` 0.004 (fsmc-pil --dt 0.004).
 inline constexpr double kDronecanImuPeriodS = 2.0 * kDronecanPeriodS;
 
-/// What the node's parameter services ask of the platform.
-class ParamHooks {
-public:
-    virtual ~ParamHooks() = default;
-    /// May `candidate` (the configuration with one parameter written) be flown?
-    virtual bool accept(const FcConfig& candidate) noexcept = 0;
-    /// param.ExecuteOpcode SAVE: store `c` where the next start reads it; false: not stored.
-    virtual bool save(const FcConfig& c) noexcept = 0;
-    /// param.ExecuteOpcode ERASE: forget what SAVE stored (the next start uses the defaults).
-    virtual bool erase() noexcept = 0;
-    /// The configuration a start reads when nothing is stored: what ERASE then RestartNode return
-    /// to, and GetSet's default_value. `built`: the configuration the node was built with (the
-    /// board's compiled-in one: its own defaults). The host's start reads config.json and then the
-    /// saved parameters: its defaults are config.json's without them.
-    [[nodiscard]] virtual FcConfig defaults(const FcConfig& built) const noexcept { return built; }
-    /// Where the node ID allocator keeps its table (dronecan::DnaStorage): kept where the
-    /// parameters are (the host: a file beside the saved parameters); nullptr: in the node's RAM,
-    /// lost at a reset and rebuilt from the nodes' requests (the board).
-    [[nodiscard]] virtual dronecan::DnaStorage* nodeTable() noexcept { return nullptr; }
-
-protected:
-    ParamHooks() = default;
-    ParamHooks(const ParamHooks&) = default;
-    ParamHooks& operator=(const ParamHooks&) = default;
-};
-
-/// The board's hooks: a write must keep every parameter in its range; the board has no parameter
-/// storage, so SAVE and ERASE answer "not done" (ok = false) and a reset returns to the
-/// compiled-in configuration (firmware/board/board_config.hpp).
-template <control::ControllerKind Kind>
-class RangeCheckHooks final : public ParamHooks {
-public:
-    bool accept(const FcConfig& c) noexcept override { return paramsInRange(c, kServedParams<Kind>); }
-    bool save(const FcConfig&) noexcept override { return false; }
-    bool erase() noexcept override { return false; }
-};
+// ParamHooks and the board's RangeCheckHooks: param_service.hpp.
 
 /// Who the node says it is (GetNodeInfo).
 struct NodeIdentity {
@@ -361,6 +329,7 @@ public:
     }
 
     void noteOverrun() noexcept {
+        ++overruns_;
         faults_ |= fault::kLoopOverrun;
         tickFaults_ |= fault::kLoopOverrun;
     }
@@ -416,7 +385,53 @@ public:
     /// The estimator as the node runs it (sensors imu): its output, faults and counters.
     [[nodiscard]] const EstimatedAttitude<T>& estimatedAttitude() const noexcept { return estimated_; }
 
+    /// The parameters it serves (GetSet and ExecuteOpcode use them; so may a ground station's
+    /// protocol): a write retunes the node between two ticks, as a GetSet write does.
+    [[nodiscard]] ParamService& params() noexcept { return params_; }
+    [[nodiscard]] const ParamService& params() const noexcept { return params_; }
+
+    /// What a ground station shows (ground_view.hpp), from what the node keeps: faults as NodeStatus
+    /// carries them (since the last one, or'ed with what it said); with motors the last
+    /// esc.RawCommand per motor over its full scale (0 .. 8191 -> 0 .. 1; 0 disarmed).
+    [[nodiscard]] GroundView groundView() const noexcept {
+        GroundView v;
+        v.armed = armed_;
+        v.mode = mode_;
+        v.faults = static_cast<std::uint8_t>(faults_ | faultsShown_);
+        v.sensorsImu = flyingEstimate();
+        v.hasSample = loop_.lastTickHadSample();
+        if (flyingEstimate()) {
+            const auto& o = estimated_.estimate();
+            v.estimatorFaults = o.faults;
+            v.euler = float3(o.euler);
+            v.rates = float3(o.rates);
+        } else {
+            const hal::AttitudeSample& x = sensor_.sample();
+            v.euler = {x.phi, x.theta, x.psi};
+            v.rates = {x.p, x.q, x.r};
+        }
+        v.quaternion = quaternionOfEuler(v.euler);
+        v.target = float3(ctl_.target());
+        v.moment = float3(loop_.lastCommand());
+        if (drivesMotors(cfg_)) {
+            v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
+            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+                v.motors[i] = static_cast<float>(lastMix_.command[i]) / static_cast<float>(control::kEscRawMax);
+            }
+        }
+        const loop::LoopStatus& ls = loop_.status();
+        v.ticks = ls.ticks;
+        v.sensorMisses = ls.sensorMisses;
+        v.overruns = overruns_;
+        v.lastSampleStampUs = lastSampleStampUs();
+        return v;
+    }
+
 private:
+    static std::array<float, 3> float3(const math::Vec3<T>& x) noexcept {
+        return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
+    }
+
     /// On `bus1`, and on `bus2` too when it is not null (the node sends the commands itself; the
     /// loop, which never transmits here, is handed `bus1`).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,
@@ -437,7 +452,8 @@ private:
           dnaStorage_(hooks.nodeTable() != nullptr ? hooks.nodeTable() : &ramTable_),
           dna_(cfg.dronecan.nodeId, *dnaStorage_),
           escs_(escMonitorConfig(cfg)),
-          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId) {
+          attitudeTargetId_(cfg.dronecan.attitudeTargetTypeId),
+          params_(kServed, cfg_, defaultsCfg_, &startCfg_, hooks, &DronecanFcNode::applyWritten, this) {
         setUnitlessScale();
         restartState();
     }
@@ -550,13 +566,11 @@ private:
             ++counters_.opcodes;
             ParamExecuteOpcode::Response a{};
             if (q.opcode == ParamExecuteOpcode::Request::kOpcodeSave) {
-                a.ok = hooks_.save(cfg_);
-                if (a.ok) startCfg_ = cfg_;  // what a restart returns to
+                a.ok = params_.save();  // stored: what a restart returns to (startCfg_)
             } else if (q.opcode == ParamExecuteOpcode::Request::kOpcodeErase) {
-                a.ok = hooks_.erase();
                 // Nothing stored: a restart returns to the defaults (Specification 6, "Node
                 // configuration": ERASE resets the configuration to the default settings).
-                if (a.ok) startCfg_ = defaultsCfg_;
+                a.ok = params_.erase();
             }
             (void)io_.template respond<ParamExecuteOpcode>(t, a, clock_.nowMicros(), kResponseTimeoutUs);
         } else if (isRequest<ParamGetSet>(t)) {
@@ -745,56 +759,39 @@ private:
         return dronecan::ParamNumericValue::makeRealValue(static_cast<float>(v));
     }
 
-    /// The written value as a double, or nullopt when its type does not fit the parameter.
-    static std::optional<double> writtenValue(const ParamInfo& p, const dronecan::ParamValue& v, double current) noexcept {
-        using Tag = dronecan::ParamValue::Tag;
-        switch (v.tag) {
-            case Tag::IntegerValue: return static_cast<double>(v.integer_value);
-            case Tag::RealValue:
-                if (p.type == ParamType::Integer) return std::nullopt;
-                // A value read as float32 and written back unchanged keeps its double.
-                if (static_cast<float>(current) == v.real_value) return current;
-                return static_cast<double>(v.real_value);
-            case Tag::Empty:
-            case Tag::BooleanValue:
-            case Tag::StringValue: return std::nullopt;
-        }
-        return std::nullopt;
-    }
-
     dronecan::ParamGetSet::Response getSet(const dronecan::ParamGetSet::Request& q) noexcept {
         dronecan::ParamGetSet::Response r{};
         const std::optional<std::size_t> index =
-            q.name.empty() ? (q.index < kServed.size() ? std::optional<std::size_t>(q.index) : std::nullopt)
-                           : findParamIn(kServed, dronecan::textView(q.name));
+            q.name.empty() ? (q.index < params_.count() ? std::optional<std::size_t>(q.index) : std::nullopt)
+                           : params_.find(dronecan::textView(q.name));
         if (!index) {
             ++counters_.paramUnknown;
             return r;  // empty value, empty name: no such parameter
         }
-        const ParamInfo& p = kServed[*index];
-        if (q.value.tag == dronecan::ParamValue::Tag::Empty) {
+        const ParamInfo& p = params_.info(*index);
+        using Tag = dronecan::ParamValue::Tag;
+        if (q.value.tag == Tag::Empty) {
             ++counters_.paramReads;
+            (void)params_.read(*index);
         } else {
-            const std::optional<double> v = writtenValue(p, q.value, p.get(cfg_));
-            FcConfig candidate = cfg_;
-            // The range first: an integer parameter's setter converts to its field's type, which is
-            // undefined for a value that type cannot hold (an int64 of 2^32 for a uint32).
-            const bool inRange = v && p.range.contains(*v);
-            if (inRange) p.set(candidate, *v);
-            if (inRange && p.get(candidate) == *v && hooks_.accept(candidate)) {
-                apply(candidate);
-                ++counters_.paramWrites;
-            } else {
-                ++counters_.paramWritesRefused;  // the response carries the unchanged value
-            }
+            // The service's checks (param_service.hpp); a real_value read as float32 and written
+            // back unchanged keeps its double (writeReal).
+            ParamWrite w = ParamWrite::WrongType;  // a boolean or a string
+            if (q.value.tag == Tag::IntegerValue) w = params_.writeInteger(*index, q.value.integer_value);
+            if (q.value.tag == Tag::RealValue) w = params_.writeReal(*index, q.value.real_value);
+            // Refused: the response carries the unchanged value.
+            ++(w == ParamWrite::Ok ? counters_.paramWrites : counters_.paramWritesRefused);
         }
-        r.value = wireValue(p, p.get(cfg_));
-        r.default_value = wireValue(p, p.get(defaultsCfg_));  // what ERASE and a restart give
+        r.value = wireValue(p, params_.value(*index));
+        r.default_value = wireValue(p, params_.defaultValue(*index));  // what ERASE and a restart give
         r.min_value = wireBound(p, p.range.lo);
         r.max_value = wireBound(p, p.range.hi);
         (void)dronecan::assignText(r.name, p.name);
         return r;
     }
+
+    /// ParamService's apply step (a write between two ticks).
+    static void applyWritten(void* self, const FcConfig& c) noexcept { static_cast<DronecanFcNode*>(self)->apply(c); }
 
     /// Fly `c` from the next tick: the law retuned (state kept), the loop's limits, the sensor
     /// timeout, the mixer.
@@ -1126,7 +1123,7 @@ private:
     FcConfig defaultsCfg_;  ///< the defaults (ParamHooks::defaults): after ERASE, GetSet's default_value
     const hal::Clock& clock_;
     Controller& ctl_;
-    ParamHooks& hooks_;
+    ParamHooks& hooks_;  ///< the platform's (the service, params_, calls it); kept here: the members' offsets
     NodeIdentity identity_;
     std::array<dronecan::KnownType, kRxTypes> rxTypes_;  ///< before io_, which keeps a view of it
     dronecan::NodeIo<kRxSlots, dronecan::ParamGetSet::Request::kMaxBytes> io_;
@@ -1176,6 +1173,10 @@ private:
     std::uint16_t estFaultsShown_ = 0;   ///< ... what the last NodeStatus said
     std::uint16_t estActive_ = 0;        ///< kEst* bits a LogMessage said appeared and not yet cleared
     std::array<InterfaceFailure, dronecan::kMaxInterfaces> lastFailure_{};
+    /// The parameters served (GetSet, ExecuteOpcode, a ground station's): last, so the tick's
+    /// members keep their offsets (the board's instruction budget).
+    ParamService params_;
+    std::uint64_t overruns_ = 0;  ///< noteOverrun() calls (GroundView::overruns)
 };
 
 }  // namespace fsmc::node
