@@ -170,3 +170,9 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
     endforeach()
   endif()
 endif()
+
+# h-mgcs: the ground-station endpoint compiled as the board compiles it, for both nodes.
+add_library(fsmc_gcs_check STATIC src/gcs_check.cpp)
+target_link_libraries(fsmc_gcs_check PUBLIC fsmc_firmware)
+target_compile_definitions(fsmc_gcs_check PRIVATE EIGEN_NO_MALLOC)
+target_compile_options(fsmc_gcs_check PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS})

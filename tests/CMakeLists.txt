@@ -272,3 +272,6 @@ add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dron
 # bench_fsmc. A suite of another kind added without its target here shows as a failed test.
 get_property(FSMC_QUICK_TARGETS GLOBAL PROPERTY FSMC_QUICK_TARGETS)
 add_custom_target(fsmc-quick DEPENDS ${FSMC_QUICK_TARGETS} fsmc-programs fsmc_firmware_check)
+
+# h-mgcs: the MAVLink ground-station endpoint on both FC nodes, with a loopback link.
+fsmc_add_test(test_gcs_endpoint test_gcs_endpoint.cpp LIBS fsmc_firmware fsmc_hal_host)

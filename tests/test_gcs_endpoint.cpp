@@ -51,6 +51,7 @@ public:
     std::size_t write(const std::uint8_t* src, std::size_t size) noexcept override {
         const std::size_t n = std::min(size, accept);
         fromFc.insert(fromFc.end(), src, src + n);
+        packets.emplace_back(src, src + n);
         c_.txBytes += n;
         c_.txDropped += size - n;
         ++writes;
@@ -59,6 +60,7 @@ public:
     [[nodiscard]] hal::ByteLinkCounters counters() const noexcept override { return c_; }
     std::deque<std::uint8_t> toFc;
     std::vector<std::uint8_t> fromFc;
+    std::vector<std::vector<std::uint8_t>> packets;  ///< every write, as written
     std::size_t accept = SIZE_MAX;
     std::uint64_t writes = 0;
 
@@ -321,12 +323,11 @@ TEST(GcsEndpoint, HeartbeatBytesAndFieldsPerMode) {
     expected.insert(expected.end(), body.begin(), body.end());
     expected.push_back(static_cast<std::uint8_t>(crc & 0xFF));
     expected.push_back(static_cast<std::uint8_t>(crc >> 8));
-    // The first packet's bytes, re-encoded from what the parser delivered, are these.
-    std::array<std::uint8_t, mv::kMaxFrameLen> again{};
+    ASSERT_FALSE(rig.link.packets.empty());
+    EXPECT_EQ(rig.link.packets.front(), expected);
     mv::Heartbeat h{};
     ASSERT_TRUE(mv::decodeFrame(f, h));
-    const std::size_t n = mv::encodeFrame(h, 0, 1, 1, again.data());
-    EXPECT_EQ(std::vector<std::uint8_t>(again.begin(), again.begin() + static_cast<std::ptrdiff_t>(n)), expected);
+    EXPECT_EQ(h.type, mv::MAV_TYPE_QUADROTOR);
     EXPECT_EQ(f.h.sysid, 1);
     EXPECT_EQ(f.h.compid, 1);
     EXPECT_TRUE(f.h.v2);
@@ -374,10 +375,10 @@ TEST(GcsEndpoint, DefaultRatesOverTenSecondsAreExact) {
     EXPECT_EQ(s.count(mv::AttitudeTarget::kId), 20u);       // 2 Hz
     EXPECT_EQ(s.count(mv::ServoOutputRaw::kId), 0u);        // actuators moments: no motors
     EXPECT_EQ(rig.gcs.counters().sentOf(node::GcsMessage::Attitude), 150u);
-    // The link's load at the defaults: at most 1,226 B/s (docs/mavlink.md); 21 + 43 + 600 + 440 + 98.
+    // The link's load at the defaults: 1,202 B/s (docs/mavlink.md): 21 + 43 + 600 + 440 + 98 per second.
     const std::uint64_t bytes = rig.gcs.counters().bytesOut;
-    EXPECT_LE(bytes, 12'020u);
-    EXPECT_GT(bytes, 11'000u);
+    // No field the truncation could drop is zero here (the rates, type_mask, battery_remaining -1).
+    EXPECT_EQ(bytes, 12'020u);
     EXPECT_EQ(rig.gcs.counters().linkDrops, 0u);
     EXPECT_EQ(rig.gcs.counters().bytesOut, rig.link.counters().txBytes);
     // The fields: ATTITUDE is what the loop flew (the sensor's angles).
@@ -436,7 +437,7 @@ TEST(GcsEndpoint, SetMessageIntervalChangesAStreamLive) {
     EXPECT_EQ(rig.gcs.intervalUs(decltype(rig.gcs)::Stream::Attitude), 0u);
     // 0: the default (15 Hz) again; GET_MESSAGE_INTERVAL reports it.
     rig.send(commandLong(mv::MAV_CMD_SET_MESSAGE_INTERVAL, static_cast<float>(mv::Attitude::kId), 0.0f));
-    rig.send(commandLong(node::kMavCmdGetMessageInterval, static_cast<float>(mv::Attitude::kId)));
+    rig.send(commandLong(mv::MAV_CMD_GET_MESSAGE_INTERVAL, static_cast<float>(mv::Attitude::kId)));
     rig.station.clear();
     rig.run(1000);
     EXPECT_EQ(rig.station.count(mv::Attitude::kId), 15u);
@@ -751,6 +752,9 @@ TEST(GcsEndpoint, GarbageIsCountedAndTheLinkStillServes) {
         x = x * 1664525u + 1013904223u;
         rig.link.toFc.push_back(static_cast<std::uint8_t>(x >> 24));
     }
+    // A candidate of an unknown message ID or with incompat flags is skipped whole (its length
+    // from its header, at most 280 bytes): zeros after the noise end any such skip.
+    rig.link.toFc.insert(rig.link.toFc.end(), 300, 0);
     // A PARAM_REQUEST_READ with a wrong checksum, then a truncated one, then a good one.
     mv::ParamRequestRead r{};
     r.target_system = 1;

@@ -33,6 +33,7 @@
 #include "fsmc/mavlink/packet.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
 #include "fsmc/node/fc_params.hpp"
+#include "fsmc/node/ground_view.hpp"
 #include "fsmc/node/param_service.hpp"
 #include "fsmc/version.hpp"
 
@@ -150,14 +151,14 @@ static_assert(detail::noStaleRule(), "kParamNameRules: an abbreviation no parame
 
 // ---- The endpoint ------------------------------------------------------------------------------
 
-/// common.xml's values the endpoint uses beyond the definitions copied into mavlink/:
-/// MAV_CMD_GET_MESSAGE_INTERVAL, FIRMWARE_VERSION_TYPE_DEV and _OFFICIAL.
-inline constexpr std::uint16_t kMavCmdGetMessageInterval = 510;
+/// common.xml's FIRMWARE_VERSION_TYPE_DEV and _OFFICIAL (AUTOPILOT_VERSION.flight_sw_version's
+/// low byte; no field names the enum, so the definitions in mavlink/ need not carry it).
 inline constexpr std::uint32_t kFirmwareVersionTypeDev = 0;
 inline constexpr std::uint32_t kFirmwareVersionTypeOfficial = 255;
 
 /// The endpoint's settings. Rates in Hz, 0 = off; the defaults are PX4's "normal" telemetry-radio
-/// set (mavlink_main.cpp, streams_mode_normal): 1,226 B/s at most on the wire (docs/mavlink.md).
+/// set (mavlink_main.cpp, streams_mode_normal): 1,202 B/s on the wire, 1,226 with motors
+/// (docs/mavlink.md).
 struct GcsConfig {
     std::uint8_t systemId = 1;     ///< MAVLink system ID (1..255; QGC ignores 0)
     std::uint8_t componentId = 1;  ///< MAV_COMP_ID_AUTOPILOT1
@@ -225,14 +226,8 @@ struct GcsCounters {
     [[nodiscard]] std::uint64_t sentOf(GcsMessage m) const noexcept { return sent[static_cast<std::size_t>(m)]; }
 };
 
-/// What a node must offer the endpoint besides the flight-controller interface.
-template <class N>
-concept GroundStationNode = FlightControllerNode<N> && requires(N& n, const N& c) {
-    { n.params() } noexcept -> std::same_as<ParamService&>;
-    { c.groundView() } noexcept -> std::same_as<GroundView>;
-};
-
-template <GroundStationNode Node>
+/// Node: FcNode or DronecanFcNode (the concept's params() and groundView() are what it serves).
+template <FlightControllerNode Node>
 class GcsEndpoint {
 public:
     using T = typename Node::T;
@@ -448,7 +443,7 @@ private:
             case mavlink::MAV_CMD_SET_MESSAGE_INTERVAL:
                 ack(c.command, setInterval(c.param1, c.param2), from);
                 return;
-            case kMavCmdGetMessageInterval: {
+            case mavlink::MAV_CMD_GET_MESSAGE_INTERVAL: {
                 const std::optional<std::uint32_t> id = wholeId(c.param1);
                 if (!id) {
                     ack(c.command, mavlink::MAV_RESULT_DENIED, from);
@@ -630,20 +625,14 @@ private:
             return;
         }
         ParamService& ps = node_.params();
-        const ParamInfo& p = ps.info(*i);
-        const bool integer = p.type == ParamType::Integer;
-        const std::uint8_t want = integer ? mavlink::MAV_PARAM_TYPE_INT32 : mavlink::MAV_PARAM_TYPE_REAL32;
+        const bool integer = ps.info(*i).type == ParamType::Integer;
+        // REAL32 for a real parameter (a value read and written back unchanged keeps its double:
+        // writeReal), INT32 bytewise for an integer one; any other pairing is the wrong type.
         ParamWrite r = ParamWrite::WrongType;
-        if (m.param_type == want) {
-            double v = 0.0;
-            if (integer) {
-                v = static_cast<double>(std::bit_cast<std::int32_t>(m.param_value));  // bytewise
-            } else {
-                // A value read as REAL32 and written back unchanged keeps its double.
-                const double current = ps.value(*i);
-                v = static_cast<float>(current) == m.param_value ? current : static_cast<double>(m.param_value);
-            }
-            r = ps.write(*i, v);
+        if (m.param_type == mavlink::MAV_PARAM_TYPE_REAL32) {
+            r = ps.writeReal(*i, m.param_value);
+        } else if (m.param_type == mavlink::MAV_PARAM_TYPE_INT32 && integer) {
+            r = ps.writeInteger(*i, std::bit_cast<std::int32_t>(m.param_value));
         }
         if (r == ParamWrite::Ok) {
             ++counters_.paramWrites;
@@ -721,9 +710,7 @@ private:
             case Stream::AttitudeTarget: {
                 mavlink::AttitudeTarget a{};
                 a.time_boot_ms = timeBootMs(now);
-                const math::Quaternion<float> q =
-                    math::quaternionFromEuler<float>(math::EulerAngles<float>{v.target[0], v.target[1], v.target[2]});
-                a.q = {q.w, q.x, q.y, q.z};
+                a.q = quaternionOfEuler(v.target);
                 // The FC holds an attitude: no body-rate target, no throttle of its own.
                 a.type_mask = static_cast<std::uint8_t>(
                     mavlink::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | mavlink::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE |
