@@ -82,10 +82,7 @@ struct Station {
         l.toFc.insert(l.toFc.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
     }
     void drain(Loopback& l) {
-        mv::Frame f{};
-        for (std::uint8_t b : l.fromFc) {
-            if (parser.push(b, f)) got.push_back(f);
-        }
+        parser.feed(l.fromFc.data(), l.fromFc.size(), [&](const mv::Frame& f) { got.push_back(f); });
         l.fromFc.clear();
     }
     template <class M>

@@ -234,6 +234,9 @@ public:
     /// A fault is "cleared" once not seen for this long (the node's fault bits say what happened
     /// since its last status frame; a second keeps a recurring fault one fault).
     static constexpr std::uint64_t kFaultClearUs = 1'000'000;
+    /// The fault bits are looked at every this long (a bit stays visible a status period, 100 ms
+    /// on the fsmc protocol, 1 s on DroneCAN).
+    static constexpr std::uint64_t kFaultWatchUs = 10'000;
     /// STATUSTEXT's rate limit: a bucket of kTextBurst, one more per kTextIntervalUs.
     static constexpr std::uint32_t kTextBurst = 5;
     static constexpr std::uint64_t kTextIntervalUs = 200'000;
@@ -252,6 +255,7 @@ public:
         }
         refillUs_ = now;
         textRefillUs_ = now;
+        nextWatchUs_ = now;
         tokens_ = burstMicroBytes();
         textTokens_ = kTextBurst;
     }
@@ -266,9 +270,7 @@ public:
             if (n == 0) break;
             left -= n;
             counters_.bytesIn += n;
-            for (std::size_t i = 0; i < n; ++i) {
-                if (parser_.push(buf[i], frame_)) handle(frame_);
-            }
+            parser_.feed(buf.data(), n, [this](const mavlink::Frame& f) noexcept { handle(f); });
         }
         counters_.unknownMessages = parser_.counters().unknownId;
         counters_.badCrc = parser_.counters().badCrc;
@@ -279,13 +281,25 @@ public:
     void sendDue() noexcept {
         const std::uint64_t now = clock_.nowMicros();
         refill(now);
-        const GroundView v = node_.groundView();
-        watchFaults(v, now);
+        // The node's view only when something needs it (it mixes and rotates: not every tick).
+        GroundView v{};
+        bool haveView = false;
+        auto view = [&]() noexcept -> const GroundView& {
+            if (!haveView) {
+                v = node_.groundView();
+                haveView = true;
+            }
+            return v;
+        };
+        if (now >= nextWatchUs_) {
+            watchFaults(view(), now);
+            nextWatchUs_ = nextDue(nextWatchUs_, kFaultWatchUs, now);
+        }
         std::uint32_t sent = 0;
         for (std::size_t s = 0; s < kStreamCount; ++s) {
             if (intervalUs_[s] == 0 || now < nextDueUs_[s]) continue;
-            if (static_cast<Stream>(s) == Stream::ServoOutputRaw && v.motorCount == 0) continue;
-            if (sent >= cfg_.maxMessagesPerSendDue || !sendStream(static_cast<Stream>(s), v, now, true)) {
+            if (static_cast<Stream>(s) == Stream::ServoOutputRaw && view().motorCount == 0) continue;
+            if (sent >= cfg_.maxMessagesPerSendDue || !sendStream(static_cast<Stream>(s), view(), now, true)) {
                 ++counters_.deferred;  // still due: a later call sends it
                 continue;
             }
@@ -972,7 +986,6 @@ private:
     hal::ByteLink& link_;
     const hal::Clock& clock_;
     mavlink::Parser parser_{};
-    mavlink::Frame frame_{};
     std::array<std::uint8_t, mavlink::kMaxFrameLen> tx_{};
     std::uint8_t seq_ = 0;
     GcsCounters counters_{};
@@ -984,6 +997,7 @@ private:
     std::uint64_t refillUs_ = 0;
     std::uint32_t textTokens_ = 0;
     std::uint64_t textRefillUs_ = 0;
+    std::uint64_t nextWatchUs_ = 0;
     std::uint32_t activeFaults_ = 0;  ///< bits 0..6 fault::, 7..16 the estimator's
     std::array<std::uint64_t, kFaultBits + kEstFaultBits> faultSeenUs_{};
     std::uint16_t load_ = 0;
