@@ -693,7 +693,7 @@ TEST(GcsParams, OutOfRangeAndWrongTypeRefusedWithTheUnchangedValue) {
     const auto t = rig.station.all<mv::Statustext>();
     ASSERT_EQ(t.size(), 3u);
     EXPECT_EQ(textOf(t[0].text), "LAMBDA_Y refused: out of range");
-    EXPECT_EQ(textOf(t[1].text), "SENSOR_TIMEOUT refused: wrong type (REAL32 / INT32)");
+    EXPECT_EQ(textOf(t[1].text), "SENSOR_TIMEOUT refused: wrong type");
     EXPECT_EQ(textOf(t[2].text), "unknown parameter NO_SUCH_PARAM");
 }
 

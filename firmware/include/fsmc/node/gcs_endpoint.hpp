@@ -661,7 +661,7 @@ private:
         switch (r) {
             case ParamWrite::Ok: return " set";
             case ParamWrite::UnknownParam: return " refused: unknown";
-            case ParamWrite::WrongType: return " refused: wrong type (REAL32 / INT32)";
+            case ParamWrite::WrongType: return " refused: wrong type";
             case ParamWrite::OutOfRange: return " refused: out of range";
             case ParamWrite::Refused: return " refused by the FC's check";
         }
