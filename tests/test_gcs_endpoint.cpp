@@ -148,7 +148,7 @@ struct FsmcRig {
     node::GcsConfig gcfg;
     node::GcsEndpoint<node::FcNode<C>> gcs{gcfg, fc, link, clock};
     Station station;
-    can::AliveCounter counter;
+    can::AliveCounter counter, magCounter;
     std::uint64_t k = 0;
     std::array<double, 3> euler{0.1, -0.05, 0.2};
 
@@ -157,7 +157,22 @@ struct FsmcRig {
     /// One period at t = k ms: sensor (unless `sample` is false), node.poll, gcs.poll, tick, sendDue.
     void step(bool sample = true) {
         clock.set(k * 1000);
-        if (sample) {
+        if (sample && cfg.sensors == node::SensorSource::Imu) {
+            // Level and still: no rotation, the specific force -g along z, a field north and down,
+            // each with a few LSBs of noise (a sample repeated bit for bit is a stuck sensor).
+            const std::uint8_t c = counter.take();
+            const float d = static_cast<float>(static_cast<int>(k % 5) - 2);
+            ASSERT_EQ(tool->send(can::encodeImuGyro(std::array<float, 3>{0.002f * d, -0.002f * d, 0.001f * d}, c)),
+                      hal::IoResult::Done);
+            ASSERT_EQ(tool->send(can::encodeImuAccel(std::array<float, 3>{0.02f * d, -0.02f * d, -9.81f + 0.02f * d}, c)),
+                      hal::IoResult::Done);
+            if (k % 10 == 0) {
+                const float e = static_cast<float>(static_cast<int>((k / 10) % 5) - 2);
+                ASSERT_EQ(tool->send(can::encodeMag(std::array<float, 3>{0.2f + 0.002f * e, 0.002f * e, 0.4f - 0.002f * e},
+                                                    magCounter.take())),
+                          hal::IoResult::Done);
+            }
+        } else if (sample) {
             const std::uint8_t c = counter.take();
             ASSERT_EQ(tool->send(can::encodeAttitude<double>(Eigen::Vector3d(euler[0], euler[1], euler[2]), c)), hal::IoResult::Done);
             ASSERT_EQ(tool->send(can::encodeRates<double>(Eigen::Vector3d(0.01, 0.02, -0.03), c)), hal::IoResult::Done);
@@ -359,6 +374,37 @@ TEST(GcsEndpoint, HeartbeatSaysBootWhileTheEstimatorAligns) {
     EXPECT_EQ(hb[0].custom_mode, 1u);  // disarmed
 }
 
+TEST(GcsEndpoint, TheEstimatorsAlignmentAndSensorsOnTheirOwnSamples) {
+    node::FcConfig c;
+    c.sensors = node::SensorSource::Imu;
+    FsmcRig<> rig({}, c);
+    rig.run(2000);  // 2 s of a level, still IMU: aligned after its 0.1 s
+    const auto t = rig.station.all<mv::Statustext>();
+    // While it aligns the loop has no attitude: its ticks are sensor misses, as FC_STATUS says too.
+    ASSERT_EQ(t.size(), 4u);
+    EXPECT_EQ(textOf(t[0].text), "fault: sensor timeout");
+    EXPECT_EQ(t[0].severity, mv::MAV_SEVERITY_WARNING);
+    EXPECT_EQ(textOf(t[1].text), "fault: estimator aligning");
+    EXPECT_EQ(t[1].severity, mv::MAV_SEVERITY_INFO);
+    EXPECT_EQ(textOf(t[2].text), "cleared: estimator aligning");
+    EXPECT_EQ(t[2].severity, mv::MAV_SEVERITY_INFO);
+    EXPECT_EQ(textOf(t[3].text), "cleared: sensor timeout");
+    const auto hb = rig.station.all<mv::Heartbeat>();
+    ASSERT_EQ(hb.size(), 2u);
+    EXPECT_EQ(hb[0].system_status, mv::MAV_STATE_BOOT);     // t = 0
+    EXPECT_EQ(hb[1].system_status, mv::MAV_STATE_STANDBY);  // t = 1 s, aligned
+    const auto ss = rig.station.all<mv::SysStatus>();
+    ASSERT_EQ(ss.size(), 2u);
+    const std::uint32_t imu = mv::MAV_SYS_STATUS_SENSOR_3D_GYRO | mv::MAV_SYS_STATUS_SENSOR_3D_ACCEL |
+                              mv::MAV_SYS_STATUS_SENSOR_3D_MAG | mv::MAV_SYS_STATUS_AHRS;
+    EXPECT_EQ(ss[1].onboard_control_sensors_present & imu, imu);
+    EXPECT_EQ(ss[1].onboard_control_sensors_health & imu, imu);
+    EXPECT_EQ(ss[0].onboard_control_sensors_health & mv::MAV_SYS_STATUS_AHRS, 0u);  // aligning: no attitude yet
+    // Disarmed: attitude stabilisation present, not enabled.
+    EXPECT_NE(ss[1].onboard_control_sensors_present & mv::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION, 0u);
+    EXPECT_EQ(ss[1].onboard_control_sensors_enabled & mv::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION, 0u);
+}
+
 // ---- rates -------------------------------------------------------------------------------------
 
 TEST(GcsEndpoint, DefaultRatesOverTenSecondsAreExact) {
@@ -537,6 +583,39 @@ TEST(GcsEndpoint, AutopilotVersionOnRequest) {
         if (rig.station.got[i].h.msgid == mv::AutopilotVersion::kId && versionAt == 0) versionAt = i + 1;
     }
     EXPECT_LT(ackAt, versionAt);
+}
+
+TEST(GcsEndpoint, RequestMessageSendsOnceAfterTheAck) {
+    FsmcRig<> rig;
+    rig.run(1);
+    rig.station.clear();
+    rig.send(commandLong(mv::MAV_CMD_REQUEST_MESSAGE, static_cast<float>(mv::Heartbeat::kId)));
+    rig.send(commandLong(mv::MAV_CMD_REQUEST_MESSAGE, static_cast<float>(mv::ServoOutputRaw::kId)));  // no motors
+    rig.send(commandLong(mv::MAV_CMD_REQUEST_MESSAGE, 300.0f));  // PROTOCOL_VERSION: not this FC's
+    rig.send(commandLong(mv::MAV_CMD_REQUEST_MESSAGE, 0.5f));    // not a message ID
+    rig.send(commandLong(mv::MAV_CMD_REQUEST_MESSAGE, static_cast<float>(mv::MessageInterval::kId),
+                         static_cast<float>(mv::AttitudeTarget::kId)));
+    rig.run(1);  // t = 1 ms: no HEARTBEAT is due
+    ASSERT_GE(rig.station.got.size(), 7u);
+    EXPECT_EQ(rig.station.got[0].h.msgid, mv::CommandAck::kId);
+    EXPECT_EQ(rig.station.got[1].h.msgid, mv::Heartbeat::kId);
+    const auto acks = rig.station.all<mv::CommandAck>();
+    ASSERT_EQ(acks.size(), 5u);
+    EXPECT_EQ(acks[0].result, mv::MAV_RESULT_ACCEPTED);
+    EXPECT_EQ(acks[1].result, mv::MAV_RESULT_DENIED);
+    EXPECT_EQ(acks[2].result, mv::MAV_RESULT_DENIED);
+    EXPECT_EQ(acks[3].result, mv::MAV_RESULT_DENIED);
+    EXPECT_EQ(acks[4].result, mv::MAV_RESULT_ACCEPTED);
+    EXPECT_EQ(rig.station.count(mv::Heartbeat::kId), 1u);
+    const auto mi = rig.station.all<mv::MessageInterval>();
+    ASSERT_EQ(mi.size(), 1u);
+    EXPECT_EQ(mi[0].message_id, mv::AttitudeTarget::kId);
+    EXPECT_EQ(mi[0].interval_us, 500'000);
+    // The requested HEARTBEAT did not move the stream's schedule: the next one at t = 1 s.
+    rig.station.clear();
+    rig.run(999);
+    EXPECT_EQ(rig.station.count(mv::Heartbeat::kId), 1u);
+    EXPECT_EQ(rig.gcs.counters().sentOf(node::GcsMessage::Heartbeat), 3u);
 }
 
 TEST(GcsEndpoint, PreflightStorageSavesOrFails) {
