@@ -80,3 +80,13 @@ foreach(h fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz
                    $<TARGET_FILE:${h}> ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${h} ${FSMC_FUZZ_SECONDS})
   set_tests_properties(fuzz.${h} PROPERTIES TIMEOUT 300)
 endforeach()
+
+# h-mgcs: the MAVLink ground-station endpoint on a real FcNode, fed well-formed and raw MAVLink.
+add_executable(fuzz_gcs_endpoint fuzz_gcs_endpoint.cpp)
+target_link_libraries(fuzz_gcs_endpoint PRIVATE fsmc_fuzz_deps)
+target_compile_options(fuzz_gcs_endpoint PRIVATE ${FSMC_FUZZ_SANITIZERS} -g -O1)
+target_link_options(fuzz_gcs_endpoint PRIVATE ${FSMC_FUZZ_SANITIZERS})
+add_test(NAME fuzz.fuzz_gcs_endpoint
+         COMMAND bash -c "rm -rf \"$0.work\" && mkdir -p \"$0.work\" && cp -r \"$1/.\" \"$0.work/\" && \"$0\" -max_total_time=$2 -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 -artifact_prefix=\"$0.\" \"$0.work\""
+                 $<TARGET_FILE:fuzz_gcs_endpoint> ${CMAKE_CURRENT_SOURCE_DIR}/corpus/fuzz_gcs_endpoint ${FSMC_FUZZ_SECONDS})
+set_tests_properties(fuzz.fuzz_gcs_endpoint PROPERTIES TIMEOUT 300)

@@ -117,17 +117,24 @@ namespace detail {
     return n;
 }
 
+/// The MAVLink id of every bus parameter of node::kParams, by index.
+inline constexpr std::array<MavParamName, kParams.size()> kMavlinkParamNames = [] {
+    std::array<MavParamName, kParams.size()> n{};
+    for (std::size_t i = 0; i < kParams.size(); ++i) n[i] = mavlinkParamName(kParams[i].name);
+    return n;
+}();
+
 namespace detail {
 [[nodiscard]] constexpr bool everyParamHasAName() noexcept {
-    for (const ParamInfo& p : kParams) {
-        if (mavlinkParamName(p.name).size == 0) return false;
+    for (const MavParamName& n : kMavlinkParamNames) {
+        if (n.size == 0) return false;
     }
     return true;
 }
 [[nodiscard]] constexpr bool paramNamesUnique() noexcept {
-    for (std::size_t a = 0; a < kParams.size(); ++a) {
+    for (std::size_t a = 0; a < kMavlinkParamNames.size(); ++a) {
         for (std::size_t b = 0; b < a; ++b) {
-            if (mavlinkParamName(kParams[a].name).view() == mavlinkParamName(kParams[b].name).view()) return false;
+            if (kMavlinkParamNames[a].view() == kMavlinkParamNames[b].view()) return false;
         }
     }
     return true;
