@@ -606,10 +606,17 @@ private:
         return {id.data(), n};
     }
 
+    /// The MAVLink id of the node's parameter `i`: the table's (the served table is kParams'
+    /// first entries, the same indices), built from its name otherwise.
+    [[nodiscard]] MavParamName nameOf(std::size_t i) noexcept {
+        const std::string_view bus = node_.params().info(i).name;
+        if (i < kParams.size() && kParams[i].name == bus) return kMavlinkParamNames[i];
+        return mavlinkParamName(bus);
+    }
+
     [[nodiscard]] std::optional<std::size_t> findByMavName(std::string_view id) noexcept {
-        ParamService& ps = node_.params();
-        for (std::size_t i = 0; i < ps.count(); ++i) {
-            if (mavlinkParamName(ps.info(i).name).view() == id) return i;
+        for (std::size_t i = 0; i < node_.params().count(); ++i) {
+            if (nameOf(i).view() == id) return i;
         }
         return std::nullopt;
     }
@@ -680,8 +687,7 @@ private:
         ParamService& ps = node_.params();
         const ParamInfo& p = ps.info(i);
         mavlink::ParamValue m{};
-        const MavParamName n = mavlinkParamName(p.name);
-        m.param_id = n.id;
+        m.param_id = nameOf(i).id;
         const double v = ps.value(i);
         if (p.type == ParamType::Integer) {
             const double c = v > 2147483647.0 ? 2147483647.0 : v < -2147483648.0 ? -2147483648.0 : v;
