@@ -7,6 +7,7 @@
 #include "fsmc/dronecan/node_io.hpp"
 #include "fsmc/hal/host/sim_io.hpp"
 #include "fsmc/hal/host/virtual_can_bus.hpp"
+#include "fsmc/math/q16.hpp"
 #include "fsmc/math/quaternion.hpp"
 #include "fsmc/mavlink/messages.hpp"
 #include "fsmc/mavlink/packet.hpp"
@@ -799,6 +800,35 @@ TEST(GcsParams, ReadByNameAndByIndex) {
     EXPECT_EQ(std::string(pv[1].param_id.data(), 16), "MIXER_ARM_LENGTH");
     EXPECT_EQ(rig.gcs.counters().paramReads, 2u);
     EXPECT_EQ(rig.gcs.counters().paramUnknown, 1u);
+}
+
+TEST(GcsParams, OnTheDronecanNodeTheSameTableAsGetSet) {
+    DronecanRig<> rig;
+    rig.send(paramSet("LAMBDA_Y", 7.5f));
+    rig.send(paramSet("MIXER_THST_EXPO", 0.25f));
+    rig.run(1);
+    EXPECT_EQ(rig.fc.config().controller.lambda[1], 7.5);  // what GetSet of fsmc.lambda_y now reads
+    EXPECT_EQ(rig.ctl.params().lambda(1), 7.5f);
+    EXPECT_EQ(rig.fc.config().mixer.thrustExpo, 0.25);
+    const auto pv = rig.station.all<mv::ParamValue>();
+    ASSERT_EQ(pv.size(), 2u);
+    EXPECT_EQ(pv[1].param_index, *node::findParam("fsmc.mixer.thrust_expo"));
+    EXPECT_EQ(pv[1].param_count, rig.fc.params().count());
+    EXPECT_EQ(rig.fc.params().writes(), 2u);
+}
+
+TEST(GcsEndpoint, SetAttitudeTargetOnTheQ16DronecanNode) {
+    DronecanRig<control::FuzzySmc<fixed::Q16>> rig;
+    rig.send(attitudeTarget(0.1f, -0.2f, 0.3f));
+    rig.run(1);
+    EXPECT_EQ(rig.gcs.counters().setAttitudeTargets, 1u);
+    EXPECT_NEAR(node::floatOfFixed(rig.ctl.target()(0)), 0.1f, 1e-4f);  // Q16's LSB 1.5e-5
+    EXPECT_NEAR(node::floatOfFixed(rig.ctl.target()(1)), -0.2f, 1e-4f);
+    EXPECT_NEAR(node::floatOfFixed(rig.ctl.target()(2)), 0.3f, 1e-4f);
+    rig.send(attitudeTarget(0.0f, -1.45f, 0.0f));  // beyond -80 deg
+    rig.run(1);
+    EXPECT_EQ(rig.gcs.counters().setAttitudeRefused, 1u);
+    EXPECT_NEAR(node::floatOfFixed(rig.ctl.target()(1)), -0.2f, 1e-4f);
 }
 
 // ---- faults, garbage ---------------------------------------------------------------------------
