@@ -19,7 +19,7 @@ SRC=$(cd "$2" && pwd)
 SECS=$3
 shift 3
 HARNESSES=("$@")
-[ ${#HARNESSES[@]} -eq 0 ] && HARNESSES=(fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna fuzz_mavlink_parser)
+[ ${#HARNESSES[@]} -eq 0 ] && HARNESSES=(fuzz_can_frames fuzz_slcan fuzz_candump fuzz_config fuzz_schedule fuzz_dronecan_rx fuzz_dronecan_dsdl fuzz_dronecan_fc fuzz_dronecan_dna fuzz_mavlink_parser fuzz_gcs_endpoint)
 
 CXX=${CXX:-}
 if [ -z "$CXX" ]; then
@@ -89,6 +89,7 @@ declare -A DEPS=(
     [fuzz_dronecan_fc]="hal/host/src/virtual_can_bus.cpp"
     [fuzz_dronecan_dna]=""
     [fuzz_mavlink_parser]=""
+    [fuzz_gcs_endpoint]="hal/host/src/virtual_can_bus.cpp"
 )
 
 # Compile an object if its source is newer (headers are not tracked: a header change is picked up
