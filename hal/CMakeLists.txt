@@ -11,9 +11,10 @@ if(FSMC_BUILD_HOST)
   target_link_libraries(fsmc_hal_host PUBLIC fsmc_hal)
   target_compile_options(fsmc_hal_host PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_HAL_FLAGS})
 
-  # Linux backend: SocketCAN (vcan0, can0), SLCAN lines, the host's clocks and real-time pacing.
+  # Linux backend: SocketCAN (vcan0, can0), SLCAN lines, the host's clocks and real-time pacing,
+  # a ground station's UDP link (UdpLink).
   add_library(fsmc_hal_linux STATIC linux/src/socketcan_bus.cpp linux/src/slcan_bus.cpp linux/src/rt_pacer.cpp
-      linux/src/rt_setup.cpp)
+      linux/src/rt_setup.cpp linux/src/udp_link.cpp)
   target_include_directories(fsmc_hal_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/linux/include)
   target_link_libraries(fsmc_hal_linux PUBLIC fsmc_hal fsmc_firmware)  # SLCAN codec
   target_compile_options(fsmc_hal_linux PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_HAL_FLAGS})  # hal/: the firmware rules

@@ -264,6 +264,10 @@ add_test(NAME cli.protocol_profile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/
 # fsmc-log --protocol dronecan on a candump file of the vectors: promiscuous reassembly, a row per field, refusals by reason.
 add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dronecan_log.sh ${CMAKE_BINARY_DIR}/bin)
 
+# ---- issue 25, the host's MAVLink (h-mhost): the UDP link, fsmc-sil/fsmc-fc --mavlink with the
+# Python ground station (tests/mavlink/gcs_client.py).
+fsmc_add_test(test_udp_link test_udp_link.cpp LIBS fsmc_hal_linux)
+
 # `cmake --build --preset host --target fsmc-quick` builds what the quick tier (ctest --preset
 # quick, tools/test --quick) runs: every GoogleTest suite above (fsmc_add_test), the programs the
 # CLI scripts call, the firmware-rules check; not test_fixed_ubsan, test_socketcan, vcan_burst,
