@@ -71,6 +71,8 @@ add_library(fsmc_sim_cli STATIC cli/src/cli_common.cpp cli/src/bus_runner.cpp cl
 target_include_directories(fsmc_sim_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/include)
 target_link_libraries(fsmc_sim_cli PUBLIC fsmc_sim_formats fsmc_hal_linux CLI11::CLI11)
 target_compile_options(fsmc_sim_cli PRIVATE ${FSMC_HOST_WARNINGS})
+# Issue 25 (h-mhost): a ground station's UDP link on the command line (--mavlink), --speed's pacing.
+target_sources(fsmc_sim_cli PRIVATE cli/src/mavlink_link.cpp)
 
 # The board's peripherals as register-level models (the bxCAN model the board's CAN driver runs
 # against on the host): hal/stm32f4's register structs, the host HAL's virtual bus.

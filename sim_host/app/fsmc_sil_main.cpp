@@ -6,6 +6,7 @@
 //   fsmc-sil --sensors imu --out DIR                  flown on the FC's estimate from the IMU and magnetometer models
 //   fsmc-sil --config DIR/config.json --out DIR2      reproduce a run exactly
 //   fsmc-sil --transport can --fault-bus-off 2,2.05 --out DIR   a 50 ms bus-off burst
+//   fsmc-sil --mavlink udp:127.0.0.1:14550 --duration 600 --out DIR   QGroundControl watches, at real time
 //
 // Options on the command line override the --config file, which overrides the defaults.
 #include "fsmc/sim/bus_runner.hpp"
@@ -13,6 +14,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/bus_load.hpp"
+#include "fsmc/sim/mavlink_link.hpp"
 #include "fsmc/sim/metrics.hpp"
 #include "fsmc/sim/number_parse.hpp"
 #include "fsmc/sim/protocol_profile.hpp"
@@ -28,6 +30,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <exception>
 #include <iostream>
 #include <optional>
@@ -165,6 +169,13 @@ int main(int argc, char** argv) {
     app.add_flag("--print-keys", printKeys, "Print the table of configuration keys (docs/sil.md), and exit");
     app.add_flag("--print-params", printParams,
                  "Print the table of the parameters the flight controller serves live (docs/dronecan.md), and exit");
+    fsmc::sim::MavlinkOptions mav;
+    fsmc::sim::addMavlinkOptions(app, mav);
+    std::optional<double> speed;
+    app.add_option("--speed", speed,
+                   "Pace the run at X times real time (0.001..1000000; default with --mavlink 1, without it as fast "
+                   "as the host runs)")
+        ->check(fsmc::sim::numberIn(0.001, 1e6));
     app.add_flag("-q,--quiet", quiet, "Print nothing on success");
 
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-sil")) return *rc;
@@ -204,6 +215,10 @@ int main(int argc, char** argv) {
         if (!transport.empty()) patch["transport"] = transport;
         if (!sensors.empty()) patch["sensors"] = sensors;
         if (!busIf.empty()) patch["transport"] = "can";
+        // A ground station talks to the FC node: --mavlink implies transport can where no layer set
+        // the transport (one that set "hal" is refused below, never rewritten).
+        const bool mavlinkImpliesCan = mav.on() && transport.empty() && busIf.empty() && !layers.sets("transport");
+        if (mavlinkImpliesCan) patch["transport"] = "can";
         auto table = [&](const char* key, const std::vector<std::string>& entries, bool ticks) {
             if (entries.empty()) return;
             json t = current["faults"][key];
@@ -265,19 +280,42 @@ int main(int argc, char** argv) {
         if (outDir.empty()) {
             return fsmc::sim::reportError("fsmc-sil", "--out DIR is required (where the run is written)", 2);
         }
+        // The ground station's link, before the output folder: a refusal leaves nothing behind.
+        std::unique_ptr<fsmc::hal::linux_can::UdpLink> gcsLink;
+        if (mav.on()) {
+            fsmc::sim::requireFcNodeForGcs(cfg);
+            gcsLink = fsmc::sim::openMavlinkLink(mav);
+        }
+        std::optional<fsmc::sim::RealTimePacer> pacer;
+        if (speed || mav.on()) pacer.emplace(cfg.dt(), speed.value_or(1.0));
         std::error_code ec;
         const bool outExisted = std::filesystem::exists(outDir, ec);
         std::filesystem::create_directories(outDir, ec);
         if (ec) throw std::runtime_error("cannot create " + outDir + ": " + ec.message());
         if (!quiet && !profileNote.empty()) std::printf("fsmc-sil: %s\n", profileNote.c_str());
+        if (!quiet && gcsLink) {
+            std::printf("fsmc-sil: %s%s, paced at %gx real time (%g s of flight)\n",
+                        fsmc::sim::mavlinkLinkLine(mav, *gcsLink).c_str(),
+                        mavlinkImpliesCan ? ", transport can (the ground station talks to the FC node)" : "",
+                        pacer->speed(), cfg.duration);
+        } else if (!quiet && pacer) {
+            std::printf("fsmc-sil: paced at %gx real time (%g s of flight)\n", pacer->speed(), cfg.duration);
+        }
+        if (!quiet) (void)std::fflush(stdout);
         fsmc::sim::RecordOptions rec;
         rec.busLogPath = (std::filesystem::path(outDir) / "bus.log").string();
         rec.logInterface = logIf;
         fsmc::sim::SilResult r;
         try {
             fsmc::sim::RunRecorder recorder(rec);
-            r = busIf.empty() ? fsmc::sim::runSil(cfg, true, recorder.taps())
-                              : fsmc::sim::runSilOnInterface(cfg, busIf, true, recorder.taps());
+            fsmc::sim::RunTaps taps = recorder.taps();
+            if (gcsLink) {
+                taps.gcs = gcsLink.get();
+                taps.gcsConfig.systemId = static_cast<std::uint8_t>(mav.systemId);
+            }
+            if (pacer) taps.pace = std::ref(*pacer);
+            r = busIf.empty() ? fsmc::sim::runSil(cfg, true, taps)
+                              : fsmc::sim::runSilOnInterface(cfg, busIf, true, taps);
             recorder.finish(r);
         } catch (...) {
             // A run that could not start (e.g. no such interface) leaves no folder it created.
@@ -311,6 +349,21 @@ int main(int argc, char** argv) {
             }
             std::printf("  wall %.4f s, %.0fx real time\n", r.wallSeconds,
                         r.wallSeconds > 0 ? cfg.duration / r.wallSeconds : 0.0);
+            if (pacer && pacer->lateWakeups() > 0) {
+                std::printf("  behind real time x%g at %llu of %llu waits (the host could not keep the speed)\n",
+                            pacer->speed(), static_cast<unsigned long long>(pacer->lateWakeups()),
+                            static_cast<unsigned long long>(pacer->wakeups()));
+            }
+            if (r.gcs) {
+                const auto& g = *r.gcs;
+                std::printf("  mavlink: sent %llu bytes (%.0f B/s), %llu not sent, received %llu bytes, %llu link errors (%llu refused: nobody listening)\n",
+                            static_cast<unsigned long long>(g.link.txBytes),
+                            g.flightS > 0 ? static_cast<double>(g.link.txBytes) / g.flightS : 0.0,
+                            static_cast<unsigned long long>(g.link.txDropped),
+                            static_cast<unsigned long long>(g.link.rxBytes),
+                            static_cast<unsigned long long>(g.link.errors),
+                            static_cast<unsigned long long>(gcsLink->refusals()));
+            }
         }
         return 0;
     } catch (const std::exception& e) {

@@ -6,6 +6,7 @@
 #include "fsmc/sim/protocol_profile.hpp"
 
 #include <chrono>
+#include <optional>
 #include <stdexcept>
 
 namespace fsmc::sim {
@@ -23,6 +24,9 @@ SilResult runOn(const SilConfig& cfg, Controller& ctl, const std::string& iface,
     hal::host::SimClock clock;
     SilParamHooks hooks(cfg);
     auto fc = Profile::makeFcNode(cfg.fc, *fcBus, clock, ctl, hooks);
+    // A ground station (taps.gcs): the FC node's MAVLink endpoint, served between poll and tick.
+    std::optional<node::GcsEndpoint<decltype(fc)>> gcs;
+    if (taps.gcs != nullptr) gcs.emplace(taps.gcsConfig, fc, *taps.gcs, clock);
     VehicleNode vehicle(cfg, *vehBus);
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
@@ -40,6 +44,7 @@ SilResult runOn(const SilConfig& cfg, Controller& ctl, const std::string& iface,
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
+            if (taps.pace) taps.pace(k);
             if (k > 0) drainLog();
             clock.set(stepMicros(cfg, k));
         },
@@ -49,7 +54,9 @@ SilResult runOn(const SilConfig& cfg, Controller& ctl, const std::string& iface,
                     throw std::runtime_error("the sensor frames did not come back on " + iface);
                 }
             }
+            if (gcs) gcs->poll();
             fc.tick();
+            if (gcs) gcs->sendDue();
         },
         [&](std::int64_t) {
             if (!vehBus->waitReadable(kTimeoutMs)) throw std::runtime_error("the command frame did not come back on " + iface);
@@ -61,6 +68,13 @@ SilResult runOn(const SilConfig& cfg, Controller& ctl, const std::string& iface,
     drainLog();
     r.loopStatus = fc.loop().status();
     takeVehicleResults(vehicle, r, keepRows);
+    if (gcs) {
+        GcsReport g;
+        g.link = taps.gcs->counters();
+        g.endpoint = gcs->counters();
+        g.flightS = static_cast<double>(fc.loop().status().ticks) * cfg.dt();
+        r.gcs = g;
+    }
     return r;
 }
 
@@ -81,6 +95,7 @@ std::unique_ptr<hal::linux_can::SocketCanBus> openNodeBus(const std::string& ifa
 SilResult runSilOnInterface(const SilConfig& cfg, const std::string& iface, bool keepRows, const RunTaps& taps) {
     validate(cfg);
     requireNoSetpoints(cfg, "over a real interface (--bus)");
+    if (taps.gcs != nullptr) requireFcNodeForGcs(cfg);
     if (cfg.transport != Transport::Can) {
         throw std::invalid_argument("a real bus (--bus) carries the sensors too: use transport \"can\"");
     }

@@ -9,6 +9,7 @@
 #include "fsmc/sim/lockstep.hpp"
 #include "fsmc/sim/protocol_profile.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -98,6 +99,61 @@ double secondsSince(WallClock::time_point t0) {
     return std::chrono::duration<double>(WallClock::now() - t0).count();
 }
 
+/// A ground station's MAVLink endpoint on the FC node (RunTaps::gcs), or nothing: the FC's turn
+/// in a step is begin(), node.poll(), afterPoll(), node.tick(), afterTick(). The endpoint runs on
+/// the run's clock (the simulation's), so its message rates are per simulated second. The load it
+/// reports (SYS_STATUS.load) is the FC's share of its period: the wall time of its turns (node and
+/// endpoint) over a second of simulated time, divided by that second, as a board's loop would
+/// measure it.
+template <class Fc>
+class GcsSide {
+public:
+    GcsSide(const RunTaps& taps, Fc& fc, const hal::Clock& clock, double dtS)
+        : link_(taps.gcs), dtS_(dtS), window_(std::max<std::int64_t>(1, std::llround(1.0 / dtS))) {
+        if (link_ != nullptr) ep_.emplace(taps.gcsConfig, fc, *link_, clock);
+    }
+    void begin() noexcept {
+        if (ep_) t0_ = WallClock::now();
+    }
+    void afterPoll() noexcept {
+        if (ep_) ep_->poll();
+    }
+    void afterTick() noexcept {
+        if (!ep_) return;
+        ep_->sendDue();
+        busyS_ += secondsSince(t0_);
+        ++ticks_;
+        if (ticks_ % window_ == 0) {
+            const double share = busyS_ / (static_cast<double>(window_) * dtS_);
+            ep_->noteLoad(static_cast<std::uint16_t>(std::min(1000.0, std::round(share * 1000.0))));
+            busyS_ = 0.0;
+        }
+    }
+    /// The report for SilResult::gcs (nothing without a ground station).
+    void report(SilResult& r) const {
+        if (!ep_) return;
+        GcsReport g;
+        g.link = link_->counters();
+        g.endpoint = ep_->counters();
+        g.flightS = static_cast<double>(ticks_) * dtS_;
+        r.gcs = g;
+    }
+
+private:
+    hal::ByteLink* link_;
+    double dtS_;
+    std::int64_t window_;
+    std::optional<node::GcsEndpoint<Fc>> ep_;
+    WallClock::time_point t0_{};
+    double busyS_ = 0.0;
+    std::int64_t ticks_ = 0;
+};
+
+/// The step's pacing (RunTaps::pace), if any.
+void paceStep(const RunTaps& taps, std::int64_t k) {
+    if (taps.pace) taps.pace(k);
+}
+
 /// What every in-process run reports: its wall time, the FC's loop, the wire, the vehicle.
 SilResult resultOf(WallClock::time_point wall0, const loop::LoopStatus& loop, const VirtualBus& bus,
                    VehicleNode& vehicle, bool keepRows) {
@@ -118,11 +174,15 @@ void takeEstimate(const Fc& fc, VehicleNode& vehicle) {
 }
 
 /// With sensors imu, the FC's estimate goes into the vehicle's row of the step (a node that has one).
+/// A ground station's endpoint (GcsSide) serves between the node's poll and its tick, sends after.
 template <node::FlightControllerNode Node>
-auto pollAndTick(Node& fc, VehicleNode& vehicle) {
-    return [&fc, &vehicle](std::int64_t) {
+auto pollAndTick(Node& fc, VehicleNode& vehicle, GcsSide<Node>& gcs) {
+    return [&fc, &vehicle, &gcs](std::int64_t) {
+        gcs.begin();
         (void)fc.poll();
+        gcs.afterPoll();
         fc.tick();
+        gcs.afterTick();
         takeEstimate(fc, vehicle);
     };
 }
@@ -153,6 +213,7 @@ SilResult runHal(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
+            paceStep(taps, k);
             bus.clock.set(stepMicros(cfg, k));
             if (const TimedTarget* s = schedule.due(k)) {
                 (void)ctl.setTarget(control::toVec3<typename Controller::Scalar>(s->target));  // validate() checked it
@@ -254,6 +315,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
     GroundStation<Profile> ground(bus, cfg);
+    GcsSide<decltype(fc)> gcs(taps, fc, bus.clock, cfg.dt());
 
     const bool kill = cfg.faults.busKill.any();
     std::optional<std::int64_t> killTick;
@@ -267,6 +329,7 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
+            paceStep(taps, k);
             bus.clock.set(start + stepMicros(cfg, k));
             bus2.clock.set(start + stepMicros(cfg, k));
             fcBus.beginTick(k);
@@ -277,7 +340,9 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
             ground.beforeStep(k, start + stepMicros(cfg, k));
         },
         [&](std::int64_t k) {
+            gcs.begin();
             const std::uint32_t got = fc.poll();
+            gcs.afterPoll();
             if (killTick && !failover) {
                 if (got > 0) {
                     failover = static_cast<double>(stepMicros(cfg, k) - stepMicros(cfg, *killTick)) * 1e-6;
@@ -286,12 +351,14 @@ SilResult runCanRedundant(const SilConfig& cfg, Controller& ctl, bool keepRows, 
                 }
             }
             fc.tick();
+            gcs.afterTick();
             takeEstimate(fc, vehicle);
         },
         kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
     takeFlightStart(r, start);
     takeFcBus(r, fc, bus.clock.nowMicros(), cfg);
+    gcs.report(r);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     RedundancyReport rep;
@@ -343,21 +410,24 @@ SilResult runCan(const SilConfig& cfg, Controller& ctl, bool keepRows, const Run
     vehicle.setKeepRows(keepRows);
     if (taps.command) vehicle.setCommandTap(taps.command);
     GroundStation<Profile> ground(bus, cfg);
+    GcsSide<decltype(fc)> gcs(taps, fc, bus.clock, cfg.dt());
 
     const auto wall0 = WallClock::now();
     const std::uint64_t start = preflight<Profile>(cfg, fc, vehicle, [&](std::uint64_t now) { bus.clock.set(now); });
     (void)runSteps(
         vehicle, tickCount(cfg),
         [&](std::int64_t k) {
+            paceStep(taps, k);
             bus.clock.set(start + stepMicros(cfg, k));
             fcBus.beginTick(k);
             vehBus.beginTick(k);
             ground.beforeStep(k, start + stepMicros(cfg, k));
         },
-        pollAndTick(fc, vehicle), kNoWait);
+        pollAndTick(fc, vehicle, gcs), kNoWait);
     SilResult r = resultOf(wall0, fc.loop().status(), bus, vehicle, keepRows);
     takeFlightStart(r, start);
     takeFcBus(r, fc, bus.clock.nowMicros(), cfg);
+    gcs.report(r);
     r.fcFaults = fcBus.faults();
     r.vehicleFaults = vehBus.faults();
     return r;
@@ -409,8 +479,17 @@ void takeVehicleResults(VehicleNode& vehicle, SilResult& r, bool keepRows) {
     if (keepRows) r.rows = vehicle.takeRows();
 }
 
+void requireFcNodeForGcs(const SilConfig& cfg) {
+    if (cfg.transport == Transport::Hal) {
+        throw std::invalid_argument(
+            "a MAVLink ground station needs transport \"can\": it talks to the flight-controller node "
+            "(telemetry, commands, parameters), and transport \"hal\" flies the bare attitude loop without one");
+    }
+}
+
 SilResult runSil(const SilConfig& cfg, bool keepRows, const RunTaps& taps) {
     validate(cfg);
+    if (taps.gcs != nullptr) requireFcNodeForGcs(cfg);
     return withProfile(cfg.protocol, [&]<class Profile>(Profile) {
         return withController(cfg, [&](auto& ctl) -> SilResult {
             if constexpr (Profile::kHalTransport) {

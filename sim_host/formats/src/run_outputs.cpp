@@ -242,6 +242,19 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
         s["flight_start_s"] = r.flightStartS;
     }
     if (r.fcBus) s["fc_nodes"] = fcBusJson(*r.fcBus);
+    if (r.gcs) {
+        // The ground station's link (fsmc-sil --mavlink): bytes per second of simulated time.
+        const GcsReport& g = *r.gcs;
+        const double perS = g.flightS > 0 ? 1.0 / g.flightS : 0.0;
+        s["mavlink"] = {{"link", {{"tx_bytes", g.link.txBytes},
+                                  {"tx_dropped", g.link.txDropped},
+                                  {"rx_bytes", g.link.rxBytes},
+                                  {"rx_dropped", g.link.rxDropped},
+                                  {"errors", g.link.errors}}},
+                        {"tx_bytes_per_s", static_cast<double>(g.link.txBytes) * perS},
+                        {"rx_bytes_per_s", static_cast<double>(g.link.rxBytes) * perS},
+                        {"flight_s", g.flightS}};
+    }
     if (r.escNode) {
         const EscNodeCounters& e = *r.escNode;
         s["esc_node"] = {{"gated_commands", e.gatedCommands},     {"clamped_values", e.clampedValues},

@@ -11,9 +11,11 @@
 // A real interface (fsmc-sil --bus IF) is the command-line layer's (sim_host/cli, bus_runner.hpp).
 #pragma once
 
+#include "fsmc/hal/byte_link.hpp"
 #include "fsmc/hal/can.hpp"
 #include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/node/dronecan_fc_node.hpp"
+#include "fsmc/node/gcs_endpoint.hpp"
 #include "fsmc/sim/dronecan_profile.hpp"
 #include "fsmc/sim/fc_bus_report.hpp"
 #include "fsmc/sim/fault_injection.hpp"
@@ -69,6 +71,13 @@ struct RedundancyReport {
     std::uint64_t samplesMissed = 0;  ///< FC ticks from the kill to then without a new sample
 };
 
+/// A run's ground station (RunTaps::gcs) at the end: its link's counters and the endpoint's.
+struct GcsReport {
+    hal::ByteLinkCounters link{};
+    node::GcsCounters endpoint{};
+    double flightS = 0.0;  ///< the simulated time the endpoint served [s] (bytes per second: link.txBytes / flightS)
+};
+
 struct SilResult {
     std::vector<TrajectoryRow> rows;  ///< empty when the run was asked not to keep them
     loop::LoopStatus loopStatus{};    ///< the flight controller's loop
@@ -92,16 +101,33 @@ struct SilResult {
     /// (docs/q-format.md); lines written to bus.log.
     std::string commandStreamSha256;
     std::uint64_t busLogLines = 0;
+    /// With a ground station (RunTaps::gcs): what its link and the FC's MAVLink endpoint counted.
+    std::optional<GcsReport> gcs;
 };
 
-/// What a run shows the outside as it goes.
+/// What a run shows the outside as it goes, and what it lets in.
 struct RunTaps {
     std::function<void(const hal::CanFrame&)> bus;      ///< every frame put on the wire, time-stamped
     std::function<void(const hal::CanFrame&)> command;  ///< every MOMENT_CMD the vehicle applied
+    /// A ground station's link (MAVLink: fsmc-sil --mavlink, whose program opens it): the FC
+    /// node's node::GcsEndpoint on it, on the simulation's clock, polled after the node's poll()
+    /// and sending after its tick() (transport can; transport hal has no node and is refused).
+    /// Null: no endpoint, the run is the one without (the same trajectory and command stream).
+    hal::ByteLink* gcs = nullptr;
+    node::GcsConfig gcsConfig{};
+    /// Called first in every step k of the flight (before its sensor sample goes out; DroneCAN's
+    /// pre-flight allocation is not paced): e.g. a wait to pace the run at real time (fsmc-sil
+    /// --speed). Empty: as fast as the host runs.
+    std::function<void(std::int64_t k)> pace;
 };
 
+/// For a run with a ground station (RunTaps::gcs): throws std::invalid_argument (one sentence why)
+/// when `cfg`'s transport has no flight-controller node to serve it (transport hal).
+void requireFcNodeForGcs(const SilConfig& cfg);
+
 /// Run the scenario of `cfg` in this process (validated first; throws std::invalid_argument when
-/// it is not valid; what a tap throws goes through).
+/// it is not valid, or when a ground station's link comes with transport hal; what a tap throws
+/// goes through).
 [[nodiscard]] SilResult runSil(const SilConfig& cfg, bool keepRows = true, const RunTaps& taps = {});
 
 /// The flight-controller node's settings for a run of `cfg` (node::fcNodeConfig of its FcConfig).
