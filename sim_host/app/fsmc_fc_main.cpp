@@ -7,6 +7,7 @@
 //   fsmc-fc --can vcan0 --arm --mode realtime --duration 10     paced at 1 kHz
 //   fsmc-fc --slcan /tmp/fsmc-pty --arm --mode realtime --tick-on arrival --rt-priority 80 --lock-memory
 //                                       ticks on each sample's arrival, with a deadline, under SCHED_FIFO
+//   fsmc-fc --can vcan0 --arm --mode realtime --mavlink udp:127.0.0.1:14550   QGroundControl watches and tunes
 #include "fsmc/hal/linux/monotonic_clock.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
@@ -15,6 +16,7 @@
 #include "fsmc/sim/config_fields.hpp"
 #include "fsmc/sim/config_json.hpp"
 #include "fsmc/sim/controller_factory.hpp"
+#include "fsmc/sim/mavlink_link.hpp"
 #include "fsmc/sim/node_link.hpp"
 #include "fsmc/sim/node_table_file.hpp"
 #include "fsmc/sim/protocol_profile.hpp"
@@ -33,6 +35,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -90,14 +93,58 @@ void printJitter(const RunOptions& ro, const fsmc::hal::linux_can::JitterStats& 
                 static_cast<unsigned long long>(jit.deadlineMisses), static_cast<unsigned long long>(jit.periods));
 }
 
+/// A ground station's MAVLink endpoint beside the node (--mavlink), or none: served after the
+/// node's poll() (and, in lock-step, while no sample comes, so HEARTBEAT keeps its rate), sending
+/// after its tick(). The load it reports (SYS_STATUS.load) is the node's share of its period: the
+/// wall time from poll to after the tick, over the ticks of about a second, divided by their periods.
+template <class Node>
+class GcsBeside {
+public:
+    GcsBeside(const fsmc::sim::MavlinkOptions& o, fsmc::hal::ByteLink* link, Node& node, const fsmc::hal::Clock& clock,
+              std::uint64_t periodNs)
+        : periodNs_(periodNs), window_(std::max<std::uint64_t>(1, 1'000'000'000ull / std::max<std::uint64_t>(1, periodNs))) {
+        if (link == nullptr) return;
+        fsmc::node::GcsConfig c;
+        c.systemId = static_cast<std::uint8_t>(o.systemId);
+        ep_.emplace(c, node, *link, clock);
+    }
+    void begin() noexcept { t0_ = fsmc::hal::linux_can::RtPacer::nowNs(); }
+    void afterPoll() noexcept {
+        if (ep_) ep_->poll();
+    }
+    void afterTick() noexcept {
+        if (!ep_) return;
+        ep_->sendDue();
+        busyNs_ += fsmc::hal::linux_can::RtPacer::nowNs() - t0_;
+        if (++ticks_ % window_ == 0) {
+            const double share = static_cast<double>(busyNs_) / static_cast<double>(window_ * periodNs_);
+            ep_->noteLoad(static_cast<std::uint16_t>(std::min(1000.0, std::round(share * 1000.0))));
+            busyNs_ = 0;
+        }
+    }
+    /// Between ticks (no sample yet): what came in and what is due.
+    void idle() noexcept {
+        if (!ep_) return;
+        ep_->poll();
+        ep_->sendDue();
+    }
+    [[nodiscard]] const std::optional<fsmc::node::GcsEndpoint<Node>>& endpoint() const noexcept { return ep_; }
+
+private:
+    std::uint64_t periodNs_, window_;
+    std::optional<fsmc::node::GcsEndpoint<Node>> ep_;
+    std::uint64_t t0_ = 0, busyNs_ = 0, ticks_ = 0;
+};
+
 /// The node's loop until the duration, a stop signal, the SLCAN peer's hang-up or (lock-step)
 /// --idle-exit-ms without a sample: lock-step ticks once per fresh sample; realtime on the clock
 /// ticks every period and notes overruns; realtime on arrival ticks as soon as a sample is complete
-/// or, when none came, at the deadline. `afterFresh()` runs after each tick on a fresh sample.
+/// or, when none came, at the deadline. `afterFresh()` runs after each tick on a fresh sample; the
+/// ground station's endpoint (`gcs`) is served around each tick.
 /// Returns the realtime modes' period jitter.
 template <fsmc::node::FlightControllerNode Node, class AfterFresh>
 fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t periodNs, fsmc::sim::NodeLink& link,
-                                            Node& node, AfterFresh&& afterFresh) {
+                                            Node& node, GcsBeside<Node>& gcs, AfterFresh&& afterFresh) {
     using fsmc::hal::linux_can::RtPacer;
     const std::uint64_t spinNs = std::uint64_t{ro.rt.spinUs} * 1000u;
     const std::uint64_t t0 = RtPacer::nowNs();
@@ -108,8 +155,11 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
     fsmc::hal::linux_can::JitterStats jit;
     if (ro.mode == "lockstep") {
         while (running()) {
+            gcs.begin();
             if (node.poll() > 0) {
+                gcs.afterPoll();
                 node.tick();
+                gcs.afterTick();
                 afterFresh();
                 sawSample = true;
                 lastSampleNs = RtPacer::nowNs();
@@ -119,7 +169,8 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
             if (sawSample && now - lastSampleNs > static_cast<std::uint64_t>(ro.idleExitMs) * 1'000'000u) break;
             // At least every 10 ms without frames: a DroneCAN node's timers (NodeStatus 1 Hz,
             // ArmingStatus 2 Hz) run in poll(), so they keep their due times within 10 ms with
-            // no AHRS on the bus.
+            // no AHRS on the bus. The ground station's endpoint too (HEARTBEAT, its answers).
+            gcs.idle();
             (void)link.waitReadable(10);
         }
     } else if (arrivalMode(ro)) {
@@ -153,7 +204,10 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
                 if (link.peerClosed()) break;
             }
             const std::uint64_t now = RtPacer::nowNs();
+            gcs.begin();
+            gcs.afterPoll();
             node.tick();
+            gcs.afterTick();
             if (fresh) afterFresh();
             pacer.noteTick(now, fresh);
         }
@@ -163,8 +217,11 @@ fsmc::hal::linux_can::JitterStats driveNode(const RunOptions& ro, std::uint64_t 
         pacer.start();
         while (running()) {
             const bool startedLate = pacer.waitNext();  // woke a whole period or more late
+            gcs.begin();
             const bool fresh = node.poll() > 0;
+            gcs.afterPoll();
             node.tick();
+            gcs.afterTick();
             if (fresh) afterFresh();
             if (startedLate || pacer.behind()) node.noteOverrun();  // late start, or ran past the next deadline
         }
@@ -338,7 +395,7 @@ private:
 template <class Profile, class Controller>
 int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::node::FcConfig& defaults,
             const std::string& paramsPath, fsmc::dronecan::DnaStorage* nodeTable, fsmc::sim::NodeLink& link,
-            Controller& ctl) {
+            const fsmc::sim::MavlinkOptions& mav, fsmc::hal::linux_can::UdpLink* gcsLink, Controller& ctl) {
     fsmc::hal::linux_can::MonotonicClock clock;
     auto save = [&](const fsmc::node::FcConfig& fc) {
         if (paramsPath.empty()) return false;
@@ -359,8 +416,9 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::n
     std::vector<double> latencyUs;
     latencyUs.reserve(1 << 16);
     const std::uint64_t periodNs = fsmc::node::fcNodeConfig(cfg.fc).periodNs;
+    GcsBeside<decltype(node)> gcs(mav, gcsLink, node, clock, periodNs);
     const fsmc::hal::linux_can::JitterStats jit =
-        driveNode(ro, periodNs, link, node, [&] { noteFreshSample(node, latencyUs); });
+        driveNode(ro, periodNs, link, node, gcs, [&] { noteFreshSample(node, latencyUs); });
 
     const fsmc::hal::linux_can::JitterStats lat = fsmc::hal::linux_can::summariseLateness(latencyUs, 1e9);
     const auto& ls = node.loop().status();
@@ -378,12 +436,33 @@ int runNode(const RunOptions& ro, const fsmc::sim::SilConfig& cfg, const fsmc::n
     j["target"] = {static_cast<double>(target(0)), static_cast<double>(target(1)), static_cast<double>(target(2))};
     nodeJson(j, node, cfg, lat, link);
     timingJson(j, ro, jit, link);
+    if (gcsLink != nullptr) {
+        const auto c = gcsLink->counters();
+        j["mavlink"] = {{"address", mav.address},
+                        {"local_port", gcsLink->localPort()},
+                        {"system_id", mav.systemId},
+                        {"link", {{"tx_bytes", c.txBytes},
+                                  {"tx_dropped", c.txDropped},
+                                  {"rx_bytes", c.rxBytes},
+                                  {"rx_dropped", c.rxDropped},
+                                  {"errors", c.errors},
+                                  {"refusals", gcsLink->refusals()}}}};
+    }
     if (!ro.statsPath.empty()) {
         std::ofstream f(ro.statsPath);
         f << j.dump(2) << "\n";
         if (!f) return fail("cannot write " + ro.statsPath);
     }
-    if (!ro.quiet) printNode(node, ro, cfg, jit, lat, target);
+    if (!ro.quiet) {
+        printNode(node, ro, cfg, jit, lat, target);
+        if (gcsLink != nullptr) {
+            const auto c = gcsLink->counters();
+            std::printf("  mavlink: sent %llu bytes, %llu not sent, received %llu bytes, %llu link errors (%llu refused: nobody listening)\n",
+                        static_cast<unsigned long long>(c.txBytes), static_cast<unsigned long long>(c.txDropped),
+                        static_cast<unsigned long long>(c.rxBytes), static_cast<unsigned long long>(c.errors),
+                        static_cast<unsigned long long>(gcsLink->refusals()));
+        }
+    }
     return 0;
 }
 
@@ -432,6 +511,8 @@ int main(int argc, char** argv) {
     app.add_option("--node-table", nodeTablePath,
                    "DroneCAN: the node ID allocator's table, kept in this file (default: --params's file with "
                    "\".nodes\" appended; without either, in memory)");
+    fsmc::sim::MavlinkOptions mav;
+    fsmc::sim::addMavlinkOptions(app, mav);
     app.add_flag("-q,--quiet", ro.quiet, "Print nothing on success");
     if (const auto rc = fsmc::sim::parseCommandLine(app, argc, argv, "fsmc-fc")) return *rc;
     if (ro.tickOn != "clock" && ro.mode != "realtime") return fail("--tick-on " + ro.tickOn + " needs --mode realtime", 2);
@@ -471,14 +552,18 @@ int main(int argc, char** argv) {
         std::optional<fsmc::sim::NodeTableFile> nodeTable;
         if (!nodeTablePath.empty() && cfg.protocol == fsmc::sim::Protocol::Dronecan) nodeTable.emplace(nodeTablePath);
         fsmc::sim::applyRealtimeOptions(ro.rt);  // before the bus: a refusal is said at once
+        // The ground station's link before the bus: a refusal is said at once.
+        std::unique_ptr<fsmc::hal::linux_can::UdpLink> gcsLink;
+        if (mav.on()) gcsLink = fsmc::sim::openMavlinkLink(mav);
         return fsmc::sim::withProfile(cfg.protocol, [&]<class Profile>(Profile) {
             fsmc::sim::NodeLink link(linkOpts, Profile::kFcFilters);
             fsmc::sim::installStopHandlers();
-            if (!ro.quiet && !profileNote.empty()) {
-                std::printf("fsmc-fc: %s\n", profileNote.c_str());
-                (void)std::fflush(stdout);
-            }
-            return fsmc::sim::withController(cfg, [&](auto& ctl) { return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, nodeTable ? &*nodeTable : nullptr, link, ctl);
+            if (!ro.quiet && !profileNote.empty()) std::printf("fsmc-fc: %s\n", profileNote.c_str());
+            if (!ro.quiet && gcsLink) std::printf("fsmc-fc: %s\n", fsmc::sim::mavlinkLinkLine(mav, *gcsLink).c_str());
+            if (!ro.quiet) (void)std::fflush(stdout);
+            return fsmc::sim::withController(cfg, [&](auto& ctl) {
+                return runNode<Profile>(ro, cfg, defaults.fc, paramsPath, nodeTable ? &*nodeTable : nullptr, link, mav,
+                                        gcsLink.get(), ctl);
             });
         });
     } catch (const std::exception& e) {

@@ -20,7 +20,11 @@ programs=(fsmc-sil fsmc-fc fsmc-plant fsmc-send fsmc-log fsmc-pil fsmc-batch fsm
 unsigned_options=(
   "fsmc-sil --seed"
   "fsmc-sil --fault-seed"
+  "fsmc-sil --mavlink-sysid"
+  "fsmc-sil --mavlink-local-port"
   "fsmc-fc --spin-us"
+  "fsmc-fc --mavlink-sysid"
+  "fsmc-fc --mavlink-local-port"
   "fsmc-plant --seed"
   "fsmc-plant --spin-us"
   "fsmc-pil --seed"
