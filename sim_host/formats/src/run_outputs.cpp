@@ -15,6 +15,40 @@
 namespace fsmc::sim {
 
 namespace {
+using nlohmann::json;
+/// The MAVLink endpoint's counters (node::GcsCounters) as summary.json's mavlink.endpoint.
+json gcsEndpointJson(const node::GcsCounters& c) {
+    using node::GcsMessage;
+    return {{"frames_in", c.framesIn},
+            {"bytes_in", c.bytesIn},
+            {"bad_crc", c.badCrc},
+            {"unknown_messages", c.unknownMessages},
+            {"ignored", c.ignored},
+            {"gcs_heartbeats", c.gcsHeartbeats},
+            {"commands", c.commands},
+            {"commands_unsupported", c.commandsUnsupported},
+            {"param_lists", c.paramLists},
+            {"param_reads", c.paramReads},
+            {"param_writes", c.paramWrites},
+            {"param_writes_refused", c.paramWritesRefused},
+            {"deferred", c.deferred},
+            {"bytes_out", c.bytesOut},
+            {"link_drops", c.linkDrops},
+            {"sent", {{"HEARTBEAT", c.sentOf(GcsMessage::Heartbeat)},
+                      {"SYS_STATUS", c.sentOf(GcsMessage::SysStatus)},
+                      {"ATTITUDE", c.sentOf(GcsMessage::Attitude)},
+                      {"ATTITUDE_QUATERNION", c.sentOf(GcsMessage::AttitudeQuaternion)},
+                      {"ATTITUDE_TARGET", c.sentOf(GcsMessage::AttitudeTarget)},
+                      {"SERVO_OUTPUT_RAW", c.sentOf(GcsMessage::ServoOutputRaw)},
+                      {"STATUSTEXT", c.sentOf(GcsMessage::Statustext)},
+                      {"AUTOPILOT_VERSION", c.sentOf(GcsMessage::AutopilotVersion)},
+                      {"COMMAND_ACK", c.sentOf(GcsMessage::CommandAck)},
+                      {"PARAM_VALUE", c.sentOf(GcsMessage::ParamValue)},
+                      {"MESSAGE_INTERVAL", c.sentOf(GcsMessage::MessageInterval)}}}};
+}
+}  // namespace
+
+namespace {
 
 using nlohmann::json;
 
@@ -251,6 +285,7 @@ nlohmann::json summaryJson(const SilConfig& cfg, const SilResult& r) {
                                   {"rx_bytes", g.link.rxBytes},
                                   {"rx_dropped", g.link.rxDropped},
                                   {"errors", g.link.errors}}},
+                        {"endpoint", gcsEndpointJson(g.endpoint)},
                         {"tx_bytes_per_s", static_cast<double>(g.link.txBytes) * perS},
                         {"rx_bytes_per_s", static_cast<double>(g.link.rxBytes) * perS},
                         {"flight_s", g.flightS}};
