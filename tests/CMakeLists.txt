@@ -269,6 +269,7 @@ add_test(NAME cli.dronecan_log COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/dron
 # ---- issue 25, the host's MAVLink (h-mhost): the UDP link, fsmc-sil/fsmc-fc --mavlink with the
 # Python ground station (tests/mavlink/gcs_client.py).
 fsmc_add_test(test_udp_link test_udp_link.cpp LIBS fsmc_hal_linux)
+fsmc_add_test(test_sil_mavlink test_sil_mavlink.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 add_test(NAME cli.mavlink COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/mavlink.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 
 # `cmake --build --preset host --target fsmc-quick` builds what the quick tier (ctest --preset
