@@ -75,14 +75,16 @@ start_client() {  # start_client NAME ARGS...: the client in the background; its
   port=$(cat "$tmp/$name.port" 2>/dev/null || echo 0)
 }
 "$bin/fsmc-sil" --print-params >"$tmp/params.md" || fail "fsmc-sil --print-params"
-flight=(--transport can --duration 10 --seed 3)
+flight=(--duration 10 --seed 3)
 start_client watch --request-params --set LAMBDA_X=10@5000 --command 512:148 --timeout 20
 CLI_TIMEOUT=20 cli_run fsmc-sil "${flight[@]}" --mavlink udp:127.0.0.1:$port --mavlink-sysid 42 --speed 20 --out "$tmp/tuned"
 [ "$rc" -eq 0 ] && ok || fail "fsmc-sil --mavlink run: rc=$rc: $(head -c 500 "$tmp/err")"
 cp "$tmp/out" "$tmp/tuned.txt"
 wait "$client_pid" || fail "gcs_client: $(head -c 500 "$tmp/watch.err")"
-cli_run fsmc-sil "${flight[@]}" --out "$tmp/plain"
+cli_run fsmc-sil "${flight[@]}" --transport can --out "$tmp/plain"
 [ "$rc" -eq 0 ] && ok || fail "fsmc-sil plain run: rc=$rc: $(head -c 500 "$tmp/err")"
+"$py" -c 'import json, sys; sys.exit(json.load(open(sys.argv[1]))["transport"] != "can")' "$tmp/tuned/config.json" &&
+  ok || fail "--mavlink did not imply transport can in config.json"
 # Nobody listening: the same flight as without.
 CLI_TIMEOUT=20 cli_run fsmc-sil "${flight[@]}" --mavlink udp:$here --speed 50 --out "$tmp/unheard"
 [ "$rc" -eq 0 ] && ok || fail "fsmc-sil --mavlink to a closed port: rc=$rc: $(head -c 500 "$tmp/err")"
