@@ -95,7 +95,7 @@ void addMavlinkOptions(CLI::App& app, MavlinkOptions& o) {
                                  return e.what();
                              }
                          },
-                         "udp:HOST:PORT"))
+                         ""))
                      ->type_name("udp:HOST:PORT");
     app.add_option("--mavlink-sysid", o.systemId, "The vehicle's MAVLink system ID (1..255, default 1)")
         ->check(integerIn(1, 255))
