@@ -350,9 +350,9 @@ int main(int argc, char** argv) {
             std::printf("  wall %.4f s, %.0fx real time\n", r.wallSeconds,
                         r.wallSeconds > 0 ? cfg.duration / r.wallSeconds : 0.0);
             if (pacer && pacer->lateWakeups() > 0) {
-                std::printf("  behind real time x%g at %llu of %llu waits (the host could not keep the speed)\n",
+                std::printf("  pacing at %gx: %llu of %llu waits woke %g ms or more late (a busy host; no burst to catch up)\n",
                             pacer->speed(), static_cast<unsigned long long>(pacer->lateWakeups()),
-                            static_cast<unsigned long long>(pacer->wakeups()));
+                            static_cast<unsigned long long>(pacer->wakeups()), pacer->waitPeriodS() * 1e3);
             }
             if (r.gcs) {
                 const auto& g = *r.gcs;

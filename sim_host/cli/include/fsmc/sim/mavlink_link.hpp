@@ -58,6 +58,8 @@ public:
     [[nodiscard]] std::uint64_t lateWakeups() const { return pacer_.stats().deadlineMisses; }
     [[nodiscard]] std::uint64_t wakeups() const { return pacer_.stats().periods; }
     [[nodiscard]] double speed() const noexcept { return speed_; }
+    /// The wall time between two waits [s] (a wake-up this late or later is a late one).
+    [[nodiscard]] double waitPeriodS() const noexcept { return static_cast<double>(pacer_.periodNs()) * 1e-9; }
 
 private:
     double speed_;
