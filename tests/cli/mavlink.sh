@@ -16,9 +16,11 @@
 #     and differs from the write's time on (the roll moment), the echo says 10;
 #   - a ground station nobody listens for (a closed port): trajectory.csv and the command stream's
 #     SHA-256 equal to a run without --mavlink, the refusals counted;
-#   - fsmc-fc --mavlink: the same client sees its HEARTBEAT and its parameter list.
+#   - fsmc-fc --mavlink: the same client sees its HEARTBEAT and its parameter list with no vehicle
+#     (the endpoint served while no sample comes), and, flying fsmc-plant's vehicle over a pty pair,
+#     the streams at their rates on the realtime clock, a PARAM_SET echoed, SYS_STATUS's load.
 #
-#   tests/cli/mavlink.sh BIN_DIR SOURCE_DIR
+#   tests/cli/mavlink.sh BIN_DIR SOURCE_DIR      (BIN_DIR with fsmc-sil, fsmc-fc, fsmc-plant)
 set -u
 . "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 cli_setup "$1"
@@ -188,5 +190,34 @@ EOF
 while read -r line; do
   case "$line" in ok*) ok "${line#ok }" ;; *) fail "$line" ;; esac
 done <"$tmp/fc-checks.txt"
+
+# ---- fsmc-fc flying fsmc-plant's vehicle (a pty pair, both realtime): the streams, a live PARAM_SET
+start_client fly --request-params --set LAMBDA_X=8@0 --idle 0.8 --timeout 15
+(cd "$tmp" && exec timeout -k 2 20 "$bin/fsmc-plant" --slcan "pty:$tmp/pty" --mode realtime --duration 2.5 \
+   --out "$tmp/plant" -q) >"$tmp/plant.out" 2>"$tmp/plant.err" &
+plant=$!
+for _ in $(seq 100); do [ -L "$tmp/pty" ] && break; sleep 0.05; done
+CLI_TIMEOUT=15 cli_run fsmc-fc --slcan "$tmp/pty" --mode realtime --arm --duration 2 --mavlink udp:127.0.0.1:$port \
+  --stats "$tmp/fc-fly.json" -q
+[ "$rc" -eq 0 ] && ok || fail "fsmc-fc --mavlink with a vehicle: rc=$rc: $(head -c 500 "$tmp/err")"
+wait "$plant" || fail "fsmc-plant: $(head -c 300 "$tmp/plant.err")"
+wait "$client_pid" || fail "gcs_client (flying fsmc-fc): $(head -c 500 "$tmp/fly.err")"
+"$py" - "$tmp/fly.json" "$tmp/fc-fly.json" <<'EOF2' >"$tmp/fly-checks.txt" 2>&1 || fail "flying fsmc-fc checks crashed: $(tail -n 3 "$tmp/fly-checks.txt")"
+import json, sys
+c, fc = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+att = c["messages"].get("ATTITUDE", 0)
+# 2 s of the realtime clock at 15 Hz: 30 (+1 at the start); a busy host may defer, never add.
+print(("ok" if 25 <= att <= 31 else "FAIL") + " flying fsmc-fc: %d ATTITUDE in 2 s at 15 Hz" % att)
+s = c["set"] or {}
+print(("ok" if (s.get("answer") or {}).get("value") == 8.0 else "FAIL") + " flying fsmc-fc: PARAM_SET LAMBDA_X 8 echoed: %s" % s)
+print(("ok" if fc["samples"] > 1000 else "FAIL") + " flying fsmc-fc: flew %d samples" % fc["samples"])
+print(("ok" if fc["mavlink"]["link"]["tx_bytes"] == c["bytes"] else "FAIL") +
+      " flying fsmc-fc: --stats' tx_bytes %d = the client's %d" % (fc["mavlink"]["link"]["tx_bytes"], c["bytes"]))
+load = c["last"].get("SYS_STATUS", {}).get("load", -1)
+print(("ok" if 0 < load < 1000 else "FAIL") + " flying fsmc-fc: SYS_STATUS.load %d permille" % load)
+EOF2
+while read -r line; do
+  case "$line" in ok*) ok "${line#ok }" ;; *) fail "$line" ;; esac
+done <"$tmp/fly-checks.txt"
 
 cli_summary
