@@ -281,12 +281,13 @@ fsmc_add_test(test_udp_link test_udp_link.cpp LIBS fsmc_hal_linux)
 fsmc_add_test(test_sil_mavlink test_sil_mavlink.cpp LIBS fsmc_sim_core fsmc_hal_linux)
 add_test(NAME cli.mavlink COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/mavlink.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 
+# The MAVLink ground-station endpoint on both FC nodes, with a loopback link.
+fsmc_add_test(test_gcs_endpoint test_gcs_endpoint.cpp LIBS fsmc_firmware fsmc_hal_host)
+
 # `cmake --build --preset host --target fsmc-quick` builds what the quick tier (ctest --preset
 # quick, tools/test --quick) runs: every GoogleTest suite above (fsmc_add_test), the programs the
 # CLI scripts call, the firmware-rules check; not test_fixed_ubsan, test_socketcan, vcan_burst,
 # bench_fsmc. A suite of another kind added without its target here shows as a failed test.
 get_property(FSMC_QUICK_TARGETS GLOBAL PROPERTY FSMC_QUICK_TARGETS)
-add_custom_target(fsmc-quick DEPENDS ${FSMC_QUICK_TARGETS} fsmc-programs fsmc_firmware_check)
+add_custom_target(fsmc-quick DEPENDS ${FSMC_QUICK_TARGETS} fsmc-programs fsmc_firmware_check fsmc_gcs_check)
 
-# h-mgcs: the MAVLink ground-station endpoint on both FC nodes, with a loopback link.
-fsmc_add_test(test_gcs_endpoint test_gcs_endpoint.cpp LIBS fsmc_firmware fsmc_hal_host)
