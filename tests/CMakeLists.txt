@@ -181,6 +181,8 @@ foreach(_line IN LISTS _boards)
   set(_prefix pil.${_preset}_)
   if(_preset STREQUAL "stm32f4")
     set(_prefix pil.)
+    # The reference board's Q16 image with its MAVLink telemetry line (USART2) to a ground station.
+    list(APPEND _cases mavlink)
   endif()
   foreach(pil ${_cases})
     add_test(NAME ${_prefix}${pil} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pil/pil_case.sh ${pil}

@@ -183,7 +183,57 @@ TEST(PilQemu, ArgvForTheDefaultBoard) {
                                "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
                                "enable=on,target=native", "-echr", "256", "-chardev",
                                "udp,id=slcan,host=127.0.0.1,port=40001,localaddr=127.0.0.1,localport=40002,mux=on",
-                               "-serial", "chardev:slcan"}));
+                               "-serial", "chardev:slcan", "-serial", "null"}));
+}
+
+// USART2 (the image's MAVLink telemetry line) is the second -serial: to the ground station's UDP
+// port from QEMU's own, or nowhere.
+TEST(PilQemu, ArgvWithTheMavlinkLineOnUsart2) {
+    QemuOptions o;
+    o.image = "/fw/fsmc-fw-q16.elf";
+    o.udpHostPort = 40001;
+    o.udpQemuPort = 40002;
+    o.mavlink = fsmc::pil::MavlinkUdp{"127.0.0.1", 14550, "127.0.0.1", 40003};
+    o.icountShift = 3;
+    EXPECT_EQ(qemuArgv(o), (std::vector<std::string>{
+                               "qemu-system-arm", "-M", "netduinoplus2", "-nographic", "-monitor", "none",
+                               "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
+                               "enable=on,target=native", "-echr", "256", "-chardev",
+                               "udp,id=slcan,host=127.0.0.1,port=40001,localaddr=127.0.0.1,localport=40002,mux=on",
+                               "-serial", "chardev:slcan", "-chardev",
+                               "udp,id=mavlink,host=127.0.0.1,port=14550,localaddr=127.0.0.1,localport=40003",
+                               "-serial", "chardev:mavlink", "-icount", "shift=3"}));
+}
+
+TEST(PilQemu, MavlinkSpecIsAUdpAddressWithAFreeLocalPort) {
+    const fsmc::pil::MavlinkUdp m = fsmc::pil::mavlinkUdpFromSpec("udp:127.0.0.1:14550");
+    EXPECT_EQ(m.host, "127.0.0.1");
+    EXPECT_EQ(m.port, 14550);
+    EXPECT_EQ(m.localAddr, "127.0.0.1");
+    EXPECT_GE(m.localPort, 1);
+    EXPECT_LE(m.localPort, 65535);
+    // A name resolves to its address; a loopback one keeps QEMU's end on 127.0.0.1.
+    const fsmc::pil::MavlinkUdp l = fsmc::pil::mavlinkUdpFromSpec("udp:localhost:65535");
+    EXPECT_EQ(l.host, "127.0.0.1");
+    EXPECT_EQ(l.port, 65535);
+    EXPECT_EQ(l.localAddr, "127.0.0.1");
+    // Another host: QEMU's socket on every address (127.0.0.1 could not reach it).
+    const fsmc::pil::MavlinkUdp r = fsmc::pil::mavlinkUdpFromSpec("udp:192.0.2.7:14550");
+    EXPECT_EQ(r.host, "192.0.2.7");
+    EXPECT_EQ(r.localAddr, "0.0.0.0");
+}
+
+TEST(PilQemu, BadMavlinkSpecsAreOneSentenceEach) {
+    const auto err = [](const std::string& spec) { return errorOf([&] { (void)fsmc::pil::mavlinkUdpFromSpec(spec); }); };
+    const std::string hint = " (give udp:HOST:PORT, e.g. udp:127.0.0.1:14550)";
+    EXPECT_EQ(err("tcp:127.0.0.1:5760"), "1: --mavlink 'tcp:127.0.0.1:5760': not a UDP address" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1"), "1: --mavlink 'udp:127.0.0.1': no port" + hint);
+    EXPECT_EQ(err("udp::14550"), "1: --mavlink 'udp::14550': no host" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:0"), "1: --mavlink 'udp:127.0.0.1:0': the port 0 is not in 1..65535" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:65536"), "1: --mavlink 'udp:127.0.0.1:65536': the port 65536 is not in 1..65535" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:14x"), "1: --mavlink 'udp:127.0.0.1:14x': the port '14x' is not a number" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:+80"), "1: --mavlink 'udp:127.0.0.1:+80': the port '+80' is not a number" + hint);
+    EXPECT_EQ(err("udp:[::1]:14550"), "1: --mavlink 'udp:[::1]:14550': an IPv6 address (QEMU's end is IPv4)" + hint);
 }
 
 TEST(PilQemu, ArgvForTheUnixSocket) {
@@ -196,7 +246,7 @@ TEST(PilQemu, ArgvForTheUnixSocket) {
                                "-no-reboot", "-kernel", "/fw/fsmc-fw-q16.elf", "-semihosting-config",
                                "enable=on,target=native", "-echr", "256", "-chardev",
                                "socket,id=slcan,path=/tmp/fsmc-pil-abc/slcan.sock,server=on,wait=off,mux=on", "-serial",
-                               "chardev:slcan"}));
+                               "chardev:slcan", "-serial", "null"}));
 }
 
 TEST(PilQemu, ArgvForAnotherBoardWithIcount) {
@@ -211,7 +261,7 @@ TEST(PilQemu, ArgvForAnotherBoardWithIcount) {
                                "/opt/qemu/bin/qemu-system-arm", "-M", "netduino2", "-nographic", "-monitor", "none",
                                "-no-reboot", "-kernel", "/fw/f2.elf", "-semihosting-config", "enable=on,target=native",
                                "-echr", "256", "-chardev", "socket,id=slcan,path=/s/l.sock,server=on,wait=off,mux=on",
-                               "-serial", "chardev:slcan", "-icount", "shift=3"}));
+                               "-serial", "chardev:slcan", "-serial", "null", "-icount", "shift=3"}));
     o.icountShift = 0;  // present, not "unset"
     const auto a = qemuArgv(o);
     ASSERT_GE(a.size(), 2u);

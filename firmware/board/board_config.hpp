@@ -8,6 +8,9 @@
 
 #include "fsmc/node/fc_config.hpp"
 
+#include <cstddef>
+#include <cstdint>
+
 // The sensor source is compiled in, an image per choice (firmware/CMakeLists.txt: the variants
 // named *-imu set FSMC_FW_SENSORS_IMU=1): 0, a ready attitude (config.json `sensors` "state":
 // ATTITUDE + RATES, ahrs.Solution); 1, raw IMU and magnetometer samples and the FC's own estimator
@@ -50,5 +53,25 @@ static_assert((kSysTickReload + 1u) / 16'000u * 2u < 34u,
 /// the core sleeps in WFI and wakes this often to reload the watchdog, well within kWatchdogMs.
 inline constexpr unsigned kWakeHz = 100;
 static_assert(1000u / kWakeHz * 2u < kWatchdogMs, "the idle wake-up must come well within the watchdog timeout");
+
+// ---- MAVLink telemetry on USART2 (firmware/board/telemetry.hpp): a telemetry radio's line.
+// The baud rate is compiled in: 57600 (the SiK radios' default, e.g. RFD900 and 3DR/Holybro
+// telemetry radios) or 115200 (cmake -DFSMC_TELEMETRY_BAUD=115200, firmware/CMakeLists.txt; the
+// radio's serial speed must match).
+#ifndef FSMC_TELEMETRY_BAUD
+#define FSMC_TELEMETRY_BAUD 57600
+#endif
+
+/// The telemetry line's baud rate [bit/s], 8N1: 10 bits a byte, so 5,760 B/s at 57600.
+inline constexpr std::uint32_t kTelemetryBaud = FSMC_TELEMETRY_BAUD;
+static_assert(kTelemetryBaud == 57600u || kTelemetryBaud == 115200u,
+              "FSMC_TELEMETRY_BAUD: a telemetry radio's 57600 or 115200");
+/// The telemetry line's receive ring [bytes]: what a ground station sends between two superloop
+/// passes (a PARAM_SET is 35 bytes, a COMMAND_LONG 45; 4 ms of the line at 115200 is 46 bytes).
+inline constexpr std::size_t kTelemetryRxRingBytes = 256;
+/// The telemetry line's transmit ring [bytes]: what the endpoint queues ahead of the line; the TXE
+/// interrupt drains it (at 57600, 1 KiB is 178 ms of the line). A packet that does not fit is
+/// dropped whole and counted (the endpoint's next message goes out when there is room).
+inline constexpr std::size_t kTelemetryTxRingBytes = 1024;
 
 }  // namespace fsmc::board

@@ -40,6 +40,7 @@
 #include FSMC_BOARD_TRAITS    // boards/<FSMC_BOARD>.hpp: its drivers (hal::drivers), clock plan, QEMU machine
 #include FSMC_BOARD_PROTOCOL  // protocols/<protocol>.hpp
 #include FSMC_BOARD_LINK      // links/<link>.hpp: SLCAN on USART1, or the bxCAN controllers
+#include "telemetry.hpp"      // the MAVLink telemetry line on USART2, every image
 
 #include "fsmc/control/controller_config.hpp"
 #include "fsmc/math/q16.hpp"
@@ -111,6 +112,11 @@ extern "C" int appMain() {
     // no sample, so it stays in its sensor-timeout fail-safe (zero moments).
     static BoardLink boardLink;
     (void)boardLink.start(clocks, clock, protocol::kFilters);
+    // The ground station's line (USART2, board::kTelemetryBaud), beside the CAN link; its NVIC
+    // line with the link's below. One that did not come up leaves the endpoint's packets counted
+    // as dropped; the flight does not depend on it.
+    static telemetry::TelemetryLine telemetryLine;
+    (void)telemetryLine.start(clocks);
 
     const node::FcConfig& fcConfig = protocol::kFcConfig;
     static Controller ctl = control::makeController<Controller>(fcConfig.controller);
@@ -154,6 +160,7 @@ extern "C" int appMain() {
     // PRIMASK is set except around the kick and poll(): the interrupts are taken there, never
     // inside the measured tick, whose counts stay its instructions alone.
     boardLink.enableInterrupts();
+    telemetryLine.enableInterrupts();
     static st::Iwdg watchdog(st::iwdg());
     (void)watchdog.start(board::kWatchdogMs);  // false: still running, with the reset values (512 ms)
     const std::uint32_t kickCycles = clocks.sysclkHz / 1000u;
@@ -172,10 +179,11 @@ extern "C" int appMain() {
         boardLink.service();
         const std::uint32_t samples = fc.poll();  // a complete sensor sample (and the protocol's services)
         st::maskInterrupts();
+        telemetryLine.service();  // the telemetry ring into USART2 where TXE raises no interrupt (QEMU)
         if (!schedule.due(samples, clock.scheduleMicros(), periodUs)) {
             // Nothing to do: sleep. With PRIMASK set the check and the WFI are one step: a byte
             // or frame that comes in between ends the WFI at once; its interrupt is taken at the unmask.
-            if (boardLink.idle()) st::waitForInterrupt();
+            if (boardLink.idle() && telemetryLine.idle()) st::waitForInterrupt();
             continue;
         }
         const std::uint32_t t0 = st::sysTickNow(st::sysTick());

@@ -98,6 +98,7 @@ void CAN2_TX_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")
 void CAN2_RX0_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 void CAN2_SCE_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 void USART1_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
+void USART2_IRQHandler() noexcept __attribute__((weak, alias("Default_Handler")));
 }
 
 using Vector = void (*)();
@@ -131,7 +132,8 @@ using Vector = void (*)();
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 31-35
     Default_Handler,                                                                       // 36
     USART1_IRQHandler,                                                                     // 37
-    Default_Handler, Default_Handler,                                                      // 38-39
+    USART2_IRQHandler,                                                                     // 38
+    Default_Handler,                                                                       // 39
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 40-44
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 45-49
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,  // 50-54

@@ -10,6 +10,7 @@
 //   fsmc-pil --image build/stm32f4/fsmc-fw-float.elf --icount 3 --out out/pil/float
 //   fsmc-pil --image build/stm32f2/bin/fsmc-fw-q16.elf --no-noise --out out/pil/m3-q16
 //   fsmc-pil --image build/stm32f4/bin/fsmc-fw-dronecan-q16-imu.elf --protocol dronecan --sensors imu --out out/pil/imu
+//   fsmc-pil --image build/stm32f4/bin/fsmc-fw-q16.elf --mavlink udp:127.0.0.1:14550 --out out/pil/gcs
 #include "fsmc/pil/error.hpp"
 #include "fsmc/pil/pil_run.hpp"
 #include "fsmc/pil/qemu.hpp"
@@ -72,6 +73,10 @@ int main(int argc, char** argv) {
                    "(a UNIX-domain stream socket, one byte per QEMU main-loop pass)")
         ->check(CLI::IsMember({"udp", "unix"}))
         ->capture_default_str();
+    app.add_option("--mavlink", o.mavlink,
+                   "The image's MAVLink telemetry line (USART2) to a ground station: udp:HOST:PORT (e.g. "
+                   "udp:127.0.0.1:14550, QGroundControl's); QEMU sends from a local port and takes the answers "
+                   "there. Without it USART2 goes nowhere");
     bool textFrames = false;
     app.add_flag("--text-frames", textFrames,
                  "Send the sensor frames as SLCAN text (do not ask the image for compact binary records)");
@@ -95,6 +100,7 @@ int main(int argc, char** argv) {
         }
         if (!quiet) {
             if (!r.profileNote.empty()) std::printf("fsmc-pil: %s\n", r.profileNote.c_str());
+            if (!r.mavlinkLine.empty()) std::printf("fsmc-pil: MAVLink on USART2: udp %s\n", r.mavlinkLine.c_str());
             std::printf("fsmc-pil: %s in QEMU%s, %lld steps in %.2f s wall (%.2f simulated s per wall s), "
                         "commands applied %llu, rejected %llu; firmware%s -> %s\n",
                         r.imageName.c_str(), o.icount ? (" -icount shift=" + std::to_string(*o.icount)).c_str() : "",

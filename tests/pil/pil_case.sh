@@ -12,6 +12,11 @@
 #   pil_case.sh float_imu BIN FW SRC       command streams over 2 s have the recorded SHA-256 (the
 #                                          host's, test_board_bxcan checks the same files), the
 #                                          float one's moments are the host float run's
+#   pil_case.sh mavlink BIN FW SRC         the Q16 image's MAVLink line (USART2, fsmc-pil --mavlink) to
+#                                          the test ground station (tests/mavlink/gcs_client.py):
+#                                          HEARTBEAT at its rate, the hash unchanged while it listens,
+#                                          the parameter list complete, a PARAM_SET answered and flown
+#                                          (tests/pil/mavlink_case.py)
 #   FW_DIR is a board tree's bin/ (build/<preset>/bin): its CMakeCache.txt names the board, its core
 #   and the images it builds (FSMC_BOARD, FSMC_CPU, FSMC_FW_VARIANTS, from the preset); each image
 #   names its QEMU machine, whose SysTick clock (netduinoplus2 168 MHz, netduino2 120 MHz) turns
@@ -216,6 +221,16 @@ PY
         bad "$img node probe: samples $(count probe_samples "$tmp/$img.txt"), frames $(count probe_frames_sent "$tmp/$img.txt") (want 600, 852)"
       fi
     done
+    ;;
+  mavlink)
+    # Two flights of the fsmc Q16 image with USART2 on UDP: one ground station listening (10 s),
+    # one listing the parameters and setting LAMBDA_X (3 s); the checks are the script's lines.
+    [ -f "$src/tests/mavlink/gcs_client.py" ] || { echo "pil: error: no $src/tests/mavlink/gcs_client.py"; exit 2; }
+    if /usr/bin/python3 "$src/tests/pil/mavlink_case.py" "$bin" "$fw" "$src" "$tmp"; then
+      ok "$board Q16 image's MAVLink telemetry line: heartbeat, hash, parameters, PARAM_SET"
+    else
+      bad "$board Q16 image's MAVLink telemetry line (see above)"
+    fi
     ;;
   *) echo "pil: error: unknown case $what"; exit 2 ;;
 esac

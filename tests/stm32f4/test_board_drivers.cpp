@@ -17,6 +17,9 @@
 #include "fsmc/hal/stm32f4/registers.hpp"
 #include "fsmc/hal/stm32f4/systick.hpp"
 #include "fsmc/hal/stm32f4/usart.hpp"
+#include "fsmc/hal/stm32f4/usart_link.hpp"
+
+#include "../../firmware/board/board_config.hpp"  // the telemetry line's baud rate and rings
 
 namespace {
 
@@ -418,6 +421,208 @@ TEST(Usart, PolledReadTakesDrOnlyWithRxne) {
     regs.SR = UsartRegs::SR_RXNE;
     ASSERT_TRUE(uart.readByte(b));
     EXPECT_EQ(b, 0x41);
+}
+
+// ============================================================================ USART2: telemetry
+// The MAVLink telemetry line (firmware/board/telemetry.hpp): USART2 on PA2/PA3 with a receive and
+// a transmit ring, as the board builds it.
+using TelemetryUsart = BasicUsart<fsmc::board::kTelemetryRxRingBytes, fsmc::board::kTelemetryTxRingBytes>;
+using TelemetryLink = UsartByteLink<fsmc::board::kTelemetryRxRingBytes, fsmc::board::kTelemetryTxRingBytes>;
+
+TEST(Usart2Telemetry, DefaultsAreARadiosLine) {
+    EXPECT_EQ(fsmc::board::kTelemetryBaud, 57'600u);
+    EXPECT_EQ(TelemetryUsart::kRxRingSize, 256u);
+    EXPECT_EQ(TelemetryUsart::kTxRingSize, 1024u);
+    EXPECT_EQ(addr::kUsart2, 0x4000'4400u);  // RM0090 table 1: APB1
+    EXPECT_EQ(irqn::kUsart2, 38u);           // RM0090 table 61: USART2 global interrupt, vector 0x0000'00D8
+}
+
+TEST(Usart2Telemetry, StartOnTheF405GatesClocksPinsAndProgramsBrrFromPclk1) {
+    RccRegs rcc = rccAtReset();
+    rcc.AHB1ENR = 0x0010'0000u;  // CCMDATARAMEN, on at reset: kept
+    GpioRegs a{};
+    a.MODER = 0xA800'0000u;  // GPIOA reset: PA13/14/15 in AF (SWD/JTAG)
+    a.OSPEEDR = 0x0C00'0000u;
+    a.PUPDR = 0x6400'0000u;
+    UsartRegs regs{};
+    TelemetryUsart u(regs, kStm32f405Plan.pclk1Hz, fsmc::board::kTelemetryBaud);
+    ASSERT_TRUE(startUsart2OnPa2Pa3(rcc, a, u));
+    EXPECT_EQ(rcc.AHB1ENR, 0x0010'0001u);  // GPIOAEN (bit 0)
+    EXPECT_EQ(rcc.APB1ENR, 0x0002'0000u);  // USART2EN (bit 17), nothing else
+    EXPECT_EQ(rcc.APB2ENR, 0u);            // USART1 untouched
+    EXPECT_EQ(a.MODER, 0xA800'00A0u);      // PA2, PA3: 10 (alternate function)
+    EXPECT_EQ(a.AFR[0], 0x0000'7700u);     // AF7 (USART1..3) on pins 2 and 3
+    EXPECT_EQ(a.AFR[1], 0u);
+    EXPECT_EQ(a.OSPEEDR, 0x0C00'00F0u);    // very high speed on 2, 3
+    EXPECT_EQ(a.PUPDR, 0x6400'0040u);      // pull-up on PA3 (RX): an unplugged radio reads idle
+    EXPECT_EQ(a.OTYPER, 0u);               // push-pull
+    // 42 MHz / 57600 = 729.17 -> 729 = 0x2D9 (mantissa 45, fraction 9): 57,613 Bd, +0.02 %.
+    EXPECT_EQ(regs.BRR, 0x2D9u);
+    EXPECT_EQ(TelemetryUsart::baudOf(kStm32f405Plan.pclk1Hz, regs.BRR), 57'613u);
+    EXPECT_EQ(regs.CR1, 0x202Cu);  // UE | TE | RE | RXNEIE; TXEIE off until a packet is queued
+    EXPECT_EQ(regs.CR2, 0u);
+    EXPECT_EQ(regs.CR3, 0u);
+}
+
+TEST(Usart2Telemetry, BrrAtTheF205sApb1AndAt115200) {
+    // The F205's APB1 is 30 MHz: 520.83 -> 521 = 0x209 (mantissa 32, fraction 9): 57,581 Bd, -0.03 %.
+    RccRegs rcc = rccAtReset();
+    GpioRegs a{};
+    UsartRegs regs{};
+    TelemetryUsart f2(regs, fsmc::hal::stm32f2::kStm32f205Plan.pclk1Hz, 57'600);
+    ASSERT_TRUE(startUsart2OnPa2Pa3(rcc, a, f2));
+    EXPECT_EQ(regs.BRR, 0x209u);
+    EXPECT_EQ(TelemetryUsart::baudOf(30'000'000, 0x209u), 57'581u);
+    // The other compiled-in rate: 115200 from 42 MHz, 364.58 -> 365 = 0x16D (115,068 Bd, -0.11 %);
+    // from 30 MHz, 260.42 -> 260 = 0x104 (115,384 Bd, +0.16 %).
+    EXPECT_EQ(TelemetryUsart::brrFor(42'000'000, 115'200), 0x16Du);
+    EXPECT_EQ(TelemetryUsart::brrFor(30'000'000, 115'200), 0x104u);
+    EXPECT_EQ(TelemetryUsart::baudOf(30'000'000, 0x104u), 115'384u);
+    // On the HSI fallback (16 MHz on every bus): 277.78 -> 278 = 0x116.
+    EXPECT_EQ(TelemetryUsart::brrFor(kHsiHz, 57'600), 0x116u);
+}
+
+TEST(Usart2Telemetry, NvicLine38AtTheLowestPriority) {
+    NvicRegs n{};
+    enableIrq(n, irqn::kUsart2, 15);
+    EXPECT_EQ(n.ISER[0], 0u);
+    EXPECT_EQ(n.ISER[1], 1u << 6);  // IRQ 38 = 32 + 6
+    EXPECT_EQ(n.IP[38], 0xF0u);
+    EXPECT_EQ(n.IP[37], 0u);        // USART1's byte untouched
+}
+
+TEST(Usart2Telemetry, APacketIsQueuedWholeAndTheTxeInterruptSendsItInOrder) {
+    UsartRegs regs{};
+    TelemetryUsart u(regs, 42'000'000, 57'600);
+    ASSERT_TRUE(u.init(true));
+    const std::array<std::uint8_t, 4> packet{0xFD, 0x09, 0x00, 0x00};
+    ASSERT_TRUE(u.writePacket(packet.data(), packet.size()));
+    EXPECT_EQ(u.txPending(), 4u);
+    EXPECT_EQ(regs.CR1, 0x20ACu);  // ... | TXEIE (7): the interrupt will send it
+    EXPECT_TRUE(u.txInterruptArmed());
+    // TXE clear (the shift register busy): the handler writes nothing, TXEIE stays on.
+    regs.SR = 0;
+    regs.DR = 0x1234u;
+    EXPECT_EQ(u.onInterrupt(), 0u);
+    EXPECT_EQ(regs.DR, 0x1234u);
+    EXPECT_EQ(u.txPending(), 4u);
+    EXPECT_EQ(regs.CR1, 0x20ACu);
+    // One byte per TXE (the fake's TXE does not clear on a write: pumpTx(1) stands for the line).
+    regs.SR = UsartRegs::SR_TXE;
+    for (std::uint8_t b : packet) {
+        EXPECT_EQ(u.pumpTx(1), 1u);
+        EXPECT_EQ(regs.DR, b);
+    }
+    EXPECT_EQ(u.txPending(), 0u);
+    EXPECT_EQ(regs.CR1, 0x20ACu);  // still armed: the next TXE interrupt finds the ring empty ...
+    EXPECT_EQ(u.onInterrupt(), 0u);
+    EXPECT_EQ(regs.CR1, 0x202Cu);  // ... and turns TXEIE off (TXE stays set while the line idles)
+    EXPECT_FALSE(u.txInterruptArmed());
+    const UsartCounters c = u.counters();
+    EXPECT_EQ(c.txBytes, 4u);
+    EXPECT_EQ(c.txPackets, 1u);
+    EXPECT_EQ(c.txDropped, 0u);
+}
+
+TEST(Usart2Telemetry, TheInterruptDrainsTheRingWhileTxeStaysSetAndTakesTheReceivedBytes) {
+    // QEMU's model keeps TXE set: one handler entry (or the loop's pumpTx) sends every queued byte.
+    UsartRegs regs{};
+    TelemetryUsart u(regs, 42'000'000, 57'600);
+    ASSERT_TRUE(u.init(true));
+    std::array<std::uint8_t, 300> big{};
+    for (std::size_t i = 0; i < big.size(); ++i) big[i] = static_cast<std::uint8_t>(i);
+    ASSERT_TRUE(u.writePacket(big.data(), big.size()));
+    ASSERT_TRUE(u.writePacket(big.data(), 21));
+    regs.SR = UsartRegs::SR_TXE | UsartRegs::SR_RXNE;
+    regs.DR = 0x55;
+    // The fake's RXNE stays set too: the receive takes its bound (the RX ring) first, then the send.
+    EXPECT_EQ(u.onInterrupt(), static_cast<std::uint32_t>(TelemetryUsart::kRxRingSize));
+    EXPECT_EQ(u.txPending(), 0u);
+    EXPECT_EQ(regs.DR, 20u);  // the last byte written: the second packet's last (big[20])
+    EXPECT_FALSE(u.txInterruptArmed());
+    EXPECT_EQ(u.counters().txBytes, 321u);
+    EXPECT_EQ(u.rxPending(), TelemetryUsart::kRxRingSize);
+}
+
+TEST(Usart2Telemetry, APacketThatDoesNotFitIsRefusedWholeAndCounted) {
+    UsartRegs regs{};
+    TelemetryUsart u(regs, 42'000'000, 57'600);
+    ASSERT_TRUE(u.init(true));
+    std::array<std::uint8_t, 280> packet{};  // the largest MAVLink 2 packet (signed)
+    packet.fill(0xAB);
+    ASSERT_TRUE(u.writePacket(packet.data(), packet.size()));
+    ASSERT_TRUE(u.writePacket(packet.data(), packet.size()));
+    ASSERT_TRUE(u.writePacket(packet.data(), packet.size()));
+    EXPECT_EQ(u.txPending(), 840u);
+    // 184 bytes left: a 280-byte packet takes none of them.
+    EXPECT_FALSE(u.writePacket(packet.data(), packet.size()));
+    EXPECT_EQ(u.txPending(), 840u);
+    // One that fits exactly still goes.
+    EXPECT_TRUE(u.writePacket(packet.data(), 184));
+    EXPECT_EQ(u.txPending(), 1024u);
+    EXPECT_FALSE(u.writePacket(packet.data(), 1));
+    EXPECT_FALSE(u.writePacket(nullptr, 3));
+    const UsartCounters c = u.counters();
+    EXPECT_EQ(c.txDropped, 280u + 1u + 3u);
+    EXPECT_EQ(c.txPackets, 4u);
+    EXPECT_EQ(c.txBytes, 0u);  // nothing reached DR yet
+    EXPECT_TRUE(u.writePacket(packet.data(), 0));  // an empty packet: nothing to do, not a drop
+    EXPECT_EQ(u.counters().txDropped, 284u);
+}
+
+TEST(Usart2Telemetry, TheByteLinkReadsTheRingAndMapsTheCounters) {
+    UsartRegs regs{};
+    TelemetryUsart u(regs, 42'000'000, 57'600);
+    ASSERT_TRUE(u.init(true));
+    TelemetryLink link(u);
+    fsmc::hal::ByteLink& l = link;
+    std::array<std::uint8_t, 8> got{};
+    EXPECT_EQ(l.read(got.data(), got.size()), 0u);
+    // Three bytes in (one per interrupt entry: the fake's RXNE does not clear), one with a framing
+    // error (dropped), one behind an overrun.
+    regs.SR = UsartRegs::SR_RXNE;
+    regs.DR = 0xFD;
+    u.onRxInterrupt(1);
+    regs.DR = 0x01;
+    u.onRxInterrupt(1);
+    regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_FE;
+    regs.DR = 0xEE;
+    u.onRxInterrupt(1);
+    regs.SR = UsartRegs::SR_RXNE | UsartRegs::SR_ORE;
+    regs.DR = 0x02;
+    u.onRxInterrupt(1);
+    EXPECT_EQ(l.read(got.data(), 2), 2u);
+    EXPECT_EQ(got[0], 0xFD);
+    EXPECT_EQ(got[1], 0x01);
+    EXPECT_EQ(l.read(got.data(), got.size()), 1u);
+    EXPECT_EQ(got[0], 0x02);
+    EXPECT_EQ(l.read(nullptr, 4), 0u);
+    // write: whole or nothing.
+    const std::array<std::uint8_t, 5> p{1, 2, 3, 4, 5};
+    EXPECT_EQ(l.write(p.data(), p.size()), 5u);
+    std::array<std::uint8_t, 1020> fill{};
+    EXPECT_EQ(l.write(fill.data(), fill.size()), 0u);  // 1019 left
+    regs.SR = UsartRegs::SR_TXE;
+    EXPECT_EQ(u.pumpTx(), 5u);
+    EXPECT_EQ(regs.DR, 5u);
+    const fsmc::hal::ByteLinkCounters c = l.counters();
+    EXPECT_EQ(c.rxBytes, 3u);
+    EXPECT_EQ(c.txBytes, 5u);
+    EXPECT_EQ(c.txDropped, 1020u);
+    EXPECT_EQ(c.rxDropped, 1u);  // the overrun: at least one byte lost
+    EXPECT_EQ(c.errors, 1u);     // the framing error
+}
+
+TEST(Usart2Telemetry, TheSlcanLinesUsartKeepsItsPolledTransmit) {
+    // Usart (USART1, the SLCAN line) has no transmit ring: nothing changes for it.
+    static_assert(!Usart::kHasTxRing);
+    static_assert(Usart::kRxRingSize == 1024);
+    static_assert(TelemetryUsart::kHasTxRing);
+    UsartRegs regs{};
+    Usart uart(regs, 84'000'000, 115'200);
+    ASSERT_TRUE(uart.init(true));
+    EXPECT_EQ(regs.CR1, 0x202Cu);
+    EXPECT_EQ(uart.counters().txDropped, 0u);
 }
 
 // ============================================================================ IWDG

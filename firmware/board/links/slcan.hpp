@@ -138,10 +138,15 @@ class Link {
 public:
     static constexpr std::size_t kInterfaces = 1;
 
-    /// USART1 at 115200 baud from PCLK2, receive interrupt on (its NVIC line: enableInterrupts()).
+    /// USART1 at 115200 baud from PCLK2, receive interrupt on (its NVIC line: enableInterrupts()),
+    /// after its clock gates (GPIOA, USART1) and PA9 (TX) / PA10 (RX) on AF7: a USB-serial adapter
+    /// on a real board needs them; QEMU models neither RCC nor GPIO (the writes are ignored).
     /// `filters` is the node's receive list: the line carries every frame, the node sorts them.
     bool start(const st::ClockResult& clocks, const hal::Clock& /*clock*/,
                std::span<const hal::IdFilter> /*filters*/) noexcept {
+        st::enableClock(st::rcc(), st::Peripheral::GpioA);
+        st::enableClock(st::rcc(), st::Peripheral::Usart1);
+        st::configureUsart1PinsPA9PA10(st::gpioA());
         usart_.emplace(st::usart1(), clocks.pclk2Hz, 115200u);
         usart_->init(true);
         gUsart = &*usart_;

@@ -23,6 +23,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace fsmc::pil {
@@ -73,6 +74,9 @@ PilReport runPil(const PilOptions& o) {
                        imageSensors + ", or the image built for " + configSensors + ": fsmc-fw-*" +
                        (configSensors == "imu" ? "-imu" : "") + ".elf)");
     }
+    // USART2 to a ground station (checked before anything is written or started).
+    const std::optional<MavlinkUdp> mavlink =
+        o.mavlink.empty() ? std::nullopt : std::optional<MavlinkUdp>(mavlinkUdpFromSpec(o.mavlink));
     const fs::path outDir = o.outDir;
     fs::create_directories(outDir, ec);
     if (ec) throw PilError("cannot create " + outDir.string() + ": " + ec.message());
@@ -93,6 +97,7 @@ PilReport runPil(const PilOptions& o) {
     qo.image = image;
     qo.socketPath = sock;
     qo.icountShift = o.icount;
+    qo.mavlink = mavlink;
     std::unique_ptr<SlcanBus> bus;
     if (o.udpLink) {
         UdpLink link = makeUdpLink();
@@ -208,6 +213,9 @@ PilReport runPil(const PilOptions& o) {
         {"slcan_version", version},
         {"serial_link", o.udpLink ? "udp" : "unix"},
         {"compact_frames", compact},
+        {"mavlink", mavlink ? nlohmann::json{{"peer", mavlink->host + ":" + std::to_string(mavlink->port)},
+                                             {"local", mavlink->localAddr + ":" + std::to_string(mavlink->localPort)}}
+                            : nlohmann::json(nullptr)},
         {"ready", readyJson},
         {"stats_line", stats.has_value()},
         {"qemu_exit_status", exitedByItself ? nlohmann::json(qemu.exitStatus()) : nlohmann::json(nullptr)},
@@ -258,6 +266,10 @@ PilReport runPil(const PilOptions& o) {
     rep.commandsApplied = sc.commandsApplied;
     rep.commandsRejected = sc.commandsRejected;
     rep.profileNote = profileNote;
+    if (mavlink) {
+        rep.mavlinkLine = mavlink->localAddr + ":" + std::to_string(mavlink->localPort) + " -> " + mavlink->host + ":" +
+                          std::to_string(mavlink->port);
+    }
     return rep;
 }
 

@@ -1,6 +1,17 @@
 // qemuArgv (fsmc/pil/qemu.hpp).
 #include "fsmc/pil/qemu.hpp"
 
+#include "fsmc/pil/error.hpp"
+#include "fsmc/sim/number_parse.hpp"
+
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <string_view>
@@ -23,11 +34,75 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
                                                ",mux=on"
                                          : "socket,id=slcan,path=" + o.socketPath.string() + ",server=on,wait=off,mux=on",
                                      "-serial", "chardev:slcan"};
+    // USART2, the image's MAVLink telemetry line: the second -serial.
+    if (o.mavlink) {
+        argv.insert(argv.end(), {"-chardev",
+                                 "udp,id=mavlink,host=" + o.mavlink->host + ",port=" + std::to_string(o.mavlink->port) +
+                                     ",localaddr=" + o.mavlink->localAddr +
+                                     ",localport=" + std::to_string(o.mavlink->localPort),
+                                 "-serial", "chardev:mavlink"});
+    } else {
+        argv.insert(argv.end(), {"-serial", "null"});
+    }
     if (o.icountShift) {
         argv.emplace_back("-icount");
         argv.emplace_back("shift=" + std::to_string(*o.icountShift));
     }
     return argv;
+}
+
+MavlinkUdp mavlinkUdpFromSpec(const std::string& spec) {
+    const auto bad = [&](const std::string& why) {
+        return PilError("--mavlink '" + spec + "': " + why + " (give udp:HOST:PORT, e.g. udp:127.0.0.1:14550)");
+    };
+    constexpr std::string_view kScheme = "udp:";
+    if (spec.compare(0, kScheme.size(), kScheme) != 0) throw bad("not a UDP address");
+    const std::string rest = spec.substr(kScheme.size());
+    const auto colon = rest.rfind(':');
+    if (colon == std::string::npos) throw bad("no port");
+    const std::string host = rest.substr(0, colon);
+    const std::string portText = rest.substr(colon + 1);
+    if (host.empty()) throw bad("no host");
+    if (host.find(':') != std::string::npos || host.front() == '[') throw bad("an IPv6 address (QEMU's end is IPv4)");
+    const auto port = fsmc::sim::parseInteger(portText);
+    if (portText.empty() || !port || portText.front() == '+' || portText.front() == '-') {
+        throw bad("the port '" + portText + "' is not a number");
+    }
+    if (*port < 1 || *port > 65535) throw bad("the port " + portText + " is not in 1..65535");
+
+    addrinfo hints{};
+    hints.ai_family = AF_INET;
+    hints.ai_socktype = SOCK_DGRAM;
+    addrinfo* found = nullptr;
+    if (const int rc = ::getaddrinfo(host.c_str(), nullptr, &hints, &found); rc != 0 || found == nullptr) {
+        throw bad("the host '" + host + "' does not resolve to an IPv4 address (" + ::gai_strerror(rc) + ")");
+    }
+    const in_addr address = reinterpret_cast<const sockaddr_in*>(found->ai_addr)->sin_addr;
+    ::freeaddrinfo(found);
+    char text[INET_ADDRSTRLEN] = {};
+    (void)::inet_ntop(AF_INET, &address, text, sizeof text);
+
+    MavlinkUdp m;
+    m.host = text;
+    m.port = static_cast<int>(*port);
+    const bool loopback = (ntohl(address.s_addr) >> 24) == 127u;
+    m.localAddr = loopback ? "127.0.0.1" : "0.0.0.0";
+    // A free local port there (bound, read, released for QEMU to bind).
+    const int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (s < 0) throw PilError(std::string("cannot set up the MAVLink UDP link: socket: ") + std::strerror(errno));
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(loopback ? INADDR_LOOPBACK : INADDR_ANY);
+    socklen_t len = sizeof a;
+    if (::bind(s, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0 ||
+        ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+        const int e = errno;
+        ::close(s);
+        throw PilError("cannot set up the MAVLink UDP link: bind " + m.localAddr + ": " + std::strerror(e));
+    }
+    ::close(s);
+    m.localPort = ntohs(a.sin_port);
+    return m;
 }
 
 std::optional<std::string> imageTag(std::string_view bytes, std::string_view key) {

@@ -40,6 +40,9 @@ struct PilOptions {
     int replyTimeoutMs = 5000;            ///< a step's command [ms]
     bool udpLink = true;                  ///< USART1 over UDP (qemu.hpp), else a UNIX-domain socket
     bool compactFrames = true;            ///< ask the image for compact frame records ("Y1")
+    /// The image's MAVLink telemetry line (USART2) to a ground station: "udp:HOST:PORT" (QEMU sends
+    /// to HOST:PORT from a local port and takes what comes back there); "" = -serial null.
+    std::string mavlink;
     /// Called before each lock-step with the steps done and the run's total (progress display).
     std::function<void(std::int64_t done, std::int64_t total)> progress;
 };
@@ -54,6 +57,8 @@ struct PilReport {
     std::string statsText;                ///< the firmware's FSMC-STATS pairs, " key=value ..."
     /// The protocol profile's defaults the run took (config_json.hpp's profileDefaultsLine), or "".
     std::string profileNote;
+    /// With --mavlink: QEMU's end of USART2 and the ground station's, "127.0.0.1:PORT -> HOST:PORT".
+    std::string mavlinkLine;
 };
 
 /// Run it. Throws PilError (one sentence, with the exit status) when the run fails; the outputs

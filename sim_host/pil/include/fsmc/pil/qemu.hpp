@@ -2,6 +2,9 @@
 // semihosting for the firmware's console, and the board's first serial port (USART1) on the SLCAN
 // link: a UDP socket pair on 127.0.0.1 (the default, SerialLink::Udp) or a UNIX-domain socket that
 // QEMU listens on (SerialLink::Unix), either behind a chardev mux with its escape character off.
+// The second serial port (USART2: QEMU's STM32F405 and F205 give the n-th -serial to USARTn) is
+// the image's MAVLink telemetry line (firmware/board/telemetry.hpp): to a ground station over UDP
+// (fsmc-pil --mavlink udp:HOST:PORT), else `-serial null` (what the image sends there is dropped).
 //
 // Why UDP: QEMU 7.2's socket, pipe and pty backends read as many bytes per main-loop pass as the
 // front end says it takes, and the USART (and the mux in front of it) say 1: one pass, about ten
@@ -13,6 +16,7 @@
 // switched off (-echr 256), so binary records (the compact frames, can/slcan.hpp) pass unchanged.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -24,6 +28,16 @@ namespace fsmc::pil {
 /// How USART1 reaches fsmc-pil.
 enum class SerialLink { Udp, Unix };
 
+/// USART2 to a ground station over UDP: QEMU sends each byte the firmware writes to host:port from
+/// localAddr:localPort and hands what comes back to that port (from host:port only: the socket is
+/// connected) to the USART, as a telemetry radio would.
+struct MavlinkUdp {
+    std::string host;                    ///< the ground station: an IPv4 address (resolved)
+    int port = 0;                        ///< its UDP port (QGroundControl listens on 14550)
+    std::string localAddr = "127.0.0.1"; ///< where QEMU's socket is bound (0.0.0.0 for a remote host)
+    int localPort = 0;                   ///< QEMU's UDP port, the one the ground station answers to
+};
+
 struct QemuOptions {
     std::string program = "qemu-system-arm";
     std::string machine = "netduinoplus2";  ///< -M: the board (netduinoplus2: STM32F405, Cortex-M4;
@@ -34,14 +48,23 @@ struct QemuOptions {
     int udpHostPort = 0;                     ///< Udp: fsmc-pil's port on 127.0.0.1 (QEMU sends there)
     int udpQemuPort = 0;                     ///< Udp: QEMU's own port on 127.0.0.1
     std::optional<int> icountShift;          ///< -icount shift=K: 2^K ns of virtual time per instruction
+    std::optional<MavlinkUdp> mavlink;       ///< USART2 to a ground station; none: -serial null
 };
 
 /// The argument list, program first: PROGRAM -M MACHINE -nographic -monitor none -no-reboot
 /// -kernel IMAGE -semihosting-config enable=on,target=native -echr 256
 /// -chardev udp,id=slcan,host=127.0.0.1,port=H,localaddr=127.0.0.1,localport=Q,mux=on
 /// (Unix: -chardev socket,id=slcan,path=SOCKET,server=on,wait=off,mux=on)
-/// -serial chardev:slcan [-icount shift=K].
+/// -serial chardev:slcan, then USART2's: -serial null, or with `mavlink`
+/// -chardev udp,id=mavlink,host=H,port=P,localaddr=L,localport=LP -serial chardev:mavlink;
+/// [-icount shift=K].
 [[nodiscard]] std::vector<std::string> qemuArgv(const QemuOptions& o);
+
+/// `--mavlink`'s value, "udp:HOST:PORT" (HOST an IPv4 address or a name that resolves to one, PORT
+/// 1..65535), as QEMU's end of the telemetry line: the host resolved to its address, QEMU's local
+/// address (127.0.0.1 for a loopback host, 0.0.0.0 otherwise) and a free local UDP port there.
+/// Throws PilError (one sentence naming the value, status 1) for anything else.
+[[nodiscard]] MavlinkUdp mavlinkUdpFromSpec(const std::string& spec);
 
 /// The QEMU machines fsmc-pil knows, and what they model.
 inline constexpr const char* kMachines[] = {"netduinoplus2", "netduino2"};
