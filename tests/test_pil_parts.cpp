@@ -224,16 +224,17 @@ TEST(PilQemu, MavlinkSpecIsAUdpAddressWithAFreeLocalPort) {
 }
 
 TEST(PilQemu, BadMavlinkSpecsAreOneSentenceEach) {
+    // The host programs' syntax and sentences (fsmc::sim::parseMavlinkAddress), prefixed "--mavlink".
     const auto err = [](const std::string& spec) { return errorOf([&] { (void)fsmc::pil::mavlinkUdpFromSpec(spec); }); };
-    const std::string hint = " (give udp:HOST:PORT, e.g. udp:127.0.0.1:14550)";
-    EXPECT_EQ(err("tcp:127.0.0.1:5760"), "1: --mavlink 'tcp:127.0.0.1:5760': not a UDP address" + hint);
-    EXPECT_EQ(err("udp:127.0.0.1"), "1: --mavlink 'udp:127.0.0.1': no port" + hint);
-    EXPECT_EQ(err("udp::14550"), "1: --mavlink 'udp::14550': no host" + hint);
-    EXPECT_EQ(err("udp:127.0.0.1:0"), "1: --mavlink 'udp:127.0.0.1:0': the port 0 is not in 1..65535" + hint);
-    EXPECT_EQ(err("udp:127.0.0.1:65536"), "1: --mavlink 'udp:127.0.0.1:65536': the port 65536 is not in 1..65535" + hint);
-    EXPECT_EQ(err("udp:127.0.0.1:14x"), "1: --mavlink 'udp:127.0.0.1:14x': the port '14x' is not a number" + hint);
-    EXPECT_EQ(err("udp:127.0.0.1:+80"), "1: --mavlink 'udp:127.0.0.1:+80': the port '+80' is not a number" + hint);
-    EXPECT_EQ(err("udp:[::1]:14550"), "1: --mavlink 'udp:[::1]:14550': an IPv6 address (QEMU's end is IPv4)" + hint);
+    const std::string hint = " (e.g. udp:127.0.0.1:14550)";
+    EXPECT_EQ(err("tcp:127.0.0.1:5760"), "1: --mavlink 'tcp:127.0.0.1:5760' is not udp:HOST:PORT: scheme 'tcp' is not udp "
+                                         "(the host's ground station link is UDP)" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1"), "1: --mavlink 'udp:127.0.0.1' is not udp:HOST:PORT: no port" + hint);
+    EXPECT_EQ(err("udp::14550"), "1: --mavlink 'udp::14550' is not udp:HOST:PORT: no host" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:0"), "1: --mavlink 'udp:127.0.0.1:0' is not udp:HOST:PORT: port 0 is outside 1..65535" + hint);
+    EXPECT_EQ(err("udp:127.0.0.1:14x"), "1: --mavlink 'udp:127.0.0.1:14x' is not udp:HOST:PORT: port '14x' is not a number" + hint);
+    EXPECT_EQ(err("udp:[::1]:14550"), "1: --mavlink 'udp:[::1]:14550' is not udp:HOST:PORT: an IPv6 address; the link is "
+                                      "IPv4 only" + hint);
 }
 
 TEST(PilQemu, ArgvForTheUnixSocket) {

@@ -24,6 +24,14 @@
 // estimator's state (-imu images: est_aligned, est_faults) and what the protocol adds, then exits
 // through semihosting.
 //
+// Beside the link, every image has a ground station's line: MAVLink 2 on USART2 (telemetry.hpp:
+// PA2/PA3, board::kTelemetryBaud, a telemetry radio's 57600 by default), node::GcsEndpoint on the
+// flight node (docs/mavlink.md): its poll() after the node's (the ground station's parameter
+// writes, commands and targets fly from the next tick), its sendDue() after the measured tick (and,
+// without a tick, once a period of the node's clock where that clock runs on), never inside the
+// measured window. The line never blocks: the TXE interrupt (and, in QEMU, whose USART raises
+// none, the superloop with interrupts masked) drains its transmit ring.
+//
 // The independent watchdog runs from the start of the loop (board_config.hpp: 50 ms) and is
 // reloaded only from the top of the superloop, at most once per millisecond of SysTick time: a
 // tick or a receive that hangs stops the reloads and the IWDG resets the board. (QEMU does not
@@ -47,6 +55,7 @@
 #include "fsmc/node/estimated_attitude.hpp"
 #include "fsmc/node/fc_config.hpp"
 #include "fsmc/node/fc_node_concept.hpp"
+#include "fsmc/node/gcs_endpoint.hpp"
 
 #include <algorithm>
 #include <array>
@@ -82,6 +91,17 @@ static_assert(node::FlightControllerNode<FlightNode>);
 /// The link's interfaces: as many as the protocol flies on (DroneCAN's redundant transport: two)
 /// and the link has (an SLCAN line is one).
 using BoardLink = link::Link<std::min(protocol::kMaxInterfaces, link::kMaxInterfaces)>;
+/// The ground station's MAVLink endpoint over the telemetry line, on the flight node.
+using Gcs = node::GcsEndpoint<FlightNode>;
+
+/// SYS_STATUS.load: the measured tick's share of the control period [permille, at most 1000].
+/// 32-bit: a tick is shorter than one SysTick period (2^18 counts), so cycles x 1000 < 2^28.
+constexpr std::uint16_t loadPermille(std::uint32_t tickCycles, std::uint32_t periodCycles) noexcept {
+    if (periodCycles == 0) return 1000u;
+    const std::uint32_t p = tickCycles * 1000u / periodCycles;
+    return static_cast<std::uint16_t>(p > 1000u ? 1000u : p);
+}
+static_assert(loadPermille(16'800, 168'000) == 100 && loadPermille(200'000, 168'000) == 1000);
 
 /// SysTick from the superloop on: the same down counter as before, wrapping every
 /// board::kSysTickReload + 1 cycles with an interrupt (the idle loop's wake-up).
@@ -148,6 +168,9 @@ extern "C" int appMain() {
     loopCycles.start();
     const node::FcNodeConfig nodeConfig = node::fcNodeConfig(fcConfig);
     static FlightNode fc = protocol::makeNode(nodeConfig, boardLink.buses(), clock, ctl);
+    // The ground station's endpoint on the node and the telemetry line, on the node's clock: its
+    // messages at their rates of that clock, within the line's bytes per second.
+    static Gcs gcs(telemetry::kGcsConfig, fc, telemetryLine.link(), clock);
 
 #if FSMC_SEMIHOSTING
     fsmc::board::semihost::write0("FSMC-READY " FSMC_FW_NAME FSMC_FW_PROTOCOL_WORDS FSMC_FW_LINK_WORDS
@@ -166,6 +189,9 @@ extern "C" int appMain() {
     const std::uint32_t kickCycles = clocks.sysclkHz / 1000u;
     std::uint32_t lastKick = loopCycles.now();
     const std::uint64_t periodUs = nodeConfig.periodNs / 1000u;
+    // The control period in SysTick counts (the core clock as configured), for SYS_STATUS.load.
+    const auto periodCycles = static_cast<std::uint32_t>(clocks.sysclkHz / 1'000'000u * periodUs);
+    std::uint64_t lastGcsUs = clock.nowMicros();  // the node's time of the last gcs.sendDue()
     TickSchedule schedule;
     schedule.ticked(clock.scheduleMicros());
     st::maskInterrupts();
@@ -178,9 +204,16 @@ extern "C" int appMain() {
         }
         boardLink.service();
         const std::uint32_t samples = fc.poll();  // a complete sensor sample (and the protocol's services)
+        gcs.poll();  // the ground station's requests (parameters, commands, a target): before the tick flies them
         st::maskInterrupts();
-        telemetryLine.service();  // the telemetry ring into USART2 where TXE raises no interrupt (QEMU)
         if (!schedule.due(samples, clock.scheduleMicros(), periodUs)) {
+            // Without a tick the ground station's messages go on where the node's clock does (a
+            // silent bus: DroneCAN's SilenceClock, bxCAN's free-running one), once a period.
+            if (clock.nowMicros() - lastGcsUs >= periodUs) {
+                gcs.sendDue();
+                lastGcsUs = clock.nowMicros();
+            }
+            telemetryLine.service();  // the telemetry ring into USART2 where TXE raises no interrupt (QEMU)
             // Nothing to do: sleep. With PRIMASK set the check and the WFI are one step: a byte
             // or frame that comes in between ends the WFI at once; its interrupt is taken at the unmask.
             if (boardLink.idle() && telemetryLine.idle()) st::waitForInterrupt();
@@ -190,14 +223,20 @@ extern "C" int appMain() {
         protocol::beforeMeasuredTick();
         fc.tick();
         const std::uint32_t t1 = st::sysTickNow(st::sysTick());
-        tick.add(st::elapsedTicks(t0, t1, LoopCycles::kReload));
+        const std::uint32_t tickCycles = st::elapsedTicks(t0, t1, LoopCycles::kReload);
+        tick.add(tickCycles);
         clock.ticked(periodUs);  // SLCAN: one control period per tick
         schedule.ticked(clock.scheduleMicros());
+        // After the measured tick, never inside it: the ground station's messages that are due.
+        gcs.noteLoad(loadPermille(tickCycles, periodCycles));
+        gcs.sendDue();
+        lastGcsUs = clock.nowMicros();
+        telemetryLine.service();
     }
     st::unmaskInterrupts();
 
 #if FSMC_SEMIHOSTING
-    char line[protocol::kStatsLineBytes];
+    char line[protocol::kStatsLineBytes + telemetry::kStatsLineBytes];
     char* p = appendText(line, "FSMC-STATS image=" FSMC_FW_NAME " ticks=");
     p = appendUint(p, tick.n);
     p = appendText(p, " tick_cycles_min=");
@@ -227,6 +266,7 @@ extern "C" int appMain() {
     p = appendUint(p, est.faults);
 #endif
     p = protocolStats.append(p, fc);
+    p = telemetry::appendStats(p, telemetryLine, gcs);
     p = appendText(p, "\n");
     *p = '\0';
     fsmc::board::semihost::write0(line);

@@ -9,9 +9,11 @@
 #pragma once
 
 #include "board_config.hpp"
+#include "board_support.hpp"
 #include FSMC_BOARD_TRAITS  // boards/<FSMC_BOARD>.hpp: the drivers (hal::drivers)
 
 #include "fsmc/hal/byte_link.hpp"
+#include "fsmc/node/gcs_endpoint.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -28,6 +30,14 @@ static_assert(board::kTelemetryTxRingBytes >= kMaxPacketBytes, "the transmit rin
 
 using Port = st::BasicUsart<board::kTelemetryRxRingBytes, board::kTelemetryTxRingBytes>;
 using Link = st::UsartByteLink<board::kTelemetryRxRingBytes, board::kTelemetryTxRingBytes>;
+
+/// The endpoint's settings on the board: node::GcsConfig's (system 1, component 1, PX4's telemetry-radio
+/// rates: docs/mavlink.md) within the line's bytes per second (8N1: a byte is 10 bits).
+inline constexpr node::GcsConfig kGcsConfig = [] {
+    node::GcsConfig c;
+    c.linkBytesPerS = board::kTelemetryBaud / 10u;
+    return c;
+}();
 
 /// USART2, for its interrupt handler (set in TelemetryLine::start, before the NVIC line is on).
 Port* gTelemetryPort = nullptr;
@@ -70,6 +80,35 @@ private:
     std::optional<Link> link_;
     bool up_ = false;
 };
+
+#if FSMC_SEMIHOSTING
+/// What the line adds to FSMC-STATS (about 200 characters).
+constexpr std::size_t kStatsLineBytes = 256;
+
+/// FSMC-STATS' telemetry pairs: the line's bytes (sent into USART2's DR, the packets it refused
+/// whole for want of room, received, lost, with a framing error) and the endpoint's frames.
+template <class Gcs>
+char* appendStats(char* p, const TelemetryLine& line, const Gcs& gcs) noexcept {
+    const st::UsartCounters u = line.port().counters();
+    const auto& c = gcs.counters();
+    const auto pair = [&](const char* key, std::uint64_t v) noexcept {
+        p = appendText(p, key);
+        p = appendUint(p, v);
+    };
+    pair(" mavlink_baud=", board::kTelemetryBaud);
+    pair(" mavlink_tx_bytes=", u.txBytes);
+    pair(" mavlink_tx_packets=", u.txPackets);
+    pair(" mavlink_tx_dropped=", u.txDropped);
+    pair(" mavlink_rx_bytes=", u.rxBytes);
+    pair(" mavlink_rx_lost=", std::uint64_t{u.rxOverruns} + u.rxRingOverflows);
+    pair(" mavlink_rx_errors=", std::uint64_t{u.framingErrors} + u.parityErrors);
+    pair(" mavlink_frames_in=", c.framesIn);
+    pair(" mavlink_bad_crc=", c.badCrc);
+    pair(" mavlink_param_writes=", c.paramWrites);
+    pair(" mavlink_deferred=", c.deferred);
+    return p;
+}
+#endif
 
 }  // namespace
 }  // namespace fsmc::board::telemetry

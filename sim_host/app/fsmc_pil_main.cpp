@@ -15,6 +15,7 @@
 #include "fsmc/pil/pil_run.hpp"
 #include "fsmc/pil/qemu.hpp"
 #include "fsmc/sim/cli_common.hpp"
+#include "fsmc/sim/mavlink_link.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -22,6 +23,7 @@
 #include <exception>
 #include <iterator>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -76,7 +78,18 @@ int main(int argc, char** argv) {
     app.add_option("--mavlink", o.mavlink,
                    "The image's MAVLink telemetry line (USART2) to a ground station: udp:HOST:PORT (e.g. "
                    "udp:127.0.0.1:14550, QGroundControl's); QEMU sends from a local port and takes the answers "
-                   "there. Without it USART2 goes nowhere");
+                   "there. Without it USART2 goes nowhere")
+        ->check(CLI::Validator(
+            [](std::string& s) -> std::string {
+                try {
+                    (void)fsmc::sim::parseMavlinkAddress(s);  // fsmc-sil's and fsmc-fc's syntax and sentences
+                    return {};
+                } catch (const std::invalid_argument& e) {
+                    return e.what();
+                }
+            },
+            "udp:HOST:PORT"))
+        ->type_name("udp:HOST:PORT");
     bool textFrames = false;
     app.add_flag("--text-frames", textFrames,
                  "Send the sensor frames as SLCAN text (do not ask the image for compact binary records)");

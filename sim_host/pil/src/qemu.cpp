@@ -2,7 +2,7 @@
 #include "fsmc/pil/qemu.hpp"
 
 #include "fsmc/pil/error.hpp"
-#include "fsmc/sim/number_parse.hpp"
+#include "fsmc/sim/mavlink_link.hpp"
 
 #include <arpa/inet.h>
 #include <netdb.h>
@@ -14,6 +14,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <stdexcept>
 #include <string_view>
 
 namespace fsmc::pil {
@@ -52,24 +53,15 @@ std::vector<std::string> qemuArgv(const QemuOptions& o) {
 }
 
 MavlinkUdp mavlinkUdpFromSpec(const std::string& spec) {
-    const auto bad = [&](const std::string& why) {
-        return PilError("--mavlink '" + spec + "': " + why + " (give udp:HOST:PORT, e.g. udp:127.0.0.1:14550)");
-    };
-    constexpr std::string_view kScheme = "udp:";
-    if (spec.compare(0, kScheme.size(), kScheme) != 0) throw bad("not a UDP address");
-    const std::string rest = spec.substr(kScheme.size());
-    const auto colon = rest.rfind(':');
-    if (colon == std::string::npos) throw bad("no port");
-    const std::string host = rest.substr(0, colon);
-    const std::string portText = rest.substr(colon + 1);
-    if (host.empty()) throw bad("no host");
-    if (host.find(':') != std::string::npos || host.front() == '[') throw bad("an IPv6 address (QEMU's end is IPv4)");
-    const auto port = fsmc::sim::parseInteger(portText);
-    if (portText.empty() || !port || portText.front() == '+' || portText.front() == '-') {
-        throw bad("the port '" + portText + "' is not a number");
+    // The syntax is the host programs' (--mavlink of fsmc-sil and fsmc-fc: fsmc/sim/mavlink_link.hpp).
+    fsmc::sim::UdpAddress parsed;
+    try {
+        parsed = fsmc::sim::parseMavlinkAddress(spec);
+    } catch (const std::invalid_argument& e) {
+        throw PilError(std::string("--mavlink ") + e.what());
     }
-    if (*port < 1 || *port > 65535) throw bad("the port " + portText + " is not in 1..65535");
-
+    const std::string& host = parsed.host;
+    const auto bad = [&](const std::string& why) { return PilError("--mavlink " + spec + ": " + why); };
     addrinfo hints{};
     hints.ai_family = AF_INET;
     hints.ai_socktype = SOCK_DGRAM;
@@ -84,7 +76,7 @@ MavlinkUdp mavlinkUdpFromSpec(const std::string& spec) {
 
     MavlinkUdp m;
     m.host = text;
-    m.port = static_cast<int>(*port);
+    m.port = parsed.port;
     const bool loopback = (ntohl(address.s_addr) >> 24) == 127u;
     m.localAddr = loopback ? "127.0.0.1" : "0.0.0.0";
     // A free local port there (bound, read, released for QEMU to bind).

@@ -60,10 +60,10 @@ struct QemuOptions {
 /// [-icount shift=K].
 [[nodiscard]] std::vector<std::string> qemuArgv(const QemuOptions& o);
 
-/// `--mavlink`'s value, "udp:HOST:PORT" (HOST an IPv4 address or a name that resolves to one, PORT
-/// 1..65535), as QEMU's end of the telemetry line: the host resolved to its address, QEMU's local
-/// address (127.0.0.1 for a loopback host, 0.0.0.0 otherwise) and a free local UDP port there.
-/// Throws PilError (one sentence naming the value, status 1) for anything else.
+/// `--mavlink`'s value, "udp:HOST:PORT" (the host programs' syntax: fsmc::sim::parseMavlinkAddress),
+/// as QEMU's end of the telemetry line: the host resolved to its IPv4 address, QEMU's local address
+/// (127.0.0.1 for a loopback host, 0.0.0.0 otherwise) and a free local UDP port there. Throws
+/// PilError (one sentence naming the value, status 1) for a bad value or a host that does not resolve.
 [[nodiscard]] MavlinkUdp mavlinkUdpFromSpec(const std::string& spec);
 
 /// The QEMU machines fsmc-pil knows, and what they model.
