@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
                     return e.what();
                 }
             },
-            "udp:HOST:PORT"))
+            ""))
         ->type_name("udp:HOST:PORT");
     bool textFrames = false;
     app.add_flag("--text-frames", textFrames,

@@ -11,7 +11,7 @@ standard library, the message layouts and CRC_EXTRA from the repository's mavlin
     queued on USART2 arrived (FSMC-STATS' mavlink_tx_bytes = the bytes received), none dropped,
     no bad checksum, no sequence gap; the bytes per second of the flight's time.
  2. One that lists the parameters and sets one, over 3 s: the list is complete (param_count = the
-    image's: the FC's served table, fsmc-sil --print-params), PARAM_SET LAMBDA_X = 6 (default 5) at
+    image's: the FC's served table, fsmc-sil --print-params without the PID law's group), PARAM_SET LAMBDA_X = 6 (default 5) at
     1 s of flight time answered by its PARAM_VALUE with the new value, and the trajectory is run
     1's until the write takes effect, then differs.
 Prints "ok: ..." / "FAIL: ..." lines and the figures; exit status 1 on any failure.
@@ -83,7 +83,8 @@ check(s.get("command_stream_sha256") == golden,
 check("MAVLink on USART2: udp 127.0.0.1:" in text, "fsmc-pil names QEMU's end of USART2 and the ground station's")
 m = g["messages"]
 hb = m.get("HEARTBEAT", 0)
-check(9 <= hb <= 11, "HEARTBEAT at 1 Hz of the flight's time: %d over %.0f s" % (hb, duration))
+check(10 <= hb <= 12, "HEARTBEAT at 1 Hz of the flight's time: %d over %.0f s (at 0 and every second to the end: 11)"
+      % (hb, duration))
 last = g["last"].get("HEARTBEAT", {})
 check(last.get("type") == 2 and (last.get("base_mode", 0) & 128) != 0 and last.get("system_status") == 4
       and last.get("mavlink_version") == 3,
@@ -103,7 +104,9 @@ print("  USART2 at the defaults: %d B in %.0f s of flight = %.0f B/s (%.1f %% of
 # ---- 2. the parameter protocol ------------------------------------------------------------------
 table = subprocess.run([os.path.join(BIN, "fsmc-sil"), "--print-params"], stdout=subprocess.PIPE, text=True,
                        check=True).stdout
-expected = sum(1 for line in table.splitlines() if line.startswith("| ") and line.split("|")[1].strip().isdigit())
+# The fsmc law's node serves the table without the PID's group (the last one, only the PID law's).
+rows_ = [line.split("|") for line in table.splitlines() if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+expected = sum(1 for r in rows_ if not r[2].strip().strip("`").startswith("fsmc.pid."))
 g2, s2, _ = fly("params", ["--request-params", "--set", "LAMBDA_X=6@1000"], ["--duration", "3"])
 n = g2.get("param_count")
 check(n == expected and len({v["index"] for v in g2["params"].values()}) == expected,
