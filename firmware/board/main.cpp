@@ -61,6 +61,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <new>
 
 #if FSMC_FW_Q16
 using Scalar = fsmc::fixed::Q16;
@@ -156,18 +157,22 @@ extern "C" int appMain() {
         }
     }
 
+    // The flight node's storage. DroneCAN's node probe builds its own node here first (FSMC-STATS'
+    // probe_* figures), then the flight's node takes its place: one node's RAM, not two.
+    alignas(FlightNode) static std::byte fcStorage[sizeof(FlightNode)];
 #if FSMC_SEMIHOSTING
     // What the protocol measures before the flight (DroneCAN: its node probe, after which the
     // stack is painted again: the flight's high-water mark is its own).
     protocol::Stats protocolStats;
-    if (protocolStats.probe<Controller>()) paintStack();
+    if (protocolStats.probe<Controller>(fcStorage)) paintStack();
 #endif
 
     // The superloop's SysTick (periodic, counting cycles), before the node reads its clock.
     gLoopCycles = &loopCycles;
     loopCycles.start();
     const node::FcNodeConfig nodeConfig = node::fcNodeConfig(fcConfig);
-    static FlightNode fc = protocol::makeNode(nodeConfig, boardLink.buses(), clock, ctl);
+    FlightNode& fc = *::new (static_cast<void*>(fcStorage))
+        FlightNode(protocol::makeNode(nodeConfig, boardLink.buses(), clock, ctl));  // built in place
     // The ground station's endpoint on the node and the telemetry line, on the node's clock: its
     // messages at their rates of that clock, within the line's bytes per second.
     static Gcs gcs(telemetry::kGcsConfig, fc, telemetryLine.link(), clock);

@@ -23,6 +23,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <new>
+#include <type_traits>
 
 /// FSMC-READY's words after the numeric ("FSMC-READY q16 dronecan").
 #define FSMC_FW_PROTOCOL_WORDS " dronecan"
@@ -209,19 +211,22 @@ constexpr std::uint32_t kProbeMagEvery = 5;
 ///         the node gives them: the decoded float arrays), 600 and 120 of them.
 /// It runs before the flight; the stack is painted again after it. gnu::cold keeps
 /// its own body small; poll(), tick() and mix() stay the out-of-line functions the flight calls.
+/// Its node is built in `nodeStorage`, the flight node's (main.cpp), which the flight's node takes
+/// over after it: the probe costs no second node's RAM (14 KB).
 template <class Controller>
-[[gnu::noinline, gnu::cold]] NodeProbe probeDronecanNode() noexcept {
+[[gnu::noinline, gnu::cold]] NodeProbe probeDronecanNode(void* nodeStorage) noexcept {
     using Scalar = typename Controller::Scalar;
     NodeProbe r;
     node::FcConfig cfg = kFcConfig;
     cfg.actuators = node::Actuators::Motors;
-    // Static, not on the stack: the node is 3.5 KB, and with appMain's frame and the receive path
-    // below it the stack would come within 0.5 KB of its 8 KB.
+    // Not on the stack: the node is 14 KB, the stack 8 KB. In the flight node's storage (never
+    // destroyed: nothing refers to it once the probe returns, and its destructor does nothing the
+    // board needs), the rest static.
     static RamBus bus;
     static TickClock clock;
     static Controller ctl = control::makeController<Controller>(cfg.controller);
     static node::RangeCheckHooks<control::kKindOf<Controller>> hooks;
-    static node::DronecanFcNode<Controller> fc(cfg, bus, clock, ctl, hooks);
+    node::DronecanFcNode<Controller>& fc = *::new (nodeStorage) node::DronecanFcNode<Controller>(cfg, bus, clock, ctl, hooks);
     const auto periodUs = static_cast<std::uint32_t>(node::fcNodeConfig(cfg).periodNs / 1000u);
     // The transfer ID in the tail byte, as the vehicle counts.
     const auto withTransferId = [](hal::CanFrame f, std::uint32_t id) noexcept {
@@ -297,11 +302,15 @@ struct Stats {
     NodeProbe node{};
     std::uint32_t stackBytes = 0;  ///< the probe's stack high-water mark
 
-    /// The node probe, before the flight; true: the stack must be painted again after it (the
-    /// flight's high-water mark is its own).
-    template <class Controller>
-    bool probe() noexcept {
-        node = probeDronecanNode<Controller>();
+    /// The node probe, before the flight, its node in `nodeStorage` (the flight node's, built there
+    /// after it); true: the stack must be painted again after it (the flight's high-water mark is
+    /// its own).
+    template <class Controller, std::size_t N>
+    bool probe(std::byte (&nodeStorage)[N]) noexcept {
+        static_assert(sizeof(node::DronecanFcNode<Controller>) <= N, "the probe's node in the flight node's storage");
+        static_assert(std::is_same_v<FcNode<Controller>, node::DronecanFcNode<Controller>>,
+                      "the same type as the flight node: its storage's alignment");
+        node = probeDronecanNode<Controller>(nodeStorage);
         stackBytes = stackHighWater();
         return true;
     }

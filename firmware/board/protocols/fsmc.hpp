@@ -62,9 +62,10 @@ constexpr std::size_t kStatsLineBytes = 384;
 
 /// What this protocol adds to FSMC-STATS: nothing, and it measures nothing before the flight.
 struct Stats {
-    /// Measure before the flight; true when the stack must be painted again after it.
-    template <class Controller>
-    bool probe() noexcept {
+    /// Measure before the flight (in `nodeStorage`, the flight node's, when it builds a node);
+    /// true when the stack must be painted again after it.
+    template <class Controller, std::size_t N>
+    bool probe(std::byte (& /*nodeStorage*/)[N]) noexcept {
         return false;
     }
     template <class Node>
