@@ -169,6 +169,21 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
       target_compile_options(${target} PRIVATE ${FSMC_FIRMWARE_WARNINGS} ${FSMC_FIRMWARE_FLAGS} -Wno-psabi -O2)
     endforeach()
   endif()
+  # The MAVLink telemetry line's baud rate (USART2, a telemetry radio's; board/board_config.hpp's
+  # FSMC_TELEMETRY_BAUD): 57600, the SiK radios' default, or 115200. Every image takes it.
+  set(FSMC_TELEMETRY_BAUD 57600 CACHE STRING "The MAVLink telemetry line's baud rate on USART2: 57600 or 115200")
+  set_property(CACHE FSMC_TELEMETRY_BAUD PROPERTY STRINGS 57600 115200)
+  if(NOT FSMC_TELEMETRY_BAUD MATCHES "^(57600|115200)$")
+    message(FATAL_ERROR "FSMC_TELEMETRY_BAUD=${FSMC_TELEMETRY_BAUD}: a telemetry radio's 57600 or 115200")
+  endif()
+  foreach(variant ${FSMC_FW_VARIANTS})
+    target_compile_definitions(fsmc-fw-${variant} PRIVATE FSMC_TELEMETRY_BAUD=${FSMC_TELEMETRY_BAUD})
+  endforeach()
+  if("dronecan-q16" IN_LIST FSMC_FW_VARIANTS)
+    foreach(check dronecan-q16 float)
+      target_compile_definitions(fsmc-fw-other-console-check-${check} PRIVATE FSMC_TELEMETRY_BAUD=${FSMC_TELEMETRY_BAUD})
+    endforeach()
+  endif()
 endif()
 
 # h-mgcs: the ground-station endpoint compiled as the board compiles it, for both nodes.
