@@ -79,16 +79,7 @@ int main(int argc, char** argv) {
                    "The image's MAVLink telemetry line (USART2) to a ground station: udp:HOST:PORT (e.g. "
                    "udp:127.0.0.1:14550, QGroundControl's); QEMU sends from a local port and takes the answers "
                    "there. Without it USART2 goes nowhere")
-        ->check(CLI::Validator(
-            [](std::string& s) -> std::string {
-                try {
-                    (void)fsmc::sim::parseMavlinkAddress(s);  // fsmc-sil's and fsmc-fc's syntax and sentences
-                    return {};
-                } catch (const std::invalid_argument& e) {
-                    return e.what();
-                }
-            },
-            ""))
+        ->check(fsmc::sim::mavlinkAddressValidator())  // fsmc-sil's and fsmc-fc's syntax and sentences
         ->type_name("udp:HOST:PORT");
     bool textFrames = false;
     app.add_flag("--text-frames", textFrames,

@@ -82,20 +82,24 @@ UdpAddress parseMavlinkAddress(std::string_view text) {
     return {std::string(host), static_cast<std::uint16_t>(p)};
 }
 
+CLI::Validator mavlinkAddressValidator() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            try {
+                (void)parseMavlinkAddress(s);
+                return {};
+            } catch (const std::invalid_argument& e) {
+                return e.what();
+            }
+        },
+        "");  // no name: --help shows the option's type name alone
+}
+
 void addMavlinkOptions(CLI::App& app, MavlinkOptions& o) {
     auto* addr = app.add_option("--mavlink", o.address,
                                 "A MAVLink 2 ground station at udp:HOST:PORT (QGroundControl listens on "
                                 "udp:127.0.0.1:14550): telemetry, commands and parameters (docs/mavlink.md)")
-                     ->check(CLI::Validator(
-                         [](std::string& s) -> std::string {
-                             try {
-                                 (void)parseMavlinkAddress(s);
-                                 return {};
-                             } catch (const std::invalid_argument& e) {
-                                 return e.what();
-                             }
-                         },
-                         ""))
+                     ->check(mavlinkAddressValidator())
                      ->type_name("udp:HOST:PORT");
     app.add_option("--mavlink-sysid", o.systemId, "The vehicle's MAVLink system ID (1..255, default 1)")
         ->check(integerIn(1, 255))

@@ -36,6 +36,10 @@ struct MavlinkOptions {
 
 /// --mavlink udp:HOST:PORT, --mavlink-sysid N, --mavlink-local-port P (these two need --mavlink):
 /// a bad address or value is one error line and exit 2, as every bad option.
+/// CLI11's check of a --mavlink value: parseMavlinkAddress's sentence when it refuses it (fsmc-sil,
+/// fsmc-fc and fsmc-pil: one syntax, one set of error lines).
+[[nodiscard]] CLI::Validator mavlinkAddressValidator();
+
 void addMavlinkOptions(CLI::App& app, MavlinkOptions& o);
 
 /// The UDP link `o` names (its address resolved: a name that does not resolve, a local port in use
