@@ -398,40 +398,16 @@ public:
         v.armed = armed_;
         v.mode = mode_;
         v.faults = static_cast<std::uint8_t>(faults_ | faultsShown_);
-        v.sensorsImu = flyingEstimate();
         v.hasSample = loop_.lastTickHadSample();
-        if (flyingEstimate()) {
-            const auto& o = estimated_.estimate();
-            v.estimatorFaults = o.faults;
-            v.euler = float3(o.euler);
-            v.rates = float3(o.rates);
-        } else {
-            const hal::AttitudeSample& x = sensor_.sample();
-            v.euler = {x.phi, x.theta, x.psi};
-            v.rates = {x.p, x.q, x.r};
-        }
-        v.quaternion = quaternionOfEuler(v.euler);
-        v.target = float3(ctl_.target());
-        v.moment = float3(loop_.lastCommand());
-        if (drivesMotors(cfg_)) {
-            v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
-            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
-                v.motors[i] = static_cast<float>(lastMix_.command[i]) / static_cast<float>(control::kEscRawMax);
-            }
-        }
-        const loop::LoopStatus& ls = loop_.status();
-        v.ticks = ls.ticks;
-        v.sensorMisses = ls.sensorMisses;
+        fillFlightView<T>(v, flyingEstimate() ? &estimated_ : nullptr, sensor_.sample(), ctl_.target(),
+                          loop_.lastCommand(), loop_.status());
+        if (drivesMotors(cfg_)) setMotorView(v, lastMix_);
         v.overruns = overruns_;
         v.lastSampleStampUs = lastSampleStampUs();
         return v;
     }
 
 private:
-    static std::array<float, 3> float3(const math::Vec3<T>& x) noexcept {
-        return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
-    }
-
     /// On `bus1`, and on `bus2` too when it is not null (the node sends the commands itself; the
     /// loop, which never transmits here, is handed `bus1`).
     DronecanFcNode(const FcConfig& cfg, hal::CanBus& bus1, hal::CanBus* bus2, const hal::Clock& clock,

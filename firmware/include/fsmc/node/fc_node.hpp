@@ -337,42 +337,19 @@ public:
         v.armed = armed_;
         v.mode = mode_;
         v.faults = static_cast<std::uint8_t>(faults_ | faultsShown_);
-        v.sensorsImu = cfg_.sensors == SensorSource::Imu;
         v.hasSample = loop_.lastTickHadSample();
-        if (v.sensorsImu) {
-            const auto& o = estimated_.estimate();
-            v.estimatorFaults = o.faults;
-            v.euler = float3(o.euler);
-            v.rates = float3(o.rates);
-        } else {
-            const hal::AttitudeSample& x = sensor_.held().sample();
-            v.euler = {x.phi, x.theta, x.psi};
-            v.rates = {x.p, x.q, x.r};
-        }
-        v.quaternion = quaternionOfEuler(v.euler);
-        v.target = float3(ctl_.target());
-        v.moment = float3(loop_.lastCommand());
+        fillFlightView<T>(v, cfg_.sensors == SensorSource::Imu ? &estimated_ : nullptr, sensor_.held().sample(),
+                          ctl_.target(), loop_.lastCommand(), loop_.status());
         if (drivesMotors(fc_)) {
             control::Mixer<float> mixer = mixer_;  // mix() keeps its output: a copy, the view const
-            const auto& out = mixer.mix(math::Vec3<float>(v.moment[0], v.moment[1], v.moment[2]));
-            v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
-            for (std::size_t i = 0; i < control::kMotorCount; ++i) {
-                v.motors[i] = static_cast<float>(out.command[i]) / static_cast<float>(control::kEscRawMax);
-            }
+            setMotorView(v, mixer.mix(math::Vec3<float>(v.moment[0], v.moment[1], v.moment[2])));
         }
-        const loop::LoopStatus& ls = loop_.status();
-        v.ticks = ls.ticks;
-        v.sensorMisses = ls.sensorMisses;
         v.overruns = counters_.loopOverruns;
         v.lastSampleStampUs = lastSampleStampUs();
         return v;
     }
 
 private:
-    static std::array<float, 3> float3(const math::Vec3<T>& x) noexcept {
-        return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
-    }
-
     /// ParamService's apply step: fly `c` from the next tick (a write between two ticks). The
     /// node's settings follow it (fcNodeConfig: the loop's moment limits and command deadline,
     /// the sensor timeout, the estimator's settings); the law is retuned keeping its state, the

@@ -6,7 +6,10 @@
 #pragma once
 
 #include "fsmc/can/protocol.hpp"
+#include "fsmc/control/mixer.hpp"
+#include "fsmc/loop/attitude_loop.hpp"
 #include "fsmc/math/quaternion.hpp"
+#include "fsmc/node/estimated_attitude.hpp"
 
 #include <array>
 #include <cmath>
@@ -51,6 +54,44 @@ struct GroundView {
     const math::Quaternion<float> q = math::quaternionFromEuler(math::EulerAngles<float>{euler[0], euler[1], euler[2]});
     const float s = q.w < 0.0f ? -1.0f : 1.0f;
     return {s * q.w, s * q.x, s * q.y, s * q.z};
+}
+
+/// A vector of the law's scalar as three floats (floatOfFixed: no float arithmetic on Q16).
+template <class T>
+[[nodiscard]] std::array<float, 3> floatsOf(const math::Vec3<T>& x) noexcept {
+    return {floatOfFixed(x(0)), floatOfFixed(x(1)), floatOfFixed(x(2))};
+}
+
+/// What both nodes fill alike from what they keep: the attitude the loop reads (`estimate`'s with
+/// sensors imu, else the held sample `held`) and its quaternion, the law's target, the loop's last
+/// command and counters. The node adds its mode, faults, motors and its own counts.
+template <class T>
+void fillFlightView(GroundView& v, const EstimatedAttitude<T>* estimate, const hal::AttitudeSample& held,
+                    const math::Vec3<T>& target, const math::Vec3<T>& moment, const loop::LoopStatus& ls) noexcept {
+    v.sensorsImu = estimate != nullptr;
+    if (estimate != nullptr) {
+        const auto& o = estimate->estimate();
+        v.estimatorFaults = o.faults;
+        v.euler = floatsOf(o.euler);
+        v.rates = floatsOf(o.rates);
+    } else {
+        v.euler = {held.phi, held.theta, held.psi};
+        v.rates = {held.p, held.q, held.r};
+    }
+    v.quaternion = quaternionOfEuler(v.euler);
+    v.target = floatsOf(target);
+    v.moment = floatsOf(moment);
+    v.ticks = ls.ticks;
+    v.sensorMisses = ls.sensorMisses;
+}
+
+/// With actuators motors: each motor's ESC command over its full scale (0 .. 8191 -> 0 .. 1).
+template <class T>
+void setMotorView(GroundView& v, const control::MixerOutput<T>& mix) noexcept {
+    v.motorCount = static_cast<std::uint8_t>(control::kMotorCount);
+    for (std::size_t i = 0; i < control::kMotorCount; ++i) {
+        v.motors[i] = static_cast<float>(mix.command[i]) / static_cast<float>(control::kEscRawMax);
+    }
 }
 
 }  // namespace fsmc::node
