@@ -101,8 +101,8 @@ std::unique_ptr<UdpLink> UdpLink::open(const UdpLinkOptions& o, std::string& err
     return std::unique_ptr<UdpLink>(new UdpLink(guard.release(), ntohs(bound.sin_port), peerText));
 }
 
-UdpLink::UdpLink(int fd, std::uint16_t localPort, std::string peer) noexcept
-    : fd_(fd), localPort_(localPort), peer_(std::move(peer)) {}
+UdpLink::UdpLink(int fd, std::uint16_t localPort, const std::string& peer) noexcept
+    : fd_(fd), localPort_(localPort), peer_(peer) {}
 
 UdpLink::~UdpLink() {
     if (fd_ >= 0) ::close(fd_);

@@ -118,11 +118,14 @@ namespace detail {
 }
 
 /// The MAVLink id of every bus parameter of node::kParams, by index.
-inline constexpr std::array<MavParamName, kParams.size()> kMavlinkParamNames = [] {
-    std::array<MavParamName, kParams.size()> n{};
-    for (std::size_t i = 0; i < kParams.size(); ++i) n[i] = mavlinkParamName(kParams[i].name);
+namespace detail {
+[[nodiscard]] constexpr std::array<MavParamName, kParamCount> mavlinkParamNames() noexcept {
+    std::array<MavParamName, kParamCount> n{};
+    for (std::size_t i = 0; i < kParamCount; ++i) n[i] = mavlinkParamName(kParams[i].name);
     return n;
-}();
+}
+}  // namespace detail
+inline constexpr std::array<MavParamName, kParamCount> kMavlinkParamNames = detail::mavlinkParamNames();
 
 namespace detail {
 [[nodiscard]] constexpr bool everyParamHasAName() noexcept {

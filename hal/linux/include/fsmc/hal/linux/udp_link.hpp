@@ -71,7 +71,7 @@ public:
     [[nodiscard]] const std::string& peer() const noexcept { return peer_; }
 
 private:
-    UdpLink(int fd, std::uint16_t localPort, std::string peer) noexcept;
+    UdpLink(int fd, std::uint16_t localPort, const std::string& peer) noexcept;
     void noteError(int e) noexcept;
 
     int fd_ = -1;
